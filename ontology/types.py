@@ -1,0 +1,180 @@
+"""The plain data types: Observation, Query, Distribution."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Iterable, Iterator, Mapping, Sequence, Union
+
+import numpy as np
+
+from .errors import QueryError
+
+Pair = tuple[str, str]
+SoftValue = Mapping[str, float]                       # value -> probability (soft evidence)
+KnownSpec = Union[Mapping[str, Union[str, Sequence[str], SoftValue]], Iterable[Pair], str]
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One situated observation of an object: a set of (role, value) pairs plus identity and provenance.
+
+    ``time`` is an ISO-8601 timestamp; of several observations of one object the latest is its
+    current state. ``source`` names what produced it (a perception run, an import).
+    """
+
+    pairs: tuple[Pair, ...]
+    object_id: str | None = None
+    instance_id: str | None = None
+    time: str | None = None
+    source: str | None = None
+    iri: str | None = None
+
+    @classmethod
+    def make(cls, pairs: KnownSpec, object_id: object = None, instance_id: object = None,
+             time: str | None = None, source: str | None = None, iri: str | None = None) -> "Observation":
+        """Build from a dict (``{"color": ["red", "blue"]}``), a pair list or ``"class=cup color=red"``."""
+        return cls(tuple(_pairs(pairs)), None if object_id is None else str(object_id),
+                   None if instance_id is None else str(instance_id), time, source, iri)
+
+    def values(self, role: str) -> list[str]:
+        """The values this observation holds for a role (several for a multi-valued role)."""
+        return [v for r, v in self.pairs if r == role]
+
+    def as_dict(self) -> dict[str, list[str]]:
+        out: dict[str, list[str]] = {}
+        for r, v in self.pairs:
+            out.setdefault(r, []).append(v)
+        return out
+
+
+@dataclass(frozen=True)
+class Query:
+    """Known pairs (any number, any order, roles may repeat) and one or more target roles.
+
+    A known value may be soft: ``{"material": {"glass": 0.7, "plastic": 0.3}}``; the KB answers it by
+    mixing the answers for each alternative, weighted by its probability.
+    """
+
+    known: tuple[tuple[str, Union[str, tuple[tuple[str, float], ...]]], ...]
+    targets: tuple[str, ...]
+
+    @classmethod
+    def make(cls, known: KnownSpec, target: Union[str, Sequence[str]]) -> "Query":
+        targets = (target,) if isinstance(target, str) else tuple(target)
+        if not targets:
+            raise QueryError("a query needs at least one target role")
+        if isinstance(known, Mapping):
+            items: list = []
+            for r, v in known.items():
+                if isinstance(v, Mapping):
+                    total = float(sum(v.values()))
+                    if total <= 0:
+                        raise QueryError(f"soft evidence for {r!r} has no positive probability")
+                    items.append((r, tuple((k, float(p) / total) for k, p in v.items())))
+                elif isinstance(v, str):
+                    items.append((r, v))
+                else:
+                    items.extend((r, x) for x in v)
+            return cls(tuple(items), targets)
+        return cls(tuple(_pairs(known)), targets)
+
+    @property
+    def target(self) -> str:
+        return self.targets[0]
+
+    @property
+    def hard(self) -> bool:
+        return all(isinstance(v, str) for _, v in self.known)
+
+    def alternatives(self) -> list[tuple[float, tuple[Pair, ...]]]:
+        """Hard versions of a soft query with their weights (product over soft roles)."""
+        combos: list[tuple[float, tuple[Pair, ...]]] = [(1.0, ())]
+        for r, v in self.known:
+            options = [(v, 1.0)] if isinstance(v, str) else list(v)
+            combos = [(w * p, ps + ((r, x),)) for w, ps in combos for x, p in options if p > 0]
+        return combos
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """Values of one target role (or tuples of values for several roles), sorted by probability."""
+
+    roles: tuple[str, ...]
+    values: tuple
+    probs: np.ndarray = field(repr=False)
+    reasoner: str = ""
+
+    @classmethod
+    def from_scores(cls, roles: Sequence[str], values: Sequence, probs: np.ndarray, reasoner: str = "") -> "Distribution":
+        probs = np.asarray(probs, dtype=np.float64)
+        order = np.argsort(-probs, kind="stable")
+        return cls(tuple(roles), tuple(values[i] for i in order), probs[order], reasoner)
+
+    @property
+    def role(self) -> str:
+        return self.roles[0] if len(self.roles) == 1 else " x ".join(self.roles)
+
+    def top(self, k: int = 5) -> list[tuple[object, float]]:
+        return [(v, float(p)) for v, p in zip(self.values[:k], self.probs[:k])]
+
+    @property
+    def best(self) -> object:
+        return self.values[0]
+
+    def __getitem__(self, value: object) -> float:
+        try:
+            return float(self.probs[self.values.index(value)])
+        except ValueError:
+            raise KeyError(f"{value!r} is not a value of {self.role}") from None
+
+    def __iter__(self) -> Iterator[tuple[object, float]]:
+        return iter(self.top(len(self.values)))
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+    def as_dict(self) -> dict:
+        return {"roles": list(self.roles), "reasoner": self.reasoner,
+                "values": [list(v) if isinstance(v, tuple) else v for v in self.values],
+                "probs": [float(p) for p in self.probs]}
+
+    def table(self, k: int = 5) -> str:
+        """A small text table of the top k values."""
+        rows = [(" / ".join(v) if isinstance(v, tuple) else str(v), f"{p:.3f}") for v, p in self.top(k)]
+        width = max([len(self.role)] + [len(r[0]) for r in rows])
+        lines = [f"{self.role:<{width}}  prob", f"{'-' * width}  -----"]
+        lines += [f"{v:<{width}}  {p}" for v, p in rows]
+        return "\n".join(lines)
+
+
+_PAIR = re.compile(r"\s*([^=\s,]+)\s*=\s*(\"[^\"]*\"|'[^']*'|[^\s,]+)\s*,?")
+
+
+def parse_pairs(text: str) -> list[Pair]:
+    """``"class=cup material=glass room='living room'"`` -> pairs. Commas or spaces separate."""
+    pairs, pos = [], 0
+    text = text.strip()
+    while pos < len(text):
+        m = _PAIR.match(text, pos)
+        if not m:
+            raise QueryError(f"cannot read {text[pos:]!r}: write known pairs as role=value (e.g. class=cup)")
+        pairs.append((m.group(1), m.group(2).strip("\"'")))
+        pos = m.end()
+    return pairs
+
+
+def _pairs(spec: KnownSpec) -> Iterator[Pair]:
+    if isinstance(spec, str):
+        yield from parse_pairs(spec)
+    elif isinstance(spec, Mapping):
+        for r, v in spec.items():
+            if isinstance(v, str):
+                yield (r, v)
+            else:
+                for x in v:
+                    yield (r, x)
+    else:
+        for item in spec:
+            r, v = item
+            yield (str(r), str(v))

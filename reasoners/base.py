@@ -1,0 +1,160 @@
+"""The reasoner interface every built-in and third-party reasoner implements.
+
+A reasoner sees only encoded data (``Dataset``, ``QueryBatch``) and its ``Schema``; it never sees RDF.
+``predict`` returns, for each query, probabilities over all value ids of the schema that are zero
+outside the query's target role and sum to one over the target role's values (values of a
+multi-valued target that are already known are excluded too).
+
+A model folder holds ``config.json`` (reasoner name and version, config, schema and its fingerprint,
+training info) and ``weights.safetensors``. Never pickle.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
+
+CONFIG_FILE = "config.json"
+WEIGHTS_FILE = "weights.safetensors"
+
+
+class Reasoner:
+    """Base class: subclasses set ``name`` and ``description`` and implement ``fit`` and ``predict``."""
+
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+    version: ClassVar[str] = "0.1.0"
+    #: True when ``p(a | k) * p(b | a, k)`` is the model's own joint (an autoregressive model).
+    exact_joint: ClassVar[bool] = False
+    #: Names of the datasets the reasoner applies to; None means any data.
+    applies_to: ClassVar[tuple[str, ...] | None] = None
+
+    def __init__(self, schema: Schema, **config: Any) -> None:
+        unknown = set(config) - set(self.default_config())
+        if unknown:
+            raise ModelError(f"{self.name}: unknown config keys {sorted(unknown)}; "
+                             f"valid keys: {sorted(self.default_config())}")
+        self.schema = schema
+        self.config: dict[str, Any] = {**self.default_config(), **config}
+        self.fit_info: dict[str, Any] = {}
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        """Hyperparameters and their defaults (JSON-serialisable)."""
+        return {}
+
+    # ---- learning and answering -----------------------------------------------------------------
+    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "Reasoner":
+        """Learn from ``train``; use ``valid`` for early stopping or model selection. Deterministic
+        given ``seed``. Returns self."""
+        raise NotImplementedError
+
+    def predict(self, queries: QueryBatch) -> np.ndarray:
+        """(n, n_values) probabilities over each query's target role (see the module docstring)."""
+        raise NotImplementedError
+
+    # ---- persistence ------------------------------------------------------------------------------
+    def state(self) -> dict[str, np.ndarray]:
+        """Learned arrays to save (weights, counts). Default: nothing to save."""
+        return {}
+
+    def load_state(self, tensors: dict[str, np.ndarray]) -> None:
+        """Restore what ``state`` returned (called on a freshly constructed instance)."""
+
+    def save(self, path: str | Path) -> Path:
+        """Write the model folder; returns it."""
+        from safetensors.numpy import save_file
+
+        path = Path(path)
+        path.mkdir(parents=True, exist_ok=True)
+        tensors = {k: np.ascontiguousarray(v) for k, v in self.state().items()}
+        save_file(tensors, str(path / WEIGHTS_FILE))
+        meta = {"reasoner": self.name, "version": self.version, "config": self.config,
+                "schema_fingerprint": self.schema.fingerprint, "schema": self.schema.to_dict(),
+                "fit_info": _jsonable(self.fit_info)}
+        (path / CONFIG_FILE).write_text(json.dumps(meta, indent=2))
+        return path
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(name={self.name!r}, schema={self.schema.name!r})"
+
+
+def normalise_rows(scores: np.ndarray, queries: QueryBatch, schema: Schema) -> np.ndarray:
+    """Turn non-negative scores into the ``predict`` contract: zero outside each query's candidates,
+    rows summing to one (uniform where every candidate scored zero)."""
+    from .metrics import candidate_mask
+
+    mask = candidate_mask(schema, queries)
+    out = np.where(mask, np.maximum(scores, 0.0), 0.0)
+    total = out.sum(1, keepdims=True)
+    uniform = mask / np.maximum(mask.sum(1, keepdims=True), 1)
+    return np.where(total > 0, out / np.where(total > 0, total, 1.0), uniform)
+
+
+def softmax_rows(logits: np.ndarray, queries: QueryBatch, schema: Schema) -> np.ndarray:
+    """Softmax of logits over each query's candidates (zero elsewhere)."""
+    from .metrics import candidate_mask
+
+    mask = candidate_mask(schema, queries)
+    z = np.where(mask, logits, -np.inf)
+    z = z - z.max(1, keepdims=True)
+    e = np.where(mask, np.exp(z), 0.0)
+    return e / e.sum(1, keepdims=True)
+
+
+def read_model_config(path: str | Path) -> dict:
+    """The JSON of a model folder, with clear errors for a missing or corrupt folder."""
+    path = Path(path)
+    if not path.is_dir():
+        raise ModelError(f"model folder {path} does not exist")
+    cfg = path / CONFIG_FILE
+    if not cfg.exists() or not (path / WEIGHTS_FILE).exists():
+        raise ModelError(f"{path} is not a linkkb model folder: it needs {CONFIG_FILE} and {WEIGHTS_FILE}")
+    try:
+        meta = json.loads(cfg.read_text())
+        meta["reasoner"], meta["schema"], meta["schema_fingerprint"]
+    except (json.JSONDecodeError, KeyError, TypeError) as e:
+        raise ModelError(f"{cfg} is corrupt: {e}") from None
+    return meta
+
+
+def load_model(path: str | Path, schema: Schema | None = None) -> Reasoner:
+    """Load a model folder. With ``schema``, refuse a model trained on another schema."""
+    from safetensors import SafetensorError
+    from safetensors.numpy import load_file
+
+    from .registry import get_reasoner
+
+    path = Path(path)
+    meta = read_model_config(path)
+    if schema is not None and meta["schema_fingerprint"] != schema.fingerprint:
+        raise ModelError(f"model {path} was trained on schema {meta['schema'].get('name')!r} "
+                         f"(fingerprint {meta['schema_fingerprint']}), not on {schema.name!r} "
+                         f"({schema.fingerprint}); retrain it on this schema")
+    cls = get_reasoner(meta["reasoner"])
+    model = cls(schema or Schema.from_dict(meta["schema"]), **meta.get("config", {}))
+    try:
+        tensors = load_file(str(path / WEIGHTS_FILE))
+    except (SafetensorError, OSError, ValueError) as e:
+        raise ModelError(f"{path / WEIGHTS_FILE} is corrupt: {e}") from None
+    try:
+        model.load_state(tensors)
+    except (KeyError, ValueError, RuntimeError) as e:
+        raise ModelError(f"{path}: weights do not fit the {meta['reasoner']} model: {e}") from None
+    model.fit_info = meta.get("fit_info", {})
+    return model
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return x

@@ -1,0 +1,31 @@
+"""Every extension point of linkkb, in one place (pluggy project name ``linkkb``).
+
+A plugin is any module or object with functions marked ``@hookimpl`` whose names match the specs
+below. Third-party packages make their plugin module known through the entry-point group
+``linkkb.reasoners`` in their ``pyproject.toml``::
+
+    [project.entry-points."linkkb.reasoners"]
+    my-reasoner = "my_package.plugin"
+
+linkkb's own reasoners are registered the same way (see ``linkkb.reasoners.builtin``).
+"""
+
+from __future__ import annotations
+
+import pluggy
+
+PROJECT = "linkkb"
+ENTRY_POINT_GROUP = "linkkb.reasoners"
+
+hookspec = pluggy.HookspecMarker(PROJECT)
+hookimpl = pluggy.HookimplMarker(PROJECT)
+
+
+@hookspec
+def linkkb_reasoners() -> list:
+    """Return the reasoner classes this plugin contributes.
+
+    Each class subclasses :class:`linkkb.reasoners.base.Reasoner`, has a unique ``name`` (what users
+    type: ``--reasoner my-reasoner``), a one-line ``description`` and a ``version``. The registry
+    calls every plugin's implementation on its own, so an exception here only removes this plugin.
+    """
