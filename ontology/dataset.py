@@ -26,7 +26,8 @@ class Dataset:
     rows: list[np.ndarray]           # one sorted unique int64 array of value ids per observation
     object_ids: np.ndarray           # str array, one per row
     instance_ids: np.ndarray         # str array, one per row
-    name: str = ""
+    name: str = ""                   # the data set ("household" for the built-in world)
+    part: str = ""                   # "train", "valid", "test" or "" for the whole
 
     @classmethod
     def from_observations(cls, schema: Schema, observations: Iterable[Observation], name: str = "") -> "Dataset":
@@ -40,10 +41,10 @@ class Dataset:
     def __len__(self) -> int:
         return len(self.rows)
 
-    def subset(self, index: Sequence[int] | np.ndarray, name: str = "") -> "Dataset":
+    def subset(self, index: Sequence[int] | np.ndarray, part: str = "") -> "Dataset":
         index = np.asarray(index, dtype=np.int64)
         return Dataset(self.schema, [self.rows[i] for i in index], self.object_ids[index],
-                       self.instance_ids[index], name or self.name)
+                       self.instance_ids[index], self.name, part or self.part)
 
     def to_observations(self) -> list[Observation]:
         return [Observation(tuple(self.schema.value_name(int(g)) for g in row), str(o), str(i))

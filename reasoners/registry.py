@@ -64,6 +64,9 @@ class Registry:
                     self._add_class(cls, package)
             except Exception as e:  # isolate: a broken plugin must not take the others down
                 self._broken.append(BrokenPlugin(name, package, f"{type(e).__name__}: {e}"))
+        # a plugin that loads several modules on its own may report the ones that failed
+        for module, error in getattr(plugin, "FAILED", {}).items():
+            self._broken.append(BrokenPlugin(f"{name}:{module}", package, error))
 
     def _add_class(self, cls: type, package: str) -> None:
         if not (isinstance(cls, type) and issubclass(cls, Reasoner) and cls.name):

@@ -1,0 +1,85 @@
+"""Read data files into observations under a schema choice: ``link`` (default), a schema FILE, or
+``infer`` (build the schema from all files given, and say what was inferred).
+
+Formats by suffix: ``.jsonl`` (role-value lines), ``.pkl`` / ``.pickle`` (the raw LINK pickle, loaded
+with a safe unpickler), ``.ttl`` / ``.nq`` / ``.nt`` / ``.trig`` / ``.jsonld`` (RDF). No files means
+the built-in household world.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Sequence
+
+from linkkb.ontology import Dataset, DataFormatError, Observation, Schema, load_schema, read_jsonl
+
+RDF_SUFFIXES = {".ttl": "turtle", ".nq": "nquads", ".nt": "nt", ".trig": "trig", ".jsonld": "json-ld"}
+PICKLE_SUFFIXES = {".pkl", ".pickle"}
+
+
+def read_file(path: str | Path, schema: Schema | None = None) -> list[Observation]:
+    """Observations of one file, in whatever names the file uses (validated later)."""
+    path = Path(path)
+    if not path.exists():
+        raise DataFormatError(f"no such data file: {path}")
+    suffix = path.suffix.lower()
+    if suffix == ".jsonl":
+        return read_jsonl(path)
+    if suffix in PICKLE_SUFFIXES:
+        from .link_pickle import read_link_pickle
+
+        observations, unknown = read_link_pickle(path)
+        if unknown:
+            warnings.warn(f"{path}: keys the LINK loader does not know were ignored: {', '.join(sorted(unknown))}",
+                          stacklevel=2)
+        return observations
+    if suffix in RDF_SUFFIXES:
+        from .rdf_io import read_rdf_observations
+
+        return read_rdf_observations(path, RDF_SUFFIXES[suffix])
+    raise DataFormatError(f"{path}: unknown data format {suffix!r}; use .jsonl, .pkl or one of "
+                          f"{', '.join(RDF_SUFFIXES)}")
+
+
+def builtin_observations() -> list[Observation]:
+    """The built-in household world (shipped JSONL, regenerable from its seed)."""
+    from linkkb.ontology.world import load_observations
+
+    return load_observations()
+
+
+def load_observations(paths: Sequence[str | Path] = (), schema: "str | Path | Schema" = "link",
+                      report=None) -> tuple[Schema, list[Observation]]:
+    """(schema, observations with canonical names) for data files under a schema choice.
+
+    Every pair is checked against the schema before anything is returned, so an unknown role or
+    value raises (with the nearest valid names) and nothing is half-read. ``report`` (a callable
+    taking a string) is told what ``--schema infer`` inferred.
+    """
+    observations: list[Observation] = []
+    for p in paths:
+        observations.extend(read_file(p))
+    if not paths:
+        observations = builtin_observations()
+    if str(schema) == "infer":
+        sch = Schema.infer((o.pairs for o in observations), name="inferred")
+        if report is not None:
+            report(f"inferred {sch.describe()}")
+    else:
+        sch = load_schema(schema)
+    return sch, [canonicalise(sch, o) for o in observations]
+
+
+def canonicalise(schema: Schema, o: Observation) -> Observation:
+    """The observation in the schema's own names (synonyms resolved); raises on unknown names."""
+    pairs = tuple(dict.fromkeys(schema.canonical(r, v) for r, v in o.pairs))
+    return Observation(pairs, o.object_id, o.instance_id, o.time, o.source, o.iri)
+
+
+def load_dataset(paths: Sequence[str | Path] = (), schema: "str | Path | Schema" = "link",
+                 report=None) -> Dataset:
+    """A ``Dataset`` of the files (or of the built-in world when none are given)."""
+    sch, observations = load_observations(paths, schema, report)
+    name = "household" if not paths else ",".join(Path(p).stem for p in paths)
+    return Dataset.from_observations(sch, observations, name=name)
