@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from typing import Sequence
+
 from linkkb.ontology import Dataset, QueryBatch, Schema
 
 
@@ -83,3 +85,54 @@ def filtered_mask(batch: QueryBatch, true: np.ndarray, candidates: np.ndarray,
 def quick_mrr(probs: np.ndarray, schema: Schema, batch: QueryBatch, true: np.ndarray) -> float:
     """Unfiltered missing-one MRR, cheap enough to run every epoch for early stopping."""
     return summarise(realistic_rank(probs, true, candidate_mask(schema, batch)))["mrr"]
+
+
+# ---- vectorised helpers for the evaluation harness (known-k, object search, query files) ----------
+
+def multi_hot(rows: "list[np.ndarray] | np.ndarray", n_values: int) -> np.ndarray:
+    """(n, n_values) float32 indicator of value-id lists or of a PAD-padded (n, L) array."""
+    out = np.zeros((len(rows), n_values), dtype=np.float32)
+    if isinstance(rows, np.ndarray) and rows.ndim == 2:
+        r, c = np.nonzero(rows >= 0)
+        out[r, rows[r, c]] = 1.0
+        return out
+    for i, row in enumerate(rows):
+        out[i, np.asarray(row, dtype=np.int64)] = 1.0
+    return out
+
+
+def _containing(known: np.ndarray, rows: np.ndarray, chunk: int = 2048):
+    """Yield (start, bool block): block[i, j] says observation j holds every known value of query
+    start+i. ``known`` and ``rows`` are multi-hot float32 matrices (integer counts stay exact)."""
+    size = known.sum(1)
+    for s in range(0, len(known), chunk):
+        yield s, (known[s:s + chunk] @ rows.T) >= (size[s:s + chunk, None] - 0.5)
+
+
+def observation_matrix(datasets: "Sequence[Dataset]", n_values: int) -> np.ndarray:
+    """(N, n_values) float32 multi-hot of every observation of the datasets (for the helpers below)."""
+    return multi_hot([r for ds in datasets for r in ds.rows], n_values)
+
+
+def contained_in_any(batch: QueryBatch, observations: "Sequence[Dataset] | np.ndarray", n_values: int) -> np.ndarray:
+    """(n,) bool: the query's known values are a subset of some observation (datasets or an
+    ``observation_matrix``): the known-k novelty test, such a query asks a relation already seen."""
+    M = observations if isinstance(observations, np.ndarray) else observation_matrix(observations, n_values)
+    out = np.zeros(len(batch), dtype=bool)
+    if not len(M) or not len(batch):
+        return out
+    for s, block in _containing(multi_hot(batch.known, n_values), M):
+        out[s:s + len(block)] = block.any(1)
+    return out
+
+
+def cooccurring_values(batch: QueryBatch, observations: "Sequence[Dataset] | np.ndarray", n_values: int) -> np.ndarray:
+    """(n, n_values) bool: value v co-occurs with all of the query's knowns in some observation
+    (known + {v} is a subset of one). The known values themselves are included."""
+    M = observations if isinstance(observations, np.ndarray) else observation_matrix(observations, n_values)
+    out = np.zeros((len(batch), n_values), dtype=bool)
+    if not len(M) or not len(batch):
+        return out
+    for s, block in _containing(multi_hot(batch.known, n_values), M):
+        out[s:s + len(block)] = (block.astype(np.float32) @ M) > 0
+    return out
