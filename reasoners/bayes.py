@@ -1,0 +1,168 @@
+"""``bayes``: the exact posterior of the built-in household world, the ceiling no learned reasoner beats.
+
+Why: the household world is drawn from a known Bayesian network (``linkkb.ontology.world``), so the
+best possible answer to any query is that network's posterior. A learned reasoner is judged by how
+close it comes to this reasoner's MRR.
+
+How: the network factorises, given the class C, into an object part with hub (C, material M, scale Z)
+and an instance part with hub (C, activity A, room R); every other variable is a child of one hub. The
+answer is for a situated instance of a NEW object (as in an object-level test split): the continuous
+readings are marginalised (P(price bin | C, M, Z) from the log-normal and the schema's fixed bin
+edges). For each query the log-likelihood of the known values is one matrix product of the known
+one-hot matrix with per-value log-factor tables over each hub, the hubs are combined through C, and
+the target's probability is the posterior-weighted factor table. A multi-valued role is a set of
+independent Bernoullis conditioned on being non-empty, so knowing values K of it multiplies the
+likelihood by prod_K p / P(non-empty), and a multi-valued target ranks a value v by
+P(v present, K present, other evidence); known values are not candidates. A missing role (fullness of
+a non-container) is simply not evidence.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from linkkb.ontology import Dataset, QueryBatch, ReasonerError, Schema, load_schema
+from linkkb.ontology.world import ACTIVITIES, MULTI_ROLES, HouseholdWorld
+
+from .base import Reasoner, normalise_rows
+
+LOG_FLOOR = 1e-300          # log(0) is represented by log(1e-300) so matrix products stay finite
+CHUNK = 2048                # queries per vectorised block
+
+
+def _log(p: np.ndarray) -> np.ndarray:
+    return np.log(np.maximum(p, LOG_FLOOR))
+
+
+class Bayes(Reasoner):
+    """Exact posterior of the household world's Bayesian network (needs the LINK schema)."""
+
+    name = "bayes"
+    description = "Exact Bayes posterior of the built-in household world (the ceiling)"
+    exact_joint = True
+    applies_to = ("household",)
+
+    def __init__(self, schema: Schema, **config: Any) -> None:
+        super().__init__(schema, **config)
+        link = load_schema("link")
+        if schema.fingerprint != link.fingerprint:
+            raise ReasonerError("bayes answers only for the household world under the LINK schema; "
+                                f"schema {schema.name!r} has other roles or values")
+        self.world = HouseholdWorld(int(self.config["param_seed"]), schema)
+        self._build()
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        return {"param_seed": 0}
+
+    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "Bayes":
+        """Nothing to learn: the network is known. Checks the data's schema."""
+        if train.schema.fingerprint != self.schema.fingerprint:
+            raise ReasonerError("bayes: the training data uses another schema than the reasoner")
+        self.fit_info = {"n_train": len(train), "note": "exact posterior; nothing learned"}
+        return self
+
+    # ---- tables -----------------------------------------------------------------------------------
+    def _build(self) -> None:
+        """Per-value log-factor tables over the object hub (c, m, z) and the instance hub (c, a, r)."""
+        w, s = self.world, self.schema
+        nc, nm, nz = w.nc, len(w.values["material"]), 3
+        na, nr = len(ACTIVITIES), len(w.values["room"])
+        self.shape_o, self.shape_i = (nc, nm, nz), (nc, na, nr)
+        ho, hi = nc * nm * nz, nc * na * nr
+        fo = np.zeros((s.n_values, ho))          # factor (probability) of each value, object hub
+        fi = np.zeros((s.n_values, hi))
+        self.is_obj = np.zeros(s.n_values, dtype=bool)
+        one = np.ones(self.shape_o)
+        eye_c, eye_m = np.eye(nc), np.eye(nm)
+        obj_tables = {
+            "class": eye_c[:, :, None, None] * one,                                  # [v, c, m, z]
+            "material": eye_m[:, None, :, None] * one,
+            "transparency": np.broadcast_to(w.p_transparency.T[:, None, :, None], (3, *self.shape_o)),
+            "color": np.broadcast_to(w.p_color.transpose(2, 0, 1)[..., None], (15, *self.shape_o)),
+            "dimension": np.broadcast_to(w.p_dimension.transpose(2, 0, 1)[:, :, None, :], (10, *self.shape_o)),
+            "physical_property": np.broadcast_to(w.p_physical_property.transpose(2, 0, 1)[..., None],
+                                                 (6, *self.shape_o)),
+            "shape": np.broadcast_to(w.p_shape.T[:, :, None, None], (9, *self.shape_o)),
+        }
+        for role in ("price", "weight"):
+            obj_tables[role] = w.reading_bins(role, self._edges(role)).transpose(3, 0, 1, 2)
+        obj_tables["size"] = np.broadcast_to(
+            w.reading_bins("size", self._edges("size")).transpose(2, 0, 1)[:, :, None, :], (3, *self.shape_o))
+        for role, table in obj_tables.items():
+            sl = s.role_slice(role)
+            fo[sl] = np.reshape(table, (sl.stop - sl.start, ho))
+            self.is_obj[sl] = True
+        one_i = np.ones(self.shape_i)
+        inst_tables = {role: np.broadcast_to(getattr(w, f"p_{role}").transpose(2, 0, 1)[..., None],
+                                             (3, *self.shape_i))
+                       for role in ("temperature", "fullness", "dampness", "cleanliness")}
+        inst_tables["room"] = np.eye(nr)[:, None, None, :] * one_i                    # [v, c, a, r]
+        inst_tables["location"] = w.p_location.transpose(3, 0, 2, 1)                # [l, c, a, r]
+        for role, table in inst_tables.items():
+            sl = s.role_slice(role)
+            fi[sl] = np.reshape(table, (sl.stop - sl.start, hi))
+        self.f_obj, self.f_inst = fo, fi
+        self.lt_obj, self.lt_inst = _log(fo), _log(fi)
+        self.lt_obj[~self.is_obj] = 0.0
+        self.lt_inst[self.is_obj] = 0.0
+        # multi-valued roles: P(non-empty | hub) and its log, one row per role
+        self.multi_ids = np.array([s.role_id(r) for r in MULTI_ROLES])
+        self.nonempty = np.stack([1.0 - np.prod(1.0 - fo[s.role_slice(r)], axis=0) for r in MULTI_ROLES])
+        self.log_prior_obj = (_log(w.p_material)[:, :, None] + _log(w.p_scale)[:, None, :]).reshape(-1)
+        self.log_prior_inst = (_log(w.p_activity)[:, :, None] + _log(w.p_room)).reshape(-1)
+        self.log_p_class = _log(w.p_class)
+
+    def _edges(self, role: str) -> tuple[float, ...]:
+        bins = self.schema.role(role).bins
+        if bins is None or len(bins.edges) != 2:
+            raise ReasonerError(f"bayes: the schema has no bin edges for {role!r}")
+        return bins.edges
+
+    # ---- answering -------------------------------------------------------------------------------
+    def predict(self, queries: QueryBatch) -> np.ndarray:
+        """Exact posterior over each query's target role given its known values (rows sum to 1)."""
+        out = np.zeros((len(queries), self.schema.n_values))
+        for start in range(0, len(queries), CHUNK):
+            out[start:start + CHUNK] = self._predict_chunk(queries.slice(start, start + CHUNK))
+        return normalise_rows(out, queries, self.schema)
+
+    def _predict_chunk(self, batch: QueryBatch) -> np.ndarray:
+        s, n = self.schema, len(batch)
+        known = np.zeros((n, s.n_values))
+        rows, cols = np.nonzero(batch.known >= 0)
+        known[rows, batch.known[rows, cols]] = 1.0
+        has_multi = np.stack([known[:, s.role_slice(r)].any(1) for r in self.multi_ids], axis=1)
+        nc = self.shape_o[0]
+        j_obj = self.log_prior_obj + known @ self.lt_obj - has_multi @ _log(self.nonempty)   # (n, Ho)
+        j_inst = self.log_prior_inst + known @ self.lt_inst                                 # (n, Hi)
+        e_obj = _logsumexp(j_obj.reshape(n, nc, -1))                                        # (n, C)
+        e_inst = _logsumexp(j_inst.reshape(n, nc, -1))
+        scores = np.zeros((n, s.n_values))
+        for t in np.unique(batch.target):
+            q = np.flatnonzero(batch.target == t)
+            sl = s.role_slice(int(t))
+            if self.is_obj[sl.start]:
+                logw = (j_obj[q].reshape(len(q), nc, -1) + (self.log_p_class + e_inst[q])[:, :, None]).reshape(len(q), -1)
+                table = self.f_obj[sl].T
+            else:
+                logw = (j_inst[q].reshape(len(q), nc, -1) + (self.log_p_class + e_obj[q])[:, :, None]).reshape(len(q), -1)
+                table = self.f_inst[sl].T
+            weight = np.exp(logw - logw.max(1, keepdims=True))
+            if int(t) in self.multi_ids:
+                k = int(np.flatnonzero(self.multi_ids == t)[0])
+                # no value of the role known: P(v present | hub) = p_v / P(non-empty); else p_v
+                empty = ~has_multi[q, k]
+                part = weight @ table
+                part[empty] = (weight[empty] / self.nonempty[k]) @ table
+                scores[q, sl] = part
+            else:
+                scores[q, sl] = weight @ table
+        return scores
+
+
+def _logsumexp(x: np.ndarray) -> np.ndarray:
+    m = x.max(-1)
+    return m + np.log(np.exp(x - m[..., None]).sum(-1))
