@@ -4,6 +4,20 @@ Plugins are found through the entry-point group ``linkkb.reasoners``. Each plugi
 called in isolation: a plugin that fails to import, or whose hook raises, is recorded in
 ``broken()`` with its name and the error and skipped, while every other reasoner keeps working.
 (A plain ``pm.hook.linkkb_reasoners()`` call would stop at the first exception.)
+
+A reasoner that loads fine can still fail later, in ``fit`` or ``predict``. Callers that run several
+reasoners (the evaluation harness, ``linkkb ask``, benchmarks) wrap those calls with
+:func:`guarded` (or :func:`safe_fit` / :func:`safe_predict`, which also check the ``predict``
+contract) and catch :class:`ReasonerFailure`: it names the reasoner, the stage and the original
+error, so the caller can report it and go on with the other reasoners::
+
+    for name in names:
+        try:
+            model = safe_fit(create(name, schema), train, valid, seed=0)
+            probs = safe_predict(model, queries)
+        except ReasonerFailure as failure:
+            print(f"skipped {failure.reasoner}: {failure}")
+            continue
 """
 
 from __future__ import annotations
@@ -11,13 +25,18 @@ from __future__ import annotations
 import importlib
 import importlib.metadata as md
 from dataclasses import dataclass
+from typing import Any, Callable, TypeVar
 
+import numpy as np
 import pluggy
 
 from linkkb.ontology import ReasonerError, suggest
 
 from . import hookspec
 from .base import Reasoner
+
+
+BUILTIN = "linkkb.reasoners.builtin"   # the module of linkkb's own reasoners (also an entry point)
 
 
 @dataclass(frozen=True)
@@ -59,11 +78,16 @@ class Registry:
             if impl.plugin is not plugin:
                 continue
             try:
-                classes = impl.function() or []
-                for cls in classes:
-                    self._add_class(cls, package)
+                classes = list(impl.function() or [])
             except Exception as e:  # isolate: a broken plugin must not take the others down
                 self._broken.append(BrokenPlugin(name, package, f"{type(e).__name__}: {e}"))
+                continue
+            for cls in classes:     # and one bad class must not take its siblings down
+                try:
+                    self._add_class(cls, package)
+                except Exception as e:
+                    label = getattr(cls, "name", "") or getattr(cls, "__name__", repr(cls))
+                    self._broken.append(BrokenPlugin(f"{name}:{label}", package, f"{type(e).__name__}: {e}"))
         # a plugin that loads several modules on its own may report the ones that failed
         for module, error in getattr(plugin, "FAILED", {}).items():
             self._broken.append(BrokenPlugin(f"{name}:{module}", package, error))
@@ -74,7 +98,7 @@ class Registry:
         if cls.name in self._reasoners and self._reasoners[cls.name].cls is not cls:
             raise ReasonerError(f"reasoner name {cls.name!r} is already taken by "
                                 f"{self._reasoners[cls.name].package}")
-        self._reasoners[cls.name] = ReasonerInfo(cls.name, cls.version, package,
+        self._reasoners[cls.name] = ReasonerInfo(cls.name, _version(cls, package), package,
                                                  (cls.description or cls.__doc__ or "").strip().split("\n")[0], cls)
 
     def load(self) -> None:
@@ -82,21 +106,19 @@ class Registry:
         if self._loaded:
             return
         self._loaded = True
-        seen_builtin = False
+        # linkkb's own reasoners first, so a plugin cannot take a built-in name by coming earlier
+        # on sys.path; then every other entry point in the order importlib.metadata finds them
+        self._add_plugin(importlib.import_module(BUILTIN), "linkkb:builtin", "linkkb")
         for ep in md.entry_points(group=hookspec.ENTRY_POINT_GROUP):
             package = ep.dist.name if ep.dist is not None else "?"
-            if ep.value == "linkkb.reasoners.builtin":
-                if seen_builtin:
-                    continue
-                seen_builtin = True
+            if ep.value == BUILTIN:
+                continue
             try:
                 plugin = ep.load()
             except Exception as e:
-                self._broken.append(BrokenPlugin(ep.name, package, f"{type(e).__name__}: {e}"))
+                self._broken.append(BrokenPlugin(f"{package}:{ep.name}", package, f"{type(e).__name__}: {e}"))
                 continue
             self._add_plugin(plugin, f"{package}:{ep.name}", package)
-        if not seen_builtin:        # running from a source tree without installed metadata
-            self._add_plugin(importlib.import_module("linkkb.reasoners.builtin"), "linkkb:builtin", "linkkb")
 
     def register(self, plugin: object, name: str | None = None, package: str = "local") -> None:
         """Register a plugin object by hand (scripts, notebooks); entry points are the normal way."""
@@ -121,6 +143,16 @@ class Registry:
     def broken(self) -> list[BrokenPlugin]:
         self.load()
         return list(self._broken)
+
+
+def _version(cls: type, package: str) -> str:
+    """The class's own ``version`` if it sets one, else its distribution's version."""
+    if any("version" in vars(k) for k in cls.__mro__ if k is not Reasoner and issubclass(k, Reasoner)):
+        return str(cls.version)
+    try:
+        return md.version(package)
+    except (md.PackageNotFoundError, ValueError):
+        return str(cls.version)
 
 
 _REGISTRY = Registry()
@@ -149,3 +181,69 @@ def broken_plugins() -> list[BrokenPlugin]:
 def create(name: str, schema, **config) -> Reasoner:
     """A new, untrained reasoner by name."""
     return get_reasoner(name)(schema, **config)
+
+
+# ---- failure isolation for fit and predict ----------------------------------------------------------
+
+T = TypeVar("T")
+
+
+class ReasonerFailure(ReasonerError):
+    """A reasoner's ``fit`` or ``predict`` raised, or its answer broke the ``predict`` contract.
+
+    ``reasoner`` is the reasoner's name, ``stage`` what it was doing ("fit", "predict"), ``error``
+    the original exception (or a description of the broken contract); ``__cause__`` is set too.
+    """
+
+    def __init__(self, reasoner: str, stage: str, error: "BaseException | str") -> None:
+        self.reasoner, self.stage, self.error = reasoner, stage, error
+        text = error if isinstance(error, str) else f"{type(error).__name__}: {error}"
+        super().__init__(f"reasoner {reasoner!r} failed in {stage}: {text}")
+
+
+def guarded(name: str, fn: Callable[..., T], *args: Any, stage: str | None = None, **kwargs: Any) -> T:
+    """``fn(*args, **kwargs)``, with any ``Exception`` turned into a :class:`ReasonerFailure` naming
+    reasoner ``name`` and ``stage`` (default: the function's name). KeyboardInterrupt passes."""
+    try:
+        return fn(*args, **kwargs)
+    except ReasonerFailure:
+        raise
+    except Exception as e:
+        raise ReasonerFailure(name, stage or getattr(fn, "__name__", "call"), e) from e
+
+
+def check_prediction(model: Reasoner, queries, probs: Any, atol: float = 1e-5) -> np.ndarray:
+    """``probs`` as an array if it keeps the ``predict`` contract for ``queries`` (shape (n, V),
+    finite, non-negative, zero outside each query's candidates, rows summing to one), else
+    :class:`ReasonerFailure`."""
+    from .metrics import candidate_mask
+
+    def fail(why: str) -> ReasonerFailure:
+        return ReasonerFailure(model.name or type(model).__name__, "predict", why)
+
+    p = np.asarray(probs, dtype=np.float64)
+    want = (len(queries), model.schema.n_values)
+    if p.shape != want:
+        raise fail(f"returned shape {p.shape}, expected {want}")
+    if not np.isfinite(p).all():
+        raise fail("returned NaN or infinite probabilities")
+    if (p < 0).any():
+        raise fail("returned negative probabilities")
+    if len(p) and np.abs(p[~candidate_mask(model.schema, queries)]).max(initial=0.0) > atol:
+        raise fail("put probability on values that are not candidates of the query")
+    bad = np.flatnonzero(np.abs(p.sum(1) - 1.0) > atol)
+    if len(bad):
+        raise fail(f"rows do not sum to one (query {int(bad[0])} sums to {p[bad[0]].sum():.6f})")
+    return p
+
+
+def safe_fit(model: Reasoner, train, valid=None, seed: int = 0, progress: bool = False) -> Reasoner:
+    """``model.fit(...)`` under :func:`guarded`; returns the model."""
+    guarded(model.name, model.fit, train, valid, seed=seed, progress=progress, stage="fit")
+    return model
+
+
+def safe_predict(model: Reasoner, queries) -> np.ndarray:
+    """``model.predict(queries)`` under :func:`guarded`, then :func:`check_prediction`."""
+    probs = guarded(model.name, model.predict, queries, stage="predict")
+    return check_prediction(model, queries, probs)
