@@ -23,11 +23,14 @@ FAILED: dict[str, str] = {}
 
 @hookimpl
 def linkkb_reasoners() -> list:
+    """Import each built-in module on its own; the ones that fail are reported through ``FAILED``
+    (module -> error), which the registry reads right after this call."""
+    FAILED.clear()
     classes = []
     for module, names in MODULES.items():
         try:
             mod = importlib.import_module(module)
             classes.extend(getattr(mod, n) for n in names)
-        except (ImportError, AttributeError) as e:
+        except Exception as e:  # any failure of one module (not only ImportError) skips only it
             FAILED[module] = f"{type(e).__name__}: {e}"
     return classes

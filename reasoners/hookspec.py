@@ -8,6 +8,8 @@ below. Third-party packages make their plugin module known through the entry-poi
     my-reasoner = "my_package.plugin"
 
 linkkb's own reasoners are registered the same way (see ``linkkb.reasoners.builtin``).
+``docs/plugins.md`` walks a third-party author through the whole of it, and
+``examples/linkkb-example-plugin`` is a complete installable plugin.
 """
 
 from __future__ import annotations
