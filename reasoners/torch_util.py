@@ -1,0 +1,240 @@
+"""Shared pieces of the torch reasoners (LINK-AE, LINK-AR).
+
+- ``seed_all``: one seed drives torch (init, dropout) and a numpy ``Generator`` (batch order, masks,
+  permutations), so a fit is deterministic given its seed.
+- ``Block``: one post-norm transformer layer written out nanoGPT-style (multi-head attention with an
+  explicit boolean "may attend" mask, ReLU feed-forward). Queries and keys/values are separate
+  inputs, which is all LINK-AR's two-stream attention needs, and LINK-AE asks only the query position.
+- ``fit_loop``: Adam, one pass over the batches per epoch, validation MRR after every epoch with a tqdm
+  bar showing loss and MRR, early stopping, and the best epoch's weights restored (model selection on
+  the valid split).
+- ``missing_one_eval``: the validation set as missing-one queries, scored with ``metrics.quick_mrr``.
+- ``module_state`` / ``load_module_state``: weights <-> numpy arrays for safetensors.
+
+Torch is imported here, so importing a torch reasoner module imports torch, and nothing else does.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+from torch.nn import functional as F
+
+from linkkb.ontology import Dataset, QueryBatch, Schema
+
+from .metrics import candidate_mask, missing_one, realistic_rank, summarise
+
+
+# ---- seeding and batching ------------------------------------------------------------------------
+def seed_all(seed: int) -> np.random.Generator:
+    """Seed torch's global generator (weight init, dropout) and return a numpy Generator for
+    everything else. CPU kernels are deterministic for a fixed thread count."""
+    torch.manual_seed(seed)
+    return np.random.default_rng(seed)
+
+
+def minibatches(n: int, batch_size: int, rng: np.random.Generator | None) -> Iterator[np.ndarray]:
+    """Index arrays of one epoch: shuffled by ``rng`` (or in order when None), last batch smaller."""
+    order = rng.permutation(n) if rng is not None else np.arange(n)
+    for start in range(0, n, batch_size):
+        yield order[start:start + batch_size]
+
+
+def pad_rows(rows: list[np.ndarray], pad: int, width: int | None = None) -> np.ndarray:
+    """Stack int arrays of different lengths into (n, width), filled with ``pad``."""
+    width = max([len(r) for r in rows] + [1]) if width is None else width
+    out = np.full((len(rows), width), pad, dtype=np.int64)
+    for i, r in enumerate(rows):
+        out[i, :len(r)] = r
+    return out
+
+
+def split_off_valid(train: Dataset, seed: int, fraction: float = 0.15) -> tuple[Dataset, Dataset]:
+    """When no valid split is given, hold out ``fraction`` of the training objects for model selection
+    (by object, like ``Dataset.split``, so the held-out objects are new to the model)."""
+    objects = np.array(sorted(set(train.object_ids.tolist())), dtype=object)
+    if len(objects) < 3:
+        return train, train
+    rng = np.random.default_rng(seed + 7919)
+    held = set(objects[rng.permutation(len(objects))[:max(1, int(round(fraction * len(objects))))]].tolist())
+    is_held = np.array([o in held for o in train.object_ids])
+    return train.subset(np.flatnonzero(~is_held), "train"), train.subset(np.flatnonzero(is_held), "valid")
+
+
+# ---- the transformer layer ------------------------------------------------------------------------
+class Block(nn.Module):
+    """One post-norm transformer encoder layer (as ``nn.TransformerEncoderLayer(norm_first=False,
+    activation="relu")``) whose keys are a SET of tokens, written as attention over the vocabulary.
+
+    In LINK the input of a known pair is ``E_value[v] + E_role[role(v)]``: a function of the value id
+    alone, and a value occurs at most once in an observation. So the known pairs are a set of rows of
+    the token table ``T = E_value + E_role[role(.)]`` (V, d), and attending over the known positions is
+    the same as attending over all V tokens with the unknown ones masked out:
+
+        k_t, v_t = T W_k + b_k, T W_v + b_v                (V, d): one projection for the whole vocab
+        s        = q k_t^T / sqrt(d_head), -inf where the token is not visible      per head (B, Lq, V)
+        s_x      = q k_x / sqrt(d_head)                    one extra key per query, always visible
+                                                           (LINK-AE: the query pair itself;
+                                                            LINK-AR: a learned start slot)
+        a        = softmax([s, s_x]) [v_t; v_x]
+        x        = LayerNorm(x_q + Dropout(a W_o))
+        out      = LayerNorm(x + Dropout(W_2 Dropout(ReLU(W_1 x))))
+
+    No padding, no positions: the answer depends only on the visible set, so it is invariant to the
+    order of the knowns by construction. The arithmetic is identical to a padded sequence encoder's
+    query row, but keys/values cost one (V, d) x (d, 2d) product per step instead of one per position
+    per example, which makes CPU training and single queries several times faster.
+
+    ``x_q`` (B, Lq, d); ``tokens`` (V, d); ``visible`` (B, Lq, V) bool; ``extra`` (B or 1, Lq or 1, d).
+    """
+
+    def __init__(self, d_model: int, n_heads: int, d_ff: int, dropout: float) -> None:
+        super().__init__()
+        if d_model % n_heads:
+            raise ValueError(f"d_model {d_model} is not divisible by n_heads {n_heads}")
+        self.n_heads = n_heads
+        self.q = nn.Linear(d_model, d_model)
+        self.kv = nn.Linear(d_model, 2 * d_model)
+        self.o = nn.Linear(d_model, d_model)
+        self.ln1 = nn.LayerNorm(d_model)
+        self.ff1 = nn.Linear(d_model, d_ff)
+        self.ff2 = nn.Linear(d_ff, d_model)
+        self.ln2 = nn.LayerNorm(d_model)
+        self.dropout = dropout
+
+    def forward(self, x_q: Tensor, tokens: Tensor, visible: Tensor, extra: Tensor,
+                return_attention: bool = False) -> tuple[Tensor, Tensor | None]:
+        B, Lq, d = x_q.shape
+        H, dh, V, N = self.n_heads, d // self.n_heads, tokens.shape[0], B * Lq
+        # heads first, queries flattened: (H, N, dh) @ (H, dh, V) is a plain batched matmul
+        q = self.q(x_q).view(N, H, dh).transpose(0, 1) * (1.0 / math.sqrt(dh))   # (H, N, dh)
+        k_t, v_t = self.kv(tokens).view(V, 2, H, dh).permute(1, 2, 0, 3)          # 2 x (H, V, dh)
+        kv_x = self.kv(extra).expand(B, Lq, 2 * d).reshape(N, 2, H, dh)
+        k_x, v_x = kv_x.permute(1, 2, 0, 3)                                        # 2 x (H, N, dh)
+        s_t = (q @ k_t.transpose(-1, -2)).masked_fill(~visible.reshape(1, N, V), float("-inf"))  # (H, N, V)
+        s_x = (q * k_x).sum(-1, keepdim=True)                                      # (H, N, 1)
+        att = torch.softmax(torch.cat([s_t, s_x], -1), dim=-1)                     # (H, N, V+1)
+        a = F.dropout(att, self.dropout, self.training)
+        y = a[..., :V] @ v_t + a[..., V:] * v_x                                    # (H, N, dh)
+        y = y.transpose(0, 1).reshape(B, Lq, d)
+        x = self.ln1(x_q + F.dropout(self.o(y), self.dropout, self.training))
+        f = self.ff2(F.dropout(F.relu(self.ff1(x)), self.dropout, self.training))
+        out = self.ln2(x + F.dropout(f, self.dropout, self.training))
+        return out, (att.mean(0).view(B, Lq, V + 1) if return_attention else None)
+
+
+def known_mask(known: np.ndarray, n_values: int) -> Tensor:
+    """(n, L) value ids padded with -1 -> (n, V) bool set membership."""
+    mask = torch.zeros(known.shape[0], n_values, dtype=torch.bool)
+    rows, cols = np.nonzero(known >= 0)
+    mask[torch.from_numpy(rows), torch.from_numpy(known[rows, cols])] = True
+    return mask
+
+
+# ---- evaluation during training ------------------------------------------------------------------
+@dataclass
+class MissingOneEval:
+    """Missing-one queries of a dataset with their true values and candidate masks, computed once."""
+
+    queries: QueryBatch
+    true: np.ndarray
+    mask: np.ndarray
+
+    def mrr(self, scores: np.ndarray) -> float:
+        """Unfiltered MRR of (n, V) scores (higher is better; any monotone score works)."""
+        return summarise(realistic_rank(scores, self.true, self.mask))["mrr"]
+
+
+def missing_one_eval(schema: Schema, data: Dataset) -> MissingOneEval:
+    queries, true, _ = missing_one(data)
+    return MissingOneEval(queries, true, candidate_mask(schema, queries))
+
+
+# ---- the training loop ------------------------------------------------------------------------
+@dataclass
+class FitResult:
+    epochs: int = 0                       # epochs run
+    best_epoch: int = 0                   # 1-based epoch of the selected weights
+    best_valid_mrr: float = float("nan")
+    history: list[tuple[float, float]] = field(default_factory=list)   # (mean train loss, valid MRR)
+    seconds: float = 0.0
+
+    def as_dict(self) -> dict:
+        return {"epochs": self.epochs, "best_epoch": self.best_epoch, "best_valid_mrr": self.best_valid_mrr,
+                "train_seconds": self.seconds,
+                "history": [[round(a, 5), round(b, 5)] for a, b in self.history]}
+
+
+def fit_loop(model: nn.Module, epoch_batches: Callable[[np.random.Generator], Iterable[Callable[[], Tensor]]],
+             evaluate: Callable[[], float], rng: np.random.Generator, *, epochs: int, patience: int,
+             lr: float, weight_decay: float, progress: bool = False, desc: str = "") -> FitResult:
+    """Train with Adam (L2 weight decay, as the LINK code), select the epoch with the best
+    validation MRR, stop after ``patience`` epochs without improvement, restore the best weights.
+
+    ``epoch_batches(rng)`` yields one closure per batch that returns that batch's loss;
+    ``evaluate()`` returns the validation MRR (called in eval mode under inference_mode).
+    """
+    from tqdm.auto import tqdm
+
+    opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=weight_decay)
+    res = FitResult()
+    best_state = copy.deepcopy(model.state_dict())
+    since_best = 0
+    t0 = time.perf_counter()
+    bar = tqdm(range(epochs), desc=desc, disable=not progress, leave=False, unit="epoch")
+    for epoch in bar:
+        model.train()
+        total, count = 0.0, 0
+        for batch_loss in epoch_batches(rng):
+            loss = batch_loss()
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            total += float(loss.detach())
+            count += 1
+        model.eval()
+        with torch.inference_mode():
+            mrr = float(evaluate())
+        res.history.append((total / max(count, 1), mrr))
+        res.epochs = epoch + 1
+        if res.best_epoch == 0 or mrr > res.best_valid_mrr + 1e-5:
+            res.best_valid_mrr, res.best_epoch, since_best = mrr, epoch + 1, 0
+            best_state = copy.deepcopy(model.state_dict())
+        else:
+            since_best += 1
+        bar.set_postfix(loss=f"{total / max(count, 1):.4f}", valid_mrr=f"{mrr:.4f}",
+                        best=f"{res.best_valid_mrr:.4f}@{res.best_epoch}")
+        if since_best >= patience:
+            break
+    bar.close()
+    model.load_state_dict(best_state)
+    model.eval()
+    res.seconds = time.perf_counter() - t0
+    return res
+
+
+# ---- persistence -------------------------------------------------------------------------------
+def module_state(model: nn.Module) -> dict[str, np.ndarray]:
+    """Parameters and buffers as float32/int numpy arrays (safetensors-ready)."""
+    return {k: v.detach().cpu().numpy().copy() for k, v in model.state_dict().items()}
+
+
+def load_module_state(model: nn.Module, tensors: dict[str, np.ndarray]) -> None:
+    """Load numpy arrays into ``model``; raises KeyError / ValueError when they do not fit."""
+    own = model.state_dict()
+    missing = sorted(set(own) - set(tensors))
+    extra = sorted(set(tensors) - set(own))
+    if missing or extra:
+        raise KeyError(f"weights do not match the model: missing {missing}, unexpected {extra}")
+    for k, v in own.items():
+        if tuple(tensors[k].shape) != tuple(v.shape):
+            raise ValueError(f"weight {k!r} has shape {tuple(tensors[k].shape)}, the model needs {tuple(v.shape)}")
+    model.load_state_dict({k: torch.from_numpy(np.array(tensors[k])) for k in own})
+    model.eval()
