@@ -941,11 +941,13 @@ def main_table(res: EvaluationResults, task: str) -> str:
     rows = []
     for r in res.reasoners:
         if r.ok and task in r.runs[0].tasks:
-            rows.append([r.name] + [_pct(r.metric(task, k)) for k in ("mrr", "hits@1", "hits@2", "hits@3")]
+            rows.append([r.name] + [_pct(r.metric(task, k), std=len(res.seeds) > 1)
+                                    for k in ("mrr", "hits@1", "hits@2", "hits@3")]
                         + [_secs(r.train_seconds()), _secs(r.test_seconds(task))])
         else:
             rows.append([r.name, _status_cell(r), "", "", "", "", ""])
-    title = f"{task}: MRR and Hits@K (%, mean ± std over {len(res.seeds)} seed{'s' if len(res.seeds) > 1 else ''}; filtered, realistic rank)"
+    spread = f"mean ± std over {len(res.seeds)} seeds" if len(res.seeds) > 1 else "one seed"
+    title = f"{task}: MRR and Hits@K (%, {spread}; filtered, realistic rank)"
     return title + "\n" + _table(rows, ["model", "MRR", "H@1", "H@2", "H@3", "train s", "test s"])
 
 

@@ -1,0 +1,80 @@
+"""``linkkb evaluate``: compare reasoners on the paper's tasks and print Table 3 / Table 5 / Fig. 6
+style tables (see docs/evaluation.md for the protocol, the query-file format and the JSON schema)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from linkkb.ontology import DataFormatError
+
+from .common import add_data_arguments, note
+
+NAME = "evaluate"
+HELP = "evaluate reasoners (missing-one, known-k, object search, or a query file) over seeds"
+
+DEFAULT_REASONERS = "link-ae,link-ar,tucker-plus,cooccur,bayes"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--reasoners", default=DEFAULT_REASONERS, metavar="A,B,...",
+                   help=f"reasoner names, comma-separated (default: {DEFAULT_REASONERS})")
+    p.add_argument("--task", default="missing-one", metavar="TASK",
+                   help="missing-one (default), known-k, object-search, several comma-separated, or all "
+                        "(one training per reasoner and seed serves every task)")
+    p.add_argument("--seeds", default="0", metavar="SEEDS", help="e.g. 0-4 or 0,3,7 (default: 0)")
+    add_data_arguments(p)
+    p.add_argument("--train", nargs="+", default=None, metavar="FILE", help="train split file(s) (fixed split)")
+    p.add_argument("--valid", nargs="+", default=None, metavar="FILE", help="validation split file(s)")
+    p.add_argument("--test", nargs="+", default=None, metavar="FILE", help="test split file(s)")
+    p.add_argument("--queries", default=None, metavar="FILE",
+                   help="evaluate exactly the queries of this JSONL file instead of generating them")
+    p.add_argument("--k-max", type=int, default=17, metavar="K", help="known-k: largest k (default 17)")
+    p.add_argument("--samples", type=int, default=500, metavar="N", help="known-k: samples per k (default 500)")
+    p.add_argument("--set", action="append", default=[], metavar="REASONER.KEY=VALUE",
+                   help="reasoner config override (VALUE is JSON, else a string), e.g. link-ae.epochs=20")
+    p.add_argument("--json", default=None, metavar="FILE", help="write the full results as JSON")
+    p.add_argument("--plots", default=None, metavar="DIR", help="write PNG figures to DIR")
+    p.add_argument("--save-queries", default=None, metavar="PREFIX",
+                   help="write the generated queries as query files PREFIX.seed<N>.<task>.jsonl")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--verbose", action="store_true", help="also show each reasoner's own training progress")
+
+
+def parse_sets(items: list[str]) -> dict[str, dict]:
+    """``["link-ae.epochs=20", "tucker.lr=1e-3"]`` -> ``{"link-ae": {"epochs": 20}, "tucker": {"lr": 0.001}}``."""
+    out: dict[str, dict] = {}
+    for item in items:
+        head, eq, value = item.partition("=")
+        name, dot, key = head.rpartition(".")
+        if not eq or not dot or not name or not key:
+            raise DataFormatError(f"cannot read --set {item!r}: write REASONER.KEY=VALUE, e.g. link-ae.epochs=20")
+        try:
+            parsed = json.loads(value)
+        except json.JSONDecodeError:
+            parsed = value
+        out.setdefault(name, {})[key] = parsed
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from linkkb.reasoners.evaluation import evaluate
+
+    split_files = args.train or args.test or args.valid
+    if split_files and args.data:
+        raise DataFormatError("give either --data (split by seed) or --train/--valid/--test, not both")
+    reasoners = [r.strip() for r in args.reasoners.split(",") if r.strip()]
+    res = evaluate(reasoners=reasoners, task=args.task, seeds=args.seeds,
+                   data=args.data or None, schema=args.schema, queries=args.queries,
+                   train=args.train, valid=args.valid, test=args.test,
+                   k_max=args.k_max, samples_per_k=args.samples, configs=parse_sets(args.set),
+                   attention=bool(args.plots), progress=not args.quiet, fit_progress=args.verbose,
+                   save_queries=args.save_queries, report=note)
+    print(res.report())
+    if args.json:
+        note(f"wrote {res.write_json(args.json)}")
+    if args.plots:
+        for path in res.plots(args.plots):
+            note(f"wrote {path}")
+    return 0 if any(r.ok for r in res.reasoners) else 1
