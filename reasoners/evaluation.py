@@ -38,8 +38,8 @@ from linkkb.ontology import (PAD, DataFormatError, Dataset, LinkKBError, QueryBa
                              ReasonerError, Schema, check_disjoint, load_schema)
 
 from .base import Reasoner
-from .metrics import (candidate_mask, completions, contained_in_any, cooccurring_values, filtered_mask,
-                      missing_one, observation_matrix, realistic_rank, summarise)
+from .metrics import (candidate_mask, contained_in_any, cooccurring_values, filtered_mask_fast, missing_one,
+                      observation_matrix, realistic_rank, summarise)
 
 TASKS = ("missing-one", "known-k", "object-search")
 QUERY_TASK = "queries"
@@ -366,8 +366,7 @@ def missing_one_queries(splits: Splits) -> RankQueries:
     """Every pair of every test observation hidden in turn, filtered against train, valid and test."""
     schema = splits.schema
     batch, true, row = missing_one(splits.test)
-    table = completions(splits.train, splits.valid, splits.test)
-    cand = filtered_mask(batch, true, candidate_mask(schema, batch), table)
+    cand = filtered_mask_fast(batch, true, candidate_mask(schema, batch), [splits.train, splits.valid, splits.test])
     return RankQueries(batch, true, cand, np.arange(len(true)),
                        {"instance_id": [str(x) for x in splits.test.instance_ids[row]]})
 

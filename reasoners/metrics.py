@@ -136,3 +136,45 @@ def cooccurring_values(batch: QueryBatch, observations: "Sequence[Dataset] | np.
     for s, block in _containing(multi_hot(batch.known, n_values), M):
         out[s:s + len(block)] = (block.astype(np.float32) @ M) > 0
     return out
+
+
+def filtered_mask_fast(batch: QueryBatch, true: np.ndarray, candidates: np.ndarray,
+                       datasets: "Sequence[Dataset]") -> np.ndarray:
+    """``filtered_mask(batch, true, candidates, completions(*datasets))`` without Python loops.
+
+    Each value gets a random 64-bit code and a set the wrapping sum of its codes; an observation
+    minus one value v is a key, and a query's knowns are looked up among the keys by sorting. Every
+    match is then checked exactly (same value set), so a hash collision can never remove a candidate.
+    """
+    cand = candidates.copy()
+    rows = [r for ds in datasets for r in ds.rows]
+    if not rows or not len(batch):
+        return cand
+    n_values = candidates.shape[1]
+    codes = np.random.default_rng(0x11CC).integers(0, 2**63, n_values, dtype=np.uint64) * np.uint64(2) + np.uint64(1)
+    lens = np.array([len(r) for r in rows])
+    flat = np.concatenate(rows).astype(np.int64)
+    owner = np.repeat(np.arange(len(rows)), lens)
+    with np.errstate(over="ignore"):
+        sums = np.add.reduceat(codes[flat], np.r_[0, np.cumsum(lens)[:-1]]) if len(flat) else np.zeros(0, np.uint64)
+        sums[lens == 0] = 0
+        keys = sums[owner] - codes[flat]                         # observation minus one value
+        valid = batch.known >= 0
+        qkeys = np.where(valid, codes[np.where(valid, batch.known, 0)], np.uint64(0)).sum(1, dtype=np.uint64)
+    order = np.argsort(keys, kind="stable")
+    keys, flat, owner = keys[order], flat[order], owner[order]
+    lo, hi = np.searchsorted(keys, qkeys, "left"), np.searchsorted(keys, qkeys, "right")
+    q = np.repeat(np.arange(len(batch)), hi - lo)
+    if not len(q):
+        return cand
+    counts = hi - lo
+    e = np.repeat(lo, counts) + np.arange(len(q)) - np.repeat(np.cumsum(counts) - counts, counts)
+    v = flat[e]
+    # exact check of each match: the observation minus v holds exactly the query's knowns
+    obs_mh = multi_hot(rows, n_values).astype(bool)
+    masked = obs_mh[owner[e]]
+    masked[np.arange(len(e)), v] = False
+    known_mh = multi_hot(batch.known, n_values).astype(bool)
+    same = (masked == known_mh[q]).all(1) & (v != true[q])
+    cand[q[same], v[same]] = False
+    return cand

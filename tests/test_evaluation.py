@@ -361,3 +361,24 @@ def test_cli_rejects_bad_set_and_seeds():
     assert parse_seeds("0-2,5") == [0, 1, 2, 5]
     with pytest.raises(DataFormatError):
         parse_seeds("a-b")
+
+
+def test_fast_filtered_mask_equals_the_reference():
+    from linkkb.reasoners.metrics import completions, filtered_mask, filtered_mask_fast, missing_one
+
+    full = rich_dataset()
+    train, valid, test = full.split(2)
+    for part in (test, train):
+        batch, true, _ = missing_one(part)
+        cand = candidate_mask(full.schema, batch)
+        ref = filtered_mask(batch, true, cand, completions(train, valid, test))
+        assert np.array_equal(filtered_mask_fast(batch, true, cand, [train, valid, test]), ref)
+    # duplicate observations and multi-valued roles
+    rows = [pairs("class=cup color=red color=blue room=bath location=sink")] * 2 + \
+        [pairs("class=cup color=red color=green room=bath location=sink"), pairs("class=cup color=red room=bath location=sink")]
+    d = ds(rows, "test", "z")
+    batch, true, _ = missing_one(d)
+    cand = candidate_mask(SCHEMA, batch)
+    ref = filtered_mask(batch, true, cand, completions(d))
+    assert (cand & ~ref).sum() > 0
+    assert np.array_equal(filtered_mask_fast(batch, true, cand, [d]), ref)
