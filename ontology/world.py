@@ -510,31 +510,45 @@ class HouseholdWorld:
                 out.append((role, V[role][single[role]]))
         return out
 
-    def sample(self, seed: int, n_objects: int = N_OBJECTS, n_instances: int = N_INSTANCES
-               ) -> tuple[list[Observation], dict]:
-        """Draw a world: objects (classes stratified), instances per object, binned readings.
-
-        Returns the observations and metadata (counts and the percentile bin edges used)."""
+    def draw(self, seed: int, n_objects: int = N_OBJECTS, n_instances: int = N_INSTANCES
+             ) -> tuple[list[ObjectDraw], np.ndarray, list[list[dict[str, int]]]]:
+        """Draw the objects (classes stratified: a shuffled round-robin over the classes), the number
+        of situated instances of each (``MIN_INSTANCES`` plus a multinomial share of the rest, so the
+        total is exact), and the instance-level values of every instance."""
         rng = np.random.default_rng(seed)
         classes = rng.permutation(np.arange(n_objects) % self.nc)
         objects = [self.sample_object(rng, int(c)) for c in classes]
         counts = MIN_INSTANCES + rng.multinomial(n_instances - MIN_INSTANCES * n_objects,
                                                  np.full(n_objects, 1.0 / n_objects))
         instances = [[self.sample_instance(rng, o.c) for _ in range(k)] for o, k in zip(objects, counts)]
-        edges = {role: percentile_edges(np.repeat([o.readings[role] for o in objects], counts),
-                                        self.schema.role(role).bins.quantiles if self.schema.role(role).bins
-                                        else (33.0, 66.0))
-                 for role in READING_ROLES}
+        return objects, counts, instances
+
+    def bin_edges(self, objects: Sequence[ObjectDraw], counts: np.ndarray) -> dict[str, tuple[float, ...]]:
+        """LINK's percentile edges of each reading role over all situated instances."""
+        out = {}
+        for role in READING_ROLES:
+            bins = self.schema.role(role).bins
+            out[role] = percentile_edges(np.repeat([o.readings[role] for o in objects], counts),
+                                         bins.quantiles if bins else (33.0, 66.0))
+        return out
+
+    def sample(self, seed: int, n_objects: int = N_OBJECTS, n_instances: int = N_INSTANCES
+               ) -> tuple[list[Observation], dict]:
+        """Draw a world and bin its readings; returns the observations and metadata (counts and the
+        percentile bin edges used)."""
+        objects, counts, instances = self.draw(seed, n_objects, n_instances)
+        edges = self.bin_edges(objects, counts)
         observations, iid = [], 0
         for oid, (obj, insts) in enumerate(zip(objects, instances)):
             bins = {role: bin_index(obj.readings[role], edges[role]) for role in READING_ROLES}
             for inst in insts:
                 observations.append(Observation.make(self.pairs(obj, inst, bins), oid, iid))
                 iid += 1
+        per_class = np.bincount([o.c for o in objects], minlength=self.nc)
         meta = {"generator_version": GENERATOR_VERSION, "seed": seed, "param_seed": self.param_seed,
                 "n_objects": n_objects, "n_instances": int(counts.sum()), "n_classes": self.nc,
                 "bin_edges": {k: list(v) for k, v in edges.items()},
-                "objects_per_class": {c: int((classes == i).sum()) for i, c in enumerate(self.classes)}}
+                "objects_per_class": {c: int(per_class[i]) for i, c in enumerate(self.classes)}}
         return observations, meta
 
 
