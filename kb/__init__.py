@@ -3,13 +3,13 @@
 from linkkb.ontology import Distribution, Observation, Query, Schema, load_schema
 
 __version__ = "0.1.0"
-__all__ = ["Distribution", "Observation", "Query", "Schema", "load_schema", "__version__"]
+__all__ = ["Distribution", "KnowledgeBase", "Observation", "Query", "Schema", "load_schema", "__version__"]
 
 
 def __getattr__(name: str):
-    """Lazy exports, so ``import linkkb`` stays fast: ``linkkb.evaluate`` loads the harness on first use."""
-    if name == "evaluate":
-        from linkkb.reasoners.evaluation import evaluate
+    """Lazy exports: ``linkkb.KnowledgeBase`` imports the KB (and its store) only when first used."""
+    if name == "KnowledgeBase":
+        from .knowledge_base import KnowledgeBase
 
-        return evaluate
+        return KnowledgeBase
     raise AttributeError(f"module 'linkkb' has no attribute {name!r}")

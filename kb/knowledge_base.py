@@ -1,0 +1,627 @@
+"""The knowledge base: observed facts as RDF n-ary nodes, reasoners that learn from them, answers as
+ranked distributions, and predictions written back as uncertain facts with provenance.
+
+>>> kb = KnowledgeBase("link")
+>>> kb.observe({"class": "cup", "material": "glass", "location": "in sink"}, object_id=17)
+>>> kb.ask({"class": "cup", "material": "glass"}, target="location", reasoner="prior").top(3)
+
+The KB talks to reasoners only through the registry and the :class:`Reasoner` interface (``fit``,
+``predict``, ``save``/``load_model``); it never reaches into their internals.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence, Union
+
+import numpy as np
+
+from linkkb.ontology import (Dataset, DataFormatError, Distribution, LinkKBError, Observation, Query,
+                             QueryBatch, QueryError, ReasonerError, Schema, SchemaError, UnknownRoleError,
+                             UnknownValueError, load_schema)
+from linkkb.ontology import namespaces as ns
+
+from .rdf_io import Encoder, Run, export_format, export_jsonl, new_iri, normalise_time, now, object_iri, run_iri
+from .store import SelectResult, Store, open_store
+
+DEFAULT_REASONER = "link-ar"
+META_FILE = "kb.json"
+STORE_DIR = "oxigraph"
+
+ObservationLike = Union[Observation, Mapping[str, Any]]
+QueryLike = Union[Query, Mapping[str, Any], tuple]
+
+
+@dataclass
+class RoleStats:
+    """Use of one role: observations holding it, distinct values used, values in the schema."""
+
+    role: str
+    observations: int
+    values_used: int
+    values: int
+
+
+@dataclass
+class KBStats:
+    """Counts of a knowledge base (``linkkb stats``)."""
+
+    observations: int
+    objects: int
+    triples: int
+    observed_triples: int
+    predicted_triples: int
+    predictions: int
+    store: str
+    schema: str
+    roles: list[RoleStats] = field(default_factory=list)
+
+
+@dataclass
+class _Record:
+    node: str
+    ids: list[int]
+    object_id: str
+    instance_id: str | None
+    time: str
+    source: str | None
+
+
+def _natural(text: str | None) -> tuple:
+    if text is None:
+        return (0, 0, "")
+    return (1, int(text), "") if text.isdigit() else (2, 0, text)
+
+
+class KnowledgeBase:
+    """Observations, predictions and reasoners over one schema and one RDF store.
+
+    ``schema``: ``"link"`` (default for a new KB), a Schema, or a schema file. ``store``: ``"oxigraph"``
+    (default) or ``"memory"`` (rdflib). ``path``: a folder for an on-disk KB (Oxigraph); reopening it
+    restores its schema and facts.
+    """
+
+    def __init__(self, schema: "str | Path | Schema | None" = None, store: str | None = None,
+                 path: str | Path | None = None, name: str = "") -> None:
+        self.path = Path(path) if path is not None else None
+        meta = self._read_meta()
+        if meta is not None:
+            stored = Schema.from_dict(meta["schema"])
+            if schema is not None and load_schema(schema) != stored:
+                raise SchemaError(f"the KB at {self.path} uses schema {stored.name!r}, not "
+                                  f"{load_schema(schema).name!r}; open it without a schema or use another folder")
+            self.schema = stored
+            self.name = name or meta.get("name", "")
+            store = store or meta.get("store", "oxigraph")
+        else:
+            self.schema = load_schema("link" if schema is None else schema)
+            self.name = name
+        self.store: Store = open_store(store, self.path / STORE_DIR if self.path is not None else None)
+        if self.path is not None and meta is None:
+            self._write_meta()
+        self._encoder = Encoder(self.schema)
+        self._lookup: dict[tuple[str, str], int] = {}
+        self._models: dict[str, Any] = {}
+        self._model_hash: dict[str, str] = {}
+
+    # ---- persistence ----------------------------------------------------------------------------
+    def _read_meta(self) -> dict | None:
+        if self.path is None or not (self.path / META_FILE).exists():
+            return None
+        try:
+            return json.loads((self.path / META_FILE).read_text())
+        except json.JSONDecodeError as e:
+            raise DataFormatError(f"{self.path / META_FILE} is corrupt: {e}") from None
+
+    def _write_meta(self) -> None:
+        assert self.path is not None
+        self.path.mkdir(parents=True, exist_ok=True)
+        meta = {"format": 1, "name": self.name, "store": self.store.kind, "schema": self.schema.to_dict()}
+        (self.path / META_FILE).write_text(json.dumps(meta, indent=1))
+
+    def close(self) -> None:
+        """Flush and release the store (an on-disk KB can then be reopened)."""
+        self.store.close()
+
+    def __enter__(self) -> "KnowledgeBase":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        where = f", path={str(self.path)!r}" if self.path else ""
+        return f"KnowledgeBase(schema={self.schema.name!r}, store={self.store.kind!r}{where})"
+
+    @classmethod
+    def from_sources(cls, paths: Sequence[str | Path] = (), schema: "str | Path | Schema" = "link",
+                     store: str | None = None, path: str | Path | None = None, report=None,
+                     progress: bool = False) -> "KnowledgeBase":
+        """A KB holding data files (or the built-in household world when none are given)."""
+        from .sources import load_observations
+
+        sch, observations = load_observations(paths, schema, report)
+        name = "household" if not paths else ",".join(Path(p).stem for p in paths)
+        kb = cls(sch, store=store, path=path, name=name)
+        kb.observe(observations, source="import" if paths else "builtin-world", progress=progress)
+        return kb
+
+    # ---- writing observations ------------------------------------------------------------------
+    def _value_id(self, role: str, value: str) -> int:
+        key = (role, value)
+        gid = self._lookup.get(key)
+        if gid is None:
+            gid = self._lookup[key] = self.schema.value_id(role, value)
+        return gid
+
+    def _encode(self, o: Observation, where: str) -> list[int]:
+        if not o.pairs:
+            raise DataFormatError(f"{where} has no (role, value) pairs")
+        try:
+            ids = sorted({self._value_id(r, v) for r, v in o.pairs})
+        except (UnknownRoleError, UnknownValueError) as e:
+            e.args = (f"{where}: {e.args[0]}",)
+            raise
+        roles = self.schema.value_role[ids]
+        if len(ids) > 1 and (roles[1:] == roles[:-1]).any():
+            for r in np.unique(roles[1:][roles[1:] == roles[:-1]]):
+                role = self.schema.roles[int(r)]
+                if not role.multi_valued:
+                    values = [self.schema.value_name(g)[1] for g in ids if self.schema.value_role[g] == r]
+                    raise DataFormatError(f"{where}: role {role.name!r} is single-valued but has {values}")
+        return ids
+
+    def _as_observations(self, items: "ObservationLike | Iterable[ObservationLike]", object_id: object,
+                         time: str | None) -> list[Observation]:
+        single = isinstance(items, (Observation, Mapping, str))
+        out = []
+        for x in ([items] if single else items):
+            if isinstance(x, Observation):
+                o = x
+            elif isinstance(x, Mapping) and "properties" in x:
+                o = Observation.make([tuple(p) for p in x["properties"]], x.get("object_id"), x.get("instance_id"),
+                                     x.get("time"), x.get("source"))
+            elif isinstance(x, (Mapping, str)):
+                o = Observation.make(x)
+            else:
+                raise DataFormatError(f"cannot observe {type(x).__name__}: give an Observation, a dict of "
+                                      "role -> value(s), or a list of them")
+            if object_id is not None and o.object_id is None:
+                o = Observation(o.pairs, str(object_id), o.instance_id, o.time, o.source, o.iri)
+            if time is not None and o.time is None:
+                o = Observation(o.pairs, o.object_id, o.instance_id, time, o.source, o.iri)
+            out.append(o)
+        return out
+
+    def observe(self, observations: "ObservationLike | Iterable[ObservationLike]", object_id: object = None,
+                time: str | None = None, source: str | None = None, progress: bool = False) -> list[str]:
+        """Store one or many observations; returns their node IRIs.
+
+        Every observation is validated against the schema (synonyms resolved) and every quad is
+        built before anything is written; then all are written in one transaction, so an unknown
+        role or value (:class:`UnknownRoleError` / :class:`UnknownValueError`, naming it and the
+        nearest choices) leaves the KB exactly as it was. An observation without a time gets the
+        current time; without an object id it is its own object.
+        """
+        items = self._as_observations(observations, object_id, time)
+        stamp = now()
+        batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"),
+                        label=source or "observe")
+        runs: dict[str, Run] = {}
+        lines: list[str] = []
+        nodes: list[str] = []
+        given = [o.iri for o in items if o.iri]
+        if given:
+            self._check_new(given)
+        enc = self._encoder
+        used_batch_run = False
+        for i, o in enumerate(_progress(items, progress, "validating")):
+            where = f"observation {i + 1}" + (f" (object {o.object_id})" if o.object_id is not None else "")
+            ids = self._encode(o, where)
+            node = o.iri or new_iri(ns.OBS_PREFIX)
+            if o.source:
+                run = runs.get(o.source)
+                if run is None:
+                    run = runs[o.source] = Run(run_iri(o.source), label=o.source)
+            else:
+                run = batch_run
+                used_batch_run = True
+            obj = o.object_id if o.object_id is not None else node.rsplit(":", 1)[-1]
+            lines.extend(enc.observation(node, ids, obj, o.instance_id, normalise_time(o.time) or stamp, run.iri))
+            nodes.append(node)
+        if not nodes:
+            return []
+        for run in ([batch_run] if used_batch_run else []) + list(runs.values()):
+            lines.extend(run.lines(ns.OBSERVED_GRAPH))
+        self.store.add_nquads(lines)
+        return nodes
+
+    def _check_new(self, iris: Sequence[str]) -> None:
+        if len(set(iris)) != len(iris):
+            raise DataFormatError("the same observation IRI appears twice in one batch")
+        for start in range(0, len(iris), 5000):
+            chunk = " ".join(f"<{i}>" for i in iris[start:start + 5000])
+            rows = self.store.query(f"SELECT ?s WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ ?s a lk:Observation }} "
+                                    f"VALUES ?s {{ {chunk} }} }} LIMIT 3")
+            if rows:
+                raise DataFormatError(f"observations already in the KB: {', '.join(str(r['s']) for r in rows)}")
+
+    def observe_change(self, object_id: object, changes: Mapping[str, Any], time: str | None = None,
+                       source: str | None = None) -> str:
+        """A new time-stamped observation of an object: its current state with some mutable roles
+        changed (``kb.observe_change(17, {"location": "in cabinet"})``). Returns the node IRI."""
+        current = self.observations(object_id, latest=True)
+        if not current:
+            raise QueryError(f"no observation of object {object_id!r} to change")
+        changed = {}
+        for role, value in changes.items():
+            r = self.schema.role(role)
+            if not r.mutable:
+                mutable = [x.name for x in self.schema.roles if x.mutable]
+                raise QueryError(f"role {r.name!r} is not mutable (mutable roles: {', '.join(mutable)})")
+            changed[r.name] = [value] if isinstance(value, str) else list(value)
+        pairs = [(r, v) for r, v in current[0].pairs if r not in changed]
+        pairs += [(r, v) for r, vs in changed.items() for v in vs]
+        return self.observe(Observation.make(pairs, object_id, time=time, source=source))[0]
+
+    # ---- reading observations ------------------------------------------------------------------
+    def _records(self, object_id: object = None) -> list[_Record]:
+        props: dict[str, list] = {}
+        typed: set[str] = set()
+        if object_id is None:
+            triples = self.store.triples(ns.OBSERVED_GRAPH)
+        else:
+            rows = self.store.query(f"SELECT ?s ?p ?o WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ "
+                                    f"?s <{ns.OF_OBJECT}> <{object_iri(object_id)}> ; ?p ?o }} }}")
+            triples = ((r["s"], r["p"], r["o"]) for r in rows)
+        for s, p, o in triples:
+            if p == ns.RDF_TYPE:
+                if o == ns.OBSERVATION:
+                    typed.add(s)
+                continue
+            props.setdefault(s, []).append((p, o))
+        out = []
+        for node in typed:
+            o = self._encoder.decode(node, props.get(node, []))
+            ids = [self.schema.value_id(r, v) for r, v in o.pairs]
+            out.append(_Record(node, ids, o.object_id or node, o.instance_id, o.time or "", o.source))
+        out.sort(key=lambda r: (r.time, _natural(r.instance_id), r.node))
+        return out
+
+    def _observation(self, r: _Record) -> Observation:
+        return Observation(tuple(self.schema.value_name(g) for g in r.ids), r.object_id, r.instance_id,
+                           r.time, r.source, r.node)
+
+    def observations(self, object_id: object = None, latest: bool = False) -> list[Observation]:
+        """Stored observations, oldest first (of one object when ``object_id`` is given).
+
+        ``latest=True``: only each object's current state, its most recent observation (a moved cup
+        is a newer observation of the same object; the older ones stay in :meth:`history`).
+        Observations with the same time are ordered by instance id, then node IRI.
+        """
+        records = self._records(object_id)
+        if latest:
+            last: dict[str, _Record] = {}
+            for r in records:
+                last[r.object_id] = r
+            records = sorted(last.values(), key=lambda r: (r.time, _natural(r.instance_id), r.node))
+        return [self._observation(r) for r in records]
+
+    def history(self, object_id: object) -> list[Observation]:
+        """Every observation of one object, oldest first."""
+        return self.observations(object_id)
+
+    def dataset(self) -> Dataset:
+        """The observed facts (never predictions) as a training :class:`Dataset`."""
+        records = self._records()
+        rows = [np.asarray(r.ids, dtype=np.int64) for r in records]
+        return Dataset(self.schema, rows, np.array([r.object_id for r in records], dtype=object),
+                       np.array([r.instance_id if r.instance_id is not None else r.node for r in records],
+                                dtype=object), self.name)
+
+    def __len__(self) -> int:
+        rows = self.store.query(f"SELECT (COUNT(?s) AS ?n) WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> "
+                                f"{{ ?s a lk:Observation }} }}")
+        return int(rows[0]["n"])
+
+    # ---- SPARQL ----------------------------------------------------------------------------------
+    def sparql(self, query: str) -> "SelectResult | bool | list[tuple]":
+        """Run SPARQL over observed and predicted facts (the default graph is their union; the
+        prefixes lk, val, prov, rdf, rdfs, skos, xsd are predeclared). SELECT -> rows (dicts of
+        python values: IRIs as :class:`linkkb.store.IRI` strings, numbers as int/float), ASK -> bool,
+        CONSTRUCT/DESCRIBE -> list of (s, p, o)."""
+        return self.store.query(query)
+
+    # ---- predictions ------------------------------------------------------------------------------
+    def _exists(self, iri: str) -> str | None:
+        rows = self.store.query(f"SELECT ?t WHERE {{ GRAPH ?g {{ <{iri}> a ?t }} }}")
+        types = {str(r["t"]) for r in rows}
+        for t in (ns.OBSERVATION, ns.PREDICTION):
+            if t in types:
+                return t
+        return None
+
+    def write_predictions(self, about: str, distribution: Distribution, run: "Run | str | None" = None,
+                          top_k: int | None = None) -> list[str]:
+        """Write a distribution as lk:Prediction nodes about an observation (one per value, ranked
+        1..n, ``top_k`` limits how many); returns their IRIs. ``run`` names the provenance: a
+        :class:`linkkb.rdf_io.Run`, a run name, or None for a fresh run named after the reasoner."""
+        if self._exists(about) != ns.OBSERVATION:
+            raise QueryError(f"<{about}> is not an observation of this KB; predictions must be about one")
+        if run is None:
+            run = Run(new_iri(ns.RUN_PREFIX + (distribution.reasoner or "prediction") + "-"),
+                      label=f"{distribution.reasoner or 'unknown'} answer", reasoner=distribution.reasoner)
+        elif isinstance(run, str):
+            run = Run(run_iri(run), label=run, reasoner=distribution.reasoner)
+        stamp = now()
+        lines = list(run.lines(ns.PREDICTED_GRAPH))
+        nodes = []
+        items = distribution.top(top_k if top_k is not None else len(distribution))
+        for rank, (value, prob) in enumerate(items, 1):
+            values = value if isinstance(value, tuple) else (value,)
+            ids = [self.schema.value_id(r, v) for r, v in zip(distribution.roles, values)]
+            node = new_iri(ns.PRED_PREFIX)
+            lines.extend(self._encoder.prediction(node, about, ids, prob, rank, run.iri, stamp))
+            nodes.append(node)
+        self.store.add_nquads(lines)
+        return nodes
+
+    def predictions(self, about: str | None = None) -> list[dict]:
+        """Stored predictions (about one observation when given): about, values, probability, rank, run."""
+        where = f"VALUES ?about {{ <{about}> }}" if about else ""
+        rows = self.store.query(f"""
+            SELECT ?p ?about ?value ?prob ?rank ?run WHERE {{ GRAPH <{ns.PREDICTED_GRAPH}> {{
+              ?p a lk:Prediction ; lk:about ?about ; lk:value ?value ; lk:probability ?prob ;
+                 lk:rank ?rank ; prov:wasGeneratedBy ?run }} {where} }}""")
+        out: dict[str, dict] = {}
+        for r in rows:
+            d = out.setdefault(str(r["p"]), {"iri": str(r["p"]), "about": str(r["about"]), "values": [],
+                                             "probability": r["prob"], "rank": r["rank"], "run": str(r["run"])})
+            gid = self._encoder.iri_to_id.get(str(r["value"]))
+            if gid is not None:
+                d["values"].append(self.schema.value_name(gid))
+        for d in out.values():
+            d["values"].sort(key=lambda rv: self.schema.role_id(rv[0]))
+        return sorted(out.values(), key=lambda d: (d["about"], d["run"], d["rank"]))
+
+    def retract(self, iri: str) -> int:
+        """Remove an observation (with the predictions about it) or a prediction; returns how many
+        triples went. Raises :class:`QueryError` when the IRI is neither."""
+        kind = self._exists(iri)
+        if kind is None:
+            raise QueryError(f"nothing to retract: <{iri}> is neither an observation nor a prediction of this KB")
+        before = self.store.count()
+        self.store.update(f"""
+            DELETE {{ GRAPH ?g {{ ?s ?p ?o }} }} WHERE {{
+              {{ VALUES ?s {{ <{iri}> }} }} UNION {{ GRAPH <{ns.PREDICTED_GRAPH}> {{ ?s lk:about <{iri}> }} }}
+              GRAPH ?g {{ ?s ?p ?o }} }}""")
+        return before - self.store.count()
+
+    # ---- import / export ----------------------------------------------------------------------------
+    def import_file(self, paths: "str | Path | Sequence[str | Path]", schema: "str | Path | Schema | None" = None,
+                    progress: bool = False, report=None) -> int:
+        """Import data files (JSONL, LINK pickle, Turtle, N-Quads, N-Triples, TriG, JSON-LD) in one
+        transaction: a bad row anywhere leaves the KB as it was. ``schema``: None or the KB's own
+        schema; ``"infer"`` only into an empty KB (which then takes the inferred schema). Returns how
+        many observations were added."""
+        from .sources import load_observations
+
+        paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
+        if not paths:
+            raise DataFormatError("no files to import")
+        if schema is not None and str(schema) == "infer":
+            if len(self) > 0:
+                raise SchemaError(f"this KB already holds observations under schema {self.schema.name!r}; "
+                                  "--schema infer only applies to a new KB")
+            sch, observations = load_observations(paths, "infer", report)
+            self._set_schema(sch)
+        else:
+            if schema is not None and load_schema(schema) != self.schema:
+                raise SchemaError(f"this KB uses schema {self.schema.name!r}, not {load_schema(schema).name!r}")
+            _, observations = load_observations(paths, self.schema, report)
+        if not self.name:
+            self.name = ",".join(Path(p).stem for p in paths)
+            if self.path is not None:
+                self._write_meta()
+        run = f"import-{uuid.uuid4().hex[:12]}"
+        return len(self.observe(observations, source=run, progress=progress))
+
+    def _set_schema(self, schema: Schema) -> None:
+        self.schema = schema
+        self._encoder = Encoder(schema)
+        self._lookup.clear()
+        self._models.clear()
+        if self.path is not None:
+            self._write_meta()
+
+    def export(self, path: str | Path, format: str | None = None, predictions: bool = True) -> Path:
+        """Write the KB to a file: ``nq`` (N-Quads, both graphs), ``trig``, ``ttl`` / ``nt`` (graphs
+        merged) or ``jsonl`` (observations only). The format defaults to the file's suffix."""
+        path = Path(path)
+        fmt = export_format(path, format)
+        if fmt == "jsonl":
+            export_jsonl(self.observations(), path)
+            return path
+        graphs = [ns.OBSERVED_GRAPH] + ([ns.PREDICTED_GRAPH] if predictions else [])
+        self.store.dump(path, fmt, graphs)
+        return path
+
+    # ---- statistics ----------------------------------------------------------------------------------
+    def stats(self) -> KBStats:
+        """Counts of observations, objects, triples, predictions, and per role."""
+        g = f"<{ns.OBSERVED_GRAPH}>"
+        head = self.store.query(f"""SELECT (COUNT(DISTINCT ?s) AS ?n) (COUNT(DISTINCT ?obj) AS ?objects)
+            WHERE {{ GRAPH {g} {{ ?s a lk:Observation ; lk:ofObject ?obj }} }}""")[0]
+        per_role = self.store.query(f"""SELECT ?p (COUNT(DISTINCT ?s) AS ?n) (COUNT(DISTINCT ?v) AS ?nv)
+            WHERE {{ GRAPH {g} {{ ?s a lk:Observation ; ?p ?v }} }} GROUP BY ?p""")
+        npred = self.store.query(f"SELECT (COUNT(?p) AS ?n) WHERE {{ GRAPH <{ns.PREDICTED_GRAPH}> "
+                                 f"{{ ?p a lk:Prediction }} }}")[0]["n"]
+        used = {str(r["p"]): (int(r["n"]), int(r["nv"])) for r in per_role}
+        roles = [RoleStats(r.name, *used.get(ns.role_iri(r.name), (0, 0)), len(r.values)) for r in self.schema.roles]
+        return KBStats(int(head["n"] or 0), int(head["objects"] or 0), self.store.count(),
+                       self.store.count(ns.OBSERVED_GRAPH), self.store.count(ns.PREDICTED_GRAPH), int(npred or 0),
+                       self.store.kind, self.schema.name, roles)
+
+    # ---- reasoners ------------------------------------------------------------------------------------
+    def train(self, name: str, seed: int = 0, **config: Any):
+        """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask."""
+        from linkkb.reasoners.registry import create
+
+        data = self.dataset()
+        if len(data) == 0:
+            raise ReasonerError(f"cannot train {name!r}: the KB holds no observations")
+        model = create(name, self.schema, **config)
+        if model.applies_to is not None and data.name not in model.applies_to:
+            raise ReasonerError(f"reasoner {name!r} applies only to {', '.join(model.applies_to)}, "
+                                f"not to data {data.name!r}")
+        model.fit(data, seed=seed)
+        self._models[name] = model
+        self._model_hash.pop(name, None)
+        return model
+
+    def use(self, model_dir: str | Path):
+        """Answer with a saved model folder (refused if trained on another schema); returns it."""
+        from linkkb.reasoners.base import WEIGHTS_FILE, load_model
+
+        model = load_model(model_dir, schema=self.schema)
+        self._models[model.name] = model
+        self._model_hash[model.name] = hashlib.sha256((Path(model_dir) / WEIGHTS_FILE).read_bytes()).hexdigest()
+        return model
+
+    def reasoner(self, name: str):
+        """The cached reasoner ``name``, trained on first use."""
+        return self._models.get(name) or self.train(name)
+
+    def _hash(self, model) -> str:
+        h = self._model_hash.get(model.name)
+        if h is None:
+            digest = hashlib.sha256()
+            for k, v in sorted(model.state().items()):
+                digest.update(k.encode())
+                digest.update(np.ascontiguousarray(v).tobytes())
+            h = self._model_hash[model.name] = digest.hexdigest()
+        return h
+
+    # ---- asking ----------------------------------------------------------------------------------------
+    def ask(self, known: "Mapping | Sequence | str | Query", target: "str | Sequence[str] | None" = None,
+            reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = None, write: bool = False,
+            about: str | None = None) -> Distribution:
+        """Answer one query: the distribution over the target role's values (or, for several
+        targets, over value tuples: p(a|k) p(b|a,k) ...). ``write=True`` stores the answer as
+        predictions about the observation ``about``."""
+        query = known if isinstance(known, Query) else Query.make(known, target if target is not None else ())
+        if write and not about:
+            raise QueryError("write=True needs about=IRI: the observation the predictions are about")
+        model = self._resolve(reasoner)
+        dist = self._answer(model, [query], top_k)[0]
+        if write:
+            evidence = tuple(dict.fromkeys(self._encoder.value_iris[self._value_id(r, v)]
+                                           for _, pairs in query.alternatives() for r, v in pairs))
+            run = Run(new_iri(ns.RUN_PREFIX + model.name + "-"), label=f"{model.name} answer",
+                      reasoner=model.name, version=model.version, model_hash=self._hash(model), evidence=evidence)
+            self.write_predictions(about, dist, run)
+        return dist
+
+    def ask_many(self, queries: Sequence[QueryLike], reasoner: "str | Any" = DEFAULT_REASONER,
+                 top_k: int | None = None) -> list[Distribution]:
+        """Answer many queries with batched predict calls (one per target of the longest chain).
+        A query is a :class:`Query`, a ``(known, target)`` tuple or ``{"known": ..., "target": ...}``."""
+        qs = []
+        for q in queries:
+            if isinstance(q, Query):
+                qs.append(q)
+            elif isinstance(q, Mapping):
+                qs.append(Query.make(q.get("known", {}), q.get("target", ())))
+            else:
+                qs.append(Query.make(*q))
+        return self._answer(self._resolve(reasoner), qs, top_k)
+
+    def _resolve(self, reasoner):
+        if isinstance(reasoner, str):
+            return self.reasoner(reasoner)
+        if hasattr(reasoner, "predict") and hasattr(reasoner, "schema"):
+            if reasoner.schema != self.schema:
+                raise ReasonerError(f"reasoner {reasoner!r} was made for another schema")
+            return reasoner
+        raise ReasonerError(f"not a reasoner: {reasoner!r}")
+
+    def _plan(self, q: Query) -> tuple[list[int], list[tuple[float, list[int]]]]:
+        """Target role ids and the weighted hard alternatives (known value ids) of a query."""
+        sch = self.schema
+        targets = [sch.role_id(t) for t in q.targets]
+        if len(set(targets)) != len(targets):
+            raise QueryError(f"a target role is listed twice in {list(q.targets)}")
+        soft_roles = {sch.role_id(r) for r, v in q.known if not isinstance(v, str)}
+        alternatives = []
+        for w, pairs in q.alternatives():
+            ids = sorted({self._value_id(r, v) for r, v in pairs})
+            for t in targets:
+                role = sch.roles[t]
+                if t in soft_roles or (not role.multi_valued and any(sch.value_role[i] == t for i in ids)):
+                    raise QueryError(f"target role {role.name!r} is also among the known pairs; "
+                                     "remove it from the knowns or ask for another role")
+            alternatives.append((w, ids))
+        if not alternatives:
+            raise QueryError("the query's soft evidence has no alternative with positive probability")
+        return targets, alternatives
+
+    def _answer(self, model, queries: Sequence[Query], top_k: int | None) -> list[Distribution]:
+        """Chain rule over the targets, one batched predict call per chain step."""
+        sch = self.schema
+        plans = [self._plan(q) for q in queries]
+        # a chain state: (query index, weight so far, known ids, target values chosen so far)
+        states = [(qi, w, ids, ()) for qi, (_, alts) in enumerate(plans) for w, ids in alts]
+        finished: list[tuple[int, float, tuple]] = []
+        while states:
+            batch = QueryBatch.from_lists([s[2] for s in states],
+                                          [plans[qi][0][len(chosen)] for qi, _, _, chosen in states])
+            probs = np.asarray(model.predict(batch), dtype=np.float64)
+            if probs.shape != (len(states), sch.n_values):
+                raise ReasonerError(f"{model.name}.predict returned shape {probs.shape}, "
+                                    f"expected {(len(states), sch.n_values)}")
+            new = []
+            for row, (qi, w, ids, chosen) in zip(probs, states):
+                targets = plans[qi][0]
+                sl = sch.role_slice(targets[len(chosen)])
+                final = len(chosen) + 1 == len(targets)
+                candidates = np.arange(sl.start, sl.stop)
+                keep = ~np.isin(candidates, ids)
+                if len(targets) > 1:            # joint: drop impossible branches early
+                    keep &= row[sl] > 0
+                for gid in candidates[keep].tolist():
+                    p = w * float(row[gid])
+                    if final:
+                        finished.append((qi, p, chosen + (gid,)))
+                    else:
+                        new.append((qi, p, sorted(ids + [gid]), chosen + (gid,)))
+            states = new
+        joint: list[dict[tuple, float]] = [{} for _ in queries]
+        for qi, p, chosen in finished:
+            joint[qi][chosen] = joint[qi].get(chosen, 0.0) + p
+        out = []
+        for qi, q in enumerate(queries):
+            targets = plans[qi][0]
+            roles = [sch.roles[t].name for t in targets]
+            keys = list(joint[qi])
+            if len(targets) == 1:
+                values = [sch.value_name(k[0])[1] for k in keys]
+            else:
+                values = [tuple(sch.value_name(g)[1] for g in k) for k in keys]
+            probs = np.array([joint[qi][k] for k in keys], dtype=np.float64)
+            d = Distribution.from_scores(roles, values, probs, model.name)
+            if top_k is not None:
+                d = Distribution(d.roles, d.values[:top_k], d.probs[:top_k], d.reasoner)
+            out.append(d)
+        return out
+
+
+def _progress(items: Sequence, enabled: bool, desc: str):
+    if not enabled or len(items) < 2000:
+        return items
+    from tqdm import tqdm
+
+    return tqdm(items, desc=desc, unit="obs", file=__import__("sys").stderr, leave=False)

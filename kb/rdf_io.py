@@ -1,0 +1,252 @@
+"""The LINK RDF model in both directions: observations and predictions to N-Quads lines, RDF files
+back to observations, and export.
+
+One situated observation is one node in graph ``<urn:linkkb:observed>`` (see ARCHITECTURE.md):
+``lk:ofObject`` the object, one role property per pair with a value IRI, PROV-O provenance. A
+prediction is an ``lk:Prediction`` node in ``<urn:linkkb:predicted>``. Node IRIs, never blank nodes.
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Iterable, Sequence
+from urllib.parse import quote, unquote
+
+from linkkb.ontology import DataFormatError, Observation, Schema, write_jsonl
+from linkkb.ontology import namespaces as ns
+
+from .store import nt_iri, nt_literal
+
+# Properties of a run node (a prov:Activity) that the namespaces module does not list.
+LABEL = ns.RDFS + "label"
+REASONER = ns.LK + "reasoner"
+REASONER_VERSION = ns.LK + "reasonerVersion"
+MODEL_HASH = ns.LK + "modelHash"
+XSD_DATETIME = ns.XSD + "dateTime"
+XSD_DOUBLE = ns.XSD + "double"
+XSD_INTEGER = ns.XSD + "integer"
+
+#: Characters kept as they are in IRI segments minted from names (others are percent-encoded).
+_SAFE = "'()*!$&+,;=:@~"
+
+#: RDF input formats by name (rdflib parser names); short aliases accepted.
+RDF_FORMATS = {"turtle": "turtle", "ttl": "turtle", "nquads": "nquads", "nq": "nquads", "nt": "nt",
+               "ntriples": "nt", "trig": "trig", "json-ld": "json-ld", "jsonld": "json-ld"}
+
+# structural properties of an observation node (everything else under lk: is a role)
+_STRUCTURAL = {ns.OF_OBJECT, ns.INSTANCE_ID, ns.RDF_TYPE, ns.PROV_GENERATED_BY, ns.PROV_GENERATED_AT}
+
+
+def segment(name: object) -> str:
+    """A name as an IRI segment (percent-encoded where IRIs do not allow the character)."""
+    return quote(str(name), safe=_SAFE)
+
+
+def object_iri(object_id: object) -> str:
+    return ns.OBJECT_PREFIX + segment(object_id)
+
+
+def run_iri(name: str) -> str:
+    """The run node of a source name (``perception-3`` -> ``urn:linkkb:run:perception-3``)."""
+    return name if name.startswith(ns.RUN_PREFIX) else ns.RUN_PREFIX + segment(name)
+
+
+def new_iri(prefix: str) -> str:
+    """A fresh node IRI (random, so IRIs from different KBs never collide)."""
+    return prefix + uuid.uuid4().hex
+
+
+def now() -> str:
+    return format_time(datetime.now(timezone.utc))
+
+
+def format_time(t: datetime) -> str:
+    """UTC, ISO-8601 with a ``Z``: the form every stored time has (so strings sort like times)."""
+    t = t.astimezone(timezone.utc) if t.tzinfo else t.replace(tzinfo=timezone.utc)
+    text = t.strftime("%Y-%m-%dT%H:%M:%S")
+    if t.microsecond:
+        text += f".{t.microsecond:06d}"
+    return text + "Z"
+
+
+def normalise_time(text: str | None) -> str | None:
+    """An ISO-8601 time in the stored form; raises :class:`DataFormatError` when unreadable."""
+    if text is None:
+        return None
+    try:
+        return format_time(datetime.fromisoformat(str(text).strip().replace("Z", "+00:00")))
+    except ValueError:
+        raise DataFormatError(f"cannot read time {text!r}: use ISO-8601, e.g. 2026-12-12T10:00:00Z") from None
+
+
+class Encoder:
+    """Builds the N-Quads lines of observations and predictions for one schema (terms cached)."""
+
+    def __init__(self, schema: Schema) -> None:
+        self.schema = schema
+        self.value_iris = [ns.value_iri(r, segment(v)) for r, v in schema.value_names]
+        self.iri_to_id = {iri: g for g, iri in enumerate(self.value_iris)}
+        self.role_iris = [ns.role_iri(r) for r in schema.role_names]
+        self.iri_to_role = {iri: i for i, iri in enumerate(self.role_iris)}
+        g = nt_iri(ns.OBSERVED_GRAPH)
+        self._pairs = [f"{nt_iri(self.role_iris[int(schema.value_role[v])])} {nt_iri(iri)} {g} .\n"
+                       for v, iri in enumerate(self.value_iris)]
+        self._obs_type = f"{nt_iri(ns.RDF_TYPE)} {nt_iri(ns.OBSERVATION)} {g} .\n"
+        self._of = nt_iri(ns.OF_OBJECT)
+        self._iid = nt_iri(ns.INSTANCE_ID)
+        self._by = nt_iri(ns.PROV_GENERATED_BY)
+        self._at = nt_iri(ns.PROV_GENERATED_AT)
+        self._g = g
+
+    def observation(self, node: str, value_ids: Iterable[int], object_id: str, instance_id: str | None,
+                    time: str, run: str) -> list[str]:
+        """The lines of one observation node (value ids already validated)."""
+        s, g = nt_iri(node), self._g
+        lines = [f"{s} {self._obs_type}",
+                 f"{s} {self._of} {nt_iri(object_iri(object_id))} {g} .\n"]
+        if instance_id is not None:
+            lines.append(f"{s} {self._iid} {nt_literal(instance_id)} {g} .\n")
+        lines.extend(f"{s} {self._pairs[v]}" for v in value_ids)
+        lines.append(f"{s} {self._by} {nt_iri(run)} {g} .\n")
+        lines.append(f"{s} {self._at} {nt_literal(time, XSD_DATETIME)} {g} .\n")
+        return lines
+
+    def decode(self, node: str, props: Sequence[tuple[str, object]]) -> Observation:
+        """An observation node's (predicate, object) list back into an Observation (schema names)."""
+        ids, object_id, instance_id, time, source = [], None, None, None, None
+        for p, o in props:
+            if p == ns.OF_OBJECT:
+                object_id = _strip(str(o), ns.OBJECT_PREFIX)
+            elif p == ns.INSTANCE_ID:
+                instance_id = str(o)
+            elif p == ns.PROV_GENERATED_AT:
+                time = str(o)
+            elif p == ns.PROV_GENERATED_BY:
+                source = _strip(str(o), ns.RUN_PREFIX)
+            elif p in self.iri_to_role:
+                gid = self.iri_to_id.get(str(o))
+                if gid is None:
+                    raise DataFormatError(f"observation <{node}> has {o!r} for {p}: not a value of the KB's schema")
+                ids.append(gid)
+        pairs = tuple(self.schema.value_name(g) for g in sorted(set(ids)))
+        return Observation(pairs, object_id, instance_id, time, source, node)
+
+    def prediction(self, node: str, about: str, value_ids: Sequence[int], prob: float, rank: int,
+                   run: str, time: str) -> list[str]:
+        """The lines of one lk:Prediction node (several value ids for a joint prediction)."""
+        s, g = nt_iri(node), nt_iri(ns.PREDICTED_GRAPH)
+        lines = [f"{s} {nt_iri(ns.RDF_TYPE)} {nt_iri(ns.PREDICTION)} {g} .\n",
+                 f"{s} {nt_iri(ns.ABOUT)} {nt_iri(about)} {g} .\n"]
+        for v in value_ids:
+            role = self.role_iris[int(self.schema.value_role[v])]
+            lines.append(f"{s} {nt_iri(ns.PRED_ROLE)} {nt_iri(role)} {g} .\n")
+            lines.append(f"{s} {nt_iri(ns.PRED_VALUE)} {nt_iri(self.value_iris[v])} {g} .\n")
+        lines.append(f"{s} {nt_iri(ns.PROBABILITY)} {nt_literal(repr(float(prob)), XSD_DOUBLE)} {g} .\n")
+        lines.append(f"{s} {nt_iri(ns.RANK)} {nt_literal(int(rank), XSD_INTEGER)} {g} .\n")
+        lines.append(f"{s} {nt_iri(ns.PROV_GENERATED_BY)} {nt_iri(run)} {g} .\n")
+        lines.append(f"{s} {nt_iri(ns.PROV_GENERATED_AT)} {nt_literal(time, XSD_DATETIME)} {g} .\n")
+        return lines
+
+
+@dataclass(frozen=True)
+class Run:
+    """Provenance of a batch of facts: who made them. For predictions: the reasoner, its version,
+    the hash of its model file and the evidence (value IRIs) the answer was conditioned on."""
+
+    iri: str
+    label: str = ""
+    reasoner: str = ""
+    version: str = ""
+    model_hash: str = ""
+    evidence: tuple[str, ...] = ()
+
+    def lines(self, graph: str) -> list[str]:
+        s, g = nt_iri(self.iri), nt_iri(graph)
+        types = [ns.PROV_ACTIVITY] + ([ns.RUN] if self.reasoner else [])
+        out = [f"{s} {nt_iri(ns.RDF_TYPE)} {nt_iri(t)} {g} .\n" for t in types]
+        for prop, text in ((LABEL, self.label), (REASONER, self.reasoner), (REASONER_VERSION, self.version),
+                           (MODEL_HASH, self.model_hash)):
+            if text:
+                out.append(f"{s} {nt_iri(prop)} {nt_literal(text)} {g} .\n")
+        out.extend(f"{s} {nt_iri(ns.KNOWN)} {nt_iri(v)} {g} .\n" for v in self.evidence)
+        return out
+
+
+def _strip(text: str, prefix: str) -> str:
+    return unquote(text[len(prefix):]) if text.startswith(prefix) else text
+
+
+# ---- reading RDF files --------------------------------------------------------------------------
+def read_rdf_observations(path: str | Path, format: str | None = None) -> list[Observation]:
+    """The lk:Observation nodes of an RDF file (Turtle, N-Quads, N-Triples, TriG, JSON-LD) as
+    observations in the names the file uses (role = local name after ``lk:``, value = the last IRI
+    segment after ``val:ROLE/``). lk:Prediction nodes are never read as observations."""
+    import rdflib
+
+    path = Path(path)
+    fmt = RDF_FORMATS.get((format or path.suffix.lstrip(".")).lower())
+    if fmt is None:
+        raise DataFormatError(f"{path}: unknown RDF format {format!r}; use one of {', '.join(sorted(RDF_FORMATS))}")
+    ds = rdflib.Dataset()
+    try:
+        ds.parse(str(path), format=fmt)
+    except Exception as e:  # rdflib's parsers raise many exception types
+        raise DataFormatError(f"{path}: cannot parse as {fmt}: {e}") from None
+    rdf_type, obs_type = rdflib.URIRef(ns.RDF_TYPE), rdflib.URIRef(ns.OBSERVATION)
+    out = []
+    for graph in ds.graphs():
+        if str(graph.identifier) == ns.PREDICTED_GRAPH:
+            continue
+        for node in sorted(set(graph.subjects(rdf_type, obs_type)), key=str):
+            out.append(_read_node(graph, node, path))
+    return out
+
+
+def _read_node(graph, node, path: Path) -> Observation:
+    import rdflib
+
+    pairs, object_id, instance_id, time, source = [], None, None, None, None
+    for p, o in sorted(graph.predicate_objects(node)):
+        p = str(p)
+        if p == ns.OF_OBJECT:
+            object_id = _strip(str(o), ns.OBJECT_PREFIX)
+        elif p == ns.INSTANCE_ID:
+            instance_id = str(o)
+        elif p == ns.PROV_GENERATED_AT:
+            time = str(o)
+        elif p == ns.PROV_GENERATED_BY:
+            source = _strip(str(o), ns.RUN_PREFIX)
+        elif p.startswith(ns.LK) and p not in _STRUCTURAL:
+            role = p[len(ns.LK):]
+            if isinstance(o, rdflib.Literal):
+                pairs.append((role, str(o)))
+                continue
+            text, prefix = str(o), f"{ns.VAL}{role}/"
+            if not text.startswith(prefix):
+                raise DataFormatError(f"{path}: observation <{node}>: value <{text}> of role {role!r} "
+                                      f"is not a value IRI ({prefix}...)")
+            pairs.append((role, unquote(text[len(prefix):])))
+    if not pairs:
+        raise DataFormatError(f"{path}: observation <{node}> has no role values")
+    iri = str(node) if isinstance(node, rdflib.URIRef) else None
+    if object_id is None:
+        object_id = iri or str(node)
+    return Observation(tuple(dict.fromkeys(pairs)), object_id, instance_id, time, source, iri)
+
+
+# ---- export -------------------------------------------------------------------------------------
+def export_jsonl(observations: Iterable[Observation], path: str | Path) -> int:
+    """Observations as role-value JSON Lines; returns how many."""
+    return write_jsonl(path, observations)
+
+
+def export_format(path: str | Path, format: str | None = None) -> str:
+    """The export format of a path: ``format`` if given, else from the suffix (default N-Quads)."""
+    if format:
+        f = format.lower().lstrip(".")
+        return {"turtle": "ttl", "nquads": "nq", "ntriples": "nt"}.get(f, f)
+    suffix = Path(path).suffix.lower().lstrip(".")
+    return suffix if suffix in ("ttl", "nq", "nt", "trig", "jsonl") else "nq"

@@ -1,0 +1,410 @@
+"""RDF stores behind one small interface: rdflib in memory, or Oxigraph (pyoxigraph) in memory or on disk.
+
+The knowledge base writes N-Quads lines that it builds itself (terms in N-Triples syntax, see
+:func:`nt_iri` and :func:`nt_literal`) and reads back python values: an IRI comes back as :class:`IRI`
+(a ``str``), a literal as ``int``, ``float``, ``bool`` or ``str``. Every write is all or nothing:
+Oxigraph loads a batch in one transaction; the rdflib store undoes a batch that failed half-way.
+
+Choose a backend with one argument: ``open_store("oxigraph")`` (the default: measured faster and
+smaller, see ``benchmarks/kb_ingest.py``), ``open_store("oxigraph", path)`` on disk, or
+``open_store("memory")`` for rdflib's pure-python memory store.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Iterable, Iterator, Sequence
+
+from linkkb.ontology import DataFormatError, LinkKBError, QueryError
+from linkkb.ontology import namespaces as ns
+
+STORE_KINDS = ("oxigraph", "memory")
+DEFAULT_STORE = "oxigraph"
+
+#: Prefixes every SPARQL query may use without declaring them.
+PREFIXES = {"lk": ns.LK, "val": ns.VAL, "prov": ns.PROV, "rdf": ns.RDF, "rdfs": ns.RDFS,
+            "skos": ns.SKOS, "xsd": ns.XSD}
+
+#: Export formats: short name -> (oxigraph format attribute, rdflib format name, holds named graphs).
+FORMATS = {"nq": ("N_QUADS", "nquads", True), "trig": ("TRIG", "trig", True),
+           "ttl": ("TURTLE", "turtle", False), "nt": ("N_TRIPLES", "nt", False)}
+
+_INT_TYPES = {ns.XSD + t for t in ("integer", "int", "long", "short", "byte", "nonNegativeInteger",
+                                   "positiveInteger", "unsignedInt", "unsignedLong")}
+_FLOAT_TYPES = {ns.XSD + t for t in ("double", "float", "decimal")}
+_BOOL = ns.XSD + "boolean"
+
+
+class IRI(str):
+    """An IRI in a query answer (a plain ``str`` that says it is an IRI, not a string literal)."""
+
+    __slots__ = ()
+
+    def __repr__(self) -> str:
+        return f"IRI({str.__repr__(self)})"
+
+
+class SelectResult(list):
+    """The rows of a SELECT answer (dicts of python values, None where unbound) and its variables."""
+
+    def __init__(self, variables: Sequence[str], rows: Iterable[dict]) -> None:
+        super().__init__(rows)
+        self.variables = list(variables)
+
+    def tuples(self) -> list[tuple]:
+        """The rows as tuples in variable order."""
+        return [tuple(r.get(v) for v in self.variables) for r in self]
+
+
+# ---- N-Triples terms ---------------------------------------------------------------------------
+_ESCAPES = str.maketrans({"\\": "\\\\", '"': '\\"', "\n": "\\n", "\r": "\\r"})
+
+
+def nt_iri(iri: str) -> str:
+    """An IRI as an N-Triples term."""
+    return f"<{iri}>"
+
+
+def nt_literal(lexical: object, datatype: str | None = None) -> str:
+    """A literal as an N-Triples term (a plain string literal when ``datatype`` is None)."""
+    text = f'"{str(lexical).translate(_ESCAPES)}"'
+    return f"{text}^^<{datatype}>" if datatype else text
+
+
+def python_value(lexical: str, datatype: str | None) -> object:
+    """The python value of a literal: int, float, bool, else the lexical form."""
+    try:
+        if datatype in _INT_TYPES:
+            return int(lexical)
+        if datatype in _FLOAT_TYPES:
+            return float(lexical)
+    except ValueError:
+        return lexical
+    if datatype == _BOOL:
+        return lexical in ("true", "1")
+    return lexical
+
+
+def _unescape(text: str) -> str:
+    if "\\" not in text:
+        return text
+    out, i = [], 0
+    while i < len(text):
+        c = text[i]
+        if c == "\\" and i + 1 < len(text):
+            out.append({"n": "\n", "r": "\r", '"': '"', "\\": "\\"}.get(text[i + 1], text[i + 1]))
+            i += 2
+        else:
+            out.append(c)
+            i += 1
+    return "".join(out)
+
+
+def split_nquad(line: str) -> tuple[str, str, str, str]:
+    """(subject, predicate, object, graph) terms of an N-Quads line written by this package."""
+    body = line.rstrip()
+    if not body.endswith(" ."):
+        raise DataFormatError(f"not an N-Quads line: {line!r}")
+    s, p, rest = body[:-2].split(" ", 2)
+    o, g = rest.rsplit(" ", 1)
+    return s, p, o, g
+
+
+def with_prefixes(query: str) -> str:
+    """The query with PREFIX lines for the standard prefixes it uses but does not declare."""
+    head = query.lower()
+    missing = [f"PREFIX {k}: <{v}>" for k, v in PREFIXES.items() if f"prefix {k}:" not in head]
+    return "\n".join(missing + [query])
+
+
+class StoreError(LinkKBError, RuntimeError):
+    """A store that cannot be opened or written."""
+
+
+# ---- the interface -----------------------------------------------------------------------------
+class Store:
+    """What the knowledge base needs from an RDF store."""
+
+    kind: str = ""
+    path: Path | None = None
+
+    def add_nquads(self, lines: Sequence[str]) -> int:
+        """Add N-Quads lines in one transaction (all or nothing); returns how many lines."""
+        raise NotImplementedError
+
+    def update(self, sparql_update: str) -> None:
+        """Run a SPARQL 1.1 update (standard prefixes predeclared)."""
+        raise NotImplementedError
+
+    def query(self, sparql: str) -> "SelectResult | bool | list[tuple]":
+        """SELECT -> :class:`SelectResult`, ASK -> bool, CONSTRUCT/DESCRIBE -> list of (s, p, o).
+        The default graph is the union of all graphs; standard prefixes are predeclared."""
+        raise NotImplementedError
+
+    def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
+        """Every (subject, predicate, object) of a named graph, objects as python values."""
+        raise NotImplementedError
+
+    def count(self, graph: str | None = None) -> int:
+        """Quads in a graph, or in the whole store."""
+        raise NotImplementedError
+
+    def dump(self, path: str | Path, fmt: str, graphs: Sequence[str]) -> None:
+        """Write ``graphs`` to a file in a format of :data:`FORMATS` (triple formats merge them)."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release the store (an on-disk store can then be opened again)."""
+
+    def __len__(self) -> int:
+        return self.count()
+
+
+def _check_format(fmt: str) -> tuple[str, str, bool]:
+    if fmt not in FORMATS:
+        raise DataFormatError(f"unknown RDF export format {fmt!r}; use one of {', '.join(FORMATS)}")
+    return FORMATS[fmt]
+
+
+# ---- Oxigraph -----------------------------------------------------------------------------------
+class _LineReader(io.RawIOBase):
+    """A file-like view of a sequence of text lines, so a big batch streams into Oxigraph's parser
+    without first being joined into one huge string."""
+
+    def __init__(self, lines: Sequence[str], chunk: int = 20000) -> None:
+        self._lines, self._chunk, self._pos, self._buf = lines, chunk, 0, b""
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, b) -> int:  # type: ignore[override]
+        while len(self._buf) < len(b) and self._pos < len(self._lines):
+            self._buf += "".join(self._lines[self._pos:self._pos + self._chunk]).encode()
+            self._pos += self._chunk
+        n = min(len(b), len(self._buf))
+        b[:n] = self._buf[:n]
+        self._buf = self._buf[n:]
+        return n
+
+
+class OxigraphStore(Store):
+    """pyoxigraph.Store in memory, or on disk (RocksDB) when a path is given."""
+
+    kind = "oxigraph"
+
+    def __init__(self, path: str | Path | None = None) -> None:
+        import pyoxigraph as ox
+
+        self._ox = ox
+        self.path = Path(path) if path is not None else None
+        try:
+            self._store = ox.Store(str(path)) if path is not None else ox.Store()
+        except OSError as e:
+            raise StoreError(f"cannot open the Oxigraph store at {path}: {e} "
+                             "(is another process using it?)") from None
+
+    def add_nquads(self, lines: Sequence[str]) -> int:
+        if not lines:
+            return 0
+        reader = io.BufferedReader(_LineReader(lines), 1 << 20)
+        try:
+            self._store.load(reader, format=self._ox.RdfFormat.N_QUADS)   # one transaction
+        except SyntaxError as e:
+            raise DataFormatError(f"invalid RDF built for the store: {e}") from None
+        return len(lines)
+
+    def update(self, sparql_update: str) -> None:
+        self._store.update(sparql_update, prefixes=PREFIXES)
+
+    def _value(self, term) -> object:
+        ox = self._ox
+        if isinstance(term, ox.NamedNode):
+            return IRI(term.value)
+        if isinstance(term, ox.Literal):
+            return python_value(term.value, term.datatype.value if term.datatype else None)
+        if isinstance(term, ox.BlankNode):
+            return f"_:{term.value}"
+        return str(term)
+
+    def query(self, sparql: str):
+        try:
+            res = self._store.query(sparql, prefixes=PREFIXES, use_default_graph_as_union=True)
+        except SyntaxError as e:
+            raise QueryError(f"SPARQL syntax error: {e}") from None
+        ox = self._ox
+        if isinstance(res, ox.QuerySolutions):
+            names = [v.value for v in res.variables]
+            rows = []
+            for sol in res:
+                row = {}
+                for n in names:
+                    t = sol[n]
+                    row[n] = None if t is None else self._value(t)
+                rows.append(row)
+            return SelectResult(names, rows)
+        if isinstance(res, ox.QueryBoolean):
+            return bool(res)
+        return [(self._value(t.subject), self._value(t.predicate), self._value(t.object)) for t in res]
+
+    def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
+        value = self._value
+        for q in self._store.quads_for_pattern(None, None, None, self._ox.NamedNode(graph)):
+            yield q.subject.value, q.predicate.value, value(q.object)
+
+    def count(self, graph: str | None = None) -> int:
+        if graph is None:
+            return len(self._store)
+        res = self._store.query(f"SELECT (COUNT(*) AS ?n) WHERE {{ GRAPH <{graph}> {{ ?s ?p ?o }} }}")
+        return int(next(iter(res))["n"].value)
+
+    def dump(self, path: str | Path, fmt: str, graphs: Sequence[str]) -> None:
+        attr, _, quads = _check_format(fmt)
+        ox = self._ox
+        rdf_format = getattr(ox.RdfFormat, attr)
+        prefixes = {"lk": ns.LK, "prov": ns.PROV, "xsd": ns.XSD, "rdf": ns.RDF, "rdfs": ns.RDFS}
+        with open(path, "wb") as f:
+            if quads:
+                chosen = [ox.NamedNode(g) for g in graphs]
+                temp = ox.Store()
+                for g in chosen:
+                    temp.extend(self._store.quads_for_pattern(None, None, None, g))
+                temp.dump(f, format=rdf_format, **({"prefixes": prefixes} if fmt == "trig" else {}))
+            else:
+                for g in graphs:
+                    kw = {"prefixes": prefixes} if fmt == "ttl" else {}
+                    self._store.dump(f, format=rdf_format, from_graph=ox.NamedNode(g), **kw)
+
+    def flush(self) -> None:
+        if self.path is not None:
+            self._store.flush()
+
+    def close(self) -> None:
+        if getattr(self, "_store", None) is not None:
+            self.flush()
+            self._store = None
+
+
+# ---- rdflib -------------------------------------------------------------------------------------
+class MemoryStore(Store):
+    """rdflib's in-memory ``Dataset`` (pure python; about 1 KB per triple)."""
+
+    kind = "memory"
+
+    def __init__(self) -> None:
+        import rdflib
+
+        self._rdflib = rdflib
+        self._ds = rdflib.Dataset(default_union=True)
+        self._iris: dict[str, object] = {}
+
+    def _term(self, text: str):
+        rdflib = self._rdflib
+        if text.startswith("<"):
+            node = self._iris.get(text)
+            if node is None:
+                node = self._iris[text] = rdflib.URIRef(text[1:-1])
+            return node
+        if text.startswith('"'):
+            end = text.rfind('"')
+            lexical, tail = _unescape(text[1:end]), text[end + 1:]
+            if tail.startswith("^^<"):
+                return rdflib.Literal(lexical, datatype=rdflib.URIRef(tail[3:-1]))
+            if tail.startswith("@"):
+                return rdflib.Literal(lexical, lang=tail[1:])
+            return rdflib.Literal(lexical)
+        raise DataFormatError(f"unsupported RDF term {text!r}")
+
+    def add_nquads(self, lines: Sequence[str]) -> int:
+        quads = []
+        for line in lines:                      # build every term first: nothing written on error
+            s, p, o, g = split_nquad(line)
+            quads.append((self._term(s), self._term(p), self._term(o), self._term(g)))
+        store = self._ds.store
+        graphs = {}
+        added = []
+        try:
+            for s, p, o, g in quads:
+                ctx = graphs.get(g)
+                if ctx is None:
+                    ctx = graphs[g] = self._ds.graph(g)
+                if (s, p, o) not in ctx:
+                    store.add((s, p, o), ctx)
+                    added.append((s, p, o, ctx))
+        except BaseException:                   # undo: the store is as it was before
+            for s, p, o, ctx in added:
+                store.remove((s, p, o), ctx)
+            raise
+        return len(lines)
+
+    def update(self, sparql_update: str) -> None:
+        self._ds.update(with_prefixes(sparql_update))
+
+    def _value(self, term) -> object:
+        rdflib = self._rdflib
+        if isinstance(term, rdflib.URIRef):
+            return IRI(str(term))
+        if isinstance(term, rdflib.Literal):
+            return python_value(str(term), str(term.datatype) if term.datatype else None)
+        if isinstance(term, rdflib.BNode):
+            return f"_:{term}"
+        return None if term is None else str(term)
+
+    def query(self, sparql: str):
+        try:
+            res = self._ds.query(with_prefixes(sparql))
+        except Exception as e:  # pyparsing raises its own exception types
+            if type(e).__name__ in ("ParseException", "ParseSyntaxException"):
+                raise QueryError(f"SPARQL syntax error: {e}") from None
+            raise
+        if res.type == "SELECT":
+            names = [str(v) for v in res.vars]
+            rows = [{n: self._value(row[i]) for i, n in enumerate(names)} for row in res]
+            return SelectResult(names, rows)
+        if res.type == "ASK":
+            return bool(res.askAnswer)
+        return [(self._value(s), self._value(p), self._value(o)) for s, p, o in res.graph]
+
+    def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
+        value = self._value
+        for s, p, o in self._ds.graph(self._rdflib.URIRef(graph)).triples((None, None, None)):
+            yield str(s), str(p), value(o)
+
+    def count(self, graph: str | None = None) -> int:
+        if graph is None:
+            return sum(len(g) for g in self._ds.graphs())
+        return len(self._ds.graph(self._rdflib.URIRef(graph)))
+
+    def dump(self, path: str | Path, fmt: str, graphs: Sequence[str]) -> None:
+        _, rdflib_format, quads = _check_format(fmt)
+        rdflib = self._rdflib
+        if quads:
+            out = rdflib.Dataset()
+            for g in graphs:
+                target = out.graph(rdflib.URIRef(g))
+                for t in self._ds.graph(rdflib.URIRef(g)):
+                    target.add(t)
+        else:
+            out = rdflib.Graph()
+            for g in graphs:
+                for t in self._ds.graph(rdflib.URIRef(g)):
+                    out.add(t)
+        for k, v in PREFIXES.items():
+            out.bind(k, v)
+        out.serialize(destination=str(path), format=rdflib_format)
+
+
+def open_store(kind: str | None = None, path: str | Path | None = None) -> Store:
+    """A store by kind (``"oxigraph"``, the default, or ``"memory"``); ``path`` makes Oxigraph's on disk."""
+    kind = kind or DEFAULT_STORE
+    if kind not in STORE_KINDS:
+        from linkkb.ontology import suggest
+
+        near = suggest(kind, STORE_KINDS)
+        raise StoreError(f"unknown store {kind!r}; use one of {', '.join(STORE_KINDS)}"
+                         + (f" (did you mean {near[0]!r}?)" if near else ""))
+    if kind == "memory":
+        if path is not None:
+            raise StoreError("the rdflib 'memory' store cannot live on disk; use store='oxigraph' with a path")
+        return MemoryStore()
+    return OxigraphStore(path)
