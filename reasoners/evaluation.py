@@ -754,6 +754,8 @@ def evaluate(reasoners: Sequence["str | type[Reasoner]"] = ("prior", "cooccur"),
     t_start = time.perf_counter()
     seeds = parse_seeds(seeds)
     tasks = [QUERY_TASK] if queries is not None else parse_tasks(task)
+    if queries is not None and task not in ("missing-one", QUERY_TASK) and report is not None:
+        report(f"a query file is given: evaluating exactly its queries (task {task!r} is not run)")
     configs = configs or {}
     fixed: Splits | None = None
     full: Dataset | None = None
@@ -776,6 +778,10 @@ def evaluate(reasoners: Sequence["str | type[Reasoner]"] = ("prior", "cooccur"),
     names = [n for n, _, _ in resolved]
     if len(set(names)) != len(names):
         raise ReasonerError(f"a reasoner is listed twice: {names}")
+    stray = sorted(set(configs) - set(names))
+    if stray:
+        raise ReasonerError(f"config given for {', '.join(map(repr, stray))}, which is not among the reasoners "
+                            f"evaluated ({', '.join(names)})")
     results = {n: ReasonerResult(n) for n in names}
     classes: dict[str, type[Reasoner]] = {}
     data_name = base.name
@@ -855,7 +861,12 @@ def evaluate(reasoners: Sequence["str | type[Reasoner]"] = ("prior", "cooccur"),
                         q = rank_q.get("missing-one") or rank_q.get(QUERY_TASK) or next(iter(rank_q.values()), None)
                         if q is not None and len(q):
                             t1 = time.perf_counter()
-                            run.attention = attention_matrix(model, q, sch, batch_size)
+                            try:        # auxiliary: a broken attention() does not fail the reasoner
+                                run.attention = attention_matrix(model, q, sch, batch_size)
+                            except Exception as e:
+                                run.attention = {"error": _error_text(e)}
+                                if report is not None:
+                                    report(f"{name}: attention() failed: {run.attention['error']}")
                             fit_predict += time.perf_counter() - t1
                     r.runs.append(run)
                 except Exception as e:   # isolate: one broken reasoner must not stop the others

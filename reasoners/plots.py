@@ -75,7 +75,7 @@ def plot_role_heatmap(res: "EvaluationResults", path: str | Path, task: str | No
 def plot_attention(res: "EvaluationResults", name: str, path: str | Path) -> Path | None:
     """Target role (rows) x known role (columns) attention, averaged over seeds."""
     r = res.get(name)
-    mats = [run.attention for run in r.runs if run.attention]
+    mats = [run.attention for run in r.runs if run.attention and "matrix" in run.attention]
     if not mats:
         return None
     targets, known = mats[0]["target_roles"], mats[0]["known_roles"]
@@ -98,7 +98,7 @@ def write_plots(res: "EvaluationResults", folder: str | Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     out = [plot_known_k(res, folder / "known_k.png"), plot_role_heatmap(res, folder / "per_role_mrr.png")]
     for r in res.reasoners:
-        if r.ok and any(run.attention for run in r.runs):
+        if r.ok and any(run.attention and "matrix" in run.attention for run in r.runs):
             out.append(plot_attention(res, r.name, folder / f"attention_{r.name}.png"))
     return [p for p in out if p is not None]
 

@@ -382,3 +382,27 @@ def test_fast_filtered_mask_equals_the_reference():
     ref = filtered_mask(batch, true, cand, completions(d))
     assert (cand & ~ref).sum() > 0
     assert np.array_equal(filtered_mask_fast(batch, true, cand, [d]), ref)
+
+
+class Attentive(ById):
+    """Stand-in for LINK-AE's attention(): uniform over the known positions."""
+
+    name = "attentive"
+
+    def attention(self, queries: QueryBatch) -> np.ndarray:
+        valid = (queries.known >= 0).astype(float)
+        return valid / valid.sum(1, keepdims=True)
+
+
+def test_attention_is_aggregated_per_target_and_known_role(tmp_path):
+    train = ds([pairs("class=cup color=red room=kitchen location=sink")], "train", "a")
+    test = ds([pairs("class=bowl color=red color=blue room=bath location=shelf")], "test", "b")
+    res = evaluate([Attentive], train=train, test=test, attention=True)
+    att = res.get("attentive").runs[0].attention
+    m = dict(zip(att["target_roles"], np.asarray(att["matrix"])))
+    known = att["known_roles"]
+    assert np.allclose(m["class"], [0, 0.5, 0.25, 0.25])          # knowns: red, blue, bath, shelf
+    # two color queries (hide red, hide blue): knowns bowl, the other color, bath, shelf
+    assert np.allclose(m["color"], [0.25, 0.25, 0.25, 0.25]) and known == list(SCHEMA.role_names)
+    written = {p.name for p in res.plots(tmp_path)}
+    assert {"per_role_mrr.png", "attention_attentive.png"} <= written
