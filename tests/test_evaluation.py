@@ -406,3 +406,12 @@ def test_attention_is_aggregated_per_target_and_known_role(tmp_path):
     assert np.allclose(m["color"], [0.25, 0.25, 0.25, 0.25]) and known == list(SCHEMA.role_names)
     written = {p.name for p in res.plots(tmp_path)}
     assert {"per_role_mrr.png", "attention_attentive.png"} <= written
+
+
+def test_linkkb_evaluate_is_a_lazy_export():
+    import subprocess
+    import sys
+
+    code = "import sys, linkkb; f = linkkb.evaluate; print(f.__module__, 'torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["linkkb.reasoners.evaluation", "False"]
