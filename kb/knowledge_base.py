@@ -100,6 +100,8 @@ class KnowledgeBase:
         else:
             self.schema = load_schema("link" if schema is None else schema)
             self.name = name
+        if self.path is not None:
+            self.path.mkdir(parents=True, exist_ok=True)
         self.store: Store = open_store(store, self.path / STORE_DIR if self.path is not None else None)
         if self.path is not None and meta is None:
             self._write_meta()
@@ -149,6 +151,20 @@ class KnowledgeBase:
         kb = cls(sch, store=store, path=path, name=name)
         kb.observe(observations, source="import" if paths else "builtin-world", progress=progress)
         return kb
+
+    @classmethod
+    def open(cls, path: str | Path | None = None, store: str | None = None, data: Sequence[str | Path] = (),
+             schema: "str | Path | Schema" = "link", report=None) -> "KnowledgeBase":
+        """An existing on-disk KB (``path``), or an in-memory KB of data files / the built-in world."""
+        if path is not None:
+            if not (Path(path) / META_FILE).exists():
+                raise DataFormatError(f"no knowledge base at {path}; create one with "
+                                      f"'linkkb import FILE --kb {path}'")
+            kb = cls(path=path, store=store)
+            if data:
+                kb.import_file(data, progress=True, report=report)
+            return kb
+        return cls.from_sources(data, schema, store=store, report=report, progress=True)
 
     # ---- writing observations ------------------------------------------------------------------
     def _value_id(self, role: str, value: str) -> int:

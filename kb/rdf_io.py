@@ -9,6 +9,7 @@ prediction is an ``lk:Prediction`` node in ``<urn:linkkb:predicted>``. Node IRIs
 from __future__ import annotations
 
 import uuid
+import warnings
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -191,17 +192,19 @@ def read_rdf_observations(path: str | Path, format: str | None = None) -> list[O
     if fmt is None:
         raise DataFormatError(f"{path}: unknown RDF format {format!r}; use one of {', '.join(sorted(RDF_FORMATS))}")
     ds = rdflib.Dataset()
-    try:
-        ds.parse(str(path), format=fmt)
-    except Exception as e:  # rdflib's parsers raise many exception types
-        raise DataFormatError(f"{path}: cannot parse as {fmt}: {e}") from None
     rdf_type, obs_type = rdflib.URIRef(ns.RDF_TYPE), rdflib.URIRef(ns.OBSERVATION)
     out = []
-    for graph in ds.graphs():
-        if str(graph.identifier) == ns.PREDICTED_GRAPH:
-            continue
-        for node in sorted(set(graph.subjects(rdf_type, obs_type)), key=str):
-            out.append(_read_node(graph, node, path))
+    with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
+        warnings.simplefilter("ignore", DeprecationWarning)
+        try:
+            ds.parse(str(path), format=fmt)
+        except Exception as e:  # rdflib's parsers raise many exception types
+            raise DataFormatError(f"{path}: cannot parse as {fmt}: {e}") from None
+        for graph in ds.graphs():
+            if str(graph.identifier) == ns.PREDICTED_GRAPH:
+                continue
+            for node in sorted(set(graph.subjects(rdf_type, obs_type)), key=str):
+                out.append(_read_node(graph, node, path))
     return out
 
 

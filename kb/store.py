@@ -13,6 +13,7 @@ smaller, see ``benchmarks/kb_ingest.py``), ``open_store("oxigraph", path)`` on d
 from __future__ import annotations
 
 import io
+import warnings
 from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
@@ -309,7 +310,7 @@ class MemoryStore(Store):
             end = text.rfind('"')
             lexical, tail = _unescape(text[1:end]), text[end + 1:]
             if tail.startswith("^^<"):
-                return rdflib.Literal(lexical, datatype=rdflib.URIRef(tail[3:-1]))
+                return rdflib.Literal(lexical, datatype=rdflib.URIRef(tail[3:-1]), normalize=False)
             if tail.startswith("@"):
                 return rdflib.Literal(lexical, lang=tail[1:])
             return rdflib.Literal(lexical)
@@ -338,7 +339,9 @@ class MemoryStore(Store):
         return len(lines)
 
     def update(self, sparql_update: str) -> None:
-        self._ds.update(with_prefixes(sparql_update))
+        with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
+            warnings.simplefilter("ignore", DeprecationWarning)
+            self._ds.update(with_prefixes(sparql_update))
 
     def _value(self, term) -> object:
         rdflib = self._rdflib
@@ -351,19 +354,21 @@ class MemoryStore(Store):
         return None if term is None else str(term)
 
     def query(self, sparql: str):
-        try:
-            res = self._ds.query(with_prefixes(sparql))
-        except Exception as e:  # pyparsing raises its own exception types
-            if type(e).__name__ in ("ParseException", "ParseSyntaxException"):
-                raise QueryError(f"SPARQL syntax error: {e}") from None
-            raise
-        if res.type == "SELECT":
-            names = [str(v) for v in res.vars]
-            rows = [{n: self._value(row[i]) for i, n in enumerate(names)} for row in res]
-            return SelectResult(names, rows)
-        if res.type == "ASK":
-            return bool(res.askAnswer)
-        return [(self._value(s), self._value(p), self._value(o)) for s, p, o in res.graph]
+        with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
+            warnings.simplefilter("ignore", DeprecationWarning)
+            try:
+                res = self._ds.query(with_prefixes(sparql))
+            except Exception as e:  # pyparsing raises its own exception types
+                if type(e).__name__ in ("ParseException", "ParseSyntaxException"):
+                    raise QueryError(f"SPARQL syntax error: {e}") from None
+                raise
+            if res.type == "SELECT":
+                names = [str(v) for v in res.vars]
+                rows = [{n: self._value(row[i]) for i, n in enumerate(names)} for row in res]
+                return SelectResult(names, rows)
+            if res.type == "ASK":
+                return bool(res.askAnswer)
+            return [(self._value(s), self._value(p), self._value(o)) for s, p, o in res.graph]
 
     def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
         value = self._value
@@ -372,7 +377,9 @@ class MemoryStore(Store):
 
     def count(self, graph: str | None = None) -> int:
         if graph is None:
-            return sum(len(g) for g in self._ds.graphs())
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DeprecationWarning)
+                return sum(len(g) for g in self._ds.graphs())
         return len(self._ds.graph(self._rdflib.URIRef(graph)))
 
     def dump(self, path: str | Path, fmt: str, graphs: Sequence[str]) -> None:
@@ -391,7 +398,9 @@ class MemoryStore(Store):
                     out.add(t)
         for k, v in PREFIXES.items():
             out.bind(k, v)
-        out.serialize(destination=str(path), format=rdflib_format)
+        with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
+            warnings.simplefilter("ignore", DeprecationWarning)
+            out.serialize(destination=str(path), format=rdflib_format)
 
 
 def open_store(kind: str | None = None, path: str | Path | None = None) -> Store:

@@ -1,0 +1,32 @@
+"""``linkkb export OUT``: write a knowledge base as N-Quads, TriG, Turtle, N-Triples or JSONL."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import add_data_arguments, add_store_arguments, note
+
+NAME = "export"
+HELP = "export a knowledge base (default: the built-in world) as RDF or JSONL"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("out", metavar="OUT", help="output file; the format follows its suffix unless --format is given")
+    p.add_argument("--format", default=None, choices=["ttl", "nq", "nt", "trig", "jsonl"],
+                   help="nq/trig keep the observed and predicted graphs; ttl/nt merge them; jsonl: observations only")
+    p.add_argument("--no-predictions", action="store_true", help="leave the predicted graph out")
+    add_data_arguments(p)
+    add_store_arguments(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    from linkkb.knowledge_base import KnowledgeBase
+    from linkkb.rdf_io import export_format
+
+    kb = KnowledgeBase.open(args.kb, args.store, args.data, args.schema, report=note)
+    path = kb.export(args.out, args.format, predictions=not args.no_predictions)
+    s = kb.stats()
+    kb.close()
+    note(f"wrote {path} ({export_format(path, args.format)}): {s.observations} observations, "
+         f"{s.predictions} predictions, {s.triples} triples")
+    return 0

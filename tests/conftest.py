@@ -1,0 +1,107 @@
+"""Shared fixtures: a small LINK-schema KB, and a tiny counting reasoner registered as a plugin."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from linkkb.ontology import Observation, load_schema
+from linkkb.reasoners.base import Reasoner, normalise_rows
+from linkkb.reasoners.hookspec import hookimpl
+from linkkb.reasoners.registry import registry
+
+
+class CountReasoner(Reasoner):
+    """p(v | known) = count(rows holding known and v) / count(rows holding known); uniform if none.
+
+    The chain rule over it is the exact joint of the training counts, so tests can check the KB's
+    joint answers against brute-force counting. Counts its predict calls."""
+
+    name = "test-count"
+    description = "exact conditional frequencies (tests only)"
+    exact_joint = True
+    calls = 0
+
+    def fit(self, train, valid=None, seed=0, progress=False):
+        self.rows = [set(r.tolist()) for r in train.rows]
+        return self
+
+    def predict(self, queries):
+        type(self).calls += 1
+        scores = np.zeros((len(queries), self.schema.n_values))
+        for i, known in enumerate(queries.known_lists()):
+            k = set(known.tolist())
+            for row in self.rows:
+                if k <= row:
+                    scores[i, list(row)] += 1.0
+        return normalise_rows(scores, queries, self.schema)
+
+    def state(self):
+        return {"rows": np.array([[1 if v in r else 0 for v in range(self.schema.n_values)] for r in self.rows],
+                                 dtype=np.int8)}
+
+    def load_state(self, tensors):
+        self.rows = [set(np.flatnonzero(r).tolist()) for r in tensors["rows"]]
+
+
+class _Plugin:
+    """A plugin object contributing the test reasoner."""
+
+    @hookimpl
+    def linkkb_reasoners(self):
+        return [CountReasoner]
+
+
+_registered = False
+
+
+@pytest.fixture(scope="session")
+def count_reasoner() -> type[CountReasoner]:
+    """The test reasoner, registered once with the process-wide registry."""
+    global _registered
+    if not _registered:
+        registry().register(_Plugin(), name="tests:count")
+        _registered = True
+    return CountReasoner
+
+
+@pytest.fixture(scope="session")
+def link_schema():
+    return load_schema("link")
+
+
+def make_observations() -> list[Observation]:
+    """Eight observations of five objects, some with a moved object (mutable location)."""
+    rows = [
+        ("1", "cup", "glass", "kitchen", "in_sink", "wet", "2026-01-01T10:00:00Z"),
+        ("1", "cup", "glass", "kitchen", "in_cabinet", "dry", "2026-01-01T12:00:00Z"),
+        ("2", "cup", "glass", "dining_room", "on_dining_table", "dry", "2026-01-01T10:00:00Z"),
+        ("3", "cup", "plastic", "kitchen", "in_sink", "wet", "2026-01-01T10:00:00Z"),
+        ("4", "bowl", "glass", "kitchen", "in_cabinet", "dry", "2026-01-01T10:00:00Z"),
+        ("4", "bowl", "glass", "dining_room", "on_dining_table", "dry", "2026-01-01T11:00:00Z"),
+        ("5", "sponge", "foam", "kitchen", "in_sink", "wet", "2026-01-01T10:00:00Z"),
+        ("5", "sponge", "foam", "bathroom", "in_bathtub", "damp", "2026-01-01T11:00:00Z"),
+    ]
+    return [Observation.make({"class": c, "material": m, "room": r, "location": loc, "dampness": d,
+                              "color": ["white", "blue"] if c == "cup" else ["green"]},
+                             object_id=o, instance_id=str(i), time=t)
+            for i, (o, c, m, r, loc, d, t) in enumerate(rows)]
+
+
+@pytest.fixture
+def observations() -> list[Observation]:
+    return make_observations()
+
+
+@pytest.fixture(params=["oxigraph", "memory"])
+def store_kind(request) -> str:
+    return request.param
+
+
+@pytest.fixture
+def kb(store_kind):
+    from linkkb import KnowledgeBase
+
+    kb = KnowledgeBase("link", store=store_kind)
+    kb.observe(make_observations())
+    return kb
