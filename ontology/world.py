@@ -12,15 +12,14 @@ Object level (shared by all instances of an object)::
 
     C  class                      uniform prior (the shipped world draws classes stratified)
     M  material        | C        sparse hand-made table (2-5 plausible materials a class)
-    Z  scale (latent)  | C        small / medium / large, near uniform
     T  transparency    | M
     color              | C, M     multi-valued: independent Bernoullis, conditioned on >= 1 present
-    dimension          | C, Z     multi-valued, same construction
     physical_property  | C, M     multi-valued, same construction
     shape              | C        multi-valued, same construction
-    price reading      | C, M, Z  log-normal (USD); binned cheap / medium / expensive
-    weight reading     | C, M, Z  log-normal (kg);  binned light / medium / heavy
-    size reading       | C, Z     x*y*z, each side log-normal (m); binned small / medium / large
+    price reading      | C, M     log-normal (USD); binned cheap / medium / expensive
+    size reading       | C        x*y*z, each side log-normal (m); binned small / medium / large = S
+    dimension          | C, S     multi-valued, same construction ("big" goes with a large size bin)
+    weight reading     | C, M, S  log-normal (kg);  binned light / medium / heavy
 
 Instance level (drawn afresh for every situated instance of the object)::
 
@@ -42,8 +41,10 @@ all three, and the activity, which sets dampness, cleanliness, fullness and temp
 recoverable from the instance-level evidence. The same activity logit tables carry the mutable
 roles, so e.g. "wet + dirty + kitchen" points at ``in_sink``, which class alone cannot tell.
 
-Readings: log price = log(base[C] * mat[M] * scale[Z]) + N(0, sd); weight alike; size is the product
-of three log-normal sides. The bins use LINK's rule: the 33rd and 66th percentile (numpy, linear)
+Readings: log price = log(base[C] * mat[M]) + N(0, sd); log weight = log(base[C] * mat[M] *
+mult[S]) + N(0, sd); size is the product of three log-normal sides. Dimension and weight depend on
+the size BIN (an observed role), so the size edges are fixed first: the generator draws every
+object's size, takes the percentile edges, then draws dimension and weight. The bins use LINK's rule: the 33rd and 66th percentile (numpy, linear)
 of the readings over all situated instances, strict ``<``. The shipped edges are written into
 ``ontology/link.ttl`` (``lk:binEdges``) and ``ontology/data/household.json``.
 
@@ -81,7 +82,6 @@ MISFIT = 9.0                # logit penalty of a location that does not fit room
 BASE_ABSENT = -3.5          # logit of a multi-valued value with no affinity
 
 ACTIVITIES = ("stored", "in_use", "being_washed", "drying", "waiting_dirty", "chilled", "packed")
-SCALES = ("small", "medium", "large")
 CONTAINERS = ("bottle", "bowl", "box", "can", "cup", "pan")
 OBJECT_ROLES = ("class", "material", "transparency", "dimension", "physical_property", "shape",
                 "price", "weight", "size", "color")
@@ -130,7 +130,7 @@ _DIMENSION_BY_CLASS = {
     "pan": {"wide": 4, "shallow": 4, "thin": 3}, "spatula": {"long": 3, "thin": 4, "wide": 3},
     "sponge": {"thick": 4, "short": 3, "small": 2},
 }
-_DIMENSION_BY_SCALE = {
+_DIMENSION_BY_SIZE = {  # by size bin
     "small": {"small": 3, "short": 1, "thin": 1, "big": -3, "wide": -1},
     "medium": {},
     "large": {"big": 3, "long": 1, "wide": 1, "thick": 1, "small": -3},
@@ -163,8 +163,8 @@ _WEIGHT_MAT = {"ceramic": 1.4, "foam": .3, "glass": 1.4, "metal": 1.3, "paper": 
 _SIDES = {"bottle": (.07, .07, .25), "bowl": (.16, .16, .07), "box": (.25, .2, .15), "brush": (.05, .04, .2),
           "can": (.07, .07, .11), "cup": (.08, .08, .1), "fork": (.025, .01, .19), "ladle": (.09, .05, .3),
           "pan": (.28, .28, .05), "spatula": (.07, .01, .3), "sponge": (.1, .07, .03)}
-_SCALE_MULT = {"price": (.7, 1., 1.45), "weight": (.6, 1., 1.6), "side": (.75, 1., 1.3)}
-_READING_SD = {"price": .35, "weight": .3, "side": .15}
+_WEIGHT_BY_SIZE = (.6, 1., 1.6)       # weight multiplier of a small / medium / large object
+_READING_SD = {"price": .35, "weight": .3, "side": .2}
 
 _ACTIVITY = {  # P(activity | class) in ACTIVITIES order
     "bottle": (.30, .25, .05, .05, .10, .15, .10), "bowl": (.35, .25, .10, .10, .15, .05, 0),
@@ -342,10 +342,10 @@ class ObjectDraw:
 
     c: int
     m: int
-    z: int
     t: int
     sets: dict[str, list[int]]
     readings: dict[str, float]
+    s: int = -1                 # size bin, known once the size edges are (see ``finish_object``)
 
 
 @dataclass
@@ -383,7 +383,6 @@ class HouseholdWorld:
         self.p_class = np.full(self.nc, 1.0 / self.nc)
         mat = np.array([_vector(V["material"], _MATERIALS[c]) for c in C])
         self.p_material = self._table(np.where(mat > 0, np.log(np.maximum(mat, 1e-12)), -np.inf))
-        self.p_scale = self._table(np.tile(np.log([.3, .4, .3]), (self.nc, 1)))
         tr = np.array([_vector(V["transparency"], {}, 0) + np.array(_TRANSPARENCY[m]) for m in V["material"]])
         self.p_transparency = self._table(tr)
         # multi-valued: Bernoulli probabilities with parents on the leading axes
@@ -391,20 +390,20 @@ class HouseholdWorld:
                + np.array([_vector(V["color"], _COLOR_BY_CLASS.get(c, {})) for c in C])[:, None, :])
         self.p_color = _sigmoid(BASE_ABSENT + col + self._jitter(col.shape))                 # [c, m, v]
         dim = (np.array([_vector(V["dimension"], _DIMENSION_BY_CLASS[c]) for c in C])[:, None, :]
-               + np.array([_vector(V["dimension"], _DIMENSION_BY_SCALE[z]) for z in SCALES])[None])
-        self.p_dimension = _sigmoid(BASE_ABSENT + dim + self._jitter(dim.shape))             # [c, z, v]
+               + np.array([_vector(V["dimension"], _DIMENSION_BY_SIZE[b]) for b in V["size"]])[None])
+        self.p_dimension = _sigmoid(BASE_ABSENT + dim + self._jitter(dim.shape))             # [c, size bin, v]
         pp = (np.array([_vector(V["physical_property"], _PROPERTY_BY_MATERIAL[m]) for m in V["material"]])[None]
               + np.array([_vector(V["physical_property"], _PROPERTY_BY_CLASS.get(c, {})) for c in C])[:, None])
         self.p_physical_property = _sigmoid(BASE_ABSENT + pp + self._jitter(pp.shape))       # [c, m, v]
         sh = np.array([_vector(V["shape"], _SHAPE_BY_CLASS[c]) for c in C])
         self.p_shape = _sigmoid(BASE_ABSENT + sh + self._jitter(sh.shape))                   # [c, v]
         # readings: log-normal location parameters
-        lz = {k: np.log(np.array(v)) for k, v in _SCALE_MULT.items()}
-        self.price_mu = (np.log([_PRICE[c] for c in C])[:, None, None]
-                         + np.log([_PRICE_MAT[m] for m in V["material"]])[None, :, None] + lz["price"][None, None])
+        self.price_mu = (np.log([_PRICE[c] for c in C])[:, None]
+                         + np.log([_PRICE_MAT[m] for m in V["material"]])[None, :])              # [c, m]
         self.weight_mu = (np.log([_WEIGHT[c] for c in C])[:, None, None]
-                          + np.log([_WEIGHT_MAT[m] for m in V["material"]])[None, :, None] + lz["weight"][None, None])
-        self.side_mu = np.log([_SIDES[c] for c in C])[:, None, :] + lz["side"][None, :, None]     # [c, z, axis]
+                          + np.log([_WEIGHT_MAT[m] for m in V["material"]])[None, :, None]
+                          + np.log(_WEIGHT_BY_SIZE)[None, None, :])                              # [c, m, size bin]
+        self.side_mu = np.log([_SIDES[c] for c in C])                                            # [c, axis]
 
     # -- instance level --
     def _instance_tables(self) -> None:
@@ -458,8 +457,8 @@ class HouseholdWorld:
 
     # ---- readings -> bins (the exact distribution of a bin for a new object) ----
     def reading_bins(self, role: str, edges: Sequence[float]) -> np.ndarray:
-        """P(bin | parents) of a reading role under fixed ``edges``: [c, m, z, bin] for price/weight,
-        [c, z, bin] for size."""
+        """P(bin | parents) of a reading role under fixed ``edges``: [c, m, bin] for price,
+        [c, m, size bin, bin] for weight, [c, bin] for size."""
         if role == "size":
             mu, sd = self.side_mu.sum(-1), _READING_SD["side"] * math.sqrt(3.0)
         else:
@@ -469,22 +468,30 @@ class HouseholdWorld:
         return np.stack([bounds[i + 1] - bounds[i] for i in range(len(edges) + 1)], axis=-1)
 
     # ---- sampling ----
-    def sample_object(self, rng: np.random.Generator, c: int | None = None) -> ObjectDraw:
-        """Draw one physical object (class given or from the prior)."""
-        if c is None:
-            c = int(rng.choice(self.nc, p=self.p_class))
+    def sample_object(self, rng: np.random.Generator, c: int, size_edges: Sequence[float]) -> ObjectDraw:
+        """Draw one new physical object of class ``c``; its size is binned by ``size_edges``."""
+        return self.finish_object(rng, self.start_object(rng, c), size_edges)
+
+    def start_object(self, rng: np.random.Generator, c: int) -> ObjectDraw:
+        """Everything of an object that does not depend on its size bin."""
         m = int(rng.choice(len(self.p_material[c]), p=self.p_material[c]))
-        z = int(rng.choice(3, p=self.p_scale[c]))
         t = int(rng.choice(3, p=self.p_transparency[m]))
-        probs = {"color": self.p_color[c, m], "dimension": self.p_dimension[c, z],
-                 "physical_property": self.p_physical_property[c, m], "shape": self.p_shape[c]}
+        probs = {"color": self.p_color[c, m], "physical_property": self.p_physical_property[c, m],
+                 "shape": self.p_shape[c]}
         sets = {role: _nonempty_bernoulli(rng, p) for role, p in probs.items()}
         readings = {
-            "price": float(math.exp(rng.normal(self.price_mu[c, m, z], _READING_SD["price"]))),
-            "weight": float(math.exp(rng.normal(self.weight_mu[c, m, z], _READING_SD["weight"]))),
-            "size": float(np.prod(np.exp(rng.normal(self.side_mu[c, z], _READING_SD["side"])))),
+            "price": float(math.exp(rng.normal(self.price_mu[c, m], _READING_SD["price"]))),
+            "size": float(np.prod(np.exp(rng.normal(self.side_mu[c], _READING_SD["side"])))),
         }
-        return ObjectDraw(c, m, z, t, sets, readings)
+        return ObjectDraw(c, m, t, sets, readings)
+
+    def finish_object(self, rng: np.random.Generator, obj: ObjectDraw, size_edges: Sequence[float]) -> ObjectDraw:
+        """The size bin and what depends on it: the dimension set and the weight reading."""
+        obj.s = bin_index(obj.readings["size"], size_edges)
+        obj.sets["dimension"] = _nonempty_bernoulli(rng, self.p_dimension[obj.c, obj.s])
+        obj.readings["weight"] = float(math.exp(rng.normal(self.weight_mu[obj.c, obj.m, obj.s],
+                                                           _READING_SD["weight"])))
+        return obj
 
     def sample_instance(self, rng: np.random.Generator, c: int) -> dict[str, int]:
         """Draw the instance-level values (indices within each role) of one situated instance."""
@@ -517,20 +524,23 @@ class HouseholdWorld:
         total is exact), and the instance-level values of every instance."""
         rng = np.random.default_rng(seed)
         classes = rng.permutation(np.arange(n_objects) % self.nc)
-        objects = [self.sample_object(rng, int(c)) for c in classes]
+        objects = [self.start_object(rng, int(c)) for c in classes]
         counts = MIN_INSTANCES + rng.multinomial(n_instances - MIN_INSTANCES * n_objects,
                                                  np.full(n_objects, 1.0 / n_objects))
+        size_edges = self._edges("size", objects, counts)
+        for o in objects:
+            self.finish_object(rng, o, size_edges)
         instances = [[self.sample_instance(rng, o.c) for _ in range(k)] for o, k in zip(objects, counts)]
         return objects, counts, instances
 
     def bin_edges(self, objects: Sequence[ObjectDraw], counts: np.ndarray) -> dict[str, tuple[float, ...]]:
         """LINK's percentile edges of each reading role over all situated instances."""
-        out = {}
-        for role in READING_ROLES:
-            bins = self.schema.role(role).bins
-            out[role] = percentile_edges(np.repeat([o.readings[role] for o in objects], counts),
-                                         bins.quantiles if bins else (33.0, 66.0))
-        return out
+        return {role: self._edges(role, objects, counts) for role in READING_ROLES}
+
+    def _edges(self, role: str, objects: Sequence[ObjectDraw], counts: np.ndarray) -> tuple[float, ...]:
+        bins = self.schema.role(role).bins
+        return percentile_edges(np.repeat([o.readings[role] for o in objects], counts),
+                                bins.quantiles if bins else (33.0, 66.0))
 
     def sample(self, seed: int, n_objects: int = N_OBJECTS, n_instances: int = N_INSTANCES
                ) -> tuple[list[Observation], dict]:

@@ -4,10 +4,10 @@ Why: the household world is drawn from a known Bayesian network (``linkkb.ontolo
 best possible answer to any query is that network's posterior. A learned reasoner is judged by how
 close it comes to this reasoner's MRR.
 
-How: the network factorises, given the class C, into an object part with hub (C, material M, scale Z)
+How: the network factorises, given the class C, into an object part with hub (C, material M, size bin S)
 and an instance part with hub (C, activity A, room R); every other variable is a child of one hub. The
 answer is for a situated instance of a NEW object (as in an object-level test split): the continuous
-readings are marginalised (P(price bin | C, M, Z) from the log-normal and the schema's fixed bin
+readings are marginalised (P(price bin | C, M) from the log-normal and the schema's fixed bin
 edges). For each query the log-likelihood of the known values is one matrix product of the known
 one-hot matrix with per-value log-factor tables over each hub, the hubs are combined through C, and
 the target's probability is the posterior-weighted factor table. A multi-valued role is a set of
@@ -66,7 +66,7 @@ class Bayes(Reasoner):
 
     # ---- tables -----------------------------------------------------------------------------------
     def _build(self) -> None:
-        """Per-value log-factor tables over the object hub (c, m, z) and the instance hub (c, a, r)."""
+        """Per-value log-factor tables over the object hub (c, m, size bin) and the instance hub (c, a, r)."""
         w, s = self.world, self.schema
         nc, nm, nz = w.nc, len(w.values["material"]), 3
         na, nr = len(ACTIVITIES), len(w.values["room"])
@@ -87,10 +87,10 @@ class Bayes(Reasoner):
                                                  (6, *self.shape_o)),
             "shape": np.broadcast_to(w.p_shape.T[:, :, None, None], (9, *self.shape_o)),
         }
-        for role in ("price", "weight"):
-            obj_tables[role] = w.reading_bins(role, self._edges(role)).transpose(3, 0, 1, 2)
-        obj_tables["size"] = np.broadcast_to(
-            w.reading_bins("size", self._edges("size")).transpose(2, 0, 1)[:, :, None, :], (3, *self.shape_o))
+        obj_tables["price"] = np.broadcast_to(
+            w.reading_bins("price", self._edges("price")).transpose(2, 0, 1)[..., None], (3, *self.shape_o))
+        obj_tables["weight"] = w.reading_bins("weight", self._edges("weight")).transpose(3, 0, 1, 2)
+        obj_tables["size"] = np.eye(nz)[:, None, None, :] * one
         for role, table in obj_tables.items():
             sl = s.role_slice(role)
             fo[sl] = np.reshape(table, (sl.stop - sl.start, ho))
@@ -111,7 +111,8 @@ class Bayes(Reasoner):
         # multi-valued roles: P(non-empty | hub) and its log, one row per role
         self.multi_ids = np.array([s.role_id(r) for r in MULTI_ROLES])
         self.nonempty = np.stack([1.0 - np.prod(1.0 - fo[s.role_slice(r)], axis=0) for r in MULTI_ROLES])
-        self.log_prior_obj = (_log(w.p_material)[:, :, None] + _log(w.p_scale)[:, None, :]).reshape(-1)
+        p_size = w.reading_bins("size", self._edges("size"))                      # P(size bin | c)
+        self.log_prior_obj = (_log(w.p_material)[:, :, None] + _log(p_size)[:, None, :]).reshape(-1)
         self.log_prior_inst = (_log(w.p_activity)[:, :, None] + _log(w.p_room)).reshape(-1)
         self.log_p_class = _log(w.p_class)
 

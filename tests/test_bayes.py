@@ -29,7 +29,7 @@ def data(schema):
     return Dataset.from_observations(schema, W.load_observations(), name="household")
 
 
-# ---- an independent brute force: the full joint over (c, m, z, a, r) and subset enumeration ----
+# ---- an independent brute force: the full joint over (c, m, s, a, r) and subset enumeration ----
 def _subset_factor(p: np.ndarray, required: list[int]) -> np.ndarray:
     """P(required values all present | parents) for a non-empty Bernoulli set, by enumerating every
     subset. ``p`` has the values on its last axis."""
@@ -42,7 +42,8 @@ def _subset_factor(p: np.ndarray, required: list[int]) -> np.ndarray:
 
 
 def _factor(w: W.HouseholdWorld, schema: Schema, role: str, vals: list[str]) -> np.ndarray:
-    """The likelihood of the known values of one role, broadcast to axes (c, m, z, a, r)."""
+    """The likelihood of the known values of one role, broadcast to axes (c, m, s, a, r)
+    (class, material, size bin, activity, room)."""
     nc, nm, na, nr = w.nc, len(w.values["material"]), len(W.ACTIVITIES), len(w.values["room"])
     idx = [w.values[role].index(v) for v in vals]
     i = idx[0]
@@ -58,10 +59,12 @@ def _factor(w: W.HouseholdWorld, schema: Schema, role: str, vals: list[str]) -> 
         return getattr(w, f"p_{role}")[:, :, i][:, None, None, :, None]
     if role == "location":
         return w.p_location[:, :, :, i].transpose(0, 2, 1)[:, None, None, :, :]
-    if role in ("price", "weight"):
+    if role == "price":
+        return w.reading_bins(role, schema.role(role).bins.edges)[..., i][:, :, None, None, None]
+    if role == "weight":
         return w.reading_bins(role, schema.role(role).bins.edges)[..., i][:, :, :, None, None]
     if role == "size":
-        return w.reading_bins(role, schema.role(role).bins.edges)[..., i][:, None, :, None, None]
+        return (np.arange(3) == i).astype(float)[None, None, :, None, None]
     if role in ("color", "physical_property"):
         return _subset_factor(getattr(w, f"p_{role}"), idx)[:, :, None, None, None]
     if role == "dimension":
@@ -72,8 +75,9 @@ def _factor(w: W.HouseholdWorld, schema: Schema, role: str, vals: list[str]) -> 
 
 
 def brute_force(w: W.HouseholdWorld, schema: Schema, known: dict[str, list[str]], target: str) -> dict[str, float]:
+    p_size = w.reading_bins("size", schema.role("size").bins.edges)
     joint = (w.p_class[:, None, None, None, None] * w.p_material[:, :, None, None, None]
-             * w.p_scale[:, None, :, None, None] * w.p_activity[:, None, None, :, None]
+             * p_size[:, None, :, None, None] * w.p_activity[:, None, None, :, None]
              * w.p_room[:, None, None, :, :])
     for role, vals in known.items():
         if role != target:

@@ -123,7 +123,7 @@ def test_generate_is_deterministic_and_is_the_shipped_file(tmp_path):
 
 def test_network_tables_are_distributions(household):
     w = household
-    for name in ("p_class", "p_material", "p_scale", "p_transparency", "p_activity", "p_temperature",
+    for name in ("p_class", "p_material", "p_transparency", "p_activity", "p_temperature",
                  "p_dampness", "p_cleanliness", "p_location"):
         assert np.allclose(getattr(w, name).sum(-1), 1.0), name
     assert np.allclose(w.p_room.sum(-1), 1.0)
@@ -148,16 +148,22 @@ def test_location_is_n_ary(household):
 
 
 def test_reading_bins_match_sampling(household, schema):
-    """The closed-form P(bin | class, material, scale) agrees with sampled readings."""
+    """The closed-form P(bin | class, material, size bin) agrees with sampled readings."""
     w, rng = household, np.random.default_rng(3)
     c = w.classes.index("cup")
+    size_edges = schema.role("size").bins.edges
+    p_size = w.reading_bins("size", size_edges)[c]
     for role in W.READING_ROLES:
         edges = schema.role(role).bins.edges
-        table = w.reading_bins(role, edges)
-        model = (np.einsum("z,zb->b", w.p_scale[c], table[c]) if role == "size"
-                 else np.einsum("m,z,mzb->b", w.p_material[c], w.p_scale[c], table[c]))
+        table = w.reading_bins(role, edges)[c]
+        if role == "size":
+            model = p_size
+        elif role == "price":
+            model = np.einsum("m,mb->b", w.p_material[c], table)
+        else:
+            model = np.einsum("m,s,msb->b", w.p_material[c], p_size, table)
         n = 4000
-        draws = [W.bin_index(w.sample_object(rng, c).readings[role], edges) for _ in range(n)]
+        draws = [W.bin_index(w.sample_object(rng, c, size_edges).readings[role], edges) for _ in range(n)]
         emp = np.bincount(draws, minlength=3) / n
         assert np.allclose(model.sum(), 1.0)
         assert np.all(np.abs(emp - model) < 4 * np.sqrt(model * (1 - model) / n) + 1e-3), (role, emp, model)
