@@ -398,10 +398,11 @@ def known_k_queries(splits: Splits, seed: int, k_max: int = 17, samples: int = 5
         eligible = np.flatnonzero(lens >= k + 1)
         kept: dict[tuple, int] = {}             # (known..., target) -> test row it came from
         rejected: set[tuple] = set()
-        tries = 0
+        tries, rate = 0, 0.5                   # rate: share of draws kept so far (sizes the next batch)
         while len(kept) < samples and tries < max_tries * samples and len(eligible):
-            m = int(min(max(4 * (samples - len(kept)), 256), max_tries * samples - tries))
+            m = int(min(max(1.2 * (samples - len(kept)) / max(rate, 0.02), 64), max_tries * samples - tries))
             tries += m
+            before = len(kept)
             pick = eligible[rng.integers(0, len(eligible), m)]
             keys = rng.random((m, padded.shape[1]))
             keys[padded[pick] == PAD] = np.inf                       # never pick a padding slot
@@ -409,6 +410,7 @@ def known_k_queries(splits: Splits, seed: int, k_max: int = 17, samples: int = 5
             draws = np.concatenate([np.sort(chosen[:, :k], axis=1), chosen[:, k:]], axis=1)
             fresh = [j for j, d in enumerate(map(tuple, draws.tolist())) if d not in kept and d not in rejected]
             if not fresh:
+                rate = 0.0
                 continue
             uniq, first = np.unique(draws[fresh], axis=0, return_index=True)
             first = np.asarray(fresh)[first]
@@ -421,6 +423,7 @@ def known_k_queries(splits: Splits, seed: int, k_max: int = 17, samples: int = 5
                     rejected.add(d)
                 elif len(kept) < samples:
                     kept[d] = int(pick[j])
+            rate = (len(kept) - before) / m
         for d, p in kept.items():
             known_all.append(np.asarray(d[:k], dtype=np.int64))
             true_all.append(d[k])

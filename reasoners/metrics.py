@@ -101,12 +101,22 @@ def multi_hot(rows: "list[np.ndarray] | np.ndarray", n_values: int) -> np.ndarra
     return out
 
 
-def _containing(known: np.ndarray, rows: np.ndarray, chunk: int = 2048):
-    """Yield (start, bool block): block[i, j] says observation j holds every known value of query
-    start+i. ``known`` and ``rows`` are multi-hot float32 matrices (integer counts stay exact)."""
-    size = known.sum(1)
+def _value_bitsets(M: np.ndarray) -> np.ndarray:
+    """(V + 1, W) uint64: row v is the bitset of the observations (rows of the multi-hot ``M``) that
+    hold value v; the last row, used for padding, holds every observation."""
+    N, V = M.shape
+    bits = np.packbits(np.concatenate([M.T > 0, np.ones((1, N), dtype=bool)]), axis=1, bitorder="little")
+    pad = (-bits.shape[1]) % 8
+    return np.ascontiguousarray(np.pad(bits, ((0, 0), (0, pad)))).view(np.uint64)
+
+
+def _containing(known: np.ndarray, bitsets: np.ndarray, chunk: int = 4096):
+    """Yield (start, (c, W) uint64): the bitset of the observations holding every known value of
+    queries start..start+c (``known`` is a PAD-padded (n, L) array of value ids)."""
+    pad_row = len(bitsets) - 1
     for s in range(0, len(known), chunk):
-        yield s, (known[s:s + chunk] @ rows.T) >= (size[s:s + chunk, None] - 0.5)
+        k = known[s:s + chunk]
+        yield s, np.bitwise_and.reduce(bitsets[np.where(k >= 0, k, pad_row)], axis=1)
 
 
 def observation_matrix(datasets: "Sequence[Dataset]", n_values: int) -> np.ndarray:
@@ -121,8 +131,8 @@ def contained_in_any(batch: QueryBatch, observations: "Sequence[Dataset] | np.nd
     out = np.zeros(len(batch), dtype=bool)
     if not len(M) or not len(batch):
         return out
-    for s, block in _containing(multi_hot(batch.known, n_values), M):
-        out[s:s + len(block)] = block.any(1)
+    for s, rows in _containing(batch.known, _value_bitsets(M)):
+        out[s:s + len(rows)] = rows.any(1)
     return out
 
 
@@ -133,8 +143,9 @@ def cooccurring_values(batch: QueryBatch, observations: "Sequence[Dataset] | np.
     out = np.zeros((len(batch), n_values), dtype=bool)
     if not len(M) or not len(batch):
         return out
-    for s, block in _containing(multi_hot(batch.known, n_values), M):
-        out[s:s + len(block)] = (block.astype(np.float32) @ M) > 0
+    bits = _value_bitsets(M)
+    for s, rows in _containing(batch.known, bits, chunk=256):
+        out[s:s + len(rows)] = (rows[:, None, :] & bits[None, :-1, :]).any(2)
     return out
 
 
