@@ -219,7 +219,7 @@ def _read_node(graph, node, path: Path) -> Observation:
         elif p == ns.INSTANCE_ID:
             instance_id = str(o)
         elif p == ns.PROV_GENERATED_AT:
-            time = str(o)
+            time = normalise_time(str(o))
         elif p == ns.PROV_GENERATED_BY:
             source = _strip(str(o), ns.RUN_PREFIX)
         elif p.startswith(ns.LK) and p not in _STRUCTURAL:

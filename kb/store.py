@@ -400,7 +400,7 @@ class MemoryStore(Store):
             out.bind(k, v)
         with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
             warnings.simplefilter("ignore", DeprecationWarning)
-            out.serialize(destination=str(path), format=rdflib_format)
+            out.serialize(destination=str(path), format=rdflib_format, encoding="utf-8")
 
 
 def open_store(kind: str | None = None, path: str | Path | None = None) -> Store:
