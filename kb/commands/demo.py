@@ -64,14 +64,13 @@ def run(args: argparse.Namespace) -> int:
 
     latest = kb.observations(latest=True)[0]
     known = [(r, v) for r, v in latest.pairs if r != "location"]
-    answer = kb.ask(known, target="location", reasoner=reasoner, top_k=3)
-    kb.write_predictions(latest.iri, answer, reasoner=reasoner)
+    kb.ask(known, target="location", reasoner=reasoner, top_k=3, write=True, about=latest.iri)
     rows = kb.sparql(
         "PREFIX lk: <https://w3id.org/linkkb/ontology#> "
         "SELECT ?value ?p ?rank WHERE { GRAPH <urn:linkkb:predicted> { "
         "?pred lk:about <" + latest.iri + "> ; lk:value ?value ; lk:probability ?p ; lk:rank ?rank } } "
         "ORDER BY ?rank")
     print(f"\npredictions written back for {latest.iri} (object {latest.object_id}), read with SPARQL:")
-    print(table([[str(r[0]).rsplit("/", 1)[-1], float(r[1]), int(r[2])] for r in rows],
+    print(table([[str(r["value"]).rsplit("/", 1)[-1], float(r["p"]), int(r["rank"])] for r in rows],
                 ["location", "probability", "rank"]))
     return 0
