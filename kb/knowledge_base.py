@@ -105,8 +105,8 @@ class KnowledgeBase:
         self.store: Store = open_store(store, self.path / STORE_DIR if self.path is not None else None)
         if self.path is not None and meta is None:
             self._write_meta()
-        self._encoder = Encoder(self.schema)
         self._lookup: dict[tuple[str, str], int] = {}
+        self._set_encoding()
         self._models: dict[str, Any] = {}
         self._model_hash: dict[str, str] = {}
 
@@ -175,20 +175,23 @@ class KnowledgeBase:
         return gid
 
     def _encode(self, o: Observation, where: str) -> list[int]:
+        """Sorted unique value ids of an observation; raises naming the observation on bad input."""
         if not o.pairs:
             raise DataFormatError(f"{where} has no (role, value) pairs")
+        lookup = self._lookup
         try:
-            ids = sorted({self._value_id(r, v) for r, v in o.pairs})
+            ids = sorted({lookup.get(p) or self._value_id(*p) for p in o.pairs})
         except (UnknownRoleError, UnknownValueError) as e:
             e.args = (f"{where}: {e.args[0]}",)
             raise
-        roles = self.schema.value_role[ids]
-        if len(ids) > 1 and (roles[1:] == roles[:-1]).any():
-            for r in np.unique(roles[1:][roles[1:] == roles[:-1]]):
-                role = self.schema.roles[int(r)]
-                if not role.multi_valued:
-                    values = [self.schema.value_name(g)[1] for g in ids if self.schema.value_role[g] == r]
-                    raise DataFormatError(f"{where}: role {role.name!r} is single-valued but has {values}")
+        role_of, single = self._role_of, self._single
+        prev = -1
+        for g in ids:
+            r = role_of[g]
+            if r == prev and single[r]:
+                values = [self.schema.value_name(x)[1] for x in ids if role_of[x] == r]
+                raise DataFormatError(f"{where}: role {self.schema.roles[r].name!r} is single-valued but has {values}")
+            prev = r
         return ids
 
     def _as_observations(self, items: "ObservationLike | Iterable[ObservationLike]", object_id: object,
@@ -247,7 +250,7 @@ class KnowledgeBase:
                 run = batch_run
                 used_batch_run = True
             obj = o.object_id if o.object_id is not None else node.rsplit(":", 1)[-1]
-            lines.extend(enc.observation(node, ids, obj, o.instance_id, normalise_time(o.time) or stamp, run.iri))
+            lines.append(enc.observation(node, ids, obj, o.instance_id, normalise_time(o.time) or stamp, run.iri))
             nodes.append(node)
         if not nodes:
             return []
@@ -446,10 +449,15 @@ class KnowledgeBase:
         run = f"import-{uuid.uuid4().hex[:12]}"
         return len(self.observe(observations, source=run, progress=progress))
 
+    def _set_encoding(self) -> None:
+        self._encoder = Encoder(self.schema)
+        self._lookup.clear()
+        self._role_of = self.schema.value_role.tolist()
+        self._single = [not r.multi_valued for r in self.schema.roles]
+
     def _set_schema(self, schema: Schema) -> None:
         self.schema = schema
-        self._encoder = Encoder(schema)
-        self._lookup.clear()
+        self._set_encoding()
         self._models.clear()
         if self.path is not None:
             self._write_meta()

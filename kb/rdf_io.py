@@ -103,17 +103,14 @@ class Encoder:
         self._g = g
 
     def observation(self, node: str, value_ids: Iterable[int], object_id: str, instance_id: str | None,
-                    time: str, run: str) -> list[str]:
-        """The lines of one observation node (value ids already validated)."""
-        s, g = nt_iri(node), self._g
-        lines = [f"{s} {self._obs_type}",
-                 f"{s} {self._of} {nt_iri(object_iri(object_id))} {g} .\n"]
-        if instance_id is not None:
-            lines.append(f"{s} {self._iid} {nt_literal(instance_id)} {g} .\n")
-        lines.extend(f"{s} {self._pairs[v]}" for v in value_ids)
-        lines.append(f"{s} {self._by} {nt_iri(run)} {g} .\n")
-        lines.append(f"{s} {self._at} {nt_literal(time, XSD_DATETIME)} {g} .\n")
-        return lines
+                    time: str, run: str) -> str:
+        """The N-Quads text of one observation node (value ids already validated)."""
+        s, g = f"<{node}> ", self._g
+        iid = f"{s}{self._iid} {nt_literal(instance_id)} {g} .\n" if instance_id is not None else ""
+        pairs = self._pairs
+        return "".join([f"{s}{self._obs_type}{s}{self._of} <{object_iri(object_id)}> {g} .\n{iid}",
+                        *[s + pairs[v] for v in value_ids],
+                        f"{s}{self._by} <{run}> {g} .\n{s}{self._at} {nt_literal(time, XSD_DATETIME)} {g} .\n"])
 
     def decode(self, node: str, props: Sequence[tuple[str, object]]) -> Observation:
         """An observation node's (predicate, object) list back into an Observation (schema names)."""

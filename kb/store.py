@@ -131,7 +131,8 @@ class Store:
     path: Path | None = None
 
     def add_nquads(self, lines: Sequence[str]) -> int:
-        """Add N-Quads lines in one transaction (all or nothing); returns how many lines."""
+        """Add N-Quads text in one transaction (all or nothing). Each item is one or more complete
+        lines (the KB passes one block per node); returns how many items."""
         raise NotImplementedError
 
     def update(self, sparql_update: str) -> None:
@@ -170,22 +171,26 @@ def _check_format(fmt: str) -> tuple[str, str, bool]:
 
 # ---- Oxigraph -----------------------------------------------------------------------------------
 class _LineReader(io.RawIOBase):
-    """A file-like view of a sequence of text lines, so a big batch streams into Oxigraph's parser
-    without first being joined into one huge string."""
+    """A file-like view of a sequence of N-Quads text pieces, so a big batch streams into
+    Oxigraph's parser without first being joined into one huge string."""
 
-    def __init__(self, lines: Sequence[str], chunk: int = 20000) -> None:
-        self._lines, self._chunk, self._pos, self._buf = lines, chunk, 0, b""
+    def __init__(self, pieces: Sequence[str], chunk: int = 5000) -> None:
+        self._pieces, self._chunk, self._pos = pieces, chunk, 0
+        self._buf, self._off = b"", 0
 
     def readable(self) -> bool:
         return True
 
     def readinto(self, b) -> int:  # type: ignore[override]
-        while len(self._buf) < len(b) and self._pos < len(self._lines):
-            self._buf += "".join(self._lines[self._pos:self._pos + self._chunk]).encode()
+        if self._off >= len(self._buf):
+            if self._pos >= len(self._pieces):
+                return 0
+            self._buf = "".join(self._pieces[self._pos:self._pos + self._chunk]).encode()
             self._pos += self._chunk
-        n = min(len(b), len(self._buf))
-        b[:n] = self._buf[:n]
-        self._buf = self._buf[n:]
+            self._off = 0
+        n = min(len(b), len(self._buf) - self._off)
+        b[:n] = memoryview(self._buf)[self._off:self._off + n]
+        self._off += n
         return n
 
 
@@ -318,9 +323,10 @@ class MemoryStore(Store):
 
     def add_nquads(self, lines: Sequence[str]) -> int:
         quads = []
-        for line in lines:                      # build every term first: nothing written on error
-            s, p, o, g = split_nquad(line)
-            quads.append((self._term(s), self._term(p), self._term(o), self._term(g)))
+        for block in lines:                     # build every term first: nothing written on error
+            for line in block.splitlines():
+                s, p, o, g = split_nquad(line)
+                quads.append((self._term(s), self._term(p), self._term(o), self._term(g)))
         store = self._ds.store
         graphs = {}
         added = []
