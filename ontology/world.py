@@ -2,9 +2,9 @@
 
 Why: the LINK data set cannot be shipped, and a generator with known parameters gives every reasoner an
 exact, Bayes-optimal ceiling (``reasoners/bayes.py``). The world has LINK's scale and shape: 11 classes,
-98 physical objects (about 9 a class), 1457 situated instances, multi-valued color / dimension /
-physical_property / shape, fullness for containers only, price / weight / size drawn as continuous
-readings and binned by LINK's percentile rule.
+98 physical objects (about 9 a class; at least 8 and on average 15 instances each), 1457 situated
+instances, multi-valued color / dimension / physical_property / shape, fullness for containers only,
+price / weight / size drawn as continuous readings and binned by LINK's percentile rule.
 
 The network (one physical object, then each of its situated instances)
 ---------------------------------------------------------------------
@@ -21,7 +21,7 @@ Object level (shared by all instances of an object)::
     dimension          | C, S     multi-valued, same construction ("big" goes with a large size bin)
     weight reading     | C, M, S  log-normal (kg);  binned light / medium / heavy
 
-Instance level (drawn afresh for every situated instance of the object)::
+Instance level (drawn afresh, independently, for every situated instance of the object)::
 
     A  activity (latent) | C      stored, in_use, being_washed, drying, waiting_dirty, chilled, packed
     room, location       | C, A   one log-linear joint over (room, location) (see below)
@@ -31,8 +31,12 @@ Instance level (drawn afresh for every situated instance of the object)::
     cleanliness          | C, A
 
 How the CPTs are made: every table is a softmax (or, for multi-valued roles, a sigmoid) of a small
-additive logit built from hand-written affinities (``_MATERIALS``, ``_COLOR_BY_MATERIAL``, ...), plus
-a seeded Gaussian jitter (``param_seed``, sd ``JITTER``) so that no table is exactly hand-tidy.
+additive logit built from hand-written affinities (``_MATERIALS``, ``_COLOR_BY_MATERIAL``, ...; a
+multi-valued value without any affinity is present only rarely, logit ``SPURIOUS``), plus a seeded
+Gaussian jitter (``param_seed``, sd ``JITTER``) so that no table is exactly hand-tidy. The factors
+are low-rank on purpose (a few main effects per child, no free table over all parent combinations)
+so that a reasoner can learn them from about a thousand instances of about seventy objects.
+
 Location is the n-ary part. Each location lists the rooms it is in, the activities it serves and the
 classes it takes (``_LOCATIONS``); ``logit(room, location | C, A) = u[C, room] + fit_room + fit_act +
 fit_class + jitter``, where a fit term is 0 when the location lists the room / activity / class and
@@ -44,8 +48,9 @@ roles, so e.g. "wet + dirty + kitchen" points at ``in_sink``, which class alone 
 Readings: log price = log(base[C] * mat[M]) + N(0, sd); log weight = log(base[C] * mat[M] *
 mult[S]) + N(0, sd); size is the product of three log-normal sides. Dimension and weight depend on
 the size BIN (an observed role), so the size edges are fixed first: the generator draws every
-object's size, takes the percentile edges, then draws dimension and weight. The bins use LINK's rule: the 33rd and 66th percentile (numpy, linear)
-of the readings over all situated instances, strict ``<``. The shipped edges are written into
+object's size, takes the percentile edges, then draws dimension and weight. The bins use LINK's
+rule: the 33rd and 66th percentile (numpy, linear) of the readings over all situated instances,
+strict ``<``. The shipped edges are written into
 ``ontology/link.ttl`` (``lk:binEdges``) and ``ontology/data/household.json``.
 
 Regenerate the shipped data (byte-identical)::
@@ -77,9 +82,10 @@ META_FILE = DATA_DIR / "household.json"
 N_OBJECTS = 98
 N_INSTANCES = 1457
 MIN_INSTANCES = 8           # every object has at least this many situated instances
-JITTER = 0.3                # sd of the seeded logit noise on every table
+JITTER = 0.15               # sd of the seeded logit noise on every table
 MISFIT = 9.0                # logit penalty of a location that does not fit room / activity / class
-BASE_ABSENT = -3.5          # logit of a multi-valued value with no affinity
+BASE_PRESENT = -3.5         # logit of a multi-valued value before its affinity is added
+SPURIOUS = -4.5             # logit of a multi-valued value with no affinity (rare, label noise)
 
 ACTIVITIES = ("stored", "in_use", "being_washed", "drying", "waiting_dirty", "chilled", "packed")
 CONTAINERS = ("bottle", "bowl", "box", "can", "cup", "pan")
@@ -373,6 +379,12 @@ class HouseholdWorld:
     def _jitter(self, shape: tuple[int, ...]) -> np.ndarray:
         return self._rng.normal(0.0, JITTER, size=shape)
 
+    def _bernoulli(self, affinity: np.ndarray) -> np.ndarray:
+        """Presence probabilities of a multi-valued role: sigmoid(BASE_PRESENT + affinity + jitter)
+        where an affinity is given, a rare SPURIOUS presence where it is zero."""
+        logit = np.where(affinity == 0, SPURIOUS, BASE_PRESENT + affinity)
+        return _sigmoid(logit + self._jitter(affinity.shape))
+
     def _table(self, logits: np.ndarray) -> np.ndarray:
         """Softmax over the last axis of jittered logits (where logits are finite)."""
         return _softmax(logits + self._jitter(logits.shape))
@@ -388,15 +400,15 @@ class HouseholdWorld:
         # multi-valued: Bernoulli probabilities with parents on the leading axes
         col = (np.array([[_vector(V["color"], _COLOR_BY_MATERIAL[m]) for m in V["material"]] for _ in C])
                + np.array([_vector(V["color"], _COLOR_BY_CLASS.get(c, {})) for c in C])[:, None, :])
-        self.p_color = _sigmoid(BASE_ABSENT + col + self._jitter(col.shape))                 # [c, m, v]
+        self.p_color = self._bernoulli(col)                 # [c, m, v]
         dim = (np.array([_vector(V["dimension"], _DIMENSION_BY_CLASS[c]) for c in C])[:, None, :]
                + np.array([_vector(V["dimension"], _DIMENSION_BY_SIZE[b]) for b in V["size"]])[None])
-        self.p_dimension = _sigmoid(BASE_ABSENT + dim + self._jitter(dim.shape))             # [c, size bin, v]
+        self.p_dimension = self._bernoulli(dim)             # [c, size bin, v]
         pp = (np.array([_vector(V["physical_property"], _PROPERTY_BY_MATERIAL[m]) for m in V["material"]])[None]
               + np.array([_vector(V["physical_property"], _PROPERTY_BY_CLASS.get(c, {})) for c in C])[:, None])
-        self.p_physical_property = _sigmoid(BASE_ABSENT + pp + self._jitter(pp.shape))       # [c, m, v]
+        self.p_physical_property = self._bernoulli(pp)       # [c, m, v]
         sh = np.array([_vector(V["shape"], _SHAPE_BY_CLASS[c]) for c in C])
-        self.p_shape = _sigmoid(BASE_ABSENT + sh + self._jitter(sh.shape))                   # [c, v]
+        self.p_shape = self._bernoulli(sh)                   # [c, v]
         # readings: log-normal location parameters
         self.price_mu = (np.log([_PRICE[c] for c in C])[:, None]
                          + np.log([_PRICE_MAT[m] for m in V["material"]])[None, :])              # [c, m]

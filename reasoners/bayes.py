@@ -167,3 +167,65 @@ class Bayes(Reasoner):
 def _logsumexp(x: np.ndarray) -> np.ndarray:
     m = x.max(-1)
     return m + np.log(np.exp(x - m[..., None]).sum(-1))
+
+
+# ---- the ceiling report: python -m linkkb.reasoners.bayes ----------------------------------------
+def class_only_scores(train: Dataset, batch: QueryBatch) -> np.ndarray:
+    """Class-only co-occurrence counts P(value | class) over ``train`` (the prior where no class is
+    known); the yardstick the n-ary evidence must clearly beat."""
+    s = train.schema
+    cls = s.role_slice("class")
+    counts = np.full((cls.stop - cls.start, s.n_values), 1e-3)
+    for row in train.rows:
+        counts[row[(row >= cls.start) & (row < cls.stop)][0] - cls.start, row] += 1
+    out = np.tile(counts.sum(0), (len(batch), 1))
+    for i, k in enumerate(batch.known_lists()):
+        c = k[(k >= cls.start) & (k < cls.stop)]
+        if len(c):
+            out[i] = counts[c[0] - cls.start]
+    return normalise_rows(out, batch, s)
+
+
+def ceiling_report(seeds: "range | list[int]" = range(5)) -> dict[str, dict[str, float]]:
+    """Missing-one test MRR of bayes and of class-only, overall and per role, pooled over the
+    object-level splits ``Dataset.split(seed)`` of the shipped world."""
+    from linkkb.ontology.world import load_observations
+
+    from .metrics import candidate_mask, missing_one, realistic_rank, summarise
+
+    schema = load_schema("link")
+    data = Dataset.from_observations(schema, load_observations(), name="household")
+    model = Bayes(schema)
+    ranks: dict[str, list[np.ndarray]] = {"bayes": [], "class_only": []}
+    targets = []
+    for seed in seeds:
+        train, _, test = data.split(seed)
+        batch, true, _ = missing_one(test)
+        mask = candidate_mask(schema, batch)
+        ranks["bayes"].append(realistic_rank(model.predict(batch), true, mask))
+        ranks["class_only"].append(realistic_rank(class_only_scores(train, batch), true, mask))
+        targets.append(batch.target)
+    target = np.concatenate(targets)
+    out: dict[str, dict[str, float]] = {}
+    for name, parts in ranks.items():
+        r = np.concatenate(parts)
+        out[name] = {"overall": summarise(r)["mrr"],
+                     **{role: summarise(r[target == i])["mrr"] for i, role in enumerate(schema.role_names)}}
+    return out
+
+
+def main() -> int:
+    """Print the ceiling table (bayes vs class-only missing-one test MRR, seeds 0-4)."""
+    import time
+
+    start = time.perf_counter()
+    report = ceiling_report()
+    print(f"{'role':<18} {'bayes':>6} {'class-only':>10}")
+    for role in report["bayes"]:
+        print(f"{role:<18} {report['bayes'][role]:6.3f} {report['class_only'][role]:10.3f}")
+    print(f"(missing-one, test split of Dataset.split(seed) for seeds 0-4; {time.perf_counter() - start:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
