@@ -157,13 +157,13 @@ class KnowledgeBase:
              schema: "str | Path | Schema" = "link", report=None) -> "KnowledgeBase":
         """An existing on-disk KB (``path``), or an in-memory KB of data files / the built-in world."""
         if path is not None:
+            if data:
+                raise DataFormatError("give either an on-disk KB (--kb) or data files (--data), not both; "
+                                      "add files to a KB with 'linkkb import FILE --kb DIR'")
             if not (Path(path) / META_FILE).exists():
                 raise DataFormatError(f"no knowledge base at {path}; create one with "
                                       f"'linkkb import FILE --kb {path}'")
-            kb = cls(path=path, store=store)
-            if data:
-                kb.import_file(data, progress=True, report=report)
-            return kb
+            return cls(path=path, store=store)
         return cls.from_sources(data, schema, store=store, report=report, progress=True)
 
     # ---- writing observations ------------------------------------------------------------------
@@ -304,10 +304,10 @@ class KnowledgeBase:
                 continue
             props.setdefault(s, []).append((p, o))
         out = []
+        decode = self._encoder.decode_parts
         for node in typed:
-            o = self._encoder.decode(node, props.get(node, []))
-            ids = [self.schema.value_id(r, v) for r, v in o.pairs]
-            out.append(_Record(node, ids, o.object_id or node, o.instance_id, o.time or "", o.source))
+            ids, object_id, instance_id, time, source = decode(node, props.get(node, []))
+            out.append(_Record(node, ids, object_id or node, instance_id, time or "", source))
         out.sort(key=lambda r: (r.time, _natural(r.instance_id), r.node))
         return out
 

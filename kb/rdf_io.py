@@ -112,9 +112,11 @@ class Encoder:
                         *[s + pairs[v] for v in value_ids],
                         f"{s}{self._by} <{run}> {g} .\n{s}{self._at} {nt_literal(time, XSD_DATETIME)} {g} .\n"])
 
-    def decode(self, node: str, props: Sequence[tuple[str, object]]) -> Observation:
-        """An observation node's (predicate, object) list back into an Observation (schema names)."""
-        ids, object_id, instance_id, time, source = [], None, None, None, None
+    def decode_parts(self, node: str, props: Sequence[tuple[str, object]]
+                     ) -> tuple[list[int], str | None, str | None, str | None, str | None]:
+        """(sorted value ids, object id, instance id, time, source) of an observation node's
+        (predicate, object) list."""
+        ids, object_id, instance_id, time, source = set(), None, None, None, None
         for p, o in props:
             if p == ns.OF_OBJECT:
                 object_id = _strip(str(o), ns.OBJECT_PREFIX)
@@ -128,9 +130,13 @@ class Encoder:
                 gid = self.iri_to_id.get(str(o))
                 if gid is None:
                     raise DataFormatError(f"observation <{node}> has {o!r} for {p}: not a value of the KB's schema")
-                ids.append(gid)
-        pairs = tuple(self.schema.value_name(g) for g in sorted(set(ids)))
-        return Observation(pairs, object_id, instance_id, time, source, node)
+                ids.add(gid)
+        return sorted(ids), object_id, instance_id, time, source
+
+    def decode(self, node: str, props: Sequence[tuple[str, object]]) -> Observation:
+        """An observation node's (predicate, object) list back into an Observation (schema names)."""
+        ids, object_id, instance_id, time, source = self.decode_parts(node, props)
+        return Observation(tuple(self.schema.value_name(g) for g in ids), object_id, instance_id, time, source, node)
 
     def prediction(self, node: str, about: str, value_ids: Sequence[int], prob: float, rank: int,
                    run: str, time: str) -> list[str]:

@@ -142,6 +142,11 @@ def test_joint_targets_chain_rule_is_exact(kb, count_reasoner, observations):
     expected = brute_joint(observations, {"class": "cup"}, ["room", "location"])
     assert {v: pytest.approx(p) for v, p in expected.items()} == dict(d.top(100))
     assert d.roles == ("room", "location")
+    about = kb.observations()[0].iri
+    kb.ask({"class": "cup"}, target=["room", "location"], reasoner="test-count", write=True, about=about, top_k=3)
+    preds = kb.predictions(about)
+    assert len(preds) == 3 and [p["rank"] for p in preds] == [1, 2, 3]
+    assert [tuple(v for _, v in p["values"]) for p in preds] == list(d.values[:3])
 
 
 def test_soft_evidence_mixes_alternatives(kb, count_reasoner):

@@ -120,3 +120,18 @@ def test_malformed_pickles(tmp_path):
     instances[99] = {"id": 42, "room": "kitchen"}
     with pytest.raises(DataFormatError, match="object 42"):
         read_link_pickle(write(tmp_path / "c.pkl", (objects, instances)))
+
+
+def test_cli_import_pickle_infer_and_refusal(tmp_path):
+    import subprocess
+    import sys
+
+    path = write(tmp_path / "other.pkl", link_data(classes=("teapot", "vase", "pan"), rooms=("kitchen", "attic", "cellar")))
+    cli = [sys.executable, "-m", "linkkb.cli", "import", path]
+    refused = subprocess.run(cli + ["--kb", str(tmp_path / "a")], capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2
+    assert all(n in refused.stderr for n in ("teapot", "vase", "attic", "cellar")) and "mood" in refused.stderr
+    ok = subprocess.run(cli + ["--schema", "infer", "--kb", str(tmp_path / "b")], capture_output=True, text=True,
+                        timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    assert "inferred" in ok.stderr and " 5 " in ok.stdout
