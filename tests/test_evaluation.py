@@ -338,13 +338,13 @@ def _cli(argv: list[str]) -> int:
 
 def test_cli_end_to_end_with_inferred_schema(toy_file, tmp_path, capsys):
     out_json, plots = tmp_path / "r.json", tmp_path / "plots"
-    rc = _cli(["evaluate", "--reasoners", "prior,cooccur,bayes", "--task", "missing-one,known-k",
+    rc = _cli(["evaluate", "--reasoners", "prior,cooccur,bayes", "--task", "all",
                "--seeds", "0-1", "--data", str(toy_file), "--schema", "infer", "--samples", "20",
                "--json", str(out_json), "--plots", str(plots), "--quiet"])
     out = capsys.readouterr().out
     assert rc == 0
     assert "realistic rank" in out and "filtered" in out and "MRR per target role" in out
-    assert "k=1" in out
+    assert "k=1" in out and "Any@1" in out
     for name in ("prior", "cooccur"):
         assert any(line.startswith(name) for line in out.splitlines())
     data = json.loads(out_json.read_text())

@@ -32,6 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="evaluate exactly the queries of this JSONL file instead of generating them")
     p.add_argument("--k-max", type=int, default=17, metavar="K", help="known-k: largest k (default 17)")
     p.add_argument("--samples", type=int, default=500, metavar="N", help="known-k: samples per k (default 500)")
+    p.add_argument("--search-roles", default="room,location", metavar="ROOM,LOCATION",
+                   help="object search: the two roles whose value pairs are ranked (default: room,location)")
     p.add_argument("--set", action="append", default=[], metavar="REASONER.KEY=VALUE",
                    help="reasoner config override (VALUE is JSON, else a string), e.g. link-ae.epochs=20")
     p.add_argument("--json", default=None, metavar="FILE", help="write the full results as JSON")
@@ -65,10 +67,14 @@ def run(args: argparse.Namespace) -> int:
     if split_files and args.data:
         raise DataFormatError("give either --data (split by seed) or --train/--valid/--test, not both")
     reasoners = [r.strip() for r in args.reasoners.split(",") if r.strip()]
+    search_roles = tuple(r.strip() for r in args.search_roles.split(","))
+    if len(search_roles) != 2:
+        raise DataFormatError(f"--search-roles takes two role names, e.g. room,location; got {args.search_roles!r}")
     res = evaluate(reasoners=reasoners, task=args.task, seeds=args.seeds,
                    data=args.data or None, schema=args.schema, queries=args.queries,
                    train=args.train, valid=args.valid, test=args.test,
-                   k_max=args.k_max, samples_per_k=args.samples, configs=parse_sets(args.set),
+                   k_max=args.k_max, samples_per_k=args.samples, search_roles=search_roles,  # type: ignore[arg-type]
+                   configs=parse_sets(args.set),
                    attention=bool(args.plots), progress=not args.quiet, fit_progress=args.verbose,
                    save_queries=args.save_queries, report=note)
     print(res.report())
