@@ -108,6 +108,8 @@ class Bayes(Reasoner):
         self.lt_obj, self.lt_inst = _log(fo), _log(fi)
         self.lt_obj[~self.is_obj] = 0.0
         self.lt_inst[self.is_obj] = 0.0
+        zero_o, zero_i = np.zeros((1, ho)), np.zeros((1, hi))           # the row PAD points at
+        self.lt_obj, self.lt_inst = np.vstack([self.lt_obj, zero_o]), np.vstack([self.lt_inst, zero_i])
         # multi-valued roles: P(non-empty | hub) and its log, one row per role
         self.multi_ids = np.array([s.role_id(r) for r in MULTI_ROLES])
         self.nonempty = np.stack([1.0 - np.prod(1.0 - fo[s.role_slice(r)], axis=0) for r in MULTI_ROLES])
@@ -132,35 +134,32 @@ class Bayes(Reasoner):
 
     def _predict_chunk(self, batch: QueryBatch) -> np.ndarray:
         s, n = self.schema, len(batch)
-        known = np.zeros((n, s.n_values))
-        rows, cols = np.nonzero(batch.known >= 0)
-        known[rows, batch.known[rows, cols]] = 1.0
-        has_multi = np.stack([known[:, s.role_slice(r)].any(1) for r in self.multi_ids], axis=1)
+        ids = np.where(batch.known >= 0, batch.known, s.n_values)      # PAD -> an all-zero row
+        known = np.zeros((n, s.n_values + 1))
+        np.put_along_axis(known, ids, 1.0, axis=1)
+        role_of = np.append(s.value_role, -1)[ids]
+        has_multi = np.stack([(role_of == r).any(1) for r in self.multi_ids], axis=1)
+        # log P(hub, knowns of that part) for both hubs: one matrix product each
+        j_obj = self.log_prior_obj + known @ self.lt_obj - has_multi @ _log(self.nonempty)
+        j_inst = self.log_prior_inst + known @ self.lt_inst
         nc = self.shape_o[0]
-        j_obj = self.log_prior_obj + known @ self.lt_obj - has_multi @ _log(self.nonempty)   # (n, Ho)
-        j_inst = self.log_prior_inst + known @ self.lt_inst                                 # (n, Hi)
-        e_obj = _logsumexp(j_obj.reshape(n, nc, -1))                                        # (n, C)
-        e_inst = _logsumexp(j_inst.reshape(n, nc, -1))
         scores = np.zeros((n, s.n_values))
         for t in np.unique(batch.target):
             q = np.flatnonzero(batch.target == t)
             sl = s.role_slice(int(t))
-            if self.is_obj[sl.start]:
-                logw = (j_obj[q].reshape(len(q), nc, -1) + (self.log_p_class + e_inst[q])[:, :, None]).reshape(len(q), -1)
-                table = self.f_obj[sl].T
-            else:
-                logw = (j_inst[q].reshape(len(q), nc, -1) + (self.log_p_class + e_obj[q])[:, :, None]).reshape(len(q), -1)
-                table = self.f_inst[sl].T
-            weight = np.exp(logw - logw.max(1, keepdims=True))
+            obj = bool(self.is_obj[sl.start])
+            joint, other = (j_obj[q], j_inst[q]) if obj else (j_inst[q], j_obj[q])
+            # the other part enters only through the class: log sum over its hub, per class
+            evidence = self.log_p_class + _logsumexp(other.reshape(len(q), nc, -1))
+            logw = (joint.reshape(len(q), nc, -1) + evidence[:, :, None]).reshape(len(q), -1)
+            weight = np.exp(logw - logw.max(1, keepdims=True))           # P(hub | all knowns) * const
+            table = (self.f_obj if obj else self.f_inst)[sl].T           # P(target value | hub)
             if int(t) in self.multi_ids:
                 k = int(np.flatnonzero(self.multi_ids == t)[0])
                 # no value of the role known: P(v present | hub) = p_v / P(non-empty); else p_v
                 empty = ~has_multi[q, k]
-                part = weight @ table
-                part[empty] = (weight[empty] / self.nonempty[k]) @ table
-                scores[q, sl] = part
-            else:
-                scores[q, sl] = weight @ table
+                weight[empty] /= self.nonempty[k]
+            scores[q, sl] = weight @ table
         return scores
 
 
