@@ -25,7 +25,7 @@ from linkkb.ontology import (Dataset, DataFormatError, Distribution, LinkKBError
                              UnknownValueError, load_schema)
 from linkkb.ontology import namespaces as ns
 
-from .rdf_io import Encoder, Run, export_format, export_jsonl, new_iri, normalise_time, now, object_iri, run_iri
+from .rdf_io import Encoder, Run, check_iri, export_format, export_jsonl, new_iri, normalise_time, now, object_iri, run_iri
 from .store import SelectResult, Store, open_store
 
 DEFAULT_REASONER = "link-ar"
@@ -233,7 +233,7 @@ class KnowledgeBase:
         runs: dict[str, Run] = {}
         lines: list[str] = []
         nodes: list[str] = []
-        given = [o.iri for o in items if o.iri]
+        given = [check_iri(o.iri) for o in items if o.iri]
         if given:
             self._check_new(given)
         enc = self._encoder
@@ -357,6 +357,7 @@ class KnowledgeBase:
 
     # ---- predictions ------------------------------------------------------------------------------
     def _exists(self, iri: str) -> str | None:
+        check_iri(iri)
         rows = self.store.query(f"SELECT ?t WHERE {{ GRAPH ?g {{ <{iri}> a ?t }} }}")
         types = {str(r["t"]) for r in rows}
         for t in (ns.OBSERVATION, ns.PREDICTION):

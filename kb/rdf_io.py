@@ -8,6 +8,7 @@ prediction is an ``lk:Prediction`` node in ``<urn:linkkb:predicted>``. Node IRIs
 
 from __future__ import annotations
 
+import re
 import uuid
 import warnings
 from dataclasses import dataclass
@@ -41,6 +42,17 @@ RDF_FORMATS = {"turtle": "turtle", "ttl": "turtle", "nquads": "nquads", "nq": "n
 _STRUCTURAL = {ns.OF_OBJECT, ns.INSTANCE_ID, ns.RDF_TYPE, ns.PROV_GENERATED_BY, ns.PROV_GENERATED_AT}
 
 
+_IRI_OK = re.compile(r'^[A-Za-z][A-Za-z0-9+.\-]*:[^\s<>"{}|^`\\]*$')
+
+
+def check_iri(iri: str) -> str:
+    """``iri`` if it is an absolute IRI that is safe to write between ``<>`` in N-Quads and SPARQL;
+    :class:`DataFormatError` otherwise (so no caller-given text can break out of a term)."""
+    if not isinstance(iri, str) or not _IRI_OK.match(iri):
+        raise DataFormatError(f"not a valid absolute IRI: {iri!r}")
+    return iri
+
+
 def segment(name: object) -> str:
     """A name as an IRI segment (percent-encoded where IRIs do not allow the character)."""
     return quote(str(name), safe=_SAFE)
@@ -52,7 +64,7 @@ def object_iri(object_id: object) -> str:
 
 def run_iri(name: str) -> str:
     """The run node of a source name (``perception-3`` -> ``urn:linkkb:run:perception-3``)."""
-    return name if name.startswith(ns.RUN_PREFIX) else ns.RUN_PREFIX + segment(name)
+    return check_iri(name) if name.startswith(ns.RUN_PREFIX) else ns.RUN_PREFIX + segment(name)
 
 
 def new_iri(prefix: str) -> str:

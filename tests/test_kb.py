@@ -104,6 +104,10 @@ def test_write_predictions_and_retract(kb):
         kb.retract(about)
     with pytest.raises(QueryError, match="not an observation"):
         kb.write_predictions("urn:linkkb:obs:nope", d)
+    with pytest.raises(DataFormatError, match="not a valid absolute IRI"):
+        kb.retract("urn:x> } ; DROP ALL ; <urn:y")
+    with pytest.raises(DataFormatError, match="not a valid absolute IRI"):
+        kb.observe(Observation.make({"class": "cup"}, iri="urn:bad iri"))
 
 
 def test_stats_counts(kb):
