@@ -36,15 +36,16 @@ from .metrics import missing_one, quick_mrr
 from .simple import class_role_id, marginal_counts
 
 #: Defaults of the TuckER core (see ``train_triples``), chosen by validation MRR on the built-in
-#: household world (1024 training observations, seed 0; test MRR in brackets). The original paper's
-#: d_e = d_r = 200, lr 5e-4, dropouts 0.3/0.4/0.5 are made for FB15k-sized graphs with many batches
-#: per epoch; here a LINK-sized graph has ~200 (tucker) or ~3000 (tucker-plus) 1-N rows, i.e. 2-25
-#: batches an epoch, and lr 5e-4 undertrains: at d 64/32 tucker reached validation MRR 0.44 [test
-#: 0.42, below the prior's 0.58]. d 32/16, lr 0.03, no dropout gave tucker 0.718 [0.736] in 8 s and
-#: tucker-plus 0.678 [0.727] in 19 s, as good as d 64/32 with dropout 0.1 (0.722 / 0.676) at a third
-#: of the time; d 200 was not run (its core costs ~60x that of d 64/32 per row). ``threads`` is the number of torch
-#: CPU threads used while training and predicting (restored afterwards): these models are small, and
-#: on a busy CPU one thread was 15x faster than two fighting over the cores.
+#: household world as first shipped (commit 6186508; Dataset.split(0): 1024 training observations;
+#: test MRR in brackets). The original paper's d_e = d_r = 200, lr 5e-4, dropouts 0.3/0.4/0.5 suit
+#: FB15k-sized graphs with many batches per epoch; a LINK-sized graph has ~200 (tucker) or ~3000
+#: (tucker-plus) 1-N rows, i.e. 2-25 batches an epoch, and lr 5e-4 undertrains: at d 64/32 tucker
+#: reached validation MRR 0.44 [test 0.42, below the prior's 0.58]. d 32/16, lr 0.03, no dropout
+#: gave tucker 0.718 [0.736] in 8 s and tucker-plus 0.678 [0.727] in 19 s, as good as d 64/32 with
+#: dropout 0.1 (0.722 / 0.676) at a third of the time; d 200 was not run (its core costs ~60x that of
+#: d 64/32 per row). Patience 15 instead of 5 gained ~0.01 validation MRR for twice the time.
+#: ``threads`` is the number of torch CPU threads used while training and predicting (restored
+#: afterwards): these models are small, and on a busy CPU one thread was 15x faster than two.
 CORE_DEFAULTS: dict[str, Any] = {
     "d_e": 32, "d_r": 16, "input_dropout": 0.0, "hidden_dropout1": 0.0, "hidden_dropout2": 0.0,
     "label_smoothing": 0.1, "lr": 0.03, "lr_decay": 1.0, "batch_size": 128,
