@@ -344,7 +344,8 @@ def bin_index(reading: float, edges: Sequence[float]) -> int:
 # ---- the network ----------------------------------------------------------------------------------
 @dataclass
 class ObjectDraw:
-    """One physical object as drawn: latent and discrete parents, multi-valued sets, readings."""
+    """One physical object as drawn: class, material, transparency (indices), its multi-valued sets,
+    its continuous readings and its size bin."""
 
     c: int
     m: int

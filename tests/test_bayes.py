@@ -213,3 +213,18 @@ def test_beats_class_only_on_missing_one(bayes, schema, data):
     for role, margin in (("location", 0.2), ("cleanliness", 0.08), ("dampness", 0.04), ("room", 0.1)):
         r = sub.target == schema.role_id(role)
         assert summarise(rb[r])["mrr"] > summarise(rc[r])["mrr"] + margin, role
+
+
+def test_chunking_does_not_change_answers(bayes, data, monkeypatch):
+    import linkkb.reasoners.bayes as module
+
+    batch, _, _ = missing_one(data.subset(range(40)))
+    whole = bayes.predict(batch)
+    monkeypatch.setattr(module, "CHUNK", 7)
+    assert np.allclose(bayes.predict(batch), whole, atol=1e-12)
+
+
+def test_registered():
+    from linkkb.reasoners.registry import get_reasoner
+
+    assert get_reasoner("bayes") is Bayes
