@@ -20,7 +20,7 @@ from typing import Any, Iterable, Mapping, Sequence, Union
 
 import numpy as np
 
-from linkkb.ontology import (Dataset, DataFormatError, Distribution, LinkKBError, Observation, Query,
+from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation, Query,
                              QueryBatch, QueryError, ReasonerError, Schema, SchemaError, UnknownRoleError,
                              UnknownValueError, load_schema)
 from linkkb.ontology import namespaces as ns

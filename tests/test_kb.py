@@ -255,3 +255,8 @@ def test_cli_import_export_sparql_stats(tmp_path, observations):
     assert r.returncode == 2 and "no such data file" in r.stderr
     for cmd in ("import", "export", "sparql", "stats"):
         assert run_cli(cmd, "--help").returncode == 0
+    r = run_cli("stats")                                          # default: the built-in world, in memory
+    assert r.returncode == 0, r.stderr
+    assert "household" in r.stdout or "observations" in r.stdout
+    r = run_cli("stats", "--kb", str(kb_dir), "--data", str(tmp_path / "obs.jsonl"))
+    assert r.returncode == 2 and "not both" in r.stderr
