@@ -98,7 +98,7 @@ def test_bins_follow_the_percentile_rule(household, schema):
         for oid, obj in enumerate(objects):
             r = obj.readings[role]
             expect = values[0] if r < edges[0] else values[1] if r < edges[1] else values[2]
-            assert first[str(oid)].values(role) == [expect]
+            assert first[str(oid)].values(role) == [expect] == [schema.role(role).bin(r)]
         share = np.bincount([values.index(o.values(role)[0]) for o in shipped], minlength=3) / len(shipped)
         assert np.all(np.abs(share - 1 / 3) < 0.03), (role, share)
     assert W.bin_index(1.0, (1.0, 2.0)) == 1 and W.bin_index(0.99, (1.0, 2.0)) == 0   # strict <
