@@ -15,6 +15,13 @@ independent Bernoullis conditioned on being non-empty, so knowing values K of it
 likelihood by prod_K p / P(non-empty), and a multi-valued target ranks a value v by
 P(v present, K present, other evidence); known values are not candidates. A missing role (fullness of
 a non-container) is simply not evidence.
+
+The bin edges are the schema's (``lk:binEdges`` in ``ontology/link.ttl``: the shipped world's
+percentile edges). Data generated with another seed cut its bins at its own percentiles; give this
+reasoner a schema with those edges to stay exact for it.
+
+``python -m linkkb.reasoners.bayes`` prints the ceiling: missing-one test MRR per role, seeds 0-4,
+next to class-only co-occurrence.
 """
 
 from __future__ import annotations
