@@ -732,7 +732,7 @@ def parse_tasks(task: str | Sequence[str]) -> list[str]:
 
 # ==== the API =========================================================================================
 
-def evaluate(reasoners: Sequence["str | type[Reasoner]"] = ("prior", "cooccur"),
+def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooccur"),
              task: str | Sequence[str] = "missing-one", seeds: "str | int | Sequence[int]" = (0,),
              data: Any = None, schema: "str | Path | Schema" = "link", queries: "str | Path | None" = None,
              train: Any = None, valid: Any = None, test: Any = None,
@@ -745,6 +745,7 @@ def evaluate(reasoners: Sequence["str | type[Reasoner]"] = ("prior", "cooccur"),
              report: Callable[[str], None] | None = None) -> EvaluationResults:
     """Train every reasoner on every seed and score it on the task(s); see the module docstring.
 
+    reasoners: registered names (a list or "a,b,c") and/or ``Reasoner`` classes.
     data: None (the built-in household world), data file path(s), or a ``Dataset``; it is split by
     object with each seed. Or give ``train``/``test`` (and ``valid``) split files or Datasets: the
     split is then fixed and the seed only seeds training and sampling. ``schema``: link, a schema
@@ -775,6 +776,8 @@ def evaluate(reasoners: Sequence["str | type[Reasoner]"] = ("prior", "cooccur"),
     sch = base.schema
     q_fixed = read_query_file(queries, sch) if queries is not None else None
 
+    if isinstance(reasoners, str):
+        reasoners = [r.strip() for r in reasoners.split(",") if r.strip()]
     t_load = time.perf_counter()
     resolved = [_resolve(s) for s in reasoners]      # loads the plugins (imports torch): not harness time
     load_seconds = time.perf_counter() - t_load
