@@ -31,7 +31,14 @@ QUERY = """SELECT ?room (COUNT(DISTINCT ?obj) AS ?objects) WHERE {
 
 
 def rss() -> int:
-    """Resident set size of this process in bytes (Linux)."""
+    """Resident set size of this process in bytes (Linux), after giving freed heap back to the OS."""
+    gc.collect()
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
@@ -67,15 +74,13 @@ def run_case(store: str, n: int) -> dict:
     tmp = tempfile.mkdtemp(prefix="linkkb-bench-") if store == "oxigraph-disk" else None
     kb = KnowledgeBase("link", store="oxigraph" if store == "oxigraph-disk" else store, path=tmp)
     kb.observe(observations[:10])                       # warm up lookups and the store
-    gc.collect()
     before = rss()
     start, cpu = time.perf_counter(), time.process_time()
     kb.observe(observations[10:])
     seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+    memory = rss() - before             # the observations stay alive: only the store's growth counts
     del observations
-    gc.collect()
     triples = kb.store.count()
-    memory = rss() - before
     times = []
     for _ in range(3):
         t = time.perf_counter()

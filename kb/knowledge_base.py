@@ -220,8 +220,9 @@ class KnowledgeBase:
                 time: str | None = None, source: str | None = None, progress: bool = False) -> list[str]:
         """Store one or many observations; returns their node IRIs.
 
-        Every observation is validated against the schema (synonyms resolved) and every quad is
-        built before anything is written; then all are written in one transaction, so an unknown
+        Every observation is validated against the schema (synonyms resolved) before anything is
+        written; then its quads are generated while the store reads them, in one transaction (so a
+        big batch never sits in memory as text). An unknown
         role or value (:class:`UnknownRoleError` / :class:`UnknownValueError`, naming it and the
         nearest choices) leaves the KB exactly as it was. An observation without a time gets the
         current time; without an object id it is its own object.
@@ -231,12 +232,10 @@ class KnowledgeBase:
         batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"),
                         label=source or "observe")
         runs: dict[str, Run] = {}
-        lines: list[str] = []
-        nodes: list[str] = []
+        records: list[tuple] = []
         given = [check_iri(o.iri) for o in items if o.iri]
         if given:
             self._check_new(given)
-        enc = self._encoder
         used_batch_run = False
         for i, o in enumerate(_progress(items, progress, "validating")):
             where = f"observation {i + 1}" + (f" (object {o.object_id})" if o.object_id is not None else "")
@@ -250,14 +249,20 @@ class KnowledgeBase:
                 run = batch_run
                 used_batch_run = True
             obj = o.object_id if o.object_id is not None else node.rsplit(":", 1)[-1]
-            lines.append(enc.observation(node, ids, obj, o.instance_id, normalise_time(o.time) or stamp, run.iri))
-            nodes.append(node)
-        if not nodes:
+            records.append((node, ids, obj, o.instance_id, normalise_time(o.time) or stamp, run.iri))
+        if not records:
             return []
-        for run in ([batch_run] if used_batch_run else []) + list(runs.values()):
-            lines.extend(run.lines(ns.OBSERVED_GRAPH))
-        self.store.add_nquads(lines)
-        return nodes
+        run_nodes = ([batch_run] if used_batch_run else []) + list(runs.values())
+        encode = self._encoder.observation
+
+        def text():                 # built lazily while the store reads it: one transaction
+            for r in records:
+                yield encode(*r)
+            for run in run_nodes:
+                yield from run.lines(ns.OBSERVED_GRAPH)
+
+        self.store.add_nquads(text())
+        return [r[0] for r in records]
 
     def _check_new(self, iris: Sequence[str]) -> None:
         if len(set(iris)) != len(iris):

@@ -13,6 +13,7 @@ smaller, see ``benchmarks/kb_ingest.py``), ``open_store("oxigraph", path)`` on d
 from __future__ import annotations
 
 import io
+import itertools
 import warnings
 from pathlib import Path
 from typing import Iterable, Iterator, Sequence
@@ -130,9 +131,9 @@ class Store:
     kind: str = ""
     path: Path | None = None
 
-    def add_nquads(self, lines: Sequence[str]) -> int:
+    def add_nquads(self, lines: Iterable[str]) -> int:
         """Add N-Quads text in one transaction (all or nothing). Each item is one or more complete
-        lines (the KB passes one block per node); returns how many items."""
+        lines (the KB passes one block per node, generated lazily); returns how many items."""
         raise NotImplementedError
 
     def update(self, sparql_update: str) -> None:
@@ -171,23 +172,23 @@ def _check_format(fmt: str) -> tuple[str, str, bool]:
 
 # ---- Oxigraph -----------------------------------------------------------------------------------
 class _LineReader(io.RawIOBase):
-    """A file-like view of a sequence of N-Quads text pieces, so a big batch streams into
-    Oxigraph's parser without first being joined into one huge string."""
+    """A file-like view of an iterable of N-Quads text pieces, so a big batch streams into
+    Oxigraph's parser without ever being held as one text (or one list of texts) in memory."""
 
-    def __init__(self, pieces: Sequence[str], chunk: int = 5000) -> None:
-        self._pieces, self._chunk, self._pos = pieces, chunk, 0
-        self._buf, self._off = b"", 0
+    def __init__(self, pieces: Iterable[str], chunk: int = 2000) -> None:
+        self._pieces, self._chunk = iter(pieces), chunk
+        self._buf, self._off, self.count = b"", 0, 0
 
     def readable(self) -> bool:
         return True
 
     def readinto(self, b) -> int:  # type: ignore[override]
         if self._off >= len(self._buf):
-            if self._pos >= len(self._pieces):
+            block = list(itertools.islice(self._pieces, self._chunk))
+            if not block:
                 return 0
-            self._buf = "".join(self._pieces[self._pos:self._pos + self._chunk]).encode()
-            self._pos += self._chunk
-            self._off = 0
+            self.count += len(block)
+            self._buf, self._off = "".join(block).encode(), 0
         n = min(len(b), len(self._buf) - self._off)
         b[:n] = memoryview(self._buf)[self._off:self._off + n]
         self._off += n
@@ -210,17 +211,16 @@ class OxigraphStore(Store):
             raise StoreError(f"cannot open the Oxigraph store at {path}: {e} "
                              "(is another process using it?)") from None
 
-    def add_nquads(self, lines: Sequence[str]) -> int:
-        if not lines:
-            return 0
-        reader = io.BufferedReader(_LineReader(lines), 1 << 20)
+    def add_nquads(self, lines: Iterable[str]) -> int:
+        source = _LineReader(lines)
+        reader = io.BufferedReader(source, 1 << 20)
         try:
             # one transaction. lenient: skip re-validating IRIs; the KB mints them from validated,
             # percent-encoded names (about 30% faster)
             self._store.load(reader, format=self._ox.RdfFormat.N_QUADS, lenient=True)
         except SyntaxError as e:
             raise DataFormatError(f"invalid RDF built for the store: {e}") from None
-        return len(lines)
+        return source.count
 
     def update(self, sparql_update: str) -> None:
         self._store.update(sparql_update, prefixes=PREFIXES)
@@ -323,9 +323,10 @@ class MemoryStore(Store):
             return rdflib.Literal(lexical)
         raise DataFormatError(f"unsupported RDF term {text!r}")
 
-    def add_nquads(self, lines: Sequence[str]) -> int:
-        quads = []
-        for block in lines:                     # build every term first: nothing written on error
+    def add_nquads(self, lines: Iterable[str]) -> int:
+        quads, count = [], 0
+        for block in lines:
+            count += 1                     # build every term first: nothing written on error
             for line in block.splitlines():
                 s, p, o, g = split_nquad(line)
                 quads.append((self._term(s), self._term(p), self._term(o), self._term(g)))
@@ -344,7 +345,7 @@ class MemoryStore(Store):
             for s, p, o, ctx in added:
                 store.remove((s, p, o), ctx)
             raise
-        return len(lines)
+        return count
 
     def update(self, sparql_update: str) -> None:
         with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
