@@ -4,7 +4,6 @@ reasoner isolation, JSON and the CLI. Hand-built tiny data and stand-in reasoner
 from __future__ import annotations
 
 import json
-from itertools import combinations
 
 import numpy as np
 import pytest
