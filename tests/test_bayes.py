@@ -210,7 +210,8 @@ def test_beats_class_only_on_missing_one(bayes, schema, data):
     rb = realistic_rank(p[in_test], true[in_test], mask)
     rc = realistic_rank(np.where(mask, _class_only(train, sub), 0.0), true[in_test], mask)
     assert summarise(rb)["mrr"] > summarise(rc)["mrr"] + 0.05
-    for role, margin in (("location", 0.2), ("cleanliness", 0.08), ("dampness", 0.04), ("room", 0.1)):
+    for role, margin in (("location", 0.2), ("cleanliness", 0.08), ("dampness", 0.04), ("fullness", 0.03),
+                         ("room", 0.1)):
         r = sub.target == schema.role_id(role)
         assert summarise(rb[r])["mrr"] > summarise(rc[r])["mrr"] + margin, role
 
