@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,7 +26,8 @@ from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation
                              UnknownValueError, load_schema)
 from linkkb.ontology import namespaces as ns
 
-from .rdf_io import Encoder, Run, check_iri, export_format, export_jsonl, new_iri, normalise_time, now, object_iri, run_iri
+from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, normalise_time, now,
+                     object_iri, run_iri)
 from .store import SelectResult, Store, open_store
 
 DEFAULT_REASONER = "link-ar"
@@ -654,4 +656,4 @@ def _progress(items: Sequence, enabled: bool, desc: str):
         return items
     from tqdm import tqdm
 
-    return tqdm(items, desc=desc, unit="obs", file=__import__("sys").stderr, leave=False)
+    return tqdm(items, desc=desc, unit="obs", file=sys.stderr, leave=False)
