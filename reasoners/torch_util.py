@@ -108,6 +108,19 @@ class Block(nn.Module):
         self.ff2 = nn.Linear(d_ff, d_model)
         self.ln2 = nn.LayerNorm(d_model)
         self.dropout = dropout
+        self._kv_cache: Tensor | None = None
+
+    def train(self, mode: bool = True) -> "Block":
+        self._kv_cache = None            # weights may change (training) or be replaced (loading)
+        return super().train(mode)
+
+    def token_kv(self, tokens: Tensor) -> Tensor:
+        """Keys/values of the whole vocabulary (V, 2d); cached while answering without gradients."""
+        if self.training or torch.is_grad_enabled():
+            return self.kv(tokens)
+        if self._kv_cache is None:
+            self._kv_cache = self.kv(tokens)
+        return self._kv_cache
 
     def forward(self, x_q: Tensor, tokens: Tensor, visible: Tensor, extra: Tensor,
                 return_attention: bool = False) -> tuple[Tensor, Tensor | None]:
@@ -115,7 +128,7 @@ class Block(nn.Module):
         H, dh, V, N = self.n_heads, d // self.n_heads, tokens.shape[0], B * Lq
         # heads first, queries flattened: (H, N, dh) @ (H, dh, V) is a plain batched matmul
         q = self.q(x_q).view(N, H, dh).transpose(0, 1) * (1.0 / math.sqrt(dh))   # (H, N, dh)
-        k_t, v_t = self.kv(tokens).view(V, 2, H, dh).permute(1, 2, 0, 3)          # 2 x (H, V, dh)
+        k_t, v_t = self.token_kv(tokens).view(V, 2, H, dh).permute(1, 2, 0, 3)    # 2 x (H, V, dh)
         kv_x = self.kv(extra).expand(B, Lq, 2 * d).reshape(N, 2, H, dh)
         k_x, v_x = kv_x.permute(1, 2, 0, 3)                                        # 2 x (H, N, dh)
         s_t = (q @ k_t.transpose(-1, -2)).masked_fill(~visible.reshape(1, N, V), float("-inf"))  # (H, N, V)
@@ -124,10 +137,27 @@ class Block(nn.Module):
         a = F.dropout(att, self.dropout, self.training)
         y = a[..., :V] @ v_t + a[..., V:] * v_x                                    # (H, N, dh)
         y = y.transpose(0, 1).reshape(B, Lq, d)
+        return self._residual_ff(x_q, y), (att.mean(0).view(B, Lq, V + 1) if return_attention else None)
+
+    def forward_ids(self, x_q: Tensor, tokens: Tensor, key_ids: Tensor, allowed: Tensor, extra: Tensor) -> Tensor:
+        """The same layer with the keys given as value ids (B, Lk) of ``tokens`` and ``allowed``
+        (B, Lq, Lk): cheaper than the vocabulary mask when many queries share few keys (LINK-AR's
+        training, where every position of an observation is a query)."""
+        B, Lq, d = x_q.shape
+        H, dh, Lk = self.n_heads, d // self.n_heads, key_ids.shape[1]
+        q = self.q(x_q).view(B, Lq, H, dh).transpose(1, 2) * (1.0 / math.sqrt(dh))   # (B, H, Lq, dh)
+        k, v = self.token_kv(tokens)[key_ids].view(B, Lk, 2, H, dh).permute(2, 0, 3, 1, 4)  # 2 x (B, H, Lk, dh)
+        kx, vx = self.kv(extra).view(-1, 1, 2, H, dh).permute(2, 0, 3, 1, 4)       # 2 x (B or 1, H, 1, dh)
+        s = (q @ k.transpose(-1, -2)).masked_fill(~allowed[:, None], float("-inf"))  # (B, H, Lq, Lk)
+        s_x = q @ kx.transpose(-1, -2)                                              # (B, H, Lq, 1)
+        att = F.dropout(torch.softmax(torch.cat([s, s_x], -1), dim=-1), self.dropout, self.training)
+        y = att[..., :Lk] @ v + att[..., Lk:] * vx                                  # (B, H, Lq, dh)
+        return self._residual_ff(x_q, y.transpose(1, 2).reshape(B, Lq, d))
+
+    def _residual_ff(self, x_q: Tensor, y: Tensor) -> Tensor:
         x = self.ln1(x_q + F.dropout(self.o(y), self.dropout, self.training))
         f = self.ff2(F.dropout(F.relu(self.ff1(x)), self.dropout, self.training))
-        out = self.ln2(x + F.dropout(f, self.dropout, self.training))
-        return out, (att.mean(0).view(B, Lq, V + 1) if return_attention else None)
+        return self.ln2(x + F.dropout(f, self.dropout, self.training))
 
 
 def known_mask(known: np.ndarray, n_values: int) -> Tensor:
