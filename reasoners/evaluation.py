@@ -679,6 +679,19 @@ def attention_matrix(model: Any, q: RankQueries, schema: Schema, batch_size: int
             "matrix": matrix.tolist()}
 
 
+def _set_torch_threads(n: int) -> None:
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.set_num_threads(int(n))
+
+
+def _torch_threads() -> int | None:
+    torch = sys.modules.get("torch")
+    return int(torch.get_num_threads()) if torch is not None else None
+
+
 def _resolve(spec: "str | type[Reasoner]") -> tuple[str, type[Reasoner] | None, str | None]:
     if isinstance(spec, type):
         if not issubclass(spec, Reasoner):
@@ -742,7 +755,7 @@ def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooc
              fractions: tuple[float, float, float] = (0.7, 0.15, 0.15),
              attention: bool = False, batch_size: int = 8192, progress: bool = False,
              fit_progress: bool = False, save_queries: "str | Path | None" = None,
-             report: Callable[[str], None] | None = None) -> EvaluationResults:
+             threads: int | None = None, report: Callable[[str], None] | None = None) -> EvaluationResults:
     """Train every reasoner on every seed and score it on the task(s); see the module docstring.
 
     reasoners: registered names (a list or "a,b,c") and/or ``Reasoner`` classes.
@@ -753,7 +766,8 @@ def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooc
     generated queries (task "queries"). ``configs``: reasoner name -> config overrides.
     ``attention``: also aggregate ``attention()`` of reasoners that offer it (LINK-AE, Fig. 5).
     ``save_queries``: write the generated ranking queries of each seed as query files
-    (``PATH.seed<N>.<task>.jsonl``) so others can replay exactly them.
+    (``PATH.seed<N>.<task>.jsonl``) so others can replay exactly them. ``threads``: torch intra-op
+    threads for every reasoner (on a shared machine 1 can be many times faster than the default).
     """
     t_start = time.perf_counter()
     seeds = parse_seeds(seeds)
@@ -781,6 +795,8 @@ def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooc
     t_load = time.perf_counter()
     resolved = [_resolve(s) for s in reasoners]      # loads the plugins (imports torch): not harness time
     load_seconds = time.perf_counter() - t_load
+    if threads:
+        _set_torch_threads(threads)
     names = [n for n, _, _ in resolved]
     if len(set(names)) != len(names):
         raise ReasonerError(f"a reasoner is listed twice: {names}")
@@ -899,6 +915,7 @@ def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooc
                           "modes": "product = p(room|k) p(loc|k); joint = p(room|k) p(loc|room,k) (exact_joint only)"}
         if "object-search" in tasks else None,
         "queries_file": str(queries) if queries is not None else None,
+        "torch_threads": _torch_threads(),
     }
     dataset = {"name": data_name, "observations": len(full) if full is not None else
                sum(len(p) for p in (fixed.train, fixed.valid, fixed.test)),               # type: ignore[union-attr]

@@ -39,6 +39,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plots", default=None, metavar="DIR", help="write PNG figures to DIR")
     p.add_argument("--save-queries", default=None, metavar="PREFIX",
                    help="write the generated queries as query files PREFIX.seed<N>.<task>.jsonl")
+    p.add_argument("--threads", type=int, default=None, metavar="N",
+                   help="torch threads for the reasoners (default: torch's; 1 is often fastest on a busy machine)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--verbose", action="store_true", help="also show each reasoner's own training progress")
 
@@ -75,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
                    k_max=args.k_max, samples_per_k=args.samples, search_roles=search_roles,  # type: ignore[arg-type]
                    configs=parse_sets(args.set),
                    attention=bool(args.plots), progress=not args.quiet, fit_progress=args.verbose,
-                   save_queries=args.save_queries, report=note)
+                   save_queries=args.save_queries, threads=args.threads, report=note)
     print(res.report())
     if args.json:
         note(f"wrote {res.write_json(args.json)}")
