@@ -602,9 +602,15 @@ class KnowledgeBase:
         return targets, alternatives
 
     def _answer(self, model, queries: Sequence[Query], top_k: int | None) -> list[Distribution]:
-        """Chain rule over the targets, one batched predict call per chain step."""
+        """Chain rule over the targets, one batched predict call per chain step.
+
+        Single-target answers are summed over the (soft) alternatives as arrays; joint answers
+        follow every branch with positive probability, p(a|k) p(b|a,k) ...
+        """
         sch = self.schema
+        names = [v for _, v in sch.value_names]
         plans = [self._plan(q) for q in queries]
+        single = np.zeros((len(queries), sch.n_values))          # accumulated single-target answers
         # a chain state: (query index, weight so far, known ids, target values chosen so far)
         states = [(qi, w, ids, ()) for qi, (_, alts) in enumerate(plans) for w, ids in alts]
         finished: list[tuple[int, float, tuple]] = []
@@ -618,12 +624,13 @@ class KnowledgeBase:
             new = []
             for row, (qi, w, ids, chosen) in zip(probs, states):
                 targets = plans[qi][0]
+                if len(targets) == 1:
+                    single[qi] += w * row
+                    continue
                 sl = sch.role_slice(targets[len(chosen)])
                 final = len(chosen) + 1 == len(targets)
                 candidates = np.arange(sl.start, sl.stop)
-                keep = ~np.isin(candidates, ids)
-                if len(targets) > 1:            # joint: drop impossible branches early
-                    keep &= row[sl] > 0
+                keep = ~np.isin(candidates, ids) & (row[sl] > 0)   # drop impossible branches early
                 for gid in candidates[keep].tolist():
                     p = w * float(row[gid])
                     if final:
@@ -635,15 +642,17 @@ class KnowledgeBase:
         for qi, p, chosen in finished:
             joint[qi][chosen] = joint[qi].get(chosen, 0.0) + p
         out = []
-        for qi, q in enumerate(queries):
-            targets = plans[qi][0]
+        for qi, (targets, alts) in enumerate(plans):
             roles = [sch.roles[t].name for t in targets]
-            keys = list(joint[qi])
             if len(targets) == 1:
-                values = [sch.value_name(k[0])[1] for k in keys]
+                sl = sch.role_slice(targets[0])
+                cand = np.setdiff1d(np.arange(sl.start, sl.stop), alts[0][1])  # known values of a multi-valued role
+                values: list = [names[g] for g in cand.tolist()]
+                probs = single[qi, cand]
             else:
-                values = [tuple(sch.value_name(g)[1] for g in k) for k in keys]
-            probs = np.array([joint[qi][k] for k in keys], dtype=np.float64)
+                keys = list(joint[qi])
+                values = [tuple(names[g] for g in k) for k in keys]
+                probs = np.array([joint[qi][k] for k in keys], dtype=np.float64)
             d = Distribution.from_scores(roles, values, probs, model.name)
             if top_k is not None:
                 d = Distribution(d.roles, d.values[:top_k], d.probs[:top_k], d.reasoner)
