@@ -41,7 +41,8 @@ def plot_known_k(res: "EvaluationResults", path: str | Path) -> Path | None:
             ax.fill_between(ks, stats[:, 0] - stats[:, 1], stats[:, 0] + stats[:, 1], color=line.get_color(), alpha=0.15)
     ax.set_xlabel("number of known pairs k")
     ax.set_ylabel("MRR (%)")
-    ax.set_xticks(ks)
+    n = [int(round(np.mean([sp.get("known_k_samples", {}).get(k, 0) for sp in res.splits]))) for k in ks]
+    ax.set_xticks(ks, [f"{k}\nn={c}" if c < max(n) else str(k) for k, c in zip(ks, n)], fontsize=8)
     ax.set_title(f"known-k on {res.dataset['name']} ({len(res.seeds)} seed{'s' if len(res.seeds) > 1 else ''})")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
