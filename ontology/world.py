@@ -129,12 +129,12 @@ _COLOR_BY_CLASS = {
     "box": {"brown": 1.5}, "bottle": {"clear": .5, "green": .5}, "brush": {"black": .5},
 }
 _DIMENSION_BY_CLASS = {
-    "bottle": {"narrow": 4, "deep": 3, "long": 3}, "bowl": {"wide": 4, "deep": 3, "shallow": 3},
-    "box": {"wide": 3, "deep": 3, "big": 2}, "brush": {"long": 3, "thin": 3, "narrow": 3},
-    "can": {"short": 3, "narrow": 3}, "cup": {"deep": 3, "narrow": 3, "short": 3},
-    "fork": {"long": 4, "thin": 4, "narrow": 3}, "ladle": {"long": 4, "deep": 3},
-    "pan": {"wide": 4, "shallow": 4, "thin": 3}, "spatula": {"long": 3, "thin": 4, "wide": 3},
-    "sponge": {"thick": 4, "short": 3, "small": 2},
+    "bottle": {"narrow": 5, "deep": 4, "long": 4}, "bowl": {"wide": 5, "deep": 4, "shallow": 4},
+    "box": {"wide": 4, "deep": 4, "big": 3}, "brush": {"long": 4, "thin": 4, "narrow": 4},
+    "can": {"short": 4, "narrow": 4}, "cup": {"deep": 4, "narrow": 4, "short": 4},
+    "fork": {"long": 5, "thin": 5, "narrow": 4}, "ladle": {"long": 5, "deep": 4},
+    "pan": {"wide": 5, "shallow": 5, "thin": 4}, "spatula": {"long": 4, "thin": 5, "wide": 4},
+    "sponge": {"thick": 5, "short": 4, "small": 3},
 }
 _DIMENSION_BY_SIZE = {  # by size bin
     "small": {"small": 3, "short": 1, "thin": 1, "big": -3, "wide": -1},
@@ -160,8 +160,8 @@ _SHAPE_BY_CLASS = {
 }
 _PRICE = {"bottle": 8, "bowl": 9, "box": 5, "brush": 6, "can": 2, "cup": 8, "fork": 4, "ladle": 9,
           "pan": 25, "spatula": 7, "sponge": 2}
-_PRICE_MAT = {"ceramic": 1.2, "foam": .6, "glass": 1.3, "metal": 1.3, "paper": .5, "plastic": .7,
-              "porcelain": 1.8, "wood": 1.1}
+_PRICE_MAT = {"ceramic": 1.1, "foam": .8, "glass": 1.15, "metal": 1.15, "paper": .7, "plastic": .85,
+              "porcelain": 1.35, "wood": 1.05}
 _WEIGHT = {"bottle": .3, "bowl": .35, "box": .25, "brush": .1, "can": .4, "cup": .3, "fork": .05,
            "ladle": .15, "pan": 1.2, "spatula": .08, "sponge": .02}
 _WEIGHT_MAT = {"ceramic": 1.4, "foam": .3, "glass": 1.4, "metal": 1.3, "paper": .4, "plastic": .5,
@@ -170,7 +170,7 @@ _SIDES = {"bottle": (.07, .07, .25), "bowl": (.16, .16, .07), "box": (.25, .2, .
           "can": (.07, .07, .11), "cup": (.08, .08, .1), "fork": (.025, .01, .19), "ladle": (.09, .05, .3),
           "pan": (.28, .28, .05), "spatula": (.07, .01, .3), "sponge": (.1, .07, .03)}
 _WEIGHT_BY_SIZE = (.6, 1., 1.6)       # weight multiplier of a small / medium / large object
-_READING_SD = {"price": .35, "weight": .3, "side": .2}
+_READING_SD = {"price": .3, "weight": .3, "side": .2}
 
 _ACTIVITY = {  # P(activity | class) in ACTIVITIES order
     "bottle": (.30, .25, .05, .05, .10, .15, .10), "bowl": (.35, .25, .10, .10, .15, .05, 0),
