@@ -98,8 +98,8 @@ class LinkAE(Reasoner):
     def default_config(cls) -> dict[str, Any]:
         # The public code's tuned configuration is n_heads 4, d_ff 180, dropout 0.2, lr 5e-4, batch 128
         # (one layer, d_model 240, weight decay 4e-6). On the household world (seed-0 split) these
-        # defaults measured better: missing-one test MRR 0.802 vs 0.767, and batch 256 halves the
-        # per-epoch cost of the vocabulary key/value projection.
+        # defaults measured better (an earlier version of the world: missing-one test MRR 0.802 vs
+        # 0.767), and batch 256 halves the per-epoch cost of the vocabulary key/value projection.
         return {"n_heads": 8, "d_model": 240, "d_ff": 512, "dropout": 0.1, "lr": 1e-3,
                 "weight_decay": 4e-6, "batch_size": 256, "epochs": 100, "patience": 10,
                 "label_smoothing": 0.1}
