@@ -20,8 +20,8 @@ from linkkb.reasoners.metrics import candidate_mask, missing_one, quick_mrr  # n
 SCHEMA = Schema([Role("a", ("a0", "a1", "a2")), Role("b", ("b0", "b1", "b2")), Role("y", ("y0", "y1", "y2")),
                  Role("d", ("d0", "d1", "d2", "d3")), Role("m", ("m0", "m1", "m2", "m3"), multi_valued=True)],
                 name="xor-world")
-SMALL = {"d_model": 32, "n_heads": 2, "d_ff": 32, "dropout": 0.0, "weight_decay": 4e-6, "lr": 1e-2, "batch_size": 64,
-         "epochs": 40, "patience": 40}
+SMALL = {"d_model": 32, "n_heads": 2, "d_ff": 32, "dropout": 0.0, "weight_decay": 4e-6, "lr": 1e-2,
+         "batch_size": 64, "epochs": 40, "patience": 40}
 MODELS = {"link-ae": (LinkAE, {}),
           "link-ar": (LinkAR, {"orders_per_epoch": 2, "lr": 3e-3, "epochs": 60, "patience": 60})}
 
