@@ -12,8 +12,8 @@ def __getattr__(name: str):
         from .knowledge_base import KnowledgeBase
 
         return KnowledgeBase
-    if name == "evaluate":          # the evaluation harness (reasoners/evaluation.py)
-        from linkkb.reasoners.evaluation import evaluate
+    if name == "evaluate":          # the evaluation harness, with the KB's file readers
+        from .harness import evaluate
 
         return evaluate
     raise AttributeError(f"module 'linkkb' has no attribute {name!r}")

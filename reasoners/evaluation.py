@@ -37,6 +37,10 @@ import numpy as np
 from linkkb.ontology import (PAD, DataFormatError, Dataset, LinkKBError, QueryBatch, QueryError,
                              ReasonerError, Schema, check_disjoint, load_schema)
 
+from linkkb.ontology.canonical import canonicalise_all
+from linkkb.ontology.jsonl import read_jsonl
+from linkkb.ontology.text import table
+
 from .base import Reasoner
 from .metrics import (candidate_mask, contained_in_any, cooccurring_values, filtered_mask_fast, missing_one,
                       observation_matrix, realistic_rank, summarise)
@@ -268,12 +272,13 @@ class Splits:
         return self.train.schema
 
 
-def _read_files(paths: Sequence[str | Path]) -> list:
-    from linkkb.sources import read_file
+Reader = Callable[[Path], list]
 
+
+def _read_files(paths: Sequence[str | Path], read: Reader) -> list:
     out = []
     for p in paths:
-        out.extend(read_file(p))
+        out.extend(read(Path(p)))
     return out
 
 
@@ -282,10 +287,10 @@ def _as_paths(spec: Any) -> list[str | Path]:
 
 
 def load_split_files(train: Any, test: Any, valid: Any = None, schema: "str | Path | Schema" = "link",
-                     report: Callable[[str], None] | None = None) -> Splits:
+                     report: Callable[[str], None] | None = None, read: Reader = read_jsonl) -> Splits:
     """User-given splits (paths or Datasets) under one schema (``infer`` reads all files); raises
-    ``DataFormatError`` naming the object id when two splits share an object."""
-    from linkkb.sources import canonicalise
+    ``DataFormatError`` naming the object id when two splits share an object. ``read`` reads one
+    file into observations (JSONL here; ``linkkb.evaluate`` passes the KB's reader of every format)."""
 
     given = {"train": train, "valid": valid, "test": test}
     if all(isinstance(v, Dataset) or v is None for v in given.values()):
@@ -300,7 +305,7 @@ def load_split_files(train: Any, test: Any, valid: Any = None, schema: "str | Pa
             raise DataFormatError("give the train, valid and test splits all as files or all as Datasets")
         obs = {}
         for k, v in given.items():
-            rows = _read_files(_as_paths(v)) if v is not None else []
+            rows = _read_files(_as_paths(v), read) if v is not None else []
             # an observation without an object id is its own object, named per split so ids never collide
             obs[k] = [o if o.object_id is not None else replace(o, object_id=f"{k}-row{i}") for i, o in enumerate(rows)]
         if str(schema) == "infer":
@@ -310,7 +315,7 @@ def load_split_files(train: Any, test: Any, valid: Any = None, schema: "str | Pa
         else:
             sch = load_schema(schema)
         name = Path(_as_paths(train)[0]).stem
-        parts = {k: Dataset.from_observations(sch, [canonicalise(sch, o) for o in v], name=name) for k, v in obs.items()}
+        parts = {k: Dataset.from_observations(sch, canonicalise_all(sch, v), name=name) for k, v in obs.items()}
         parts = {k: replace(v, part=k) for k, v in parts.items()}
     check_disjoint({k: v for k, v in parts.items() if len(v)})
     if not len(parts["train"]) or not len(parts["test"]):
@@ -319,13 +324,24 @@ def load_split_files(train: Any, test: Any, valid: Any = None, schema: "str | Pa
 
 
 def load_data(data: Any = None, schema: "str | Path | Schema" = "link",
-              report: Callable[[str], None] | None = None) -> Dataset:
-    """The whole data set: the built-in world (None), files (paths), or a Dataset as given."""
+              report: Callable[[str], None] | None = None, read: Reader = read_jsonl) -> Dataset:
+    """The whole data set: the built-in world (None), files (paths, read with ``read``), or a Dataset."""
     if isinstance(data, Dataset):
         return data
-    from linkkb.sources import load_dataset
+    if data is None:
+        from linkkb.ontology.world import load_observations
 
-    return load_dataset(_as_paths(data) if data is not None else [], schema, report=report)
+        return Dataset.from_observations(load_schema(schema), load_observations(), name="household")
+    paths = _as_paths(data)
+    observations = _read_files(paths, read)
+    if str(schema) == "infer":
+        sch = Schema.infer((o.pairs for o in observations), name="inferred")
+        if report is not None:
+            report(f"inferred {sch.describe()}")
+    else:
+        sch = load_schema(schema)
+    return Dataset.from_observations(sch, canonicalise_all(sch, observations),
+                                     name=",".join(Path(p).stem for p in paths))
 
 
 # ==== queries of one seed (shared by every reasoner) =================================================
@@ -755,7 +771,8 @@ def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooc
              fractions: tuple[float, float, float] = (0.7, 0.15, 0.15),
              attention: bool = False, batch_size: int = 8192, progress: bool = False,
              fit_progress: bool = False, save_queries: "str | Path | None" = None,
-             threads: int | None = None, report: Callable[[str], None] | None = None) -> EvaluationResults:
+             threads: int | None = None, report: Callable[[str], None] | None = None,
+             read: Reader = read_jsonl) -> EvaluationResults:
     """Train every reasoner on every seed and score it on the task(s); see the module docstring.
 
     reasoners: registered names (a list or "a,b,c") and/or ``Reasoner`` classes.
@@ -782,10 +799,10 @@ def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooc
             raise DataFormatError("give both a train and a test split (valid is optional)")
         if data is not None:
             raise DataFormatError("give either data (split by seed) or train/valid/test splits, not both")
-        fixed = load_split_files(train, test, valid, schema, report)
+        fixed = load_split_files(train, test, valid, schema, report, read)
         base = fixed.train
     else:
-        full = load_data(data, schema, report)
+        full = load_data(data, schema, report, read)
         base = full
     sch = base.schema
     q_fixed = read_query_file(queries, sch) if queries is not None else None
@@ -944,8 +961,6 @@ def _status_cell(r: ReasonerResult) -> str:
 
 
 def _table(rows, header) -> str:
-    from linkkb.commands.common import table
-
     return table(rows, header)
 
 

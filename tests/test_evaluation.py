@@ -413,4 +413,4 @@ def test_linkkb_evaluate_is_a_lazy_export():
 
     code = "import sys, linkkb; f = linkkb.evaluate; print(f.__module__, 'torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["linkkb.reasoners.evaluation", "False"]
+    assert out == ["linkkb.harness", "False"]

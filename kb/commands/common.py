@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Sequence
 
 from linkkb.ontology import Dataset
+from linkkb.ontology.text import table  # noqa: F401  (re-exported for the commands)
 
 
 def add_data_arguments(p: argparse.ArgumentParser, required: bool = False) -> None:
@@ -31,18 +31,3 @@ def dataset_from_args(args: argparse.Namespace) -> Dataset:
     from linkkb.sources import load_dataset
 
     return load_dataset(args.data, args.schema, report=note)
-
-
-def table(rows: Sequence[Sequence[object]], header: Sequence[str], floatfmt: str = ".3f") -> str:
-    """A plain aligned text table (numbers right-aligned)."""
-    def fmt(x: object) -> str:
-        return format(x, floatfmt) if isinstance(x, float) else str(x)
-
-    cells = [[fmt(x) for x in r] for r in rows]
-    widths = [max([len(h)] + [len(r[i]) for r in cells]) for i, h in enumerate(header)]
-    numeric = [all(isinstance(r[i], (int, float)) for r in rows) and rows for i in range(len(header))]
-    def line(r: Sequence[str]) -> str:
-        return "  ".join(c.rjust(w) if n else c.ljust(w) for c, w, n in zip(r, widths, numeric)).rstrip()
-    out = [line(list(header)), "  ".join("-" * w for w in widths)]
-    out += [line(r) for r in cells]
-    return "\n".join(out)

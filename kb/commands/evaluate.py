@@ -62,7 +62,7 @@ def parse_sets(items: list[str]) -> dict[str, dict]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.reasoners.evaluation import evaluate
+    from linkkb.harness import evaluate
 
     split_files = args.train or args.test or args.valid
     if split_files and args.data:

@@ -1,0 +1,40 @@
+"""Observations in a schema's own names: synonyms and aliases resolved, unknown names reported."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from .errors import UnknownRoleError, UnknownValueError
+from .schema import Schema
+from .types import Observation
+
+
+def canonicalise(schema: Schema, o: Observation) -> Observation:
+    """The observation in the schema's own names (synonyms resolved); raises on unknown names."""
+    pairs = tuple(dict.fromkeys(schema.canonical(r, v) for r, v in o.pairs))
+    return Observation(pairs, o.object_id, o.instance_id, o.time, o.source, o.iri)
+
+
+def canonicalise_all(schema: Schema, observations: Sequence[Observation]) -> list[Observation]:
+    """Every observation in the schema's own names. Unknown names raise the error of the first one,
+    its message listing ALL unknown roles and values found (with counts), so one run shows them all."""
+    out, first, unknown = [], None, {}
+    for o in observations:
+        try:
+            out.append(canonicalise(schema, o))
+        except (UnknownRoleError, UnknownValueError):
+            for r, v in o.pairs:
+                try:
+                    schema.canonical(r, v)
+                except UnknownRoleError as e:
+                    first = first or e
+                    unknown[f"role {r!r}"] = unknown.get(f"role {r!r}", 0) + 1
+                except UnknownValueError as e:
+                    first = first or e
+                    unknown[f"{r}={v!r}"] = unknown.get(f"{r}={v!r}", 0) + 1
+    if first is not None:
+        listed = ", ".join(f"{k} ({n}x)" for k, n in unknown.items())
+        first.args = (f"{first.args[0]}; all {len(unknown)} unknown names in the data: {listed} "
+                      "(use --schema infer to build a schema from the data)",)
+        raise first
+    return out
