@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Sequence
 
 from linkkb.ontology import Dataset, DataFormatError, Observation, Schema, load_schema, read_jsonl
-from linkkb.ontology.canonical import canonicalise, canonicalise_all  # noqa: F401  (re-exported)
+from linkkb.ontology.canonical import canonicalise, canonicalise_all, schema_for  # noqa: F401  (re-exported)
 
 RDF_SUFFIXES = {".ttl": "turtle", ".nq": "nquads", ".nt": "nt", ".trig": "trig", ".jsonld": "json-ld"}
 PICKLE_SUFFIXES = {".pkl", ".pickle"}
@@ -63,13 +63,7 @@ def load_observations(paths: Sequence[str | Path] = (), schema: "str | Path | Sc
         observations.extend(read_file(p))
     if not paths:
         observations = builtin_observations()
-    if str(schema) == "infer":
-        sch = Schema.infer((o.pairs for o in observations), name="inferred")
-        if report is not None:
-            report(f"inferred {sch.describe()}")
-    else:
-        sch = load_schema(schema)
-    return sch, canonicalise_all(sch, observations)
+    return schema_for(schema, observations, report)
 
 
 def load_dataset(paths: Sequence[str | Path] = (), schema: "str | Path | Schema" = "link",

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from pathlib import Path
+from typing import Callable, Sequence
 
 from .errors import UnknownRoleError, UnknownValueError
-from .schema import Schema
+from .schema import Schema, load_schema
 from .types import Observation
 
 
@@ -38,3 +39,17 @@ def canonicalise_all(schema: Schema, observations: Sequence[Observation]) -> lis
                       "(use --schema infer to build a schema from the data)",)
         raise first
     return out
+
+
+def schema_for(spec: "str | Path | Schema", observations: Sequence[Observation],
+               report: Callable[[str], None] | None = None) -> tuple[Schema, list[Observation]]:
+    """Resolve a schema choice for data: ``infer`` builds it from ``observations`` (and tells
+    ``report`` what it inferred), anything else goes to ``load_schema``. Returns the schema and the
+    observations in its own names (unknown names raise, all of them listed)."""
+    if str(spec) == "infer":
+        sch = Schema.infer((o.pairs for o in observations), name="inferred")
+        if report is not None:
+            report(f"inferred {sch.describe()}")
+    else:
+        sch = load_schema(spec)
+    return sch, canonicalise_all(sch, observations)

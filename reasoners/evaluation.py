@@ -37,7 +37,7 @@ import numpy as np
 from linkkb.ontology import (PAD, DataFormatError, Dataset, LinkKBError, QueryBatch, QueryError,
                              ReasonerError, Schema, check_disjoint, load_schema)
 
-from linkkb.ontology.canonical import canonicalise_all
+from linkkb.ontology.canonical import canonicalise_all, schema_for
 from linkkb.ontology.jsonl import read_jsonl
 from linkkb.ontology.text import table
 
@@ -308,12 +308,7 @@ def load_split_files(train: Any, test: Any, valid: Any = None, schema: "str | Pa
             rows = _read_files(_as_paths(v), read) if v is not None else []
             # an observation without an object id is its own object, named per split so ids never collide
             obs[k] = [o if o.object_id is not None else replace(o, object_id=f"{k}-row{i}") for i, o in enumerate(rows)]
-        if str(schema) == "infer":
-            sch = Schema.infer((o.pairs for part in obs.values() for o in part), name="inferred")
-            if report is not None:
-                report(f"inferred {sch.describe()}")
-        else:
-            sch = load_schema(schema)
+        sch, _ = schema_for(schema, [o for part in obs.values() for o in part], report)  # infer over all files
         name = Path(_as_paths(train)[0]).stem
         parts = {k: Dataset.from_observations(sch, canonicalise_all(sch, v), name=name) for k, v in obs.items()}
         parts = {k: replace(v, part=k) for k, v in parts.items()}
@@ -334,14 +329,8 @@ def load_data(data: Any = None, schema: "str | Path | Schema" = "link",
         return Dataset.from_observations(load_schema(schema), load_observations(), name="household")
     paths = _as_paths(data)
     observations = _read_files(paths, read)
-    if str(schema) == "infer":
-        sch = Schema.infer((o.pairs for o in observations), name="inferred")
-        if report is not None:
-            report(f"inferred {sch.describe()}")
-    else:
-        sch = load_schema(schema)
-    return Dataset.from_observations(sch, canonicalise_all(sch, observations),
-                                     name=",".join(Path(p).stem for p in paths))
+    sch, observations = schema_for(schema, observations, report)
+    return Dataset.from_observations(sch, observations, name=",".join(Path(p).stem for p in paths))
 
 
 # ==== queries of one seed (shared by every reasoner) =================================================
