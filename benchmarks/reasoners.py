@@ -4,7 +4,8 @@ For each reasoner and split seed (object-level 70/15/15 ``Dataset.split(seed)``)
 and epochs (total, and to the selected epoch), single-query latency p50/p90 after warm-up (one
 missing-one test query per ``predict`` call), batched throughput (all missing-one test queries in one
 call), and the unfiltered missing-one test MRR with its ratio to the ``bayes`` ceiling. Every number
-is the median over seeds (latency: over all timed calls). Timings depend on the machine's load:
+in the first table is the median over seeds (latency: over all timed calls); a second table lists
+each seed. Timings depend on the machine's load:
 the header prints the torch thread count and the load average; "train cpu s" is the process CPU
 time of the fit, which approximates the wall time on an idle machine with that many threads.
 
@@ -73,6 +74,7 @@ def main() -> None:
           f"{torch.get_num_threads()} threads, {os.cpu_count()} cpus, load average {load:.1f}")
     rows = []
     role_rows = []
+    seed_rows = []
     for name in names:
         cls = get_reasoner(name)
         fit_s, fit_cpu, fit_best_s, epochs, best, mrr, ratio, qps, lat = [], [], [], [], [], [], [], [], []
@@ -104,6 +106,11 @@ def main() -> None:
                 roles_acc.setdefault(k, []).append(v)
             if s in bayes_mrr:
                 ratio.append(acc["all"] / bayes_mrr[s]["all"])
+            seed_rows.append([name, str(s), f"{acc['all']:.4f}",
+                              f"{bayes_mrr[s]['all']:.4f}" if s in bayes_mrr else "-",
+                              f"{ratio[-1]:.3f}" if s in bayes_mrr else "-", f"{fit_s[-1]:.1f}",
+                              f"{fit_best_s[-1]:.1f}" if info.get("epochs") else "-",
+                              f"{info.get('epochs', 0)}/{info.get('best_epoch', 0)}"])
             # single queries after warm-up
             singles = [q.slice(i, i + 1) for i in range(0, len(q), max(1, len(q) // args.single))][:args.single]
             for one in singles[:20]:
@@ -127,6 +134,12 @@ def main() -> None:
     widths = [max(len(str(r[i])) for r in rows + [header]) for i in range(len(header))]
     print("  ".join(h.ljust(w) for h, w in zip(header, widths)))
     for r in rows:
+        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
+    seed_header = ["reasoner", "seed", "MRR", "bayes MRR", "ratio", "train s", "to best s", "epochs/best"]
+    widths = [max(len(str(r[i])) for r in seed_rows + [seed_header]) for i in range(len(seed_header))]
+    print("\n# per seed")
+    print("  ".join(h.ljust(w) for h, w in zip(seed_header, widths)))
+    for r in seed_rows:
         print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
     if args.roles:
         role_names = list(role_rows[0][1]) if role_rows else []

@@ -92,14 +92,23 @@ class LinkAR(Reasoner):
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
-        # LINK-AE's size (one layer, d_model 240) with 8 heads and d_ff 512. On the household world
-        # (seed-0 split) stronger regularisation measured best: dropout 0.3 + weight decay 1e-4 gave
-        # missing-one test MRR 0.817 vs 0.793 with dropout 0.1 + 4e-6 (the model overfits the ~70
-        # training objects: validation MRR peaks within ~15 epochs).
+        # Measured on the household world, missing-one, 1 torch thread, valid split for selection
+        # (the old defaults, d 240, d_ff 512, lr 1e-3, 100 epochs, patience 10, ran ~100 s):
+        # - d_model 128, d_ff 256 (was 240 / 512): the smaller layer memorises the ~70 training
+        #   objects less; seed 0 valid 0.843 vs 0.833, test ratio to bayes 0.951 vs 0.931, and
+        #   ~1/3 cheaper epochs.
+        # - ema 0.95: validate and keep an exponential moving average of the weights. The raw
+        #   validation curve jumps by +-0.02 per epoch (15 objects), so early stopping picked noisy
+        #   peaks; the averaged curve is smooth (seeds 0/1 valid 0.837/0.827 vs 0.838/0.812, test
+        #   ratio 0.962/0.951 vs 0.943/0.925 without it, at lr 2e-3).
+        # - lr 2e-3, epochs 20, patience 4: the averaged curve plateaus by epoch ~15, so 20 epochs
+        #   cap the fit at ~30 s on one thread.
+        # - dropout 0.3 + weight decay 1e-4 (earlier measurement: test MRR 0.817 vs 0.793 with
+        #   dropout 0.1 + 4e-6).
         # orders_per_epoch: each observation is seen under that many random orders per epoch.
-        return {"n_heads": 8, "d_model": 240, "d_ff": 512, "dropout": 0.3, "lr": 1e-3,
-                "weight_decay": 1e-4, "batch_size": 128, "epochs": 100, "patience": 10,
-                "orders_per_epoch": 2}
+        return {"n_heads": 8, "d_model": 128, "d_ff": 256, "dropout": 0.3, "lr": 2e-3,
+                "weight_decay": 1e-4, "batch_size": 128, "epochs": 20, "patience": 4,
+                "orders_per_epoch": 2, "ema": 0.95}
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -160,7 +169,7 @@ class LinkAR(Reasoner):
         ev = missing_one_eval(self.schema, valid)
         res = fit_loop(self.net, epoch_batches, lambda: ev.mrr(self._logits(ev.queries)), rng,
                        epochs=c["epochs"], patience=c["patience"], lr=c["lr"], weight_decay=c["weight_decay"],
-                       progress=progress, desc=self.name)
+                       ema=float(c["ema"]), progress=progress, desc=self.name)
         self.fit_info = {**res.as_dict(), "seed": seed, "train_rows": len(train), "valid_rows": len(valid),
                          "torch_threads": torch.get_num_threads()}
         return self

@@ -204,12 +204,16 @@ class FitResult:
 
 def fit_loop(model: nn.Module, epoch_batches: Callable[[np.random.Generator], Iterable[Callable[[], Tensor]]],
              evaluate: Callable[[], float], rng: np.random.Generator, *, epochs: int, patience: int,
-             lr: float, weight_decay: float, progress: bool = False, desc: str = "") -> FitResult:
+             lr: float, weight_decay: float, ema: float = 0.0, progress: bool = False, desc: str = "") -> FitResult:
     """Train with Adam (L2 weight decay, as the LINK code), select the epoch with the best
     validation MRR, stop after ``patience`` epochs without improvement, restore the best weights.
 
     ``epoch_batches(rng)`` yields one closure per batch that returns that batch's loss;
     ``evaluate()`` returns the validation MRR (called in eval mode under inference_mode).
+
+    ``ema`` > 0: validate and keep an exponential moving average of the weights (decay ``ema`` per
+    step) instead of the raw weights. Averaging smooths out the step-to-step noise of fitting ~70
+    objects, so the validation curve is smoother and the selected weights generalise better.
     """
     from tqdm.auto import tqdm
 
@@ -217,6 +221,8 @@ def fit_loop(model: nn.Module, epoch_batches: Callable[[np.random.Generator], It
     res = FitResult()
     best_state = copy.deepcopy(model.state_dict())
     since_best = 0
+    params = [p for p in model.parameters()]
+    shadow = [p.detach().clone() for p in params] if ema > 0 else None
     t0 = time.perf_counter()
     bar = tqdm(range(epochs), desc=desc, disable=not progress, leave=False, unit="epoch")
     for epoch in bar:
@@ -227,9 +233,16 @@ def fit_loop(model: nn.Module, epoch_batches: Callable[[np.random.Generator], It
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
+            if shadow is not None:
+                with torch.no_grad():
+                    torch._foreach_lerp_(shadow, [p.detach() for p in params], 1.0 - ema)
             total += float(loss.detach())
             count += 1
         model.eval()
+        if shadow is not None:                   # evaluate (and maybe keep) the averaged weights
+            raw = [p.detach().clone() for p in params]
+            with torch.no_grad():
+                torch._foreach_copy_([p.data for p in params], shadow)
         with torch.inference_mode():
             mrr = float(evaluate())
         res.history.append((total / max(count, 1), mrr))
@@ -239,6 +252,9 @@ def fit_loop(model: nn.Module, epoch_batches: Callable[[np.random.Generator], It
             best_state = copy.deepcopy(model.state_dict())
         else:
             since_best += 1
+        if shadow is not None:                   # training goes on from the raw weights
+            with torch.no_grad():
+                torch._foreach_copy_([p.data for p in params], raw)
         bar.set_postfix(loss=f"{total / max(count, 1):.4f}", valid_mrr=f"{mrr:.4f}",
                         best=f"{res.best_valid_mrr:.4f}@{res.best_epoch}")
         if since_best >= patience:
