@@ -106,23 +106,24 @@ class LinkAE(Reasoner):
         # Measured on the household world (missing-one, object-level splits, 1 torch thread; seed-0
         # valid / test MRR; the old defaults were d 240, d_ff 512, dropout 0.1, BCE, 100 epochs,
         # patience 10: ratio to bayes 0.915-0.937 after ~100-130 s):
-        # - pair_drop 0.5: besides the masked target, drop each other known pair with probability
-        #   0.5 (fresh every epoch). The ~15 instances of a training object share its object-level
+        # - pair_drop 0.3: besides the masked target, drop each other known pair with probability
+        #   0.3 (fresh every epoch). The ~15 instances of a training object share its object-level
         #   pairs, which otherwise act as an object id; dropping breaks that fingerprint and also
-        #   trains the contexts of known-k queries. (BCE, d 240: 0.3 gave valid 0.830 / test ratio
-        #   0.940, but converged only at epoch ~28.)
+        #   trains the contexts of known-k queries. With the settings below, mean valid MRR over
+        #   seeds 0-4: 0.829 at 0.3 vs 0.825 at 0.5 (seed 4: 0.845 vs 0.831).
         # - loss "softmax": cross-entropy over the target role's candidates (label smoothing spread
         #   over them) instead of BCE over all 200 values. It is the ranking the task asks for and
         #   learns much faster (valid MRR 0.75 after 1 epoch vs 0.60); "bce" is the paper's loss.
         # - d_model 128, d_ff 256, dropout 0.3: less capacity to memorise the ~70 objects (with the
-        #   above: valid 0.839 / test ratio 0.959 vs 0.839 / 0.941 at d 240, d_ff 512).
+        #   above, pair_drop 0.5, seed 0: valid 0.839 / test ratio 0.959 vs 0.839 / 0.941 at d 240,
+        #   d_ff 512).
         # - ema 0.98: validate and keep an exponential moving average of the weights; the raw
         #   validation curve of 15 objects jumps by +-0.02 per epoch and early stopping chased noise.
         # - epochs 25, patience 4: the averaged curve plateaus by epoch ~10-20; caps the fit at
         #   ~50 s on one thread.
         return {"n_heads": 8, "d_model": 128, "d_ff": 256, "dropout": 0.3, "lr": 1e-3,
                 "weight_decay": 4e-6, "batch_size": 256, "epochs": 25, "patience": 4,
-                "label_smoothing": 0.1, "pair_drop": 0.5, "loss": "softmax", "ema": 0.98}
+                "label_smoothing": 0.1, "pair_drop": 0.3, "loss": "softmax", "ema": 0.98}
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)

@@ -22,8 +22,8 @@ SCHEMA = Schema([Role("a", ("a0", "a1", "a2")), Role("b", ("b0", "b1", "b2")), R
                 name="xor-world")
 SMALL = {"d_model": 32, "n_heads": 2, "d_ff": 32, "dropout": 0.0, "weight_decay": 4e-6, "lr": 1e-2,
          "batch_size": 64, "epochs": 40, "patience": 40}
-# link-ae: 4 heads of 8 dims and pair_drop 0.2: with 2 heads, or the default pair_drop 0.5 (which
-# keeps both a and b in only 1/4 of the y examples), the xor needs more than 40 epochs
+# link-ae: 4 heads of 8 dims and pair_drop 0.2: with 2 heads, or pair_drop 0.5 (which keeps both a
+# and b in only 1/4 of the y examples), the xor needs more than 40 epochs
 MODELS = {"link-ae": (LinkAE, {"n_heads": 4, "pair_drop": 0.2}),
           "link-ar": (LinkAR, {"orders_per_epoch": 2, "lr": 3e-3, "epochs": 60, "patience": 60})}
 
