@@ -10,6 +10,7 @@ the header prints the torch thread count and the load average; "train cpu s" is 
 time of the fit, which approximates the wall time on an idle machine with that many threads.
 
     .venv/bin/python benchmarks/reasoners.py                       # link-ae, link-ar; seeds 0-4
+    .venv/bin/python benchmarks/reasoners.py --reasoners link-ae,link-ar,cooccur --threads 1 --roles
     .venv/bin/python benchmarks/reasoners.py --reasoners cooccur,link-ar --seeds 0 --threads 2
 """
 

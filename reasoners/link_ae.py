@@ -42,7 +42,7 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from linkkb.ontology import Dataset, QueryBatch, Schema
+from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
 from .base import Reasoner
 from .torch_util import (Block, fit_loop, known_mask, load_module_state, minibatches, missing_one_eval,
@@ -127,6 +127,8 @@ class LinkAE(Reasoner):
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
+        if self.config["loss"] not in ("softmax", "bce"):
+            raise ModelError(f"link-ae: loss must be 'softmax' or 'bce', not {self.config['loss']!r}")
         self.net = self._build()
         self.net.eval()
         R = schema.n_roles

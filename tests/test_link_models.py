@@ -149,3 +149,8 @@ def test_grouping_is_order_free():
     groups = {(tuple(k.tolist()), int(t)): sorted(v) for k, t, v in zip(known, target, truth)}
     assert groups[((a0, m0), SCHEMA.role_id("m"))] == [m1, m2]
     assert groups[((a0, m1), SCHEMA.role_id("m"))] == [m0]
+
+
+def test_unknown_loss_is_refused():
+    with pytest.raises(ModelError):
+        LinkAE(SCHEMA, loss="hinge")
