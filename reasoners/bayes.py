@@ -177,19 +177,11 @@ def _logsumexp(x: np.ndarray) -> np.ndarray:
 
 # ---- the ceiling report: python -m linkkb.reasoners.bayes ----------------------------------------
 def class_only_scores(train: Dataset, batch: QueryBatch) -> np.ndarray:
-    """Class-only co-occurrence counts P(value | class) over ``train`` (the prior where no class is
-    known); the yardstick the n-ary evidence must clearly beat."""
-    s = train.schema
-    cls = s.role_slice("class")
-    counts = np.full((cls.stop - cls.start, s.n_values), 1e-3)
-    for row in train.rows:
-        counts[row[(row >= cls.start) & (row < cls.stop)][0] - cls.start, row] += 1
-    out = np.tile(counts.sum(0), (len(batch), 1))
-    for i, k in enumerate(batch.known_lists()):
-        c = k[(k >= cls.start) & (k < cls.stop)]
-        if len(c):
-            out[i] = counts[c[0] - cls.start]
-    return normalise_rows(out, batch, s)
+    """Class-only co-occurrence P(value | class) over ``train`` (the ``cooccur`` reasoner); the
+    yardstick the n-ary evidence must clearly beat."""
+    from .simple import CoOccur
+
+    return CoOccur(train.schema).fit(train).predict(batch)
 
 
 def ceiling_report(seeds: "range | list[int]" = range(5)) -> dict[str, dict[str, float]]:

@@ -11,6 +11,7 @@ import pytest
 from linkkb.ontology import Dataset, QueryBatch, ReasonerError, Schema, encode_query, load_schema
 from linkkb.ontology import world as W
 from linkkb.reasoners.bayes import Bayes
+from linkkb.reasoners.simple import CoOccur
 from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank, summarise
 
 
@@ -182,21 +183,6 @@ def test_fit_is_trivial(bayes, data):
     assert Bayes.applies_to == ("household",) and Bayes.exact_joint and Bayes.name == "bayes"
 
 
-def _class_only(train: Dataset, batch: QueryBatch) -> np.ndarray:
-    """Co-occurrence: P(value | class) counted over training instances (no other context)."""
-    s = train.schema
-    cls = s.role_slice("class")
-    counts = np.full((cls.stop - cls.start, s.n_values), 1e-3)
-    for row in train.rows:
-        counts[row[(row >= cls.start) & (row < cls.stop)][0] - cls.start, row] += 1
-    out = np.tile(counts.sum(0), (len(batch), 1))
-    for i, k in enumerate(batch.known_lists()):
-        c = k[(k >= cls.start) & (k < cls.stop)]
-        if len(c):
-            out[i] = counts[c[0] - cls.start]
-    return out
-
-
 def test_beats_class_only_on_missing_one(bayes, schema, data):
     """The ceiling is clearly above class-only co-occurrence where the n-ary evidence matters."""
     batch, true, row = missing_one(data)
@@ -208,7 +194,7 @@ def test_beats_class_only_on_missing_one(bayes, schema, data):
     sub = QueryBatch(batch.known[in_test], batch.target[in_test])
     mask = candidate_mask(schema, sub)
     rb = realistic_rank(p[in_test], true[in_test], mask)
-    rc = realistic_rank(np.where(mask, _class_only(train, sub), 0.0), true[in_test], mask)
+    rc = realistic_rank(CoOccur(schema).fit(train).predict(sub), true[in_test], mask)
     assert summarise(rb)["mrr"] > summarise(rc)["mrr"] + 0.05
     for role, margin in (("location", 0.2), ("cleanliness", 0.08), ("dampness", 0.04), ("fullness", 0.03),
                          ("room", 0.1)):
