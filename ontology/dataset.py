@@ -46,10 +46,6 @@ class Dataset:
         return Dataset(self.schema, [self.rows[i] for i in index], self.object_ids[index],
                        self.instance_ids[index], self.name, part or self.part)
 
-    def to_observations(self) -> list[Observation]:
-        return [Observation(tuple(self.schema.value_name(int(g)) for g in row), str(o), str(i))
-                for row, o, i in zip(self.rows, self.object_ids, self.instance_ids)]
-
     def split(self, seed: int = 0, fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
               ) -> tuple["Dataset", "Dataset", "Dataset"]:
         """Object-level train/valid/test split: objects are shuffled with ``seed`` and cut by
@@ -68,13 +64,6 @@ class Dataset:
 
     def pair_count(self) -> int:
         return int(sum(len(r) for r in self.rows))
-
-    def role_counts(self) -> np.ndarray:
-        """How many observations hold each role at least once."""
-        counts = np.zeros(self.schema.n_roles, dtype=np.int64)
-        for r in self.rows:
-            counts[np.unique(self.schema.value_role[r])] += 1
-        return counts
 
     def value_counts(self) -> np.ndarray:
         counts = np.zeros(self.schema.n_values, dtype=np.int64)
