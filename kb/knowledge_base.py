@@ -83,12 +83,13 @@ class KnowledgeBase:
     """Observations, predictions and reasoners over one schema and one RDF store.
 
     ``schema``: ``"link"`` (default for a new KB), a Schema, or a schema file. ``store``: ``"oxigraph"``
-    (default) or ``"memory"`` (rdflib). ``path``: a folder for an on-disk KB (Oxigraph); reopening it
-    restores its schema and facts.
+    (default), ``"memory"`` (rdflib), ``"sparql"`` (a remote SPARQL 1.1 store at ``endpoint``; see
+    :mod:`linkkb.sparql_store`) or a :class:`Store` object. ``path``: a folder for an on-disk KB
+    (Oxigraph, or kb.json and models beside a remote store); reopening it restores its schema and facts.
     """
 
-    def __init__(self, schema: "str | Path | Schema | None" = None, store: str | None = None,
-                 path: str | Path | None = None, name: str = "") -> None:
+    def __init__(self, schema: "str | Path | Schema | None" = None, store: "str | Store | None" = None,
+                 path: str | Path | None = None, name: str = "", endpoint: str | None = None) -> None:
         self.path = Path(path) if path is not None else None
         meta = self._read_meta()
         if meta is not None:
@@ -99,12 +100,20 @@ class KnowledgeBase:
             self.schema = stored
             self.name = name or meta.get("name", "")
             store = store or meta.get("store", "oxigraph")
+            options = meta.get("store_options", {}) if store == meta.get("store") else {}
         else:
             self.schema = load_schema("link" if schema is None else schema)
             self.name = name
+            options = {}
         if self.path is not None:
             self.path.mkdir(parents=True, exist_ok=True)
-        self.store: Store = open_store(store, self.path / STORE_DIR if self.path is not None else None)
+        if isinstance(store, Store):
+            self.store: Store = store
+        else:
+            if endpoint is not None:
+                options = {"endpoint": endpoint}
+            local = self.path / STORE_DIR if self.path is not None and store != "sparql" else None
+            self.store = open_store(store, local, **options)
         if self.path is not None and meta is None:
             self._write_meta()
         self._lookup: dict[tuple[str, str], int] = {}
@@ -125,6 +134,8 @@ class KnowledgeBase:
         assert self.path is not None
         self.path.mkdir(parents=True, exist_ok=True)
         meta = {"format": 1, "name": self.name, "store": self.store.kind, "schema": self.schema.to_dict()}
+        if hasattr(self.store, "options"):            # a remote store's URLs (never its credentials)
+            meta["store_options"] = self.store.options()
         (self.path / META_FILE).write_text(json.dumps(meta, indent=1))
 
     def close(self) -> None:
@@ -166,6 +177,8 @@ class KnowledgeBase:
                 raise DataFormatError(f"no knowledge base at {path}; create one with "
                                       f"'linkkb import FILE --kb {path}'")
             return cls(path=path, store=store)
+        if not data and getattr(store, "kind", store) == "sparql":   # a remote store: its own facts
+            return cls(None if str(schema) in ("link", "infer") else schema, store=store)
         return cls.from_sources(data, schema, store=store, report=report, progress=True)
 
     # ---- writing observations ------------------------------------------------------------------

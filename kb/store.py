@@ -21,7 +21,7 @@ from typing import Iterable, Iterator, Sequence
 from linkkb.ontology import DataFormatError, LinkKBError, QueryError
 from linkkb.ontology import namespaces as ns
 
-STORE_KINDS = ("oxigraph", "memory")
+STORE_KINDS = ("oxigraph", "memory", "sparql")
 DEFAULT_STORE = "oxigraph"
 
 #: Prefixes every SPARQL query may use without declaring them.
@@ -412,15 +412,24 @@ class MemoryStore(Store):
             out.serialize(destination=str(path), format=rdflib_format, encoding="utf-8")
 
 
-def open_store(kind: str | None = None, path: str | Path | None = None) -> Store:
-    """A store by kind (``"oxigraph"``, the default, or ``"memory"``); ``path`` makes Oxigraph's on disk."""
+def open_store(kind: str | None = None, path: str | Path | None = None, **options) -> Store:
+    """A store by kind (``"oxigraph"``, the default, ``"memory"`` or ``"sparql"``); ``path`` makes
+    Oxigraph's on disk; ``options`` go to the remote store (``endpoint=URL``, ``update``, ``gsp``,
+    ``auth``, ``token``: see :mod:`linkkb.sparql_store`)."""
     kind = kind or DEFAULT_STORE
+    options = {k: v for k, v in options.items() if v is not None}
     if kind not in STORE_KINDS:
         from linkkb.ontology import suggest
 
         near = suggest(kind, STORE_KINDS)
         raise StoreError(f"unknown store {kind!r}; use one of {', '.join(STORE_KINDS)}"
                          + (f" (did you mean {near[0]!r}?)" if near else ""))
+    if kind == "sparql":
+        from .sparql_store import SparqlStore
+
+        return SparqlStore(**options)
+    if options:
+        raise StoreError(f"store {kind!r} takes no options ({', '.join(options)}); they are for store='sparql'")
     if kind == "memory":
         if path is not None:
             raise StoreError("the rdflib 'memory' store cannot live on disk; use store='oxigraph' with a path")

@@ -93,8 +93,26 @@ def observations() -> list[Observation]:
     return make_observations()
 
 
-@pytest.fixture(params=["oxigraph", "memory"])
-def store_kind(request) -> str:
+@pytest.fixture(scope="session")
+def sparql_server(tmp_path_factory):
+    """One real ``oxigraph serve`` on loopback for the session (the remote 'sparql' store's tests)."""
+    from servers import oxigraph_serve
+
+    with oxigraph_serve(tmp_path_factory.mktemp("oxigraph-server")) as base:
+        yield base
+
+
+@pytest.fixture(params=["oxigraph", "memory", "sparql"])
+def store_kind(request, monkeypatch) -> str:
+    """Every store kind; 'sparql' is the real server above, emptied for each test and found by the
+    KB through the LINKKB_SPARQL_* environment variables (so tests say only store='sparql')."""
+    if request.param == "sparql":
+        import httpx
+
+        base = request.getfixturevalue("sparql_server")
+        httpx.post(base + "/update", data={"update": "DROP ALL"}, timeout=10).raise_for_status()
+        monkeypatch.setenv("LINKKB_SPARQL_ENDPOINT", base + "/query")
+        monkeypatch.setenv("LINKKB_SPARQL_GSP", base + "/store")
     return request.param
 
 

@@ -19,8 +19,32 @@ def add_data_arguments(p: argparse.ArgumentParser, required: bool = False) -> No
 
 def add_store_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--store", default=None, metavar="KIND",
-                   help="store kind: 'oxigraph' (default), 'memory' (rdflib) ")
+                   help="store kind: 'oxigraph' (default), 'memory' (rdflib), 'sparql' (remote, with --endpoint)")
     p.add_argument("--kb", default=None, metavar="DIR", help="on-disk KB folder (Oxigraph); default: in memory")
+    g = p.add_argument_group("remote SPARQL store (--store sparql; credentials from LINKKB_SPARQL_USER/"
+                             "PASSWORD or LINKKB_SPARQL_TOKEN)")
+    g.add_argument("--endpoint", default=None, metavar="URL", help="SPARQL 1.1 query URL")
+    g.add_argument("--update-endpoint", default=None, metavar="URL",
+                   help="SPARQL 1.1 update URL (default: .../query -> .../update, else the query URL)")
+    g.add_argument("--gsp-endpoint", default=None, metavar="URL",
+                   help="Graph Store Protocol URL for bulk writes and reads (optional)")
+
+
+def store_from_args(args: argparse.Namespace):
+    """``--store`` as given, or the remote store when ``--store sparql`` / ``--endpoint`` is used."""
+    kind = getattr(args, "store", None)
+    endpoint = getattr(args, "endpoint", None)
+    if endpoint is None and kind != "sparql":
+        return kind
+    from linkkb.store import open_store
+
+    if kind not in (None, "sparql"):
+        from linkkb.ontology import LinkKBError
+
+        raise LinkKBError(f"--endpoint is for --store sparql, not --store {kind}")
+    if endpoint is None and getattr(args, "kb", None):
+        return "sparql"                     # the KB folder's kb.json names the endpoint
+    return open_store("sparql", endpoint=endpoint, update=args.update_endpoint, gsp=args.gsp_endpoint)
 
 
 def note(msg: str) -> None:

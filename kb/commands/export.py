@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_data_arguments, add_store_arguments, note
+from .common import store_from_args, add_data_arguments, add_store_arguments, note
 
 NAME = "export"
 HELP = "export a knowledge base (default: the built-in world) as RDF or JSONL"
@@ -23,7 +23,7 @@ def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import KnowledgeBase
     from linkkb.rdf_io import export_format
 
-    kb = KnowledgeBase.open(args.kb, args.store, args.data, args.schema, report=note)
+    kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note)
     path = kb.export(args.out, args.format, predictions=not args.no_predictions)
     s = kb.stats()
     kb.close()

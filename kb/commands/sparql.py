@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import add_data_arguments, add_store_arguments, note, table
+from .common import store_from_args, add_data_arguments, add_store_arguments, note, table
 
 NAME = "sparql"
 HELP = "run a SPARQL query (text or file) over observed and predicted facts; prints a table"
@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     text = args.query
     if len(text) < 4096 and "{" not in text and Path(text).is_file():
         text = Path(text).read_text()
-    kb = KnowledgeBase.open(args.kb, args.store, args.data, args.schema, report=note)
+    kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note)
     answer = kb.sparql(text)
     kb.close()
     if isinstance(answer, bool):
