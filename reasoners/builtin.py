@@ -1,36 +1,34 @@
 """linkkb's own reasoners, registered through the ``linkkb.reasoners`` entry point like any plugin.
 
-Each module is imported on its own, so one that fails (say torch is missing) is reported and skipped
-while the others still register.
+They are *declared* here (name -> ``"module:Class"`` and the line ``linkkb reasoners`` shows), not
+imported: the registry imports a reasoner's module the first time that reasoner is used, so
+``linkkb ask --reasoner cooccur`` never imports torch. A module that fails to import (say torch is
+missing) is reported as broken when its reasoner is used or listed; the others keep working.
 """
 
 from __future__ import annotations
 
-import importlib
-
 from .hookspec import hookimpl
+from .registry import LazyReasoner
 
-MODULES = {
-    "linkkb.reasoners.simple": ["CoOccur", "Prior", "Random"],
-    "linkkb.reasoners.bayes": ["Bayes"],
-    "linkkb.reasoners.tucker": ["TuckER", "TuckERPlus"],
-    "linkkb.reasoners.link_ae": ["LinkAE"],
-    "linkkb.reasoners.link_ar": ["LinkAR"],
+#: name -> (module:Class, one-line description). Add a built-in reasoner with one line here.
+REASONERS = {
+    "prior": ("linkkb.reasoners.simple:Prior", "marginal frequency of each value in training (ignores the knowns)"),
+    "cooccur": ("linkkb.reasoners.simple:CoOccur",
+                "Co-Occur: P(value | class) counted in training, smoothed; marginal without class"),
+    "random": ("linkkb.reasoners.simple:Random", "uniform over the candidates (the chance floor)"),
+    "bayes": ("linkkb.reasoners.bayes:Bayes", "Exact Bayes posterior of the built-in household world (the ceiling)"),
+    "tucker": ("linkkb.reasoners.tucker:TuckER", "TuckER on class -> property triples (prior when the class is unknown)"),
+    "tucker-plus": ("linkkb.reasoners.tucker:TuckERPlus",
+                    "TuckER+: TuckER on all role-pair relations, averaged over the known pairs"),
+    "link-ae": ("linkkb.reasoners.link_ae:LinkAE",
+                "LINK-AE: autoencoding transformer over role:value sets (Liu et al.), tied output, 1-N scoring"),
+    "link-ar": ("linkkb.reasoners.link_ar:LinkAR",
+                "LINK-AR: autoregressive two-stream transformer over role:value sets (Liu et al.)"),
 }
-
-FAILED: dict[str, str] = {}
 
 
 @hookimpl
 def linkkb_reasoners() -> list:
-    """Import each built-in module on its own; the ones that fail are reported through ``FAILED``
-    (module -> error), which the registry reads right after this call."""
-    FAILED.clear()
-    classes = []
-    for module, names in MODULES.items():
-        try:
-            mod = importlib.import_module(module)
-            classes.extend(getattr(mod, n) for n in names)
-        except Exception as e:  # any failure of one module (not only ImportError) skips only it
-            FAILED[module] = f"{type(e).__name__}: {e}"
-    return classes
+    """The built-in reasoners as lazy declarations (see :class:`linkkb.reasoners.registry.LazyReasoner`)."""
+    return [LazyReasoner(name, target, description) for name, (target, description) in REASONERS.items()]

@@ -27,6 +27,10 @@ hookimpl = pluggy.HookimplMarker(PROJECT)
 def linkkb_reasoners() -> list:
     """Return the reasoner classes this plugin contributes.
 
+    An item may also be a :class:`linkkb.reasoners.registry.LazyReasoner` (name, ``"module:Class"``,
+    description): the registry then imports that module only when the reasoner is first used, which
+    keeps a plugin's heavy imports (torch) out of processes that never use it.
+
     Each class subclasses :class:`linkkb.reasoners.base.Reasoner`, has a unique ``name`` (what users
     type: ``--reasoner my-reasoner``), a one-line ``description`` and a ``version``. The registry
     calls every plugin's implementation on its own, so an exception here only removes this plugin.

@@ -40,14 +40,36 @@ BUILTIN = "linkkb.reasoners.builtin"   # the module of linkkb's own reasoners (a
 
 
 @dataclass(frozen=True)
+class LazyReasoner:
+    """A reasoner declared without importing it: its name, where its class lives
+    (``"package.module:Class"``) and what ``linkkb reasoners`` shows. A plugin's hook may return
+    these instead of classes; the registry imports the module when the reasoner is first used, so
+    answering with ``cooccur`` never imports the torch reasoners."""
+
+    name: str
+    target: str
+    description: str = ""
+    version: str = ""           # empty: the class's own version, else the distribution's
+
+    def load(self) -> type:
+        module, _, attr = self.target.partition(":")
+        cls = getattr(importlib.import_module(module), attr)
+        if getattr(cls, "name", None) != self.name:
+            raise ReasonerError(f"{self.target} is named {getattr(cls, 'name', None)!r}, "
+                                f"but was declared as {self.name!r}")
+        return cls
+
+
+@dataclass(frozen=True)
 class ReasonerInfo:
-    """What ``linkkb reasoners`` lists for one reasoner."""
+    """What ``linkkb reasoners`` lists for one reasoner. ``cls`` is None while the reasoner is
+    declared but not imported yet (see :class:`LazyReasoner`)."""
 
     name: str
     version: str
     package: str
     description: str
-    cls: type
+    cls: type | None
 
 
 @dataclass(frozen=True)
@@ -66,6 +88,8 @@ class Registry:
         self.pm = pluggy.PluginManager(hookspec.PROJECT)
         self.pm.add_hookspecs(hookspec)
         self._reasoners: dict[str, ReasonerInfo] = {}
+        self._lazy: dict[str, LazyReasoner] = {}       # declared, not imported yet
+        self._failed_names: set[str] = set()            # declared, but their import failed
         self._broken: list[BrokenPlugin] = []
         self._loaded = False
 
@@ -92,14 +116,45 @@ class Registry:
         for module, error in getattr(plugin, "FAILED", {}).items():
             self._broken.append(BrokenPlugin(f"{name}:{module}", package, error))
 
-    def _add_class(self, cls: type, package: str) -> None:
+    def _add_class(self, cls: "type | LazyReasoner", package: str) -> None:
+        if isinstance(cls, LazyReasoner):
+            self._check_free(cls.name, None)
+            self._lazy[cls.name] = cls
+            self._reasoners[cls.name] = ReasonerInfo(cls.name, cls.version or _dist_version(package, "?"),
+                                                     package, cls.description, None)
+            return
         if not (isinstance(cls, type) and issubclass(cls, Reasoner) and cls.name):
             raise ReasonerError(f"{cls!r} is not a Reasoner subclass with a name")
-        if cls.name in self._reasoners and self._reasoners[cls.name].cls is not cls:
-            raise ReasonerError(f"reasoner name {cls.name!r} is already taken by "
-                                f"{self._reasoners[cls.name].package}")
-        self._reasoners[cls.name] = ReasonerInfo(cls.name, _version(cls, package), package,
-                                                 (cls.description or cls.__doc__ or "").strip().split("\n")[0], cls)
+        self._check_free(cls.name, cls)
+        self._reasoners[cls.name] = self._info(cls, package)
+
+    def _check_free(self, name: str, cls: type | None) -> None:
+        taken = self._reasoners.get(name)
+        if taken is not None and (cls is None or taken.cls is not cls):
+            raise ReasonerError(f"reasoner name {name!r} is already taken by {taken.package}")
+
+    @staticmethod
+    def _info(cls: type, package: str) -> ReasonerInfo:
+        return ReasonerInfo(cls.name, _version(cls, package), package,
+                            (cls.description or cls.__doc__ or "").strip().split("\n")[0], cls)
+
+    def _resolve(self, name: str) -> bool:
+        """Import a declared reasoner's class; on failure record it as broken and forget the name."""
+        lazy = self._lazy.pop(name, None)
+        if lazy is None:
+            return name in self._reasoners
+        package = self._reasoners[name].package
+        try:
+            cls = lazy.load()
+            if not (isinstance(cls, type) and issubclass(cls, Reasoner)):
+                raise ReasonerError(f"{lazy.target} is not a Reasoner subclass")
+        except Exception as e:      # isolate: e.g. torch missing removes only the torch reasoners
+            del self._reasoners[name]
+            self._failed_names.add(name)
+            self._broken.append(BrokenPlugin(f"{package}:{name}", package, f"{type(e).__name__}: {e}"))
+            return False
+        self._reasoners[name] = self._info(cls, package)
+        return True
 
     def load(self) -> None:
         """Find and load every plugin (once)."""
@@ -126,22 +181,35 @@ class Registry:
         self._add_plugin(plugin, name or getattr(plugin, "__name__", repr(plugin)), package)
 
     def get(self, name: str) -> type[Reasoner]:
+        """The class of reasoner ``name``, importing its module if it was only declared."""
         self.load()
-        if name not in self._reasoners:
+        if not self._resolve(name):
+            failed = [b for b in self._broken if b.name.endswith(f":{name}") and b.package]
+            if failed and name in self._failed_names:
+                raise ReasonerError(f"reasoner {name!r} cannot be loaded: {failed[-1].error}")
             broken = [b for b in self._broken if name in b.name]
             hint = f" (plugin {broken[0].name} is broken: {broken[0].error})" if broken else ""
             near = suggest(name, self._reasoners)
             dym = f"; did you mean {' or '.join(map(repr, near))}?" if near else ""
             raise ReasonerError(f"unknown reasoner {name!r}{hint}{dym} "
                                 f"(available: {', '.join(sorted(self._reasoners))})")
-        return self._reasoners[name].cls
+        return self._reasoners[name].cls  # type: ignore[return-value]
+
+    def names(self) -> list[str]:
+        """Every registered name, without importing any declared reasoner."""
+        self.load()
+        return sorted(self._reasoners)
 
     def infos(self) -> list[ReasonerInfo]:
+        """Every reasoner that loads (this imports every declared reasoner's module)."""
         self.load()
+        for name in list(self._lazy):
+            self._resolve(name)
         return sorted(self._reasoners.values(), key=lambda i: i.name)
 
     def broken(self) -> list[BrokenPlugin]:
-        self.load()
+        """Plugins and reasoners that failed to load (imports every declared reasoner to know)."""
+        self.infos()
         return list(self._broken)
 
 
@@ -149,10 +217,14 @@ def _version(cls: type, package: str) -> str:
     """The class's own ``version`` if it sets one, else its distribution's version."""
     if any("version" in vars(k) for k in cls.__mro__ if k is not Reasoner and issubclass(k, Reasoner)):
         return str(cls.version)
+    return _dist_version(package, str(cls.version))
+
+
+def _dist_version(package: str, default: str) -> str:
     try:
         return md.version(package)
     except (md.PackageNotFoundError, ValueError):
-        return str(cls.version)
+        return default
 
 
 _REGISTRY = Registry()
