@@ -501,13 +501,14 @@ class KnowledgeBase:
     # ---- reasoners ------------------------------------------------------------------------------------
     def train(self, name: str, seed: int = 0, **config: Any):
         """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask."""
+        from linkkb.reasoners.base import applies
         from linkkb.reasoners.registry import create
 
         data = self.dataset()
         if len(data) == 0:
             raise ReasonerError(f"cannot train {name!r}: the KB holds no observations")
         model = create(name, self.schema, **config)
-        if model.applies_to is not None and data.name not in model.applies_to:
+        if not applies(model, data.name):
             raise ReasonerError(f"reasoner {name!r} applies only to {', '.join(model.applies_to)}, "
                                 f"not to data {data.name!r}")
         model.fit(data, seed=seed)

@@ -31,7 +31,7 @@ class Reasoner:
     version: ClassVar[str] = "0.1.0"
     #: True when ``p(a | k) * p(b | a, k)`` is the model's own joint (an autoregressive model).
     exact_joint: ClassVar[bool] = False
-    #: Names of the datasets the reasoner applies to; None means any data.
+    #: Names (or fnmatch patterns, ``world-*``) of the datasets the reasoner applies to; None: any data.
     applies_to: ClassVar[tuple[str, ...] | None] = None
 
     def __init__(self, schema: Schema, **config: Any) -> None:
@@ -82,6 +82,13 @@ class Reasoner:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, schema={self.schema.name!r})"
+
+
+def applies(cls: "type[Reasoner] | Reasoner", data_name: str) -> bool:
+    """Whether a reasoner applies to the data set named ``data_name`` (its ``applies_to`` patterns)."""
+    from fnmatch import fnmatchcase
+
+    return cls.applies_to is None or any(fnmatchcase(data_name, p) for p in cls.applies_to)
 
 
 def normalise_rows(scores: np.ndarray, queries: QueryBatch, schema: Schema) -> np.ndarray:

@@ -1,4 +1,11 @@
-"""``bayes``: the exact posterior of the built-in household world, the ceiling no learned reasoner beats.
+"""``bayes``: the exact posterior of the built-in household world or of a generated world, the ceiling
+no learned reasoner beats.
+
+Which network: the household world under the LINK schema; otherwise the generated world named by
+the config ``world`` (a spec such as ``{"seed": 7}`` or ``{"seed": 7, "n_classes": 5}``) or, without
+it, by the schema's name (``world-7``, as :attr:`linkkb.ontology.worlds.World.schema` names it). The
+generated worlds' inference is in :mod:`linkkb.reasoners.bayes_worlds`; what follows is the
+household world's.
 
 Why: the household world is drawn from a known Bayesian network (``linkkb.ontology.world``), so the
 best possible answer to any query is that network's posterior. A learned reasoner is judged by how
@@ -49,20 +56,35 @@ class Bayes(Reasoner):
     name = "bayes"
     description = "Exact Bayes posterior of the built-in household world (the ceiling)"
     exact_joint = True
-    applies_to = ("household",)
+    applies_to = ("household", "world-*")
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
-        link = load_schema("link")
-        if schema.fingerprint != link.fingerprint:
-            raise ReasonerError("bayes answers only for the household world under the LINK schema; "
-                                f"schema {schema.name!r} has other roles or values")
-        self.world = HouseholdWorld(int(self.config["param_seed"]), schema)
-        self._build()
+        self.posterior = None
+        spec = self.config["world"]
+        if spec is None and schema.fingerprint == load_schema("link").fingerprint:
+            self.world = HouseholdWorld(int(self.config["param_seed"]), schema)
+            self._build()
+            return
+        from linkkb.ontology.worlds import generate_world, world_from_schema_name
+
+        from .bayes_worlds import WorldPosterior
+
+        if spec is not None:
+            spec = dict(spec)
+            world = generate_world(int(spec.pop("seed")), **spec)
+        else:
+            world = world_from_schema_name(schema.name)
+        if world is None:
+            raise ReasonerError("bayes answers only for the household world (LINK schema) or a generated world "
+                                f"(schema named world-<seed>, or config world={{'seed': ...}}); schema "
+                                f"{schema.name!r} is neither")
+        self.world = world
+        self.posterior = WorldPosterior(world, schema)
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
-        return {"param_seed": 0}
+        return {"param_seed": 0, "world": None}
 
     def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "Bayes":
         """Nothing to learn: the network is known. Checks the data's schema."""
@@ -134,6 +156,8 @@ class Bayes(Reasoner):
     # ---- answering -------------------------------------------------------------------------------
     def predict(self, queries: QueryBatch) -> np.ndarray:
         """Exact posterior over each query's target role given its known values (rows sum to 1)."""
+        if self.posterior is not None:
+            return normalise_rows(self.posterior.predict(queries), queries, self.schema)
         out = np.zeros((len(queries), self.schema.n_values))
         for start in range(0, len(queries), CHUNK):
             out[start:start + CHUNK] = self._predict_chunk(queries.slice(start, start + CHUNK))

@@ -41,7 +41,7 @@ from linkkb.ontology.canonical import canonicalise_all, schema_for
 from linkkb.ontology.jsonl import read_jsonl
 from linkkb.ontology.text import table
 
-from .base import Reasoner
+from .base import Reasoner, applies
 from .metrics import (candidate_mask, contained_in_any, cooccurring_values, filtered_mask_fast, missing_one,
                       observation_matrix, realistic_rank, summarise)
 
@@ -820,7 +820,7 @@ def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooc
         else:
             r.exact_joint = bool(cls.exact_joint)
             r.config = dict(configs.get(name, {}))
-            if cls.applies_to is not None and data_name not in cls.applies_to:
+            if not applies(cls, data_name):
                 r.status = "not applicable"
                 r.error = (f"{name} applies only to {', '.join(cls.applies_to)}; this data is "
                            f"{data_name or 'unnamed'!r}")
