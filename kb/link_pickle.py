@@ -7,6 +7,10 @@ spatial_distribution and specific_place become cleanliness, fullness and locatio
 size (x*y*z) are binned into three values by the 33rd and 66th percentile over all situated instances
 (numpy's linear interpolation), with strict ``<``.
 
+Keys outside the paper's fields are ignored and reported, unless the caller names them as roles
+(``roles``: the role names and aliases of the schema the data is read under), so that data in LINK's
+layout with more roles (a generated world's ``finish``, ``lighting``) is read whole.
+
 Loading never runs code: the unpickler refuses every global (class or function), so only plain
 dicts, lists, tuples, strings, numbers, booleans and None can be built.
 """
@@ -16,6 +20,7 @@ from __future__ import annotations
 import io
 import pickle
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 
@@ -48,19 +53,22 @@ def safe_load(data: bytes, where: str = "pickle") -> object:
         raise DataFormatError(f"{where}: not a readable pickle: {type(e).__name__}: {e}") from None
 
 
-def read_link_pickle(path: str | Path) -> tuple[list[Observation], set[str]]:
-    """(observations, unknown keys) of a LINK pickle; unknown keys are ignored and reported."""
+def read_link_pickle(path: str | Path, roles: Iterable[str] = ()) -> tuple[list[Observation], set[str]]:
+    """(observations, unknown keys) of a LINK pickle; unknown keys are ignored and reported, except
+    the keys listed in ``roles``, which are read as roles of that name."""
     path = Path(path)
     data = safe_load(path.read_bytes(), str(path))
     if not (isinstance(data, tuple) and len(data) == 2 and all(isinstance(d, dict) for d in data)):
         raise DataFormatError(f"{path}: expected a tuple (object_data, object_instance_data) of two dicts, "
                               f"got {type(data).__name__}")
-    return convert(*data, where=str(path))
+    return convert(*data, where=str(path), roles=roles)
 
 
-def convert(object_data: dict, object_instance_data: dict, where: str = "pickle"
+def convert(object_data: dict, object_instance_data: dict, where: str = "pickle", roles: Iterable[str] = ()
             ) -> tuple[list[Observation], set[str]]:
-    """The paper's conversion of the two raw dicts into observations."""
+    """The paper's conversion of the two raw dicts into observations (keys in ``roles`` are read as
+    roles too)."""
+    known = KNOWN | (set(roles) - SKIPPED - set(BINNED))
     unknown: set[str] = set()
     merged: list[tuple[str, str, dict]] = []
     for iid, inst in object_instance_data.items():
@@ -70,7 +78,7 @@ def convert(object_data: dict, object_instance_data: dict, where: str = "pickle"
         if not isinstance(obj, dict):
             raise DataFormatError(f"{where}: instance {iid!r} refers to object {inst['id']!r}, which is missing")
         fields = {**obj, **inst}
-        unknown.update(k for k in fields if k not in KNOWN)
+        unknown.update(k for k in fields if k not in known)
         merged.append((str(inst["id"]), str(inst.get("iid", iid)), fields))
 
     readings = {k: [] for k in BINNED}
@@ -85,7 +93,7 @@ def convert(object_data: dict, object_instance_data: dict, where: str = "pickle"
     for object_id, instance_id, fields in merged:
         pairs: list[tuple[str, str]] = []
         for key, value in fields.items():
-            if key in SKIPPED or key not in KNOWN or value is None:
+            if key in SKIPPED or key not in known or value is None:
                 continue
             if key in BINNED:
                 x = _reading(value, key, where)

@@ -20,7 +20,8 @@ PICKLE_SUFFIXES = {".pkl", ".pickle"}
 
 
 def read_file(path: str | Path, schema: Schema | None = None) -> list[Observation]:
-    """Observations of one file, in whatever names the file uses (validated later)."""
+    """Observations of one file, in whatever names the file uses (validated later). With a
+    ``schema``, a LINK pickle's keys that name its roles (or their aliases) are read as roles too."""
     path = Path(path)
     if not path.exists():
         raise DataFormatError(f"no such data file: {path}")
@@ -30,7 +31,8 @@ def read_file(path: str | Path, schema: Schema | None = None) -> list[Observatio
     if suffix in PICKLE_SUFFIXES:
         from .link_pickle import read_link_pickle
 
-        observations, unknown = read_link_pickle(path)
+        roles = [n for r in schema.roles for n in (r.name, *r.aliases)] if schema is not None else ()
+        observations, unknown = read_link_pickle(path, roles)
         if unknown:
             warnings.warn(f"{path}: keys the LINK loader does not know were ignored: {', '.join(sorted(unknown))}",
                           stacklevel=2)
@@ -59,8 +61,9 @@ def load_observations(paths: Sequence[str | Path] = (), schema: "str | Path | Sc
     taking a string) is told what ``--schema infer`` inferred.
     """
     observations: list[Observation] = []
+    known = None if isinstance(schema, (str, Path)) and str(schema) == "infer" else load_schema(schema)
     for p in paths:
-        observations.extend(read_file(p))
+        observations.extend(read_file(p, known))
     if not paths:
         observations = builtin_observations()
     return schema_for(schema, observations, report)
