@@ -529,13 +529,14 @@ class KnowledgeBase:
         return self._models.get(name) or self.train(name)
 
     def _hash(self, model) -> str:
-        h = self._model_hash.get(model.name)
+        """The model hash (:func:`linkkb.reasoners.base.model_hash`: sha256 of the saved weights file)."""
+        from linkkb.reasoners.base import model_hash
+
+        h = self._model_hash.get(model.name) if self._models.get(model.name) is model else None
         if h is None:
-            digest = hashlib.sha256()
-            for k, v in sorted(model.state().items()):
-                digest.update(k.encode())
-                digest.update(np.ascontiguousarray(v).tobytes())
-            h = self._model_hash[model.name] = digest.hexdigest()
+            h = model_hash(model)
+            if self._models.get(model.name) is model:
+                self._model_hash[model.name] = h
         return h
 
     # ---- asking ----------------------------------------------------------------------------------------
@@ -551,8 +552,10 @@ class KnowledgeBase:
         model = self._resolve(reasoner)
         dist = self._answer(model, [query], top_k)[0]
         if write:
-            evidence = tuple(dict.fromkeys(self._encoder.value_iris[self._value_id(r, v)]
-                                           for _, pairs in query.alternatives() for r, v in pairs))
+            from .answer import evidence_pairs
+
+            evidence = tuple(self._encoder.value_iris[self._value_id(r, v)]
+                             for r, v in evidence_pairs(self.schema, query))
             run = Run(new_iri(ns.RUN_PREFIX + model.name + "-"), label=f"{model.name} answer",
                       reasoner=model.name, version=model.version, model_hash=self._hash(model), evidence=evidence)
             self.write_predictions(about, dist, run)
@@ -581,83 +584,12 @@ class KnowledgeBase:
             return reasoner
         raise ReasonerError(f"not a reasoner: {reasoner!r}")
 
-    def _plan(self, q: Query) -> tuple[list[int], list[tuple[float, list[int]]]]:
-        """Target role ids and the weighted hard alternatives (known value ids) of a query."""
-        sch = self.schema
-        targets = [sch.role_id(t) for t in q.targets]
-        if len(set(targets)) != len(targets):
-            raise QueryError(f"a target role is listed twice in {list(q.targets)}")
-        soft_roles = {sch.role_id(r) for r, v in q.known if not isinstance(v, str)}
-        alternatives = []
-        for w, pairs in q.alternatives():
-            ids = sorted({self._value_id(r, v) for r, v in pairs})
-            for t in targets:
-                role = sch.roles[t]
-                if t in soft_roles or (not role.multi_valued and any(sch.value_role[i] == t for i in ids)):
-                    raise QueryError(f"target role {role.name!r} is also among the known pairs; "
-                                     "remove it from the knowns or ask for another role")
-            alternatives.append((w, ids))
-        if not alternatives:
-            raise QueryError("the query's soft evidence has no alternative with positive probability")
-        return targets, alternatives
-
     def _answer(self, model, queries: Sequence[Query], top_k: int | None) -> list[Distribution]:
-        """Chain rule over the targets, one batched predict call per chain step.
+        """Soft evidence (beliefs and likelihoods) and the chain rule over the targets: see
+        :mod:`linkkb.answer`; one batched predict call per chain step."""
+        from .answer import answer_queries
 
-        Single-target answers are summed over the (soft) alternatives as arrays; joint answers
-        follow every branch with positive probability, p(a|k) p(b|a,k) ...
-        """
-        sch = self.schema
-        names = [v for _, v in sch.value_names]
-        plans = [self._plan(q) for q in queries]
-        single = np.zeros((len(queries), sch.n_values))          # accumulated single-target answers
-        # a chain state: (query index, weight so far, known ids, target values chosen so far)
-        states = [(qi, w, ids, ()) for qi, (_, alts) in enumerate(plans) for w, ids in alts]
-        finished: list[tuple[int, float, tuple]] = []
-        while states:
-            batch = QueryBatch.from_lists([s[2] for s in states],
-                                          [plans[qi][0][len(chosen)] for qi, _, _, chosen in states])
-            probs = np.asarray(model.predict(batch), dtype=np.float64)
-            if probs.shape != (len(states), sch.n_values):
-                raise ReasonerError(f"{model.name}.predict returned shape {probs.shape}, "
-                                    f"expected {(len(states), sch.n_values)}")
-            new = []
-            for row, (qi, w, ids, chosen) in zip(probs, states):
-                targets = plans[qi][0]
-                if len(targets) == 1:
-                    single[qi] += w * row
-                    continue
-                sl = sch.role_slice(targets[len(chosen)])
-                final = len(chosen) + 1 == len(targets)
-                candidates = np.arange(sl.start, sl.stop)
-                keep = ~np.isin(candidates, ids) & (row[sl] > 0)   # drop impossible branches early
-                for gid in candidates[keep].tolist():
-                    p = w * float(row[gid])
-                    if final:
-                        finished.append((qi, p, chosen + (gid,)))
-                    else:
-                        new.append((qi, p, sorted(ids + [gid]), chosen + (gid,)))
-            states = new
-        joint: list[dict[tuple, float]] = [{} for _ in queries]
-        for qi, p, chosen in finished:
-            joint[qi][chosen] = joint[qi].get(chosen, 0.0) + p
-        out = []
-        for qi, (targets, alts) in enumerate(plans):
-            roles = [sch.roles[t].name for t in targets]
-            if len(targets) == 1:
-                sl = sch.role_slice(targets[0])
-                cand = np.setdiff1d(np.arange(sl.start, sl.stop), alts[0][1])  # known values of a multi-valued role
-                values: list = [names[g] for g in cand.tolist()]
-                probs = single[qi, cand]
-            else:
-                keys = list(joint[qi])
-                values = [tuple(names[g] for g in k) for k in keys]
-                probs = np.array([joint[qi][k] for k in keys], dtype=np.float64)
-            d = Distribution.from_scores(roles, values, probs, model.name)
-            if top_k is not None:
-                d = Distribution(d.roles, d.values[:top_k], d.probs[:top_k], d.reasoner)
-            out.append(d)
-        return out
+        return answer_queries(model, self.schema, queries, top_k, self._value_id)
 
 
 def _progress(items: Sequence, enabled: bool, desc: str):

@@ -9,6 +9,7 @@ from typing import Iterable, Iterator, Mapping, Sequence, Union
 import numpy as np
 
 from .errors import QueryError
+from .evidence import LIKELIHOOD, SoftEvidence, as_soft
 
 Pair = tuple[str, str]
 SoftValue = Mapping[str, float]                       # value -> probability (soft evidence)
@@ -52,11 +53,13 @@ class Observation:
 class Query:
     """Known pairs (any number, any order, roles may repeat) and one or more target roles.
 
-    A known value may be soft: ``{"material": {"glass": 0.7, "plastic": 0.3}}``; the KB answers it by
-    mixing the answers for each alternative, weighted by its probability.
+    A known value may be soft (see :mod:`linkkb.ontology.evidence`): a belief (Jeffrey's rule;
+    a plain dict ``{"material": {"glass": 0.7, "plastic": 0.3}}`` is one), answered by mixing the
+    answers for each alternative weighted by its probability, or a likelihood (virtual evidence),
+    whose weights the KB first multiplies by P(value | other knowns).
     """
 
-    known: tuple[tuple[str, Union[str, tuple[tuple[str, float], ...]]], ...]
+    known: tuple[tuple[str, Union[str, SoftEvidence]], ...]
     targets: tuple[str, ...]
 
     @classmethod
@@ -67,11 +70,8 @@ class Query:
         if isinstance(known, Mapping):
             items: list = []
             for r, v in known.items():
-                if isinstance(v, Mapping):
-                    total = float(sum(v.values()))
-                    if total <= 0:
-                        raise QueryError(f"soft evidence for {r!r} has no positive probability")
-                    items.append((r, tuple((k, float(p) / total) for k, p in v.items())))
+                if isinstance(v, (Mapping, SoftEvidence)):
+                    items.append((r, as_soft(v, r)))
                 elif isinstance(v, str):
                     items.append((r, v))
                 else:
@@ -87,8 +87,17 @@ class Query:
     def hard(self) -> bool:
         return all(isinstance(v, str) for _, v in self.known)
 
+    @property
+    def virtual(self) -> bool:
+        """True when some known is a likelihood (virtual evidence: the KB must weight it)."""
+        return any(isinstance(v, SoftEvidence) and v.kind == LIKELIHOOD for _, v in self.known)
+
     def alternatives(self) -> list[tuple[float, tuple[Pair, ...]]]:
-        """Hard versions of a soft query with their weights (product over soft roles)."""
+        """Hard versions of a query with beliefs (Jeffrey) and their weights (product over soft
+        roles). A likelihood needs a reasoner to weight it: the KB expands those."""
+        if self.virtual:
+            raise QueryError("a query with virtual evidence (a likelihood) has no fixed alternatives; "
+                             "the knowledge base weights them by P(value | other knowns)")
         combos: list[tuple[float, tuple[Pair, ...]]] = [(1.0, ())]
         for r, v in self.known:
             options = [(v, 1.0)] if isinstance(v, str) else list(v)

@@ -68,12 +68,9 @@ class Reasoner:
 
     def save(self, path: str | Path) -> Path:
         """Write the model folder; returns it."""
-        from safetensors.numpy import save_file
-
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
-        tensors = {k: np.ascontiguousarray(v) for k, v in self.state().items()}
-        save_file(tensors, str(path / WEIGHTS_FILE))
+        (path / WEIGHTS_FILE).write_bytes(weights_bytes(self))
         meta = {"reasoner": self.name, "version": self.version, "config": self.config,
                 "schema_fingerprint": self.schema.fingerprint, "schema": self.schema.to_dict(),
                 "fit_info": _jsonable(self.fit_info)}
@@ -82,6 +79,22 @@ class Reasoner:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, schema={self.schema.name!r})"
+
+
+def weights_bytes(model: Reasoner) -> bytes:
+    """The bytes of ``weights.safetensors`` for a model: what :meth:`Reasoner.save` writes."""
+    from safetensors.numpy import save
+
+    return save({k: np.ascontiguousarray(v) for k, v in model.state().items()})
+
+
+def model_hash(model: Reasoner) -> str:
+    """THE model hash of linkkb: sha256 of the saved weights file (``weights.safetensors``), so a
+    model in memory, the folder it was saved to, and the same folder loaded again share one hash.
+    Provenance (``lk:modelHash``) uses only this definition."""
+    import hashlib
+
+    return hashlib.sha256(weights_bytes(model)).hexdigest()
 
 
 def normalise_rows(scores: np.ndarray, queries: QueryBatch, schema: Schema) -> np.ndarray:

@@ -42,6 +42,7 @@ from linkkb.ontology.jsonl import read_jsonl
 from linkkb.ontology.text import table
 
 from .base import Reasoner
+from .chain import chain_joint
 from .metrics import (candidate_mask, contained_in_any, cooccurring_values, filtered_mask_fast, missing_one,
                       observation_matrix, realistic_rank, summarise)
 
@@ -645,12 +646,13 @@ def score_search(model: Reasoner, q: SearchQueries, batch_size: int) -> TaskScor
     p_loc = predict_checked(model, QueryBatch(q.batch.known, np.full(n, q.loc_role)), batch_size)[:, ls]
     modes = {"product": (p_room[:, :, None] * p_loc[:, None, :]).reshape(n, R * L)}
     if model.exact_joint and n:
-        # p(loc | room, k): one query per (query, room value), knowns extended by the room
-        known = np.repeat(q.batch.known, R, axis=0)
-        rooms = np.tile(np.arange(rs.start, rs.stop), n)[:, None]
-        ext = QueryBatch(np.concatenate([known, rooms], axis=1), np.full(n * R, q.loc_role))
-        p_loc_room = predict_checked(model, ext, batch_size)[:, ls].reshape(n, R, L)
-        modes["joint"] = (p_room[:, :, None] * p_loc_room).reshape(n, R * L)
+        # p(room | k) p(loc | room, k) by the one chain-rule implementation (linkkb.reasoners.chain)
+        joints = chain_joint(lambda b: predict_checked(model, b, batch_size), schema, q.batch.known_lists(),
+                             [[q.room_role, q.loc_role]] * n)
+        joint = np.zeros((n, R * L))
+        for i, (vals, probs) in enumerate(joints):
+            joint[i, (vals[:, 0] - rs.start) * L + (vals[:, 1] - ls.start)] = probs
+        modes["joint"] = joint
     seconds = time.perf_counter() - t0
     search, columns = {}, {"qid": q.qid.tolist(), "instance_id": q.instance_id,
                            "n_acceptable": q.acceptable.sum(1).tolist()}
