@@ -1,0 +1,46 @@
+"""``linkkb serve --kb DIR``: the KB as an HTTP service (FastAPI on uvicorn) for planners."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from .common import add_data_arguments, add_store_arguments, note, store_from_args
+
+NAME = "serve"
+HELP = "serve a knowledge base over HTTP (observe, ask, search, SPARQL, train; OpenAPI at /docs)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_store_arguments(p)
+    add_data_arguments(p)
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; anything else "
+                   "needs --token)")
+    p.add_argument("--port", type=int, default=8000, help="port (default 8000)")
+    p.add_argument("--token", default=None, help="bearer token every request but /health must send "
+                   "(default: $LINKKB_SERVE_TOKEN); also the write token for SPARQL updates")
+    p.add_argument("--reasoner", default="link-ar", help="default reasoner for ask and search (default link-ar)")
+    p.add_argument("--max-body", type=int, default=8 << 20, metavar="BYTES",
+                   help="largest request body in bytes; bigger ones get 413 (default 8 MiB)")
+    p.add_argument("--log-level", default="warning", choices=["critical", "error", "warning", "info", "debug"])
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        from linkkb.adapters.service import TOKEN_ENV, check_bind, serve
+    except ImportError as e:
+        from linkkb.ontology import LinkKBError
+
+        raise LinkKBError(f"linkkb serve needs FastAPI and uvicorn: pip install 'linkkb[serve]' ({e})") from None
+    from linkkb.knowledge_base import KnowledgeBase
+
+    token = args.token or os.environ.get(TOKEN_ENV) or None
+    check_bind(args.host, token)                 # before loading anything
+    kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note)
+    note(f"linkkb: serving {kb!r} on http://{args.host}:{args.port} (OpenAPI: /docs)")
+    try:
+        serve(kb, args.host, args.port, reasoner=args.reasoner, token=token, max_body=args.max_body,
+              log_level=args.log_level)
+    finally:
+        kb.close()
+    return 0
