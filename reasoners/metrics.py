@@ -189,3 +189,50 @@ def filtered_mask_fast(batch: QueryBatch, true: np.ndarray, candidates: np.ndarr
     same = (masked == known_mh[q]).all(1) & (v != true[q])
     cand[q[same], v[same]] = False
     return cand
+
+
+# ---- probabilities: NLL and calibration ---------------------------------------------------------------
+
+NLL_FLOOR = 1e-12           # a probability of 0 for the true value counts as -log(1e-12) = 27.6 nats
+ECE_BINS = 10
+
+
+def true_probability(probs: np.ndarray, true: np.ndarray) -> np.ndarray:
+    """(n,) the probability each query's answer gives its true value (unfiltered: the reasoner's own
+    distribution over the target role's candidates)."""
+    return probs[np.arange(len(true)), true].astype(np.float64)
+
+
+def top1(probs: np.ndarray, true: np.ndarray, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(confidence, correct): the largest candidate probability and whether its value is the true one."""
+    p = np.where(candidates, probs, -np.inf)
+    best = np.argmax(p, axis=1)
+    conf = probs[np.arange(len(true)), best].astype(np.float64)
+    return conf, best == true
+
+
+def nll(p_true: np.ndarray) -> float:
+    """Mean negative log-likelihood (nats) of the true values, floored at ``NLL_FLOOR``."""
+    p_true = np.asarray(p_true, dtype=np.float64)
+    return float(np.mean(-np.log(np.maximum(p_true, NLL_FLOOR)))) if len(p_true) else float("nan")
+
+
+def ece(confidence: np.ndarray, correct: np.ndarray, bins: int = ECE_BINS) -> float:
+    """Expected calibration error of the top-1 answers: queries binned by confidence into ``bins``
+    equal-width bins; sum over bins of (share of queries) x |accuracy - mean confidence|."""
+    confidence = np.asarray(confidence, dtype=np.float64)
+    correct = np.asarray(correct, dtype=np.float64)
+    if not len(confidence):
+        return float("nan")
+    which = np.minimum((confidence * bins).astype(np.int64), bins - 1)
+    total = 0.0
+    for b in np.unique(which):
+        sel = which == b
+        total += sel.mean() * abs(correct[sel].mean() - confidence[sel].mean())
+    return float(total)
+
+
+def summarise_probs(ranks: np.ndarray, p_true: np.ndarray, confidence: np.ndarray, correct: np.ndarray
+                    ) -> dict[str, float]:
+    """``summarise(ranks)`` plus ``nll`` and ``ece`` of the same queries."""
+    return {**summarise(ranks), "nll": nll(p_true), "ece": ece(confidence, correct)}

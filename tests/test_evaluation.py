@@ -11,8 +11,9 @@ import pytest
 from linkkb.ontology import (DataFormatError, Dataset, Observation, QueryBatch, QueryError, Role, Schema,
                              write_jsonl)
 from linkkb.reasoners.base import Reasoner, normalise_rows
-from linkkb.reasoners.evaluation import (Splits, evaluate, known_k_queries, missing_one_queries,
-                                         object_search_queries, parse_seeds, read_query_file, write_query_file)
+from linkkb.harness import evaluate           # the harness over files (the KB layer reads them)
+from linkkb.reasoners.evaluation import (Splits, known_k_queries, missing_one_queries, object_search_queries,
+                                         parse_seeds, read_query_file, write_query_file)
 from linkkb.reasoners.metrics import candidate_mask, realistic_rank
 
 # ---- tiny world -------------------------------------------------------------------------------------

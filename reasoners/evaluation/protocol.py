@@ -1,0 +1,54 @@
+"""The protocol's fixed parts: task names, the words every report states, seeds and tasks parsing."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from linkkb.ontology import DataFormatError
+
+TASKS = ("missing-one", "known-k", "object-search")
+QUERY_TASK = "queries"
+KS = (1, 2, 3)
+
+PROTOCOL_TEXT = {
+    "filtered": ("filtered setting: a candidate other than the true value is removed if the completed "
+                 "query is an observation of train, valid or test (known-k: a subset of one)"),
+    "ties": "ties: realistic rank = mean of optimistic and pessimistic rank (PyKEEN)",
+    "average": "metrics: micro-average over queries; mean ± sample std over seeds",
+    "probabilities": ("NLL: mean -log p(true value) in nats (p floored at 1e-12), unfiltered; ECE: top-1 "
+                      "expected calibration error, 10 equal-width confidence bins"),
+}
+
+
+def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
+    """``"0-4"`` -> [0..4]; ``"0,3,7-8"`` -> [0, 3, 7, 8]; ints pass through."""
+    if isinstance(text, int):
+        return [text]
+    if not isinstance(text, str):
+        return [int(s) for s in text]
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            if "-" in part[1:]:
+                a, b = part.split("-", 1) if not part.startswith("-") else (part, "")
+                seeds.extend(range(int(a), int(b) + 1))
+            elif part:
+                seeds.append(int(part))
+    except ValueError:
+        raise DataFormatError(f"cannot read seeds {text!r}: write e.g. 0-4 or 0,2,5") from None
+    if not seeds:
+        raise DataFormatError(f"no seeds in {text!r}")
+    return list(dict.fromkeys(seeds))
+
+
+def parse_tasks(task: str | Sequence[str]) -> list[str]:
+    items = [t.strip() for t in task.split(",")] if isinstance(task, str) else list(task)
+    if items == ["all"]:
+        items = list(TASKS)
+    for t in items:
+        if t not in TASKS:
+            raise DataFormatError(f"unknown task {t!r}; choose from {', '.join(TASKS)} or all")
+    return list(dict.fromkeys(items))
+
+
