@@ -237,3 +237,13 @@ def test_sparql_update_without_a_configured_token_is_refused():
         assert len(kb) == 8
         assert c.post("/observations", json={"observations": [{"properties": {"class": "cup"}}]}).status_code == 201
         assert len(kb) == 9
+
+
+def test_ask_with_an_english_command(server):
+    client, _ = server
+    r = client.post("/ask", json={"command": "where is the wet glass cup?", "top_k": 3})
+    assert r.status_code == 200, r.text
+    d = r.json()
+    assert d["roles"] == ["room", "location"] and d["parsed"]["known"]["class"] == ["cup"]
+    r = client.post("/ask", json={"command": "where is the flurbish cup?"})
+    assert r.status_code == 422 and r.json()["field"] == "command" and "flurbish" in r.json()["error"]
