@@ -122,7 +122,7 @@ class Shape:
 
     def __post_init__(self) -> None:
         checks = [("n_classes", 2, 60), ("n_object_roles", 1, 30), ("n_situation_roles", 1, 30),
-                  ("n_subtypes", 1, 4), ("n_states", 1, 6), ("objects_per_class", 1, 40),
+                  ("n_subtypes", 1, 4), ("n_states", 1, 6), ("objects_per_class", 1, 500),
                   ("instances_per_object", 1, 30), ("max_values", 2, 200), ("n_multi", 0, 6),
                   ("n_interactions", 0, 8), ("noise", 0.0, 0.5), ("missing", 0.0, 0.6)]
         for name, lo, hi in checks:

@@ -39,7 +39,8 @@ def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooc
              fractions: tuple[float, float, float] = (0.7, 0.15, 0.15),
              attention: bool = False, batch_size: int = 8192, progress: bool = False,
              fit_progress: bool = False, save_queries: "str | Path | None" = None,
-             threads: int | None = None, report: Report | None = None) -> EvaluationResults:
+             threads: int | None = None, report: Report | None = None,
+             on_run: Callable[[str, int], None] | None = None) -> EvaluationResults:
     """Train every reasoner on every seed and score it on the task(s); see the package docstring.
 
     reasoners: registered names (a list or "a,b,c") and/or ``Reasoner`` classes.
@@ -51,6 +52,7 @@ def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooc
     aggregate ``attention()`` of reasoners that offer it (LINK-AE, Fig. 5). ``save_queries``: write the
     generated ranking queries of each seed as query files (``PATH.seed<N>.<task>.jsonl``).
     ``threads``: torch intra-op threads for every reasoner (1 is often fastest on a shared machine).
+    ``on_run(name, seed)`` is called after each reasoner's run of a seed (for a caller's progress bar).
     """
     t_start = time.perf_counter()
     seeds = parse_seeds(seeds)
@@ -93,6 +95,8 @@ def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooc
                 fit_predict += _run_one(r, cls, configs.get(name, {}), splits, seed, seed_q, batch_size,
                                         fit_progress, attention, report)
                 bar.update(1)
+                if on_run is not None:
+                    on_run(name, seed)
     finally:
         bar.close()
 

@@ -1,0 +1,49 @@
+"""``benchmarks/worlds.py --quick``: the family benchmark runs end to end (CI-sized) and its tables
+and JSON hold what they claim (ratios to bayes, NLL, ECE, known-k, the learning curve)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "worlds.py"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("worlds_benchmark", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_quick_run_prints_every_table_and_json(bench, tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert bench.main(["--quick", "--known-k", "--curve", "--json", str(out), "--out", str(tmp_path / "r.txt")]) == 0
+    text = capsys.readouterr().out
+    for piece in ("MRR / bayes MRR per world", "median MRR/bayes", "median NLL", "median ECE %",
+                  "known-k: MRR (%) per k", "learning curve", "N=10", "N=20", "world-0", "world-1"):
+        assert piece in text, piece
+    data = json.loads(out.read_text())
+    w0 = data["worlds"]["world-0"]
+    assert w0["bayes"]["status"] == "ok" and w0["cooccur"]["mrr"] <= w0["bayes"]["mrr"] + 0.02
+    assert {"mrr", "nll", "ece", "train_s", "per_k"} <= set(w0["cooccur"])
+    assert set(data["curve"]["world-0"]) == {"10", "20"}
+    assert (tmp_path / "r.txt").read_text().startswith("worlds benchmark: family dev")
+
+
+def test_summary_uses_ratio_to_bayes_and_reports_failures(bench):
+    results = {"world-1": {"_info": {}, "bayes": {"status": "ok", "mrr": 0.8, "nll": 0.5, "ece": 0.02, "train_s": 0},
+                           "a": {"status": "ok", "mrr": 0.6, "nll": 1.0, "ece": 0.05, "train_s": 2.0},
+                           "b": {"status": "failed", "error": "boom"}},
+               "world-2": {"_info": {}, "bayes": {"status": "ok", "mrr": 0.5, "nll": 0.5, "ece": 0.01, "train_s": 0},
+                           "a": {"status": "ok", "mrr": 0.45, "nll": 0.75, "ece": 0.03, "train_s": 4.0},
+                           "b": {"status": "ok", "mrr": 0.5, "nll": 0.5, "ece": 0.0, "train_s": 1.0}}}
+    text = bench.family_tables(results, ["a", "b"])
+    row = next(line for line in text.splitlines() if line.startswith("a "))
+    assert "0.825" in row and "0.750" in row          # median of 0.75 and 0.9; min 0.75
+    assert "1.750" in row                             # median NLL / bayes of 2.0 and 1.5
+    assert "failed" in text and "1/2" in text
