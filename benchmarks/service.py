@@ -121,8 +121,7 @@ def main() -> None:
         load = os.getloadavg()
         for name in args.reasoners.split(","):
             t0 = time.perf_counter()
-            r = httpx.post(base + "/train", json={"reasoner": name, "config": {"threads": args.threads}
-                                                  if name.startswith("link") else {}}, timeout=1800)
+            r = httpx.post(base + "/train", json={"reasoner": name}, timeout=1800)
             r.raise_for_status()
             train_s = time.perf_counter() - t0
             drive(base, name, 2, 2.0, qs)                       # warm-up

@@ -1,0 +1,244 @@
+"""The whole path at scale: generate, import, read back, train one link-ar epoch, answer 10k queries.
+
+For each size (default 1k, 10k, 100k, 1M observations; the built-in household world's generator with
+proportionally more objects, about 15 situated instances each) a fresh subprocess runs:
+
+1. **generate**: draw the world and stream it to a JSON Lines file, one observation at a time
+   (the per-object draws are held; the instances are drawn and written lazily, in the generator's
+   own order, so the file equals ``HouseholdWorld().sample(seed, n_objects, n)``).
+2. **import**: stream that file into a KB (in-memory Oxigraph) with ``linkkb.bulk.import_observations``:
+   parse, validate, encode, N-Quads, all in one store transaction, never holding all observations.
+3. **query**: the wet-objects-per-room SPARQL query through the KB (median of 3).
+4. **read back**: the training Dataset streamed from the store (``linkkb.bulk.read_dataset``).
+5. **train**: link-ar, one epoch (its validation split included), 1 torch thread.
+6. **answer**: 10,000 missing-one queries through ``kb.ask_many`` (link-ar).
+
+Then another fresh subprocess does the raw store's work on the same N-Quads (the KB's observed graph
+exported): pyoxigraph ``bulk_load`` and transactional ``load`` into fresh stores, and the same query.
+The import is compared to the raw store as a ratio of rates, per wall second and per CPU second.
+
+Time is wall clock and process CPU; memory is the step's peak resident set size of the process
+(Linux VmHWM, reset before each step), so it includes what earlier steps keep (the store).
+
+    .venv/bin/python benchmarks/scale.py --sizes 1000,10000          # quick
+    nice -n 10 .venv/bin/python benchmarks/scale.py                  # 1k .. 1M (long)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+QUERY = """SELECT ?room (COUNT(DISTINCT ?obj) AS ?objects) WHERE {
+  GRAPH <urn:linkkb:observed> { ?s lk:dampness <https://w3id.org/linkkb/value/dampness/wet> ;
+                                   lk:room ?room ; lk:ofObject ?obj } } GROUP BY ?room"""
+PREFIXES = {"lk": "https://w3id.org/linkkb/ontology#"}
+
+
+# ---- measuring ----------------------------------------------------------------------------------------
+def reset_peak() -> None:
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        pass
+
+
+def peak_bytes() -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+    return 0
+
+
+class Step:
+    def __init__(self, results: dict, name: str) -> None:
+        self.results, self.name = results, name
+
+    def __enter__(self):
+        import gc
+
+        gc.collect()
+        reset_peak()
+        self.t, self.c = time.perf_counter(), time.process_time()
+        return self
+
+    def __exit__(self, *exc):
+        if exc[0] is None:
+            self.results[self.name] = {"s": time.perf_counter() - self.t, "cpu": time.process_time() - self.c,
+                                       "peak": peak_bytes()}
+            print(f"  {self.name}: {self.results[self.name]['s']:.1f} s", file=sys.stderr, flush=True)
+
+
+# ---- the world, streamed --------------------------------------------------------------------------------
+def stream_world(n: int, seed: int = 0):
+    """n observations of the household world with proportionally more objects, drawn lazily."""
+    import numpy as np
+
+    from linkkb.ontology import Observation
+    from linkkb.ontology import world as W
+
+    world = W.HouseholdWorld()
+    n_objects = max(1, round(n * W.N_OBJECTS / W.N_INSTANCES))
+    n_objects = min(n_objects, n // W.MIN_INSTANCES)
+    rng = np.random.default_rng(seed)
+    classes = rng.permutation(np.arange(n_objects) % world.nc)
+    objects = [world.start_object(rng, int(c)) for c in classes]
+    counts = W.MIN_INSTANCES + rng.multinomial(n - W.MIN_INSTANCES * n_objects, np.full(n_objects, 1.0 / n_objects))
+    size_edges = world._edges("size", objects, counts)
+    for o in objects:
+        world.finish_object(rng, o, size_edges)
+    edges = world.bin_edges(objects, counts)
+    iid = 0
+    for oid, (obj, k) in enumerate(zip(objects, counts)):
+        bins = {role: W.bin_index(obj.readings[role], edges[role]) for role in W.READING_ROLES}
+        for _ in range(k):
+            yield Observation.make(world.pairs(obj, world.sample_instance(rng, obj.c), bins), oid, iid)
+            iid += 1
+
+
+def one_epoch_config(schema) -> dict:
+    from linkkb.reasoners import create
+
+    keys = create("link-ar", schema).config
+    if "max_epochs" in keys:                       # the shared step-based training loop
+        config = {"max_epochs": 1, "max_steps": 10**9, "search": {}}
+    else:
+        config = {"epochs": 1}
+    if "threads" in keys:
+        config["threads"] = 1
+    return config
+
+
+def run_size(n: int, tmp: Path) -> dict:
+    import numpy as np
+
+    from linkkb import KnowledgeBase
+    from linkkb.bulk import import_observations, iter_jsonl, read_dataset
+    from linkkb.ontology import Query
+    from linkkb.ontology.jsonl import observation_to_json
+
+    out: dict = {"n": n}
+    path = tmp / f"world-{n}.jsonl"
+    with Step(out, "generate"):
+        with open(path, "w") as f:
+            for o in stream_world(n):
+                f.write(json.dumps(observation_to_json(o)) + "\n")
+    kb = KnowledgeBase("link")
+    with Step(out, "import"):
+        added = import_observations(kb, iter_jsonl(path), source="scale", progress=n >= 100_000, total=n)
+    assert added == n
+    out["triples"] = kb.store.count()
+    times = []
+    for _ in range(3):
+        t = time.perf_counter()
+        rows = kb.sparql(QUERY)
+        times.append(time.perf_counter() - t)
+    out["query"] = {"s": statistics.median(times), "rows": len(rows)}
+    kb.export(tmp / f"world-{n}.nq", predictions=False)
+    with Step(out, "read back"):
+        data = read_dataset(kb)
+    assert len(data) == n
+    config = one_epoch_config(kb.schema)
+    with Step(out, "train 1 epoch"):
+        from linkkb.reasoners import create
+
+        model = create("link-ar", kb.schema, **config)
+        model.fit(data, seed=0, progress=False)
+    rng = np.random.default_rng(0)
+    queries = []
+    names = kb.schema.value_names
+    for i in rng.integers(0, len(data), size=10_000):
+        row = data.rows[i].tolist()
+        hide = row[rng.integers(0, len(row))]
+        target = names[hide][0]
+        known = [names[g] for g in row if names[g][0] != target]
+        queries.append(Query.make(known, target))
+    with Step(out, "answer 10k"):
+        kb.ask_many(queries, reasoner=model, top_k=5)
+    return out
+
+
+def run_raw(n: int, tmp: Path) -> dict:
+    """The raw store's work on the same N-Quads: bulk_load and load into fresh stores, the same query."""
+    import pyoxigraph as ox
+
+    path = tmp / f"world-{n}.nq"
+    out: dict = {"n": n}
+    with Step(out, "bulk_load"):
+        store = ox.Store()
+        store.bulk_load(path=str(path), format=ox.RdfFormat.N_QUADS)
+    times = []
+    for _ in range(3):
+        t = time.perf_counter()
+        list(store.query(QUERY, prefixes=PREFIXES))
+        times.append(time.perf_counter() - t)
+    out["query"] = {"s": statistics.median(times)}
+    del store
+    with Step(out, "load"):
+        store = ox.Store()
+        store.load(path=str(path), format=ox.RdfFormat.N_QUADS)
+    return out
+
+
+def sub(mode: str, n: int, tmp: Path) -> dict:
+    r = subprocess.run([sys.executable, __file__, "--case", mode, str(n), str(tmp)], stdout=subprocess.PIPE,
+                       env={**os.environ, "OMP_NUM_THREADS": "1"})
+    if r.returncode != 0:
+        raise SystemExit(f"{mode} at {n:,} failed (exit {r.returncode})")
+    return json.loads(r.stdout.decode().strip().splitlines()[-1])
+
+
+def gib(b: int) -> str:
+    return f"{b / 2**30:.2f}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sizes", default="1000,10000,100000,1000000")
+    ap.add_argument("--case", nargs=3, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.case:
+        mode, n, tmp = args.case
+        res = run_size(int(n), Path(tmp)) if mode == "kb" else run_raw(int(n), Path(tmp))
+        print(json.dumps(res))
+        return
+    from linkkb.ontology.text import table
+
+    load = os.getloadavg()[0]
+    rows, summary = [], []
+    for n in [int(x) for x in args.sizes.split(",")]:
+        with tempfile.TemporaryDirectory(prefix="linkkb-scale-") as tmp:
+            print(f"{n:,} observations", file=sys.stderr)
+            kb = sub("kb", n, Path(tmp))
+            raw = sub("raw", n, Path(tmp))
+        for step in ("generate", "import", "read back", "train 1 epoch", "answer 10k"):
+            r = kb[step]
+            rows.append([f"{n:,}", step, f"{r['s']:.2f}", f"{r['cpu']:.2f}", gib(r["peak"])])
+        for step in ("bulk_load", "load"):
+            r = raw[step]
+            rows.append([f"{n:,}", f"raw pyoxigraph {step}", f"{r['s']:.2f}", f"{r['cpu']:.2f}", gib(r["peak"])])
+        imp, bl = kb["import"], raw["bulk_load"]
+        summary.append([f"{n:,}", f"{kb['triples']:,}", f"{n / imp['s']:,.0f}", f"{n / bl['s']:,.0f}",
+                        f"{bl['s'] / imp['s']:.2f}", f"{bl['cpu'] / imp['cpu']:.2f}",
+                        f"{raw['load']['s'] / imp['s']:.2f}",
+                        f"{kb['query']['s']:.3f}", f"{raw['query']['s']:.3f}",
+                        f"{kb['query']['s'] / raw['query']['s']:.2f}"])
+    print(f"benchmarks/scale.py: {os.cpu_count()} CPUs, load average at start {load:.1f} (shared machine), "
+          "1 torch thread")
+    print(table(rows, ["observations", "step", "wall s", "cpu s", "peak RSS GiB"]))
+    print()
+    print(table(summary, ["observations", "triples", "import obs/s", "bulk_load obs/s", "import/bulk_load (wall)",
+                          "(cpu)", "import/load (wall)", "wet-room query s", "raw query s", "query ratio"]))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,177 @@
+"""Streaming import and streaming read-back, for KBs of millions of observations.
+
+``import_observations(kb, iterable)`` writes observations as they come: each is validated, encoded
+and turned into N-Quads while the store reads them, in ONE store transaction (Oxigraph ``load`` from
+a lazy reader; the remote store stages and moves; rdflib undoes), so memory stays flat however many
+there are and a bad row anywhere (an unknown value, a duplicate IRI, Ctrl-C) leaves the KB as it
+was. ``iter_jsonl(path)`` reads a JSON Lines file one observation at a time to feed it.
+
+``read_dataset(kb)`` is the training :class:`Dataset` read back from the store without first
+collecting every triple: on Oxigraph it walks the observed graph's quads in the store's own index
+order, in which all triples of one subject are adjacent, and turns each subject into one encoded row
+as soon as its run ends. Other stores fall back to :meth:`KnowledgeBase.dataset`.
+
+Why read from the store rather than keep an encoded table beside it: the store stays the one source
+of truth. SPARQL updates, retractions and other programs writing the same (possibly remote) store
+change what the next training run sees, with nothing to keep in step; the price is one pass over the
+triples (measured in ``benchmarks/scale.py``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from linkkb.ontology import Dataset, DataFormatError, Observation
+from linkkb.ontology import namespaces as ns
+
+from .rdf_io import Run, check_iri, new_iri, normalise_time, now, run_iri
+
+CHECK_EVERY = 5000
+
+
+def iter_jsonl(path: str | Path) -> Iterator[Observation]:
+    """Observations of a JSON Lines file (``{"object_id", "instance_id", "properties": [[role, value]]}``
+    per line), one at a time."""
+    with open(path, encoding="utf-8") as f:
+        for n, line in enumerate(f, 1):
+            if not line.strip():
+                continue
+            try:
+                d = json.loads(line)
+                yield Observation.make([tuple(p) for p in d["properties"]], d.get("object_id"), d.get("instance_id"),
+                                       d.get("time"), d.get("source"), d.get("iri"))
+            except (ValueError, KeyError, TypeError) as e:
+                raise DataFormatError(f"{path}:{n}: not an observation line ({type(e).__name__}: {e})") from None
+
+
+def import_observations(kb, observations: Iterable[Observation], source: str | None = None,
+                        progress: bool = False, total: int | None = None) -> int:
+    """Stream observations into the KB in one transaction; returns how many were added."""
+    stamp = now()
+    batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "import-"), label=source or "import")
+    runs: dict[str, Run] = {}
+    encode = kb._encoder.observation
+    count = [0]
+    used_batch = [False]
+    it = iter(observations)
+    if progress:
+        import sys
+
+        from tqdm import tqdm
+
+        it = iter(tqdm(it, total=total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1))
+
+    def text() -> Iterator[str]:
+        given: list[str] = []
+        seen: set[str] = set()
+        for o in it:
+            count[0] += 1
+            where = f"observation {count[0]}" + (f" (object {o.object_id})" if o.object_id is not None else "")
+            ids = kb._encode(o, where)
+            if o.iri:
+                check_iri(o.iri)
+                if o.iri in seen:
+                    raise DataFormatError(f"{where}: the observation IRI <{o.iri}> appears twice in one import")
+                seen.add(o.iri)
+                given.append(o.iri)
+                if len(given) >= CHECK_EVERY:
+                    kb._check_new(given)           # queries see the store as it was before this import
+                    given = []
+            node = o.iri or new_iri(ns.OBS_PREFIX)
+            if o.source:
+                run = runs.get(o.source)
+                if run is None:
+                    run = runs[o.source] = Run(run_iri(o.source), label=o.source)
+            else:
+                run = batch_run
+                used_batch[0] = True
+            obj = o.object_id if o.object_id is not None else node.rsplit(":", 1)[-1]
+            yield encode(node, ids, obj, o.instance_id, normalise_time(o.time) or stamp, run.iri)
+        if given:
+            kb._check_new(given)
+        if count[0]:
+            for run in ([batch_run] if used_batch[0] else []) + list(runs.values()):
+                yield from run.lines(ns.OBSERVED_GRAPH)
+
+    kb.store.add_nquads(text())
+    changed = getattr(kb, "_data_changed", None)          # KB versions that track a data version
+    if count[0] and callable(changed):
+        changed()
+    return count[0]
+
+
+def _natural(text: str | None) -> tuple:
+    if text is None:
+        return (0, 0, "")
+    return (1, int(text), "") if text.isdigit() else (2, 0, text)
+
+
+def read_dataset(kb) -> Dataset:
+    """The KB's observed facts as a training Dataset, streamed from the store (see the module doc).
+    Same rows, ids and order as :meth:`KnowledgeBase.dataset`."""
+    from .store import OxigraphStore
+
+    store = kb.store
+    if not isinstance(store, OxigraphStore):
+        return kb.dataset()
+    import pyoxigraph as ox
+
+    quads = store._store.quads_for_pattern(None, None, None, ox.NamedNode(ns.OBSERVED_GRAPH))
+    iri_to_id = kb._encoder.iri_to_id
+    roles = set(kb._encoder.iri_to_role)
+    of_object, instance, at, rdf_type = ns.OF_OBJECT, ns.INSTANCE_ID, ns.PROV_GENERATED_AT, ns.RDF_TYPE
+    obj_prefix = len(ns.OBJECT_PREFIX)
+    nodes: list[str] = []
+    rows: list[np.ndarray] = []
+    objects: list[str] = []
+    instances: list[str | None] = []
+    times: list[str] = []
+    done: set[str] = set()
+
+    last = None
+    ids: list[int] = []
+    obj = iid = when = None
+    typed = False
+
+    def flush() -> None:
+        if last is None or not typed:
+            return
+        if last in done:
+            raise DataFormatError("the store did not return an observation's triples together; "
+                                  "use KnowledgeBase.dataset() for this store")
+        done.add(last)
+        nodes.append(last)
+        rows.append(np.unique(np.asarray(ids, dtype=np.int64)))
+        objects.append(obj if obj is not None else last)
+        instances.append(iid)
+        times.append(when or "")
+
+    for q in quads:
+        s = q.subject.value
+        if s != last:
+            flush()
+            last, ids, obj, iid, when, typed = s, [], None, None, None, False
+        p = q.predicate.value
+        if p in roles:
+            gid = iri_to_id.get(q.object.value)
+            if gid is None:
+                raise DataFormatError(f"observation <{s}> has {q.object} for {p}: not a value of the KB's schema")
+            ids.append(gid)
+        elif p == of_object:
+            v = q.object.value
+            obj = v[obj_prefix:] if v.startswith(ns.OBJECT_PREFIX) else v
+        elif p == instance:
+            iid = q.object.value
+        elif p == at:
+            when = q.object.value
+        elif p == rdf_type and q.object.value == ns.OBSERVATION:
+            typed = True
+    flush()
+    order = sorted(range(len(nodes)), key=lambda i: (times[i], _natural(instances[i]), nodes[i]))
+    return Dataset(kb.schema, [rows[i] for i in order], np.array([objects[i] for i in order], dtype=object),
+                   np.array([instances[i] if instances[i] is not None else nodes[i] for i in order], dtype=object),
+                   kb.name)

@@ -1,0 +1,55 @@
+"""Streaming import and read-back (kb/bulk.py) on every store: same result as observe/dataset,
+all or nothing on a bad row."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from linkkb import KnowledgeBase
+from linkkb.bulk import import_observations, iter_jsonl, read_dataset
+from linkkb.ontology import DataFormatError, Observation, UnknownValueError, write_jsonl
+from linkkb.sources import builtin_observations
+
+
+def test_stream_import_and_read_back_match_observe_and_dataset(store_kind, tmp_path):
+    obs = builtin_observations()[:300]
+    write_jsonl(tmp_path / "w.jsonl", obs)
+    streamed = KnowledgeBase("link", store=store_kind)
+    assert import_observations(streamed, iter_jsonl(tmp_path / "w.jsonl"), source="bulk") == 300
+    a = read_dataset(streamed)
+    b = streamed.dataset()
+    assert len(a) == len(b) == 300
+    assert all(np.array_equal(x, y) for x, y in zip(a.rows, b.rows))
+    assert list(a.object_ids) == list(b.object_ids) and list(a.instance_ids) == list(b.instance_ids)
+    plain = KnowledgeBase("link", store="oxigraph")
+    plain.observe(obs)
+    c = plain.dataset()
+    assert sorted(map(tuple, (r.tolist() for r in a.rows))) == sorted(map(tuple, (r.tolist() for r in c.rows)))
+    assert streamed.stats().triples == plain.stats().triples
+
+
+def test_bad_row_in_the_middle_leaves_the_kb_as_it_was(store_kind):
+    kb = KnowledgeBase("link", store=store_kind)
+    kb.observe({"class": "cup"}, object_id="first")
+    before = kb.stats().triples
+
+    def rows():
+        for i in range(2000):
+            yield Observation.make({"class": "cup", "material": "glass"}, object_id=i)
+        yield Observation.make({"class": "cup", "material": "glas"}, object_id="bad")
+
+    with pytest.raises(UnknownValueError, match="glass"):
+        import_observations(kb, rows())
+    assert kb.stats().triples == before and len(kb) == 1
+
+
+def test_duplicate_and_existing_iris_are_refused(store_kind):
+    kb = KnowledgeBase("link", store=store_kind)
+    [iri] = kb.observe({"class": "cup"})
+    dup = [Observation.make({"class": "bowl"}, iri="urn:linkkb:obs:x1")] * 2
+    with pytest.raises(DataFormatError, match="twice"):
+        import_observations(kb, iter(dup))
+    with pytest.raises(DataFormatError, match="already in the KB"):
+        import_observations(kb, iter([Observation.make({"class": "bowl"}, iri=iri)]))
+    assert len(kb) == 1
