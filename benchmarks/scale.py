@@ -208,6 +208,13 @@ def main() -> None:
     args = ap.parse_args()
     if args.case:
         mode, n, tmp = args.case
+        # import everything now, so a long run is not changed by edits to the checkout meanwhile
+        import linkkb.bulk  # noqa: F401
+        import linkkb.knowledge_base  # noqa: F401
+        import linkkb.reasoners.link_ar  # noqa: F401
+        from linkkb.ontology import load_schema
+
+        one_epoch_config(load_schema("link"))
         res = run_size(int(n), Path(tmp)) if mode == "kb" else run_raw(int(n), Path(tmp))
         print(json.dumps(res))
         return
