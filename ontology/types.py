@@ -8,7 +8,7 @@ from typing import Iterable, Iterator, Mapping, Sequence, Union
 
 import numpy as np
 
-from .errors import QueryError
+from .errors import DataFormatError, QueryError
 
 Pair = tuple[str, str]
 SoftValue = Mapping[str, float]                       # value -> probability (soft evidence)
@@ -61,7 +61,12 @@ class Query:
 
     @classmethod
     def make(cls, known: KnownSpec, target: Union[str, Sequence[str]]) -> "Query":
-        targets = (target,) if isinstance(target, str) else tuple(target)
+        if isinstance(target, str):
+            targets: tuple = (target,)
+        elif isinstance(target, (list, tuple)) and all(isinstance(t, str) for t in target):
+            targets = tuple(target)
+        else:
+            raise QueryError(f"the target must be a role name or a list of role names, not {target!r}")
         if not targets:
             raise QueryError("a query needs at least one target role")
         if isinstance(known, Mapping):
@@ -74,10 +79,16 @@ class Query:
                     items.append((r, tuple((k, float(p) / total) for k, p in v.items())))
                 elif isinstance(v, str):
                     items.append((r, v))
-                else:
+                elif isinstance(v, (list, tuple, set, frozenset)) and all(isinstance(x, str) for x in v):
                     items.extend((r, x) for x in v)
+                else:
+                    raise QueryError(f"the known value of {r!r} must be a string, a list of strings or "
+                                     f"a dict value -> probability, not {type(v).__name__} {v!r}")
             return cls(tuple(items), targets)
-        return cls(tuple(_pairs(known)), targets)
+        try:
+            return cls(tuple(_pairs(known)), targets)
+        except DataFormatError as e:
+            raise QueryError(str(e)) from None
 
     @property
     def target(self) -> str:
@@ -169,12 +180,28 @@ def _pairs(spec: KnownSpec) -> Iterator[Pair]:
         yield from parse_pairs(spec)
     elif isinstance(spec, Mapping):
         for r, v in spec.items():
+            role = _name(r, "a role")
             if isinstance(v, str):
-                yield (r, v)
-            else:
+                yield (role, _name(v, f"the value of {role!r}"))
+            elif isinstance(v, (list, tuple, set, frozenset)):
                 for x in v:
-                    yield (r, x)
-    else:
+                    yield (role, _name(x, f"a value of {role!r}"))
+            else:
+                raise DataFormatError(f"the value of {role!r} must be a string or a list of strings, "
+                                      f"not {type(v).__name__} {v!r}")
+    elif isinstance(spec, Iterable):
         for item in spec:
+            if not (isinstance(item, (tuple, list)) and len(item) == 2):
+                raise DataFormatError(f"cannot read {item!r} as a (role, value) pair")
             r, v = item
-            yield (str(r), str(v))
+            yield (_name(r, "a role"), _name(v, f"the value of {r!r}"))
+    else:
+        raise DataFormatError(f"cannot read {type(spec).__name__} {spec!r} as known pairs: give a dict "
+                              "role -> value(s), a list of (role, value) pairs, or 'role=value ...'")
+
+
+def _name(x: object, what: str) -> str:
+    """A role or value name: a non-empty string."""
+    if isinstance(x, str) and x.strip():
+        return x
+    raise DataFormatError(f"{what} must be a non-empty string, not {type(x).__name__} {x!r}")
