@@ -1,10 +1,16 @@
 """The ``linkkb`` command line. Each subcommand is a module in ``linkkb.commands`` with ``NAME``,
-``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``."""
+``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
+
+Every error linkkb raises on purpose, and every operating-system error (a missing or unreadable
+file, a full disk), ends as one line ``error: ...`` on stderr and exit code 2; Ctrl-C / SIGTERM end
+with what was undone and 128 + the signal number; a closed pipe (``| head``) ends quietly.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import warnings
 
@@ -26,6 +32,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    code = _main(argv)
+    from . import sparql_guard
+
+    if sparql_guard.active():               # an abandoned query cannot be cancelled: end the process
+        sys.stderr.flush()
+        try:
+            sys.stdout.flush()
+        except (OSError, ValueError):
+            pass
+        os._exit(code)
+    return code
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
@@ -33,13 +53,41 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     warnings.simplefilter("default")
     warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
+    from .interrupts import Cancelled
+
     try:
-        return int(args._run(args) or 0)
+        code = int(args._run(args) or 0)
+        sys.stdout.flush()                  # a closed pipe shows here, not in the interpreter's exit
+        return code
     except LinkKBError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 141                          # as a shell reports a SIGPIPE
+    except OSError as e:
+        where = f": {e.filename}" if getattr(e, "filename", None) else ""
+        print(f"error: {e.strerror or e}{where}", file=sys.stderr)
+        return 2
+    except Cancelled as e:
+        print(f"cancelled{_undone(args)} ({e})", file=sys.stderr)
+        return e.exit_code
     except KeyboardInterrupt:
+        print(f"cancelled{_undone(args)}", file=sys.stderr)
         return 130
+
+
+def _undone(args: argparse.Namespace) -> str:
+    return ", nothing imported" if getattr(args, "command", "") == "import" else ""
+
+
+def _quiet_stdout() -> None:
+    """After a closed pipe, point stdout at /dev/null so the interpreter's final flush is silent."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

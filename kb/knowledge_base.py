@@ -15,6 +15,7 @@ import hashlib
 import json
 import sys
 import uuid
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence, Union
@@ -23,12 +24,15 @@ import numpy as np
 
 from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation, Query,
                              QueryBatch, QueryError, ReasonerError, Schema, SchemaError, UnknownRoleError,
-                             UnknownValueError, load_schema)
+                             UnknownValueError, load_schema, write_text)
 from linkkb.ontology import namespaces as ns
+
+from . import folder as kbfolder
+from .interrupts import Cancelled, deferred
 
 from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, normalise_time, now,
                      object_iri, run_iri)
-from .store import SelectResult, Store, open_store
+from .store import SelectResult, Store, StoreError, open_store
 
 DEFAULT_REASONER = "link-ar"
 META_FILE = "kb.json"
@@ -36,6 +40,22 @@ STORE_DIR = "oxigraph"
 
 ObservationLike = Union[Observation, Mapping[str, Any]]
 QueryLike = Union[Query, Mapping[str, Any], tuple]
+
+
+class StaleModelWarning(UserWarning):
+    """A stored model was trained on other data than the KB now holds."""
+
+
+class ImportResult(int):
+    """How many observations an import added (an ``int``), and how many it skipped because the KB
+    already held them (``.skipped``)."""
+
+    skipped: int = 0
+
+    def __new__(cls, added: int, skipped: int = 0) -> "ImportResult":
+        obj = super().__new__(cls, added)
+        obj.skipped = skipped
+        return obj
 
 
 @dataclass
@@ -88,8 +108,36 @@ class KnowledgeBase:
     """
 
     def __init__(self, schema: "str | Path | Schema | None" = None, store: str | None = None,
-                 path: str | Path | None = None, name: str = "") -> None:
+                 path: str | Path | None = None, name: str = "", read_only: bool = False,
+                 lock_timeout: float = kbfolder.DEFAULT_LOCK_TIMEOUT, report=None) -> None:
+        """``read_only=True`` opens an existing on-disk KB for reading: any number of readers share
+        it. A writer (the default) holds the folder alone; while others use it, it tells ``report``
+        (a callable taking a string) once and waits up to ``lock_timeout`` seconds."""
         self.path = Path(path) if path is not None else None
+        self.read_only = bool(read_only and self.path is not None)
+        self._lock: kbfolder.FolderLock | None = None
+        self._models: dict[str, Any] = {}
+        self._model_hash: dict[str, str] = {}
+        self._trained_on: dict[str, dict] = {}
+        self.data_version = ""
+        if self.path is not None:
+            if self.path.exists() and not self.path.is_dir():
+                raise DataFormatError(f"{self.path} is a file, not a KB folder")
+            if self.read_only and not (self.path / META_FILE).exists():
+                raise DataFormatError(f"no knowledge base at {self.path}; create one with "
+                                      f"'linkkb import FILE --kb {self.path}'")
+            self.path.mkdir(parents=True, exist_ok=True)
+            self._lock = kbfolder.FolderLock(self.path, exclusive=not self.read_only, timeout=lock_timeout,
+                                             report=report, what="a write (import)").acquire()
+        try:
+            self._open(schema, store, name)
+        except BaseException:
+            self._release()
+            raise
+        self._lookup: dict[tuple[str, str], int] = {}
+        self._set_encoding()
+
+    def _open(self, schema, store, name) -> None:
         meta = self._read_meta()
         if meta is not None:
             stored = Schema.from_dict(meta["schema"])
@@ -98,19 +146,20 @@ class KnowledgeBase:
                                   f"{load_schema(schema).name!r}; open it without a schema or use another folder")
             self.schema = stored
             self.name = name or meta.get("name", "")
+            self.data_version = str(meta.get("data_version", ""))
             store = store or meta.get("store", "oxigraph")
         else:
             self.schema = load_schema("link" if schema is None else schema)
             self.name = name
-        if self.path is not None:
-            self.path.mkdir(parents=True, exist_ok=True)
-        self.store: Store = open_store(store, self.path / STORE_DIR if self.path is not None else None)
+        self.store: Store = open_store(store, self.path / STORE_DIR if self.path is not None else None,
+                                       read_only=self.read_only)
         if self.path is not None and meta is None:
             self._write_meta()
-        self._lookup: dict[tuple[str, str], int] = {}
-        self._set_encoding()
-        self._models: dict[str, Any] = {}
-        self._model_hash: dict[str, str] = {}
+
+    def _release(self) -> None:
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
     # ---- persistence ----------------------------------------------------------------------------
     def _read_meta(self) -> dict | None:
@@ -123,13 +172,28 @@ class KnowledgeBase:
 
     def _write_meta(self) -> None:
         assert self.path is not None
-        self.path.mkdir(parents=True, exist_ok=True)
-        meta = {"format": 1, "name": self.name, "store": self.store.kind, "schema": self.schema.to_dict()}
-        (self.path / META_FILE).write_text(json.dumps(meta, indent=1))
+        self._check_writable()
+        meta = {"format": 1, "name": self.name, "store": self.store.kind, "data_version": self.data_version,
+                "schema": self.schema.to_dict()}
+        write_text(self.path / META_FILE, json.dumps(meta, indent=1))     # temp file + rename
+
+    def _check_writable(self) -> None:
+        if self.read_only:
+            raise StoreError(f"the KB at {self.path} is open read-only; open it without read_only to change it")
+
+    def _data_changed(self) -> None:
+        """A new data version, written BEFORE the observed facts change: a crash in between can make
+        a stored model look stale, never fresh."""
+        self.data_version = uuid.uuid4().hex
+        if self.path is not None:
+            self._write_meta()
 
     def close(self) -> None:
-        """Flush and release the store (an on-disk KB can then be reopened)."""
-        self.store.close()
+        """Flush and release the store and the folder's lock (an on-disk KB can then be reopened)."""
+        try:
+            self.store.close()
+        finally:
+            self._release()
 
     def __enter__(self) -> "KnowledgeBase":
         return self
@@ -156,8 +220,10 @@ class KnowledgeBase:
 
     @classmethod
     def open(cls, path: str | Path | None = None, store: str | None = None, data: Sequence[str | Path] = (),
-             schema: "str | Path | Schema" = "link", report=None) -> "KnowledgeBase":
-        """An existing on-disk KB (``path``), or an in-memory KB of data files / the built-in world."""
+             schema: "str | Path | Schema" = "link", report=None, read_only: bool = True,
+             lock_timeout: float = kbfolder.DEFAULT_LOCK_TIMEOUT) -> "KnowledgeBase":
+        """An existing on-disk KB (``path``; read-only by default, so readers never block each
+        other), or an in-memory KB of data files / the built-in world."""
         if path is not None:
             if data:
                 raise DataFormatError("give either an on-disk KB (--kb) or data files (--data), not both; "
@@ -165,7 +231,7 @@ class KnowledgeBase:
             if not (Path(path) / META_FILE).exists():
                 raise DataFormatError(f"no knowledge base at {path}; create one with "
                                       f"'linkkb import FILE --kb {path}'")
-            return cls(path=path, store=store)
+            return cls(path=path, store=store, read_only=read_only, lock_timeout=lock_timeout, report=report)
         return cls.from_sources(data, schema, store=store, report=report, progress=True)
 
     # ---- writing observations ------------------------------------------------------------------
@@ -229,6 +295,7 @@ class KnowledgeBase:
         nearest choices) leaves the KB exactly as it was. An observation without a time gets the
         current time; without an object id it is its own object.
         """
+        self._check_writable()
         items = self._as_observations(observations, object_id, time)
         stamp = now()
         batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"),
@@ -263,8 +330,32 @@ class KnowledgeBase:
             for run in run_nodes:
                 yield from run.lines(ns.OBSERVED_GRAPH)
 
-        self.store.add_nquads(text())
-        return [r[0] for r in records]
+        nodes = [r[0] for r in records]
+        self._write(text, nodes, [r.iri for r in run_nodes])
+        return nodes
+
+    def _write(self, text, nodes: list[str], runs: Sequence[str] = ()) -> None:
+        """Stream ``text()`` into the store in one transaction, undone under SIGINT / SIGTERM.
+
+        A signal while the store reads aborts the transaction; one that arrives after the last
+        read (while it commits) is undone by deleting exactly the nodes written (and the run nodes
+        that did not exist before). Then :class:`linkkb.interrupts.Cancelled` is raised."""
+        new_runs = [r for r in dict.fromkeys(runs) if self._exists_any(r) is False]
+        self._data_changed()
+        with deferred() as window:
+            self.store.add_nquads(text(), check=window.check)
+            if window.signum is not None:
+                self._delete_nodes(list(nodes) + new_runs)
+                raise Cancelled(window.signum)
+
+    def _exists_any(self, iri: str) -> bool:
+        return bool(self.store.query(f"ASK {{ GRAPH ?g {{ <{iri}> ?p ?o }} }}"))
+
+    def _delete_nodes(self, iris: Sequence[str]) -> None:
+        for start in range(0, len(iris), 2000):
+            chunk = " ".join(f"<{i}>" for i in iris[start:start + 2000])
+            self.store.update(f"DELETE {{ GRAPH ?g {{ ?s ?p ?o }} }} WHERE {{ VALUES ?s {{ {chunk} }} "
+                              f"GRAPH ?g {{ ?s ?p ?o }} }}")
 
     def _check_new(self, iris: Sequence[str]) -> None:
         if len(set(iris)) != len(iris):
@@ -342,12 +433,16 @@ class KnowledgeBase:
         return self.observations(object_id)
 
     def dataset(self) -> Dataset:
-        """The observed facts (never predictions) as a training :class:`Dataset`."""
+        """The observed facts (never predictions) as a training :class:`Dataset`. Its name is the
+        KB's name, else the one source every observation came from (the built-in world's
+        observations come from ``household``), so reasoners made for one data set know it."""
         records = self._records()
         rows = [np.asarray(r.ids, dtype=np.int64) for r in records]
+        sources = {r.source for r in records}
+        name = self.name or (next(iter(sources)) or "" if len(sources) == 1 else "")
         return Dataset(self.schema, rows, np.array([r.object_id for r in records], dtype=object),
                        np.array([r.instance_id if r.instance_id is not None else r.node for r in records],
-                                dtype=object), self.name)
+                                dtype=object), name)
 
     def __len__(self) -> int:
         rows = self.store.query(f"SELECT (COUNT(?s) AS ?n) WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> "
@@ -355,12 +450,28 @@ class KnowledgeBase:
         return int(rows[0]["n"])
 
     # ---- SPARQL ----------------------------------------------------------------------------------
-    def sparql(self, query: str) -> "SelectResult | bool | list[tuple]":
-        """Run SPARQL over observed and predicted facts (the default graph is their union; the
-        prefixes lk, val, prov, rdf, rdfs, skos, xsd are predeclared). SELECT -> rows (dicts of
-        python values: IRIs as :class:`linkkb.store.IRI` strings, numbers as int/float), ASK -> bool,
-        CONSTRUCT/DESCRIBE -> list of (s, p, o)."""
-        return self.store.query(query)
+    def sparql(self, query: str, timeout: float | None = 30.0,
+               allow_service: bool = False) -> "SelectResult | bool | list[tuple]":
+        """Run a read-only SPARQL query over observed and predicted facts (the default graph is their
+        union; the prefixes lk, val, prov, rdf, rdfs, skos, xsd are predeclared). SELECT -> rows
+        (dicts of python values: IRIs as :class:`linkkb.store.IRI` strings, numbers as int/float),
+        ASK -> bool, CONSTRUCT/DESCRIBE -> list of (s, p, o).
+
+        Updates are refused by name; ``SERVICE`` (a call to another endpoint over the network) only
+        with ``allow_service=True``; after ``timeout`` seconds (None: no limit) the query is abandoned
+        with a :class:`QueryError`, and Ctrl-C returns at once (see :mod:`linkkb.sparql_guard`)."""
+        from .sparql_guard import check, run_with_timeout
+
+        check(query, allow_service=allow_service)
+
+        def run():
+            try:
+                return self.store.query(query)
+            except OSError as e:           # e.g. a SERVICE endpoint that cannot be reached
+                why = str(e)               # (raised outside the handler: the store's result objects
+            raise QueryError(f"the query failed: {why}")   # must not travel to another thread)
+
+        return run_with_timeout(run, timeout)
 
     # ---- predictions ------------------------------------------------------------------------------
     def _exists(self, iri: str) -> str | None:
@@ -377,6 +488,7 @@ class KnowledgeBase:
         """Write a distribution as lk:Prediction nodes about an observation (one per value, ranked
         1..n, ``top_k`` limits how many); returns their IRIs. ``run`` names the provenance: a
         :class:`linkkb.rdf_io.Run`, a run name, or None for a fresh run named after the reasoner."""
+        self._check_writable()
         if self._exists(about) != ns.OBSERVATION:
             raise QueryError(f"<{about}> is not an observation of this KB; predictions must be about one")
         if run is None:
@@ -418,9 +530,12 @@ class KnowledgeBase:
     def retract(self, iri: str) -> int:
         """Remove an observation (with the predictions about it) or a prediction; returns how many
         triples went. Raises :class:`QueryError` when the IRI is neither."""
+        self._check_writable()
         kind = self._exists(iri)
         if kind is None:
             raise QueryError(f"nothing to retract: <{iri}> is neither an observation nor a prediction of this KB")
+        if kind == ns.OBSERVATION:
+            self._data_changed()
         before = self.store.count()
         self.store.update(f"""
             DELETE {{ GRAPH ?g {{ ?s ?p ?o }} }} WHERE {{
@@ -430,13 +545,19 @@ class KnowledgeBase:
 
     # ---- import / export ----------------------------------------------------------------------------
     def import_file(self, paths: "str | Path | Sequence[str | Path]", schema: "str | Path | Schema | None" = None,
-                    progress: bool = False, report=None) -> int:
+                    progress: bool = False, report=None) -> ImportResult:
         """Import data files (JSONL, LINK pickle, Turtle, N-Quads, N-Triples, TriG, JSON-LD) in one
-        transaction: a bad row anywhere leaves the KB as it was. ``schema``: None or the KB's own
-        schema; ``"infer"`` only into an empty KB (which then takes the inferred schema). Returns how
-        many observations were added."""
+        transaction: a bad row anywhere, Ctrl-C or SIGTERM leave the KB as it was. ``schema``: None
+        or the KB's own schema; ``"infer"`` only into an empty KB (which then takes the inferred schema).
+
+        Importing is idempotent, by one rule for every format: an observation is known by its node
+        IRI, which RDF files and linkkb's JSONL exports carry; an observation without one gets an
+        IRI made from its content (object id, instance id, time as given, canonical pairs, and how
+        many identical ones came before it in the same import). Observations the KB already holds
+        are skipped and counted (``result.skipped``). Returns how many were added."""
         from .sources import load_observations
 
+        self._check_writable()
         paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
         if not paths:
             raise DataFormatError("no files to import")
@@ -445,17 +566,33 @@ class KnowledgeBase:
                 raise SchemaError(f"this KB already holds observations under schema {self.schema.name!r}; "
                                   "--schema infer only applies to a new KB")
             sch, observations = load_observations(paths, "infer", report)
-            self._set_schema(sch)
         else:
             if schema is not None and load_schema(schema) != self.schema:
                 raise SchemaError(f"this KB uses schema {self.schema.name!r}, not {load_schema(schema).name!r}")
-            _, observations = load_observations(paths, self.schema, report)
+            sch, observations = self.schema, load_observations(paths, self.schema, report)[1]
+        observations = _with_content_iris(observations)
+        have = self._held(o.iri for o in observations)
+        new = [o for o in observations if o.iri not in have]
+        if sch is not self.schema:
+            self._set_schema(sch)
         if not self.name:
             self.name = ",".join(Path(p).stem for p in paths)
             if self.path is not None:
                 self._write_meta()
         run = f"import-{uuid.uuid4().hex[:12]}"
-        return len(self.observe(observations, source=run, progress=progress))
+        added = len(self.observe(new, source=run, progress=progress)) if new else 0
+        return ImportResult(added, len(observations) - len(new))
+
+    def _held(self, iris: Iterable[str]) -> set[str]:
+        """Which of ``iris`` are observations in the KB."""
+        iris = [check_iri(i) for i in iris]
+        held: set[str] = set()
+        for start in range(0, len(iris), 5000):
+            chunk = " ".join(f"<{i}>" for i in iris[start:start + 5000])
+            rows = self.store.query(f"SELECT ?s WHERE {{ VALUES ?s {{ {chunk} }} GRAPH <{ns.OBSERVED_GRAPH}> "
+                                    f"{{ ?s a lk:Observation }} }}")
+            held.update(str(r["s"]) for r in rows)
+        return held
 
     def _set_encoding(self) -> None:
         self._encoder = Encoder(self.schema)
@@ -499,21 +636,35 @@ class KnowledgeBase:
                        self.store.kind, self.schema.name, roles)
 
     # ---- reasoners ------------------------------------------------------------------------------------
-    def train(self, name: str, seed: int = 0, **config: Any):
-        """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask."""
-        from linkkb.reasoners.registry import create
+    def train(self, name: str, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
+              save: bool | None = None, progress: bool = False, **config: Any):
+        """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask.
+
+        The model learns from every observation except two object-level splits (see
+        :mod:`linkkb.training`): ``valid``, the fraction of objects kept for early stopping and model
+        selection (default: 0.1 when the KB holds at least 20 objects, else none), and ``holdout``,
+        a test fraction (default none) whose missing-one MRR is reported in :meth:`training`. ``save`` (default: when the KB is
+        a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw."""
+        from .training import fit
 
         data = self.dataset()
         if len(data) == 0:
             raise ReasonerError(f"cannot train {name!r}: the KB holds no observations")
-        model = create(name, self.schema, **config)
-        if model.applies_to is not None and data.name not in model.applies_to:
-            raise ReasonerError(f"reasoner {name!r} applies only to {', '.join(model.applies_to)}, "
-                                f"not to data {data.name!r}")
-        model.fit(data, seed=seed)
+        model, info = fit(name, data, seed=seed, valid=valid, holdout=holdout, progress=progress, **config)
+        self._trained_on[name] = {"reasoner": name, "data_version": self.data_version, "observations": len(data),
+                                  "trained_at": now(), "info": info}
         self._models[name] = model
         self._model_hash.pop(name, None)
+        if save if save is not None else self.path is not None:
+            if self.path is None:
+                raise ReasonerError("save=True needs an on-disk KB (path=...)")
+            kbfolder.save_model(self.path, model, self._trained_on[name])
         return model
+
+    def training(self, name: str) -> dict:
+        """What the current model of ``name`` was trained on: data version, observations, time, and
+        ``info`` (split sizes; ``holdout_mrr`` when a holdout was kept). Empty if unknown."""
+        return dict(self._trained_on.get(name, {}))
 
     def use(self, model_dir: str | Path):
         """Answer with a saved model folder (refused if trained on another schema); returns it."""
@@ -524,9 +675,47 @@ class KnowledgeBase:
         self._model_hash[model.name] = hashlib.sha256((Path(model_dir) / WEIGHTS_FILE).read_bytes()).hexdigest()
         return model
 
+    def stored_models(self) -> list[str]:
+        """Reasoners with a model stored in the KB folder."""
+        return kbfolder.stored_models(self.path) if self.path is not None else []
+
+    def model_status(self, name: str) -> dict | None:
+        """The stored model of ``name`` in the KB folder: ``path``, ``observations``, ``trained_at``,
+        ``stale`` (the observations changed since it was trained); None when there is none."""
+        if self.path is None:
+            return None
+        sm = kbfolder.stored_model(self.path, name)
+        if sm is None:
+            return None
+        return {"path": sm.path, "observations": sm.observations, "trained_at": sm.trained_at,
+                "stale": sm.data_version != self.data_version, "info": sm.info}
+
+    def _load_stored(self, name: str):
+        from linkkb.reasoners.base import WEIGHTS_FILE, load_model
+
+        status = self.model_status(name)
+        if status is None:
+            return None
+        model = load_model(status["path"], schema=self.schema)
+        if status["stale"]:
+            warnings.warn(StaleModelWarning(
+                f"the stored {name} model was trained on {status['observations']} observations at "
+                f"{status['trained_at']}; the KB's observations have changed since (now {len(self)}). "
+                f"Retrain it: linkkb train --kb {self.path} --reasoner {name}"), stacklevel=3)
+        self._models[name] = model
+        self._trained_on[name] = {"data_version": "" if status["stale"] else self.data_version,
+                                  "observations": status["observations"], "trained_at": status["trained_at"],
+                                  "info": status["info"]}
+        self._model_hash[name] = hashlib.sha256((status["path"] / WEIGHTS_FILE).read_bytes()).hexdigest()
+        return model
+
     def reasoner(self, name: str):
-        """The cached reasoner ``name``, trained on first use."""
-        return self._models.get(name) or self.train(name)
+        """The reasoner ``name``: cached, else the model stored in the KB folder (with a
+        :class:`StaleModelWarning` when the data changed since), else trained now (not stored)."""
+        model = self._models.get(name)
+        if model is None and self.path is not None:
+            model = self._load_stored(name)
+        return model if model is not None else self.train(name, save=False)
 
     def _hash(self, model) -> str:
         h = self._model_hash.get(model.name)
@@ -548,6 +737,7 @@ class KnowledgeBase:
         query = known if isinstance(known, Query) else Query.make(known, target if target is not None else ())
         if write and not about:
             raise QueryError("write=True needs about=IRI: the observation the predictions are about")
+        self.check_query(query)                 # before a reasoner is trained for it
         model = self._resolve(reasoner)
         dist = self._answer(model, [query], top_k)[0]
         if write:
@@ -570,7 +760,16 @@ class KnowledgeBase:
                 qs.append(Query.make(q.get("known", {}), q.get("target", ())))
             else:
                 qs.append(Query.make(*q))
+        for q in qs:
+            self.check_query(q)
         return self._answer(self._resolve(reasoner), qs, top_k)
+
+    def check_query(self, query: Query) -> None:
+        """Raise :class:`QueryError` (or an unknown-name error with suggestions) if the query cannot
+        be answered under this schema; nothing is trained or asked."""
+        if not isinstance(query, Query):
+            raise QueryError(f"not a query: {query!r}")
+        self._plan(query)
 
     def _resolve(self, reasoner):
         if isinstance(reasoner, str):
@@ -591,6 +790,13 @@ class KnowledgeBase:
         alternatives = []
         for w, pairs in q.alternatives():
             ids = sorted({self._value_id(r, v) for r, v in pairs})
+            for a, b in zip(ids, ids[1:]):
+                r = int(sch.value_role[a])
+                if r == int(sch.value_role[b]) and not sch.roles[r].multi_valued:
+                    values = [sch.value_name(i)[1] for i in ids if int(sch.value_role[i]) == r]
+                    raise QueryError(f"role {sch.roles[r].name!r} is single-valued but the query knows "
+                                     f"{' and '.join(map(repr, values))}; give one value, or soft evidence "
+                                     f"such as {{{sch.roles[r].name!r}: {{{values[0]!r}: 0.5, {values[1]!r}: 0.5}}}}")
             for t in targets:
                 role = sch.roles[t]
                 if t in soft_roles or (not role.multi_valued and any(sch.value_role[i] == t for i in ids)):
@@ -658,6 +864,21 @@ class KnowledgeBase:
                 d = Distribution(d.roles, d.values[:top_k], d.probs[:top_k], d.reasoner)
             out.append(d)
         return out
+
+
+def _with_content_iris(observations: Sequence[Observation]) -> list[Observation]:
+    """Observations with their own IRI, or one made from their content (see ``import_file``)."""
+    seen: dict[str, int] = {}
+    out = []
+    for o in observations:
+        if o.iri:
+            out.append(o)
+            continue
+        key = json.dumps([o.object_id, o.instance_id, o.time, sorted(o.pairs)])
+        k = seen[key] = seen.get(key, 0) + 1
+        digest = hashlib.sha256(f"{key}#{k}".encode()).hexdigest()[:32]
+        out.append(Observation(o.pairs, o.object_id, o.instance_id, o.time, o.source, ns.OBS_PREFIX + digest))
+    return out
 
 
 def _progress(items: Sequence, enabled: bool, desc: str):

@@ -261,10 +261,22 @@ def export_jsonl(observations: Iterable[Observation], path: str | Path) -> int:
     return write_jsonl(path, observations)
 
 
+EXPORT_FORMATS = ("nq", "trig", "ttl", "nt", "jsonl")
+_EXPORT_ALIASES = {"turtle": "ttl", "nquads": "nq", "n-quads": "nq", "ntriples": "nt", "n-triples": "nt"}
+
+
 def export_format(path: str | Path, format: str | None = None) -> str:
-    """The export format of a path: ``format`` if given, else from the suffix (default N-Quads)."""
-    if format:
-        f = format.lower().lstrip(".")
-        return {"turtle": "ttl", "nquads": "nq", "ntriples": "nt"}.get(f, f)
-    suffix = Path(path).suffix.lower().lstrip(".")
-    return suffix if suffix in ("ttl", "nq", "nt", "trig", "jsonl") else "nq"
+    """The export format of a path: ``format`` if given, else from the suffix. An unknown format
+    (``.jsonld``, ``.xyz``, no suffix) is an error listing the known ones."""
+    from linkkb.ontology import suggest
+
+    given = format if format else Path(path).suffix
+    f = str(given).lower().lstrip(".")
+    f = _EXPORT_ALIASES.get(f, f)
+    if f in EXPORT_FORMATS:
+        return f
+    near = suggest(f, EXPORT_FORMATS) if f else []
+    what = f"export format {given!r}" if format else (f"export format {f!r} (the suffix of {Path(path).name})"
+                                                       if f else f"export format for {Path(path).name} (no suffix)")
+    raise DataFormatError(f"unknown {what}; known formats: {', '.join(EXPORT_FORMATS)} (name the file so, or "
+                          f"give --format)" + (f"; did you mean {near[0]!r}?" if near else ""))

@@ -43,11 +43,17 @@ def read_file(path: str | Path, schema: Schema | None = None) -> list[Observatio
                           f"{', '.join(RDF_SUFFIXES)}")
 
 
+BUILTIN_SOURCE = "household"
+
+
 def builtin_observations() -> list[Observation]:
-    """The built-in household world (shipped JSONL, regenerable from its seed)."""
+    """The built-in household world (shipped JSONL, regenerable from its seed). Each observation's
+    source is ``household``, so a KB holding them knows its data is that world (the ``bayes``
+    reasoner applies only to it)."""
     from linkkb.ontology.world import load_observations
 
-    return load_observations()
+    return [o if o.source else Observation(o.pairs, o.object_id, o.instance_id, o.time, BUILTIN_SOURCE, o.iri)
+            for o in load_observations()]
 
 
 def load_observations(paths: Sequence[str | Path] = (), schema: "str | Path | Schema" = "link",

@@ -16,9 +16,9 @@ import io
 import itertools
 import warnings
 from pathlib import Path
-from typing import Iterable, Iterator, Sequence
+from typing import Callable, Iterable, Iterator, Sequence
 
-from linkkb.ontology import DataFormatError, LinkKBError, QueryError
+from linkkb.ontology import DataFormatError, LinkKBError, QueryError, atomic_write
 from linkkb.ontology import namespaces as ns
 
 STORE_KINDS = ("oxigraph", "memory")
@@ -131,9 +131,12 @@ class Store:
     kind: str = ""
     path: Path | None = None
 
-    def add_nquads(self, lines: Iterable[str]) -> int:
+    read_only: bool = False
+
+    def add_nquads(self, lines: Iterable[str], check: Callable[[], None] | None = None) -> int:
         """Add N-Quads text in one transaction (all or nothing). Each item is one or more complete
-        lines (the KB passes one block per node, generated lazily); returns how many items."""
+        lines (the KB passes one block per node, generated lazily); returns how many items.
+        ``check`` is called between pieces; an exception from it aborts the transaction."""
         raise NotImplementedError
 
     def update(self, sparql_update: str) -> None:
@@ -175,14 +178,16 @@ class _LineReader(io.RawIOBase):
     """A file-like view of an iterable of N-Quads text pieces, so a big batch streams into
     Oxigraph's parser without ever being held as one text (or one list of texts) in memory."""
 
-    def __init__(self, pieces: Iterable[str], chunk: int = 2000) -> None:
-        self._pieces, self._chunk = iter(pieces), chunk
+    def __init__(self, pieces: Iterable[str], chunk: int = 2000, check: Callable[[], None] | None = None) -> None:
+        self._pieces, self._chunk, self._check = iter(pieces), chunk, check
         self._buf, self._off, self.count = b"", 0, 0
 
     def readable(self) -> bool:
         return True
 
     def readinto(self, b) -> int:  # type: ignore[override]
+        if self._check is not None:
+            self._check()                   # raising here aborts Oxigraph's transaction
         if self._off >= len(self._buf):
             block = list(itertools.islice(self._pieces, self._chunk))
             if not block:
@@ -200,19 +205,24 @@ class OxigraphStore(Store):
 
     kind = "oxigraph"
 
-    def __init__(self, path: str | Path | None = None) -> None:
+    def __init__(self, path: str | Path | None = None, read_only: bool = False) -> None:
         import pyoxigraph as ox
 
         self._ox = ox
         self.path = Path(path) if path is not None else None
+        self.read_only = read_only and path is not None
         try:
-            self._store = ox.Store(str(path)) if path is not None else ox.Store()
+            if path is None:
+                self._store = ox.Store()
+            else:
+                self._store = ox.Store.read_only(str(path)) if self.read_only else ox.Store(str(path))
         except OSError as e:
             raise StoreError(f"cannot open the Oxigraph store at {path}: {e} "
                              "(is another process using it?)") from None
 
-    def add_nquads(self, lines: Iterable[str]) -> int:
-        source = _LineReader(lines)
+    def add_nquads(self, lines: Iterable[str], check: Callable[[], None] | None = None) -> int:
+        self._writable()
+        source = _LineReader(lines, check=check)
         reader = io.BufferedReader(source, 1 << 20)
         try:
             # one transaction. lenient: skip re-validating IRIs; the KB mints them from validated,
@@ -222,7 +232,12 @@ class OxigraphStore(Store):
             raise DataFormatError(f"invalid RDF built for the store: {e}") from None
         return source.count
 
+    def _writable(self) -> None:
+        if self.read_only:
+            raise StoreError(f"the store at {self.path} is open read-only")
+
     def update(self, sparql_update: str) -> None:
+        self._writable()
         self._store.update(sparql_update, prefixes=PREFIXES)
 
     def _value(self, term) -> object:
@@ -271,7 +286,7 @@ class OxigraphStore(Store):
         ox = self._ox
         rdf_format = getattr(ox.RdfFormat, attr)
         prefixes = {"lk": ns.LK, "prov": ns.PROV, "xsd": ns.XSD, "rdf": ns.RDF, "rdfs": ns.RDFS}
-        with open(path, "wb") as f:
+        with atomic_write(path, binary=True) as f:         # temp file + rename: never half-written
             if quads:
                 chosen = [ox.NamedNode(g) for g in graphs]
                 temp = ox.Store()
@@ -284,12 +299,13 @@ class OxigraphStore(Store):
                     self._store.dump(f, format=rdf_format, from_graph=ox.NamedNode(g), **kw)
 
     def flush(self) -> None:
-        if self.path is not None:
+        if self.path is not None and not self.read_only:
             self._store.flush()
 
     def close(self) -> None:
         if getattr(self, "_store", None) is not None:
-            self.flush()
+            if not self.read_only:
+                self.flush()
             self._store = None
 
 
@@ -323,10 +339,12 @@ class MemoryStore(Store):
             return rdflib.Literal(lexical)
         raise DataFormatError(f"unsupported RDF term {text!r}")
 
-    def add_nquads(self, lines: Iterable[str]) -> int:
+    def add_nquads(self, lines: Iterable[str], check: Callable[[], None] | None = None) -> int:
         quads, count = [], 0
         for block in lines:
             count += 1                     # build every term first: nothing written on error
+            if check is not None and count % 1000 == 0:
+                check()
             for line in block.splitlines():
                 s, p, o, g = split_nquad(line)
                 quads.append((self._term(s), self._term(p), self._term(o), self._term(g)))
@@ -409,10 +427,11 @@ class MemoryStore(Store):
             out.bind(k, v)
         with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
             warnings.simplefilter("ignore", DeprecationWarning)
-            out.serialize(destination=str(path), format=rdflib_format, encoding="utf-8")
+            with atomic_write(path, binary=True) as f:
+                out.serialize(destination=f, format=rdflib_format, encoding="utf-8")
 
 
-def open_store(kind: str | None = None, path: str | Path | None = None) -> Store:
+def open_store(kind: str | None = None, path: str | Path | None = None, read_only: bool = False) -> Store:
     """A store by kind (``"oxigraph"``, the default, or ``"memory"``); ``path`` makes Oxigraph's on disk."""
     kind = kind or DEFAULT_STORE
     if kind not in STORE_KINDS:
@@ -425,4 +444,4 @@ def open_store(kind: str | None = None, path: str | Path | None = None) -> Store
         if path is not None:
             raise StoreError("the rdflib 'memory' store cannot live on disk; use store='oxigraph' with a path")
         return MemoryStore()
-    return OxigraphStore(path)
+    return OxigraphStore(path, read_only=read_only)

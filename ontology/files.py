@@ -26,6 +26,7 @@ def atomic_write(path: str | Path, binary: bool = False) -> Iterator[IO]:
     except OSError as e:
         raise DataFormatError(f"cannot write {path}: {e.strerror or e}") from None
     try:
+        os.fchmod(fd, _mode(path))              # mkstemp makes 0600; give what open() would
         with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})) as f:
             yield f
             f.flush()
@@ -37,6 +38,15 @@ def atomic_write(path: str | Path, binary: bool = False) -> Iterator[IO]:
         except FileNotFoundError:
             pass
         raise
+
+
+def _mode(path: Path) -> int:
+    try:
+        return path.stat().st_mode & 0o777      # keep an existing file's mode
+    except OSError:
+        mask = os.umask(0)
+        os.umask(mask)
+        return 0o666 & ~mask
 
 
 def write_text(path: str | Path, text: str) -> Path:

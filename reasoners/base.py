@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
+from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema, atomic_write, write_text
 
 CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "weights.safetensors"
@@ -68,16 +68,17 @@ class Reasoner:
 
     def save(self, path: str | Path) -> Path:
         """Write the model folder; returns it."""
-        from safetensors.numpy import save_file
+        from safetensors.numpy import save
 
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
         tensors = {k: np.ascontiguousarray(v) for k, v in self.state().items()}
-        save_file(tensors, str(path / WEIGHTS_FILE))
         meta = {"reasoner": self.name, "version": self.version, "config": self.config,
                 "schema_fingerprint": self.schema.fingerprint, "schema": self.schema.to_dict(),
                 "fit_info": _jsonable(self.fit_info)}
-        (path / CONFIG_FILE).write_text(json.dumps(meta, indent=2))
+        with atomic_write(path / WEIGHTS_FILE, binary=True) as f:     # temp file + rename: never half-written
+            f.write(save(tensors))
+        write_text(path / CONFIG_FILE, json.dumps(meta, indent=2))
         return path
 
     def __repr__(self) -> str:
@@ -142,6 +143,10 @@ def load_model(path: str | Path, schema: Schema | None = None) -> Reasoner:
         tensors = load_file(str(path / WEIGHTS_FILE))
     except (SafetensorError, OSError, ValueError) as e:
         raise ModelError(f"{path / WEIGHTS_FILE} is corrupt: {e}") from None
+    bad = [k for k, v in tensors.items() if v.dtype.kind == "f" and np.isnan(v).any()]
+    if bad:
+        raise ModelError(f"{path / WEIGHTS_FILE}: weights {', '.join(sorted(bad)[:3])} hold NaN; the model "
+                         "is broken (a diverged or damaged training run): train it again")
     try:
         model.load_state(tensors)
     except (KeyError, ValueError, RuntimeError) as e:

@@ -1,43 +1,67 @@
-"""``linkkb ask``: answer a partial query with a ranked distribution."""
+"""``linkkb ask``: answer a partial query with a ranked distribution.
+
+With ``--kb DIR`` it answers with the model stored in the folder for that reasoner (``linkkb train
+--kb DIR``), without retraining, and warns when the KB's observations changed since that model was
+trained. The query is checked against the schema before any reasoner is loaded or trained.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 
-from .common import add_data_arguments, note
+from .common import add_data_arguments, add_kb_argument, note, positive_int
 
 NAME = "ask"
 HELP = 'answer a partial query, e.g. linkkb ask "class=cup material=glass" --target location'
+DEFAULT_REASONER = "link-ar"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("known", nargs="?", default="", help='known pairs: "role=value role=value ..." (may be empty)')
     p.add_argument("--target", required=True, help="target role, or several separated by commas (room,location)")
-    p.add_argument("--reasoner", default="link-ar", help="registered reasoner to train on the data (default link-ar)")
+    p.add_argument("--reasoner", default=None,
+                   help=f"registered reasoner (default {DEFAULT_REASONER}, or the one in --model)")
     p.add_argument("--model", default=None, metavar="DIR", help="use a saved model folder instead of training")
+    add_kb_argument(p)
     add_data_arguments(p)
-    p.add_argument("--top", type=int, default=5, help="how many values to show (default 5)")
+    p.add_argument("--top", type=positive_int, default=5, help="how many values to show (default 5)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print the distribution as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import KnowledgeBase
-    from linkkb.sources import load_observations
+    from linkkb.ontology import DataFormatError, ModelError, Query
 
-    schema, observations = load_observations(args.data, args.schema, report=note)
-    kb = KnowledgeBase(schema=schema)
-    kb.observe(observations)
     targets = [t.strip() for t in args.target.split(",") if t.strip()]
-    target = targets[0] if len(targets) == 1 else targets
-    if args.model:
-        name = kb.use(args.model)
+    query = Query.make(args.known, targets[0] if len(targets) == 1 else targets)
+    if args.kb is not None:
+        if args.data:
+            raise DataFormatError("give either an on-disk KB (--kb) or data files (--data), not both")
+        kb = KnowledgeBase(path=args.kb, read_only=True, lock_timeout=args.lock_timeout, report=note)
     else:
-        note(f"training {args.reasoner} on {len(observations)} observations (seed {args.seed}) ...")
-        kb.train(args.reasoner, seed=args.seed)
-        name = args.reasoner
-    dist = kb.ask(args.known, target=target, reasoner=name, top_k=args.top)
+        kb = KnowledgeBase.from_sources(args.data, args.schema, report=note)
+    try:
+        kb.check_query(query)                          # before anything is loaded or trained
+        if args.model:
+            model = kb.use(args.model)
+            if args.reasoner and args.reasoner != model.name:
+                raise ModelError(f"{args.model} holds a {model.name!r} model, not {args.reasoner!r}; "
+                                 f"drop --reasoner or give a {args.reasoner} model folder")
+            name = model.name
+        else:
+            name = args.reasoner or DEFAULT_REASONER
+            if args.kb is not None and kb.model_status(name) is not None:
+                kb.reasoner(name)                      # the stored model (warns when it is stale)
+            else:
+                where = (f"no stored {name} model in {args.kb} (keep one with 'linkkb train --kb {args.kb} "
+                         f"--reasoner {name}'); " if args.kb is not None else "")
+                note(f"{where}training {name} on {len(kb)} observations (seed {args.seed}) ...")
+                kb.train(name, seed=args.seed, save=False)
+        dist = kb.ask(query, reasoner=name, top_k=args.top)
+    finally:
+        kb.close()
     if args.json:
         print(json.dumps(dist.as_dict()))
     else:

@@ -20,7 +20,46 @@ def add_data_arguments(p: argparse.ArgumentParser, required: bool = False) -> No
 def add_store_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--store", default=None, metavar="KIND",
                    help="store kind: 'oxigraph' (default), 'memory' (rdflib) ")
+    add_kb_argument(p)
+
+
+def add_kb_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument("--kb", default=None, metavar="DIR", help="on-disk KB folder (Oxigraph); default: in memory")
+    p.add_argument("--lock-timeout", type=seconds, default=30.0, metavar="SECONDS",
+                   help="how long to wait while another process writes the KB folder (default 30)")
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, not {n}")
+    return n
+
+
+def seconds(text: str) -> float:
+    """argparse type: a number of seconds >= 0."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not x >= 0 or x == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a number of seconds >= 0, not {text}")
+    return x
+
+
+def fraction(text: str) -> float:
+    """argparse type: a fraction in (0, 1)."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 < x < 1:
+        raise argparse.ArgumentTypeError(f"must be a fraction between 0 and 1, not {text}")
+    return x
 
 
 def note(msg: str) -> None:

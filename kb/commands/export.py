@@ -12,7 +12,7 @@ HELP = "export a knowledge base (default: the built-in world) as RDF or JSONL"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("out", metavar="OUT", help="output file; the format follows its suffix unless --format is given")
-    p.add_argument("--format", default=None, choices=["ttl", "nq", "nt", "trig", "jsonl"],
+    p.add_argument("--format", default=None, choices=["nq", "trig", "ttl", "nt", "jsonl"],
                    help="nq/trig keep the observed and predicted graphs; ttl/nt merge them; jsonl: observations only")
     p.add_argument("--no-predictions", action="store_true", help="leave the predicted graph out")
     add_data_arguments(p)
@@ -23,7 +23,7 @@ def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import KnowledgeBase
     from linkkb.rdf_io import export_format
 
-    kb = KnowledgeBase.open(args.kb, args.store, args.data, args.schema, report=note)
+    kb = KnowledgeBase.open(args.kb, args.store, args.data, args.schema, report=note, lock_timeout=args.lock_timeout)
     path = kb.export(args.out, args.format, predictions=not args.no_predictions)
     s = kb.stats()
     kb.close()

@@ -1,8 +1,15 @@
-"""``linkkb import FILE...``: load data files into a knowledge base, all or nothing."""
+"""``linkkb import FILE...``: load data files into a knowledge base, all or nothing.
+
+One transaction: a bad row anywhere, Ctrl-C (SIGINT) or SIGTERM leave the KB as it was ("cancelled,
+nothing imported"), and a failed first import into a new folder leaves no folder. Importing is
+idempotent: observations the KB already holds are skipped and counted (the rule, the same for every
+format, is in ``KnowledgeBase.import_file``).
+"""
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import time
 from pathlib import Path
 
@@ -21,24 +28,43 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from linkkb.interrupts import Cancelled, cancellable
     from linkkb.knowledge_base import META_FILE, KnowledgeBase
 
     start = time.perf_counter()
-    exists = args.kb is not None and (Path(args.kb) / META_FILE).exists()
-    if exists:
-        kb = KnowledgeBase(path=args.kb, store=args.store)
-        n = kb.import_file(args.files, schema=args.schema, progress=True, report=note)
-    elif args.schema == "infer":
-        kb = KnowledgeBase(store=args.store, path=args.kb)
-        n = kb.import_file(args.files, schema="infer", progress=True, report=note)
-    else:
-        kb = KnowledgeBase(args.schema or "link", store=args.store, path=args.kb)
-        n = kb.import_file(args.files, progress=True, report=note)
-    seconds = time.perf_counter() - start
-    s = kb.stats()
+    folder = Path(args.kb) if args.kb is not None else None
+    new_folder = folder is not None and not folder.exists()
+    exists = folder is not None and (folder / META_FILE).exists()
+    kb = None
+    try:
+        with cancellable():                 # SIGTERM too: undo, then say so
+            if exists:
+                kb = KnowledgeBase(path=folder, store=args.store, lock_timeout=args.lock_timeout, report=note)
+                n = kb.import_file(args.files, schema=args.schema, progress=True, report=note)
+            elif args.schema == "infer":
+                kb = KnowledgeBase(store=args.store, path=folder, lock_timeout=args.lock_timeout, report=note)
+                n = kb.import_file(args.files, schema="infer", progress=True, report=note)
+            else:
+                kb = KnowledgeBase(args.schema or "link", store=args.store, path=folder,
+                                   lock_timeout=args.lock_timeout, report=note)
+                n = kb.import_file(args.files, progress=True, report=note)
+            s = kb.stats()
+    except BaseException as e:
+        if kb is not None:
+            kb.close()
+        if new_folder and folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)       # a failed first import leaves no folder
+        if isinstance(e, KeyboardInterrupt):
+            raise Cancelled(getattr(e, "signum", 2)) from None
+        raise
     kb.close()
-    print(table([[n, s.observations, s.objects, s.triples, f"{seconds:.2f}"]],
-                ["imported", "observations", "objects", "triples", "seconds"]))
+    seconds = time.perf_counter() - start
+    print(table([[int(n), n.skipped, s.observations, s.objects, s.triples, f"{seconds:.2f}"]],
+                ["imported", "already in the KB (skipped)", "observations", "objects", "triples", "seconds"]))
+    if n.skipped and not n:
+        note(f"nothing imported: all {n.skipped} observations are already in the KB")
+    elif n.skipped:
+        note(f"skipped {n.skipped} observations the KB already holds")
     if args.kb is None:
         note("note: imported into an in-memory KB that is now discarded; use --kb DIR to keep it")
     return 0

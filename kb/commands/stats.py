@@ -18,7 +18,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import KnowledgeBase
 
-    kb = KnowledgeBase.open(args.kb, args.store, args.data, args.schema, report=note)
+    kb = KnowledgeBase.open(args.kb, args.store, args.data, args.schema, report=note, lock_timeout=args.lock_timeout)
     s = kb.stats()
     kb.close()
     print(table([["observations", s.observations], ["objects", s.objects], ["triples", s.triples],

@@ -1,0 +1,76 @@
+"""Read-only SPARQL with a time limit: what ``kb.sparql`` and ``linkkb sparql`` run.
+
+- **Updates are refused by name** (``INSERT``, ``DELETE``, ``LOAD``, ``CLEAR``, ...): the query
+  interface only reads; the KB changes through import, observe and retract.
+- **No network unless asked**: a ``SERVICE`` clause would make the store call another endpoint
+  over HTTP from a read command; it is refused unless ``allow_service=True`` (``--allow-service``).
+- **A time limit, and Ctrl-C**: Oxigraph cannot cancel a running query, so the query runs in a
+  worker thread (Oxigraph releases the GIL while it evaluates) and the caller waits for it with a
+  deadline, interruptible by Ctrl-C. On timeout or Ctrl-C the caller gets control back at once;
+  the abandoned query finishes (or the process exits) in the background.
+
+The keyword checks look at the query with its comments, strings and IRIs blanked out, so a literal
+``"INSERT"`` or an IRI ``<http://ex/service>`` is no reason to refuse.
+"""
+
+from __future__ import annotations
+
+import re
+import threading
+from typing import Any, Callable
+
+from linkkb.ontology import QueryError
+
+DEFAULT_TIMEOUT = 30.0
+
+UPDATE_WORDS = ("INSERT", "DELETE", "LOAD", "CLEAR", "CREATE", "DROP", "COPY", "MOVE", "ADD", "WITH")
+
+_BLANK = re.compile(r'"""(?:[^"\\]|\\.|"(?!""))*"""|\'\'\'(?:[^\'\\]|\\.|\'(?!\'\'))*\'\'\''
+                    r'|"(?:[^"\\\n]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\'|<[^<>"{}|^`\\\s]*>|#[^\n]*')
+
+
+def _keywords(query: str) -> list[str]:
+    """Bare words of the query (not in strings, IRIs, comments; not variables or prefixed names)."""
+    text = _BLANK.sub(" ", query)
+    return [m.group(1).upper() for m in re.finditer(r"(?<![\w?$:.\-])([A-Za-z]+)(?![\w:\-])", text)]
+
+
+def check(query: str, allow_service: bool = False) -> None:
+    """Raise :class:`QueryError` for an update, or a SERVICE call that was not allowed."""
+    if not isinstance(query, str) or not query.strip():
+        raise QueryError("empty SPARQL query")
+    words = _keywords(query)
+    update = next((w for w in words if w in UPDATE_WORDS), None)
+    if update is not None:
+        raise QueryError(f"updates are not allowed here ({update}): SPARQL through linkkb only reads; "
+                         "change the KB with 'linkkb import' (or observe / retract in Python)")
+    if "SERVICE" in words and not allow_service:
+        raise QueryError("the query calls another endpoint (SERVICE) over the network; linkkb does not do "
+                         "that unless asked: add --allow-service (kb.sparql(..., allow_service=True))")
+
+
+def run_with_timeout(fn: Callable[[], Any], timeout: float | None) -> Any:
+    """``fn()`` in a worker thread; :class:`QueryError` after ``timeout`` seconds (None: no limit).
+    Ctrl-C while waiting raises KeyboardInterrupt at once."""
+    box: dict[str, Any] = {}
+
+    def work() -> None:
+        try:
+            box["value"] = fn()
+        except BaseException as e:          # handed to the caller's thread, without this thread's frames
+            box["error"] = e.with_traceback(None)
+
+    worker = threading.Thread(target=work, name="linkkb-sparql", daemon=True)
+    worker.start()
+    worker.join(timeout)
+    if worker.is_alive():
+        raise QueryError(f"the query ran longer than {timeout:g} s and was abandoned; narrow it "
+                         "(LIMIT, more specific patterns) or allow more time (--timeout SECONDS)")
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+def active() -> bool:
+    """Whether an abandoned query is still running in this process."""
+    return any(t.name == "linkkb-sparql" and t.is_alive() for t in threading.enumerate())
