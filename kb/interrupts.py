@@ -10,8 +10,10 @@ itself covers it: all or nothing.)
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
+import time
 from contextlib import contextmanager
 from typing import Iterator
 
@@ -31,35 +33,68 @@ class Cancelled(KeyboardInterrupt):
 
 
 class Window:
-    """What :func:`deferred` saw: the signal that arrived, if any."""
+    """What :func:`deferred` saw: the signal that arrived, if any.
 
-    def __init__(self) -> None:
+    Python runs a signal handler only at its next bytecode check, possibly a few instructions after
+    a long C call (Oxigraph's commit) returned. So the window also reads the signal "wakeup fd",
+    which the interpreter's C-level handler writes the moment the signal arrives: after a write
+    returns, :meth:`arrived` knows for certain whether a signal came before that point."""
+
+    def __init__(self, fd: int | None = None) -> None:
         self.signum: int | None = None
+        self.handled = False            # whether our Python-level handler has run
+        self._fd = fd
+
+    def arrived(self) -> int | None:
+        """The signal that arrived so far, if any."""
+        if self._fd is not None:
+            try:
+                data = os.read(self._fd, 512)
+            except (BlockingIOError, InterruptedError, OSError):
+                data = b""
+            for b in data:
+                if b in SIGNALS and self.signum is None:
+                    self.signum = b
+        return self.signum
 
     def check(self) -> None:
         """Raise :class:`Cancelled` if a signal arrived (called between pieces of a write)."""
-        if self.signum is not None:
-            raise Cancelled(self.signum)
+        signum = self.arrived()
+        if signum is not None:
+            raise Cancelled(signum)
 
 
 @contextmanager
 def deferred() -> Iterator[Window]:
     """Inside, SIGINT / SIGTERM only mark the window (``window.check()`` raises); the previous
     handlers come back on exit. Off the main thread signals cannot be handled, and nothing changes."""
-    window = Window()
     if threading.current_thread() is not threading.main_thread():
-        yield window
+        yield Window()
         return
+    r, w = os.pipe()
+    os.set_blocking(r, False)
+    os.set_blocking(w, False)
+    window = Window(r)
 
     def mark(signum, frame) -> None:
-        window.signum = signum
+        window.handled = True
+        if window.signum is None:
+            window.signum = signum
 
     old = {s: signal.signal(s, mark) for s in SIGNALS}
+    old_fd = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
     try:
         yield window
     finally:
+        if window.arrived() is not None:    # let the pending Python-level handler run while it is
+            deadline = time.monotonic() + 1.0   # still ours (a loop's jumps let the interpreter run it)
+            while not window.handled and time.monotonic() < deadline:
+                pass
+        signal.set_wakeup_fd(old_fd)
         for s, h in old.items():
             signal.signal(s, h)
+        os.close(r)
+        os.close(w)
 
 
 @contextmanager

@@ -120,6 +120,7 @@ class KnowledgeBase:
         self._model_hash: dict[str, str] = {}
         self._trained_on: dict[str, dict] = {}
         self.data_version = ""
+        self.writes = 0                 # committed observation writes through this object
         if self.path is not None:
             if self.path.exists() and not self.path.is_dir():
                 raise DataFormatError(f"{self.path} is a file, not a KB folder")
@@ -344,9 +345,10 @@ class KnowledgeBase:
         self._data_changed()
         with deferred() as window:
             self.store.add_nquads(text(), check=window.check)
-            if window.signum is not None:
+            if window.arrived() is not None:
                 self._delete_nodes(list(nodes) + new_runs)
                 raise Cancelled(window.signum)
+            self.writes += 1            # still inside the window: a signal after this is after the commit
 
     def _exists_any(self, iri: str) -> bool:
         return bool(self.store.query(f"ASK {{ GRAPH ?g {{ <{iri}> ?p ?o }} }}"))
@@ -580,6 +582,10 @@ class KnowledgeBase:
             if self.path is not None:
                 self._write_meta()
         run = f"import-{uuid.uuid4().hex[:12]}"
+        if report is not None and new:
+            report(f"writing {len(new)} observations in one transaction"
+                   + (f" ({len(observations) - len(new)} already in the KB, skipped)" if len(new) < len(observations) else "")
+                   + " ...")
         added = len(self.observe(new, source=run, progress=progress)) if new else 0
         return ImportResult(added, len(observations) - len(new))
 

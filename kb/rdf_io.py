@@ -220,6 +220,11 @@ def read_rdf_observations(path: str | Path, format: str | None = None) -> list[O
                 continue
             for node in sorted(set(graph.subjects(rdf_type, obs_type)), key=str):
                 out.append(_read_node(graph, node, path))
+        triples = sum(len(g) for g in ds.graphs())
+    if not out:
+        raise DataFormatError(f"{path}: no linkkb observations (nodes typed lk:Observation, {ns.OBSERVATION}) "
+                              f"among its {triples} triples, so nothing would be imported; linkkb imports "
+                              "observations in the RDF model of ARCHITECTURE.md (or use JSONL)")
     return out
 
 

@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.interrupts import Cancelled, cancellable
+    from linkkb.interrupts import Cancelled, cancellable, deferred
     from linkkb.knowledge_base import META_FILE, KnowledgeBase
 
     start = time.perf_counter()
@@ -36,6 +36,7 @@ def run(args: argparse.Namespace) -> int:
     new_folder = folder is not None and not folder.exists()
     exists = folder is not None and (folder / META_FILE).exists()
     kb = None
+    n = None
     try:
         with cancellable():                 # SIGTERM too: undo, then say so
             if exists:
@@ -48,16 +49,22 @@ def run(args: argparse.Namespace) -> int:
                 kb = KnowledgeBase(args.schema or "link", store=args.store, path=folder,
                                    lock_timeout=args.lock_timeout, report=note)
                 n = kb.import_file(args.files, progress=True, report=note)
-            s = kb.stats()
     except BaseException as e:
+        committed = kb is not None and kb.writes > 0    # the signal came after the commit
         if kb is not None:
             kb.close()
+        if committed:
+            note(f"interrupted after the import was committed: {n if n is not None else 'all'} "
+                 "observations imported")
+            raise SystemExit(130 if isinstance(e, KeyboardInterrupt) else 1) from None
         if new_folder and folder is not None:
             shutil.rmtree(folder, ignore_errors=True)       # a failed first import leaves no folder
         if isinstance(e, KeyboardInterrupt):
             raise Cancelled(getattr(e, "signum", 2)) from None
         raise
-    kb.close()
+    with deferred():                        # committed: a signal now must not look like a failure
+        s = kb.stats()
+        kb.close()
     seconds = time.perf_counter() - start
     print(table([[int(n), n.skipped, s.observations, s.objects, s.triples, f"{seconds:.2f}"]],
                 ["imported", "already in the KB (skipped)", "observations", "objects", "triples", "seconds"]))
