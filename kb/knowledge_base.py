@@ -103,13 +103,15 @@ class KnowledgeBase:
     """Observations, predictions and reasoners over one schema and one RDF store.
 
     ``schema``: ``"link"`` (default for a new KB), a Schema, or a schema file. ``store``: ``"oxigraph"``
-    (default) or ``"memory"`` (rdflib). ``path``: a folder for an on-disk KB (Oxigraph); reopening it
-    restores its schema and facts.
+    (default), ``"memory"`` (rdflib), ``"sparql"`` (a remote SPARQL 1.1 store at ``endpoint``; see
+    :mod:`linkkb.sparql_store`) or a :class:`Store` object. ``path``: a folder for an on-disk KB
+    (Oxigraph, or kb.json and models beside a remote store); reopening it restores its schema and facts.
     """
 
-    def __init__(self, schema: "str | Path | Schema | None" = None, store: str | None = None,
-                 path: str | Path | None = None, name: str = "", read_only: bool = False,
-                 lock_timeout: float = kbfolder.DEFAULT_LOCK_TIMEOUT, report=None) -> None:
+    def __init__(self, schema: "str | Path | Schema | None" = None, store: "str | Store | None" = None,
+                 path: str | Path | None = None, name: str = "", endpoint: str | None = None,
+                 read_only: bool = False, lock_timeout: float = kbfolder.DEFAULT_LOCK_TIMEOUT,
+                 report=None) -> None:
         """``read_only=True`` opens an existing on-disk KB for reading: any number of readers share
         it. A writer (the default) holds the folder alone; while others use it, it tells ``report``
         (a callable taking a string) once and waits up to ``lock_timeout`` seconds."""
@@ -131,14 +133,14 @@ class KnowledgeBase:
             self._lock = kbfolder.FolderLock(self.path, exclusive=not self.read_only, timeout=lock_timeout,
                                              report=report, what="a write (import)").acquire()
         try:
-            self._open(schema, store, name)
+            self._open(schema, store, name, endpoint)
         except BaseException:
             self._release()
             raise
         self._lookup: dict[tuple[str, str], int] = {}
         self._set_encoding()
 
-    def _open(self, schema, store, name) -> None:
+    def _open(self, schema, store, name, endpoint) -> None:
         meta = self._read_meta()
         if meta is not None:
             stored = Schema.from_dict(meta["schema"])
@@ -149,11 +151,18 @@ class KnowledgeBase:
             self.name = name or meta.get("name", "")
             self.data_version = str(meta.get("data_version", ""))
             store = store or meta.get("store", "oxigraph")
+            options = meta.get("store_options", {}) if store == meta.get("store") else {}
         else:
             self.schema = load_schema("link" if schema is None else schema)
             self.name = name
-        self.store: Store = open_store(store, self.path / STORE_DIR if self.path is not None else None,
-                                       read_only=self.read_only)
+            options = {}
+        if isinstance(store, Store):
+            self.store: Store = store
+        else:
+            if endpoint is not None:
+                options = {"endpoint": endpoint}
+            local = self.path / STORE_DIR if self.path is not None and store != "sparql" else None
+            self.store = open_store(store, local, read_only=self.read_only, **options)
         if self.path is not None and meta is None:
             self._write_meta()
 
@@ -176,6 +185,8 @@ class KnowledgeBase:
         self._check_writable()
         meta = {"format": 1, "name": self.name, "store": self.store.kind, "data_version": self.data_version,
                 "schema": self.schema.to_dict()}
+        if hasattr(self.store, "options"):            # a remote store's URLs (never its credentials)
+            meta["store_options"] = self.store.options()
         write_text(self.path / META_FILE, json.dumps(meta, indent=1))     # temp file + rename
 
     def _check_writable(self) -> None:
@@ -233,6 +244,8 @@ class KnowledgeBase:
                 raise DataFormatError(f"no knowledge base at {path}; create one with "
                                       f"'linkkb import FILE --kb {path}'")
             return cls(path=path, store=store, read_only=read_only, lock_timeout=lock_timeout, report=report)
+        if not data and getattr(store, "kind", store) == "sparql":   # a remote store: its own facts
+            return cls(None if str(schema) in ("link", "infer") else schema, store=store)
         return cls.from_sources(data, schema, store=store, report=report, progress=True)
 
     # ---- writing observations ------------------------------------------------------------------
@@ -332,16 +345,17 @@ class KnowledgeBase:
                 yield from run.lines(ns.OBSERVED_GRAPH)
 
         nodes = [r[0] for r in records]
-        self._write(text, nodes, [r.iri for r in run_nodes])
+        minted = [batch_run.iri] if used_batch_run and not source else []     # fresh: surely new
+        named = [r.iri for r in run_nodes if r.iri not in minted]
+        self._write(text, nodes, minted + [r for r in named if not self._exists_any(r)])
         return nodes
 
-    def _write(self, text, nodes: list[str], runs: Sequence[str] = ()) -> None:
+    def _write(self, text, nodes: list[str], new_runs: Sequence[str] = ()) -> None:
         """Stream ``text()`` into the store in one transaction, undone under SIGINT / SIGTERM.
 
         A signal while the store reads aborts the transaction; one that arrives after the last
-        read (while it commits) is undone by deleting exactly the nodes written (and the run nodes
-        that did not exist before). Then :class:`linkkb.interrupts.Cancelled` is raised."""
-        new_runs = [r for r in dict.fromkeys(runs) if self._exists_any(r) is False]
+        read (while it commits) is undone by deleting exactly the nodes written (and ``new_runs``,
+        the run nodes that did not exist before). Then :class:`linkkb.interrupts.Cancelled` is raised."""
         self._data_changed()
         with deferred() as window:
             self.store.add_nquads(text(), check=window.check)
@@ -649,8 +663,8 @@ class KnowledgeBase:
         The model learns from every observation except two object-level splits (see
         :mod:`linkkb.training`): ``valid``, the fraction of objects kept for early stopping and model
         selection (default: 0.1 when the KB holds at least 20 objects, else none), and ``holdout``,
-        a test fraction (default none) whose missing-one MRR is reported in :meth:`training`. ``save`` (default: when the KB is
-        a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw."""
+        a test fraction (default none) whose missing-one MRR is reported in :meth:`training`.
+        ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw."""
         from .training import fit
 
         data = self.dataset()
@@ -724,13 +738,14 @@ class KnowledgeBase:
         return model if model is not None else self.train(name, save=False)
 
     def _hash(self, model) -> str:
-        h = self._model_hash.get(model.name)
+        """The model hash (:func:`linkkb.reasoners.base.model_hash`: sha256 of the saved weights file)."""
+        from linkkb.reasoners.base import model_hash
+
+        h = self._model_hash.get(model.name) if self._models.get(model.name) is model else None
         if h is None:
-            digest = hashlib.sha256()
-            for k, v in sorted(model.state().items()):
-                digest.update(k.encode())
-                digest.update(np.ascontiguousarray(v).tobytes())
-            h = self._model_hash[model.name] = digest.hexdigest()
+            h = model_hash(model)
+            if self._models.get(model.name) is model:
+                self._model_hash[model.name] = h
         return h
 
     # ---- asking ----------------------------------------------------------------------------------------
@@ -747,8 +762,10 @@ class KnowledgeBase:
         model = self._resolve(reasoner)
         dist = self._answer(model, [query], top_k)[0]
         if write:
-            evidence = tuple(dict.fromkeys(self._encoder.value_iris[self._value_id(r, v)]
-                                           for _, pairs in query.alternatives() for r, v in pairs))
+            from .answer import evidence_pairs
+
+            evidence = tuple(self._encoder.value_iris[self._value_id(r, v)]
+                             for r, v in evidence_pairs(self.schema, query))
             run = Run(new_iri(ns.RUN_PREFIX + model.name + "-"), label=f"{model.name} answer",
                       reasoner=model.name, version=model.version, model_hash=self._hash(model), evidence=evidence)
             self.write_predictions(about, dist, run)
@@ -773,9 +790,11 @@ class KnowledgeBase:
     def check_query(self, query: Query) -> None:
         """Raise :class:`QueryError` (or an unknown-name error with suggestions) if the query cannot
         be answered under this schema; nothing is trained or asked."""
+        from .answer import plan_query
+
         if not isinstance(query, Query):
             raise QueryError(f"not a query: {query!r}")
-        self._plan(query)
+        plan_query(self.schema, query, self._value_id)
 
     def _resolve(self, reasoner):
         if isinstance(reasoner, str):
@@ -786,90 +805,12 @@ class KnowledgeBase:
             return reasoner
         raise ReasonerError(f"not a reasoner: {reasoner!r}")
 
-    def _plan(self, q: Query) -> tuple[list[int], list[tuple[float, list[int]]]]:
-        """Target role ids and the weighted hard alternatives (known value ids) of a query."""
-        sch = self.schema
-        targets = [sch.role_id(t) for t in q.targets]
-        if len(set(targets)) != len(targets):
-            raise QueryError(f"a target role is listed twice in {list(q.targets)}")
-        soft_roles = {sch.role_id(r) for r, v in q.known if not isinstance(v, str)}
-        alternatives = []
-        for w, pairs in q.alternatives():
-            ids = sorted({self._value_id(r, v) for r, v in pairs})
-            for a, b in zip(ids, ids[1:]):
-                r = int(sch.value_role[a])
-                if r == int(sch.value_role[b]) and not sch.roles[r].multi_valued:
-                    values = [sch.value_name(i)[1] for i in ids if int(sch.value_role[i]) == r]
-                    raise QueryError(f"role {sch.roles[r].name!r} is single-valued but the query knows "
-                                     f"{' and '.join(map(repr, values))}; give one value, or soft evidence "
-                                     f"such as {{{sch.roles[r].name!r}: {{{values[0]!r}: 0.5, {values[1]!r}: 0.5}}}}")
-            for t in targets:
-                role = sch.roles[t]
-                if t in soft_roles or (not role.multi_valued and any(sch.value_role[i] == t for i in ids)):
-                    raise QueryError(f"target role {role.name!r} is also among the known pairs; "
-                                     "remove it from the knowns or ask for another role")
-            alternatives.append((w, ids))
-        if not alternatives:
-            raise QueryError("the query's soft evidence has no alternative with positive probability")
-        return targets, alternatives
-
     def _answer(self, model, queries: Sequence[Query], top_k: int | None) -> list[Distribution]:
-        """Chain rule over the targets, one batched predict call per chain step.
+        """Soft evidence (beliefs and likelihoods) and the chain rule over the targets: see
+        :mod:`linkkb.answer`; one batched predict call per chain step."""
+        from .answer import answer_queries
 
-        Single-target answers are summed over the (soft) alternatives as arrays; joint answers
-        follow every branch with positive probability, p(a|k) p(b|a,k) ...
-        """
-        sch = self.schema
-        names = [v for _, v in sch.value_names]
-        plans = [self._plan(q) for q in queries]
-        single = np.zeros((len(queries), sch.n_values))          # accumulated single-target answers
-        # a chain state: (query index, weight so far, known ids, target values chosen so far)
-        states = [(qi, w, ids, ()) for qi, (_, alts) in enumerate(plans) for w, ids in alts]
-        finished: list[tuple[int, float, tuple]] = []
-        while states:
-            batch = QueryBatch.from_lists([s[2] for s in states],
-                                          [plans[qi][0][len(chosen)] for qi, _, _, chosen in states])
-            probs = np.asarray(model.predict(batch), dtype=np.float64)
-            if probs.shape != (len(states), sch.n_values):
-                raise ReasonerError(f"{model.name}.predict returned shape {probs.shape}, "
-                                    f"expected {(len(states), sch.n_values)}")
-            new = []
-            for row, (qi, w, ids, chosen) in zip(probs, states):
-                targets = plans[qi][0]
-                if len(targets) == 1:
-                    single[qi] += w * row
-                    continue
-                sl = sch.role_slice(targets[len(chosen)])
-                final = len(chosen) + 1 == len(targets)
-                candidates = np.arange(sl.start, sl.stop)
-                keep = ~np.isin(candidates, ids) & (row[sl] > 0)   # drop impossible branches early
-                for gid in candidates[keep].tolist():
-                    p = w * float(row[gid])
-                    if final:
-                        finished.append((qi, p, chosen + (gid,)))
-                    else:
-                        new.append((qi, p, sorted(ids + [gid]), chosen + (gid,)))
-            states = new
-        joint: list[dict[tuple, float]] = [{} for _ in queries]
-        for qi, p, chosen in finished:
-            joint[qi][chosen] = joint[qi].get(chosen, 0.0) + p
-        out = []
-        for qi, (targets, alts) in enumerate(plans):
-            roles = [sch.roles[t].name for t in targets]
-            if len(targets) == 1:
-                sl = sch.role_slice(targets[0])
-                cand = np.setdiff1d(np.arange(sl.start, sl.stop), alts[0][1])  # known values of a multi-valued role
-                values: list = [names[g] for g in cand.tolist()]
-                probs = single[qi, cand]
-            else:
-                keys = list(joint[qi])
-                values = [tuple(names[g] for g in k) for k in keys]
-                probs = np.array([joint[qi][k] for k in keys], dtype=np.float64)
-            d = Distribution.from_scores(roles, values, probs, model.name)
-            if top_k is not None:
-                d = Distribution(d.roles, d.values[:top_k], d.probs[:top_k], d.reasoner)
-            out.append(d)
-        return out
+        return answer_queries(model, self.schema, queries, top_k, self._value_id)
 
 
 def _with_content_iris(observations: Sequence[Observation]) -> list[Observation]:

@@ -22,12 +22,13 @@ def fit(name: str, data: Dataset, seed: int = 0, valid: float | None = None, hol
         progress: bool = False, **config: Any) -> tuple[Any, dict]:
     """(trained reasoner, info) for reasoner ``name`` on ``data``. ``info`` has the split sizes and,
     with a holdout, ``holdout_queries`` and ``holdout_mrr`` (missing-one, unfiltered)."""
+    from linkkb.reasoners.base import applies
     from linkkb.reasoners.registry import create
 
     if len(data) == 0:
         raise ReasonerError(f"cannot train {name!r}: there are no observations")
     model = create(name, data.schema, **config)
-    if model.applies_to is not None and data.name not in model.applies_to:
+    if not applies(model, data.name):
         raise ReasonerError(f"reasoner {name!r} applies only to {', '.join(model.applies_to)}, "
                             f"not to data {data.name!r}")
     n_objects = len(set(data.object_ids.tolist()))

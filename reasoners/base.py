@@ -31,7 +31,7 @@ class Reasoner:
     version: ClassVar[str] = "0.1.0"
     #: True when ``p(a | k) * p(b | a, k)`` is the model's own joint (an autoregressive model).
     exact_joint: ClassVar[bool] = False
-    #: Names of the datasets the reasoner applies to; None means any data.
+    #: Names (or fnmatch patterns, ``world-*``) of the datasets the reasoner applies to; None: any data.
     applies_to: ClassVar[tuple[str, ...] | None] = None
 
     def __init__(self, schema: Schema, **config: Any) -> None:
@@ -68,21 +68,42 @@ class Reasoner:
 
     def save(self, path: str | Path) -> Path:
         """Write the model folder; returns it."""
-        from safetensors.numpy import save
-
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
-        tensors = {k: np.ascontiguousarray(v) for k, v in self.state().items()}
+        weights = weights_bytes(self)
         meta = {"reasoner": self.name, "version": self.version, "config": self.config,
                 "schema_fingerprint": self.schema.fingerprint, "schema": self.schema.to_dict(),
                 "fit_info": _jsonable(self.fit_info)}
         with atomic_write(path / WEIGHTS_FILE, binary=True) as f:     # temp file + rename: never half-written
-            f.write(save(tensors))
+            f.write(weights)
         write_text(path / CONFIG_FILE, json.dumps(meta, indent=2))
         return path
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, schema={self.schema.name!r})"
+
+
+def weights_bytes(model: Reasoner) -> bytes:
+    """The bytes of ``weights.safetensors`` for a model: what :meth:`Reasoner.save` writes."""
+    from safetensors.numpy import save
+
+    return save({k: np.ascontiguousarray(v) for k, v in model.state().items()})
+
+
+def model_hash(model: Reasoner) -> str:
+    """THE model hash of linkkb: sha256 of the saved weights file (``weights.safetensors``), so a
+    model in memory, the folder it was saved to, and the same folder loaded again share one hash.
+    Provenance (``lk:modelHash``) uses only this definition."""
+    import hashlib
+
+    return hashlib.sha256(weights_bytes(model)).hexdigest()
+
+
+def applies(cls: "type[Reasoner] | Reasoner", data_name: str) -> bool:
+    """Whether a reasoner applies to the data set named ``data_name`` (its ``applies_to`` patterns)."""
+    from fnmatch import fnmatchcase
+
+    return cls.applies_to is None or any(fnmatchcase(data_name, p) for p in cls.applies_to)
 
 
 def normalise_rows(scores: np.ndarray, queries: QueryBatch, schema: Schema) -> np.ndarray:

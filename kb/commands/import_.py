@@ -13,7 +13,7 @@ import shutil
 import time
 from pathlib import Path
 
-from .common import add_store_arguments, note, table
+from .common import store_from_args, add_store_arguments, note, table
 
 NAME = "import"
 HELP = "import data files (JSONL, LINK .pkl, Turtle, N-Quads, TriG, JSON-LD) into a knowledge base"
@@ -40,13 +40,13 @@ def run(args: argparse.Namespace) -> int:
     try:
         with cancellable():                 # SIGTERM too: undo, then say so
             if exists:
-                kb = KnowledgeBase(path=folder, store=args.store, lock_timeout=args.lock_timeout, report=note)
+                kb = KnowledgeBase(path=folder, store=store_from_args(args), lock_timeout=args.lock_timeout, report=note)
                 n = kb.import_file(args.files, schema=args.schema, progress=True, report=note)
             elif args.schema == "infer":
-                kb = KnowledgeBase(store=args.store, path=folder, lock_timeout=args.lock_timeout, report=note)
+                kb = KnowledgeBase(store=store_from_args(args), path=folder, lock_timeout=args.lock_timeout, report=note)
                 n = kb.import_file(args.files, schema="infer", progress=True, report=note)
             else:
-                kb = KnowledgeBase(args.schema or "link", store=args.store, path=folder,
+                kb = KnowledgeBase(args.schema or "link", store=store_from_args(args), path=folder,
                                    lock_timeout=args.lock_timeout, report=note)
                 n = kb.import_file(args.files, progress=True, report=note)
     except BaseException as e:
@@ -72,6 +72,6 @@ def run(args: argparse.Namespace) -> int:
         note(f"nothing imported: all {n.skipped} observations are already in the KB")
     elif n.skipped:
         note(f"skipped {n.skipped} observations the KB already holds")
-    if args.kb is None:
+    if args.kb is None and s.store != "sparql":
         note("note: imported into an in-memory KB that is now discarded; use --kb DIR to keep it")
     return 0

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import add_data_arguments, add_store_arguments, note, seconds, table
+from .common import add_data_arguments, add_store_arguments, note, seconds, store_from_args, table
 
 NAME = "sparql"
 HELP = "run a read-only SPARQL query (text or file) over observed and predicted facts; prints a table"
@@ -61,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
 
     text = read_query(args.query)
     check(text, allow_service=args.allow_service)          # before the KB is even opened
-    kb = KnowledgeBase.open(args.kb, args.store, args.data, args.schema, report=note, lock_timeout=args.lock_timeout)
+    kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note,
+                            lock_timeout=args.lock_timeout)
     try:
         answer = kb.sparql(text, timeout=args.timeout or None, allow_service=args.allow_service)
     finally:
