@@ -36,7 +36,8 @@ def run(args: argparse.Namespace) -> int:
 
     token = args.token or os.environ.get(TOKEN_ENV) or None
     check_bind(args.host, token)                 # before loading anything
-    kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note)
+    kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note,
+                            read_only=False, lock_timeout=args.lock_timeout)   # the service writes
     note(f"linkkb: serving {kb!r} on http://{args.host}:{args.port} (OpenAPI: /docs)")
     try:
         serve(kb, args.host, args.port, reasoner=args.reasoner, token=token, max_body=args.max_body,
