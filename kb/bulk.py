@@ -97,10 +97,10 @@ def import_observations(kb, observations: Iterable[Observation], source: str | N
             for run in ([batch_run] if used_batch[0] else []) + list(runs.values()):
                 yield from run.lines(ns.OBSERVED_GRAPH)
 
+    kb._check_writable()
+    kb._data_changed()          # a new data version BEFORE the facts change (a stored model may look stale, never fresh)
     kb.store.add_nquads(text())
-    changed = getattr(kb, "_data_changed", None)          # KB versions that track a data version
-    if count[0] and callable(changed):
-        changed()
+    kb.writes += 1
     return count[0]
 
 
