@@ -18,9 +18,8 @@ object-level pairs, which would otherwise act as an object id (the model then me
 training objects instead of the relations), and the smaller contexts are those of known-k queries.
 Loss (``loss``): "softmax" (default) is cross-entropy over the target role's candidates (values of
 that role not known) against the normalised multi-hot target, label-smoothed over the candidates;
-"bce" is the paper's binary cross-entropy against ``(1 - ls) * y + 1/|V|`` over all values. Adam
-with L2 weight decay; early stopping on the validation missing-one MRR of an exponential moving
-average of the weights (``ema``), which is also the model kept.
+"bce" is the paper's binary cross-entropy against ``(1 - ls) * y + 1/|V|`` over all values. Training,
+selection, calibration and saving are the shared ones of ``torch_base.TorchReasoner``.
 
 ``predict`` keeps the target role's candidates and normalises over them. With the softmax loss that
 is the softmax of the logits, the distribution the model was trained to give. With "bce" it is the
@@ -35,18 +34,19 @@ the known pairs (to float rounding).
 
 from __future__ import annotations
 
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
+from linkkb.ontology import Dataset, ModelError, Schema
 
-from .base import Reasoner
-from .torch_util import (Block, fit_loop, known_mask, load_module_state, minibatches, missing_one_eval,
-                         module_state, pad_rows, seed_all, split_off_valid)
+from .torch_base import LOOP_DEFAULTS, TorchReasoner
+from .torch_util import Block, candidate_softmax_loss, known_mask, masked_examples, minibatches, pad_rows
+
+__all__ = ["LinkAE", "LinkAENet", "masked_examples"]
 
 
 class LinkAENet(nn.Module):
@@ -74,27 +74,7 @@ class LinkAENet(nn.Module):
         return logits, (att[:, 0] if att is not None else None)
 
 
-def masked_examples(data: Dataset) -> tuple[list[np.ndarray], np.ndarray, list[list[int]]]:
-    """Every (observation minus one value, masked role) grouped order-free, with all true values.
-
-    Returns the remaining values (sorted), the masked role and the true values of each group, in
-    first-seen order (deterministic).
-    """
-    role = data.schema.value_role
-    groups: dict[tuple[tuple[int, ...], int], list[int]] = {}
-    for row in data.rows:
-        values = row.tolist()
-        for j, v in enumerate(values):
-            key = (tuple(values[:j] + values[j + 1:]), int(role[v]))
-            hits = groups.setdefault(key, [])
-            if v not in hits:
-                hits.append(v)
-    known = [np.array(k, dtype=np.int64) for k, _ in groups]
-    target = np.array([r for _, r in groups], dtype=np.int64)
-    return known, target, list(groups.values())
-
-
-class LinkAE(Reasoner):
+class LinkAE(TorchReasoner):
     """LINK-AE: autoencoding transformer over role:value sets, 1-N scoring with label smoothing."""
 
     name = "link-ae"
@@ -103,128 +83,65 @@ class LinkAE(Reasoner):
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
-        # Measured on the household world (missing-one, object-level splits, 1 torch thread; seed-0
-        # valid / test MRR; the old defaults were d 240, d_ff 512, dropout 0.1, BCE, 100 epochs,
-        # patience 10: ratio to bayes 0.915-0.937 after ~100-130 s):
-        # - pair_drop 0.3: besides the masked target, drop each other known pair with probability
-        #   0.3 (fresh every epoch). The ~15 instances of a training object share its object-level
-        #   pairs, which otherwise act as an object id; dropping breaks that fingerprint and also
-        #   trains the contexts of known-k queries. With the settings below, mean valid MRR over
-        #   seeds 0-4: 0.829 at 0.3 vs 0.825 at 0.5 (seed 4: 0.845 vs 0.831).
-        # - loss "softmax": cross-entropy over the target role's candidates (label smoothing spread
-        #   over them) instead of BCE over all 200 values. It is the ranking the task asks for and
-        #   learns much faster (valid MRR 0.75 after 1 epoch vs 0.60); "bce" is the paper's loss.
-        # - d_model 128, d_ff 256, dropout 0.3: less capacity to memorise the ~70 objects (with the
-        #   above, pair_drop 0.5, seed 0: valid 0.839 / test ratio 0.959 vs 0.839 / 0.941 at d 240,
-        #   d_ff 512).
-        # - ema 0.98: validate and keep an exponential moving average of the weights; the raw
-        #   validation curve of 15 objects jumps by +-0.02 per epoch and early stopping chased noise.
-        # - epochs 25, patience 4: the averaged curve plateaus by epoch ~10-20; caps the fit at
-        #   ~50 s on one thread.
-        return {"n_heads": 8, "d_model": 128, "d_ff": 256, "dropout": 0.3, "lr": 1e-3,
-                "weight_decay": 4e-6, "batch_size": 256, "epochs": 25, "patience": 4,
-                "label_smoothing": 0.1, "pair_drop": 0.3, "loss": "softmax", "ema": 0.98}
+        # Reasons in one line each; the measurements are in docs/results/.
+        return {**LOOP_DEFAULTS,
+                "n_heads": 8, "d_model": 128, "d_ff": 256,  # smaller than the paper's: memorises objects less
+                "dropout": 0.3, "lr": 1e-3, "weight_decay": 4e-6, "batch_size": 256,
+                "ema": 0.98,                # validate and keep averaged weights: 15 valid objects are noisy
+                "label_smoothing": 0.1,
+                "pair_drop": 0.3,           # drop other knowns in training: breaks the object fingerprint
+                "loss": "softmax"}          # CE over the target role's candidates: the ranking asked for
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
         if self.config["loss"] not in ("softmax", "bce"):
             raise ModelError(f"link-ae: loss must be 'softmax' or 'bce', not {self.config['loss']!r}")
-        self.net = self._build()
-        self.net.eval()
-        R = schema.n_roles
-        self._role_values = torch.from_numpy(schema.value_role[None, :] == np.arange(R)[:, None])  # (R, V)
 
-    def _build(self) -> LinkAENet:
-        c = self.config
-        return LinkAENet(self.schema.n_values, self.schema.value_role, self.schema.n_roles, c["d_model"],
-                         c["n_heads"], c["d_ff"], c["dropout"])
+    def build(self, cfg: dict[str, Any]) -> LinkAENet:
+        return LinkAENet(self.schema.n_values, self.schema.value_role, self.schema.n_roles, cfg["d_model"],
+                         cfg["n_heads"], cfg["d_ff"], cfg["dropout"])
 
     # ---- training ---------------------------------------------------------------------------------
-    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "LinkAE":
-        c = self.config
-        if valid is None or len(valid) == 0:
-            train, valid = split_off_valid(train, seed)
-        rng = seed_all(seed)
-        self.net = self._build()
-        net, V = self.net, self.schema.n_values
-
+    def prepare(self, train: Dataset) -> None:
+        V = self.schema.n_values
         known_l, target, truth = masked_examples(train)
-        known = known_mask(pad_rows(known_l, -1), V)                     # (N, V) bool
-        target_t = torch.from_numpy(target)
-        multi_hot = torch.zeros(len(truth), V)
+        self._known = known_mask(pad_rows(known_l, -1), V)              # (N, V) bool
+        self._target = torch.from_numpy(target)
+        self._multi_hot = torch.zeros(len(truth), V)
         for i, vs in enumerate(truth):
-            multi_hot[i, vs] = 1.0
-        ls = float(c["label_smoothing"])
-        smoothed = (1.0 - ls) * multi_hot + 1.0 / V                      # the public code's smoothing
-        drop = float(c["pair_drop"])
-        softmax, role_values = c["loss"] == "softmax", self._role_values
+            self._multi_hot[i, vs] = 1.0
 
-        def epoch_batches(rng: np.random.Generator) -> Iterator[Callable[[], Tensor]]:
-            for idx in minibatches(len(target), c["batch_size"], rng):
-                idx_t = torch.from_numpy(idx)
+    def batches(self, cfg: dict[str, Any]):
+        known, target, multi_hot, V = self._known, self._target, self._multi_hot, self.schema.n_values
+        ls, drop, bs = float(cfg["label_smoothing"]), float(cfg["pair_drop"]), int(cfg["batch_size"])
+        role_values = self._role_values
 
-                def loss(idx_t: Tensor = idx_t) -> Tensor:
-                    k = known[idx_t]
-                    if drop > 0:                                         # pair dropout (see default_config)
-                        k = k & (torch.rand(k.shape) >= drop)
-                    logits, _ = net(k, target_t[idx_t])
-                    if softmax:                                          # CE over the target role's candidates
-                        cand = role_values[target_t[idx_t]] & ~k
-                        y = multi_hot[idx_t] * cand
-                        y = (1.0 - ls) * y / y.sum(1, keepdim=True).clamp(min=1.0) + ls * cand / cand.sum(1, keepdim=True)
-                        logp = torch.log_softmax(logits.masked_fill(~cand, float("-inf")), dim=1)
-                        return -(y * logp.masked_fill(~cand, 0.0)).sum(1).mean()
-                    return F.binary_cross_entropy_with_logits(logits, smoothed[idx_t])
-                yield loss
+        def batches(rng: np.random.Generator) -> Iterator[Tensor]:
+            for idx in minibatches(len(target), bs, rng):
+                yield torch.from_numpy(idx)
 
-        ev = missing_one_eval(self.schema, valid)
-        res = fit_loop(net, epoch_batches, lambda: ev.mrr(self._logits(ev.queries)), rng,
-                       epochs=c["epochs"], patience=c["patience"], lr=c["lr"], weight_decay=c["weight_decay"],
-                       ema=float(c["ema"]), progress=progress, desc=self.name)
-        self.fit_info = {**res.as_dict(), "seed": seed, "train_rows": len(train), "valid_rows": len(valid),
-                         "examples": len(target), "torch_threads": torch.get_num_threads()}
-        return self
+        def loss(net: LinkAENet, idx: Tensor) -> Tensor:
+            k = known[idx]
+            if drop > 0:                                                 # pair dropout
+                k = k & (torch.rand(k.shape) >= drop)
+            logits, _ = net(k, target[idx])
+            if cfg["loss"] == "softmax":                                 # CE over the target role's candidates
+                return candidate_softmax_loss(logits, role_values[target[idx]] & ~k, multi_hot[idx], ls)
+            return F.binary_cross_entropy_with_logits(logits, (1.0 - ls) * multi_hot[idx] + 1.0 / V)
+
+        return batches, loss, -(-len(target) // bs)
 
     # ---- answering --------------------------------------------------------------------------------
-    def _logits(self, queries: QueryBatch, batch: int = 8192) -> np.ndarray:
-        """Raw logits (n, V), batched (used for validation ranking)."""
-        out = [np.zeros((0, self.schema.n_values), np.float32)]
-        with torch.inference_mode():
-            for s in range(0, len(queries), batch):
-                q = queries.slice(s, s + batch)
-                out.append(self.net(known_mask(q.known, self.schema.n_values), torch.from_numpy(q.target))[0].numpy())
-        return np.concatenate(out)
+    def query_logits(self, net: LinkAENet, known: Tensor, target: Tensor) -> Tensor:
+        logits, _ = net(known, target)
+        # bce: softmax(log sigmoid(z)) over the candidates == the sigmoid scores renormalised
+        return logits if self.config["loss"] == "softmax" else F.logsigmoid(logits)
 
-    def predict(self, queries: QueryBatch, batch: int = 8192) -> np.ndarray:
-        """(n, V) probabilities over each query's candidates (softmax of the logits, or with the
-        "bce" loss the sigmoid scores normalised)."""
-        out = [np.zeros((0, self.schema.n_values))]
-        with torch.inference_mode():
-            for s in range(0, len(queries), batch):
-                q = queries.slice(s, s + batch)
-                known, target = known_mask(q.known, self.schema.n_values), torch.from_numpy(q.target)
-                logits, _ = self.net(known, target)
-                cand = self._role_values[target] & ~known                 # target role, not already known
-                # bce: normalise_rows(sigmoid(z)) == softmax(log sigmoid(z)) over the candidates, stably
-                z = logits if self.config["loss"] == "softmax" else F.logsigmoid(logits)
-                z = z.masked_fill(~cand, float("-inf"))
-                out.append(torch.softmax(z.double(), dim=1).nan_to_num(0.0).numpy())  # no candidates -> 0
-        return np.concatenate(out)
-
-    def attention(self, queries: QueryBatch) -> np.ndarray:
+    def attention(self, queries) -> np.ndarray:
         """(n, L) attention of the query position over the known pairs, averaged over heads: column j
         belongs to ``queries.known[:, j]`` (padding columns are 0). The rest of each row's weight
         (1 - row sum) is the query position attending to itself."""
         with torch.inference_mode():
             known = known_mask(queries.known, self.schema.n_values)
             _, att = self.net(known, torch.from_numpy(queries.target), return_attention=True)
-        a = att.double().numpy()
-        ids = np.where(queries.known >= 0, queries.known, 0)
-        return np.where(queries.known >= 0, np.take_along_axis(a, ids, axis=1), 0.0)
-
-    # ---- persistence ---------------------------------------------------------------------------------
-    def state(self) -> dict[str, np.ndarray]:
-        return module_state(self.net)
-
-    def load_state(self, tensors: dict[str, np.ndarray]) -> None:
-        load_module_state(self.net, tensors)
+        return self.known_columns(att.double().numpy(), queries)

@@ -32,18 +32,16 @@ orders is not perfectly order-consistent, but every chain rule it is asked for i
 
 from __future__ import annotations
 
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
 import numpy as np
 import torch
 from torch import Tensor, nn
-from torch.nn import functional as F
 
-from linkkb.ontology import Dataset, QueryBatch, Schema
+from linkkb.ontology import Dataset, Schema
 
-from .base import Reasoner
-from .torch_util import (Block, fit_loop, known_mask, load_module_state, minibatches, missing_one_eval,
-                         module_state, pad_rows, seed_all, split_off_valid)
+from .torch_base import LOOP_DEFAULTS, TorchReasoner
+from .torch_util import Block, known_mask, minibatches, pad_rows
 
 
 class LinkARNet(nn.Module):
@@ -83,7 +81,7 @@ class LinkARNet(nn.Module):
         return self.fcn(g) @ E_v[:self.V].T
 
 
-class LinkAR(Reasoner):
+class LinkAR(TorchReasoner):
     """LINK-AR: two-stream autoregressive transformer; expected log-likelihood over sampled orders."""
 
     name = "link-ar"
@@ -92,127 +90,74 @@ class LinkAR(Reasoner):
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
-        # Measured on the household world, missing-one, 1 torch thread, valid split for selection
-        # (the old defaults, d 240, d_ff 512, lr 1e-3, 100 epochs, patience 10, ran ~100 s):
-        # - d_model 128, d_ff 256 (was 240 / 512): the smaller layer memorises the ~70 training
-        #   objects less; seed 0 valid 0.843 vs 0.833, test ratio to bayes 0.951 vs 0.931, and
-        #   ~1/3 cheaper epochs.
-        # - ema 0.95: validate and keep an exponential moving average of the weights. The raw
-        #   validation curve jumps by +-0.02 per epoch (15 objects), so early stopping picked noisy
-        #   peaks; the averaged curve is smooth (seeds 0/1 valid 0.837/0.827 vs 0.838/0.812, test
-        #   ratio 0.962/0.951 vs 0.943/0.925 without it, at lr 2e-3).
-        # - lr 2e-3, epochs 20, patience 4: the averaged curve plateaus by epoch ~15, so 20 epochs
-        #   cap the fit at ~30 s on one thread.
-        # - dropout 0.3 + weight decay 1e-4 (earlier measurement: test MRR 0.817 vs 0.793 with
-        #   dropout 0.1 + 4e-6).
-        # orders_per_epoch: each observation is seen under that many random orders per epoch.
-        return {"n_heads": 8, "d_model": 128, "d_ff": 256, "dropout": 0.3, "lr": 2e-3,
-                "weight_decay": 1e-4, "batch_size": 128, "epochs": 20, "patience": 4,
-                "orders_per_epoch": 2, "ema": 0.95}
+        # Reasons in one line each; the measurements are in docs/results/.
+        return {**LOOP_DEFAULTS,
+                "n_heads": 8, "d_model": 128, "d_ff": 256,  # smaller than the paper's: memorises objects less
+                "dropout": 0.3, "weight_decay": 1e-4,        # measured better than 0.1 / 4e-6
+                "lr": 2e-3, "batch_size": 128,
+                "ema": 0.95,                # validate and keep averaged weights: 15 valid objects are noisy
+                "orders_per_epoch": 2}      # each observation is seen under that many random orders an epoch
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
-        self.net = self._build()
-        self.net.eval()
-        R = schema.n_roles
-        role_values = schema.value_role[None, :] == np.arange(R)[:, None]                  # (R, V)
         # padding role R: every value "allowed" so the masked softmax stays finite (loss is masked)
-        self._role_values = torch.from_numpy(np.vstack([role_values, np.ones((1, schema.n_values), bool)]))
+        self._role_values_pad = torch.cat([self._role_values, torch.ones(1, schema.n_values, dtype=torch.bool)])
 
-    def _build(self) -> LinkARNet:
-        c = self.config
-        return LinkARNet(self.schema.n_values, self.schema.value_role, self.schema.n_roles, c["d_model"],
-                         c["n_heads"], c["d_ff"], c["dropout"])
+    def build(self, cfg: dict[str, Any]) -> LinkARNet:
+        return LinkARNet(self.schema.n_values, self.schema.value_role, self.schema.n_roles, cfg["d_model"],
+                         cfg["n_heads"], cfg["d_ff"], cfg["dropout"])
 
     # ---- training ---------------------------------------------------------------------------------
-    def _order_loss(self, values: Tensor, rng: np.random.Generator) -> Tensor:
+    def order_loss(self, net: LinkARNet, values: Tensor, keys: np.ndarray) -> Tensor:
         """Mean negative log-likelihood per pair of observations ``values`` (B, n) padded with -1,
-        under one random order per observation."""
+        under the order that sorts ``keys`` (B, n) (one random order per observation)."""
         B, n = values.shape
         valid = values >= 0
         v = values.clamp(min=0)
-        roles = torch.where(valid, self.net.value_role[v], self.net.R)
-        keys = rng.random((B, n))
-        keys[~valid.numpy()] = 2.0                                                   # padding goes last
+        roles = torch.where(valid, net.value_role[v], net.R)
+        keys = np.where(valid.numpy(), keys, 2.0)                                    # padding goes last
         rank = torch.from_numpy(np.argsort(np.argsort(keys, axis=1), axis=1))
         before = rank[:, None, :] < rank[:, :, None]                                 # [b, i, j]: j precedes i
-        logits = self.net.forward_orders(v, roles, before)                          # (B, n, V)
+        logits = net.forward_orders(v, roles, before)                                # (B, n, V)
         # "which further value": a value of the same role that came earlier is not a candidate
         earlier = torch.zeros(B, n, self.schema.n_values, dtype=torch.bool)
         same_role = before & (roles[:, None, :] == roles[:, :, None])              # rare: multi-valued roles
         b_i, i_i, j_i = torch.nonzero(same_role, as_tuple=True)
         earlier[b_i, i_i, v[b_i, j_i]] = True
-        cand = self._role_values[roles] & ~earlier
+        cand = self._role_values_pad[roles] & ~earlier
         logp = torch.log_softmax(logits.masked_fill(~cand, float("-inf")), dim=-1)
         nll = -logp.gather(2, v[..., None])[..., 0]
         return (nll * valid).sum() / valid.sum()
 
-    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "LinkAR":
-        c = self.config
-        if valid is None or len(valid) == 0:
-            train, valid = split_off_valid(train, seed)
-        rng = seed_all(seed)
-        self.net = self._build()
-        rows = torch.from_numpy(pad_rows(list(train.rows), -1))
-        lengths = torch.tensor([len(r) for r in train.rows])
-        n_rows = len(train) * int(c["orders_per_epoch"])             # each observation k times, k orders
+    def prepare(self, train: Dataset) -> None:
+        self._rows = torch.from_numpy(pad_rows(list(train.rows), -1))
+        self._lengths = torch.tensor([len(r) for r in train.rows])
 
-        def epoch_batches(rng: np.random.Generator) -> Iterator[Callable[[], Tensor]]:
-            for idx in minibatches(n_rows, c["batch_size"], rng):
-                idx_t = torch.from_numpy(idx % len(train))
+    def batches(self, cfg: dict[str, Any]):
+        rows, lengths, n = self._rows, self._lengths, len(self._rows)
+        n_rows, bs = n * int(cfg["orders_per_epoch"]), int(cfg["batch_size"])   # each observation k times
 
-                def loss(idx_t: Tensor = idx_t) -> Tensor:
-                    width = max(int(lengths[idx_t].max()), 1)
-                    return self._order_loss(rows[idx_t, :width], rng)
-                yield loss
+        def batches(rng: np.random.Generator) -> Iterator[tuple[Tensor, np.ndarray]]:
+            for idx in minibatches(n_rows, bs, rng):
+                idx_t = torch.from_numpy(idx % n)
+                width = max(int(lengths[idx_t].max()), 1)
+                yield rows[idx_t, :width], rng.random((len(idx), width))   # the observations, their orders
 
-        ev = missing_one_eval(self.schema, valid)
-        res = fit_loop(self.net, epoch_batches, lambda: ev.mrr(self._logits(ev.queries)), rng,
-                       epochs=c["epochs"], patience=c["patience"], lr=c["lr"], weight_decay=c["weight_decay"],
-                       ema=float(c["ema"]), progress=progress, desc=self.name)
-        self.fit_info = {**res.as_dict(), "seed": seed, "train_rows": len(train), "valid_rows": len(valid),
-                         "torch_threads": torch.get_num_threads()}
-        return self
+        def loss(net: LinkARNet, batch: tuple[Tensor, np.ndarray]) -> Tensor:
+            return self.order_loss(net, *batch)
+
+        return batches, loss, -(-n_rows // bs)
 
     # ---- answering --------------------------------------------------------------------------------
-    def _forward_queries(self, queries: QueryBatch) -> tuple[Tensor, Tensor]:
-        """Logits (n, V) of each query's target as the last factor after its knowns, and candidates."""
-        known = known_mask(queries.known, self.schema.n_values)
-        target = torch.from_numpy(queries.target)
-        logits, _ = self.net(known[:, None], target[:, None])
-        return logits[:, 0], self._role_values[target] & ~known
+    def query_logits(self, net: LinkARNet, known: Tensor, target: Tensor) -> Tensor:
+        """The target as the last factor after its knowns: the query stream sees exactly the knowns."""
+        return net(known[:, None], target[:, None])[0][:, 0]
 
-    def _logits(self, queries: QueryBatch, batch: int = 8192) -> np.ndarray:
-        out = [np.zeros((0, self.schema.n_values), np.float32)]
-        with torch.inference_mode():
-            for s in range(0, len(queries), batch):
-                out.append(self._forward_queries(queries.slice(s, s + batch))[0].numpy())
-        return np.concatenate(out)
-
-    def predict(self, queries: QueryBatch, batch: int = 8192) -> np.ndarray:
-        """(n, V): the softmax over each query's candidates (target role values not already known)."""
-        out = [np.zeros((0, self.schema.n_values))]
-        with torch.inference_mode():
-            for s in range(0, len(queries), batch):
-                logits, cand = self._forward_queries(queries.slice(s, s + batch))
-                z = logits.double().masked_fill(~cand, float("-inf"))
-                out.append(torch.softmax(z, dim=1).nan_to_num(0.0).numpy())   # no candidates -> zeros
-        return np.concatenate(out)
-
-    def attention(self, queries: QueryBatch) -> np.ndarray:
+    def attention(self, queries) -> np.ndarray:
         """(n, L) attention of the target's query stream over the known pairs, averaged over heads;
         column j belongs to ``queries.known[:, j]`` (padding columns 0); the rest of each row's weight
         is on the start slot."""
         with torch.inference_mode():
             known = known_mask(queries.known, self.schema.n_values)
             _, att = self.net(known[:, None], torch.from_numpy(queries.target)[:, None], return_attention=True)
-        a = att[:, 0].double().numpy()
-        ids = np.where(queries.known >= 0, queries.known, 0)
-        return np.where(queries.known >= 0, np.take_along_axis(a, ids, axis=1), 0.0)
-
-    # ---- persistence ---------------------------------------------------------------------------------
-    def state(self) -> dict[str, np.ndarray]:
-        return module_state(self.net)
-
-    def load_state(self, tensors: dict[str, np.ndarray]) -> None:
-        load_module_state(self.net, tensors)
+        return self.known_columns(att[:, 0].double().numpy(), queries)

@@ -1,13 +1,10 @@
-"""Shared pieces of the torch reasoners (LINK-AE, LINK-AR).
+"""Shared pieces of the torch reasoners (the training loop itself is ``training.py``).
 
-- ``seed_all``: one seed drives torch (init, dropout) and a numpy ``Generator`` (batch order, masks,
-  permutations), so a fit is deterministic given its seed.
 - ``Block``: one post-norm transformer layer written out nanoGPT-style (multi-head attention with an
   explicit boolean "may attend" mask, ReLU feed-forward). Queries and keys/values are separate
   inputs, which is all LINK-AR's two-stream attention needs, and LINK-AE asks only the query position.
-- ``fit_loop``: Adam, one pass over the batches per epoch, validation MRR after every epoch with a tqdm
-  bar showing loss and MRR, early stopping, and the best epoch's weights restored (model selection on
-  the valid split).
+- ``masked_examples`` / ``candidate_softmax_loss``: the 1-N missing-one examples of a dataset and
+  the cross-entropy over a target role's candidates (LINK-AE and logreg).
 - ``missing_one_eval``: the validation set as missing-one queries, scored with ``metrics.quick_mrr``.
 - ``module_state`` / ``load_module_state``: weights <-> numpy arrays for safetensors.
 
@@ -16,11 +13,9 @@ Torch is imported here, so importing a torch reasoner module imports torch, and 
 
 from __future__ import annotations
 
-import copy
 import math
-import time
-from dataclasses import dataclass, field
-from typing import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 import torch
@@ -32,14 +27,7 @@ from linkkb.ontology import Dataset, QueryBatch, Schema
 from .metrics import candidate_mask, missing_one, realistic_rank, summarise
 
 
-# ---- seeding and batching ------------------------------------------------------------------------
-def seed_all(seed: int) -> np.random.Generator:
-    """Seed torch's global generator (weight init, dropout) and return a numpy Generator for
-    everything else. CPU kernels are deterministic for a fixed thread count."""
-    torch.manual_seed(seed)
-    return np.random.default_rng(seed)
-
-
+# ---- batching --------------------------------------------------------------------------------------
 def minibatches(n: int, batch_size: int, rng: np.random.Generator | None) -> Iterator[np.ndarray]:
     """Index arrays of one epoch: shuffled by ``rng`` (or in order when None), last batch smaller."""
     order = rng.permutation(n) if rng is not None else np.arange(n)
@@ -168,6 +156,38 @@ def known_mask(known: np.ndarray, n_values: int) -> Tensor:
     return mask
 
 
+# ---- 1-N missing-one examples and their loss --------------------------------------------------------
+def masked_examples(data: Dataset) -> tuple[list[np.ndarray], np.ndarray, list[list[int]]]:
+    """Every (observation minus one value, masked role) grouped order-free, with all true values.
+
+    Returns the remaining values (sorted), the masked role and the true values of each group, in
+    first-seen order (deterministic). The grouping key is the order-free input, not the mask
+    position (the LINK public code's pitfall: it splits identical inputs of multi-valued roles).
+    """
+    role = data.schema.value_role
+    groups: dict[tuple[tuple[int, ...], int], list[int]] = {}
+    for row in data.rows:
+        values = row.tolist()
+        for j, v in enumerate(values):
+            key = (tuple(values[:j] + values[j + 1:]), int(role[v]))
+            hits = groups.setdefault(key, [])
+            if v not in hits:
+                hits.append(v)
+    known = [np.array(k, dtype=np.int64) for k, _ in groups]
+    target = np.array([r for _, r in groups], dtype=np.int64)
+    return known, target, list(groups.values())
+
+
+def candidate_softmax_loss(logits: Tensor, cand: Tensor, multi_hot: Tensor, label_smoothing: float) -> Tensor:
+    """Mean cross-entropy of ``softmax(logits)`` over the candidates ``cand`` (B, V) against the
+    normalised multi-hot target, with ``label_smoothing`` spread uniformly over the candidates."""
+    y = multi_hot * cand
+    y = (1.0 - label_smoothing) * y / y.sum(1, keepdim=True).clamp(min=1.0) \
+        + label_smoothing * cand / cand.sum(1, keepdim=True).clamp(min=1)
+    logp = torch.log_softmax(logits.masked_fill(~cand, float("-inf")), dim=1)
+    return -(y * logp.masked_fill(~cand, 0.0)).sum(1).mean()
+
+
 # ---- evaluation during training ------------------------------------------------------------------
 @dataclass
 class MissingOneEval:
@@ -185,85 +205,6 @@ class MissingOneEval:
 def missing_one_eval(schema: Schema, data: Dataset) -> MissingOneEval:
     queries, true, _ = missing_one(data)
     return MissingOneEval(queries, true, candidate_mask(schema, queries))
-
-
-# ---- the training loop ------------------------------------------------------------------------
-@dataclass
-class FitResult:
-    epochs: int = 0                       # epochs run
-    best_epoch: int = 0                   # 1-based epoch of the selected weights
-    best_valid_mrr: float = float("nan")
-    history: list[tuple[float, float]] = field(default_factory=list)   # (mean train loss, valid MRR)
-    seconds: float = 0.0
-
-    def as_dict(self) -> dict:
-        return {"epochs": self.epochs, "best_epoch": self.best_epoch, "best_valid_mrr": self.best_valid_mrr,
-                "train_seconds": self.seconds,
-                "history": [[round(a, 5), round(b, 5)] for a, b in self.history]}
-
-
-def fit_loop(model: nn.Module, epoch_batches: Callable[[np.random.Generator], Iterable[Callable[[], Tensor]]],
-             evaluate: Callable[[], float], rng: np.random.Generator, *, epochs: int, patience: int,
-             lr: float, weight_decay: float, ema: float = 0.0, progress: bool = False, desc: str = "") -> FitResult:
-    """Train with Adam (L2 weight decay, as the LINK code), select the epoch with the best
-    validation MRR, stop after ``patience`` epochs without improvement, restore the best weights.
-
-    ``epoch_batches(rng)`` yields one closure per batch that returns that batch's loss;
-    ``evaluate()`` returns the validation MRR (called in eval mode under inference_mode).
-
-    ``ema`` > 0: validate and keep an exponential moving average of the weights (decay ``ema`` per
-    step) instead of the raw weights. Averaging smooths out the step-to-step noise of fitting ~70
-    objects, so the validation curve is smoother and the selected weights generalise better.
-    """
-    from tqdm.auto import tqdm
-
-    opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=weight_decay)
-    res = FitResult()
-    best_state = copy.deepcopy(model.state_dict())
-    since_best = 0
-    params = [p for p in model.parameters()]
-    shadow = [p.detach().clone() for p in params] if ema > 0 else None
-    t0 = time.perf_counter()
-    bar = tqdm(range(epochs), desc=desc, disable=not progress, leave=False, unit="epoch")
-    for epoch in bar:
-        model.train()
-        total, count = 0.0, 0
-        for batch_loss in epoch_batches(rng):
-            loss = batch_loss()
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            if shadow is not None:
-                with torch.no_grad():
-                    torch._foreach_lerp_(shadow, [p.detach() for p in params], 1.0 - ema)
-            total += float(loss.detach())
-            count += 1
-        model.eval()
-        if shadow is not None:                   # evaluate (and maybe keep) the averaged weights
-            raw = [p.detach().clone() for p in params]
-            with torch.no_grad():
-                torch._foreach_copy_([p.data for p in params], shadow)
-        with torch.inference_mode():
-            mrr = float(evaluate())
-        res.history.append((total / max(count, 1), mrr))
-        res.epochs = epoch + 1
-        if res.best_epoch == 0 or mrr > res.best_valid_mrr + 1e-5:
-            res.best_valid_mrr, res.best_epoch, since_best = mrr, epoch + 1, 0
-            best_state = copy.deepcopy(model.state_dict())
-        else:
-            since_best += 1
-        if shadow is not None:                   # training goes on from the raw weights
-            with torch.no_grad():
-                torch._foreach_copy_([p.data for p in params], raw)
-        bar.set_postfix(loss=f"{total / max(count, 1):.4f}", valid_mrr=f"{mrr:.4f}",
-                        best=f"{res.best_valid_mrr:.4f}@{res.best_epoch}")
-        if since_best >= patience:
-            break
-    bar.close()
-    model.load_state_dict(best_state)
-    model.eval()
-    res.seconds = time.perf_counter() - t0
-    return res
 
 
 # ---- persistence -------------------------------------------------------------------------------

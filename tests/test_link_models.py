@@ -21,11 +21,11 @@ SCHEMA = Schema([Role("a", ("a0", "a1", "a2")), Role("b", ("b0", "b1", "b2")), R
                  Role("d", ("d0", "d1", "d2", "d3")), Role("m", ("m0", "m1", "m2", "m3"), multi_valued=True)],
                 name="xor-world")
 SMALL = {"d_model": 32, "n_heads": 2, "d_ff": 32, "dropout": 0.0, "weight_decay": 4e-6, "lr": 1e-2,
-         "batch_size": 64, "epochs": 40, "patience": 40}
+         "batch_size": 64, "max_epochs": 40, "eval_steps": 1, "patience": 40}
 # link-ae: 4 heads of 8 dims and pair_drop 0.2: with 2 heads, or pair_drop 0.5 (which keeps both a
 # and b in only 1/4 of the y examples), the xor needs more than 40 epochs
 MODELS = {"link-ae": (LinkAE, {"n_heads": 4, "pair_drop": 0.2}),
-          "link-ar": (LinkAR, {"orders_per_epoch": 2, "lr": 3e-3, "epochs": 60, "patience": 60})}
+          "link-ar": (LinkAR, {"orders_per_epoch": 2, "lr": 3e-3, "max_epochs": 60, "patience": 60})}
 
 
 def world(n: int, seed: int, prefix: str) -> Dataset:
@@ -118,7 +118,7 @@ def test_attention_over_knowns(fitted):
 @pytest.mark.parametrize("name", list(MODELS))
 def test_deterministic_given_seed(name):
     cls, extra = MODELS[name]
-    cfg = {**SMALL, **extra, "epochs": 3}
+    cfg = {**SMALL, **extra, "max_epochs": 3}
     p1 = cls(SCHEMA, **cfg).fit(TRAIN, VALID, seed=3).predict(queries())
     p2 = cls(SCHEMA, **cfg).fit(TRAIN, VALID, seed=3).predict(queries())
     assert np.array_equal(p1, p2)
@@ -135,7 +135,7 @@ def test_save_load_roundtrip_and_schema_check(fitted, tmp_path):
 
 
 def test_fit_without_valid_splits_off_objects():
-    m = LinkAE(SCHEMA, **{**SMALL, "epochs": 2}).fit(TRAIN, None, seed=0)
+    m = LinkAE(SCHEMA, **{**SMALL, "max_epochs": 2}).fit(TRAIN, None, seed=0)
     assert m.fit_info["valid_rows"] > 0 and m.fit_info["train_rows"] + m.fit_info["valid_rows"] == len(TRAIN)
 
 

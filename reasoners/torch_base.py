@@ -1,0 +1,200 @@
+"""The small base class of every torch reasoner (LINK-AE, LINK-AR, TuckER, TuckER+, logreg).
+
+A torch reasoner is a network that maps a query (a set of known value ids and a target role) to one
+logit per value id. Everything else is shared and lives here:
+
+    fit       seeded(seed) -> choose a config by successive halving on validation MRR
+              (training.successive_halving over ``config["search"]``) -> train the winner to its
+              early-stopping point -> fit a temperature per target role on validation where it lowers the NLL
+    predict   p = softmax(logits / T_role) over the target role's values that are not already known
+    save      the network's weights and the temperature (safetensors), the chosen config (JSON)
+
+A subclass says only what is its own (see ``LinkAE`` for the shortest complete example):
+
+    build(cfg) -> nn.Module                        the network for one config
+    prepare(train)                                 (optional) precompute training examples / counts
+    batches(cfg) -> (batches(rng), loss(net, b), steps_per_epoch)
+    query_logits(net, known (B, V) bool, target (B,)) -> (B, V) logits
+
+Search: ``config["search"]`` maps config keys to lists of values; the grid of their combinations is
+the candidate set (``{}``: the config as given). The chosen values are written into ``config``, so a
+saved model rebuilds the chosen network.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from typing import Any, Callable, Iterable
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
+
+from .base import Reasoner
+from .torch_util import known_mask, load_module_state, missing_one_eval, module_state, split_off_valid
+from . import training
+from .training import FitResult, Run, Schedule, fit_role_temperatures, new_run, num_threads, seeded, successive_halving
+
+Batches = Callable[[np.random.Generator], Iterable[Any]]
+LossFn = Callable[[nn.Module, Any], Tensor]
+
+#: Training-loop settings every torch reasoner has (each reasoner overrides some of them).
+LOOP_DEFAULTS: dict[str, Any] = {
+    "lr": 1e-3, "weight_decay": 0.0, "batch_size": 256, "ema": 0.0,
+    "max_steps": 4000,         # cap on optimiser steps
+    "max_epochs": 1000,        # cap on epochs
+    "eval_steps": 100,         # validate every max(1 epoch, this many steps)
+    "patience": 6,             # validations without improvement before stopping
+    "budget_s": 0.0,           # wall-clock cap of one fit in seconds (0: none)
+    "search": {},              # config key -> candidate values, chosen on validation
+    "first_rung": 300,         # steps every search candidate trains before the first halving
+    "calibrate": True,         # fit a temperature on validation where it lowers the NLL
+    "threads": 1,              # torch intra-op threads while fitting and answering (0: torch's setting)
+}
+
+
+class TorchReasoner(Reasoner):
+    """Base of the torch reasoners: one fit (search, train, calibrate), one predict, one save format."""
+
+    def __init__(self, schema: Schema, **config: Any) -> None:
+        super().__init__(schema, **config)
+        bad = set(self.config["search"]) - set(self.default_config()) - {"search"}
+        if bad:
+            raise ModelError(f"{self.name}: search over unknown config keys {sorted(bad)}")
+        self.temperature = np.ones(schema.n_roles)    # per target role, fitted on validation
+        self._role_values = torch.from_numpy(schema.value_role[None, :] == np.arange(schema.n_roles)[:, None])
+        self.net = self.build(self.config)
+        self.net.eval()
+        self.fitted = False
+
+    # ---- what a subclass provides ---------------------------------------------------------------------
+    def build(self, cfg: dict[str, Any]) -> nn.Module:
+        raise NotImplementedError
+
+    def prepare(self, train: Dataset) -> None:
+        """Precompute what ``batches`` needs from the training data (called once per fit)."""
+
+    def batches(self, cfg: dict[str, Any]) -> tuple[Batches, LossFn, int]:
+        raise NotImplementedError
+
+    def query_logits(self, net: nn.Module, known: Tensor, target: Tensor) -> Tensor:
+        raise NotImplementedError
+
+    # ---- fitting ------------------------------------------------------------------------------------------
+    def candidates(self) -> list[dict[str, Any]]:
+        """The grid of ``config["search"]``: one dict of overrides per combination, in grid order."""
+        grid = self.config["search"]
+        keys = list(grid)
+        return [dict(zip(keys, vals)) for vals in itertools.product(*(grid[k] for k in keys))] or [{}]
+
+    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False):
+        t0 = time.perf_counter()
+        if valid is None or len(valid) == 0:
+            train, valid = split_off_valid(train, seed)
+        c = self.config
+        with seeded(seed, c["threads"]) as rng:
+            self.prepare(train)
+            ev = missing_one_eval(self.schema, valid)
+            known_v, target_v = known_mask(ev.queries.known, self.schema.n_values), torch.from_numpy(ev.queries.target)
+
+            def evaluate(net: nn.Module) -> float:
+                return ev.mrr(self._batched_logits(net, known_v, target_v).numpy())
+
+            def start(cand: dict[str, Any]) -> tuple[Run, Schedule]:
+                cfg = {**c, **cand}
+                batches, loss, spe = self.batches(cfg)
+                run = new_run(self.build(cfg), lr=cfg["lr"], weight_decay=cfg["weight_decay"], ema=float(cfg["ema"]))
+                run.batches, run.loss = batches, loss
+                budget = float(cfg["budget_s"]) or math.inf
+                return run, Schedule.for_data(spe, max_steps=int(cfg["max_steps"]), eval_steps=int(cfg["eval_steps"]),
+                                              patience=int(cfg["patience"]), max_epochs=int(cfg["max_epochs"]),
+                                              budget_s=budget)
+
+            def step(run: Run, sched: Schedule, until: int | None) -> FitResult:
+                return training.train(run, run.batches, run.loss, evaluate, rng, sched,
+                                      until_step=until, progress=progress, desc=self.name)
+
+            cands = self.candidates()
+            win, run, log = successive_halving(cands, start, step, int(c["first_rung"]))
+            self.config = {**c, **cands[win]}
+            self.net = run.model
+            self.net.eval()
+            self.temperature = np.ones(self.schema.n_roles)
+            nll_t = nll_1 = float("nan")
+            if c["calibrate"] and len(ev.true):
+                # calibration queries: the valid missing-one queries, and each again with every other
+                # known kept with probability 1/2, so the temperatures also suit queries with few knowns
+                known_c = torch.cat([known_v, known_v & (torch.rand(known_v.shape) < 0.5)])
+                target_c, true_c = target_v.repeat(2), torch.from_numpy(ev.true).repeat(2)
+                with torch.inference_mode():
+                    logits = self._batched_logits(self.net, known_c, target_c)
+                cand = self._role_values[target_c] & ~known_c
+                self.temperature, nll_t, nll_1 = fit_role_temperatures(logits, cand, true_c, target_c,
+                                                                       self.schema.n_roles)
+            self.after_fit(train, valid, ev, rng)
+        self.fitted = True
+        self.fit_info = {**run.result.as_dict(), "seed": seed, "train_rows": len(train), "valid_rows": len(valid),
+                         "selected": cands[win], "search": log if len(cands) > 1 else [],
+                         "temperature": [round(float(t), 4) for t in self.temperature], "valid_nll": nll_t,
+                         "valid_nll_t1": nll_1, "torch_threads": c["threads"] or torch.get_num_threads(),
+                         "train_seconds": round(time.perf_counter() - t0, 3)}
+        return self
+
+    def after_fit(self, train: Dataset, valid: Dataset, ev: Any, rng: np.random.Generator) -> None:
+        """Hook for a second stage after the network is chosen (TuckER+ fits its combination)."""
+
+    # ---- answering ------------------------------------------------------------------------------------
+    def _batched_logits(self, net: nn.Module, known: Tensor, target: Tensor, batch: int = 8192) -> Tensor:
+        out = [torch.zeros(0, self.schema.n_values)]
+        for s in range(0, len(target), batch):
+            out.append(self.query_logits(net, known[s:s + batch], target[s:s + batch]).float())
+        return torch.cat(out)
+
+    def _logits(self, queries: QueryBatch, batch: int = 8192) -> np.ndarray:
+        """Raw logits (n, V) (before the temperature), batched."""
+        with num_threads(self.config["threads"]), torch.inference_mode():
+            known = known_mask(queries.known, self.schema.n_values)
+            return self._batched_logits(self.net, known, torch.from_numpy(queries.target), batch).numpy()
+
+    def predict(self, queries: QueryBatch, batch: int = 8192) -> np.ndarray:
+        """(n, V): softmax(logits / T[target role]) over each query's candidates (target role values not already
+        known); a query with no candidates gets a zero row."""
+        if not self.fitted:
+            raise ModelError(f"{self.name}: call fit() (or load a model) before predict()")
+        out = [np.zeros((0, self.schema.n_values))]
+        with num_threads(self.config["threads"]), torch.inference_mode():
+            for s in range(0, len(queries), batch):
+                q = queries.slice(s, s + batch)
+                known, target = known_mask(q.known, self.schema.n_values), torch.from_numpy(q.target)
+                z = self.query_logits(self.net, known, target).double() / torch.from_numpy(self.temperature)[target, None]
+                z = z.masked_fill(~(self._role_values[target] & ~known), float("-inf"))
+                out.append(torch.softmax(z, dim=1).nan_to_num(0.0).numpy())
+        return np.concatenate(out)
+
+    @staticmethod
+    def known_columns(att: np.ndarray, queries: QueryBatch) -> np.ndarray:
+        """(n, V + extra) attention over value ids -> (n, L) over ``queries.known`` (padding: 0)."""
+        ids = np.where(queries.known >= 0, queries.known, 0)
+        return np.where(queries.known >= 0, np.take_along_axis(att, ids, axis=1), 0.0)
+
+    # ---- persistence --------------------------------------------------------------------------------
+    def state(self) -> dict[str, np.ndarray]:
+        if not self.fitted:
+            raise ModelError(f"{self.name}: nothing to save before fit()")
+        return {**{f"net.{k}": v for k, v in module_state(self.net).items()},
+                "temperature": np.asarray(self.temperature, dtype=np.float64)}
+
+    def load_state(self, tensors: dict[str, np.ndarray]) -> None:
+        if "temperature" not in tensors:
+            raise KeyError("weights lack 'temperature'")
+        t = np.asarray(tensors["temperature"], dtype=np.float64)
+        if t.shape != (self.schema.n_roles,):
+            raise ValueError(f"temperature has shape {t.shape}, the schema needs ({self.schema.n_roles},)")
+        self.temperature = t
+        self.net = self.build(self.config)
+        load_module_state(self.net, {k[4:]: v for k, v in tensors.items() if k.startswith("net.")})
+        self.fitted = True
