@@ -14,6 +14,7 @@ MODULES = {
     "linkkb.reasoners.simple": ["CoOccur", "Prior", "Random"],
     "linkkb.reasoners.bayes": ["Bayes"],
     "linkkb.reasoners.tucker": ["TuckER", "TuckERPlus"],
+    "linkkb.reasoners.logreg": ["LogReg"],
     "linkkb.reasoners.link_ae": ["LinkAE"],
     "linkkb.reasoners.link_ar": ["LinkAR"],
 }

@@ -44,7 +44,8 @@ from torch.nn import functional as F
 from linkkb.ontology import Dataset, ModelError, Schema
 
 from .torch_base import LOOP_DEFAULTS, TorchReasoner
-from .torch_util import Block, candidate_softmax_loss, known_mask, masked_examples, minibatches, pad_rows
+from .torch_util import (Block, candidate_softmax_loss, example_targets, known_mask, masked_examples, minibatches,
+                         pad_rows)
 
 __all__ = ["LinkAE", "LinkAENet", "masked_examples"]
 
@@ -104,12 +105,10 @@ class LinkAE(TorchReasoner):
     # ---- training ---------------------------------------------------------------------------------
     def prepare(self, train: Dataset) -> None:
         V = self.schema.n_values
-        known_l, target, truth = masked_examples(train)
+        known_l, target, truth, counts = masked_examples(train)
         self._known = known_mask(pad_rows(known_l, -1), V)              # (N, V) bool
         self._target = torch.from_numpy(target)
-        self._multi_hot = torch.zeros(len(truth), V)
-        for i, vs in enumerate(truth):
-            self._multi_hot[i, vs] = 1.0
+        self._multi_hot = example_targets(truth, counts, V)                 # (N, V) counts of the true values
 
     def batches(self, cfg: dict[str, Any]):
         known, target, multi_hot, V = self._known, self._target, self._multi_hot, self.schema.n_values
@@ -127,7 +126,7 @@ class LinkAE(TorchReasoner):
             logits, _ = net(k, target[idx])
             if cfg["loss"] == "softmax":                                 # CE over the target role's candidates
                 return candidate_softmax_loss(logits, role_values[target[idx]] & ~k, multi_hot[idx], ls)
-            return F.binary_cross_entropy_with_logits(logits, (1.0 - ls) * multi_hot[idx] + 1.0 / V)
+            return F.binary_cross_entropy_with_logits(logits, (1.0 - ls) * (multi_hot[idx] > 0) + 1.0 / V)
 
         return batches, loss, -(-len(target) // bs)
 

@@ -67,8 +67,7 @@ class TorchReasoner(Reasoner):
             raise ModelError(f"{self.name}: search over unknown config keys {sorted(bad)}")
         self.temperature = np.ones(schema.n_roles)    # per target role, fitted on validation
         self._role_values = torch.from_numpy(schema.value_role[None, :] == np.arange(schema.n_roles)[:, None])
-        self.net = self.build(self.config)
-        self.net.eval()
+        self.net: nn.Module | None = None     # built by fit or load_state (building draws random weights)
         self.fitted = False
 
     # ---- what a subclass provides ---------------------------------------------------------------------
@@ -93,6 +92,7 @@ class TorchReasoner(Reasoner):
 
     def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False):
         t0 = time.perf_counter()
+        self.fitted = False
         if valid is None or len(valid) == 0:
             train, valid = split_off_valid(train, seed)
         c = self.config
@@ -102,7 +102,7 @@ class TorchReasoner(Reasoner):
             known_v, target_v = known_mask(ev.queries.known, self.schema.n_values), torch.from_numpy(ev.queries.target)
 
             def evaluate(net: nn.Module) -> float:
-                return ev.mrr(self._batched_logits(net, known_v, target_v).numpy())
+                return ev.score(self._batched_logits(net, known_v, target_v).numpy())
 
             def start(cand: dict[str, Any]) -> tuple[Run, Schedule]:
                 cfg = {**c, **cand}
@@ -123,6 +123,8 @@ class TorchReasoner(Reasoner):
             self.config = {**c, **cands[win]}
             self.net = run.model
             self.net.eval()
+            self.after_fit(train, valid, ev, rng)
+            self.net.eval()
             self.temperature = np.ones(self.schema.n_roles)
             nll_t = nll_1 = float("nan")
             if c["calibrate"] and len(ev.true):
@@ -135,7 +137,6 @@ class TorchReasoner(Reasoner):
                 cand = self._role_values[target_c] & ~known_c
                 self.temperature, nll_t, nll_1 = fit_role_temperatures(logits, cand, true_c, target_c,
                                                                        self.schema.n_roles)
-            self.after_fit(train, valid, ev, rng)
         self.fitted = True
         self.fit_info = {**run.result.as_dict(), "seed": seed, "train_rows": len(train), "valid_rows": len(valid),
                          "selected": cands[win], "search": log if len(cands) > 1 else [],

@@ -157,35 +157,47 @@ def known_mask(known: np.ndarray, n_values: int) -> Tensor:
 
 
 # ---- 1-N missing-one examples and their loss --------------------------------------------------------
-def masked_examples(data: Dataset) -> tuple[list[np.ndarray], np.ndarray, list[list[int]]]:
+def masked_examples(data: Dataset) -> tuple[list[np.ndarray], np.ndarray, list[list[int]], list[list[int]]]:
     """Every (observation minus one value, masked role) grouped order-free, with all true values.
 
-    Returns the remaining values (sorted), the masked role and the true values of each group, in
-    first-seen order (deterministic). The grouping key is the order-free input, not the mask
-    position (the LINK public code's pitfall: it splits identical inputs of multi-valued roles).
+    Returns the remaining values (sorted), the masked role, the true values of each group and how
+    often each was seen, in first-seen order (deterministic). The grouping key is the order-free
+    input, not the mask position (the LINK public code's pitfall: it splits identical inputs of
+    multi-valued roles). The counts matter: where a context repeats (small vocabularies, noisy
+    labels), the set of values seen with it is not its distribution.
     """
     role = data.schema.value_role
-    groups: dict[tuple[tuple[int, ...], int], list[int]] = {}
+    groups: dict[tuple[tuple[int, ...], int], dict[int, int]] = {}
     for row in data.rows:
         values = row.tolist()
         for j, v in enumerate(values):
             key = (tuple(values[:j] + values[j + 1:]), int(role[v]))
-            hits = groups.setdefault(key, [])
-            if v not in hits:
-                hits.append(v)
+            hits = groups.setdefault(key, {})
+            hits[v] = hits.get(v, 0) + 1
     known = [np.array(k, dtype=np.int64) for k, _ in groups]
     target = np.array([r for _, r in groups], dtype=np.int64)
-    return known, target, list(groups.values())
+    return known, target, [list(h) for h in groups.values()], [list(h.values()) for h in groups.values()]
 
 
-def candidate_softmax_loss(logits: Tensor, cand: Tensor, multi_hot: Tensor, label_smoothing: float) -> Tensor:
-    """Mean cross-entropy of ``softmax(logits)`` over the candidates ``cand`` (B, V) against the
-    normalised multi-hot target, with ``label_smoothing`` spread uniformly over the candidates."""
-    y = multi_hot * cand
-    y = (1.0 - label_smoothing) * y / y.sum(1, keepdim=True).clamp(min=1.0) \
-        + label_smoothing * cand / cand.sum(1, keepdim=True).clamp(min=1)
+def example_targets(truth: list[list[int]], counts: list[list[int]], n_values: int) -> Tensor:
+    """(N, V) float rows of the counts of each group's true values (``masked_examples``)."""
+    y = torch.zeros(len(truth), n_values)
+    for i, (vs, cs) in enumerate(zip(truth, counts)):
+        y[i, vs] = torch.tensor(cs, dtype=torch.float32)
+    return y
+
+
+def candidate_softmax_loss(logits: Tensor, cand: Tensor, counts: Tensor, label_smoothing: float) -> Tensor:
+    """Cross-entropy of ``softmax(logits)`` over the candidates ``cand`` (B, V) against each row's
+    empirical distribution ``counts / counts.sum()``, with ``label_smoothing`` spread uniformly over
+    the candidates; rows weigh by their count (the same as one row per original example)."""
+    y = counts * cand
+    n = y.sum(1, keepdim=True)
+    y = (1.0 - label_smoothing) * y / n.clamp(min=1e-9) + label_smoothing * cand / cand.sum(1, keepdim=True).clamp(min=1)
     logp = torch.log_softmax(logits.masked_fill(~cand, float("-inf")), dim=1)
-    return -(y * logp.masked_fill(~cand, 0.0)).sum(1).mean()
+    ce = -(y * logp.masked_fill(~cand, 0.0)).sum(1)
+    w = n[:, 0]
+    return (ce * w).sum() / w.sum().clamp(min=1e-9)
 
 
 # ---- evaluation during training ------------------------------------------------------------------
@@ -200,6 +212,19 @@ class MissingOneEval:
     def mrr(self, scores: np.ndarray) -> float:
         """Unfiltered MRR of (n, V) scores (higher is better; any monotone score works)."""
         return summarise(realistic_rank(scores, self.true, self.mask))["mrr"]
+
+    def nll(self, logits: np.ndarray) -> float:
+        """Mean -log softmax(logits)[true] over each query's candidates."""
+        z = np.where(self.mask, logits.astype(np.float64), -np.inf)
+        z = z - z.max(1, keepdims=True)
+        lse = np.log(np.exp(z).sum(1))
+        return float(np.mean(lse - z[np.arange(len(self.true)), self.true])) if len(self.true) else 0.0
+
+    def score(self, logits: np.ndarray, nll_weight: float = 0.01) -> float:
+        """What training maximises on validation: MRR, with the NLL as a tie-breaker (an NLL lower
+        by 0.1 is worth 0.001 MRR). MRR alone is flat once the ranking settles, so early stopping
+        kept weights that ranked well but were still far from the probabilities."""
+        return self.mrr(logits) - nll_weight * self.nll(logits)
 
 
 def missing_one_eval(schema: Schema, data: Dataset) -> MissingOneEval:
@@ -220,6 +245,8 @@ def load_module_state(model: nn.Module, tensors: dict[str, np.ndarray]) -> None:
     extra = sorted(set(tensors) - set(own))
     if missing or extra:
         raise KeyError(f"weights do not match the model: missing {missing}, unexpected {extra}")
+    tensors = {k: (np.asarray(t).reshape(()) if own[k].dim() == 0 and np.size(t) == 1 else t)   # safetensors
+               for k, t in tensors.items() if k in own}                                          # saves 0-d as 1-d
     for k, v in own.items():
         if tuple(tensors[k].shape) != tuple(v.shape):
             raise ValueError(f"weight {k!r} has shape {tuple(tensors[k].shape)}, the model needs {tuple(v.shape)}")

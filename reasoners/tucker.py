@@ -12,177 +12,98 @@ The reasoners turn n-ary observations into binary triples between values (entiti
 - ``tucker``: class -> property relations only, one relation per target role. It answers from the
   known class when there is one and otherwise (class unknown, or class is the target) with the prior.
 - ``tucker-plus`` (TuckER+): one relation for every ordered pair of roles ``(a, b)``, so every two
-  values of one observation give a triple. A candidate's score for an n-ary query is the average of its
-  binary probabilities with each known pair; with no knowns it answers with the prior.
+  values of one observation give a triple. An n-ary query combines the binary answers of its known
+  pairs. ``combine="average"`` is the paper's rule (the mean of the binary probabilities); the default
+  ``"product"`` is a product of experts with a learned weight per (known role, target role):
 
-Training selects the epoch with the best validation missing-one MRR (early stopping with patience)
-when a valid split is given, and is deterministic given the seed (torch's global RNG is forked, so
-callers' random state is left alone).
+      log p(v | K, t)  =  w0_t log p(v)  +  sum_{k in K}  w_{role(k), t} (log p(v | k, t) - log p(v))  + const
+
+  With all weights 1 that is naive Bayes over the pairwise conditionals; the weights (fitted on the
+  validation missing-one queries after the core is trained, with the core frozen) discount correlated
+  or useless evidence. An average can only dilute the one informative known among many useless ones.
+
+Both are ``torch_base.TorchReasoner`` s: the same seeded fit, the same loop (1-N BCE on the triples;
+validation missing-one MRR for early stopping) and the same per-role temperatures.
 """
 
 from __future__ import annotations
 
-import copy
-import time
-from contextlib import contextmanager
-from typing import Any, Callable
+from typing import Any, Iterator
 
 import numpy as np
+import torch
+from torch import Tensor, nn
 
-from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
+from linkkb.ontology import Dataset, ModelError, Schema
 
-from .base import Reasoner, normalise_rows
-from .metrics import missing_one, quick_mrr
+from .metrics import realistic_rank
 from .simple import class_role_id, marginal_counts
+from .torch_base import LOOP_DEFAULTS, TorchReasoner
+from .torch_util import minibatches
+from . import training
 
-#: Defaults of the TuckER core (see ``train_triples``), chosen by validation MRR on the built-in
-#: household world as first shipped (commit 6186508; Dataset.split(0): 1024 training observations;
-#: test MRR in brackets). The original paper's d_e = d_r = 200, lr 5e-4, dropouts 0.3/0.4/0.5 suit
-#: FB15k-sized graphs with many batches per epoch; a LINK-sized graph has ~200 (tucker) or ~3000
-#: (tucker-plus) 1-N rows, i.e. 2-25 batches an epoch, and lr 5e-4 undertrains: at d 64/32 tucker
-#: reached validation MRR 0.44 [test 0.42, below the prior's 0.58]. d 32/16, lr 0.03, no dropout
-#: gave tucker 0.718 [0.736] in 8 s and tucker-plus 0.678 [0.727] in 19 s, as good as d 64/32 with
-#: dropout 0.1 (0.722 / 0.676) at a third of the time; d 200 was not run (its core costs ~60x that of
-#: d 64/32 per row). Patience 15 instead of 5 gained ~0.01 validation MRR for twice the time.
-#: ``threads`` is the number of torch CPU threads used while training and predicting (restored
-#: afterwards): these models are small, and on a busy CPU one thread was 15x faster than two.
+#: The TuckER core's settings; the measurements behind them are in docs/results/.
 CORE_DEFAULTS: dict[str, Any] = {
-    "d_e": 32, "d_r": 16, "input_dropout": 0.0, "hidden_dropout1": 0.0, "hidden_dropout2": 0.0,
-    "label_smoothing": 0.1, "lr": 0.03, "lr_decay": 1.0, "batch_size": 128,
-    "max_epochs": 500, "eval_every": 10, "patience": 5, "threads": 1,
+    "d_e": 32, "d_r": 16,                          # LINK-sized graphs: d 32/16 as good as 64/32, 3x cheaper
+    "input_dropout": 0.0, "hidden_dropout1": 0.0, "hidden_dropout2": 0.0,
+    "label_smoothing": 0.1,
+    "lr": 0.03,                                    # few batches an epoch: the paper's 5e-4 undertrains
+    "batch_size": 128,
 }
 
 
-@contextmanager
-def torch_threads(n: int):
-    """Run torch with ``n`` CPU threads (0: leave as is), restoring the previous count after."""
-    torch = _torch()
-    before = torch.get_num_threads()
-    if n > 0:
-        torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
+class TuckERNet(nn.Module):
+    """TuckER: ``bn1(bn0(e_s) x1 (w_r x W)) . E^T`` with dropouts, as the original code; sigmoid = P(tail)."""
+
+    def __init__(self, n_entities: int, n_relations: int, d_e: int, d_r: int, input_dropout: float = 0.0,
+                 hidden_dropout1: float = 0.0, hidden_dropout2: float = 0.0) -> None:
+        super().__init__()
+        self.d_e, self.d_r = d_e, d_r
+        self.E = nn.Embedding(n_entities, d_e)
+        self.R = nn.Embedding(n_relations, d_r)
+        self.W = nn.Parameter(torch.empty(d_r, d_e, d_e).uniform_(-1.0, 1.0))
+        self.input_dropout = nn.Dropout(input_dropout)
+        self.hidden_dropout1 = nn.Dropout(hidden_dropout1)
+        self.hidden_dropout2 = nn.Dropout(hidden_dropout2)
+        self.bn0 = nn.BatchNorm1d(d_e)
+        self.bn1 = nn.BatchNorm1d(d_e)
+        nn.init.xavier_normal_(self.E.weight)
+        nn.init.xavier_normal_(self.R.weight)
+
+    def forward(self, h: Tensor, r: Tensor) -> Tensor:
+        x = self.input_dropout(self.bn0(self.E(h)))                          # (B, d_e)
+        w = (self.R(r) @ self.W.view(self.d_r, -1)).view(-1, self.d_e, self.d_e)
+        x = torch.bmm(x.unsqueeze(1), self.hidden_dropout1(w)).squeeze(1)    # (B, d_e)
+        x = self.hidden_dropout2(self.bn1(x))
+        return x @ self.E.weight.t()                                          # (B, n_entities) logits
+
+    def probabilities(self, h: np.ndarray, r: np.ndarray, batch: int = 4096) -> np.ndarray:
+        """Sigmoid scores of (h[i], r[i], every entity), in eval mode, as float32 numpy."""
+        was = self.training
+        self.eval()
+        with torch.no_grad():
+            out = [torch.sigmoid(self(torch.as_tensor(h[i:i + batch]), torch.as_tensor(r[i:i + batch]))).numpy()
+                   for i in range(0, len(h), batch)]
+        self.train(was)
+        return np.concatenate(out) if out else np.zeros((0, self.E.num_embeddings), np.float32)
 
 
-def _torch():
-    import torch  # heavy: imported where used (see ARCHITECTURE.md)
+def one_to_n_batches(heads: Tensor, rels: Tensor, targets: Tensor, batch_size: int, label_smoothing: float):
+    """Batches and BCE loss of 1-N scoring on (heads[i], rels[i]) -> targets[i] with label smoothing
+    ``(1 - ls) * y + 1 / n_entities``, for ``training.train``; returns (batches, loss, steps/epoch)."""
+    y_all = (1.0 - label_smoothing) * targets + 1.0 / targets.shape[1]
+    n = len(heads)
 
-    return torch
+    def batches(rng: np.random.Generator) -> Iterator[Tensor]:
+        for idx in minibatches(n, batch_size, rng):
+            if len(idx) < 2 and n >= 2:                  # batch norm needs two rows: borrow one
+                idx = np.r_[idx, (idx[0] + 1) % n]
+            yield torch.from_numpy(idx)
 
+    def loss(core: nn.Module, idx: Tensor) -> Tensor:
+        return nn.functional.binary_cross_entropy_with_logits(core(heads[idx], rels[idx]), y_all[idx])
 
-def build_model(n_entities: int, n_relations: int, d_e: int, d_r: int, input_dropout: float,
-                hidden_dropout1: float, hidden_dropout2: float):
-    """A TuckER module (torch ``nn.Module``); ``forward(h, r)`` gives (batch, n_entities) logits."""
-    torch = _torch()
-    nn = torch.nn
-
-    class TuckERModel(nn.Module):
-        """TuckER: ``sigmoid(bn1(bn0(e_s) x1 (w_r x W)) . E^T)`` with dropouts, as the original code."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            self.n_entities, self.n_relations, self.d_e, self.d_r = n_entities, n_relations, d_e, d_r
-            self.E = nn.Embedding(n_entities, d_e)
-            self.R = nn.Embedding(n_relations, d_r)
-            self.W = nn.Parameter(torch.empty(d_r, d_e, d_e).uniform_(-1.0, 1.0))
-            self.input_dropout = nn.Dropout(input_dropout)
-            self.hidden_dropout1 = nn.Dropout(hidden_dropout1)
-            self.hidden_dropout2 = nn.Dropout(hidden_dropout2)
-            self.bn0 = nn.BatchNorm1d(d_e)
-            self.bn1 = nn.BatchNorm1d(d_e)
-            nn.init.xavier_normal_(self.E.weight)
-            nn.init.xavier_normal_(self.R.weight)
-
-        def forward(self, h, r):
-            x = self.input_dropout(self.bn0(self.E(h)))                          # (B, d_e)
-            w = (self.R(r) @ self.W.view(self.d_r, -1)).view(-1, self.d_e, self.d_e)
-            x = torch.bmm(x.unsqueeze(1), self.hidden_dropout1(w)).squeeze(1)    # (B, d_e)
-            x = self.hidden_dropout2(self.bn1(x))
-            return x @ self.E.weight.t()                                          # (B, n_entities)
-
-        def probabilities(self, h: np.ndarray, r: np.ndarray, batch: int = 1024) -> np.ndarray:
-            """Sigmoid scores of (h[i], r[i], every entity), in eval mode, as float32 numpy."""
-            was = self.training
-            self.eval()
-            out = []
-            with torch.no_grad():
-                for i in range(0, len(h), batch):
-                    hh = torch.as_tensor(h[i:i + batch], dtype=torch.long)
-                    rr = torch.as_tensor(r[i:i + batch], dtype=torch.long)
-                    out.append(torch.sigmoid(self(hh, rr)).numpy())
-            self.train(was)
-            return np.concatenate(out) if out else np.zeros((0, n_entities), np.float32)
-
-    return TuckERModel()
-
-
-def fit_one_to_n(model, heads: np.ndarray, rels: np.ndarray, targets: np.ndarray, *, lr: float = 5e-4,
-                 lr_decay: float = 1.0, batch_size: int = 128, label_smoothing: float = 0.1,
-                 max_epochs: int = 200, eval_every: int = 5, patience: int = 4,
-                 evaluate: Callable[[Any], float] | None = None, seed: int = 0, progress: bool = False,
-                 desc: str = "tucker") -> dict[str, Any]:
-    """Train ``model`` with 1-N scoring on (heads[i], rels[i]) -> ``targets[i]`` (a (n, n_entities)
-    multi-hot or soft target row), Adam and BCE with label smoothing ``(1 - ls) * y + 1 / n_entities``.
-
-    ``evaluate(model) -> score`` (higher is better, e.g. validation MRR) is called every
-    ``eval_every`` epochs; training stops after ``patience`` evaluations without improvement and the
-    best weights are restored. Without ``evaluate`` it trains ``max_epochs`` epochs. Returns training
-    info (epochs run, best epoch and score, final loss, history). Call inside a seeded RNG context.
-    """
-    torch = _torch()
-    from tqdm.auto import tqdm
-
-    rng = np.random.default_rng(seed)
-    h_all = torch.as_tensor(heads, dtype=torch.long)
-    r_all = torch.as_tensor(rels, dtype=torch.long)
-    y_all = torch.as_tensor(targets, dtype=torch.float32)
-    y_all = (1.0 - label_smoothing) * y_all + 1.0 / y_all.shape[1]
-    opt = torch.optim.Adam(model.parameters(), lr=lr)
-    sched = torch.optim.lr_scheduler.ExponentialLR(opt, lr_decay)
-    loss_fn = torch.nn.BCEWithLogitsLoss()
-    best = {"score": -np.inf, "epoch": 0, "state": None}
-    history: list[dict[str, float]] = []
-    bad, loss_value, epoch = 0, float("nan"), 0
-    bar = tqdm(range(1, max_epochs + 1), desc=desc, disable=not progress, leave=False, unit="epoch")
-    for epoch in bar:
-        model.train()
-        order = torch.as_tensor(rng.permutation(len(heads)), dtype=torch.long)
-        total = 0.0
-        for i in range(0, len(order), batch_size):
-            idx = order[i:i + batch_size]
-            if len(idx) < 2 and len(order) >= 2:   # batch norm needs two rows: fold a lone row back
-                idx = order[i - 1:i + batch_size]
-            opt.zero_grad()
-            loss = loss_fn(model(h_all[idx], r_all[idx]), y_all[idx])
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(idx)
-        sched.step()
-        loss_value = total / max(len(order), 1)
-        record = {"epoch": epoch, "loss": loss_value}
-        if evaluate is not None and (epoch % eval_every == 0 or epoch == max_epochs):
-            score = float(evaluate(model))
-            record["valid_mrr"] = score
-            if score > best["score"]:
-                best = {"score": score, "epoch": epoch, "state": copy.deepcopy(model.state_dict())}
-                bad = 0
-            else:
-                bad += 1
-            bar.set_postfix(loss=f"{loss_value:.4f}", val_mrr=f"{score:.3f}", best=f"{best['score']:.3f}")
-        else:
-            bar.set_postfix(loss=f"{loss_value:.4f}")
-        history.append(record)
-        if evaluate is not None and bad >= patience:
-            break
-    bar.close()
-    if best["state"] is not None:
-        model.load_state_dict(best["state"])
-    model.eval()
-    return {"epochs": epoch, "best_epoch": best["epoch"] or epoch,
-            "best_valid_mrr": None if best["state"] is None else best["score"],
-            "final_loss": loss_value, "history": history}
+    return batches, loss, -(-n // batch_size)
 
 
 def group_triples(triples: np.ndarray, n_entities: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -194,33 +115,32 @@ def group_triples(triples: np.ndarray, n_entities: int) -> tuple[np.ndarray, np.
     return keys[:, 0], keys[:, 1], targets
 
 
-def tail_mrr(model, triples: np.ndarray, known: np.ndarray | None = None) -> float:
-    """Filtered tail-prediction MRR of ``triples``: other true tails of the same (head, relation) in
-    ``triples`` or ``known`` do not count against a triple (Bordes et al.'s filtered setting)."""
+def tail_mrr(model: TuckERNet, triples: np.ndarray, known: np.ndarray | None = None) -> float:
+    """Filtered tail-prediction MRR of ``triples`` (realistic rank, ``metrics.realistic_rank``): other
+    true tails of the same (head, relation) in ``triples`` or ``known`` do not count against a triple."""
     triples = np.asarray(triples, dtype=np.int64).reshape(-1, 3)
+    if not len(triples):
+        return float("nan")
     pool = triples if known is None else np.concatenate([triples, np.asarray(known).reshape(-1, 3)])
     true_tails: dict[tuple[int, int], set[int]] = {}
     for h, r, t in pool.tolist():
         true_tails.setdefault((h, r), set()).add(t)
     probs = model.probabilities(triples[:, 0], triples[:, 1])
-    rr = []
-    for (h, r, t), p in zip(triples.tolist(), probs):
-        p = p.copy()
-        others = [o for o in true_tails[(h, r)] if o != t]
-        p[others] = -np.inf
-        rr.append(1.0 / (1.0 + (p > p[t]).sum() + ((p == p[t]).sum() - 1) / 2.0))
-    return float(np.mean(rr)) if rr else float("nan")
+    cand = np.ones(probs.shape, dtype=bool)
+    for i, (h, r, t) in enumerate(triples.tolist()):
+        cand[i, [o for o in true_tails[(h, r)] if o != t]] = False
+    return float(np.mean(1.0 / realistic_rank(probs, triples[:, 2], cand)))
 
 
-def train_triples(triples: np.ndarray, n_entities: int, n_relations: int, *,
-                  valid: np.ndarray | None = None, seed: int = 0, progress: bool = False,
-                  **hparams: Any):
-    """Train TuckER on integer (head, relation, tail) triples and return the trained module.
+def train_triples(triples: np.ndarray, n_entities: int, n_relations: int, *, valid: np.ndarray | None = None,
+                  seed: int = 0, progress: bool = False, max_epochs: int = 500, eval_every: int = 10,
+                  patience: int = 5, threads: int = 1, **hparams: Any) -> TuckERNet:
+    """Train TuckER on integer (head, relation, tail) triples (any KG) and return the module.
 
-    ``hparams`` override :data:`CORE_DEFAULTS` (d_e, d_r, dropouts, label_smoothing, lr, lr_decay,
-    batch_size, max_epochs, eval_every, patience). With ``valid`` triples, the epoch with the best
-    filtered validation tail MRR is kept (early stopping). Deterministic given ``seed``. The module
-    has ``probabilities(h, r) -> (n, n_entities)`` and ``fit_info`` (epochs, best validation MRR).
+    ``hparams`` override :data:`CORE_DEFAULTS`. With ``valid`` triples, validation (filtered tail
+    MRR) every ``eval_every`` epochs selects the weights kept and stops after ``patience``
+    validations without improvement. The same loop and seeding as the reasoners
+    (``training.train``); the module has ``probabilities(h, r)`` and ``fit_info``.
 
     Example: a KG where relation ``r`` maps ``h`` to ``(h + r) % n``::
 
@@ -228,39 +148,61 @@ def train_triples(triples: np.ndarray, n_entities: int, n_relations: int, *,
         model = train_triples(triples, n_entities=10, n_relations=3, max_epochs=300)
         model.probabilities(np.array([4]), np.array([2])).argmax()   # -> 6
     """
-    torch = _torch()
     unknown = set(hparams) - set(CORE_DEFAULTS)
     if unknown:
         raise ValueError(f"unknown TuckER hyperparameters {sorted(unknown)}; valid: {sorted(CORE_DEFAULTS)}")
     hp = {**CORE_DEFAULTS, **hparams}
     heads, rels, targets = group_triples(triples, n_entities)
     train_set = np.asarray(triples).reshape(-1, 3)
-    with torch.random.fork_rng(devices=[]), torch_threads(hp["threads"]):
-        torch.manual_seed(seed)
-        model = build_model(n_entities, n_relations, hp["d_e"], hp["d_r"], hp["input_dropout"],
-                            hp["hidden_dropout1"], hp["hidden_dropout2"])
-        evaluate = None if valid is None or len(valid) == 0 else (lambda m: tail_mrr(m, valid, train_set))
-        model.fit_info = fit_one_to_n(
-            model, heads, rels, targets, lr=hp["lr"], lr_decay=hp["lr_decay"], batch_size=hp["batch_size"],
-            label_smoothing=hp["label_smoothing"], max_epochs=hp["max_epochs"], eval_every=hp["eval_every"],
-            patience=hp["patience"], evaluate=evaluate, seed=seed, progress=progress)
+    with training.seeded(seed, threads) as rng:
+        model = TuckERNet(n_entities, n_relations, hp["d_e"], hp["d_r"], hp["input_dropout"],
+                          hp["hidden_dropout1"], hp["hidden_dropout2"])
+        batches, loss, spe = one_to_n_batches(torch.from_numpy(heads), torch.from_numpy(rels),
+                                              torch.from_numpy(targets), hp["batch_size"], hp["label_smoothing"])
+        has_valid = valid is not None and len(valid) > 0
+        sched = training.Schedule(max_steps=max_epochs * spe, eval_steps=eval_every * spe,
+                                  patience=patience if has_valid else 10 ** 9)
+        run = training.new_run(model, lr=hp["lr"], weight_decay=0.0, ema=0.0)
+        res = training.train(run, batches, loss, (lambda m: tail_mrr(m, valid, train_set)) if has_valid else
+                             (lambda m: 0.0), rng, sched, progress=progress, desc="tucker")
+    model.fit_info = {**res.as_dict(), "best_valid_mrr": res.best_score if has_valid else None}
     return model
 
 
 # ---- the reasoners --------------------------------------------------------------------------------
 
-class _TuckERBase(Reasoner):
+class TuckERReasonerNet(nn.Module):
+    """The TuckER core plus what a reasoner answers with: the training counts (prior fallback) and,
+    for TuckER+, the combination weights ``w`` (R + 1, R): row R weighs the prior."""
+
+    def __init__(self, n_values: int, n_relations: int, n_roles: int, cfg: dict[str, Any], weights: bool) -> None:
+        super().__init__()
+        self.core = TuckERNet(n_values, n_relations, cfg["d_e"], cfg["d_r"], cfg["input_dropout"],
+                              cfg["hidden_dropout1"], cfg["hidden_dropout2"])
+        self.register_buffer("counts", torch.zeros(n_values, dtype=torch.float64))
+        self.w = nn.Parameter(torch.ones(n_roles + 1, n_roles)) if weights else None
+
+    def forward(self, h: Tensor, r: Tensor) -> Tensor:
+        return self.core(h, r)
+
+
+class _TuckERBase(TorchReasoner):
     """Shared by ``tucker`` and ``tucker-plus``: subclasses say which (head, relation) groups exist and
-    how a query's scores are read from the table of probabilities of those groups."""
+    how a query's logits are read from the table of binary probabilities of those groups."""
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
-        # targets: "frequency" = soft 1-N targets P(tail | head, relation) from the training counts;
-        # "set" = the plain KG view (a pair seen once or a hundred times is one triple). With noisy
-        # data every pair is seen at least once and "set" loses what the counts say (measured on the
-        # synthetic world of tests/test_baselines.py: room MRR 0.75 with "frequency", 0.63 with
-        # "set", below Co-Occur's 0.71). alpha: add-alpha smoothing of the prior fallback.
-        return {**CORE_DEFAULTS, "targets": "frequency", "alpha": 1.0}
+        return {**LOOP_DEFAULTS, **CORE_DEFAULTS,
+                "max_steps": 20000, "eval_steps": 10, "patience": 5,   # validate every ~10 steps (>= 1 epoch)
+                "calibrate": True,
+                "targets": "frequency",     # soft 1-N targets P(tail | head, rel): counts matter with noise
+                "alpha": 1.0}               # add-alpha smoothing of the prior fallback
+
+    def __init__(self, schema: Schema, **config: Any) -> None:
+        super().__init__(schema, **config)
+        if self.config["targets"] not in ("set", "frequency"):
+            raise ModelError(f"{self.name}: targets must be 'set' or 'frequency', not {self.config['targets']!r}")
+        self._table_cache: tuple[int, Tensor] | None = None
 
     # subclass interface ---------------------------------------------------------------------------
     def n_relations(self) -> int:
@@ -271,24 +213,20 @@ class _TuckERBase(Reasoner):
         raise NotImplementedError
 
     def table_keys(self) -> tuple[np.ndarray, np.ndarray]:
-        """(heads, relations) whose probabilities ``predict`` reads, in the order it indexes them."""
-        raise NotImplementedError
-
-    def scores(self, queries: QueryBatch) -> np.ndarray:
+        """(heads, relations) whose probabilities ``query_logits`` reads, in the order it indexes them."""
         raise NotImplementedError
 
     # shared ---------------------------------------------------------------------------------------
-    def _new_model(self):
-        c = self.config
-        return build_model(self.schema.n_values, self.n_relations(), c["d_e"], c["d_r"], c["input_dropout"],
-                           c["hidden_dropout1"], c["hidden_dropout2"])
+    def build(self, cfg: dict[str, Any]) -> TuckERReasonerNet:
+        net = TuckERReasonerNet(self.schema.n_values, self.n_relations(), self.schema.n_roles, cfg,
+                                weights=cfg.get("combine") == "product")
+        if getattr(self, "_counts", None) is not None:
+            net.counts.copy_(self._counts)
+        return net
 
-    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False):
-        torch = _torch()
-        if self.config["targets"] not in ("set", "frequency"):
-            raise ModelError(f"{self.name}: targets must be 'set' or 'frequency', not {self.config['targets']!r}")
-        t0 = time.perf_counter()
-        self.counts = marginal_counts(train)
+    def prepare(self, train: Dataset) -> None:
+        self._table_cache = None
+        self._counts = torch.from_numpy(marginal_counts(train))
         heads, rels, tail_counts, head_counts = self.group_counts(train)
         if len(heads) == 0:
             raise ModelError(f"{self.name}: the training data gives no triples to learn from")
@@ -296,62 +234,39 @@ class _TuckERBase(Reasoner):
             targets = (tail_counts > 0).astype(np.float32)
         else:
             targets = (tail_counts / np.maximum(head_counts[:, None], 1.0)).astype(np.float32)
-        evaluate = None
-        if valid is not None and len(valid) > 0:
-            vq, vtrue, _ = missing_one(valid)
+        self._groups = (torch.from_numpy(heads), torch.from_numpy(rels), torch.from_numpy(targets))
 
-            def evaluate(model) -> float:
-                self.model = model
-                self._table = None
-                return quick_mrr(self.predict(vq), self.schema, vq, vtrue)
+    def batches(self, cfg: dict[str, Any]):
+        batches, loss, spe = one_to_n_batches(*self._groups, int(cfg["batch_size"]), float(cfg["label_smoothing"]))
+        return batches, (lambda net, idx: loss(net.core, idx)), spe
 
-        c = self.config
-        with torch.random.fork_rng(devices=[]), torch_threads(c["threads"]):
-            torch.manual_seed(seed)
-            self.model = self._new_model()
-            info = fit_one_to_n(self.model, heads, rels, targets, lr=c["lr"], lr_decay=c["lr_decay"],
-                                batch_size=c["batch_size"], label_smoothing=c["label_smoothing"],
-                                max_epochs=c["max_epochs"], eval_every=c["eval_every"], patience=c["patience"],
-                                evaluate=evaluate, seed=seed, progress=progress, desc=self.name)
-        self._table = None
-        info.pop("history")
-        self.fit_info = {**info, "n_train": len(train), "n_groups": int(len(heads)), "seed": seed,
-                         "train_seconds": time.perf_counter() - t0}
+    def table(self, net: TuckERReasonerNet) -> Tensor:
+        """log P(tail | head, relation) of every group ``query_logits`` reads. Cached while the core's
+        weights are unchanged (their in-place version counters), so answering computes it once."""
+        key = (id(net), tuple(p._version for p in net.core.parameters()))
+        if self._table_cache is not None and self._table_cache[0] == key:
+            return self._table_cache[1]
+        h, r = self.table_keys()
+        was = net.training
+        net.eval()
+        with torch.no_grad():
+            t = torch.cat([nn.functional.logsigmoid(net(torch.from_numpy(h[i:i + 4096]), torch.from_numpy(r[i:i + 4096])))
+                           for i in range(0, len(h), 4096)]).double()
+        net.train(was)
+        self._table_cache = (key, t)
+        return t
+
+    def log_prior(self, net: TuckERReasonerNet) -> Tensor:
+        return torch.log(net.counts + self.config["alpha"])
+
+    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False):
+        super().fit(train, valid, seed, progress)
+        self.fit_info["n_groups"] = int(len(self._groups[0]))
         return self
 
-    def table(self) -> np.ndarray:
-        """Probabilities of every (head, relation) group ``predict`` reads, computed once per model."""
-        if getattr(self, "model", None) is None:
-            raise ModelError(f"{self.name}: call fit() (or load a model) before predict()")
-        if getattr(self, "_table", None) is None:
-            h, r = self.table_keys()
-            with torch_threads(self.config["threads"]):
-                self._table = self.model.probabilities(h, r)
-        return self._table
-
-    def prior_scores(self, n: int) -> np.ndarray:
-        return np.broadcast_to(self.counts + self.config["alpha"], (n, self.schema.n_values))
-
-    def predict(self, queries: QueryBatch) -> np.ndarray:
-        return normalise_rows(self.scores(queries), queries, self.schema)
-
-    def state(self) -> dict[str, np.ndarray]:
-        if getattr(self, "model", None) is None:
-            raise ModelError(f"{self.name}: nothing to save before fit()")
-        out = {f"model.{k}": v.detach().cpu().numpy() for k, v in self.model.state_dict().items()}
-        out["counts"] = self.counts
-        return out
-
     def load_state(self, tensors: dict[str, np.ndarray]) -> None:
-        torch = _torch()
-        self.counts = np.asarray(tensors["counts"], dtype=np.float64)
-        if self.counts.shape != (self.schema.n_values,):
-            raise ValueError(f"counts have shape {self.counts.shape}, expected ({self.schema.n_values},)")
-        model = self._new_model()
-        model.load_state_dict({k[len("model."):]: torch.from_numpy(np.array(v))
-                               for k, v in tensors.items() if k.startswith("model.")})
-        model.eval()
-        self.model, self._table = model, None
+        self._table_cache = None
+        super().load_state(tensors)
 
 
 class TuckER(_TuckERBase):
@@ -394,27 +309,39 @@ class TuckER(_TuckERBase):
         n_cls, R = cs.stop - cs.start, self.schema.n_roles
         return np.repeat(np.arange(cs.start, cs.stop), R), np.tile(np.arange(R), n_cls)
 
-    def scores(self, queries: QueryBatch) -> np.ndarray:
+    def query_logits(self, net: TuckERReasonerNet, known: Tensor, target: Tensor) -> Tensor:
+        """log of the mean binary probability over the known classes; log prior without a class."""
         cr, cs = self._class()
-        R = self.schema.n_roles
-        table = self.table()                                   # row (class c, role t) = c * R + t
-        out = np.array(self.prior_scores(len(queries)))
-        for i, known in enumerate(queries.known_lists()):
-            t = int(queries.target[i])
-            cls = known[(known >= cs.start) & (known < cs.stop)] - cs.start
-            if len(cls) and t != cr:
-                out[i] = table[cls * R + t].mean(0)
-        return out
+        R, V = self.schema.n_roles, self.schema.n_values
+        table = self.table(net).exp().view(cs.stop - cs.start, R, V)          # P(v | class c, role t)
+        onehot = known[:, cs].double()                                         # (B, n_cls)
+        n_cls = onehot.sum(1)
+        by_class = torch.einsum("bc,cbv->bv", onehot, table[:, target]) / n_cls.clamp(min=1)[:, None]
+        use = (n_cls > 0) & (target != cr)
+        return torch.where(use[:, None], by_class.clamp(min=1e-30).log(), self.log_prior(net)[None])
 
 
 class TuckERPlus(_TuckERBase):
     """TuckER+ (LINK paper): TuckER on binary relations between all ordered pairs of roles, relation
     id ``role_a * n_roles + role_b``; every two values ``u != v`` of a training observation give the
-    triple (u, (role(u), role(v)), v). A candidate's score for a query is the average of its binary
-    probabilities with each known pair; with no knowns, the prior."""
+    triple (u, (role(u), role(v)), v). An n-ary query combines the binary answers of its knowns:
+    ``combine`` "product" (default: weighted product of experts, weights fitted on validation) or
+    "average" (the paper's mean of probabilities); with no knowns, the prior."""
 
     name = "tucker-plus"
-    description = "TuckER+: TuckER on all role-pair relations, averaged over the known pairs"
+    description = "TuckER+: TuckER on all role-pair relations, combined over the known pairs"
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        return {**super().default_config(),
+                "combine": "product",       # weighted product of experts; "average": the paper's rule
+                "combine_l2": 1e-3,         # pull of the combination weights towards 0 (no evidence)
+                "combine_steps": 300}       # full-batch Adam steps fitting the weights
+
+    def __init__(self, schema: Schema, **config: Any) -> None:
+        super().__init__(schema, **config)
+        if self.config["combine"] not in ("product", "average"):
+            raise ModelError(f"tucker-plus: combine must be 'product' or 'average', not {self.config['combine']!r}")
 
     def n_relations(self) -> int:
         return self.schema.n_roles ** 2
@@ -430,8 +357,7 @@ class TuckERPlus(_TuckERBase):
         heads, rels, tails, head_counts = [], [], [], []
         for u in range(V):
             for b in range(R):
-                cols = role == b
-                row = np.where(cols, pair[u], 0.0)
+                row = np.where(role == b, pair[u], 0.0)
                 if row.sum() > 0:
                     heads.append(u)
                     rels.append(role[u] * R + b)
@@ -446,17 +372,36 @@ class TuckERPlus(_TuckERBase):
         t = np.tile(np.arange(R), V)
         return u, self.schema.value_role[u] * R + t
 
-    def scores(self, queries: QueryBatch) -> np.ndarray:
-        R = self.schema.n_roles
-        table = self.table()                                   # row (value u, target t) = u * R + t
-        out = np.array(self.prior_scores(len(queries)))
-        known, target = queries.known, queries.target
-        for s in range(0, len(queries), 512):
-            k, t = known[s:s + 512], target[s:s + 512]
-            valid = k >= 0
-            rows = np.where(valid, k, 0) * R + t[:, None]      # (n, L)
-            gathered = table[rows] * valid[:, :, None]         # (n, L, V)
-            n_known = valid.sum(1)
-            has = n_known > 0
-            out[s:s + 512][has] = gathered.sum(1)[has] / n_known[has, None]
-        return out
+    def query_logits(self, net: TuckERReasonerNet, known: Tensor, target: Tensor) -> Tensor:
+        R, V = self.schema.n_roles, self.schema.n_values
+        table = self.table(net).view(V, R, V)[:, target].transpose(0, 1)      # (B, V_known, V): log P(v | u, t)
+        k = known.double()                                                     # (B, V) multi-hot of the knowns
+        n_known = k.sum(1, keepdim=True)
+        lp = self.log_prior(net)
+        lp = lp - torch.logsumexp(lp.masked_fill(~self._role_values[target], float("-inf")), 1, keepdim=True)
+        if self.config["combine"] == "average":                               # the paper: mean probability
+            avg = torch.einsum("bu,buv->bv", k, table.exp()) / n_known.clamp(min=1)
+            return torch.where(n_known > 0, avg.clamp(min=1e-30).log(), lp)
+        # weighted product of experts: w0_t log p(v) + sum_k w_{role k, t} (log p(v | k) - log p(v))
+        w = net.w.double()
+        wk = w[torch.from_numpy(self.schema.value_role)][:, target].T * k     # (B, V_known)
+        return w[R, target][:, None] * lp + torch.einsum("bu,buv->bv", wk, table - lp[:, None, :])
+
+    def after_fit(self, train: Dataset, valid: Dataset, ev: Any, rng: np.random.Generator) -> None:
+        """Fit the combination weights on the validation missing-one queries, the core frozen."""
+        if self.config["combine"] != "product":
+            return
+        from .torch_util import known_mask
+
+        net = self.net
+        known, target = known_mask(ev.queries.known, self.schema.n_values), torch.from_numpy(ev.queries.target)
+        true = torch.from_numpy(ev.true)
+        cand = self._role_values[target] & ~known
+        opt = torch.optim.Adam([net.w], lr=0.05)                               # the core stays frozen
+        for _ in range(int(self.config["combine_steps"])):
+            z = self.query_logits(net, known, target).masked_fill(~cand, float("-inf"))
+            nll = -torch.log_softmax(z, 1).gather(1, true[:, None]).mean()
+            loss = nll + self.config["combine_l2"] * (net.w[:-1] ** 2).sum()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()

@@ -29,7 +29,7 @@ ROOM = {("cup", "dry"): "kitchen", ("cup", "wet"): "bathroom", ("fork", "dry"): 
         ("fork", "wet"): "garage", ("sponge", "dry"): "garage", ("sponge", "wet"): "bathroom",
         ("pan", "dry"): "kitchen", ("pan", "wet"): "garage"}
 FAST = {"d_e": 16, "d_r": 8, "input_dropout": 0.0, "hidden_dropout1": 0.0, "hidden_dropout2": 0.0,
-        "lr": 0.01, "max_epochs": 300, "eval_every": 10, "patience": 5}
+        "lr": 0.01, "max_epochs": 300, "eval_steps": 10, "patience": 5}
 
 
 def toy_world(n_objects: int = 80, per_object: int = 4, seed: int = 0) -> Dataset:

@@ -143,7 +143,7 @@ def test_grouping_is_order_free():
     # two observations that differ only in m's second value: masking it gives one group, two targets
     rows = [Observation((("a", "a0"), ("m", "m0"), ("m", "m1")), "o1", "1"),
             Observation((("a", "a0"), ("m", "m0"), ("m", "m2")), "o2", "2")]
-    known, target, truth = masked_examples(Dataset.from_observations(SCHEMA, rows))
+    known, target, truth, counts = masked_examples(Dataset.from_observations(SCHEMA, rows))
     m0, m1, m2 = (SCHEMA.value_id("m", v) for v in ("m0", "m1", "m2"))
     a0 = SCHEMA.value_id("a", "a0")
     groups = {(tuple(k.tolist()), int(t)): sorted(v) for k, t, v in zip(known, target, truth)}

@@ -1,0 +1,85 @@
+"""logreg: per-role multinomial logistic regression on the multi-hot known pairs.
+
+The simple bar every learned reasoner must clear. With ``x`` the multi-hot vector of the known value
+ids (V) and the target role ``t``:
+
+    p(v | K, t) = softmax over the candidates of t ( b_v + sum_{k in K} A[k, v] )
+
+One (V, V) matrix ``A`` holds every role's weights: the logit of a value ``v`` only ever competes with
+values of its own role, so column block ``A[:, values of t]`` is exactly role t's weight matrix. It is
+trained on the same 1-N missing-one examples as LINK-AE (every pair of every training observation
+masked in turn, identical inputs grouped, multi-hot targets), with the mean cross-entropy over the
+candidates plus ``l2 * ||A||^2``. ``l2`` is chosen on the validation MRR from ``search`` (successive
+halving in ``torch_base``); the loop, the seeding and the per-role temperatures are the shared ones.
+
+It is log-linear: each known adds its own evidence, so it is strong wherever the target depends on
+the knowns one at a time (naive-Bayes-like worlds) and blind to interactions such as xor.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterator
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from linkkb.ontology import Dataset
+
+from .torch_base import LOOP_DEFAULTS, TorchReasoner
+from .torch_util import candidate_softmax_loss, example_targets, known_mask, masked_examples, minibatches, pad_rows
+
+
+class LogRegNet(nn.Module):
+    """logits = b + x A  (x: multi-hot of the knowns)."""
+
+    def __init__(self, n_values: int) -> None:
+        super().__init__()
+        self.A = nn.Parameter(torch.zeros(n_values, n_values))
+        self.b = nn.Parameter(torch.zeros(n_values))
+
+    def forward(self, known: Tensor) -> Tensor:
+        return self.b + known.float() @ self.A
+
+
+class LogReg(TorchReasoner):
+    """Per-role multinomial logistic regression on the multi-hot knowns, L2 chosen on validation."""
+
+    name = "logreg"
+    description = "per-role multinomial logistic regression on the multi-hot known pairs (L2 chosen on valid)"
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        return {**LOOP_DEFAULTS, "lr": 0.01, "batch_size": 512, "label_smoothing": 0.0,
+                "l2": 1e-4,
+                "search": {"l2": [1e-6, 1e-5, 1e-4, 1e-3]},   # L2 on ||A||^2, chosen on valid MRR
+                "first_rung": 200}
+
+    def build(self, cfg: dict[str, Any]) -> LogRegNet:
+        return LogRegNet(self.schema.n_values)
+
+    def prepare(self, train: Dataset) -> None:
+        V = self.schema.n_values
+        known_l, target, truth, counts = masked_examples(train)
+        self._known = known_mask(pad_rows(known_l, -1), V)
+        self._target = torch.from_numpy(target)
+        self._multi_hot = example_targets(truth, counts, V)                 # (N, V) counts of the true values
+
+    def batches(self, cfg: dict[str, Any]):
+        known, target, multi_hot = self._known, self._target, self._multi_hot
+        l2, ls, bs = float(cfg["l2"]), float(cfg["label_smoothing"]), int(cfg["batch_size"])
+        role_values = self._role_values
+
+        def batches(rng: np.random.Generator) -> Iterator[Tensor]:
+            for idx in minibatches(len(target), bs, rng):
+                yield torch.from_numpy(idx)
+
+        def loss(net: LogRegNet, idx: Tensor) -> Tensor:
+            k = known[idx]
+            ce = candidate_softmax_loss(net(k), role_values[target[idx]] & ~k, multi_hot[idx], ls)
+            return ce + l2 * (net.A ** 2).sum()
+
+        return batches, loss, -(-len(target) // bs)
+
+    def query_logits(self, net: LogRegNet, known: Tensor, target: Tensor) -> Tensor:
+        return net(known)
