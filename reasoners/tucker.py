@@ -373,19 +373,27 @@ class TuckERPlus(_TuckERBase):
         return u, self.schema.value_role[u] * R + t
 
     def query_logits(self, net: TuckERReasonerNet, known: Tensor, target: Tensor) -> Tensor:
+        """One target role at a time: only its values are candidates, so the pairwise table needed
+        is (V knowns, V_t candidates) and never (batch, V, V)."""
         R, V = self.schema.n_roles, self.schema.n_values
-        table = self.table(net).view(V, R, V)[:, target].transpose(0, 1)      # (B, V_known, V): log P(v | u, t)
-        k = known.double()                                                     # (B, V) multi-hot of the knowns
-        n_known = k.sum(1, keepdim=True)
-        lp = self.log_prior(net)
-        lp = lp - torch.logsumexp(lp.masked_fill(~self._role_values[target], float("-inf")), 1, keepdim=True)
-        if self.config["combine"] == "average":                               # the paper: mean probability
-            avg = torch.einsum("bu,buv->bv", k, table.exp()) / n_known.clamp(min=1)
-            return torch.where(n_known > 0, avg.clamp(min=1e-30).log(), lp)
-        # weighted product of experts: w0_t log p(v) + sum_k w_{role k, t} (log p(v | k) - log p(v))
-        w = net.w.double()
-        wk = w[torch.from_numpy(self.schema.value_role)][:, target].T * k     # (B, V_known)
-        return w[R, target][:, None] * lp + torch.einsum("bu,buv->bv", wk, table - lp[:, None, :])
+        table = self.table(net).view(V, R, V)                                  # log P(v | u, role t)
+        lp_all = self.log_prior(net)
+        k_all = known.double()                                                 # (B, V) multi-hot of the knowns
+        out = torch.zeros(len(target), V, dtype=torch.float64)
+        value_role = torch.from_numpy(self.schema.value_role)
+        for t in torch.unique(target).tolist():
+            rows, cols = torch.nonzero(target == t)[:, 0], self.schema.role_slice(t)
+            k, T = k_all[rows], table[:, t, cols]                              # (B_t, V), (V, V_t)
+            lp = torch.log_softmax(lp_all[cols], 0)                            # log p(v) over role t
+            n_known = k.sum(1, keepdim=True)
+            if self.config["combine"] == "average":                           # the paper: mean probability
+                avg = (k @ T.exp()) / n_known.clamp(min=1)
+                z = torch.where(n_known > 0, avg.clamp(min=1e-30).log(), lp)
+            else:  # weighted product of experts: w0_t log p(v) + sum_k w_{role k, t} (log p(v | k) - log p(v))
+                w = net.w.double()
+                z = w[R, t] * lp + (k * w[value_role, t]) @ (T - lp)
+            out[rows.unsqueeze(1), torch.arange(cols.start, cols.stop)] = z
+        return out
 
     def after_fit(self, train: Dataset, valid: Dataset, ev: Any, rng: np.random.Generator) -> None:
         """Fit the combination weights on the validation missing-one queries, the core frozen."""
