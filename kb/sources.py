@@ -20,7 +20,8 @@ PICKLE_SUFFIXES = {".pkl", ".pickle"}
 
 
 def read_file(path: str | Path, schema: Schema | None = None) -> list[Observation]:
-    """Observations of one file, in whatever names the file uses (validated later)."""
+    """Observations of one file, in whatever names the file uses (validated later). With a
+    ``schema``, a LINK pickle's keys that name its roles (or their aliases) are read as roles too."""
     path = Path(path)
     if not path.exists():
         raise DataFormatError(f"no such data file: {path}")
@@ -30,7 +31,8 @@ def read_file(path: str | Path, schema: Schema | None = None) -> list[Observatio
     if suffix in PICKLE_SUFFIXES:
         from .link_pickle import read_link_pickle
 
-        observations, unknown = read_link_pickle(path)
+        roles = [n for r in schema.roles for n in (r.name, *r.aliases)] if schema is not None else ()
+        observations, unknown = read_link_pickle(path, roles)
         if unknown:
             warnings.warn(f"{path}: keys the LINK loader does not know were ignored: {', '.join(sorted(unknown))}",
                           stacklevel=2)
@@ -43,11 +45,17 @@ def read_file(path: str | Path, schema: Schema | None = None) -> list[Observatio
                           f"{', '.join(RDF_SUFFIXES)}")
 
 
+BUILTIN_SOURCE = "household"
+
+
 def builtin_observations() -> list[Observation]:
-    """The built-in household world (shipped JSONL, regenerable from its seed)."""
+    """The built-in household world (shipped JSONL, regenerable from its seed). Each observation's
+    source is ``household``, so a KB holding them knows its data is that world (the ``bayes``
+    reasoner applies only to it)."""
     from linkkb.ontology.world import load_observations
 
-    return load_observations()
+    return [o if o.source else Observation(o.pairs, o.object_id, o.instance_id, o.time, BUILTIN_SOURCE, o.iri)
+            for o in load_observations()]
 
 
 def load_observations(paths: Sequence[str | Path] = (), schema: "str | Path | Schema" = "link",
@@ -59,8 +67,9 @@ def load_observations(paths: Sequence[str | Path] = (), schema: "str | Path | Sc
     taking a string) is told what ``--schema infer`` inferred.
     """
     observations: list[Observation] = []
+    known = None if isinstance(schema, (str, Path)) and str(schema) == "infer" else load_schema(schema)
     for p in paths:
-        observations.extend(read_file(p))
+        observations.extend(read_file(p, known))
     if not paths:
         observations = builtin_observations()
     return schema_for(schema, observations, report)

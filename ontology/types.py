@@ -8,7 +8,8 @@ from typing import Iterable, Iterator, Mapping, Sequence, Union
 
 import numpy as np
 
-from .errors import QueryError
+from .errors import DataFormatError, QueryError
+from .evidence import LIKELIHOOD, SoftEvidence, as_soft
 
 Pair = tuple[str, str]
 SoftValue = Mapping[str, float]                       # value -> probability (soft evidence)
@@ -52,32 +53,42 @@ class Observation:
 class Query:
     """Known pairs (any number, any order, roles may repeat) and one or more target roles.
 
-    A known value may be soft: ``{"material": {"glass": 0.7, "plastic": 0.3}}``; the KB answers it by
-    mixing the answers for each alternative, weighted by its probability.
+    A known value may be soft (see :mod:`linkkb.ontology.evidence`): a belief (Jeffrey's rule;
+    a plain dict ``{"material": {"glass": 0.7, "plastic": 0.3}}`` is one), answered by mixing the
+    answers for each alternative weighted by its probability, or a likelihood (virtual evidence),
+    whose weights the KB first multiplies by P(value | other knowns).
     """
 
-    known: tuple[tuple[str, Union[str, tuple[tuple[str, float], ...]]], ...]
+    known: tuple[tuple[str, Union[str, SoftEvidence]], ...]
     targets: tuple[str, ...]
 
     @classmethod
     def make(cls, known: KnownSpec, target: Union[str, Sequence[str]]) -> "Query":
-        targets = (target,) if isinstance(target, str) else tuple(target)
+        if isinstance(target, str):
+            targets: tuple = (target,)
+        elif isinstance(target, (list, tuple)) and all(isinstance(t, str) for t in target):
+            targets = tuple(target)
+        else:
+            raise QueryError(f"the target must be a role name or a list of role names, not {target!r}")
         if not targets:
             raise QueryError("a query needs at least one target role")
         if isinstance(known, Mapping):
             items: list = []
             for r, v in known.items():
-                if isinstance(v, Mapping):
-                    total = float(sum(v.values()))
-                    if total <= 0:
-                        raise QueryError(f"soft evidence for {r!r} has no positive probability")
-                    items.append((r, tuple((k, float(p) / total) for k, p in v.items())))
+                if isinstance(v, (Mapping, SoftEvidence)):
+                    items.append((r, as_soft(v, r)))
                 elif isinstance(v, str):
                     items.append((r, v))
-                else:
+                elif isinstance(v, (list, tuple, set, frozenset)) and all(isinstance(x, str) for x in v):
                     items.extend((r, x) for x in v)
+                else:
+                    raise QueryError(f"the known value of {r!r} must be a string, a list of strings or "
+                                     f"a dict value -> probability, not {type(v).__name__} {v!r}")
             return cls(tuple(items), targets)
-        return cls(tuple(_pairs(known)), targets)
+        try:
+            return cls(tuple(_pairs(known)), targets)
+        except DataFormatError as e:
+            raise QueryError(str(e)) from None
 
     @property
     def target(self) -> str:
@@ -87,8 +98,17 @@ class Query:
     def hard(self) -> bool:
         return all(isinstance(v, str) for _, v in self.known)
 
+    @property
+    def virtual(self) -> bool:
+        """True when some known is a likelihood (virtual evidence: the KB must weight it)."""
+        return any(isinstance(v, SoftEvidence) and v.kind == LIKELIHOOD for _, v in self.known)
+
     def alternatives(self) -> list[tuple[float, tuple[Pair, ...]]]:
-        """Hard versions of a soft query with their weights (product over soft roles)."""
+        """Hard versions of a query with beliefs (Jeffrey) and their weights (product over soft
+        roles). A likelihood needs a reasoner to weight it: the KB expands those."""
+        if self.virtual:
+            raise QueryError("a query with virtual evidence (a likelihood) has no fixed alternatives; "
+                             "the knowledge base weights them by P(value | other knowns)")
         combos: list[tuple[float, tuple[Pair, ...]]] = [(1.0, ())]
         for r, v in self.known:
             options = [(v, 1.0)] if isinstance(v, str) else list(v)
@@ -169,12 +189,28 @@ def _pairs(spec: KnownSpec) -> Iterator[Pair]:
         yield from parse_pairs(spec)
     elif isinstance(spec, Mapping):
         for r, v in spec.items():
+            role = _name(r, "a role")
             if isinstance(v, str):
-                yield (r, v)
-            else:
+                yield (role, _name(v, f"the value of {role!r}"))
+            elif isinstance(v, (list, tuple, set, frozenset)):
                 for x in v:
-                    yield (r, x)
-    else:
+                    yield (role, _name(x, f"a value of {role!r}"))
+            else:
+                raise DataFormatError(f"the value of {role!r} must be a string or a list of strings, "
+                                      f"not {type(v).__name__} {v!r}")
+    elif isinstance(spec, Iterable):
         for item in spec:
+            if not (isinstance(item, (tuple, list)) and len(item) == 2):
+                raise DataFormatError(f"cannot read {item!r} as a (role, value) pair")
             r, v = item
-            yield (str(r), str(v))
+            yield (_name(r, "a role"), _name(v, f"the value of {r!r}"))
+    else:
+        raise DataFormatError(f"cannot read {type(spec).__name__} {spec!r} as known pairs: give a dict "
+                              "role -> value(s), a list of (role, value) pairs, or 'role=value ...'")
+
+
+def _name(x: object, what: str) -> str:
+    """A role or value name: a non-empty string."""
+    if isinstance(x, str) and x.strip():
+        return x
+    raise DataFormatError(f"{what} must be a non-empty string, not {type(x).__name__} {x!r}")

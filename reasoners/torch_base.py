@@ -46,7 +46,7 @@ LossFn = Callable[[nn.Module, Any], Tensor]
 LOOP_DEFAULTS: dict[str, Any] = {
     "lr": 1e-3, "weight_decay": 0.0, "batch_size": 256, "ema": 0.0,
     "max_steps": 4000,         # cap on optimiser steps
-    "max_epochs": 1000,        # cap on epochs
+    "epochs": 1000,            # cap on epochs (the schedule is in steps; see training.Schedule)
     "eval_steps": 100,         # validate every max(1 epoch, this many steps)
     "patience": 6,             # validations without improvement before stopping
     "budget_s": 0.0,           # wall-clock cap of one fit in seconds (0: none)
@@ -111,7 +111,7 @@ class TorchReasoner(Reasoner):
                 run.batches, run.loss = batches, loss
                 budget = float(cfg["budget_s"]) or math.inf
                 return run, Schedule.for_data(spe, max_steps=int(cfg["max_steps"]), eval_steps=int(cfg["eval_steps"]),
-                                              patience=int(cfg["patience"]), max_epochs=int(cfg["max_epochs"]),
+                                              patience=int(cfg["patience"]), max_epochs=int(cfg["epochs"]),
                                               budget_s=budget)
 
             def step(run: Run, sched: Schedule, until: int | None) -> FitResult:

@@ -37,7 +37,7 @@ def loglin_world(n_objects: int, seed: int) -> Dataset:
 
 
 TRAIN, VALID, TEST = loglin_world(60, 0), loglin_world(15, 1), loglin_world(15, 2)
-LOGREG = {"max_epochs": 100, "eval_steps": 5, "patience": 8, "lr": 0.05, "search": {"l2": [1e-5, 1e-2]}, "first_rung": 20}
+LOGREG = {"epochs": 100, "eval_steps": 5, "patience": 8, "lr": 0.05, "search": {"l2": [1e-5, 1e-2]}, "first_rung": 20}
 
 
 def test_seeded_restores_the_global_rng_and_threads():
@@ -53,8 +53,8 @@ def test_seeded_restores_the_global_rng_and_threads():
 
 @pytest.mark.parametrize("name", ["logreg", "link-ae", "tucker-plus"])
 def test_fit_is_deterministic_and_leaves_global_rng_alone(name):
-    cfg = {"logreg": LOGREG, "link-ae": {"d_model": 16, "n_heads": 2, "d_ff": 16, "max_epochs": 3},
-           "tucker-plus": {"d_e": 8, "d_r": 4, "max_epochs": 20}}[name]
+    cfg = {"logreg": LOGREG, "link-ae": {"d_model": 16, "n_heads": 2, "d_ff": 16, "epochs": 3},
+           "tucker-plus": {"d_e": 8, "d_r": 4, "epochs": 20}}[name]
     q = missing_one(TEST)[0]
     torch.manual_seed(0)
     state = torch.get_rng_state()
