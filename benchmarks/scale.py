@@ -118,7 +118,7 @@ def one_epoch_config(schema) -> dict:
     return config
 
 
-def run_size(n: int, tmp: Path) -> dict:
+def run_size(n: int, tmp: Path, train_max: int) -> dict:
     import numpy as np
 
     from linkkb import KnowledgeBase
@@ -148,11 +148,17 @@ def run_size(n: int, tmp: Path) -> dict:
         data = read_dataset(kb)
     assert len(data) == n
     config = one_epoch_config(kb.schema)
-    with Step(out, "train 1 epoch"):
-        from linkkb.reasoners import create
+    from linkkb.reasoners import create
 
-        model = create("link-ar", kb.schema, **config)
-        model.fit(data, seed=0, progress=False)
+    model = create("link-ar", kb.schema, **config)
+    if n <= train_max:
+        with Step(out, "train 1 epoch"):
+            model.fit(data, seed=0, progress=False)
+        out["train_info"] = {k: v for k, v in getattr(model, "fit_info", {}).items() if isinstance(v, (int, float, str))}
+    else:                       # too long for this machine: answer with a model of 10k rows instead
+        out["train 1 epoch"] = {"s": float("nan"), "cpu": float("nan"), "peak": float("nan")}
+        small = data.subset(np.arange(min(10_000, len(data))))
+        model.fit(small, seed=0, progress=False)
     rng = np.random.default_rng(0)
     queries = []
     names = kb.schema.value_names
@@ -189,8 +195,9 @@ def run_raw(n: int, tmp: Path) -> dict:
     return out
 
 
-def sub(mode: str, n: int, tmp: Path) -> dict:
-    r = subprocess.run([sys.executable, __file__, "--case", mode, str(n), str(tmp)], stdout=subprocess.PIPE,
+def sub(mode: str, n: int, tmp: Path, train_max: int) -> dict:
+    r = subprocess.run([sys.executable, __file__, "--case", mode, str(n), str(tmp), "--train-max", str(train_max)],
+                       stdout=subprocess.PIPE,
                        env={**os.environ, "OMP_NUM_THREADS": "1"})
     if r.returncode != 0:
         raise SystemExit(f"{mode} at {n:,} failed (exit {r.returncode})")
@@ -204,6 +211,9 @@ def gib(b: int) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", default="1000,10000,100000,1000000")
+    ap.add_argument("--train-max", type=int, default=10**9,
+                    help="train only at sizes up to this; above, the train row is nan and the 10k answers "
+                         "use a model trained on 10k rows")
     ap.add_argument("--case", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.case:
@@ -215,7 +225,7 @@ def main() -> None:
         from linkkb.ontology import load_schema
 
         one_epoch_config(load_schema("link"))
-        res = run_size(int(n), Path(tmp)) if mode == "kb" else run_raw(int(n), Path(tmp))
+        res = run_size(int(n), Path(tmp), args.train_max) if mode == "kb" else run_raw(int(n), Path(tmp))
         print(json.dumps(res))
         return
     from linkkb.ontology.text import table
@@ -225,8 +235,9 @@ def main() -> None:
     for n in [int(x) for x in args.sizes.split(",")]:
         with tempfile.TemporaryDirectory(prefix="linkkb-scale-") as tmp:
             print(f"{n:,} observations", file=sys.stderr)
-            kb = sub("kb", n, Path(tmp))
-            raw = sub("raw", n, Path(tmp))
+            kb = sub("kb", n, Path(tmp), args.train_max)
+            raw = sub("raw", n, Path(tmp), args.train_max)
+            print(json.dumps({"kb": kb, "raw": raw}), file=sys.stderr, flush=True)   # nothing lost if a later size fails
         for step in ("generate", "import", "read back", "train 1 epoch", "answer 10k"):
             r = kb[step]
             rows.append([f"{n:,}", step, f"{r['s']:.2f}", f"{r['cpu']:.2f}", gib(r["peak"])])
