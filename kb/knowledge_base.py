@@ -219,7 +219,8 @@ class KnowledgeBase:
         return out
 
     def observe(self, observations: "ObservationLike | Iterable[ObservationLike]", object_id: object = None,
-                time: str | None = None, source: str | None = None, progress: bool = False) -> list[str]:
+                time: str | None = None, source: str | None = None, progress: bool = False,
+                extra_lines: Sequence[str] = ()) -> list[str]:
         """Store one or many observations; returns their node IRIs.
 
         Every observation is validated against the schema (synonyms resolved) before anything is
@@ -262,6 +263,7 @@ class KnowledgeBase:
                 yield encode(*r)
             for run in run_nodes:
                 yield from run.lines(ns.OBSERVED_GRAPH)
+            yield from extra_lines          # provenance that belongs with these observations (kb/sensors.py)
 
         self.store.add_nquads(text())
         return [r[0] for r in records]
@@ -275,6 +277,13 @@ class KnowledgeBase:
                                     f"VALUES ?s {{ {chunk} }} }} LIMIT 3")
             if rows:
                 raise DataFormatError(f"observations already in the KB: {', '.join(str(r['s']) for r in rows)}")
+
+    def observe_readings(self, observation: ObservationLike, readings: Sequence, run: str | None = None) -> str:
+        """Store an observation merged from sensor readings, with each reading's sensor, confidence
+        and time as PROV-O (see :mod:`linkkb.sensors`); one write. Returns the observation IRI."""
+        from .sensors import observe_readings
+
+        return observe_readings(self, self._as_observations(observation, None, None)[0], readings, run)
 
     def observe_change(self, object_id: object, changes: Mapping[str, Any], time: str | None = None,
                        source: str | None = None) -> str:
@@ -355,12 +364,18 @@ class KnowledgeBase:
         return int(rows[0]["n"])
 
     # ---- SPARQL ----------------------------------------------------------------------------------
-    def sparql(self, query: str) -> "SelectResult | bool | list[tuple]":
+    def sparql(self, query: str, reasoner: "str | Any | None" = None) -> "SelectResult | bool | list[tuple]":
         """Run SPARQL over observed and predicted facts (the default graph is their union; the
         prefixes lk, val, prov, rdf, rdfs, skos, xsd are predeclared). SELECT -> rows (dicts of
         python values: IRIs as :class:`linkkb.store.IRI` strings, numbers as int/float), ASK -> bool,
-        CONSTRUCT/DESCRIBE -> list of (s, p, o)."""
-        return self.store.query(query)
+        CONSTRUCT/DESCRIBE -> list of (s, p, o). With ``reasoner``, the query may call it inline:
+        ``lk:predict(?obs, lk:location)``, ``lk:probability(?obs, lk:location, ?value)``
+        (:mod:`linkkb.sparql_functions`; in-process stores only)."""
+        if reasoner is None:
+            return self.store.query(query)
+        from .sparql_functions import reasoner_functions
+
+        return self.store.query(query, functions=reasoner_functions(self, reasoner))
 
     # ---- predictions ------------------------------------------------------------------------------
     def _exists(self, iri: str) -> str | None:
@@ -575,6 +590,39 @@ class KnowledgeBase:
             else:
                 qs.append(Query.make(*q))
         return self._answer(self._resolve(reasoner), qs, top_k)
+
+    # ---- write-back, object search, active perception (kb/infer.py, kb/search.py, kb/active.py) ----
+    def infer(self, objects: Sequence[object] | None = None, roles: "str | Sequence[str]" = ("room", "location"),
+              reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = 5, batch_size: int = 512,
+              progress: bool = False):
+        """Answer ``roles`` for each object's current state in batches and write the answers as
+        predictions with PROV-O provenance, replacing this reasoner's earlier ones for the same
+        object and role; observed roles are never predicted. See :mod:`linkkb.infer`."""
+        from .infer import infer
+
+        return infer(self, objects, roles, reasoner, top_k, batch_size, progress)
+
+    def search(self, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = DEFAULT_REASONER,
+               top_k: int | None = 10, mode: str = "auto"):
+        """Ranked (room, location) pairs for a description: the chain-rule joint where the reasoner's
+        joint is exact, else the product of marginals (:mod:`linkkb.search`)."""
+        from .search import search
+
+        return search(self, query, reasoner, top_k, mode)
+
+    def next_best_observation(self, known: "Mapping | Query", target: str, actions: Mapping[str, float],
+                              reasoner: "str | Any" = DEFAULT_REASONER):
+        """The sensing action (a role it reveals -> its cost) with the most expected information
+        gain about ``target`` per unit cost (:mod:`linkkb.active`)."""
+        from .active import next_best_observation
+
+        return next_best_observation(self, known, target, actions, reasoner)
+
+    def current(self, object_id: object, role: str, reasoner: str | None = None):
+        """An object's role as a planner should read it: observed beats predicted (:func:`linkkb.infer.current`)."""
+        from .infer import current
+
+        return current(self, object_id, role, reasoner)
 
     def _resolve(self, reasoner):
         if isinstance(reasoner, str):

@@ -140,9 +140,11 @@ class Store:
         """Run a SPARQL 1.1 update (standard prefixes predeclared)."""
         raise NotImplementedError
 
-    def query(self, sparql: str) -> "SelectResult | bool | list[tuple]":
+    def query(self, sparql: str, functions: "dict | None" = None) -> "SelectResult | bool | list[tuple]":
         """SELECT -> :class:`SelectResult`, ASK -> bool, CONSTRUCT/DESCRIBE -> list of (s, p, o).
-        The default graph is the union of all graphs; standard prefixes are predeclared."""
+        The default graph is the union of all graphs; standard prefixes are predeclared.
+        ``functions``: extension functions (IRI -> callable over python values), for stores that run
+        SPARQL in this process (see ``linkkb.sparql_functions``)."""
         raise NotImplementedError
 
     def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
@@ -235,9 +237,28 @@ class OxigraphStore(Store):
             return f"_:{term.value}"
         return str(term)
 
-    def query(self, sparql: str):
+    def _term(self, value):
+        ox = self._ox
+        if value is None:
+            return None
+        if isinstance(value, IRI):
+            return ox.NamedNode(value)
+        if isinstance(value, bool):
+            return ox.Literal(str(value).lower(), datatype=ox.NamedNode(_BOOL))
+        if isinstance(value, int):
+            return ox.Literal(str(value), datatype=ox.NamedNode(ns.XSD + "integer"))
+        if isinstance(value, float):
+            return ox.Literal(repr(value), datatype=ox.NamedNode(ns.XSD + "double"))
+        return ox.Literal(str(value))
+
+    def query(self, sparql: str, functions: "dict | None" = None):
+        custom = None
+        if functions:
+            custom = {self._ox.NamedNode(iri): (lambda f: lambda *args: self._term(f(*map(self._value, args))))(f)
+                      for iri, f in functions.items()}
         try:
-            res = self._store.query(sparql, prefixes=PREFIXES, use_default_graph_as_union=True)
+            res = self._store.query(sparql, prefixes=PREFIXES, use_default_graph_as_union=True,
+                                    **({"custom_functions": custom} if custom else {}))
         except SyntaxError as e:
             raise QueryError(f"SPARQL syntax error: {e}") from None
         ox = self._ox
@@ -362,9 +383,26 @@ class MemoryStore(Store):
             return f"_:{term}"
         return None if term is None else str(term)
 
-    def query(self, sparql: str):
-        with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
+    def _rdf_term(self, value):
+        rdflib = self._rdflib
+        if value is None:
+            return None
+        if isinstance(value, IRI):
+            return rdflib.URIRef(value)
+        return rdflib.Literal(value)
+
+    def query(self, sparql: str, functions: "dict | None" = None):
+        from contextlib import ExitStack
+
+        with warnings.catch_warnings(), ExitStack() as stack:   # rdflib warns about its own deprecated internals
             warnings.simplefilter("ignore", DeprecationWarning)
+            if functions:
+                from rdflib.plugins.sparql.operators import register_custom_function, unregister_custom_function
+
+                for iri, f in functions.items():
+                    fn = (lambda f: lambda *args: self._rdf_term(f(*map(self._value, args))))(f)
+                    register_custom_function(self._rdflib.URIRef(iri), fn, override=True)
+                    stack.callback(unregister_custom_function, self._rdflib.URIRef(iri), fn)
             try:
                 res = self._ds.query(with_prefixes(sparql))
             except Exception as e:  # pyparsing raises its own exception types

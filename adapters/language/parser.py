@@ -119,10 +119,15 @@ class CommandParser:
     ``embedder``: an optional out-of-lexicon grounder (``linkkb.adapters.language.embed``), tried
     before a word is reported as unknown."""
 
-    def __init__(self, schema: "str | Schema" = "link", vocabulary: str = "link", embedder=None) -> None:
+    def __init__(self, schema: "str | Schema" = "link", vocabulary: str = "link", embedder=None,
+                 nlp: bool = False, threshold: float | None = None) -> None:
         self.schema = load_schema(schema) if not isinstance(schema, Schema) else schema
         self.vocabulary = load_vocabulary(vocabulary)
         self.lexicon = Lexicon.build(self.schema, self.vocabulary)
+        if nlp and embedder is None:
+            from .embed import DEFAULT_THRESHOLD, EmbeddingGrounder
+
+            embedder = EmbeddingGrounder(self.lexicon, DEFAULT_THRESHOLD if threshold is None else threshold)
         self.embedder = embedder
         self.has_role = set(self.schema.role_names)
 
