@@ -116,3 +116,17 @@ def test_next_best_observation_skips_known_roles_and_refuses_bad_costs(kb, bayes
         kb.next_best_observation({"class": "cup"}, "room", {"temperature": 0}, reasoner=bayes)
     with pytest.raises(QueryError, match="no action"):
         kb.next_best_observation({"class": "cup"}, "room", {"room": 1}, reasoner=bayes)
+
+
+def test_example_script_prints_a_plan_for_a_command():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "examples" / "plan_search.py"
+    out = subprocess.run([sys.executable, str(script), "find a dirty cup", "--exact", "6"], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "expected travel until found" in out.stdout and " 1  " in out.stdout
+    bad = subprocess.run([sys.executable, str(script), "find the zorblax"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode != 0 and "zorblax" in bad.stderr
