@@ -23,6 +23,7 @@ from linkkb.ontology import namespaces as ns
 from .store import IRI
 
 PREDICT = ns.LK + "predict"
+IN_PROCESS = ("oxigraph", "memory")       # store kinds whose SPARQL engine runs in this process
 PROBABILITY = ns.LK + "probability"
 
 
