@@ -20,7 +20,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from linkkb.ontology import Distribution, Query, QueryError, Schema
+from linkkb.ontology import Distribution, Query, QueryBatch, QueryError, Schema
 from linkkb.ontology.evidence import LIKELIHOOD, SoftEvidence
 from linkkb.reasoners.chain import chain_joint, checked_predict
 
@@ -116,8 +116,6 @@ def answer_queries(model, schema: Schema, queries: Sequence[Query], top_k: int |
     single = np.zeros((len(queries), schema.n_values))
     rows = [(i, w, ids) for i in single_idx for w, ids in alts[i]]
     if rows:
-        from linkkb.ontology import QueryBatch
-
         probs = predict(QueryBatch.from_lists([r[2] for r in rows], [plans[r[0]].targets[0] for r in rows]))
         for (i, w, _), row in zip(rows, probs):
             single[i] += w * row

@@ -59,8 +59,8 @@ QUESTION_ROLES: dict[tuple[str, ...], str] = {
     ("what", "type"): "class",
 }
 
-#: "what is the metal pan made of": these words only ask; a role word that stands alone ("material")
-#: is a question only when the command has a question word.
+#: Question words: a role word that stands alone ("material") asks for that role only when the
+#: command has one of these ("what material is the cup").
 QUESTION_WORDS = {"what", "which", "how", "what's", "whats"}
 
 

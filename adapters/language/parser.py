@@ -184,7 +184,10 @@ class CommandParser:
                 if hit:
                     entry = Entry("value", "location", hit)
                     items.append((len(items), entry))
-                    self._negate(entry, p) if negate_next else self._add(entry, p)
+                    if negate_next:
+                        self._negate(entry, p)
+                    else:
+                        self._add(entry, p)
                     negate_next = False
                     i += n
                     after_prep = False
