@@ -69,9 +69,23 @@ def plan_query(schema: Schema, q: Query, value_id: Callable[[str, str], int] | N
             raise QueryError(f"target role {role.name!r} is also among the known pairs; "
                              "remove it from the knowns or ask for another role")
     alternatives = [(w, sorted(set(ids))) for w, ids in combos if w > 0]
+    for _, ids in alternatives:
+        _check_single_valued(schema, ids)
     if not alternatives:
         raise QueryError("the query's soft evidence has no alternative with positive probability")
     return Plan(targets, alternatives, virtual)
+
+
+def _check_single_valued(schema: Schema, ids: Sequence[int]) -> None:
+    """A single-valued role known with two values (``class=cup class=bowl``) is a contradiction."""
+    for a, b in zip(ids, ids[1:]):
+        r = int(schema.value_role[a])
+        if r == int(schema.value_role[b]) and not schema.roles[r].multi_valued:
+            name = schema.roles[r].name
+            values = [schema.value_name(i)[1] for i in ids if int(schema.value_role[i]) == r]
+            raise QueryError(f"role {name!r} is single-valued but the query knows {' and '.join(map(repr, values))}; "
+                             f"give one value, or soft evidence such as "
+                             f"{{{name!r}: {{{values[0]!r}: 0.5, {values[1]!r}: 0.5}}}}")
 
 
 def expand_virtual(predict, schema: Schema, plans: Sequence[Plan]) -> list[list[tuple[float, list[int]]]]:
