@@ -21,7 +21,7 @@ SCHEMA = Schema([Role("a", ("a0", "a1", "a2")), Role("b", ("b0", "b1", "b2")), R
                  Role("d", ("d0", "d1", "d2", "d3")), Role("m", ("m0", "m1", "m2", "m3"), multi_valued=True)],
                 name="xor-world")
 SMALL = {"d_model": 32, "n_heads": 2, "d_ff": 32, "dropout": 0.0, "weight_decay": 4e-6, "lr": 1e-2,
-         "batch_size": 64, "epochs": 40, "patience": 40}
+         "batch_size": 64, "epochs": 40, "eval_steps": 1, "patience": 40}
 # link-ae: 4 heads of 8 dims and pair_drop 0.2: with 2 heads, or pair_drop 0.5 (which keeps both a
 # and b in only 1/4 of the y examples), the xor needs more than 40 epochs
 MODELS = {"link-ae": (LinkAE, {"n_heads": 4, "pair_drop": 0.2}),
@@ -143,7 +143,7 @@ def test_grouping_is_order_free():
     # two observations that differ only in m's second value: masking it gives one group, two targets
     rows = [Observation((("a", "a0"), ("m", "m0"), ("m", "m1")), "o1", "1"),
             Observation((("a", "a0"), ("m", "m0"), ("m", "m2")), "o2", "2")]
-    known, target, truth = masked_examples(Dataset.from_observations(SCHEMA, rows))
+    known, target, truth, counts = masked_examples(Dataset.from_observations(SCHEMA, rows))
     m0, m1, m2 = (SCHEMA.value_id("m", v) for v in ("m0", "m1", "m2"))
     a0 = SCHEMA.value_id("a", "a0")
     groups = {(tuple(k.tolist()), int(t)): sorted(v) for k, t, v in zip(known, target, truth)}
