@@ -128,6 +128,9 @@ def test_question_forms_choose_targets(parser):
     assert parser.parse("which room is the hot pan in").targets == ["room"]
     assert parser.parse("is the can full").targets == ["fullness"]
     assert parser.parse("what is in the sink").targets == ["class"]
+    it = parser.parse("is it full?")                    # no object named: the question still picks fullness
+    assert it.targets == ["fullness"] and it.asked == {"fullness": "full"} and it.known == {}
+    assert parser.parse("what is it made of").targets == ["material"]
 
 
 def test_ungroundable_words_are_reported_with_suggestions(parser):
