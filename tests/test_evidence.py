@@ -105,8 +105,8 @@ def learned(schema):
     """A small LINK-AR (learned, non-trivial context use); accuracy is not the point here."""
     from linkkb.reasoners.link_ar import LinkAR
 
-    data = Dataset.from_observations(schema, W.load_observations()[:300], name="household")
-    return LinkAR(schema, d_model=16, n_heads=2, d_ff=16, epochs=2, patience=2, batch_size=64).fit(data, None, seed=0)
+    data = Dataset.from_observations(schema, W.load_observations()[:120], name="household")
+    return LinkAR(schema, d_model=16, n_heads=2, d_ff=16, epochs=1, patience=1, batch_size=64).fit(data, None, seed=0)
 
 
 def test_jeffrey_for_learned_reasoner_is_its_hard_answers_mixed(kb, learned):
