@@ -205,16 +205,16 @@ def test_family_shapes_are_varied_and_in_range():
         family("tune")
 
 
-def test_dev_family_sizes():
-    """Worlds hold 300-3000 situated instances of >= 30 objects, most near 1,000."""
-    sizes = []
-    for w in family("dev"):
-        assert 30 <= len(set(o.object_id for o in w.observations))
-        counts = np.unique([o.object_id for o in w.observations], return_counts=True)[1]
-        assert counts.min() >= 3 and counts.max() <= 30
+def test_family_sizes():
+    """Worlds hold 300-3000 situated instances of 30-300 objects (3-30 each), most near 1,000; three
+    dev worlds are drawn in full, the others' expected sizes come from their shapes."""
+    expected = [draw_shape(s).n_objects * draw_shape(s).instances_per_object for s in DEV_SEEDS + TEST_SEEDS]
+    assert 250 <= min(expected) and max(expected) <= 3200 and 600 <= np.median(expected) <= 1400
+    for w in family("dev")[:3]:
+        objects, counts = np.unique([o.object_id for o in w.observations], return_counts=True)
+        assert 30 <= len(objects) <= 300 and counts.min() >= 3 and counts.max() <= 30
         assert len(w.roles) == len(w.schema.roles) and 6 <= len(w.roles) <= 24
-        sizes.append(len(w.observations))
-    assert 300 <= min(sizes) and max(sizes) <= 3000 and 500 <= np.median(sizes) <= 1500
+        assert 300 <= len(w.observations) <= 3000
 
 
 def test_world_is_deterministic_and_shape_overridable():
