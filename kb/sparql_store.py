@@ -130,8 +130,9 @@ class SparqlStore(Store):
         self._send("POST", self.update_url, "update", data={"update": text}).close()
 
     # ---- writing ----------------------------------------------------------------------------------
-    def add_nquads(self, lines: Iterable[str]) -> int:
-        """Write N-Quads blocks all or nothing (one INSERT DATA, or staging graphs then one move)."""
+    def add_nquads(self, lines: Iterable[str], check=None) -> int:
+        """Write N-Quads blocks all or nothing (one INSERT DATA, or staging graphs then one move).
+        ``check`` (if given) is called before each request; an exception from it aborts the write."""
         run = uuid.uuid4().hex[:16]
         staging: dict[str, str] = {}          # target graph -> its staging graph
         chunk: dict[str, list[str]] = {}      # target graph -> N-Triples lines of the pending chunk
@@ -144,8 +145,12 @@ class SparqlStore(Store):
                     chunk.setdefault(graph, []).append(body)
                     size += len(body) + 3
                 if size >= self.chunk_bytes:
+                    if check is not None:
+                        check()
                     self._write_chunk(chunk, staging, run)
                     chunk, size = {}, 0
+            if check is not None:
+                check()
             if not staging:                   # the whole write is one request: atomic as it is
                 if chunk:
                     self._update(_insert_data(chunk))

@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
+from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema, atomic_write, write_text
 
 CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "weights.safetensors"
@@ -70,11 +70,13 @@ class Reasoner:
         """Write the model folder; returns it."""
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
-        (path / WEIGHTS_FILE).write_bytes(weights_bytes(self))
+        weights = weights_bytes(self)
         meta = {"reasoner": self.name, "version": self.version, "config": self.config,
                 "schema_fingerprint": self.schema.fingerprint, "schema": self.schema.to_dict(),
                 "fit_info": _jsonable(self.fit_info)}
-        (path / CONFIG_FILE).write_text(json.dumps(meta, indent=2))
+        with atomic_write(path / WEIGHTS_FILE, binary=True) as f:     # temp file + rename: never half-written
+            f.write(weights)
+        write_text(path / CONFIG_FILE, json.dumps(meta, indent=2))
         return path
 
     def __repr__(self) -> str:
@@ -162,6 +164,10 @@ def load_model(path: str | Path, schema: Schema | None = None) -> Reasoner:
         tensors = load_file(str(path / WEIGHTS_FILE))
     except (SafetensorError, OSError, ValueError) as e:
         raise ModelError(f"{path / WEIGHTS_FILE} is corrupt: {e}") from None
+    bad = [k for k, v in tensors.items() if v.dtype.kind == "f" and np.isnan(v).any()]
+    if bad:
+        raise ModelError(f"{path / WEIGHTS_FILE}: weights {', '.join(sorted(bad)[:3])} hold NaN; the model "
+                         "is broken (a diverged or damaged training run): train it again")
     try:
         model.load_state(tensors)
     except (KeyError, ValueError, RuntimeError) as e:
