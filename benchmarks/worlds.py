@@ -278,8 +278,9 @@ def main(argv: list[str] | None = None) -> int:
     cworlds = curve_worlds(args.family, args.curve_worlds, args.quick) if do_curve else []
     total = (len(worlds) + household) * (len(reasoners) + 1) * do_family + len(cworlds) * len(sizes) * (len(reasoners) + 1)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    header = (f"worlds benchmark: family {args.family} (seeds {seeds[0]}..{seeds[-1]}, {len(seeds)} worlds"
-              f"{', shrunk for --quick' if args.quick else ''}), split/training seed {args.seed}, torch threads "
+    which = (f"seeds {seeds[0]}..{seeds[-1]}, {len(seeds)} worlds{', shrunk for --quick' if args.quick else ''}"
+             if do_family else f"learning curve only: {', '.join(w.name for w in cworlds)} redrawn with more objects")
+    header = (f"worlds benchmark: family {args.family} ({which}), split/training seed {args.seed}, torch threads "
               f"{args.threads}, load average at start {load:.1f}, {os.cpu_count()} CPUs\n"
               f"command: {' '.join([Path(sys.argv[0]).name] + (argv if argv is not None else sys.argv[1:]))}")
     print(header, flush=True)
