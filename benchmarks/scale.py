@@ -13,8 +13,8 @@ proportionally more objects, about 15 situated instances each) a fresh subproces
 5. **train**: link-ar, one epoch (its validation split included), 1 torch thread.
 6. **answer**: 10,000 missing-one queries through ``kb.ask_many`` (link-ar).
 
-Then another fresh subprocess does the raw store's work on the same N-Quads (the KB's observed graph
-exported): pyoxigraph ``bulk_load`` and transactional ``load`` into fresh stores, and the same query.
+Then another fresh subprocess does the raw store's work on the same N-Quads (the text the import
+writes, from the same file, with its own fresh node IRIs; written before the import, untimed): pyoxigraph ``bulk_load`` and transactional ``load`` into fresh stores, and the same query.
 The import is compared to the raw store as a ratio of rates, per wall second and per CPU second.
 
 Time is wall clock and process CPU; memory is the step's peak resident set size of the process
@@ -133,6 +133,10 @@ def run_size(n: int, tmp: Path, train_max: int) -> dict:
             for o in stream_world(n):
                 f.write(json.dumps(observation_to_json(o)) + "\n")
     kb = KnowledgeBase("link")
+    from linkkb.bulk import nquads
+
+    with open(tmp / f"world-{n}.nq", "w") as f:      # the raw store's input: the text the import writes
+        f.writelines(nquads(kb, iter_jsonl(path), source="scale"))
     with Step(out, "import"):
         added = import_observations(kb, iter_jsonl(path), source="scale", progress=n >= 100_000, total=n)
     assert added == n
@@ -143,7 +147,6 @@ def run_size(n: int, tmp: Path, train_max: int) -> dict:
         rows = kb.sparql(QUERY)
         times.append(time.perf_counter() - t)
     out["query"] = {"s": statistics.median(times), "rows": len(rows)}
-    kb.export(tmp / f"world-{n}.nq", predictions=False)
     with Step(out, "read back"):
         data = read_dataset(kb)
     assert len(data) == n

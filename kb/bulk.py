@@ -51,11 +51,24 @@ def iter_jsonl(path: str | Path) -> Iterator[Observation]:
 def import_observations(kb, observations: Iterable[Observation], source: str | None = None,
                         progress: bool = False, total: int | None = None) -> int:
     """Stream observations into the KB in one transaction; returns how many were added."""
+    count = [0]
+    text = nquads(kb, observations, source, progress, total, count)
+    kb._check_writable()
+    kb._data_changed()          # a new data version BEFORE the facts change (a stored model may look stale, never fresh)
+    kb.store.add_nquads(text)
+    kb.writes += 1
+    return count[0]
+
+
+def nquads(kb, observations: Iterable[Observation], source: str | None = None, progress: bool = False,
+           total: int | None = None, count: list | None = None) -> Iterator[str]:
+    """The N-Quads text of observations as the KB would store them (validated; fresh node IRIs),
+    one block per observation, then the run nodes. ``count[0]`` counts the observations read."""
     stamp = now()
     batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "import-"), label=source or "import")
     runs: dict[str, Run] = {}
     encode = kb._encoder.observation
-    count = [0]
+    count = [0] if count is None else count
     used_batch = [False]
     it = iter(observations)
     if progress:
@@ -97,11 +110,7 @@ def import_observations(kb, observations: Iterable[Observation], source: str | N
             for run in ([batch_run] if used_batch[0] else []) + list(runs.values()):
                 yield from run.lines(ns.OBSERVED_GRAPH)
 
-    kb._check_writable()
-    kb._data_changed()          # a new data version BEFORE the facts change (a stored model may look stale, never fresh)
-    kb.store.add_nquads(text())
-    kb.writes += 1
-    return count[0]
+    return text()
 
 
 def _natural(text: str | None) -> tuple:

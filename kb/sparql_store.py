@@ -269,6 +269,12 @@ class SparqlStore(Store):
             client.close()
             self._client = None
 
+    def __del__(self) -> None:           # a KB dropped without close() must not leak its connections
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown
+            pass
+
 
 # ---- helpers ---------------------------------------------------------------------------------------
 def _body(r) -> str:
