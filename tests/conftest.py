@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
 from linkkb.ontology import Observation, load_schema
 from linkkb.reasoners.base import Reasoner, normalise_rows
 from linkkb.reasoners.hookspec import hookimpl
-from linkkb.reasoners.registry import registry
+from linkkb.reasoners.registry import Registry
+
+registry_module = sys.modules["linkkb.reasoners.registry"]   # the module (the package exports a function so named)
 
 
 class CountReasoner(Reasoner):
@@ -52,16 +56,14 @@ class _Plugin:
         return [CountReasoner]
 
 
-_registered = False
-
-
-@pytest.fixture(scope="session")
-def count_reasoner() -> type[CountReasoner]:
-    """The test reasoner, registered once with the process-wide registry."""
-    global _registered
-    if not _registered:
-        registry().register(_Plugin(), name="tests:count")
-        _registered = True
+@pytest.fixture
+def count_reasoner(monkeypatch) -> type[CountReasoner]:
+    """The test reasoner, registered with a fresh registry that stands in for the process-wide one
+    during this test only (so it cannot leak into tests that do not ask for it)."""
+    fresh = Registry()
+    fresh.register(_Plugin(), name="tests:count")
+    monkeypatch.setattr(registry_module, "_REGISTRY", fresh)
+    CountReasoner.calls = 0
     return CountReasoner
 
 

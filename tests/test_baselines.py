@@ -161,7 +161,7 @@ def test_training_is_deterministic_and_uses_valid(splits, fitted, name):
     again = create(name, SCHEMA, **FAST).fit(train, valid, seed=0)
     np.testing.assert_array_equal(again.predict(batch), fitted[name].predict(batch))
     info = again.fit_info
-    assert info["best_valid_mrr"] is not None and 1 <= info["best_epoch"] <= info["epochs"]
+    assert 0 < info["best_valid_mrr"] <= 1 and 1 <= info["best_epoch"] <= info["epochs"]
 
 
 @pytest.mark.parametrize("name", list(CONFIGS))
@@ -183,7 +183,7 @@ def test_train_triples_on_a_toy_kg():
                           input_dropout=0.0, hidden_dropout1=0.0, hidden_dropout2=0.0, lr=0.02,
                           max_epochs=300, eval_every=20, patience=5)
     assert tail_mrr(model, train) > 0.95
-    assert model.fit_info["best_valid_mrr"] is not None
+    assert 0 < model.fit_info["best_valid_mrr"] <= 1
     assert model.probabilities(np.array([4]), np.array([2])).argmax() == 6
 
 

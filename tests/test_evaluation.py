@@ -265,10 +265,6 @@ def test_not_applicable_and_failing_reasoners_are_reported_the_others_score(toy_
 
 
 def test_real_bayes_is_not_applicable_off_the_builtin_world(toy_file):
-    from linkkb.reasoners.registry import available
-
-    if "bayes" not in {i.name for i in available()}:
-        pytest.skip("bayes is not registered")
     res = evaluate(["bayes"], data=toy_file, schema="infer")
     assert res.get("bayes").status == "not applicable"
 
@@ -323,17 +319,9 @@ def test_object_search_own_and_acceptable_pairs():
 # ---- CLI ------------------------------------------------------------------------------------------------
 
 def _cli(argv: list[str]) -> int:
-    try:
-        from linkkb.cli import main
-        return main(argv)
-    except ImportError:       # another subcommand module is not there yet: run ours alone
-        import argparse
+    from linkkb.cli import main
 
-        from linkkb.commands import evaluate as cmd
-
-        p = argparse.ArgumentParser()
-        cmd.add_arguments(p)
-        return cmd.run(p.parse_args(argv[1:]))
+    return main(argv)
 
 
 def test_cli_end_to_end_with_inferred_schema(toy_file, tmp_path, capsys):

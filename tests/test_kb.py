@@ -167,7 +167,7 @@ def test_ask_many_is_one_batched_call(kb, count_reasoner):
     queries = [({"class": c}, "room") for c in ("cup", "bowl", "sponge")] * 400
     answers = kb.ask_many(queries, reasoner="test-count")
     assert count_reasoner.calls == 1 and len(answers) == 1200
-    assert answers[1].best == "kitchen" or answers[1]["kitchen"] == pytest.approx(0.5)
+    assert answers[1]["kitchen"] == pytest.approx(0.5) and answers[1]["dining_room"] == pytest.approx(0.5)
     single = kb.ask({"class": "sponge"}, target="room", reasoner="test-count")
     assert dict(answers[2].top(20)) == pytest.approx(dict(single.top(20)))
 

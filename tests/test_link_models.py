@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch  # a hard dependency of linkkb: never skipped
 
-torch = pytest.importorskip("torch")
-
-from linkkb.ontology import Dataset, ModelError, Observation, QueryBatch, Role, Schema  # noqa: E402
-from linkkb.reasoners.base import load_model  # noqa: E402
+from linkkb.ontology import Dataset, ModelError, Observation, QueryBatch, Role, Schema
+from linkkb.reasoners.base import load_model
 from linkkb.reasoners.link_ae import LinkAE, masked_examples  # noqa: E402
 from linkkb.reasoners.link_ar import LinkAR  # noqa: E402
 from linkkb.reasoners.metrics import candidate_mask, missing_one, quick_mrr  # noqa: E402

@@ -8,12 +8,10 @@ process would find them, so nothing leaks into the process-wide registry.
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
 import sys
 import textwrap
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -210,7 +208,7 @@ def test_check_prediction_names_each_broken_rule():
     model = create("prior", SCHEMA).fit(tiny_dataset())
     batch = QueryBatch.from_lists([[0], [1]], [2, 2])
     good = model.predict(batch)
-    assert check_prediction(model, batch, good) is not None
+    np.testing.assert_array_equal(check_prediction(model, batch, good), good)
     for bad, why in ((good[:1], "shape"), (good * 2, "sum to one"), (good * np.nan, "NaN"),
                      (-good, "negative"), (np.where(candidate_mask(SCHEMA, batch), 0, 0.5), "not candidates")):
         with pytest.raises(ReasonerFailure, match=why):
@@ -257,15 +255,6 @@ def test_cli_lists_the_installed_plugin(installed_example):
     linkkb = Path(sys.executable).with_name("linkkb")
     cmd = [str(linkkb)] if linkkb.exists() else [sys.executable, "-m", "linkkb.cli"]
     out = subprocess.run(cmd + ["reasoners"], env=env, capture_output=True, text=True, timeout=120)
-    missing = re.search(r"No module named 'linkkb\.commands\.(\w+)'", out.stderr)
-    if out.returncode != 0 and missing and missing.group(1) != "reasoners":
-        # another subcommand's module is not written yet, so the whole CLI cannot build its parser;
-        # that is that module's test's business: check this subcommand through its own entry
-        warnings.warn(f"linkkb CLI cannot start (linkkb.commands.{missing.group(1)} is missing); "
-                      "running the reasoners subcommand module directly")
-        code = ("import argparse, sys; from linkkb.commands import reasoners as r; "
-                "p = argparse.ArgumentParser(); r.add_arguments(p); sys.exit(r.run(p.parse_args([])))")
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     line = next(ln for ln in out.stdout.splitlines() if ln.startswith("naive-bayes"))
     assert "0.1.0" in line and "linkkb-example-plugin" in line

@@ -183,7 +183,8 @@ def test_cli_store_sparql_endpoint(base, tmp_path, capsys, observations):
                  "--gsp-endpoint", base + "/store"]) == 0
     capsys.readouterr()
     assert main(["stats", "--store", "sparql", "--endpoint", base + "/query"]) == 0
-    assert f"{len(observations)}" in capsys.readouterr().out
+    counts = dict(line.rsplit(None, 1) for line in capsys.readouterr().out.splitlines()[2:8])
+    assert counts["observations"] == str(len(observations))
     bad = [Observation.make({"class": "cup"}, object_id=i) for i in range(30)]
     bad.append(Observation.make({"class": "cup", "material": "glas"}, object_id="x"))
     write_jsonl(tmp_path / "bad.jsonl", bad)
