@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import warnings
 
 from .common import add_data_arguments, add_kb_argument, note, positive_int
 
@@ -31,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.knowledge_base import KnowledgeBase
+    from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
     from linkkb.ontology import DataFormatError, ModelError, Query
 
     targets = [t.strip() for t in args.target.split(",") if t.strip()]
@@ -53,7 +54,11 @@ def run(args: argparse.Namespace) -> int:
         else:
             name = args.reasoner or DEFAULT_REASONER
             if args.kb is not None and kb.model_status(name) is not None:
-                kb.reasoner(name)                      # the stored model (warns when it is stale)
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always", StaleModelWarning)
+                    kb.reasoner(name)                  # the stored model (warns when it is stale)
+                for w in caught:
+                    note(f"warning: {w.message}")
             else:
                 where = (f"no stored {name} model in {args.kb} (keep one with 'linkkb train --kb {args.kb} "
                          f"--reasoner {name}'); " if args.kb is not None else "")
