@@ -100,3 +100,38 @@ def _other_schema():
     from linkkb.ontology import Schema
 
     return Schema.infer([[("shape", "blob")]], name="other")
+
+
+def test_oxigraph_rolls_back_a_write_that_fails_mid_stream(tmp_path, observations):
+    """Validation passes, Oxigraph has already parsed thousands of quads of the stream, then the
+    stream fails: the on-disk store holds exactly what it held before, also after reopening."""
+    import linkkb.rdf_io as rdf_io
+    from linkkb.ontology import Observation
+
+    path = tmp_path / "kb"
+    kb = KnowledgeBase("link", path=path)
+    kb.observe(observations)
+    before = sorted(kb.store.query("SELECT ?s ?p ?o WHERE { GRAPH ?g { ?s ?p ?o } }").tuples())
+    batch = [Observation.make({"class": "cup", "room": "kitchen"}, object_id=f"n{i}") for i in range(5000)]
+    encode = rdf_io.Encoder.observation
+    seen = []
+
+    def fails_late(self, *args):
+        seen.append(1)
+        if len(seen) == 4500:          # long after the store started reading (chunks of 2000 nodes)
+            raise OSError("the disk went away")
+        return encode(self, *args)
+
+    rdf_io.Encoder.observation = fails_late
+    try:
+        kb._encoder = rdf_io.Encoder(kb.schema)
+        with pytest.raises(OSError, match="the disk went away"):
+            kb.observe(batch)
+    finally:
+        rdf_io.Encoder.observation = encode
+    assert len(seen) == 4500
+    assert sorted(kb.store.query("SELECT ?s ?p ?o WHERE { GRAPH ?g { ?s ?p ?o } }").tuples()) == before
+    kb.close()
+    with KnowledgeBase(path=path, read_only=True) as again:
+        assert len(again) == len(observations)
+        assert sorted(again.store.query("SELECT ?s ?p ?o WHERE { GRAPH ?g { ?s ?p ?o } }").tuples()) == before
