@@ -14,13 +14,17 @@ import warnings
 from .common import add_data_arguments, add_kb_argument, note, positive_int
 
 NAME = "ask"
-HELP = 'answer a partial query, e.g. linkkb ask "class=cup material=glass" --target location'
+HELP = ('answer a partial query, e.g. linkkb ask "class=cup material=glass" --target location, '
+        'or a command in words: linkkb ask "find a clean glass cup"')
 DEFAULT_REASONER = "link-ar"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("known", nargs="?", default="", help='known pairs: "role=value role=value ..." (may be empty)')
-    p.add_argument("--target", required=True, help="target role, or several separated by commas (room,location)")
+    p.add_argument("known", nargs="?", default="", help='known pairs: "role=value role=value ..." (may be empty), '
+                   'or a command in words ("find a clean glass cup"; see linkkb.commands.ask_command)')
+    p.add_argument("--target", default=None, help="target role, or several separated by commas (room,location); "
+                   "a command in words chooses its own")
+    p.add_argument("--partial", action="store_true", help="answer a command even if some words were not understood")
     p.add_argument("--reasoner", default=None,
                    help=f"registered reasoner (default {DEFAULT_REASONER}, or the one in --model)")
     p.add_argument("--model", default=None, metavar="DIR", help="use a saved model folder instead of training")
@@ -33,10 +37,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
-    from linkkb.ontology import DataFormatError, ModelError, Query
+    from linkkb.ontology import DataFormatError, ModelError, Query, QueryError
 
-    targets = [t.strip() for t in args.target.split(",") if t.strip()]
-    query = Query.make(args.known, targets[0] if len(targets) == 1 else targets)
+    from .ask_command import answer_command, check_command, is_command
+
+    command = args.target is None and is_command(args.known)
+    if args.target is None and not command:
+        raise QueryError('give --target ROLE for role=value pairs (or ask in words: linkkb ask "find a cup")')
+    if not command:
+        targets = [t.strip() for t in args.target.split(",") if t.strip()]
+        query = Query.make(args.known, targets[0] if len(targets) == 1 else targets)
     if args.kb is not None:
         if args.data:
             raise DataFormatError("give either an on-disk KB (--kb) or data files (--data), not both")
@@ -44,7 +54,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         kb = KnowledgeBase.from_sources(args.data, args.schema, report=note)
     try:
-        kb.check_query(query)                          # before anything is loaded or trained
+        if command:                                    # unknown words stop it before anything is trained
+            check_command(kb.schema, args.known, args.partial)
+        else:
+            kb.check_query(query)                      # before anything is loaded or trained
         if args.model:
             model = kb.use(args.model)
             if args.reasoner and args.reasoner != model.name:
@@ -64,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
                          f"--reasoner {name}'); " if args.kb is not None else "")
                 note(f"{where}training {name} on {len(kb)} observations (seed {args.seed}) ...")
                 kb.train(name, seed=args.seed, save=False)
+        if command:
+            return answer_command(kb, args.known, name, args.top, args.json, args.partial, note)
         dist = kb.ask(query, reasoner=name, top_k=args.top)
     finally:
         kb.close()
