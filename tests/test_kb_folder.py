@@ -207,3 +207,18 @@ def test_bad_kb_paths(tmp_path):
         KnowledgeBase(path=tmp_path / "none", read_only=True)
     with pytest.raises((QueryError, ModelError, DataFormatError)):
         KnowledgeBase("link").ask(5, target="room", reasoner="prior")
+
+
+def test_infer_kb_writes_predictions_with_the_stored_model(kbdir, tmp_path, capsys, monkeypatch):
+    rows = [{"object_id": f"q{i}", "properties": [["tool", "hammer"], ["state", "ok"]]} for i in range(3)]
+    (tmp_path / "unplaced.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert main(["import", str(tmp_path / "unplaced.jsonl"), "--kb", str(kbdir)]) == 0
+    assert main(["train", "--kb", str(kbdir), "--reasoner", "cooccur", "--no-progress"]) == 0
+    capsys.readouterr()
+    monkeypatch.setattr(training, "fit", lambda *a, **k: pytest.fail("infer --kb must use the stored model"))
+    assert main(["infer", "--kb", str(kbdir), "--reasoner", "cooccur", "--roles", "place", "--objects",
+                 "q0", "q1", "q2", "--top", "2"]) == 0
+    assert capsys.readouterr().out.startswith("cooccur (")
+    with KnowledgeBase(path=kbdir, read_only=True) as kb:
+        preds = kb.predictions()
+    assert len(preds) == 6 and {p["values"][0] for p in preds if p["rank"] == 1} == {("place", "pegboard")}

@@ -1,0 +1,50 @@
+"""``linkkb infer --kb DIR``: answer roles for the KB's objects with the folder's stored model and
+write the answers back as predictions (uncertain facts with provenance; see ``linkkb.infer``).
+
+The model is the one ``linkkb train --kb DIR --reasoner R`` stored (a warning says when the KB's
+observations changed since); without one, the reasoner is trained now (not stored). The KB is
+opened as a writer: other writers wait, and so do readers while the predictions are written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import warnings
+
+from .common import add_kb_argument, note, positive_int
+
+NAME = "infer"
+HELP = "predict roles for the KB's objects with the stored model and write them back as predictions"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--roles", default="room,location", help="roles to predict, comma-separated (default room,location)")
+    p.add_argument("--objects", nargs="+", default=None, metavar="ID", help="object ids (default: every object)")
+    p.add_argument("--reasoner", default="link-ar", help="reasoner whose stored model answers (default link-ar)")
+    p.add_argument("--top", type=positive_int, default=5, help="predictions kept per object and role (default 5)")
+    add_kb_argument(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    from linkkb.interrupts import cancellable
+    from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
+    from linkkb.ontology import DataFormatError
+
+    if args.kb is None:
+        raise DataFormatError("linkkb infer writes into a KB folder: give --kb DIR")
+    roles = [r.strip() for r in args.roles.split(",") if r.strip()]
+    with cancellable(), KnowledgeBase(path=args.kb, lock_timeout=args.lock_timeout, report=note) as kb:
+        for r in roles:
+            kb.schema.role(r)                              # unknown roles named before anything runs
+        if kb.model_status(args.reasoner) is not None:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", StaleModelWarning)
+                kb.reasoner(args.reasoner)
+            for w in caught:
+                note(f"warning: {w.message}")
+        else:
+            note(f"no stored {args.reasoner} model in {args.kb}; training one now (not stored) ...")
+            kb.train(args.reasoner, save=False)
+        report = kb.infer(args.objects, roles, reasoner=args.reasoner, top_k=args.top, progress=True)
+    print(report)
+    return 0
