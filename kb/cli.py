@@ -32,10 +32,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    code = _main(argv)
     from . import sparql_guard
 
-    if sparql_guard.active():               # an abandoned query cannot be cancelled: end the process
+    mark = len(sparql_guard.ABANDONED)
+    code = _main(argv)
+    if sparql_guard.running_since(mark):    # this command abandoned a query it cannot cancel: end the process
         sys.stderr.flush()
         try:
             sys.stdout.flush()

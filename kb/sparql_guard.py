@@ -62,8 +62,13 @@ def run_with_timeout(fn: Callable[[], Any], timeout: float | None) -> Any:
 
     worker = threading.Thread(target=work, name="linkkb-sparql", daemon=True)
     worker.start()
-    worker.join(timeout)
+    try:
+        worker.join(timeout)
+    except BaseException:                   # Ctrl-C while waiting: the query is abandoned
+        ABANDONED.append(worker)
+        raise
     if worker.is_alive():
+        ABANDONED.append(worker)
         raise QueryError(f"the query ran longer than {timeout:g} s and was abandoned; narrow it "
                          "(LIMIT, more specific patterns) or allow more time (--timeout SECONDS)")
     if "error" in box:
@@ -71,6 +76,10 @@ def run_with_timeout(fn: Callable[[], Any], timeout: float | None) -> Any:
     return box["value"]
 
 
-def active() -> bool:
-    """Whether an abandoned query is still running in this process."""
-    return any(t.name == "linkkb-sparql" and t.is_alive() for t in threading.enumerate())
+#: Worker threads of abandoned queries, in the order they were given up.
+ABANDONED: list[threading.Thread] = []
+
+
+def running_since(mark: int) -> bool:
+    """Whether a query abandoned after ``len(ABANDONED)`` was ``mark`` is still running."""
+    return any(t.is_alive() for t in ABANDONED[mark:])

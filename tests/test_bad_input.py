@@ -153,7 +153,8 @@ def test_sparql_does_not_follow_service_unless_asked(kbdir, capsys):
     assert err.startswith("error: the query failed") and err.count("\n") == 1
 
 
-CARTESIAN = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?p ?b . ?c ?q ?d . ?e ?r ?f . ?g ?s ?h }"
+CARTESIAN = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?p ?b . ?c ?q ?d . ?e ?r ?f . ?g ?s ?h }"   # ~10 s here
+SHORTER = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?p ?b . ?c ?q ?d . ?e ?r ?f . ?g a lk:Observation }"  # ~1 s
 
 
 def test_sparql_times_out(kbdir):
@@ -162,8 +163,10 @@ def test_sparql_times_out(kbdir):
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "the query ran longer than 0.5 s and was abandoned" in out.stderr
     assert time.monotonic() - t0 < 20
-    with KnowledgeBase(path=kbdir, read_only=True) as kb, pytest.raises(QueryError, match="longer than 0.2 s"):
-        kb.sparql(CARTESIAN, timeout=0.2)
+    with KnowledgeBase(path=kbdir, read_only=True) as kb:      # in this process: the abandoned query
+        with pytest.raises(QueryError, match="longer than 0.05 s"):   # finishes on its own in about 1 s
+            kb.sparql(SHORTER, timeout=0.05)
+        assert kb.sparql(SHORTER, timeout=60)[0]["n"] == 65 ** 3 * 9   # and the KB still answers
 
 
 def test_sparql_honours_ctrl_c_at_once(kbdir):
