@@ -300,8 +300,9 @@ class KnowledgeBase:
 
     def observe(self, observations: "ObservationLike | Iterable[ObservationLike]", object_id: object = None,
                 time: str | None = None, source: str | None = None, progress: bool = False,
-                extra_lines: Sequence[str] = ()) -> list[str]:
-        """Store one or many observations; returns their node IRIs.
+                extra_lines: Sequence[str] = (), report=None) -> list[str]:
+        """Store one or many observations; returns their node IRIs. ``report`` (a callable taking
+        a string) is told when the validated batch goes to the store.
 
         Every observation is validated against the schema (synonyms resolved) before anything is
         written; then its quads are generated while the store reads them, in one transaction (so a
@@ -347,6 +348,8 @@ class KnowledgeBase:
             yield from extra_lines          # provenance that belongs with these observations (kb/sensors.py)
 
         nodes = [r[0] for r in records]
+        if report is not None:
+            report(f"writing {len(nodes)} observations in one transaction ...")
         minted = [batch_run.iri] if used_batch_run and not source else []     # fresh: surely new
         named = [r.iri for r in run_nodes if r.iri not in minted]
         self._write(text, nodes, minted + [r for r in named if not self._exists_any(r)])
@@ -617,11 +620,7 @@ class KnowledgeBase:
             if self.path is not None:
                 self._write_meta()
         run = f"import-{uuid.uuid4().hex[:12]}"
-        if report is not None and new:
-            report(f"writing {len(new)} observations in one transaction"
-                   + (f" ({len(observations) - len(new)} already in the KB, skipped)" if len(new) < len(observations) else "")
-                   + " ...")
-        added = len(self.observe(new, source=run, progress=progress)) if new else 0
+        added = len(self.observe(new, source=run, progress=progress, report=report)) if new else 0
         return ImportResult(added, len(observations) - len(new))
 
     def _held(self, iris: Iterable[str]) -> set[str]:

@@ -57,6 +57,8 @@ def parse_line(line: str) -> Observation:
     props = d["properties"]
     if not isinstance(props, list) or not all(isinstance(p, list) and len(p) == 2 for p in props):
         raise ValueError("'properties' must be a list of [role, value] pairs")
+    if not props:
+        raise ValueError("'properties' is empty: an observation needs at least one [role, value] pair")
     pairs = []
     for role, value in props:
         if not isinstance(role, str) or not role.strip():
