@@ -6,14 +6,13 @@ import math
 
 import numpy as np
 import pytest
+import torch  # a hard dependency of linkkb: never skipped
 
-torch = pytest.importorskip("torch")
-
-from linkkb.ontology import Dataset, Observation, QueryBatch, Role, Schema  # noqa: E402
-from linkkb.reasoners.base import load_model  # noqa: E402
-from linkkb.reasoners.metrics import candidate_mask, missing_one, quick_mrr  # noqa: E402
-from linkkb.reasoners.registry import create  # noqa: E402
-from linkkb.reasoners.training import (Schedule, fit_role_temperatures, fit_temperature, new_run,  # noqa: E402
+from linkkb.ontology import Dataset, Observation, QueryBatch, Role, Schema
+from linkkb.reasoners.base import load_model
+from linkkb.reasoners.metrics import candidate_mask, missing_one, quick_mrr
+from linkkb.reasoners.registry import create
+from linkkb.reasoners.training import (Schedule, fit_role_temperatures, fit_temperature, new_run,
                                        seeded, successive_halving, train)
 
 # A log-linear world: class decides material; dampness and class each shift the room.
