@@ -54,9 +54,12 @@ class LinkAENet(nn.Module):
     """The network: tied value embedding, role embedding, one post-norm layer, FCN at the query."""
 
     def __init__(self, n_values: int, value_role: np.ndarray, n_roles: int, d_model: int, n_heads: int,
-                 d_ff: int, dropout: float) -> None:
+                 d_ff: int, dropout: float, linear: bool = False) -> None:
         super().__init__()
         self.V = n_values
+        # optional log-linear path: logits += b + x A, x the multi-hot of the knowns (logreg inside)
+        self.A = nn.Parameter(torch.zeros(n_values, n_values)) if linear else None
+        self.b = nn.Parameter(torch.zeros(n_values)) if linear else None
         self.value_emb = nn.Embedding(n_values + 1, d_model)      # row V: [MASK]; rows < V tied with output
         self.role_emb = nn.Embedding(n_roles, d_model)
         self.block = Block(d_model, n_heads, d_ff, dropout)
@@ -72,6 +75,8 @@ class LinkAENet(nn.Module):
         x_q = (E_v[self.V] + E_r[target])[:, None]                # the query pair: [MASK] + its role (B, 1, d)
         h, att = self.block(x_q, tokens, known[:, None], extra=x_q, return_attention=return_attention)
         logits = self.fcn(h[:, 0]) @ E_v[:self.V].T               # p = sigmoid(E_value FCN(h_q)), tied
+        if self.A is not None:                                    # + b + x A: each known's own evidence
+            logits = logits + self.b + known.float() @ self.A
         return logits, (att[:, 0] if att is not None else None)
 
 
@@ -89,9 +94,13 @@ class LinkAE(TorchReasoner):
                 "n_heads": 8, "d_model": 128, "d_ff": 256,  # smaller than the paper's: memorises objects less
                 "dropout": 0.3, "lr": 1e-3, "weight_decay": 4e-6, "batch_size": 256,
                 "ema": 0.98,                # validate and keep averaged weights: 15 valid objects are noisy
+                # length in steps, not epochs: ~25 epochs of the household world (~1000 instances,
+                # ~80 steps an epoch, ~30 s); a smaller world gets more, shorter epochs
+                "max_steps": 2000, "eval_steps": 80, "patience": 4,
                 "label_smoothing": 0.1,
                 "pair_drop": 0.3,           # drop other knowns in training: breaks the object fingerprint
-                "loss": "softmax"}          # CE over the target role's candidates: the ranking asked for
+                "loss": "softmax",          # CE over the target role's candidates: the ranking asked for
+                "linear": False}            # add a log-linear path (b + x A) to the logits
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -100,7 +109,7 @@ class LinkAE(TorchReasoner):
 
     def build(self, cfg: dict[str, Any]) -> LinkAENet:
         return LinkAENet(self.schema.n_values, self.schema.value_role, self.schema.n_roles, cfg["d_model"],
-                         cfg["n_heads"], cfg["d_ff"], cfg["dropout"])
+                         cfg["n_heads"], cfg["d_ff"], cfg["dropout"], bool(cfg["linear"]))
 
     # ---- training ---------------------------------------------------------------------------------
     def prepare(self, train: Dataset) -> None:

@@ -48,9 +48,12 @@ class LinkARNet(nn.Module):
     """Tied value embedding, role embedding, start slot, one post-norm two-stream layer, FCN."""
 
     def __init__(self, n_values: int, value_role: np.ndarray, n_roles: int, d_model: int, n_heads: int,
-                 d_ff: int, dropout: float) -> None:
+                 d_ff: int, dropout: float, linear: bool = False) -> None:
         super().__init__()
         self.V, self.R = n_values, n_roles
+        # optional log-linear path: logits += b + x A, x the multi-hot of the visible pairs
+        self.A = nn.Parameter(torch.zeros(n_values, n_values)) if linear else None
+        self.b = nn.Parameter(torch.zeros(n_values)) if linear else None
         self.value_emb = nn.Embedding(n_values + 1, d_model)      # row V: x_query; rows < V tied with output
         self.role_emb = nn.Embedding(n_roles + 1, d_model)        # row R: padding positions
         self.start = nn.Parameter(torch.zeros(d_model))           # the start slot's content
@@ -67,7 +70,10 @@ class LinkARNet(nn.Module):
         content = E_v[:self.V] + E_r[self.value_role]             # h^0 of every possible pair (V, d)
         g = E_v[self.V] + E_r[roles]                              # g^0 = x_query + x_role   (B, n, d)
         g, att = self.block(g, content, visible, extra=self.start[None, None], return_attention=return_attention)
-        return self.fcn(g) @ E_v[:self.V].T, att                  # tied output layer
+        logits = self.fcn(g) @ E_v[:self.V].T                     # tied output layer
+        if self.A is not None:                                    # + b + x A over what the stream sees
+            logits = logits + self.b + visible.float() @ self.A
+        return logits, att
 
     def forward_orders(self, values: Tensor, roles: Tensor, before: Tensor) -> Tensor:
         """Training form of ``forward``: every pair of observations ``values`` (B, n) (padding: any
@@ -78,7 +84,10 @@ class LinkARNet(nn.Module):
         content = E_v[:self.V] + E_r[self.value_role]
         g = E_v[self.V] + E_r[roles]
         g = self.block.forward_ids(g, content, values, before, extra=self.start[None, None])
-        return self.fcn(g) @ E_v[:self.V].T
+        logits = self.fcn(g) @ E_v[:self.V].T
+        if self.A is not None:                                    # + b + sum of A over the pairs before i
+            logits = logits + self.b + before.float() @ self.A[values]
+        return logits
 
 
 class LinkAR(TorchReasoner):
@@ -96,7 +105,10 @@ class LinkAR(TorchReasoner):
                 "dropout": 0.3, "weight_decay": 1e-4,        # measured better than 0.1 / 4e-6
                 "lr": 2e-3, "batch_size": 128,
                 "ema": 0.95,                # validate and keep averaged weights: 15 valid objects are noisy
-                "orders_per_epoch": 2}      # each observation is seen under that many random orders an epoch
+                # length in steps: ~20 epochs of the household world (~16 steps an epoch, ~30 s)
+                "max_steps": 320, "eval_steps": 16, "patience": 4,
+                "orders_per_epoch": 2,      # each observation is seen under that many random orders an epoch
+                "linear": False}            # add a log-linear path (b + x A) to the logits
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -105,7 +117,7 @@ class LinkAR(TorchReasoner):
 
     def build(self, cfg: dict[str, Any]) -> LinkARNet:
         return LinkARNet(self.schema.n_values, self.schema.value_role, self.schema.n_roles, cfg["d_model"],
-                         cfg["n_heads"], cfg["d_ff"], cfg["dropout"])
+                         cfg["n_heads"], cfg["d_ff"], cfg["dropout"], bool(cfg["linear"]))
 
     # ---- training ---------------------------------------------------------------------------------
     def order_loss(self, net: LinkARNet, values: Tensor, keys: np.ndarray) -> Tensor:

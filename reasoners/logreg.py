@@ -52,7 +52,7 @@ class LogReg(TorchReasoner):
     def default_config(cls) -> dict[str, Any]:
         return {**LOOP_DEFAULTS, "lr": 0.01, "batch_size": 512, "label_smoothing": 0.0,
                 "l2": 1e-4,
-                "search": {"l2": [1e-6, 1e-5, 1e-4, 1e-3]},   # L2 on ||A||^2, chosen on valid MRR
+                "search": {"l2": [1e-7, 1e-6, 1e-5, 1e-4]},   # L2 on ||A||^2, chosen on validation
                 "first_rung": 200}
 
     def build(self, cfg: dict[str, Any]) -> LogRegNet:

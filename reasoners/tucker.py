@@ -180,7 +180,10 @@ class TuckERReasonerNet(nn.Module):
         self.core = TuckERNet(n_values, n_relations, cfg["d_e"], cfg["d_r"], cfg["input_dropout"],
                               cfg["hidden_dropout1"], cfg["hidden_dropout2"])
         self.register_buffer("counts", torch.zeros(n_values, dtype=torch.float64))
-        self.w = nn.Parameter(torch.ones(n_roles + 1, n_roles)) if weights else None
+        # start as a geometric mean of the experts (weights 1/R), which early stopping of the core
+        # validates; with weights 1 (naive Bayes) ~20 correlated knowns are wildly overconfident
+        self.w = nn.Parameter(torch.cat([torch.full((n_roles, n_roles), 1.0 / n_roles),
+                                         torch.ones(1, n_roles)])) if weights else None
 
     def forward(self, h: Tensor, r: Tensor) -> Tensor:
         return self.core(h, r)

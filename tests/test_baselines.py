@@ -195,3 +195,15 @@ def test_untrained_reasoner_says_so():
             continue
         with pytest.raises(ModelError, match="fit"):
             create(name, SCHEMA).predict(_extra_queries())
+
+
+def test_tucker_plus_beats_tucker_where_other_roles_matter(fitted, splits):
+    """The room follows (class, dampness): combining the pairwise relations (weighted product of
+    experts) must beat class-only TuckER overall and on the room, and the paper's plain average is
+    kept as an option."""
+    test = splits[2]
+    assert _mrr(fitted["tucker-plus"], test) > _mrr(fitted["tucker"], test)
+    assert _mrr(fitted["tucker-plus"], test, "room") > _mrr(fitted["tucker"], test, "room") + 0.05
+    train, valid, _ = splits
+    avg = create("tucker-plus", SCHEMA, **FAST, combine="average").fit(train, valid, seed=0)
+    assert avg.net.w is None and _mrr(avg, test) > _mrr(fitted["prior"], test)

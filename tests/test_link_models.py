@@ -21,7 +21,7 @@ SCHEMA = Schema([Role("a", ("a0", "a1", "a2")), Role("b", ("b0", "b1", "b2")), R
                  Role("d", ("d0", "d1", "d2", "d3")), Role("m", ("m0", "m1", "m2", "m3"), multi_valued=True)],
                 name="xor-world")
 SMALL = {"d_model": 32, "n_heads": 2, "d_ff": 32, "dropout": 0.0, "weight_decay": 4e-6, "lr": 1e-2,
-         "batch_size": 64, "epochs": 40, "eval_steps": 1, "patience": 40}
+         "batch_size": 64, "epochs": 40, "max_steps": 10000, "eval_steps": 1, "patience": 40}
 # link-ae: 4 heads of 8 dims and pair_drop 0.2: with 2 heads, or pair_drop 0.5 (which keeps both a
 # and b in only 1/4 of the y examples), the xor needs more than 40 epochs
 MODELS = {"link-ae": (LinkAE, {"n_heads": 4, "pair_drop": 0.2}),
