@@ -105,10 +105,14 @@ class LinkAR(TorchReasoner):
                 "dropout": 0.3, "weight_decay": 1e-4,        # measured better than 0.1 / 4e-6
                 "lr": 2e-3, "batch_size": 128,
                 "ema": 0.95,                # validate and keep averaged weights: 15 valid objects are noisy
-                # length in steps: ~20 epochs of the household world (~16 steps an epoch, ~30 s)
-                "max_steps": 320, "eval_steps": 16, "patience": 4,
+                # length in steps (household: ~16 steps an epoch); 320 steps (the old 20 epochs)
+                # undertrained dev world 4 (ratio 0.866; patience 10 and 1200 steps: 0.959)
+                "max_steps": 1000, "eval_steps": 16, "patience": 8,
                 "orders_per_epoch": 2,      # each observation is seen under that many random orders an epoch
-                "linear": False}            # add a log-linear path (b + x A) to the logits
+                "linear": False,            # add a log-linear path (b + x A) to the logits
+                "predict_tail": 1.0}        # train the factors of the last this fraction of each order;
+                # 0.5 (XLNet's partial prediction) reached 0.964 on dev world 4 in 570 steps, but
+                # then one known of an xor decides the answer (0.99 sure): small contexts untrained
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -139,13 +143,18 @@ class LinkAR(TorchReasoner):
         cand = self._role_values_pad[roles] & ~earlier
         logp = torch.log_softmax(logits.masked_fill(~cand, float("-inf")), dim=-1)
         nll = -logp.gather(2, v[..., None])[..., 0]
-        return (nll * valid).sum() / valid.sum()
+        # partial prediction (XLNet): only the factors in the last ``predict_tail`` of each order,
+        # whose contexts are large, are trained (1.0: every factor, the paper)
+        n_obs = valid.sum(1, keepdim=True)
+        scored = valid & (rank >= torch.floor(n_obs * (1.0 - self._tail)).long())
+        return (nll * scored).sum() / scored.sum().clamp(min=1)
 
     def prepare(self, train: Dataset) -> None:
         self._rows = torch.from_numpy(pad_rows(list(train.rows), -1))
         self._lengths = torch.tensor([len(r) for r in train.rows])
 
     def batches(self, cfg: dict[str, Any]):
+        self._tail = float(cfg["predict_tail"])
         rows, lengths, n = self._rows, self._lengths, len(self._rows)
         n_rows, bs = n * int(cfg["orders_per_epoch"]), int(cfg["batch_size"])   # each observation k times
 

@@ -271,6 +271,10 @@ def successive_halving(candidates: Sequence[dict[str, Any]], start: Callable[[di
 
 
 # ---- calibration ----------------------------------------------------------------------------------
+#: Temperature range. Sharpening is bounded at 0.3: a role that validation (~15 objects) predicts
+#: almost perfectly would otherwise get T -> 0 and near-certain wrong answers on new objects (logreg,
+#: household: test NLL 1.10 with T down to 0.05, against 0.94 uncalibrated).
+T_MIN, T_MAX = 0.3, 20.0
 def fit_temperature(logits: Tensor, cand: Tensor, true: Tensor, grid: Sequence[float] | None = None) -> tuple[float, float, float]:
     """Temperature T minimising the mean NLL of ``softmax(logits / T)`` over candidates on validation.
 
@@ -283,7 +287,7 @@ def fit_temperature(logits: Tensor, cand: Tensor, true: Tensor, grid: Sequence[f
         lp = torch.log_softmax(logits / t, dim=1).gather(1, true[:, None])[:, 0]
         return float(-lp.clamp(min=-50.0).mean())
 
-    grid = list(grid) if grid is not None else [math.exp(x) for x in np.linspace(math.log(0.05), math.log(20.0), 31)]
+    grid = list(grid) if grid is not None else [math.exp(x) for x in np.linspace(math.log(T_MIN), math.log(T_MAX), 31)]
     scores = [nll(t) for t in grid]
     i = int(np.argmin(scores))
     lo, hi = math.log(grid[max(i - 1, 0)]), math.log(grid[min(i + 1, len(grid) - 1)])

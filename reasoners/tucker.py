@@ -197,7 +197,6 @@ class _TuckERBase(TorchReasoner):
     def default_config(cls) -> dict[str, Any]:
         return {**LOOP_DEFAULTS, **CORE_DEFAULTS,
                 "max_steps": 20000, "eval_steps": 10, "patience": 5,   # validate every ~10 steps (>= 1 epoch)
-                "calibrate": True,
                 "targets": "frequency",     # soft 1-N targets P(tail | head, rel): counts matter with noise
                 "alpha": 1.0}               # add-alpha smoothing of the prior fallback
 
