@@ -5,7 +5,8 @@ Setup (not timed): the built-in household world is imported into a fresh KB fold
 reasoner is trained once with ``linkkb train --kb``. Then every command is run ``--runs`` times as
 a fresh process and the median wall time is reported, side by side in one run:
 
-- ``python -c pass``: the interpreter alone (the floor);
+- ``python -c pass``: the interpreter alone (the floor), and ``import torch`` (the floor of any
+  torch reasoner);
 - ``ask --kb DIR --reasoner R``: the stored model, no training;
 - ``ask --reasoner R`` (no ``--kb``): the old way, loading the world and training again each time.
 
@@ -74,6 +75,9 @@ def main() -> None:
         rows = []
         floor, _ = timed([py, "-c", "pass"], args.runs)
         rows.append(("python -c pass", "", floor, "-", ""))
+        if any(r.startswith(("link-", "tucker")) for r in reasoners):    # what a torch reasoner cannot avoid
+            t, _ = timed([py, "-c", "import torch"], args.runs)
+            rows.append(("python -c 'import torch'", "", t, "torch", ""))
         for r in reasoners:
             t, mods = timed(linkkb + ["ask", *QUERY, "--kb", str(folder), "--reasoner", r], args.runs)
             target = TARGETS.get(r)
