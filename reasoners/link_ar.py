@@ -48,9 +48,12 @@ class LinkARNet(nn.Module):
     """Tied value embedding, role embedding, start slot, one post-norm two-stream layer, FCN."""
 
     def __init__(self, n_values: int, value_role: np.ndarray, n_roles: int, d_model: int, n_heads: int,
-                 d_ff: int, dropout: float) -> None:
+                 d_ff: int, dropout: float, linear: bool = False) -> None:
         super().__init__()
         self.V, self.R = n_values, n_roles
+        # optional log-linear path: logits += b + x A, x the multi-hot of the visible pairs
+        self.A = nn.Parameter(torch.zeros(n_values, n_values)) if linear else None
+        self.b = nn.Parameter(torch.zeros(n_values)) if linear else None
         self.value_emb = nn.Embedding(n_values + 1, d_model)      # row V: x_query; rows < V tied with output
         self.role_emb = nn.Embedding(n_roles + 1, d_model)        # row R: padding positions
         self.start = nn.Parameter(torch.zeros(d_model))           # the start slot's content
@@ -67,7 +70,10 @@ class LinkARNet(nn.Module):
         content = E_v[:self.V] + E_r[self.value_role]             # h^0 of every possible pair (V, d)
         g = E_v[self.V] + E_r[roles]                              # g^0 = x_query + x_role   (B, n, d)
         g, att = self.block(g, content, visible, extra=self.start[None, None], return_attention=return_attention)
-        return self.fcn(g) @ E_v[:self.V].T, att                  # tied output layer
+        logits = self.fcn(g) @ E_v[:self.V].T                     # tied output layer
+        if self.A is not None:                                    # + b + x A over what the stream sees
+            logits = logits + self.b + visible.float() @ self.A
+        return logits, att
 
     def forward_orders(self, values: Tensor, roles: Tensor, before: Tensor) -> Tensor:
         """Training form of ``forward``: every pair of observations ``values`` (B, n) (padding: any
@@ -78,7 +84,10 @@ class LinkARNet(nn.Module):
         content = E_v[:self.V] + E_r[self.value_role]
         g = E_v[self.V] + E_r[roles]
         g = self.block.forward_ids(g, content, values, before, extra=self.start[None, None])
-        return self.fcn(g) @ E_v[:self.V].T
+        logits = self.fcn(g) @ E_v[:self.V].T
+        if self.A is not None:                                    # + b + sum of A over the pairs before i
+            logits = logits + self.b + before.float() @ self.A[values]
+        return logits
 
 
 class LinkAR(TorchReasoner):
@@ -96,7 +105,14 @@ class LinkAR(TorchReasoner):
                 "dropout": 0.3, "weight_decay": 1e-4,        # measured better than 0.1 / 4e-6
                 "lr": 2e-3, "batch_size": 128,
                 "ema": 0.95,                # validate and keep averaged weights: 15 valid objects are noisy
-                "orders_per_epoch": 2}      # each observation is seen under that many random orders an epoch
+                # length in steps (household: ~16 steps an epoch); 320 steps (the old 20 epochs)
+                # undertrained dev world 4 (ratio 0.866; patience 10 and 1200 steps: 0.959)
+                "max_steps": 1000, "eval_steps": 16, "patience": 8,
+                "orders_per_epoch": 2,      # each observation is seen under that many random orders an epoch
+                "linear": False,            # add a log-linear path (b + x A) to the logits
+                "predict_tail": 1.0}        # train the factors of the last this fraction of each order;
+                # 0.5 (XLNet's partial prediction) reached 0.964 on dev world 4 in 570 steps, but
+                # then one known of an xor decides the answer (0.99 sure): small contexts untrained
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -105,7 +121,7 @@ class LinkAR(TorchReasoner):
 
     def build(self, cfg: dict[str, Any]) -> LinkARNet:
         return LinkARNet(self.schema.n_values, self.schema.value_role, self.schema.n_roles, cfg["d_model"],
-                         cfg["n_heads"], cfg["d_ff"], cfg["dropout"])
+                         cfg["n_heads"], cfg["d_ff"], cfg["dropout"], bool(cfg["linear"]))
 
     # ---- training ---------------------------------------------------------------------------------
     def order_loss(self, net: LinkARNet, values: Tensor, keys: np.ndarray) -> Tensor:
@@ -127,13 +143,18 @@ class LinkAR(TorchReasoner):
         cand = self._role_values_pad[roles] & ~earlier
         logp = torch.log_softmax(logits.masked_fill(~cand, float("-inf")), dim=-1)
         nll = -logp.gather(2, v[..., None])[..., 0]
-        return (nll * valid).sum() / valid.sum()
+        # partial prediction (XLNet): only the factors in the last ``predict_tail`` of each order,
+        # whose contexts are large, are trained (1.0: every factor, the paper)
+        n_obs = valid.sum(1, keepdim=True)
+        scored = valid & (rank >= torch.floor(n_obs * (1.0 - self._tail)).long())
+        return (nll * scored).sum() / scored.sum().clamp(min=1)
 
     def prepare(self, train: Dataset) -> None:
         self._rows = torch.from_numpy(pad_rows(list(train.rows), -1))
         self._lengths = torch.tensor([len(r) for r in train.rows])
 
     def batches(self, cfg: dict[str, Any]):
+        self._tail = float(cfg["predict_tail"])
         rows, lengths, n = self._rows, self._lengths, len(self._rows)
         n_rows, bs = n * int(cfg["orders_per_epoch"]), int(cfg["batch_size"])   # each observation k times
 
