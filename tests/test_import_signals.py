@@ -95,13 +95,18 @@ def test_a_signal_at_any_moment_is_all_or_nothing_and_the_message_tells_which(tm
 
 def test_sigkill_during_the_write_leaves_all_or_nothing_and_a_folder_that_reopens(tmp_path, files):
     folder = _kb_with_base(tmp_path, files[0])
+    codes = []
     for delay in (0.0, 0.4):
         rc, _ = _import_and_signal(folder, files[1], signal.SIGKILL, delay)
-        assert rc == -signal.SIGKILL
+        codes.append(rc)
         n = _count(folder)                               # reopens as a writer: no stale lock, no damage
-        assert n in (BASE, BASE + NEW)
+        if rc == 0:                                      # a fast machine finished before the kill
+            assert n == BASE + NEW
+            break
+        assert rc == -signal.SIGKILL and n in (BASE, BASE + NEW)
         if n == BASE + NEW:
             break
+    assert codes[0] == -signal.SIGKILL                   # the kill right after "writing" hits the write
     with KnowledgeBase(path=folder, read_only=True) as kb:
         new = [o for o in kb.observations() if o.object_id.startswith("new-")]
     assert len(new) in (0, NEW)                          # never a part of the file
