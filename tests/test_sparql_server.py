@@ -3,19 +3,16 @@
 from __future__ import annotations
 
 import json
-import shutil
-import socket
 import subprocess
-import sys
 import time
 import urllib.error
 import urllib.parse
 import urllib.request
-from pathlib import Path
 
 import pytest
 
 from linkkb.ontology import namespaces as ns
+from servers import free_port, oxigraph_binary
 
 QUERY = f"""SELECT ?room (COUNT(DISTINCT ?obj) AS ?n) WHERE {{
   GRAPH <{ns.OBSERVED_GRAPH}> {{ ?s <{ns.role_iri('dampness')}> ?d ; <{ns.role_iri('room')}> ?room ;
@@ -23,16 +20,6 @@ QUERY = f"""SELECT ?room (COUNT(DISTINCT ?obj) AS ?n) WHERE {{
   FILTER(?d IN (<{ns.value_iri('dampness', 'wet')}>, <{ns.value_iri('dampness', 'damp')}>))
 }} GROUP BY ?room ORDER BY ?room"""
 
-
-def oxigraph_binary() -> str | None:
-    here = Path(sys.executable).with_name("oxigraph")
-    return str(here) if here.exists() else shutil.which("oxigraph")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def http(url: str, data: bytes | None = None, headers: dict | None = None, method: str | None = None) -> bytes:
