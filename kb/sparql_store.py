@@ -42,7 +42,7 @@ from typing import Iterable, Iterator, Sequence
 
 from linkkb.ontology import DataFormatError, QueryError
 
-from .store import IRI, FORMATS, SelectResult, Store, StoreError, python_value, with_prefixes
+from .store import IRI, FORMATS, SelectResult, Store, StoreError, oxigraph_value, python_value, with_prefixes
 
 STAGING_PREFIX = "urn:linkkb:staging:"
 RESULTS_JSON = "application/sparql-results+json"
@@ -209,7 +209,7 @@ class SparqlStore(Store):
         import pyoxigraph as ox
 
         for t in ox.parse(stream, format=ox.RdfFormat.N_TRIPLES):
-            yield _ox_value(t.subject), _ox_value(t.predicate), _ox_value(t.object), None
+            yield oxigraph_value(t.subject), oxigraph_value(t.predicate), oxigraph_value(t.object), None
 
     def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
         """Every triple of a named graph, streamed (GSP GET, else a CONSTRUCT query)."""
@@ -314,16 +314,6 @@ def _json_value(b: dict | None) -> object:
     return python_value(b["value"], b.get("datatype"))
 
 
-def _ox_value(term) -> object:
-    import pyoxigraph as ox
-
-    if isinstance(term, ox.NamedNode):
-        return IRI(term.value)
-    if isinstance(term, ox.Literal):
-        return python_value(term.value, term.datatype.value if term.datatype else None)
-    if isinstance(term, ox.BlankNode):
-        return f"_:{term.value}"
-    return str(term)
 
 
 class _ResponseReader(io.RawIOBase):

@@ -74,6 +74,19 @@ def nt_literal(lexical: object, datatype: str | None = None) -> str:
     return f"{text}^^<{datatype}>" if datatype else text
 
 
+def oxigraph_value(term) -> object:
+    """A pyoxigraph term as the plain value the stores return (IRI, Python literal, ``_:id``)."""
+    import pyoxigraph as ox
+
+    if isinstance(term, ox.NamedNode):
+        return IRI(term.value)
+    if isinstance(term, ox.Literal):
+        return python_value(term.value, term.datatype.value if term.datatype else None)
+    if isinstance(term, ox.BlankNode):
+        return f"_:{term.value}"
+    return str(term)
+
+
 def python_value(lexical: str, datatype: str | None) -> object:
     """The python value of a literal: int, float, bool, else the lexical form."""
     try:
@@ -243,14 +256,7 @@ class OxigraphStore(Store):
         self._store.update(sparql_update, prefixes=PREFIXES)
 
     def _value(self, term) -> object:
-        ox = self._ox
-        if isinstance(term, ox.NamedNode):
-            return IRI(term.value)
-        if isinstance(term, ox.Literal):
-            return python_value(term.value, term.datatype.value if term.datatype else None)
-        if isinstance(term, ox.BlankNode):
-            return f"_:{term.value}"
-        return str(term)
+        return oxigraph_value(term)
 
     def _term(self, value):
         ox = self._ox
