@@ -84,6 +84,7 @@ def run_family(worlds, reasoners: list[str], seed: int, configs: dict, threads: 
         info = {}
         if world is not None:
             info = {"observations": len(world.observations), "objects": world.shape.n_objects,
+                    "objects_per_class": world.shape.objects_per_class,
                     "roles": len(world.roles), "values": world.schema.n_values}
         res = evaluate(names, task=task, seeds=[seed], data=data, configs=configs, threads=threads,
                        k_max=10, samples_per_k=200, on_run=lambda n, s: bar.update(1))
@@ -158,10 +159,11 @@ def family_tables(results: dict, reasoners: list[str]) -> str:
         for n in reasoners:
             m = r.get(n, {})
             cells.append(_f(ratio(m, r["bayes"])) if m.get("status") == "ok" else m.get("status", "-"))
-        rows.append([w, info.get("observations", ""), info.get("roles", ""), _f(r["bayes"].get("mrr", float("nan")))]
-                    + cells)
-    per_world = ("missing-one MRR / bayes MRR per world (filtered, realistic rank; one split and training seed)\n"
-                 + table(rows, ["world", "obs", "roles", "bayes MRR"] + reasoners))
+        rows.append([w, info.get("observations", ""), info.get("objects", ""), info.get("objects_per_class", ""),
+                     info.get("roles", ""), _f(r["bayes"].get("mrr", float("nan")))] + cells)
+    per_world = ("missing-one MRR / bayes MRR per world (filtered, realistic rank; one split and training seed; "
+                 "obj/cls: objects per class, 70% of them train)\n"
+                 + table(rows, ["world", "obs", "objects", "obj/cls", "roles", "bayes MRR"] + reasoners))
     summary = []
     for n in reasoners + ["bayes"]:
         ok = [w for w in worlds if results[w].get(n, {}).get("status") == "ok"]
@@ -221,20 +223,24 @@ def known_k_table(results: dict, reasoners: list[str]) -> str:
 
 
 def curve_table(curve: dict, reasoners: list[str], sizes: list[int]) -> str:
+    """Two tables by number of training objects: MRR / bayes and NLL / bayes (means over the worlds)."""
     from linkkb.ontology.text import table
 
-    rows = []
-    for n in reasoners + ["bayes"]:
-        cells = []
-        for size in sizes:
-            vals = [ratio(curve[w][size][n], curve[w][size]["bayes"]) if n != "bayes"
-                    else curve[w][size]["bayes"].get("mrr", float("nan"))
-                    for w in curve if size in curve[w] and curve[w][size].get(n, {}).get("status") == "ok"]
-            cells.append(_f(float(np.mean(vals))) if vals else "-")
-        rows.append([n if n != "bayes" else "bayes MRR"] + cells)
     names = ", ".join(curve)
-    return (f"learning curve: missing-one MRR / bayes by number of training objects (mean over {names}; "
-            f"fixed test split; bayes row: its MRR)\n" + table(rows, ["reasoner"] + [f"N={s}" for s in sizes]))
+    parts = []
+    for key, what in (("mrr", "MRR"), ("nll", "NLL")):
+        rows = []
+        for n in reasoners + ["bayes"]:
+            cells = []
+            for size in sizes:
+                vals = [ratio(curve[w][size][n], curve[w][size]["bayes"], key) if n != "bayes"
+                        else curve[w][size]["bayes"].get(key, float("nan"))
+                        for w in curve if size in curve[w] and curve[w][size].get(n, {}).get("status") == "ok"]
+                cells.append(_f(float(np.mean(vals))) if vals else "-")
+            rows.append([n if n != "bayes" else f"bayes {what}"] + cells)
+        parts.append(f"learning curve: missing-one {what} / bayes by number of training objects (mean over {names}; "
+                     f"fixed test split; bayes row: its {what})\n" + table(rows, ["reasoner"] + [f"N={s}" for s in sizes]))
+    return "\n\n".join(parts)
 
 
 def main(argv: list[str] | None = None) -> int:
