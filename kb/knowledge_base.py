@@ -6,7 +6,8 @@ ranked distributions, and predictions written back as uncertain facts with prove
 >>> kb.ask({"class": "cup", "material": "glass"}, target="location", reasoner="prior").top(3)
 
 The KB talks to reasoners only through the registry and the :class:`Reasoner` interface (``fit``,
-``predict``, ``save``/``load_model``); it never reaches into their internals.
+``predict``, ``save``/``load_model``); it never reaches into their internals. It loads stored models with
+``answer_only=True``: the reasoner package then decides whether it can answer without torch.
 """
 
 from __future__ import annotations
@@ -710,7 +711,7 @@ class KnowledgeBase:
         """Answer with a saved model folder (refused if trained on another schema); returns it."""
         from linkkb.reasoners.base import WEIGHTS_FILE, load_model
 
-        model = load_model(model_dir, schema=self.schema)
+        model = load_model(model_dir, schema=self.schema, answer_only=True)   # no torch to answer
         self._models[model.name] = model
         self._model_hash[model.name] = hashlib.sha256((Path(model_dir) / WEIGHTS_FILE).read_bytes()).hexdigest()
         return model
@@ -736,7 +737,7 @@ class KnowledgeBase:
         status = self.model_status(name)
         if status is None:
             return None
-        model = load_model(status["path"], schema=self.schema)
+        model = load_model(status["path"], schema=self.schema, answer_only=True)
         if status["stale"]:
             warnings.warn(StaleModelWarning(
                 f"the stored {name} model was trained on {status['observations']} observations at "

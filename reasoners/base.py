@@ -145,8 +145,14 @@ def read_model_config(path: str | Path) -> dict:
     return meta
 
 
-def load_model(path: str | Path, schema: Schema | None = None) -> Reasoner:
-    """Load a model folder. With ``schema``, refuse a model trained on another schema."""
+def load_model(path: str | Path, schema: Schema | None = None, answer_only: bool = False) -> Reasoner:
+    """Load a model folder. With ``schema``, refuse a model trained on another schema.
+
+    ``answer_only=True`` says the model will only answer (``predict``, ``attention``): the reasoner
+    family may then return a lighter model that answers the same way without importing torch
+    (:mod:`linkkb.reasoners.numpy_forward`). ``LINKKB_TORCH_ANSWERS=1`` turns that off."""
+    import os
+
     from safetensors import SafetensorError
     from safetensors.numpy import load_file
 
@@ -158,8 +164,14 @@ def load_model(path: str | Path, schema: Schema | None = None) -> Reasoner:
         raise ModelError(f"model {path} was trained on schema {meta['schema'].get('name')!r} "
                          f"(fingerprint {meta['schema_fingerprint']}), not on {schema.name!r} "
                          f"({schema.fingerprint}); retrain it on this schema")
-    cls = get_reasoner(meta["reasoner"])
-    model = cls(schema or Schema.from_dict(meta["schema"]), **meta.get("config", {}))
+    answerer = None
+    if answer_only and os.environ.get("LINKKB_TORCH_ANSWERS", "") in ("", "0"):
+        from .numpy_forward import ANSWERERS
+
+        answerer = ANSWERERS.get(meta["reasoner"])
+    cls = get_reasoner(meta["reasoner"]) if answerer is None else None
+    schema = schema or Schema.from_dict(meta["schema"])
+    model = cls(schema, **meta.get("config", {})) if cls is not None else None
     try:
         tensors = load_file(str(path / WEIGHTS_FILE))
     except (SafetensorError, OSError, ValueError) as e:
@@ -168,10 +180,16 @@ def load_model(path: str | Path, schema: Schema | None = None) -> Reasoner:
     if bad:
         raise ModelError(f"{path / WEIGHTS_FILE}: weights {', '.join(sorted(bad)[:3])} hold NaN; the model "
                          "is broken (a diverged or damaged training run): train it again")
-    try:
-        model.load_state(tensors)
-    except (KeyError, ValueError, RuntimeError) as e:
-        raise ModelError(f"{path}: weights do not fit the {meta['reasoner']} model: {e}") from None
+    if answerer is not None:
+        try:
+            model = answerer(schema, meta.get("config", {}), tensors)
+        except (KeyError, ValueError, IndexError):     # not a folder it can answer from: torch decides
+            return load_model(path, schema, answer_only=False)
+    else:
+        try:
+            model.load_state(tensors)
+        except (KeyError, ValueError, RuntimeError) as e:
+            raise ModelError(f"{path}: weights do not fit the {meta['reasoner']} model: {e}") from None
     model.fit_info = meta.get("fit_info", {})
     return model
 

@@ -36,7 +36,7 @@ from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
 from .base import Reasoner
 from .torch_util import known_mask, load_module_state, missing_one_eval, module_state, split_off_valid
-from . import training
+from . import numpy_forward, training
 from .training import FitResult, Run, Schedule, fit_role_temperatures, fit_temperature, new_run, num_threads, seeded, successive_halving
 
 Batches = Callable[[np.random.Generator], Iterable[Any]]
@@ -184,11 +184,7 @@ class TorchReasoner(Reasoner):
                 out.append(torch.softmax(z, dim=1).nan_to_num(0.0).numpy())
         return np.concatenate(out)
 
-    @staticmethod
-    def known_columns(att: np.ndarray, queries: QueryBatch) -> np.ndarray:
-        """(n, V + extra) attention over value ids -> (n, L) over ``queries.known`` (padding: 0)."""
-        ids = np.where(queries.known >= 0, queries.known, 0)
-        return np.where(queries.known >= 0, np.take_along_axis(att, ids, axis=1), 0.0)
+    known_columns = staticmethod(numpy_forward.known_columns)   # (n, V + extra) attention -> (n, L) over the knowns
 
     # ---- persistence --------------------------------------------------------------------------------
     def state(self) -> dict[str, np.ndarray]:

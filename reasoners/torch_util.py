@@ -24,6 +24,7 @@ from torch.nn import functional as F
 
 from linkkb.ontology import Dataset, QueryBatch, Schema
 
+from . import numpy_forward
 from .metrics import candidate_mask, missing_one, realistic_rank, summarise
 
 
@@ -150,10 +151,7 @@ class Block(nn.Module):
 
 def known_mask(known: np.ndarray, n_values: int) -> Tensor:
     """(n, L) value ids padded with -1 -> (n, V) bool set membership."""
-    mask = torch.zeros(known.shape[0], n_values, dtype=torch.bool)
-    rows, cols = np.nonzero(known >= 0)
-    mask[torch.from_numpy(rows), torch.from_numpy(known[rows, cols])] = True
-    return mask
+    return torch.from_numpy(numpy_forward.known_mask(known, n_values))
 
 
 # ---- 1-N missing-one examples and their loss --------------------------------------------------------

@@ -1,0 +1,325 @@
+"""Answers from a stored torch reasoner without importing torch: the forward passes in numpy.
+
+``import torch`` alone takes ~2 s on a small machine, far more than answering one query. A model
+folder that is loaded only to answer (``load_model(path, answer_only=True)``, what the KB does for
+``ask``, ``infer`` and the service) is read with ``safetensors.numpy`` and run here. The weights
+keep the names the torch modules gave them (``net.block.q.weight`` ...), and each function below is
+the eval-mode forward pass of one ``nn.Module`` written out:
+
+    link-ae      LinkAENet    (link_ae.py)    Block over the vocabulary, query pair as the extra key
+    link-ar      LinkARNet    (link_ar.py)    the same Block, learned start slot as the extra key
+    logreg       LogRegNet    (logreg.py)     b + x A
+    tucker       TuckER       (tucker.py)     mean P(v | class) over the known classes, prior without
+    tucker-plus  TuckER+      (tucker.py)     weighted product (or average) of pairwise experts
+
+and ``AnswerOnly.predict`` applies what ``TorchReasoner.predict`` applies: the per-role temperature,
+the candidate mask (the target role's values not already known), a softmax in float64. The numbers
+agree with torch's to float32 rounding and the rankings are the same (``tests/test_numpy_forward.py``
+checks every reasoner here against its torch twin).
+
+An answer-only model can answer, explain (``attention`` for LINK-AE/AR), hash and save itself; it
+cannot train. ``torch_model()`` loads the torch reasoner from the same weights, and the environment
+variable ``LINKKB_TORCH_ANSWERS=1`` makes ``load_model`` return the torch reasoner everywhere.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from linkkb.ontology import ModelError, QueryBatch, Schema
+
+from .base import Reasoner
+from .metrics import candidate_mask
+from .simple import class_role_id
+
+Weights = dict[str, np.ndarray]
+_BLAS = None             # threadpoolctl's controller, found once per process
+
+
+def blas_threads(threads: int) -> contextlib.AbstractContextManager:
+    """Run numpy's BLAS with ``threads`` threads (0: as it is), as ``training.num_threads`` does for
+    torch (the reasoners' ``threads`` config). On the shared 2-core VM OpenBLAS's own two threads made
+    300 LINK-AE queries 20x slower than one thread (0.30 s against 0.015 s)."""
+    global _BLAS
+    if threads <= 0:
+        return contextlib.nullcontext()
+    if _BLAS is None:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()
+    return _BLAS.limit(limits=threads, user_api="blas")
+
+
+# ---- layers (eval mode: dropout is the identity, batch norm uses its running statistics) ------------
+def linear(W: Weights, name: str, x: np.ndarray) -> np.ndarray:
+    """nn.Linear: x W^T + b."""
+    return x @ W[f"{name}.weight"].T + W[f"{name}.bias"]
+
+
+def layer_norm(W: Weights, name: str, x: np.ndarray, eps: float = 1e-5) -> np.ndarray:
+    """nn.LayerNorm over the last axis."""
+    mu = x.mean(-1, keepdims=True)
+    var = ((x - mu) ** 2).mean(-1, keepdims=True)
+    return (x - mu) / np.sqrt(var + eps) * W[f"{name}.weight"] + W[f"{name}.bias"]
+
+
+def batch_norm(W: Weights, name: str, x: np.ndarray, eps: float = 1e-5) -> np.ndarray:
+    """nn.BatchNorm1d in eval mode."""
+    return (x - W[f"{name}.running_mean"]) / np.sqrt(W[f"{name}.running_var"] + eps) * W[f"{name}.weight"] \
+        + W[f"{name}.bias"]
+
+
+def softmax(z: np.ndarray, axis: int = -1) -> np.ndarray:
+    e = np.exp(z - z.max(axis, keepdims=True))
+    return e / e.sum(axis, keepdims=True)
+
+
+def log_sigmoid(z: np.ndarray) -> np.ndarray:
+    return -np.logaddexp(0.0, -z).astype(z.dtype)
+
+
+def block(W: Weights, name: str, n_heads: int, x_q: np.ndarray, tokens: np.ndarray, visible: np.ndarray,
+          extra: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``torch_util.Block`` for one query position per row: ``x_q`` (N, d) attends to the visible
+    rows of ``tokens`` (V, d) (``visible`` (N, V) bool) and to one extra key ``extra`` (N or 1, d).
+    Returns the layer's output (N, d) and the attention averaged over heads (N, V + 1)."""
+    N, d = x_q.shape
+    H, dh, V = n_heads, d // n_heads, tokens.shape[0]
+    q = linear(W, f"{name}.q", x_q).reshape(N, H, dh).transpose(1, 0, 2) / math.sqrt(dh)      # (H, N, dh)
+    k_t, v_t = linear(W, f"{name}.kv", tokens).reshape(V, 2, H, dh).transpose(1, 2, 0, 3)     # 2 x (H, V, dh)
+    kv_x = np.broadcast_to(linear(W, f"{name}.kv", extra), (N, 2 * d))
+    k_x, v_x = kv_x.reshape(N, 2, H, dh).transpose(1, 2, 0, 3)                                # 2 x (H, N, dh)
+    s_t = np.where(visible[None], q @ k_t.transpose(0, 2, 1), -np.inf)                         # (H, N, V)
+    s_x = (q * k_x).sum(-1, keepdims=True)                                                     # (H, N, 1)
+    att = softmax(np.concatenate([s_t, s_x], -1))                                              # (H, N, V+1)
+    y = att[..., :V] @ v_t + att[..., V:] * v_x                                                # (H, N, dh)
+    y = y.transpose(1, 0, 2).reshape(N, d)
+    x = layer_norm(W, f"{name}.ln1", x_q + linear(W, f"{name}.o", y))                         # post-norm
+    f = linear(W, f"{name}.ff2", np.maximum(linear(W, f"{name}.ff1", x), 0.0))                 # ReLU FF
+    return layer_norm(W, f"{name}.ln2", x + f), att.mean(0)
+
+
+def known_mask(known: np.ndarray, n_values: int) -> np.ndarray:
+    """(n, L) value ids padded with -1 -> (n, V) bool set membership (as ``torch_util.known_mask``)."""
+    mask = np.zeros((known.shape[0], n_values), dtype=bool)
+    rows, cols = np.nonzero(known >= 0)
+    mask[rows, known[rows, cols]] = True
+    return mask
+
+
+def known_columns(att: np.ndarray, queries: QueryBatch) -> np.ndarray:
+    """(n, V + extra) attention over value ids -> (n, L) over ``queries.known`` (padding: 0)."""
+    ids = np.where(queries.known >= 0, queries.known, 0)
+    return np.where(queries.known >= 0, np.take_along_axis(att, ids, axis=1), 0.0)
+
+
+# ---- the networks ------------------------------------------------------------------------------
+def link_forward(W: Weights, cfg: dict[str, Any], schema: Schema, known: np.ndarray, target: np.ndarray,
+                 start_slot: bool) -> tuple[np.ndarray, np.ndarray]:
+    """LinkAENet (``start_slot=False``) and LinkARNet (``True``): logits (B, V) and attention (B, V+1).
+
+        tokens = E_value[:V] + E_role[role(.)]         the content of every possible known pair
+        x_q    = E_value[V] + E_role[target]           [MASK] (AE) / x_query (AR) + the target role
+        h      = Block(x_q; tokens visible where known; extra key = x_q (AE) or the start slot (AR))
+        logits = FCN(h) E_value[:V]^T  (+ b + known A with ``linear``)
+    """
+    V = schema.n_values
+    E_v, E_r = W["value_emb.weight"], W["role_emb.weight"]
+    tokens = E_v[:V] + E_r[schema.value_role]
+    x_q = E_v[V] + E_r[target]
+    extra = W["start"][None] if start_slot else x_q
+    h, att = block(W, "block", int(cfg["n_heads"]), x_q, tokens, known, extra)
+    logits = linear(W, "fcn", h) @ E_v[:V].T
+    if "A" in W:
+        logits = logits + W["b"] + known.astype(np.float32) @ W["A"]
+    return logits, att
+
+
+def tucker_log_table(W: Weights, heads: np.ndarray, rels: np.ndarray) -> np.ndarray:
+    """TuckERNet: log sigmoid(bn1(bn0(e_h) x1 (w_r x W)) E^T), float64 (B, n_entities)."""
+    E, d_r = W["core.E.weight"], W["core.R.weight"].shape[1]
+    d_e = E.shape[1]
+    x = batch_norm(W, "core.bn0", E[heads])                                              # (B, d_e)
+    w = (W["core.R.weight"][rels] @ W["core.W"].reshape(d_r, -1)).reshape(-1, d_e, d_e)    # (B, d_e, d_e)
+    x = batch_norm(W, "core.bn1", np.einsum("bi,bij->bj", x, w))
+    return log_sigmoid(x @ E.T).astype(np.float64)
+
+
+def tucker_logits(W: Weights, cfg: dict[str, Any], schema: Schema, known: np.ndarray, target: np.ndarray,
+                  table: np.ndarray) -> np.ndarray:
+    """TuckER: log of the mean P(v | class c, role t) over the known classes; log prior without one."""
+    cr = class_role_id(schema, cfg["class_role"])
+    cs, R, V = schema.role_slice(cr), schema.n_roles, schema.n_values
+    p = np.exp(table).reshape(cs.stop - cs.start, R, V)                      # P(v | class c, role t)
+    onehot = known[:, cs].astype(np.float64)
+    n_cls = onehot.sum(1)
+    by_class = np.einsum("bc,cbv->bv", onehot, p[:, target]) / np.maximum(n_cls, 1)[:, None]
+    use = (n_cls > 0) & (target != cr)
+    log_prior = np.log(W["counts"] + cfg["alpha"])
+    return np.where(use[:, None], np.log(np.maximum(by_class, 1e-30)), log_prior[None])
+
+
+def tucker_plus_logits(W: Weights, cfg: dict[str, Any], schema: Schema, known: np.ndarray, target: np.ndarray,
+                       table: np.ndarray) -> np.ndarray:
+    """TuckER+, one target role t at a time over its values (log P(v | u, t) = table[u, t, v]):
+
+        product:  w[R, t] log p(v) + sum_{k in K} w[role(k), t] (log P(v | k, t) - log p(v))
+        average:  log mean_{k in K} P(v | k, t)          (log p(v) without knowns)
+    """
+    R, V = schema.n_roles, schema.n_values
+    table = table.reshape(V, R, V)
+    log_prior = np.log(W["counts"] + cfg["alpha"])
+    k_all = known.astype(np.float64)
+    out = np.zeros((len(target), V))
+    for t in np.unique(target).tolist():
+        rows, cols = np.flatnonzero(target == t), schema.role_slice(t)
+        k, T = k_all[rows], table[:, t, cols]                               # (B_t, V), (V, V_t)
+        lp = log_prior[cols] - np.logaddexp.reduce(log_prior[cols])         # log p(v) over role t
+        n_known = k.sum(1, keepdims=True)
+        if cfg["combine"] == "average":
+            avg = (k @ np.exp(T)) / np.maximum(n_known, 1)
+            z = np.where(n_known > 0, np.log(np.maximum(avg, 1e-30)), lp)
+        else:
+            w = W["w"].astype(np.float64)
+            z = w[R, t] * lp + (k * w[schema.value_role, t]) @ (T - lp)
+        out[rows[:, None], np.arange(cols.start, cols.stop)] = z
+    return out
+
+
+# ---- the answer-only reasoners ---------------------------------------------------------------------
+class AnswerOnly(Reasoner):
+    """A stored torch reasoner that answers in numpy: ``predict`` is ``TorchReasoner.predict`` with
+    the network's forward pass replaced by the numpy one. ``name``, ``version`` and ``exact_joint``
+    are the torch reasoner's (a test keeps them equal)."""
+
+    torch_class: ClassVar[str] = ""          # "module:Class" of the torch twin
+
+    def __init__(self, schema: Schema, config: dict[str, Any], tensors: Weights) -> None:
+        self.schema, self.config, self.fit_info = schema, dict(config), {}
+        self.tensors = dict(tensors)          # as read from weights.safetensors: state() gives them back
+        self.W = {k[4:]: v for k, v in tensors.items() if k.startswith("net.")}
+        t = np.asarray(tensors["temperature"], dtype=np.float64)
+        if t.shape != (schema.n_roles,):
+            raise ValueError(f"temperature has shape {t.shape}, the schema needs ({schema.n_roles},)")
+        self.temperature = t
+        self.fitted = True
+        self.check()
+
+    def check(self) -> None:
+        """Raise KeyError / ValueError when the weights do not fit (one query with no knowns per role)."""
+        R = self.schema.n_roles
+        self.predict(QueryBatch.from_lists([[] for _ in range(R)], list(range(R))))
+
+    def logits(self, known: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """(B, V) logits before the temperature, for the (B, V) bool known sets and (B,) target roles."""
+        raise NotImplementedError
+
+    def predict(self, queries: QueryBatch, batch: int = 8192) -> np.ndarray:
+        """(n, V): softmax(logits / T[target role]) over each query's candidates; zero rows when none."""
+        out = [np.zeros((0, self.schema.n_values))]
+        with blas_threads(int(self.config.get("threads", 1))):
+            for s in range(0, len(queries), batch):
+                q = queries.slice(s, s + batch)
+                known = known_mask(q.known, self.schema.n_values)
+                z = self.logits(known, q.target).astype(np.float64) / self.temperature[q.target, None]
+                cand = candidate_mask(self.schema, q)
+                z = np.where(cand, z, -np.inf)
+                top = np.where(cand.any(1), z.max(1, initial=-np.inf), 0.0)[:, None]
+                e = np.where(cand, np.exp(z - top), 0.0)
+                total = e.sum(1, keepdims=True)
+                out.append(e / np.where(total > 0, total, 1.0))
+        return np.concatenate(out)
+
+    def fit(self, *args: Any, **kwargs: Any) -> "AnswerOnly":
+        raise ModelError(f"{self.name}: this model was loaded to answer only (numpy, no torch); "
+                         "train a new one, or load it with load_model(path) to get the torch reasoner")
+
+    def state(self) -> Weights:
+        return dict(self.tensors)
+
+    def torch_model(self) -> Reasoner:
+        """The torch reasoner with these weights (imports torch)."""
+        import importlib
+
+        module, _, attr = self.torch_class.partition(":")
+        model = getattr(importlib.import_module(module), attr)(self.schema, **self.config)
+        model.load_state(self.tensors)
+        model.fit_info = self.fit_info
+        return model
+
+
+class LinkAEAnswers(AnswerOnly):
+    name, version, exact_joint = "link-ae", "0.1.0", False
+    description = "LINK-AE, answering in numpy"
+    torch_class = "linkkb.reasoners.link_ae:LinkAE"
+    start_slot = False                  # the extra key: the query pair itself (AE) or a start slot (AR)
+
+    def logits(self, known: np.ndarray, target: np.ndarray) -> np.ndarray:
+        z, _ = link_forward(self.W, self.config, self.schema, known, target, self.start_slot)
+        # LINK-AE with the bce loss: softmax(log sigmoid(z)) == the sigmoid scores renormalised
+        return log_sigmoid(z) if self.config.get("loss") == "bce" else z
+
+    def attention(self, queries: QueryBatch) -> np.ndarray:
+        """As ``LinkAE.attention`` / ``LinkAR.attention``: (n, L) attention of the query over the known
+        pairs, averaged over heads (padding columns 0; the rest of a row is on the extra key)."""
+        known = known_mask(queries.known, self.schema.n_values)
+        with blas_threads(int(self.config.get("threads", 1))):
+            _, att = link_forward(self.W, self.config, self.schema, known, queries.target, self.start_slot)
+        return known_columns(att.astype(np.float64), queries)
+
+
+class LinkARAnswers(LinkAEAnswers):
+    name, version, exact_joint = "link-ar", "0.1.0", True
+    description = "LINK-AR, answering in numpy"
+    torch_class = "linkkb.reasoners.link_ar:LinkAR"
+    start_slot = True
+
+
+class LogRegAnswers(AnswerOnly):
+    name, version, exact_joint = "logreg", "0.1.0", False
+    description = "logreg, answering in numpy"
+    torch_class = "linkkb.reasoners.logreg:LogReg"
+
+    def logits(self, known: np.ndarray, target: np.ndarray) -> np.ndarray:
+        return self.W["b"] + known.astype(np.float32) @ self.W["A"]
+
+
+class TuckERAnswers(AnswerOnly):
+    name, version, exact_joint = "tucker", "0.1.0", False
+    description = "TuckER, answering in numpy"
+    torch_class = "linkkb.reasoners.tucker:TuckER"
+    combine = staticmethod(tucker_logits)       # table of binary answers -> a query's logits
+    _table: np.ndarray | None = None            # log P(tail | head, relation): computed once
+
+    def table_keys(self) -> tuple[np.ndarray, np.ndarray]:
+        """(class value, role) of every class and role, as ``TuckER.table_keys``."""
+        cs, R = self.schema.role_slice(class_role_id(self.schema, self.config["class_role"])), self.schema.n_roles
+        return np.repeat(np.arange(cs.start, cs.stop), R), np.tile(np.arange(R), cs.stop - cs.start)
+
+    def logits(self, known: np.ndarray, target: np.ndarray) -> np.ndarray:
+        if self._table is None:
+            self._table = tucker_log_table(self.W, *self.table_keys())
+        return self.combine(self.W, self.config, self.schema, known, target, self._table)
+
+
+class TuckERPlusAnswers(TuckERAnswers):
+    name, version, exact_joint = "tucker-plus", "0.1.0", False
+    description = "TuckER+, answering in numpy"
+    torch_class = "linkkb.reasoners.tucker:TuckERPlus"
+    combine = staticmethod(tucker_plus_logits)
+
+    def table_keys(self) -> tuple[np.ndarray, np.ndarray]:
+        """(u, relation (role(u), t)) for every value u and role t, as ``TuckERPlus.table_keys``."""
+        V, R = self.schema.n_values, self.schema.n_roles
+        u = np.repeat(np.arange(V), R)
+        return u, self.schema.value_role[u] * R + np.tile(np.arange(R), V)
+
+
+#: reasoner name -> its answer-only class
+ANSWERERS: dict[str, type[AnswerOnly]] = {c.name: c for c in
+                                          (LinkAEAnswers, LinkARAnswers, LogRegAnswers, TuckERAnswers,
+                                           TuckERPlusAnswers)}
