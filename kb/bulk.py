@@ -28,7 +28,7 @@ import numpy as np
 from linkkb.ontology import Dataset, DataFormatError, Observation
 from linkkb.ontology import namespaces as ns
 
-from .rdf_io import Run, check_iri, new_iri, normalise_time, now, run_iri
+from .rdf_io import Run, check_iri, new_iri, now, observation_placement, run_iri
 
 CHECK_EVERY = 5000
 
@@ -94,16 +94,9 @@ def nquads(kb, observations: Iterable[Observation], source: str | None = None, p
                 if len(given) >= CHECK_EVERY:
                     kb._check_new(given)           # queries see the store as it was before this import
                     given = []
-            node = o.iri or new_iri(ns.OBS_PREFIX)
-            if o.source:
-                run = runs.get(o.source)
-                if run is None:
-                    run = runs[o.source] = Run(run_iri(o.source), label=o.source)
-            else:
-                run = batch_run
-                used_batch[0] = True
-            obj = o.object_id if o.object_id is not None else node.rsplit(":", 1)[-1]
-            yield encode(node, ids, obj, o.instance_id, normalise_time(o.time) or stamp, run.iri)
+            node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
+            used_batch[0] = used_batch[0] or run is batch_run
+            yield encode(node, ids, obj, o.instance_id, at, run.iri)
         if given:
             kb._check_new(given)
         if count[0]:

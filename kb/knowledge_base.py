@@ -31,8 +31,8 @@ from linkkb.ontology import namespaces as ns
 from . import folder as kbfolder
 from .interrupts import Cancelled, deferred
 
-from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, normalise_time, now,
-                     object_iri, run_iri)
+from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, now, object_iri,
+                     observation_placement, run_iri)
 from .store import SelectResult, Store, StoreError, open_store
 
 DEFAULT_REASONER = "link-ar"
@@ -326,16 +326,9 @@ class KnowledgeBase:
         for i, o in enumerate(_progress(items, progress, "validating")):
             where = f"observation {i + 1}" + (f" (object {o.object_id})" if o.object_id is not None else "")
             ids = self._encode(o, where)
-            node = o.iri or new_iri(ns.OBS_PREFIX)
-            if o.source:
-                run = runs.get(o.source)
-                if run is None:
-                    run = runs[o.source] = Run(run_iri(o.source), label=o.source)
-            else:
-                run = batch_run
-                used_batch_run = True
-            obj = o.object_id if o.object_id is not None else node.rsplit(":", 1)[-1]
-            records.append((node, ids, obj, o.instance_id, normalise_time(o.time) or stamp, run.iri))
+            node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
+            used_batch_run = used_batch_run or run is batch_run
+            records.append((node, ids, obj, o.instance_id, at, run.iri))
         if not records:
             return []
         run_nodes = ([batch_run] if used_batch_run else []) + list(runs.values())

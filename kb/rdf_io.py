@@ -191,6 +191,20 @@ class Run:
         return out
 
 
+def observation_placement(o: Observation, runs: dict[str, Run], batch_run: Run, stamp: str
+                          ) -> tuple[str, object, Run, str]:
+    """Where an observation goes in the store: its node IRI (its own, else a fresh one), its object
+    id (else the node's last segment), its provenance run (one per ``source``, created in ``runs``
+    on first use, else ``batch_run``) and its time (else ``stamp``). Shared by ``observe`` and the
+    streaming import, so both place an observation the same way."""
+    node = o.iri or new_iri(ns.OBS_PREFIX)
+    if o.source and o.source not in runs:
+        runs[o.source] = Run(run_iri(o.source), label=o.source)
+    run = runs[o.source] if o.source else batch_run
+    obj = o.object_id if o.object_id is not None else node.rsplit(":", 1)[-1]
+    return node, obj, run, normalise_time(o.time) or stamp
+
+
 def _strip(text: str, prefix: str) -> str:
     return unquote(text[len(prefix):]) if text.startswith(prefix) else text
 
