@@ -53,37 +53,31 @@ def add_kb_argument(p: argparse.ArgumentParser) -> None:
                    help="how long to wait while another process writes the KB folder (default 30)")
 
 
+def _checked(text: str, convert, what: str, ok, must: str):
+    """``convert(text)`` for argparse, or one clear error: not ``what`` at all, or not ``ok`` (``must``)."""
+    try:
+        x = convert(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+    if not ok(x):
+        raise argparse.ArgumentTypeError(f"{must}, not {text.strip()}")
+    return x
+
+
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, not {n}")
-    return n
+    return _checked(text, int, "a whole number", lambda n: n >= 1, "must be at least 1")
 
 
 def seconds(text: str) -> float:
     """argparse type: a number of seconds >= 0."""
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not x >= 0 or x == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a number of seconds >= 0, not {text}")
-    return x
+    return _checked(text, float, "a number of seconds", lambda x: 0 <= x < float("inf"),
+                    "must be a number of seconds >= 0")
 
 
 def fraction(text: str) -> float:
     """argparse type: a fraction in (0, 1)."""
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0 < x < 1:
-        raise argparse.ArgumentTypeError(f"must be a fraction between 0 and 1, not {text}")
-    return x
+    return _checked(text, float, "a number", lambda x: 0 < x < 1, "must be a fraction between 0 and 1")
 
 
 def note(msg: str) -> None:
