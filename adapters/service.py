@@ -37,6 +37,7 @@ import os
 import threading
 import time
 from collections import defaultdict
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Optional
 
@@ -315,6 +316,20 @@ def _field_of(error: LinkKBError, default: str) -> str:
     return default
 
 
+@contextmanager
+def _refused(status: int, field: str, errors: tuple = (LinkKBError,), prefix: str = ""):
+    """Inside the block, one of ``errors`` (the KB's own clear errors) becomes an HTTP ``status``
+    naming ``field`` (refined by :func:`_field_of`); a StoreError passes to its own handler (the
+    store failed, not the request)."""
+    try:
+        yield
+    except StoreError:
+        raise
+    except errors as e:
+        raise ServiceError(status, prefix + str(e), _field_of(e, field) if isinstance(e, LinkKBError) else field
+                           ) from None
+
+
 def _sparql_term(v: Any) -> dict:
     if isinstance(v, IRI):
         return {"type": "uri", "value": str(v)}
@@ -409,13 +424,8 @@ def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body
 
         obs = [Observation.make(x["properties"], x["object_id"], x["instance_id"], x["time"], x["source"], x["iri"])
                for x in items]
-        try:
-            with service.write_lock:
-                iris = kb.observe(obs)
-        except StoreError:
-            raise
-        except LinkKBError as e:
-            raise ServiceError(422, str(e), _field_of(e, "observations")) from None
+        with _refused(422, "observations"), service.write_lock:
+            iris = kb.observe(obs)
         return JSONResponse(status_code=201, content={"added": len(iris), "iris": iris})
 
     @app.get("/observations", response_model=ObservationList)
@@ -450,19 +460,11 @@ def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body
                     before = {p["iri"] for p in kb.predictions(body.about)}
                     d = kb.ask(query, reasoner=name, top_k=body.top_k, write=True, about=body.about)
                     return d, [p["iri"] for p in kb.predictions(body.about) if p["iri"] not in before]
-            try:
+            with _refused(422, "about"):
                 d, written = await run_in_threadpool(write)
-            except StoreError:
-                raise
-            except LinkKBError as e:
-                raise ServiceError(422, str(e), _field_of(e, "about")) from None
             return JSONResponse({**_distribution_json(d), "predictions": written, "parsed": parsed})
-        try:
+        with _refused(422, "command" if parsed is not None else "known"):
             d = await service.batcher.ask(query, name, body.top_k)
-        except StoreError:
-            raise
-        except LinkKBError as e:
-            raise ServiceError(422, str(e), _field_of(e, "command" if parsed is not None else "known")) from None
         out = _distribution_json(d)
         if parsed is not None:
             out["parsed"] = parsed
@@ -471,18 +473,13 @@ def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body
     @app.post("/search", response_model=SearchResponse)
     def search(body: SearchRequest):
         name = body.reasoner or service.reasoner
-        try:
-            with service.read_lock:
-                if hasattr(kb, "search"):
-                    r = kb.search(body.known, reasoner=name, top_k=body.top_k)
-                    hits = [{"room": h.room, "location": h.location, "probability": float(h.probability)}
-                            for h in r.hits]
-                    return JSONResponse({"hits": hits, "mode": r.mode, "reasoner": r.reasoner})
-                d = kb.ask(Query.make(body.known, ["room", "location"]), reasoner=name, top_k=body.top_k)
-        except StoreError:
-            raise
-        except LinkKBError as e:
-            raise ServiceError(422, str(e), _field_of(e, "known")) from None
+        with _refused(422, "known"), service.read_lock:
+            if hasattr(kb, "search"):
+                r = kb.search(body.known, reasoner=name, top_k=body.top_k)
+                hits = [{"room": h.room, "location": h.location, "probability": float(h.probability)}
+                        for h in r.hits]
+                return JSONResponse({"hits": hits, "mode": r.mode, "reasoner": r.reasoner})
+            d = kb.ask(Query.make(body.known, ["room", "location"]), reasoner=name, top_k=body.top_k)
         hits = [{"room": v[0], "location": v[1], "probability": float(p)} for v, p in zip(d.values, d.probs)]
         return JSONResponse({"hits": hits, "mode": "joint", "reasoner": d.reasoner})
 
@@ -523,13 +520,8 @@ def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body
         return await run_in_threadpool(_sparql_query, query)
 
     def _sparql_query(text: str):
-        try:
-            with service.read_lock:
-                result = kb.sparql(text)
-        except StoreError:
-            raise
-        except LinkKBError as e:
-            raise ServiceError(400, str(e), "query") from None
+        with _refused(400, "query"), service.read_lock:
+            result = kb.sparql(text)
         if isinstance(result, bool):
             return JSONResponse({"head": {}, "boolean": result}, media_type="application/sparql-results+json")
         if hasattr(result, "variables"):
@@ -541,13 +533,9 @@ def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body
         return Response(body, media_type="application/n-triples")
 
     def _sparql_update(text: str):
-        try:
-            with service.write_lock:
-                kb.store.update(text)
-        except StoreError:
-            raise
-        except (LinkKBError, SyntaxError, ValueError, OSError) as e:
-            raise ServiceError(400, f"the update was refused: {e}", "update") from None
+        refused = _refused(400, "update", (LinkKBError, SyntaxError, ValueError, OSError), "the update was refused: ")
+        with refused, service.write_lock:
+            kb.store.update(text)
         return Response(status_code=204)
 
     # ---- models -------------------------------------------------------------------------------------------
@@ -556,11 +544,8 @@ def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body
         name = body.reasoner or service.reasoner
         t0 = time.perf_counter()
         try:
-            model = kb.train(name, seed=body.seed, **body.config)      # trains on a snapshot; swaps at the end
-        except StoreError:
-            raise
-        except LinkKBError as e:
-            raise ServiceError(422, str(e), _field_of(e, "config")) from None
+            with _refused(422, "config"):
+                model = kb.train(name, seed=body.seed, **body.config)      # trains on a snapshot; swaps at the end
         except TypeError as e:
             raise ServiceError(422, f"bad reasoner config: {e}", "config") from None
         seconds = time.perf_counter() - t0
