@@ -7,7 +7,9 @@ a fresh process and the median wall time is reported, side by side in one run:
 
 - ``python -c pass``: the interpreter alone (the floor), and ``import torch`` (the floor of any
   torch reasoner);
-- ``ask --kb DIR --reasoner R``: the stored model, no training;
+- ``ask --kb DIR --reasoner R``: the stored model, no training (a torch reasoner answers in numpy,
+  ``reasoners/numpy_forward.py``), and for the torch reasoners the same with
+  ``LINKKB_TORCH_ANSWERS=1`` (the stored model answered by torch, as before issue 8's numpy path);
 - ``ask --reasoner R`` (no ``--kb``): the old way, loading the world and training again each time.
 
 Targets (issue 8): cooccur <= 0.6 s, link-ar <= 1.5 s for ``ask --kb``.
@@ -20,6 +22,7 @@ from __future__ import annotations
 import argparse
 import shutil
 import statistics
+import os
 import subprocess
 import sys
 import tempfile
@@ -31,15 +34,16 @@ QUERY = ["class=cup material=glass", "--target", "location"]
 
 # runs the CLI in this process and reports afterwards which heavy modules it imported
 PROBE = ("import sys; from linkkb.cli import main; code = main(sys.argv[1:]); "
-         "print('MODULES', ' '.join(m for m in ('torch', 'rdflib', 'matplotlib') if m in sys.modules), "
-         "file=sys.stderr); sys.exit(code)")
+         "print('MODULES', ' '.join(m for m in ('torch', 'rdflib', 'rdflib.plugins.sparql', 'fastapi', 'matplotlib') "
+         "if m in sys.modules), file=sys.stderr); sys.exit(code)")
+TORCH_REASONERS = ("link-ae", "link-ar", "logreg", "tucker", "tucker-plus")
 
 
-def timed(cmd: list[str], runs: int) -> tuple[float, str]:
+def timed(cmd: list[str], runs: int, env: dict[str, str] | None = None) -> tuple[float, str]:
     times, modules = [], ""
     for _ in range(runs):
         t0 = time.perf_counter()
-        out = subprocess.run(cmd, capture_output=True, text=True)
+        out = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **(env or {})})
         times.append(time.perf_counter() - t0)
         if out.returncode != 0:
             raise SystemExit(f"failed: {' '.join(cmd)}\n{out.stderr}")
@@ -75,7 +79,7 @@ def main() -> None:
         rows = []
         floor, _ = timed([py, "-c", "pass"], args.runs)
         rows.append(("python -c pass", "", floor, "-", ""))
-        if any(r.startswith(("link-", "tucker")) for r in reasoners):    # what a torch reasoner cannot avoid
+        if any(r in TORCH_REASONERS for r in reasoners):    # what a torch reasoner paid before the numpy path
             t, _ = timed([py, "-c", "import torch"], args.runs)
             rows.append(("python -c 'import torch'", "", t, "torch", ""))
         for r in reasoners:
@@ -83,6 +87,10 @@ def main() -> None:
             target = TARGETS.get(r)
             verdict = "" if target is None else (f"<= {target} s: " + ("yes" if t <= target else "NO"))
             rows.append((f"ask --kb DIR --reasoner {r}", "stored model", t, mods, verdict))
+            if r in TORCH_REASONERS:
+                t, mods = timed(linkkb + ["ask", *QUERY, "--kb", str(folder), "--reasoner", r], args.runs,
+                                {"LINKKB_TORCH_ANSWERS": "1"})
+                rows.append(("  same, LINKKB_TORCH_ANSWERS=1", "stored model, torch", t, mods, ""))
         if not args.no_retrain_baseline:
             for r in reasoners:
                 t, mods = timed(linkkb + ["ask", *QUERY, "--reasoner", r], args.runs)
@@ -92,10 +100,10 @@ def main() -> None:
             shutil.rmtree(tmp, ignore_errors=True)
     w = max(len(r[0]) for r in rows)
     print(f"whole-process wall time, median of {args.runs} runs ({sys.platform}, python {sys.version.split()[0]})")
-    print(f"{'command':<{w}}  {'model':<24}  {'median s':>8}  {'heavy imports':<14}  target")
-    print(f"{'-' * w}  {'-' * 24}  {'-' * 8}  {'-' * 14}  ------")
+    print(f"{'command':<{w}}  {'model':<24}  {'median s':>8}  {'heavy imports':<22}  target")
+    print(f"{'-' * w}  {'-' * 24}  {'-' * 8}  {'-' * 22}  ------")
     for cmd, model, t, mods, verdict in rows:
-        print(f"{cmd:<{w}}  {model:<24}  {t:8.3f}  {mods:<14}  {verdict}")
+        print(f"{cmd:<{w}}  {model:<24}  {t:8.3f}  {mods:<22}  {verdict}")
 
 
 if __name__ == "__main__":
