@@ -677,20 +677,23 @@ class KnowledgeBase:
 
     # ---- reasoners ------------------------------------------------------------------------------------
     def train(self, name: str, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
-              save: bool | None = None, progress: bool = False, **config: Any):
+              save: bool | None = None, progress: bool = False, distributed: bool = False, **config: Any):
         """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask.
 
         The model learns from every observation except two object-level splits (see
         :mod:`linkkb.training`): ``valid``, the fraction of objects kept for early stopping and model
         selection (default: 0.1 when the KB holds at least 20 objects, else none), and ``holdout``,
         a test fraction (default none) whose missing-one MRR is reported in :meth:`training`.
-        ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw."""
+        ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw.
+        ``distributed``: data-parallel over the processes torchrun started (see :func:`linkkb.training.fit`);
+        pass ``save`` True on rank 0 only."""
         from .training import fit
 
         data = self.dataset()
         if len(data) == 0:
             raise ReasonerError(f"cannot train {name!r}: the KB holds no observations")
-        model, info = fit(name, data, seed=seed, valid=valid, holdout=holdout, progress=progress, **config)
+        model, info = fit(name, data, seed=seed, valid=valid, holdout=holdout, progress=progress,
+                          distributed=distributed, **config)
         self._trained_on[name] = {"reasoner": name, "data_version": self.data_version, "observations": len(data),
                                   "trained_at": now(), "info": info}
         self._models[name] = model

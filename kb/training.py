@@ -19,9 +19,11 @@ MIN_OBJECTS_FOR_VALID = 20
 
 
 def fit(name: str, data: Dataset, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
-        progress: bool = False, **config: Any) -> tuple[Any, dict]:
+        progress: bool = False, distributed: bool = False, **config: Any) -> tuple[Any, dict]:
     """(trained reasoner, info) for reasoner ``name`` on ``data``. ``info`` has the split sizes and,
-    with a holdout, ``holdout_queries`` and ``holdout_mrr`` (missing-one, unfiltered)."""
+    with a holdout, ``holdout_queries`` and ``holdout_mrr`` (missing-one, unfiltered).
+    ``distributed``: train data-parallel over the process group torchrun set up, each process on
+    its shard of the training split (:mod:`linkkb.reasoners.distributed`); every process gets the model."""
     from linkkb.reasoners.base import applies
     from linkkb.reasoners.registry import create
 
@@ -40,9 +42,16 @@ def fit(name: str, data: Dataset, seed: int = 0, valid: float | None = None, hol
     train, val, test = data.split(seed=seed, fractions=(1 - valid - holdout, valid, holdout))
     if len(train) == 0:
         raise ReasonerError(f"too few objects ({n_objects}) to keep valid/holdout splits and still train")
-    model.fit(train, val if len(val) else None, seed=seed, progress=progress)
+    if distributed:
+        from linkkb.reasoners import distributed as ddp
+
+        ddp.fit(model, train, val if len(val) else None, seed=seed, progress=progress, ctx=ddp.init_from_env())
+    else:
+        model.fit(train, val if len(val) else None, seed=seed, progress=progress)
     info: dict[str, Any] = {"seed": seed, "objects": n_objects, "train": len(train), "valid": len(val),
                             "holdout": len(test)}
+    if distributed:
+        info["distributed"] = model.fit_info["distributed"]
     if len(test):
         from linkkb.reasoners.metrics import missing_one, quick_mrr
 

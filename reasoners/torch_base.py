@@ -69,6 +69,8 @@ class TorchReasoner(Reasoner):
         self._role_values = torch.from_numpy(schema.value_role[None, :] == np.arange(schema.n_roles)[:, None])
         self.net: nn.Module | None = None     # built by fit or load_state (building draws random weights)
         self.fitted = False
+        # the loop ``fit`` trains with (``training.train``'s signature); ``distributed.fit`` swaps in a DDP one
+        self.train_loop: Callable[..., FitResult] = training.train
 
     # ---- what a subclass provides ---------------------------------------------------------------------
     def build(self, cfg: dict[str, Any]) -> nn.Module:
@@ -115,8 +117,8 @@ class TorchReasoner(Reasoner):
                                               budget_s=budget)
 
             def step(run: Run, sched: Schedule, until: int | None) -> FitResult:
-                return training.train(run, run.batches, run.loss, evaluate, rng, sched,
-                                      until_step=until, progress=progress, desc=self.name)
+                return self.train_loop(run, run.batches, run.loss, evaluate, rng, sched,
+                                       until_step=until, progress=progress, desc=self.name)
 
             cands = self.candidates()
             win, run, log = successive_halving(cands, start, step, int(c["first_rung"]))

@@ -151,20 +151,22 @@ def new_run(model: nn.Module, *, lr: float, weight_decay: float, ema: float) -> 
 
 def train(run: Run, batches: Callable[[np.random.Generator], Iterable[Any]], loss_fn: Callable[[nn.Module, Any], Tensor],
           evaluate: Callable[[nn.Module], float], rng: np.random.Generator, schedule: Schedule, *,
-          until_step: int | None = None, progress: bool = False, desc: str = "") -> FitResult:
+          until_step: int | None = None, progress: bool = False, desc: str = "",
+          clock: Callable[[], float] = time.perf_counter) -> FitResult:
     """Train ``run.model`` until early stopping, the step cap, the time budget or ``until_step``.
 
     ``batches(rng)`` yields the batches of one epoch; ``loss_fn(model, batch)`` is that batch's mean
     loss; ``evaluate(model)`` scores the model on validation (higher is better; called in eval mode
     with gradients off, on the EMA weights when there are any). The best-scoring weights are restored
     when training is finished (``run.done``); with ``until_step`` it may be resumed later.
+    ``clock`` (seconds) times the budget; ``distributed`` passes rank 0's so all ranks stop together.
     """
     from tqdm.auto import tqdm
 
     model, opt, res = run.model, run.opt, run.result
     stop_at = schedule.max_steps if until_step is None else min(until_step, schedule.max_steps)
     bar = tqdm(total=stop_at, initial=res.steps, desc=desc, disable=not progress, leave=False, unit="step")
-    t0 = time.perf_counter()
+    t0 = clock()
     total, count = 0.0, 0
     while not run.done and res.steps < stop_at:
         model.train()
@@ -190,7 +192,7 @@ def train(run: Run, batches: Callable[[np.random.Generator], Iterable[Any]], los
         else:
             run.since_best += 1
         bar.set_postfix(valid=f"{score:.4f}", best=f"{res.best_score:.4f}@{res.best_epoch}")
-        elapsed = run.t_train + time.perf_counter() - t0
+        elapsed = run.t_train + clock() - t0
         if run.since_best >= schedule.patience:
             run.done, res.stopped = True, "patience"
         elif res.steps >= schedule.max_steps:
@@ -198,7 +200,7 @@ def train(run: Run, batches: Callable[[np.random.Generator], Iterable[Any]], los
         elif elapsed >= schedule.budget_s:
             run.done, res.stopped = True, "budget"
     bar.close()
-    run.t_train += time.perf_counter() - t0
+    run.t_train += clock() - t0
     res.seconds = run.t_train
     if run.done:
         finish(run)

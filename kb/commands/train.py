@@ -3,7 +3,9 @@
 ``--kb DIR`` trains on the KB's observations and stores the model in ``DIR/models/<reasoner>/``,
 where ``linkkb ask --kb DIR`` finds it. ``--data FILE... --out MODEL_DIR`` trains on files. Either
 way the model learns from every observation except a validation split of objects for early
-stopping (see ``linkkb.training``); ``--holdout`` also keeps a test split and reports its MRR.
+stopping (see ``linkkb.training``); ``--holdout`` also keeps a test split and reports its MRR. ``--distributed`` (under torchrun)
+trains data-parallel, each process on its shard; rank 0 writes the model
+(:mod:`linkkb.reasoners.distributed`).
 """
 
 from __future__ import annotations
@@ -32,6 +34,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                    help="reasoner config overrides, values in JSON (e.g. epochs=20 lr=0.001)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--distributed", action="store_true",
+                   help="data-parallel training (DDP, gloo) over the processes started by "
+                        "`torchrun --nproc_per_node=N -m linkkb train ... --distributed`; each trains on its "
+                        "shard, rank 0 writes the model")
 
 
 def parse_overrides(items: list[str]) -> dict:
@@ -50,35 +56,58 @@ def parse_overrides(items: list[str]) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    config = parse_overrides(args.set)
+    ctx = None
+    if args.distributed:                    # first, so a missing torchrun is reported before any work
+        from linkkb.reasoners import distributed
+
+        ctx = distributed.init_from_env()
+    try:
+        code = _train(args, config, ctx)
+    except BaseException:
+        if ctx is not None:                 # no barrier: the other ranks may never reach it
+            distributed.shutdown(wait=False)
+        raise
+    if ctx is not None:
+        distributed.shutdown()
+    return code
+
+
+def _train(args: argparse.Namespace, config: dict, ctx) -> int:
     from linkkb.folder import save_model_at
     from linkkb.ontology import DataFormatError
     from linkkb.rdf_io import now
     from linkkb.training import fit
 
-    config = parse_overrides(args.set)
+    main = ctx is None or ctx.is_main       # under torchrun only rank 0 reports and writes
+    say = note if main else (lambda msg: None)
     t0 = time.perf_counter()
     if args.kb is not None:
         from linkkb.knowledge_base import KnowledgeBase
 
         if args.data:
             raise DataFormatError("give either an on-disk KB (--kb) or data files (--data), not both")
-        with KnowledgeBase(path=args.kb, read_only=True, lock_timeout=args.lock_timeout, report=note) as kb:
-            note(f"training {args.reasoner} on the {len(kb)} observations of {args.kb} (seed {args.seed}) ...")
-            model = kb.train(args.reasoner, seed=args.seed, valid=args.valid, holdout=args.holdout, save=True,
-                             progress=not args.no_progress, **config)
+        with KnowledgeBase(path=args.kb, read_only=True, lock_timeout=args.lock_timeout, report=say) as kb:
+            say(f"training {args.reasoner} on the {len(kb)} observations of {args.kb} (seed {args.seed}"
+                f"{f', {ctx.world_size} processes' if ctx else ''}) ...")
+            model = kb.train(args.reasoner, seed=args.seed, valid=args.valid, holdout=args.holdout, save=main,
+                             progress=not args.no_progress, distributed=ctx is not None, **config)
             trained_on = kb.training(args.reasoner)
-            where = kb.model_status(args.reasoner)["path"]   # type: ignore[index]
+            where = kb.model_status(args.reasoner)["path"] if main else None   # type: ignore[index]
     else:
         if args.out is None:
             raise DataFormatError("say where the model goes: --kb DIR (kept in the KB folder) or --out MODEL_DIR")
         data = dataset_from_args(args)
-        note(f"training {args.reasoner} on {len(data)} observations of {data.name!r} (seed {args.seed}) ...")
+        say(f"training {args.reasoner} on {len(data)} observations of {data.name!r} (seed {args.seed}"
+            f"{f', {ctx.world_size} processes' if ctx else ''}) ...")
         model, info = fit(args.reasoner, data, seed=args.seed, valid=args.valid, holdout=args.holdout,
-                          progress=not args.no_progress, **config)
+                          progress=not args.no_progress, distributed=ctx is not None, **config)
         trained_on = {"reasoner": args.reasoner, "data": data.name, "data_version": "", "observations": len(data),
                       "trained_at": now(), "info": info}
         where = None
     seconds = time.perf_counter() - t0
+    if not main:
+        return 0
     if args.out is not None:
         save_model_at(args.out, model, trained_on)
     info = trained_on["info"]
@@ -87,4 +116,9 @@ def run(args: argparse.Namespace) -> int:
     if info.get("holdout"):
         rows.append(["holdout (test)", info["holdout"], f"{info['holdout_mrr']:.3f} ({info['holdout_queries']} queries)"])
     print(table(rows, ["split", "observations", "missing-one MRR (unfiltered)"]))
+    if ctx is not None:
+        d = info["distributed"]
+        print(f"{d['world_size']} processes ({d['backend']}): shards of {', '.join(map(str, d['shard_rows']))} "
+              f"training observations, {d['batch_size_per_process']} per process and step; "
+              f"weights identical on every rank: {'yes' if d['weights_identical'] else 'NO'}")
     return 0
