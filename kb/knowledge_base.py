@@ -6,7 +6,8 @@ ranked distributions, and predictions written back as uncertain facts with prove
 >>> kb.ask({"class": "cup", "material": "glass"}, target="location", reasoner="prior").top(3)
 
 The KB talks to reasoners only through the registry and the :class:`Reasoner` interface (``fit``,
-``predict``, ``save``/``load_model``); it never reaches into their internals.
+``predict``, ``save``/``load_model``); it never reaches into their internals. It loads stored models with
+``answer_only=True``: the reasoner package then decides whether it can answer without torch.
 """
 
 from __future__ import annotations
@@ -30,8 +31,8 @@ from linkkb.ontology import namespaces as ns
 from . import folder as kbfolder
 from .interrupts import Cancelled, deferred
 
-from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, normalise_time, now,
-                     object_iri, run_iri)
+from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, now, object_iri,
+                     observation_placement, run_iri)
 from .store import SelectResult, Store, StoreError, open_store
 
 DEFAULT_REASONER = "link-ar"
@@ -325,16 +326,9 @@ class KnowledgeBase:
         for i, o in enumerate(_progress(items, progress, "validating")):
             where = f"observation {i + 1}" + (f" (object {o.object_id})" if o.object_id is not None else "")
             ids = self._encode(o, where)
-            node = o.iri or new_iri(ns.OBS_PREFIX)
-            if o.source:
-                run = runs.get(o.source)
-                if run is None:
-                    run = runs[o.source] = Run(run_iri(o.source), label=o.source)
-            else:
-                run = batch_run
-                used_batch_run = True
-            obj = o.object_id if o.object_id is not None else node.rsplit(":", 1)[-1]
-            records.append((node, ids, obj, o.instance_id, normalise_time(o.time) or stamp, run.iri))
+            node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
+            used_batch_run = used_batch_run or run is batch_run
+            records.append((node, ids, obj, o.instance_id, at, run.iri))
         if not records:
             return []
         run_nodes = ([batch_run] if used_batch_run else []) + list(runs.values())
@@ -677,20 +671,23 @@ class KnowledgeBase:
 
     # ---- reasoners ------------------------------------------------------------------------------------
     def train(self, name: str, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
-              save: bool | None = None, progress: bool = False, **config: Any):
+              save: bool | None = None, progress: bool = False, distributed: bool = False, **config: Any):
         """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask.
 
         The model learns from every observation except two object-level splits (see
         :mod:`linkkb.training`): ``valid``, the fraction of objects kept for early stopping and model
         selection (default: 0.1 when the KB holds at least 20 objects, else none), and ``holdout``,
         a test fraction (default none) whose missing-one MRR is reported in :meth:`training`.
-        ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw."""
+        ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw.
+        ``distributed``: data-parallel over the processes torchrun started (see :func:`linkkb.training.fit`);
+        pass ``save`` True on rank 0 only."""
         from .training import fit
 
         data = self.dataset()
         if len(data) == 0:
             raise ReasonerError(f"cannot train {name!r}: the KB holds no observations")
-        model, info = fit(name, data, seed=seed, valid=valid, holdout=holdout, progress=progress, **config)
+        model, info = fit(name, data, seed=seed, valid=valid, holdout=holdout, progress=progress,
+                          distributed=distributed, **config)
         self._trained_on[name] = {"reasoner": name, "data_version": self.data_version, "observations": len(data),
                                   "trained_at": now(), "info": info}
         self._models[name] = model
@@ -710,7 +707,7 @@ class KnowledgeBase:
         """Answer with a saved model folder (refused if trained on another schema); returns it."""
         from linkkb.reasoners.base import WEIGHTS_FILE, load_model
 
-        model = load_model(model_dir, schema=self.schema)
+        model = load_model(model_dir, schema=self.schema, answer_only=True)   # no torch to answer
         self._models[model.name] = model
         self._model_hash[model.name] = hashlib.sha256((Path(model_dir) / WEIGHTS_FILE).read_bytes()).hexdigest()
         return model
@@ -736,7 +733,7 @@ class KnowledgeBase:
         status = self.model_status(name)
         if status is None:
             return None
-        model = load_model(status["path"], schema=self.schema)
+        model = load_model(status["path"], schema=self.schema, answer_only=True)
         if status["stale"]:
             warnings.warn(StaleModelWarning(
                 f"the stored {name} model was trained on {status['observations']} observations at "
