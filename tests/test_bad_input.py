@@ -4,6 +4,7 @@ valid choice where there is one), exit code 2, and nothing changed; and read-onl
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -169,10 +170,30 @@ def test_sparql_times_out(kbdir):
         assert kb.sparql(SHORTER, timeout=60)[0]["n"] == 65 ** 3 * 9   # and the KB still answers
 
 
+def _wait_until_open(pid: int, folder: Path, timeout: float = 60.0) -> None:
+    """Wait until process ``pid`` has a file of ``folder`` open (Linux: /proc/PID/fd), i.e. it is past
+    Python's start-up and inside the command, so that a signal sent next tests the command's Ctrl-C
+    handling even on a loaded machine; elsewhere wait a fixed 3 s."""
+    fds = Path(f"/proc/{pid}/fd")
+    if not fds.exists():
+        time.sleep(3.0)
+        return
+    deadline, where = time.monotonic() + timeout, str(folder.resolve())
+    while time.monotonic() < deadline:
+        try:
+            if any(os.readlink(fd).startswith(where) for fd in fds.iterdir()):
+                return
+        except OSError:                     # an fd closed while listing
+            pass
+        time.sleep(0.05)
+    raise AssertionError(f"process {pid} did not open {folder} within {timeout} s")
+
+
 def test_sparql_honours_ctrl_c_at_once(kbdir):
     p = subprocess.Popen(LINKKB + ["sparql", CARTESIAN, "--kb", str(kbdir), "--timeout", "120"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(2.0)                                             # started, and deep in the query
+    _wait_until_open(p.pid, kbdir)                              # started (a loaded machine imports slowly)
+    time.sleep(1.0)                                             # and deep in the query
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
     err = p.communicate(timeout=30)[1]
