@@ -9,6 +9,7 @@ learning curve over the number of training objects on a few worlds.
     .venv/bin/python benchmarks/worlds.py --family dev --reasoners link-ae,cooccur   # choosing defaults
     .venv/bin/python benchmarks/worlds.py --family test --known-k --curve --threads 1
     .venv/bin/python benchmarks/worlds.py --quick                                    # CI-sized smoke run
+    .venv/bin/python benchmarks/worlds.py --merge a.json b.json --out family.txt      # chunks -> one table
 
 DEV (seeds 0-9) is for choosing defaults and trying ideas; TEST (seeds 100-119, shapes drawn the same
 way) is for quoting figures, and nothing may be chosen on it. Protocol: one object-level 70/15/15
@@ -243,6 +244,38 @@ def curve_table(curve: dict, reasoners: list[str], sizes: list[int]) -> str:
     return "\n\n".join(parts)
 
 
+def merge(files: list[str]) -> tuple[dict[str, Any], list[str]]:
+    """Family results of several ``--json`` runs (chunks of worlds, or other reasoners on the same
+    worlds) as one: world -> reasoner -> metrics. Runs must share the split seed and agree on bayes
+    (the exact posterior), so that their rows are comparable; later files add reasoners or worlds."""
+    from linkkb.ontology.worlds import world_from_schema_name
+
+    worlds: dict[str, dict[str, Any]] = {}
+    reasoners: list[str] = []
+    seed = None
+    for f in files:
+        d = json.loads(Path(f).read_text())
+        if seed is not None and d["seed"] != seed:
+            raise SystemExit(f"{f}: split seed {d['seed']}, the others {seed}: not comparable")
+        seed = d["seed"]
+        reasoners += [r for r in d["reasoners"] if r not in reasoners]
+        for w, res in d.get("worlds", {}).items():
+            have = worlds.setdefault(w, {})
+            for n, m in res.items():
+                if "per_k" in m:
+                    m = {**m, "per_k": {int(k): v for k, v in m["per_k"].items()}}
+                if n == "bayes" and "bayes" in have and abs(have["bayes"].get("mrr", 0) - m.get("mrr", 0)) > 1e-9:
+                    raise SystemExit(f"{f}: bayes differs on {w}: the runs are not of the same data")
+                if n == "_info":
+                    world = world_from_schema_name(w)
+                    if world is not None:
+                        m = {**m, "objects": world.shape.n_objects, "objects_per_class": world.shape.objects_per_class}
+                have[n] = m
+    order = sorted((w for w in worlds if w != "household"), key=lambda w: int(w.split("-")[1])) + \
+        (["household"] if "household" in worlds else [])
+    return {w: worlds[w] for w in order}, reasoners
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--family", default="dev", choices=["dev", "test"])
@@ -261,7 +294,22 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"smoke run: 2 shrunk worlds, {QUICK_REASONERS}, curve sizes 10,20")
     ap.add_argument("--json", default=None, metavar="FILE", help="write every number as JSON")
     ap.add_argument("--out", default=None, metavar="FILE", help="also write the report to FILE")
+    ap.add_argument("--merge", nargs="+", default=None, metavar="JSON",
+                    help="print the family tables of earlier --json runs (chunks of worlds) as one; trains nothing")
     args = ap.parse_args(argv)
+    if args.merge:
+        results, reasoners = merge(args.merge)
+        parts = [f"worlds benchmark, merged from {', '.join(Path(f).name for f in args.merge)}: "
+                 f"{sum(w != 'household' for w in results)} worlds",
+                 family_tables(results, reasoners)]
+        parts += [t for t in (logreg_check(results, reasoners), known_k_table(results, reasoners)) if t]
+        print("\n\n".join(parts))
+        if args.out:
+            Path(args.out).write_text("\n\n".join(parts) + "\n")
+        if args.json:
+            Path(args.json).write_text(json.dumps({"merged": args.merge, "reasoners": reasoners, "worlds": results},
+                                                  indent=1, default=float))
+        return 0
 
     from tqdm import tqdm
 

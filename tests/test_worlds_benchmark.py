@@ -47,3 +47,25 @@ def test_summary_uses_ratio_to_bayes_and_reports_failures(bench):
     assert "0.825" in row and "0.750" in row          # median of 0.75 and 0.9; min 0.75
     assert "1.750" in row                             # median NLL / bayes of 2.0 and 1.5
     assert "failed" in text and "1/2" in text
+
+
+def test_merge_joins_chunks_and_refuses_runs_of_other_data(bench, tmp_path, capsys):
+    """Chunks of a long family run (other worlds, or other reasoners on the same worlds) print as one table."""
+    def run(ok_bayes: float, reasoner: str, worlds: dict) -> dict:
+        return {"seed": 0, "reasoners": [reasoner], "worlds": {
+            w: {"_info": {"observations": 10}, "bayes": {"status": "ok", "mrr": ok_bayes, "nll": 0.5, "ece": 0.0, "train_s": 0},
+                reasoner: {"status": "ok", "mrr": m, "nll": 1.0, "ece": 0.0, "train_s": 1.0,
+                           "per_k": {"3": m, "4": m}}} for w, m in worlds.items()}}
+    a, b, c = tmp_path / "a.json", tmp_path / "b.json", tmp_path / "c.json"
+    a.write_text(json.dumps(run(0.8, "link-ae", {"world-100": 0.4, "world-101": 0.6})))
+    b.write_text(json.dumps(run(0.8, "link-ar", {"world-100": 0.8, "world-101": 0.4})))
+    assert bench.main(["--merge", str(a), str(b), "--out", str(tmp_path / "m.txt")]) == 0
+    text = capsys.readouterr().out
+    assert "2 worlds" in text and "link-ae" in text and "link-ar" in text
+    row = next(line for line in text.splitlines() if line.startswith("world-100 "))
+    assert "0.500" in row and "1.000" in row             # 0.4 / 0.8 and 0.8 / 0.8, side by side
+    assert row.split()[2:4] == ["44", "11"]               # world-100's objects and objects per class, from its seed
+    assert "k=3" in text                                  # per-k keys from JSON strings work
+    c.write_text(json.dumps(run(0.7, "logreg", {"world-100": 0.5})))
+    with pytest.raises(SystemExit, match="bayes differs on world-100"):
+        bench.main(["--merge", str(a), str(c)])
