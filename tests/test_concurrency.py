@@ -6,7 +6,6 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 from linkkb.knowledge_base import KnowledgeBase
@@ -15,11 +14,11 @@ from linkkb.ontology import Observation, write_jsonl
 LINKKB = [sys.executable, "-m", "linkkb.cli"]
 
 READER = textwrap.dedent("""
-    import sys, time
+    import sys
     from linkkb.knowledge_base import KnowledgeBase
     kb = KnowledgeBase(path=sys.argv[1], read_only=True, lock_timeout=5)
     print("open", len(kb), flush=True)
-    time.sleep(float(sys.argv[2]))
+    sys.stdin.readline()                    # hold the folder until the test says "release"
     print("still", len(kb), flush=True)
     kb.close()
 """)
@@ -29,9 +28,11 @@ def _obs(prefix: str, n: int) -> list[Observation]:
     return [Observation.make({"class": "cup", "room": "kitchen"}, object_id=f"{prefix}{i}") for i in range(n)]
 
 
-def _reader(folder: Path, hold: float) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-c", READER, str(folder), str(hold)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+def _reader(folder: Path) -> subprocess.Popen:
+    """A process that opens the folder read-only and holds it until a line arrives on its stdin (no
+    sleeps: on a loaded machine another process may take seconds just to start)."""
+    return subprocess.Popen([sys.executable, "-c", READER, str(folder)], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def test_two_readers_share_the_folder_and_a_writer_waits_for_them(tmp_path):
@@ -39,12 +40,10 @@ def test_two_readers_share_the_folder_and_a_writer_waits_for_them(tmp_path):
     with KnowledgeBase("link", path=folder) as kb:
         kb.observe(_obs("a", 5))
     write_jsonl(tmp_path / "more.jsonl", _obs("b", 3))
-    first = _reader(folder, 4.0)
+    first = _reader(folder)
     assert first.stdout.readline().split() == ["open", "5"]
-    t0 = time.monotonic()
-    second = _reader(folder, 1.0)
-    assert second.stdout.readline().split() == ["open", "5"]          # while the first still reads
-    assert time.monotonic() - t0 < 3.5
+    second = _reader(folder)
+    assert second.stdout.readline().split() == ["open", "5"]          # while the first still holds it
     writer = subprocess.Popen(LINKKB + ["import", str(tmp_path / "more.jsonl"), "--kb", str(folder),
                                         "--lock-timeout", "30"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True)
@@ -52,8 +51,8 @@ def test_two_readers_share_the_folder_and_a_writer_waits_for_them(tmp_path):
     assert line.startswith(f"waiting for the KB at {folder}: in use (read by another process)"), line
     assert writer.poll() is None                                        # it waits, it does not fail
     # the readers finish with the data they opened; the writer then imports
-    assert first.communicate(timeout=30)[0].split() == ["still", "5"]
-    assert second.communicate(timeout=30)[0].split() == ["still", "5"]
+    assert first.communicate("release\n", timeout=30)[0].split() == ["still", "5"]
+    assert second.communicate("release\n", timeout=30)[0].split() == ["still", "5"]
     out, err = writer.communicate(timeout=60)
     assert writer.returncode == 0, err
     with KnowledgeBase(path=folder, read_only=True) as kb:
@@ -65,12 +64,11 @@ def test_a_writer_gives_up_after_its_timeout_with_one_line(tmp_path):
     with KnowledgeBase("link", path=folder) as kb:
         kb.observe(_obs("a", 2))
     write_jsonl(tmp_path / "more.jsonl", _obs("b", 2))
-    reader = _reader(folder, 6.0)
+    reader = _reader(folder)
     assert reader.stdout.readline().split() == ["open", "2"]
     out = subprocess.run(LINKKB + ["import", str(tmp_path / "more.jsonl"), "--kb", str(folder),
                                    "--lock-timeout", "0.5"], capture_output=True, text=True, timeout=60)
-    reader.kill()
-    reader.communicate()
+    reader.communicate("release\n", timeout=30)
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert lines[0].startswith("waiting for the KB at") and len(lines) == 2
