@@ -184,6 +184,26 @@ def family_tables(results: dict, reasoners: list[str]) -> str:
             + table(summary, head))
 
 
+BANDS = ((1, 3), (4, 8), (9, 20))        # objects per class
+
+
+def data_table(results: dict, reasoners: list[str]) -> str:
+    """Median MRR/bayes of the worlds grouped by objects per class: how much of the gap is data."""
+    from linkkb.ontology.text import table
+
+    worlds = [w for w in results if w != "household" and "objects_per_class" in results[w].get("_info", {})]
+    if not worlds:
+        return ""
+    rows = []
+    for lo, hi in BANDS:
+        band = [w for w in worlds if lo <= results[w]["_info"]["objects_per_class"] <= hi]
+        if band:
+            rows.append([f"{lo}-{hi}", len(band)] + [_f(_median([ratio(results[w].get(n, {}), results[w]["bayes"])
+                                                                 for w in band])) for n in reasoners])
+    return ("median MRR / bayes by objects per class (the ceiling knows the tables; a reasoner learns them "
+            "from the 70% of a class's objects that train)\n" + table(rows, ["obj/cls", "worlds"] + reasoners))
+
+
 def logreg_check(results: dict, reasoners: list[str]) -> str:
     """Worlds where a reasoner's MRR is below logreg's (the simple bar every learned reasoner must clear)."""
     worlds = [w for w in results if w != "household"]
@@ -302,7 +322,8 @@ def main(argv: list[str] | None = None) -> int:
         parts = [f"worlds benchmark, merged from {', '.join(Path(f).name for f in args.merge)}: "
                  f"{sum(w != 'household' for w in results)} worlds",
                  family_tables(results, reasoners)]
-        parts += [t for t in (logreg_check(results, reasoners), known_k_table(results, reasoners)) if t]
+        parts += [t for t in (data_table(results, reasoners), logreg_check(results, reasoners),
+                              known_k_table(results, reasoners)) if t]
         print("\n\n".join(parts))
         if args.out:
             Path(args.out).write_text("\n\n".join(parts) + "\n")
@@ -346,7 +367,8 @@ def main(argv: list[str] | None = None) -> int:
             results = run_family(worlds, reasoners, args.seed, configs, args.threads, args.known_k, household, bar)
             out["worlds"] = results
             parts.append(family_tables(results, reasoners))
-            for extra in (logreg_check(results, reasoners), known_k_table(results, reasoners) if args.known_k else ""):
+            for extra in (data_table(results, reasoners), logreg_check(results, reasoners),
+                          known_k_table(results, reasoners) if args.known_k else ""):
                 if extra:
                     parts.append(extra)
             print("\n\n".join(parts[1:]), flush=True)

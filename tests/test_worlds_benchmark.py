@@ -66,6 +66,8 @@ def test_merge_joins_chunks_and_refuses_runs_of_other_data(bench, tmp_path, caps
     assert "0.500" in row and "1.000" in row             # 0.4 / 0.8 and 0.8 / 0.8, side by side
     assert row.split()[2:4] == ["44", "11"]               # world-100's objects and objects per class, from its seed
     assert "k=3" in text                                  # per-k keys from JSON strings work
+    band = next(line for line in text.splitlines() if line.startswith("9-20"))
+    assert band.split()[1:4] == ["2", "0.625", "0.750"]   # worlds 100 and 101: 11 and 9 objects a class
     c.write_text(json.dumps(run(0.7, "logreg", {"world-100": 0.5})))
     with pytest.raises(SystemExit, match="bayes differs on world-100"):
         bench.main(["--merge", str(a), str(c)])
