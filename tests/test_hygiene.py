@@ -7,7 +7,7 @@ import re
 from pathlib import Path
 
 TESTS = Path(__file__).resolve().parent
-HARD = ("torch", "numpy", "rdflib", "pyoxigraph", "pluggy", "safetensors", "hypothesis")
+HARD = ("torch", "numpy", "rdflib", "pyoxigraph", "pluggy", "safetensors", "threadpoolctl", "hypothesis")
 
 
 def test_no_test_skips_on_a_hard_dependency_or_works_around_the_cli():
