@@ -105,17 +105,43 @@ def stream_world(n: int, seed: int = 0):
             iid += 1
 
 
+#: Validation split of the epoch: at most this many observations (of held-out objects). One process's
+#: default (10% of the objects) is 100k observations at 1M, 2M missing-one queries whose logits alone
+#: take GiBs, for a score that 2,000 observations give as well.
+VALID_MAX = 2000
+
+
 def one_epoch_config(schema) -> dict:
+    """link-ar for exactly one epoch of the shared step-based loop (``epochs`` caps the epochs; one
+    epoch always runs in full), no config search, 1 torch thread."""
+    return {"epochs": 1, "max_steps": 10**9, "search": {}, "threads": 1}
+
+
+def train_one_epoch(out: dict, data, progress: bool):
+    """Fit link-ar for one epoch on ``data`` minus a validation split of <= VALID_MAX observations."""
     from linkkb.reasoners import create
 
-    keys = create("link-ar", schema).config
-    if "max_epochs" in keys:                       # the shared step-based training loop
-        config = {"max_epochs": 1, "max_steps": 10**9, "search": {}}
-    else:
-        config = {"epochs": 1}
-    if "threads" in keys:
-        config["threads"] = 1
-    return config
+    fraction = min(0.1, VALID_MAX / max(len(data), 1))
+    train, valid, _ = data.split(seed=0, fractions=(1.0 - fraction, fraction, 0.0))
+    model = create("link-ar", data.schema, **one_epoch_config(data.schema))
+    with Step(out, "train 1 epoch"):
+        model.fit(train, valid, seed=0, progress=progress)
+    info = getattr(model, "fit_info", {})
+    out["train_info"] = {k: v for k, v in info.items() if isinstance(v, (int, float, str))}
+    out["train_info"].update(train_rows=len(train), valid_rows=len(valid),
+                             ms_per_step=1000 * out["train 1 epoch"]["s"] / max(info.get("steps", 1), 1))
+    return model
+
+
+def run_train_only(n: int) -> dict:
+    """generate (in memory, no files, no store) and one link-ar epoch: the training cost alone."""
+    from linkkb.ontology import Dataset, load_schema
+
+    out: dict = {"n": n}
+    with Step(out, "generate"):
+        data = Dataset.from_observations(load_schema("link"), stream_world(n), name="scale")
+    train_one_epoch(out, data, progress=n >= 100_000)
+    return out
 
 
 def run_size(n: int, tmp: Path, train_max: int) -> dict:
@@ -150,18 +176,11 @@ def run_size(n: int, tmp: Path, train_max: int) -> dict:
     with Step(out, "read back"):
         data = read_dataset(kb)
     assert len(data) == n
-    config = one_epoch_config(kb.schema)
-    from linkkb.reasoners import create
-
-    model = create("link-ar", kb.schema, **config)
     if n <= train_max:
-        with Step(out, "train 1 epoch"):
-            model.fit(data, seed=0, progress=False)
-        out["train_info"] = {k: v for k, v in getattr(model, "fit_info", {}).items() if isinstance(v, (int, float, str))}
+        model = train_one_epoch(out, data, progress=n >= 100_000)
     else:                       # too long for this machine: answer with a model of 10k rows instead
         out["train 1 epoch"] = {"s": float("nan"), "cpu": float("nan"), "peak": float("nan")}
-        small = data.subset(np.arange(min(10_000, len(data))))
-        model.fit(small, seed=0, progress=False)
+        model = train_one_epoch({}, data.subset(np.arange(min(10_000, len(data)))), progress=False)
     rng = np.random.default_rng(0)
     queries = []
     names = kb.schema.value_names
@@ -217,6 +236,8 @@ def main() -> None:
     ap.add_argument("--train-max", type=int, default=10**9,
                     help="train only at sizes up to this; above, the train row is nan and the 10k answers "
                          "use a model trained on 10k rows")
+    ap.add_argument("--train-only", action="store_true",
+                    help="only generate (in memory) and train one link-ar epoch at each size: no files, no store")
     ap.add_argument("--case", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.case:
@@ -228,12 +249,27 @@ def main() -> None:
         from linkkb.ontology import load_schema
 
         one_epoch_config(load_schema("link"))
-        res = run_size(int(n), Path(tmp), args.train_max) if mode == "kb" else run_raw(int(n), Path(tmp))
+        res = (run_size(int(n), Path(tmp), args.train_max) if mode == "kb" else
+               run_train_only(int(n)) if mode == "train" else run_raw(int(n), Path(tmp)))
         print(json.dumps(res))
         return
     from linkkb.ontology.text import table
 
     load = os.getloadavg()[0]
+    if args.train_only:
+        rows = []
+        for n in [int(x) for x in args.sizes.split(",")]:
+            print(f"{n:,} observations (train only)", file=sys.stderr)
+            r = sub("train", n, Path(tempfile.gettempdir()), args.train_max)
+            print(json.dumps(r), file=sys.stderr, flush=True)
+            t, info = r["train 1 epoch"], r["train_info"]
+            rows.append([f"{n:,}", f"{info['train_rows']:,}", f"{info['steps']:,}", f"{t['s']:.1f}", f"{t['cpu']:.1f}",
+                         f"{info['ms_per_step']:.1f}", gib(t["peak"]), f"{r['generate']['s']:.1f}"])
+        print(f"benchmarks/scale.py --train-only: {os.cpu_count()} CPUs, load average at start {load:.1f} "
+              f"(shared machine), now {os.getloadavg()[0]:.1f}; link-ar one epoch, 1 torch thread")
+        print(table(rows, ["observations", "train rows", "steps", "epoch wall s", "cpu s", "ms/step",
+                           "peak RSS GiB", "generate s"]))
+        return
     rows, summary = [], []
     for n in [int(x) for x in args.sizes.split(",")]:
         with tempfile.TemporaryDirectory(prefix="linkkb-scale-") as tmp:
