@@ -8,7 +8,8 @@ proportionally more objects, about 15 situated instances each) a fresh subproces
    own order, so the file equals ``HouseholdWorld().sample(seed, n_objects, n)``).
 2. **import**: stream that file into a KB (in-memory Oxigraph) with ``linkkb.bulk.import_observations``:
    parse, validate, encode, N-Quads, all in one store transaction, never holding all observations.
-3. **query**: the wet-objects-per-room SPARQL query through the KB (median of 3).
+3. **query**: the wet-objects-per-room SPARQL query through the KB and, interleaved with it, pyoxigraph's
+   own ``query`` call on the same store (median of 5 each, wall and CPU): the KB's overhead side by side.
 4. **read back**: the training Dataset streamed from the store (``linkkb.bulk.read_dataset``).
 5. **train**: link-ar, one epoch (its validation split included), 1 torch thread.
 6. **answer**: 10,000 missing-one queries through ``kb.ask_many`` (link-ar).
@@ -167,12 +168,18 @@ def run_size(n: int, tmp: Path, train_max: int) -> dict:
         added = import_observations(kb, iter_jsonl(path), source="scale", progress=n >= 100_000, total=n)
     assert added == n
     out["triples"] = kb.store.count()
-    times = []
-    for _ in range(3):
-        t = time.perf_counter()
-        rows = kb.sparql(QUERY)
-        times.append(time.perf_counter() - t)
-    out["query"] = {"s": statistics.median(times), "rows": len(rows)}
+    # the KB's query and pyoxigraph's own call on the same store, interleaved (side by side, one process)
+    raw_store = kb.store._store
+    times: dict[str, list] = {"query": [], "query raw same store": []}
+    for _ in range(5):
+        for name, run in (("query", lambda: kb.sparql(QUERY)),
+                          ("query raw same store", lambda: list(raw_store.query(QUERY, prefixes=PREFIXES)))):
+            t, c = time.perf_counter(), time.process_time()
+            rows = run()
+            times[name].append((time.perf_counter() - t, time.process_time() - c))
+    for name, tc in times.items():
+        out[name] = {"s": statistics.median(w for w, _ in tc), "cpu": statistics.median(c for _, c in tc),
+                     "rows": len(rows)}
     with Step(out, "read back"):
         data = read_dataset(kb)
     assert len(data) == n
@@ -205,11 +212,11 @@ def run_raw(n: int, tmp: Path) -> dict:
         store = ox.Store()
         store.bulk_load(path=str(path), format=ox.RdfFormat.N_QUADS)
     times = []
-    for _ in range(3):
-        t = time.perf_counter()
+    for _ in range(5):
+        t, c = time.perf_counter(), time.process_time()
         list(store.query(QUERY, prefixes=PREFIXES))
-        times.append(time.perf_counter() - t)
-    out["query"] = {"s": statistics.median(times)}
+        times.append((time.perf_counter() - t, time.process_time() - c))
+    out["query"] = {"s": statistics.median(w for w, _ in times), "cpu": statistics.median(c for _, c in times)}
     del store
     with Step(out, "load"):
         store = ox.Store()
@@ -288,13 +295,16 @@ def main() -> None:
                         f"{bl['s'] / imp['s']:.2f}", f"{bl['cpu'] / imp['cpu']:.2f}",
                         f"{raw['load']['s'] / imp['s']:.2f}",
                         f"{kb['query']['s']:.3f}", f"{raw['query']['s']:.3f}",
-                        f"{kb['query']['s'] / raw['query']['s']:.2f}"])
+                        f"{kb['query']['s'] / raw['query']['s']:.2f}",
+                        f"{kb['query']['s'] / kb['query raw same store']['s']:.2f}",
+                        f"{kb['query']['cpu'] / kb['query raw same store']['cpu']:.2f}"])
     print(f"benchmarks/scale.py: {os.cpu_count()} CPUs, load average at start {load:.1f} (shared machine), "
           "1 torch thread")
     print(table(rows, ["observations", "step", "wall s", "cpu s", "peak RSS GiB"]))
     print()
     print(table(summary, ["observations", "triples", "import obs/s", "bulk_load obs/s", "import/bulk_load (wall)",
-                          "(cpu)", "import/load (wall)", "wet-room query s", "raw query s", "query ratio"]))
+                          "(cpu)", "import/load (wall)", "wet-room query s", "raw query s (bulk_load store)",
+                          "query ratio", "ratio to raw call on the KB's store (wall)", "(cpu)"]))
 
 
 if __name__ == "__main__":

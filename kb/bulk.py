@@ -49,10 +49,16 @@ def iter_jsonl(path: str | Path) -> Iterator[Observation]:
 
 
 def import_observations(kb, observations: Iterable[Observation], source: str | None = None,
-                        progress: bool = False, total: int | None = None) -> int:
-    """Stream observations into the KB in one transaction; returns how many were added."""
+                        progress: bool = False, total: int | None = None, prefetch: bool = True) -> int:
+    """Stream observations into the KB in one transaction; returns how many were added.
+
+    ``prefetch`` (Oxigraph only): read, validate and encode the observations in a helper thread
+    (``prefetched``), so that Python's share overlaps the store's parsing and inserting, which runs
+    without the GIL. (rdflib's store is not thread-safe, and a remote store waits on the network.)"""
     count = [0]
     text = nquads(kb, observations, source, progress, total, count)
+    if prefetch and kb.store.kind == "oxigraph":
+        text = prefetched(text)
     kb._check_writable()
     kb._data_changed()          # a new data version BEFORE the facts change (a stored model may look stale, never fresh)
     kb.store.add_nquads(text)
@@ -111,6 +117,59 @@ def nquads(kb, observations: Iterable[Observation], source: str | None = None, p
                 yield from run.lines(ns.OBSERVED_GRAPH)
 
     return text()
+
+
+_DONE = object()
+
+
+def prefetched(pieces: Iterable[str], chunk: int = 1000, depth: int = 8) -> Iterator[str]:
+    """``pieces``, made by a helper thread up to ``depth`` chunks of ``chunk`` pieces ahead.
+
+    The store (Oxigraph's ``load``) parses and inserts with the GIL released, and calls back into
+    Python only to read; so the N-Quads of the next observations are made while the store works on
+    the last ones. An exception in the helper (a bad row) is raised here, in the reader, where it
+    aborts the store's transaction as before; when the reader stops early (the store failed, Ctrl-C)
+    the helper stops too. Order and content are exactly those of ``pieces``."""
+    import itertools
+    import queue
+    import threading
+
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def put(item: object) -> None:
+        while not stop.is_set():
+            try:
+                q.put(item, timeout=0.1)
+                return
+            except queue.Full:
+                pass
+
+    def produce() -> None:
+        try:
+            it = iter(pieces)
+            while not stop.is_set():
+                block = list(itertools.islice(it, chunk))
+                if not block:
+                    break
+                put(block)
+            put(_DONE)
+        except BaseException as e:      # handed to the reader, raised there
+            put(e)
+
+    helper = threading.Thread(target=produce, name="linkkb-import-nquads", daemon=True)
+    helper.start()
+    try:
+        while True:
+            item = q.get()
+            if item is _DONE:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield from item
+    finally:
+        stop.set()
+        helper.join()
 
 
 def _natural(text: str | None) -> tuple:

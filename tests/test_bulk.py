@@ -53,3 +53,31 @@ def test_duplicate_and_existing_iris_are_refused(store_kind):
     with pytest.raises(DataFormatError, match="already in the KB"):
         import_observations(kb, iter([Observation.make({"class": "bowl"}, iri=iri)]))
     assert len(kb) == 1
+
+
+def test_prefetched_keeps_order_hands_errors_to_the_reader_and_stops_its_helper():
+    import threading
+
+    from linkkb.bulk import prefetched
+
+    assert list(prefetched((str(i) for i in range(2500)), chunk=100, depth=2)) == [str(i) for i in range(2500)]
+
+    def bad():
+        yield from ("a", "b")
+        raise UnknownValueError("material", "glas", ["glass", "metal"])
+
+    with pytest.raises(UnknownValueError, match="glass"):
+        list(prefetched(bad(), chunk=1))
+    endless = prefetched((str(i) for i in iter(int, 1)), chunk=10, depth=2)   # an endless producer
+    assert next(endless) == "0"
+    endless.close()                                  # the reader stops early: the helper must stop too
+    assert not [t for t in threading.enumerate() if t.name == "linkkb-import-nquads"]
+
+
+def test_import_with_and_without_prefetch_writes_the_same_observations():
+    obs = builtin_observations()[:200]
+    a, b = KnowledgeBase("link"), KnowledgeBase("link")
+    assert import_observations(a, iter(obs), source="s") == import_observations(b, iter(obs), source="s", prefetch=False)
+    ra, rb = read_dataset(a), read_dataset(b)
+    assert [r.tolist() for r in ra.rows] == [r.tolist() for r in rb.rows] and a.stats().triples == b.stats().triples
+
