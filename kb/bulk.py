@@ -61,7 +61,10 @@ def import_observations(kb, observations: Iterable[Observation], source: str | N
         text = prefetched(text)
     kb._check_writable()
     kb._data_changed()          # a new data version BEFORE the facts change (a stored model may look stale, never fresh)
-    kb.store.add_nquads(text)
+    try:
+        kb.store.add_nquads(text)
+    finally:
+        getattr(text, "close", lambda: None)()   # a failed or cancelled load stops the helper thread now
     kb.writes += 1
     return count[0]
 

@@ -81,3 +81,18 @@ def test_import_with_and_without_prefetch_writes_the_same_observations():
     ra, rb = read_dataset(a), read_dataset(b)
     assert [r.tolist() for r in ra.rows] == [r.tolist() for r in rb.rows] and a.stats().triples == b.stats().triples
 
+
+
+def test_an_interrupt_while_the_helper_reads_rolls_the_import_back():
+    kb = KnowledgeBase("link")
+    kb.observe({"class": "cup"}, object_id="first")
+    before = kb.stats().triples
+
+    def rows():
+        for i in range(3000):
+            yield Observation.make({"class": "cup", "material": "glass"}, object_id=i)
+        raise KeyboardInterrupt                      # as Ctrl-C would, inside the reading of the input
+
+    with pytest.raises(KeyboardInterrupt):
+        import_observations(kb, rows())
+    assert kb.stats().triples == before and len(kb) == 1
