@@ -63,7 +63,7 @@ def main() -> None:
             for name, (w, c) in best.items()]
     print(f"benchmarks/import_prefetch.py: {args.n:,} observations, {os.cpu_count()} CPUs, load average "
           f"{load_start:.1f} at start, {os.getloadavg()[0]:.1f} at end (shared machine); best of {args.repeats}")
-    print(table(rows, ["case", "wall s", "CPU s", "obs/s", "obs per CPU-s", "bulk_load/this (wall)", "(cpu)"]))
+    print(table(rows, ["case", "wall s", "CPU s", "obs/s", "obs per CPU-s", "rate / bulk_load's (wall)", "(cpu)"]))
 
 
 if __name__ == "__main__":
