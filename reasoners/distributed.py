@@ -59,6 +59,10 @@ from .training import FitResult, Run, Schedule
 
 #: The environment torchrun sets for every process it starts.
 TORCHRUN_ENV = ("RANK", "WORLD_SIZE", "MASTER_ADDR", "MASTER_PORT")
+#: Reasoners whose training is per example, so a shard's examples are a sample of the whole: they
+#: train data-parallel. TuckER and TuckER+ also count over the training data (a prior, a fitted
+#: combination); on a shard each rank would count only its part, so they are refused.
+DATA_PARALLEL = ("link-ae", "link-ar", "logreg")
 #: Salt of the shard permutation (so it is not the permutation of the object split with the same seed).
 SHARD_SALT = 104_729
 
@@ -223,9 +227,9 @@ def fit(reasoner: TorchReasoner, train: Dataset, valid: Dataset | None = None, s
     ctx = ctx or current()
     if ctx is None:
         raise ReasonerError("distributed.fit needs a process group: call init_from_env() first (under torchrun)")
-    if not isinstance(reasoner, TorchReasoner) or type(reasoner).fit is not TorchReasoner.fit:
-        raise ReasonerError(f"{reasoner.name!r} cannot train distributed: --distributed trains the torch reasoners "
-                            "that use the shared training loop (link-ae, link-ar, logreg)")
+    if not isinstance(reasoner, TorchReasoner) or reasoner.name not in DATA_PARALLEL:
+        raise ReasonerError(f"{reasoner.name!r} cannot train distributed: --distributed trains "
+                            f"{', '.join(DATA_PARALLEL)}")
     if valid is None or len(valid) == 0:
         train, valid = split_off_valid(train, seed)         # the same split on every rank, before sharding
     part = shard(train, ctx.rank, ctx.world_size, seed)

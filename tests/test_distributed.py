@@ -23,7 +23,7 @@ import pytest
 import torch.multiprocessing as mp
 
 from linkkb.cli import main
-from linkkb.ontology import Dataset, Observation, Role, Schema, write_jsonl
+from linkkb.ontology import Dataset, Observation, ReasonerError, Role, Schema, write_jsonl
 from linkkb.reasoners import distributed
 from linkkb.reasoners.base import load_model
 from linkkb.reasoners.metrics import missing_one, quick_mrr
@@ -159,5 +159,6 @@ def test_a_reasoner_outside_the_shared_loop_is_refused():
     class NoGroup:                                    # refused before any collective is needed
         rank, world_size, backend, is_main = 0, 1, "gloo", True
 
-    with pytest.raises(Exception, match="cannot train distributed"):
-        distributed.fit(create("cooccur", SCHEMA), TRAIN, VALID, ctx=NoGroup())  # type: ignore[arg-type]
+    for name, cfg in [("cooccur", {}), ("tucker-plus", {"d_e": 8, "d_r": 4})]:
+        with pytest.raises(ReasonerError, match="cannot train distributed: --distributed trains link-ae"):
+            distributed.fit(create(name, SCHEMA, **cfg), TRAIN, VALID, ctx=NoGroup())  # type: ignore[arg-type]
