@@ -267,7 +267,9 @@ def curve_table(curve: dict, reasoners: list[str], sizes: list[int]) -> str:
 def merge(files: list[str]) -> tuple[dict[str, Any], list[str]]:
     """Family results of several ``--json`` runs (chunks of worlds, or other reasoners on the same
     worlds) as one: world -> reasoner -> metrics. Runs must share the split seed and agree on bayes
-    (the exact posterior), so that their rows are comparable; later files add reasoners or worlds."""
+    (the exact posterior), so that their rows are comparable; later files add reasoners or worlds,
+    and their metrics replace an earlier file's for the same reasoner and world (keys a later run did
+    not measure, such as known-k, are kept)."""
     from linkkb.ontology.worlds import world_from_schema_name
 
     worlds: dict[str, dict[str, Any]] = {}
@@ -290,7 +292,7 @@ def merge(files: list[str]) -> tuple[dict[str, Any], list[str]]:
                     world = world_from_schema_name(w)
                     if world is not None:
                         m = {**m, "objects": world.shape.n_objects, "objects_per_class": world.shape.objects_per_class}
-                have[n] = m
+                have[n] = {**have.get(n, {}), **m} if m.get("status") == "ok" else m
     order = sorted((w for w in worlds if w != "household"), key=lambda w: int(w.split("-")[1])) + \
         (["household"] if "household" in worlds else [])
     return {w: worlds[w] for w in order}, reasoners

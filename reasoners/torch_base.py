@@ -130,7 +130,8 @@ class TorchReasoner(Reasoner):
             self.temperature = np.ones(self.schema.n_roles)
             nll_t = nll_1 = float("nan")
             if c["calibrate"] and len(ev.true):
-                self.temperature, nll_t, nll_1 = self.calibrate(ev, known_v, target_v, c["calibrate"])
+                n_objects = len(set(valid.object_ids.tolist()))
+                self.temperature, nll_t, nll_1 = self.calibrate(ev, known_v, target_v, c["calibrate"], n_objects)
         self.fitted = True
         self.fit_info = {**run.result.as_dict(), "seed": seed, "train_rows": len(train), "valid_rows": len(valid),
                          "selected": cands[win], "search": log if len(cands) > 1 else [],
@@ -139,17 +140,19 @@ class TorchReasoner(Reasoner):
                          "train_seconds": round(time.perf_counter() - t0, 3)}
         return self
 
-    def calibrate(self, ev: Any, known: Tensor, target: Tensor, how: str) -> tuple[np.ndarray, float, float]:
+    def calibrate(self, ev: Any, known: Tensor, target: Tensor, how: str,
+                  n_objects: int | None = None) -> tuple[np.ndarray, float, float]:
         """Temperatures per target role from the validation missing-one queries: ``"role"`` one T
         per role (the roles' confidence differs: one shared T fitted to nearly deterministic roles
-        sharpens the pure-noise ones too), ``"global"`` one T for all (logreg, household seed 0:
+        sharpens the pure-noise ones too; shrunk toward the global T when ``n_objects``, the validation
+        objects, are few), ``"global"`` one T for all (logreg, household seed 0:
         test ECE 0.041 / NLL 0.890 global, 0.057 / 0.896 per role, 0.091 / 0.938 uncalibrated)."""
         R, true = self.schema.n_roles, torch.from_numpy(ev.true)
         with torch.inference_mode():
             logits = self._batched_logits(self.net, known, target)
         cand = self._role_values[target] & ~known
         if how == "role":
-            return fit_role_temperatures(logits, cand, true, target, R)
+            return fit_role_temperatures(logits, cand, true, target, R, n_objects=n_objects)
         if how != "global":
             raise ModelError(f"{self.name}: calibrate must be 'global', 'role' or false, not {how!r}")
         t, nll_t, nll_1 = fit_temperature(logits, cand, true)

@@ -312,14 +312,24 @@ def fit_temperature(logits: Tensor, cand: Tensor, true: Tensor, grid: Sequence[f
     return t_best, best, nll(1.0)
 
 
+#: validation objects a role's own temperature is worth as much as the global one (chosen on DEV worlds)
+PRIOR_OBJECTS = 10.0
+
+
 def fit_role_temperatures(logits: Tensor, cand: Tensor, true: Tensor, role: Tensor, n_roles: int,
-                          min_queries: int = 30) -> tuple[np.ndarray, float, float]:
+                          min_queries: int = 30, n_objects: int | None = None,
+                          prior_objects: float = PRIOR_OBJECTS) -> tuple[np.ndarray, float, float]:
     """One temperature per target role (``fit_temperature`` on that role's validation queries),
     the global one for roles with fewer than ``min_queries``. Each role keeps T = 1 unless its
     temperature lowers that role's NLL. Returns (T per role, NLL, NLL at T = 1) over all queries.
 
     Per role, because label smoothing and the data make some roles under- and others over-confident:
-    one shared T fitted to a nearly deterministic role sharpens the noisy ones too."""
+    one shared T fitted to a nearly deterministic role sharpens the noisy ones too. But a role's
+    validation queries come from a few objects (5-30 in a generated world), so its own T is noisy:
+    with ``n_objects`` given, ``log T_role`` is shrunk toward the global ``log T`` by
+    ``n_objects / (n_objects + prior_objects)``, the weight a role's estimate earns with more objects
+    (DEV worlds 0-9: test ECE median 5.1% -> 4.2% for link-ae, 5.3% -> 4.2% link-ar, NLL unchanged;
+    docs/results/calibration-dev.md)."""
     t_all, _, _ = fit_temperature(logits, cand, true) if len(true) else (1.0, 0.0, 0.0)
     temps = np.ones(n_roles)
     for r in range(n_roles):
@@ -335,6 +345,9 @@ def fit_role_temperatures(logits: Tensor, cand: Tensor, true: Tensor, role: Tens
             nll_t = _nll(logits[sel], cand[sel], true[sel], t)
             nll_1 = _nll(logits[sel], cand[sel], true[sel], 1.0)
         temps[r] = t if nll_t < nll_1 else 1.0
+    if n_objects is not None and t_all > 0:
+        w = n_objects / (n_objects + prior_objects)
+        temps = np.exp(w * np.log(temps) + (1.0 - w) * np.log(t_all))
     per_query = torch.from_numpy(temps)[role]
     return temps, _nll(logits, cand, true, per_query), _nll(logits, cand, true, 1.0)
 

@@ -162,3 +162,20 @@ def test_unknown_search_key_is_refused():
 
     with pytest.raises(ModelError, match="search"):
         create("logreg", SCHEMA, search={"l3": [1.0]})
+
+
+def test_role_temperatures_shrink_toward_the_global_one_with_few_validation_objects():
+    g = torch.Generator().manual_seed(1)
+    z = torch.randn(2000, 4, generator=g) * 2.0
+    role = torch.tensor([0, 1]).repeat(1000)
+    soft = torch.where(role[:, None] == 0, z / 3.0, z * 2.0)
+    true = torch.multinomial(torch.softmax(soft, 1), 1, generator=g)[:, 0]
+    own, _, _ = fit_role_temperatures(z, torch.ones_like(z, dtype=torch.bool), true, role, 3)
+    t_all, _, _ = fit_temperature(z, torch.ones_like(z, dtype=torch.bool), true)
+    few, _, _ = fit_role_temperatures(z, torch.ones_like(z, dtype=torch.bool), true, role, 3, n_objects=2)
+    many, _, _ = fit_role_temperatures(z, torch.ones_like(z, dtype=torch.bool), true, role, 3, n_objects=10_000)
+    for r in (0, 1):                      # in log space, between the role's own T and the global T
+        lo, hi = sorted((math.log(own[r]), math.log(t_all)))
+        assert lo - 1e-9 <= math.log(few[r]) <= hi + 1e-9
+        assert abs(math.log(few[r]) - math.log(t_all)) < abs(math.log(own[r]) - math.log(t_all))
+    np.testing.assert_allclose(many[:2], own[:2], rtol=2e-3)
