@@ -95,7 +95,7 @@ def test_numpy_answers_are_torch_answers(saved, case):
 
 
 @pytest.mark.parametrize("case", ["link-ar", "tucker-plus"])
-def test_answer_only_model_keeps_the_model_identity(saved, case):
+def test_answer_only_model_keeps_the_model_identity(saved, case, tmp_path):
     trained, folder = saved[case]
     answers = load_model(folder, SCHEMA, answer_only=True)
     cls = get_reasoner(trained.name)
@@ -109,6 +109,9 @@ def test_answer_only_model_keeps_the_model_identity(saved, case):
     back = answers.torch_model()
     assert type(back) is type(trained)
     np.testing.assert_array_equal(back.predict(queries()), trained.predict(queries()))
+    again = load_model(answers.save(tmp_path / "again"), SCHEMA)               # saved again: the same model
+    assert type(again) is type(trained) and again.config == trained.config
+    np.testing.assert_array_equal(again.predict(queries()), trained.predict(queries()))
 
 
 def test_every_torch_reasoner_has_an_answerer():
