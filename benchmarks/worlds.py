@@ -9,6 +9,7 @@ learning curve over the number of training objects on a few worlds.
     .venv/bin/python benchmarks/worlds.py --family dev --reasoners link-ae,cooccur   # choosing defaults
     .venv/bin/python benchmarks/worlds.py --family test --known-k --curve --threads 1
     .venv/bin/python benchmarks/worlds.py --quick                                    # CI-sized smoke run
+    .venv/bin/python benchmarks/worlds.py --merge a.json b.json --out family.txt      # chunks -> one table
 
 DEV (seeds 0-9) is for choosing defaults and trying ideas; TEST (seeds 100-119, shapes drawn the same
 way) is for quoting figures, and nothing may be chosen on it. Protocol: one object-level 70/15/15
@@ -84,6 +85,7 @@ def run_family(worlds, reasoners: list[str], seed: int, configs: dict, threads: 
         info = {}
         if world is not None:
             info = {"observations": len(world.observations), "objects": world.shape.n_objects,
+                    "objects_per_class": world.shape.objects_per_class,
                     "roles": len(world.roles), "values": world.schema.n_values}
         res = evaluate(names, task=task, seeds=[seed], data=data, configs=configs, threads=threads,
                        k_max=10, samples_per_k=200, on_run=lambda n, s: bar.update(1))
@@ -158,10 +160,11 @@ def family_tables(results: dict, reasoners: list[str]) -> str:
         for n in reasoners:
             m = r.get(n, {})
             cells.append(_f(ratio(m, r["bayes"])) if m.get("status") == "ok" else m.get("status", "-"))
-        rows.append([w, info.get("observations", ""), info.get("roles", ""), _f(r["bayes"].get("mrr", float("nan")))]
-                    + cells)
-    per_world = ("missing-one MRR / bayes MRR per world (filtered, realistic rank; one split and training seed)\n"
-                 + table(rows, ["world", "obs", "roles", "bayes MRR"] + reasoners))
+        rows.append([w, info.get("observations", ""), info.get("objects", ""), info.get("objects_per_class", ""),
+                     info.get("roles", ""), _f(r["bayes"].get("mrr", float("nan")))] + cells)
+    per_world = ("missing-one MRR / bayes MRR per world (filtered, realistic rank; one split and training seed; "
+                 "obj/cls: objects per class, 70% of them train)\n"
+                 + table(rows, ["world", "obs", "objects", "obj/cls", "roles", "bayes MRR"] + reasoners))
     summary = []
     for n in reasoners + ["bayes"]:
         ok = [w for w in worlds if results[w].get(n, {}).get("status") == "ok"]
@@ -179,6 +182,26 @@ def family_tables(results: dict, reasoners: list[str]) -> str:
             "median train s", "max train s", "household MRR/bayes"]
     return (per_world + "\n\nper reasoner over the family (medians over worlds; the household world apart)\n"
             + table(summary, head))
+
+
+BANDS = ((1, 3), (4, 8), (9, 20))        # objects per class
+
+
+def data_table(results: dict, reasoners: list[str]) -> str:
+    """Median MRR/bayes of the worlds grouped by objects per class: how much of the gap is data."""
+    from linkkb.ontology.text import table
+
+    worlds = [w for w in results if w != "household" and "objects_per_class" in results[w].get("_info", {})]
+    if not worlds:
+        return ""
+    rows = []
+    for lo, hi in BANDS:
+        band = [w for w in worlds if lo <= results[w]["_info"]["objects_per_class"] <= hi]
+        if band:
+            rows.append([f"{lo}-{hi}", len(band)] + [_f(_median([ratio(results[w].get(n, {}), results[w]["bayes"])
+                                                                 for w in band])) for n in reasoners])
+    return ("median MRR / bayes by objects per class (the ceiling knows the tables; a reasoner learns them "
+            "from the 70% of a class's objects that train)\n" + table(rows, ["obj/cls", "worlds"] + reasoners))
 
 
 def logreg_check(results: dict, reasoners: list[str]) -> str:
@@ -221,20 +244,56 @@ def known_k_table(results: dict, reasoners: list[str]) -> str:
 
 
 def curve_table(curve: dict, reasoners: list[str], sizes: list[int]) -> str:
+    """Two tables by number of training objects: MRR / bayes and NLL / bayes (means over the worlds)."""
     from linkkb.ontology.text import table
 
-    rows = []
-    for n in reasoners + ["bayes"]:
-        cells = []
-        for size in sizes:
-            vals = [ratio(curve[w][size][n], curve[w][size]["bayes"]) if n != "bayes"
-                    else curve[w][size]["bayes"].get("mrr", float("nan"))
-                    for w in curve if size in curve[w] and curve[w][size].get(n, {}).get("status") == "ok"]
-            cells.append(_f(float(np.mean(vals))) if vals else "-")
-        rows.append([n if n != "bayes" else "bayes MRR"] + cells)
     names = ", ".join(curve)
-    return (f"learning curve: missing-one MRR / bayes by number of training objects (mean over {names}; "
-            f"fixed test split; bayes row: its MRR)\n" + table(rows, ["reasoner"] + [f"N={s}" for s in sizes]))
+    parts = []
+    for key, what in (("mrr", "MRR"), ("nll", "NLL")):
+        rows = []
+        for n in reasoners + ["bayes"]:
+            cells = []
+            for size in sizes:
+                vals = [ratio(curve[w][size][n], curve[w][size]["bayes"], key) if n != "bayes"
+                        else curve[w][size]["bayes"].get(key, float("nan"))
+                        for w in curve if size in curve[w] and curve[w][size].get(n, {}).get("status") == "ok"]
+                cells.append(_f(float(np.mean(vals))) if vals else "-")
+            rows.append([n if n != "bayes" else f"bayes {what}"] + cells)
+        parts.append(f"learning curve: missing-one {what} / bayes by number of training objects (mean over {names}; "
+                     f"fixed test split; bayes row: its {what})\n" + table(rows, ["reasoner"] + [f"N={s}" for s in sizes]))
+    return "\n\n".join(parts)
+
+
+def merge(files: list[str]) -> tuple[dict[str, Any], list[str]]:
+    """Family results of several ``--json`` runs (chunks of worlds, or other reasoners on the same
+    worlds) as one: world -> reasoner -> metrics. Runs must share the split seed and agree on bayes
+    (the exact posterior), so that their rows are comparable; later files add reasoners or worlds."""
+    from linkkb.ontology.worlds import world_from_schema_name
+
+    worlds: dict[str, dict[str, Any]] = {}
+    reasoners: list[str] = []
+    seed = None
+    for f in files:
+        d = json.loads(Path(f).read_text())
+        if seed is not None and d["seed"] != seed:
+            raise SystemExit(f"{f}: split seed {d['seed']}, the others {seed}: not comparable")
+        seed = d["seed"]
+        reasoners += [r for r in d["reasoners"] if r not in reasoners]
+        for w, res in d.get("worlds", {}).items():
+            have = worlds.setdefault(w, {})
+            for n, m in res.items():
+                if "per_k" in m:
+                    m = {**m, "per_k": {int(k): v for k, v in m["per_k"].items()}}
+                if n == "bayes" and "bayes" in have and abs(have["bayes"].get("mrr", 0) - m.get("mrr", 0)) > 1e-9:
+                    raise SystemExit(f"{f}: bayes differs on {w}: the runs are not of the same data")
+                if n == "_info":
+                    world = world_from_schema_name(w)
+                    if world is not None:
+                        m = {**m, "objects": world.shape.n_objects, "objects_per_class": world.shape.objects_per_class}
+                have[n] = m
+    order = sorted((w for w in worlds if w != "household"), key=lambda w: int(w.split("-")[1])) + \
+        (["household"] if "household" in worlds else [])
+    return {w: worlds[w] for w in order}, reasoners
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -255,7 +314,23 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"smoke run: 2 shrunk worlds, {QUICK_REASONERS}, curve sizes 10,20")
     ap.add_argument("--json", default=None, metavar="FILE", help="write every number as JSON")
     ap.add_argument("--out", default=None, metavar="FILE", help="also write the report to FILE")
+    ap.add_argument("--merge", nargs="+", default=None, metavar="JSON",
+                    help="print the family tables of earlier --json runs (chunks of worlds) as one; trains nothing")
     args = ap.parse_args(argv)
+    if args.merge:
+        results, reasoners = merge(args.merge)
+        parts = [f"worlds benchmark, merged from {', '.join(Path(f).name for f in args.merge)}: "
+                 f"{sum(w != 'household' for w in results)} worlds",
+                 family_tables(results, reasoners)]
+        parts += [t for t in (data_table(results, reasoners), logreg_check(results, reasoners),
+                              known_k_table(results, reasoners)) if t]
+        print("\n\n".join(parts))
+        if args.out:
+            Path(args.out).write_text("\n\n".join(parts) + "\n")
+        if args.json:
+            Path(args.json).write_text(json.dumps({"merged": args.merge, "reasoners": reasoners, "worlds": results},
+                                                  indent=1, default=float))
+        return 0
 
     from tqdm import tqdm
 
@@ -292,7 +367,8 @@ def main(argv: list[str] | None = None) -> int:
             results = run_family(worlds, reasoners, args.seed, configs, args.threads, args.known_k, household, bar)
             out["worlds"] = results
             parts.append(family_tables(results, reasoners))
-            for extra in (logreg_check(results, reasoners), known_k_table(results, reasoners) if args.known_k else ""):
+            for extra in (data_table(results, reasoners), logreg_check(results, reasoners),
+                          known_k_table(results, reasoners) if args.known_k else ""):
                 if extra:
                     parts.append(extra)
             print("\n\n".join(parts[1:]), flush=True)
