@@ -86,8 +86,9 @@ def test_a_signal_at_any_moment_is_all_or_nothing_and_the_message_tells_which(tm
         if rc == 130:
             assert "cancelled, nothing imported" in err and after == before
             seen.add("cancelled")
-        else:                      # the signal came after the commit: the whole file is in
-            assert rc == 0 and after == before + NEW and "cancelled" not in err, err
+        else:                      # the signal came after the commit: the whole file is in; -SIGINT:
+            # it came while the interpreter exited (finalisation restores the default handler)
+            assert rc in (0, -signal.SIGINT) and after == before + NEW and "cancelled" not in err, (rc, err)
             seen.add("imported")
             break                  # a second try would only skip the file (already imported)
     assert seen
