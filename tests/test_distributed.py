@@ -23,34 +23,16 @@ import pytest
 import torch.multiprocessing as mp
 
 from linkkb.cli import main
-from linkkb.ontology import Dataset, Observation, ReasonerError, Role, Schema, write_jsonl
+from linkkb.ontology import ReasonerError, write_jsonl
 from linkkb.reasoners import distributed
 from linkkb.reasoners.base import load_model
 from linkkb.reasoners.metrics import missing_one, quick_mrr
 from linkkb.reasoners.registry import create
+from loglin import loglin_schema, loglin_world
 
-# A small log-linear world: class decides material; dampness and class shift the room.
-SCHEMA = Schema([Role("class", ("cup", "fork", "sponge", "plate")),
-                 Role("material", ("glass", "metal", "foam", "ceramic")),
-                 Role("dampness", ("dry", "wet")), Role("room", ("kitchen", "bathroom", "garage"))], name="loglin")
-MATERIAL = {"cup": "glass", "fork": "metal", "sponge": "foam", "plate": "ceramic"}
+SCHEMA = loglin_schema(4)  # tests/loglin.py: class decides material; dampness and class shift the room
 
-
-def loglin_world(n_objects: int, seed: int) -> Dataset:
-    rng = np.random.default_rng(seed)
-    obs = []
-    for o in range(n_objects):
-        c = ("cup", "fork", "sponge", "plate")[o % 4]
-        for k in range(4):
-            damp = ("dry", "wet")[rng.integers(2)]
-            z = np.array([1.5 if c != "sponge" else 0.0, 1.5 * (damp == "wet"), 1.0 * (c == "sponge")])
-            room = ("kitchen", "bathroom", "garage")[rng.choice(3, p=np.exp(z) / np.exp(z).sum())]
-            obs.append(Observation.make({"class": c, "material": MATERIAL[c], "dampness": damp, "room": room},
-                                        object_id=f"{seed}-{o}", instance_id=f"{seed}-{o}-{k}"))
-    return Dataset.from_observations(SCHEMA, obs, name="loglin")
-
-
-TRAIN, VALID, TEST = loglin_world(100, 0), loglin_world(25, 1), loglin_world(40, 2)
+TRAIN, VALID, TEST = (loglin_world(SCHEMA, n, seed) for n, seed in ((100, 0), (25, 1), (40, 2)))
 CONFIG = {"d_model": 32, "n_heads": 2, "d_ff": 32, "max_steps": 200}
 #: |MRR(2 processes) - MRR(1 process)| allowed on TEST. Seed noise measured on this world and
 #: config (seeds 0-3): one process 0.883-0.893, two processes 0.874-0.897 (seed 0: 0.893 and 0.897).

@@ -8,34 +8,17 @@ import numpy as np
 import pytest
 import torch  # a hard dependency of linkkb: never skipped
 
-from linkkb.ontology import Dataset, Observation, QueryBatch, Role, Schema
+from linkkb.ontology import QueryBatch
 from linkkb.reasoners.base import load_model
 from linkkb.reasoners.metrics import candidate_mask, missing_one, quick_mrr
 from linkkb.reasoners.registry import create
 from linkkb.reasoners.training import (Schedule, fit_role_temperatures, fit_temperature, new_run,
                                        seeded, successive_halving, train)
+from loglin import loglin_schema, loglin_world
 
-# A log-linear world: class decides material; dampness and class each shift the room.
-SCHEMA = Schema([Role("class", ("cup", "fork", "sponge")), Role("material", ("glass", "metal", "foam")),
-                 Role("dampness", ("dry", "wet")), Role("room", ("kitchen", "bathroom", "garage"))], name="loglin")
-MATERIAL = {"cup": "glass", "fork": "metal", "sponge": "foam"}
+SCHEMA = loglin_schema(3)  # tests/loglin.py: class decides material; dampness and class shift the room
 
-
-def loglin_world(n_objects: int, seed: int) -> Dataset:
-    rng = np.random.default_rng(seed)
-    obs = []
-    for o in range(n_objects):
-        c = ("cup", "fork", "sponge")[o % 3]
-        for k in range(4):
-            damp = ("dry", "wet")[rng.integers(2)]
-            z = np.array([1.5 if c != "sponge" else 0.0, 1.5 * (damp == "wet"), 1.0 * (c == "sponge")])
-            room = ("kitchen", "bathroom", "garage")[rng.choice(3, p=np.exp(z) / np.exp(z).sum())]
-            obs.append(Observation.make({"class": c, "material": MATERIAL[c], "dampness": damp, "room": room},
-                                        object_id=f"{seed}-{o}", instance_id=f"{seed}-{o}-{k}"))
-    return Dataset.from_observations(SCHEMA, obs, name="loglin")
-
-
-TRAIN, VALID, TEST = loglin_world(60, 0), loglin_world(15, 1), loglin_world(15, 2)
+TRAIN, VALID, TEST = (loglin_world(SCHEMA, n, seed) for n, seed in ((60, 0), (15, 1), (15, 2)))
 LOGREG = {"epochs": 100, "eval_steps": 5, "patience": 8, "lr": 0.05, "search": {"l2": [1e-5, 1e-2]}, "first_rung": 20}
 
 
