@@ -28,6 +28,14 @@ def _obs(prefix: str, n: int) -> list[Observation]:
     return [Observation.make({"class": "cup", "room": "kitchen"}, object_id=f"{prefix}{i}") for i in range(n)]
 
 
+def _kb(tmp_path: Path, n: int) -> Path:
+    """A KB folder holding ``n`` observations."""
+    folder = tmp_path / "kb"
+    with KnowledgeBase("link", path=folder) as kb:
+        kb.observe(_obs("a", n))
+    return folder
+
+
 def _reader(folder: Path) -> subprocess.Popen:
     """A process that opens the folder read-only and holds it until a line arrives on its stdin (no
     sleeps: on a loaded machine another process may take seconds just to start)."""
@@ -36,9 +44,7 @@ def _reader(folder: Path) -> subprocess.Popen:
 
 
 def test_two_readers_share_the_folder_and_a_writer_waits_for_them(tmp_path):
-    folder = tmp_path / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(_obs("a", 5))
+    folder = _kb(tmp_path, 5)
     write_jsonl(tmp_path / "more.jsonl", _obs("b", 3))
     first = _reader(folder)
     assert first.stdout.readline().split() == ["open", "5"]
@@ -60,9 +66,7 @@ def test_two_readers_share_the_folder_and_a_writer_waits_for_them(tmp_path):
 
 
 def test_a_writer_gives_up_after_its_timeout_with_one_line(tmp_path):
-    folder = tmp_path / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(_obs("a", 2))
+    folder = _kb(tmp_path, 2)
     write_jsonl(tmp_path / "more.jsonl", _obs("b", 2))
     reader = _reader(folder)
     assert reader.stdout.readline().split() == ["open", "2"]
@@ -78,9 +82,7 @@ def test_a_writer_gives_up_after_its_timeout_with_one_line(tmp_path):
 
 
 def test_a_reader_waits_for_a_writer_and_names_it(tmp_path):
-    folder = tmp_path / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(_obs("a", 2))
+    folder = _kb(tmp_path, 2)
     writer = KnowledgeBase(path=folder)          # this process holds the folder as its writer
     try:
         out = subprocess.run(LINKKB + ["stats", "--kb", str(folder), "--lock-timeout", "0.3"], capture_output=True,
