@@ -34,7 +34,7 @@ the known pairs (to float rounding).
 
 from __future__ import annotations
 
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import torch
@@ -44,8 +44,7 @@ from torch.nn import functional as F
 from linkkb.ontology import Dataset, ModelError, Schema
 
 from .torch_base import LOOP_DEFAULTS, TorchReasoner
-from .torch_util import (Block, candidate_softmax_loss, example_targets, known_mask, masked_examples, minibatches,
-                         pad_rows)
+from .torch_util import Block, candidate_softmax_loss, index_batches, known_mask, masked_examples, masked_tensors
 
 __all__ = ["LinkAE", "LinkAENet", "masked_examples"]
 
@@ -113,20 +112,12 @@ class LinkAE(TorchReasoner):
 
     # ---- training ---------------------------------------------------------------------------------
     def prepare(self, train: Dataset) -> None:
-        V = self.schema.n_values
-        known_l, target, truth, counts = masked_examples(train)
-        self._known = known_mask(pad_rows(known_l, -1), V)              # (N, V) bool
-        self._target = torch.from_numpy(target)
-        self._multi_hot = example_targets(truth, counts, V)                 # (N, V) counts of the true values
+        self._known, self._target, self._multi_hot = masked_tensors(train)     # (N, V), (N,), (N, V)
 
     def batches(self, cfg: dict[str, Any]):
         known, target, multi_hot, V = self._known, self._target, self._multi_hot, self.schema.n_values
         ls, drop, bs = float(cfg["label_smoothing"]), float(cfg["pair_drop"]), int(cfg["batch_size"])
         role_values = self._role_values
-
-        def batches(rng: np.random.Generator) -> Iterator[Tensor]:
-            for idx in minibatches(len(target), bs, rng):
-                yield torch.from_numpy(idx)
 
         def loss(net: LinkAENet, idx: Tensor) -> Tensor:
             k = known[idx]
@@ -137,7 +128,7 @@ class LinkAE(TorchReasoner):
                 return candidate_softmax_loss(logits, role_values[target[idx]] & ~k, multi_hot[idx], ls)
             return F.binary_cross_entropy_with_logits(logits, (1.0 - ls) * (multi_hot[idx] > 0) + 1.0 / V)
 
-        return batches, loss, -(-len(target) // bs)
+        return index_batches(len(target), bs), loss, -(-len(target) // bs)
 
     # ---- answering --------------------------------------------------------------------------------
     def query_logits(self, net: LinkAENet, known: Tensor, target: Tensor) -> Tensor:

@@ -18,16 +18,15 @@ the knowns one at a time (naive-Bayes-like worlds) and blind to interactions suc
 
 from __future__ import annotations
 
-from typing import Any, Iterator
+from typing import Any
 
-import numpy as np
 import torch
 from torch import Tensor, nn
 
 from linkkb.ontology import Dataset
 
 from .torch_base import LOOP_DEFAULTS, TorchReasoner
-from .torch_util import candidate_softmax_loss, example_targets, known_mask, masked_examples, minibatches, pad_rows
+from .torch_util import candidate_softmax_loss, index_batches, masked_tensors
 
 
 class LogRegNet(nn.Module):
@@ -59,27 +58,19 @@ class LogReg(TorchReasoner):
         return LogRegNet(self.schema.n_values)
 
     def prepare(self, train: Dataset) -> None:
-        V = self.schema.n_values
-        known_l, target, truth, counts = masked_examples(train)
-        self._known = known_mask(pad_rows(known_l, -1), V)
-        self._target = torch.from_numpy(target)
-        self._multi_hot = example_targets(truth, counts, V)                 # (N, V) counts of the true values
+        self._known, self._target, self._multi_hot = masked_tensors(train)     # (N, V), (N,), (N, V)
 
     def batches(self, cfg: dict[str, Any]):
         known, target, multi_hot = self._known, self._target, self._multi_hot
         l2, ls, bs = float(cfg["l2"]), float(cfg["label_smoothing"]), int(cfg["batch_size"])
         role_values = self._role_values
 
-        def batches(rng: np.random.Generator) -> Iterator[Tensor]:
-            for idx in minibatches(len(target), bs, rng):
-                yield torch.from_numpy(idx)
-
         def loss(net: LogRegNet, idx: Tensor) -> Tensor:
             k = known[idx]
             ce = candidate_softmax_loss(net(k), role_values[target[idx]] & ~k, multi_hot[idx], ls)
             return ce + l2 * (net.A ** 2).sum()
 
-        return batches, loss, -(-len(target) // bs)
+        return index_batches(len(target), bs), loss, -(-len(target) // bs)
 
     def query_logits(self, net: LogRegNet, known: Tensor, target: Tensor) -> Tensor:
         return net(known)

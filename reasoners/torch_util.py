@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 import torch
@@ -183,6 +183,22 @@ def example_targets(truth: list[list[int]], counts: list[list[int]], n_values: i
     for i, (vs, cs) in enumerate(zip(truth, counts)):
         y[i, vs] = torch.tensor(cs, dtype=torch.float32)
     return y
+
+
+def masked_tensors(data: Dataset) -> tuple[Tensor, Tensor, Tensor]:
+    """The 1-N training examples of ``masked_examples`` as tensors: the known set (N, V) bool, the
+    masked role (N,) and the counts of each example's true values (N, V) (LINK-AE and logreg)."""
+    V = data.schema.n_values
+    known_l, target, truth, counts = masked_examples(data)
+    return known_mask(pad_rows(known_l, -1), V), torch.from_numpy(target), example_targets(truth, counts, V)
+
+
+def index_batches(n: int, batch_size: int) -> Callable[[np.random.Generator], Iterator[Tensor]]:
+    """One epoch of shuffled index minibatches over ``n`` examples, as tensors, for ``training.train``."""
+    def batches(rng: np.random.Generator) -> Iterator[Tensor]:
+        for idx in minibatches(n, batch_size, rng):
+            yield torch.from_numpy(idx)
+    return batches
 
 
 def candidate_softmax_loss(logits: Tensor, cand: Tensor, counts: Tensor, label_smoothing: float) -> Tensor:
