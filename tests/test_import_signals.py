@@ -83,12 +83,17 @@ def test_a_signal_at_any_moment_is_all_or_nothing_and_the_message_tells_which(tm
         rc, err = _import_and_signal(folder, files[1], signal.SIGINT, delay)
         after = _count(folder)
         assert "Traceback" not in err
-        if rc == 130:
-            assert "cancelled, nothing imported" in err and after == before
+        if "cancelled, nothing imported" in err:
+            assert rc == 130 and after == before, (rc, err)
             seen.add("cancelled")
-        else:                      # the signal came after the commit: the whole file is in; -SIGINT:
+        else:                      # the signal came after the commit: the whole file is in. 130 with
+            # "interrupted after the import was committed", 0 if it came after the report, -SIGINT if
             # it came while the interpreter exited (finalisation restores the default handler)
-            assert rc in (0, -signal.SIGINT) and after == before + NEW and "cancelled" not in err, (rc, err)
+            assert after == before + NEW and "cancelled" not in err, (rc, err)
+            if rc == 130:
+                assert f"interrupted after the import was committed: {NEW} observations imported" in err, err
+            else:
+                assert rc in (0, -signal.SIGINT), (rc, err)
             seen.add("imported")
             break                  # a second try would only skip the file (already imported)
     assert seen
