@@ -17,14 +17,18 @@ from linkkb.knowledge_base import KnowledgeBase
 
 LINKKB = [sys.executable, "-m", "linkkb.cli"]
 HOUSEHOLD = Path(__file__).resolve().parents[1] / "ontology" / "data" / "household.jsonl"
-BASE, NEW = 40, 600            # observations already in the KB, and in the file being imported
+BASE, NEW = 40, 3000           # observations already in the KB, and in the file being imported (large
+#                                 enough that a signal sent right after "writing" lands inside the write)
 
 
 def _lines(n: int, prefix: str) -> str:
+    """``n`` household observations with fresh ids (the file is cycled when ``n`` exceeds it)."""
+    source = HOUSEHOLD.read_text().splitlines()
     out = []
-    for line in HOUSEHOLD.read_text().splitlines()[:n]:
-        d = json.loads(line)
-        d["object_id"], d["instance_id"] = f"{prefix}{d['object_id']}", f"{prefix}{d['instance_id']}"
+    for i in range(n):
+        d = json.loads(source[i % len(source)])
+        lap = f"{prefix}{i // len(source)}-"
+        d["object_id"], d["instance_id"] = f"{lap}{d['object_id']}", f"{lap}{d['instance_id']}"
         out.append(json.dumps(d))
     return "\n".join(out) + "\n"
 
