@@ -106,6 +106,18 @@ def applies(cls: "type[Reasoner] | Reasoner", data_name: str) -> bool:
     return cls.applies_to is None or any(fnmatchcase(data_name, p) for p in cls.applies_to)
 
 
+def split_off_valid(train: Dataset, seed: int, fraction: float = 0.15) -> tuple[Dataset, Dataset]:
+    """When no valid split is given, hold out ``fraction`` of the training objects for model selection
+    (by object, like ``Dataset.split``, so the held-out objects are new to the model)."""
+    objects = np.array(sorted(set(train.object_ids.tolist())), dtype=object)
+    if len(objects) < 3:
+        return train, train
+    rng = np.random.default_rng(seed + 7919)
+    held = set(objects[rng.permutation(len(objects))[:max(1, int(round(fraction * len(objects))))]].tolist())
+    is_held = np.array([o in held for o in train.object_ids])
+    return train.subset(np.flatnonzero(~is_held), "train"), train.subset(np.flatnonzero(is_held), "valid")
+
+
 def normalise_rows(scores: np.ndarray, queries: QueryBatch, schema: Schema) -> np.ndarray:
     """Turn non-negative scores into the ``predict`` contract: zero outside each query's candidates,
     rows summing to one (uniform where every candidate scored zero)."""

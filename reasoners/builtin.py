@@ -23,6 +23,8 @@ REASONERS = {
                     "TuckER+: TuckER on all role-pair relations, combined over the known pairs"),
     "logreg": ("linkkb.reasoners.logreg:LogReg",
                "per-role multinomial logistic regression on the multi-hot known pairs (L2 chosen on valid)"),
+    "lca": ("linkkb.reasoners.latent_class:LatentClass",
+            "latent-class model: a mixture of independent role distributions fitted by EM (size chosen on valid)"),
     "link-ae": ("linkkb.reasoners.link_ae:LinkAE",
                 "LINK-AE: autoencoding transformer over role:value sets (Liu et al.), tied output, 1-N scoring"),
     "link-ar": ("linkkb.reasoners.link_ar:LinkAR",

@@ -53,6 +53,8 @@ from torch.nn.parallel import DistributedDataParallel
 from linkkb.ontology import Dataset, ReasonerError
 
 from . import training
+from .latent_class import fit_expert
+from .metrics import missing_one
 from .torch_base import TorchReasoner
 from .torch_util import split_off_valid
 from .training import FitResult, Run, Schedule
@@ -241,7 +243,8 @@ def fit(reasoner: TorchReasoner, train: Dataset, valid: Dataset | None = None, s
     config = reasoner.config
     per_rank = {int(b): max(1, math.ceil(int(b) / ctx.world_size))
                 for b in [config["batch_size"], *config["search"].get("batch_size", [])]}
-    reasoner.config = {**config, "batch_size": per_rank[int(config["batch_size"])]}
+    # the latent-class expert (numpy, seconds) is fitted after the network, on the whole training data
+    reasoner.config = {**config, "batch_size": per_rank[int(config["batch_size"])], "expert": False}
     if "batch_size" in config["search"]:
         reasoner.config["search"] = {**config["search"],
                                      "batch_size": [per_rank[int(b)] for b in config["search"]["batch_size"]]}
@@ -251,12 +254,17 @@ def fit(reasoner: TorchReasoner, train: Dataset, valid: Dataset | None = None, s
     finally:
         reasoner.train_loop = training.train
         chosen = reasoner.config["batch_size"]
-        reasoner.config = {**reasoner.config, "search": config["search"],
+        reasoner.config = {**reasoner.config, "search": config["search"], "expert": config["expert"],
                            "batch_size": next((g for g, r in per_rank.items() if r == chosen), config["batch_size"])}
 
     temperature = torch.from_numpy(np.ascontiguousarray(reasoner.temperature, dtype=np.float64))
     dist.broadcast(temperature, src=0)                      # calibration as decided on rank 0
     reasoner.temperature = temperature.numpy()
+    if config["expert"]:                                    # deterministic: the same on every rank
+        queries, true, _ = missing_one(valid)
+        reasoner.expert, reasoner.expert_weight, log = fit_expert(reasoner.schema, train, valid, queries, true,
+                                                                  reasoner.predict(queries), seed)
+        reasoner.fit_info.update({"expert_weight": reasoner.expert_weight, "expert_search": log})
     digests = [None] * ctx.world_size
     dist.all_gather_object(digests, weights_digest(reasoner.net))
     reasoner.fit_info.update({

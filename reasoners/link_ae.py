@@ -99,7 +99,8 @@ class LinkAE(TorchReasoner):
                 "label_smoothing": 0.1,
                 "pair_drop": 0.3,           # drop other knowns in training: breaks the object fingerprint
                 "loss": "softmax",          # CE over the target role's candidates: the ranking asked for
-                "linear": False}            # add a log-linear path (b + x A) to the logits
+                "linear": False,            # add a log-linear path (b + x A) to the logits
+                "expert": "lca"}            # mix in a latent-class expert (weight on valid NLL): DEV +0.004 median
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)

@@ -33,6 +33,7 @@ import numpy as np
 from linkkb.ontology import ModelError, QueryBatch, Schema
 
 from .base import Reasoner
+from .latent_class import load_expert, mix_expert
 from .metrics import candidate_mask
 from .simple import class_role_id
 
@@ -206,6 +207,7 @@ class AnswerOnly(Reasoner):
         if t.shape != (schema.n_roles,):
             raise ValueError(f"temperature has shape {t.shape}, the schema needs ({schema.n_roles},)")
         self.temperature = t
+        self.expert, self.expert_weight = load_expert(schema, tensors)
         self.fitted = True
         self.check()
 
@@ -232,7 +234,7 @@ class AnswerOnly(Reasoner):
                 e = np.where(cand, np.exp(z - top), 0.0)
                 total = e.sum(1, keepdims=True)
                 out.append(e / np.where(total > 0, total, 1.0))
-        return np.concatenate(out)
+        return mix_expert(np.concatenate(out), queries, self.expert, self.expert_weight)
 
     def fit(self, *args: Any, **kwargs: Any) -> "AnswerOnly":
         raise ModelError(f"{self.name}: this model was loaded to answer only (numpy, no torch); "

@@ -35,6 +35,7 @@ from torch import Tensor, nn
 from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
 from .base import Reasoner
+from .latent_class import LatentClass, expert_state, fit_expert, load_expert, mix_expert
 from .torch_util import known_mask, load_module_state, missing_one_eval, module_state, split_off_valid
 from . import numpy_forward, training
 from .training import FitResult, Run, Schedule, fit_role_temperatures, fit_temperature, new_run, num_threads, seeded, successive_halving
@@ -54,6 +55,7 @@ LOOP_DEFAULTS: dict[str, Any] = {
     "first_rung": 300,         # steps every search candidate trains before the first halving
     "calibrate": "role",       # temperature on validation where it lowers the NLL: "role", "global", false
     "threads": 1,              # torch intra-op threads while fitting and answering (0: torch's setting)
+    "expert": False,           # "lca": mix in a latent-class expert, its weight chosen on validation NLL
 }
 
 
@@ -67,7 +69,11 @@ class TorchReasoner(Reasoner):
             raise ModelError(f"{self.name}: search over unknown config keys {sorted(bad)}")
         self.temperature = np.ones(schema.n_roles)    # per target role, fitted on validation
         self._role_values = torch.from_numpy(schema.value_role[None, :] == np.arange(schema.n_roles)[:, None])
+        if self.config["expert"] not in (False, None, "lca"):
+            raise ModelError(f"{self.name}: expert must be 'lca' or false, not {self.config['expert']!r}")
         self.net: nn.Module | None = None     # built by fit or load_state (building draws random weights)
+        self.expert: LatentClass | None = None      # the latent-class expert and its weight (0: none)
+        self.expert_weight = 0.0
         self.fitted = False
         # the loop ``fit`` trains with (``training.train``'s signature); ``distributed.fit`` swaps in a DDP one
         self.train_loop: Callable[..., FitResult] = training.train
@@ -132,11 +138,17 @@ class TorchReasoner(Reasoner):
             if c["calibrate"] and len(ev.true):
                 n_objects = len(set(valid.object_ids.tolist()))
                 self.temperature, nll_t, nll_1 = self.calibrate(ev, known_v, target_v, c["calibrate"], n_objects)
-        self.fitted = True
+            self.fitted = True
+            self.expert, self.expert_weight, expert_log = None, 0.0, []
+            if c["expert"] and len(ev.true):
+                self.expert, self.expert_weight, expert_log = fit_expert(
+                    self.schema, train, valid, ev.queries, ev.true, self.predict(ev.queries), seed)
         self.fit_info = {**run.result.as_dict(), "seed": seed, "train_rows": len(train), "valid_rows": len(valid),
                          "selected": cands[win], "search": log if len(cands) > 1 else [],
                          "temperature": [round(float(t), 4) for t in self.temperature], "valid_nll": nll_t,
                          "valid_nll_t1": nll_1, "torch_threads": c["threads"] or torch.get_num_threads(),
+                         "expert_weight": self.expert_weight, "expert_search": expert_log,
+                         "expert": self.expert.fit_info.get("selected", {}) if self.expert is not None else None,
                          "train_seconds": round(time.perf_counter() - t0, 3)}
         return self
 
@@ -187,7 +199,7 @@ class TorchReasoner(Reasoner):
                 z = self.query_logits(self.net, known, target).double() / torch.from_numpy(self.temperature)[target, None]
                 z = z.masked_fill(~(self._role_values[target] & ~known), float("-inf"))
                 out.append(torch.softmax(z, dim=1).nan_to_num(0.0).numpy())
-        return np.concatenate(out)
+        return mix_expert(np.concatenate(out), queries, self.expert, self.expert_weight)
 
     known_columns = staticmethod(numpy_forward.known_columns)   # (n, V + extra) attention -> (n, L) over the knowns
 
@@ -196,7 +208,8 @@ class TorchReasoner(Reasoner):
         if not self.fitted:
             raise ModelError(f"{self.name}: nothing to save before fit()")
         return {**{f"net.{k}": v for k, v in module_state(self.net).items()},
-                "temperature": np.asarray(self.temperature, dtype=np.float64)}
+                "temperature": np.asarray(self.temperature, dtype=np.float64),
+                **expert_state(self.expert, self.expert_weight)}
 
     def load_state(self, tensors: dict[str, np.ndarray]) -> None:
         if "temperature" not in tensors:
@@ -205,6 +218,7 @@ class TorchReasoner(Reasoner):
         if t.shape != (self.schema.n_roles,):
             raise ValueError(f"temperature has shape {t.shape}, the schema needs ({self.schema.n_roles},)")
         self.temperature = t
+        self.expert, self.expert_weight = load_expert(self.schema, tensors)
         self.net = self.build(self.config)
         load_module_state(self.net, {k[4:]: v for k, v in tensors.items() if k.startswith("net.")})
         self.fitted = True

@@ -25,6 +25,7 @@ from torch.nn import functional as F
 from linkkb.ontology import Dataset, QueryBatch, Schema
 
 from . import numpy_forward
+from .base import split_off_valid  # noqa: F401  (re-exported: the torch reasoners import it from here)
 from .metrics import candidate_mask, missing_one, realistic_rank, summarise
 
 
@@ -43,18 +44,6 @@ def pad_rows(rows: list[np.ndarray], pad: int, width: int | None = None) -> np.n
     for i, r in enumerate(rows):
         out[i, :len(r)] = r
     return out
-
-
-def split_off_valid(train: Dataset, seed: int, fraction: float = 0.15) -> tuple[Dataset, Dataset]:
-    """When no valid split is given, hold out ``fraction`` of the training objects for model selection
-    (by object, like ``Dataset.split``, so the held-out objects are new to the model)."""
-    objects = np.array(sorted(set(train.object_ids.tolist())), dtype=object)
-    if len(objects) < 3:
-        return train, train
-    rng = np.random.default_rng(seed + 7919)
-    held = set(objects[rng.permutation(len(objects))[:max(1, int(round(fraction * len(objects))))]].tolist())
-    is_held = np.array([o in held for o in train.object_ids])
-    return train.subset(np.flatnonzero(~is_held), "train"), train.subset(np.flatnonzero(is_held), "valid")
 
 
 # ---- the transformer layer ------------------------------------------------------------------------

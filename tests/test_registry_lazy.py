@@ -18,7 +18,7 @@ def _modules_after(code: str) -> set[str]:
     return set(out.stdout.split())
 
 
-@pytest.mark.parametrize("name", ["cooccur", "prior", "bayes"])
+@pytest.mark.parametrize("name", ["cooccur", "prior", "bayes", "lca"])
 def test_counting_reasoners_never_import_torch(name):
     mods = _modules_after("from linkkb.reasoners import create\nfrom linkkb.ontology import load_schema\n"
                           f"create({name!r}, load_schema('link'))")
