@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-DEFAULT_REASONERS = "link-ae,link-ar,logreg,tucker-plus,tucker,cooccur"
+DEFAULT_REASONERS = "link-ae,link-ar,lca,logreg,tucker-plus,tucker,cooccur"
 QUICK_REASONERS = "prior,cooccur,random"
 QUICK_SHAPE = dict(objects_per_class=3, instances_per_object=5)
 

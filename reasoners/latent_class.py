@@ -48,10 +48,14 @@ class LatentClass(Reasoner):
     def default_config(cls) -> dict[str, Any]:
         return {"components": 16, "alpha": 0.5,
                 "search": {"components": [8, 16, 32, 64, 128], "alpha": [0.1, 0.5]},   # chosen on valid NLL
-                "restarts": 3, "max_iter": 200, "tol": 1e-6}
+                "restarts": 3, "max_iter": 200, "tol": 1e-6,
+                "combine": "average"}       # of the restarts: "best" likelihood, or "average" (one mixture of all;
+                                            # DEV 0-9: mean ratio 0.872 -> 0.876, min 0.583 -> 0.606)
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
+        if self.config["combine"] not in ("best", "average"):
+            raise ModelError(f"{self.name}: combine must be 'best' or 'average', not {self.config['combine']!r}")
         bad = set(self.config["search"]) - {"components", "alpha"}
         if bad:
             raise ModelError(f"{self.name}: search over unknown config keys {sorted(bad)}; valid: alpha, components")
@@ -90,12 +94,12 @@ class LatentClass(Reasoner):
     def _em(self, x: np.ndarray, k: int, alpha: float, seed: int) -> tuple[float, np.ndarray, np.ndarray]:
         c = self.config
         role_present = (x @ self._role_of > 0).astype(float)
-        best: tuple[float, np.ndarray, np.ndarray] | None = None
+        fits: list[tuple[float, np.ndarray, np.ndarray]] = []
         for start in range(int(c["restarts"])):
             rng = np.random.default_rng([seed, k, start])
             resp = rng.dirichlet(np.ones(k), len(x))
             prev = -np.inf
-            for _ in range(int(c["max_iter"])):
+            for it in range(int(c["max_iter"])):
                 pi, table = self._m_step(x, role_present, resp, alpha)
                 z = np.log(pi) + self._log_lik(x, table, absent=True)
                 top = z.max(1, keepdims=True)
@@ -103,13 +107,14 @@ class LatentClass(Reasoner):
                 total = w.sum(1, keepdims=True)
                 ll = float((top + np.log(total)).sum())
                 resp = w / total
-                if ll - prev <= float(c["tol"]) * abs(ll):
-                    break
+                if it >= 10 and abs(ll - prev) <= float(c["tol"]) * abs(ll):   # the smoothing can dip
+                    break                                                      # the likelihood early
                 prev = ll
-            if best is None or ll > best[0]:
-                best = (ll, pi, table)
-        assert best is not None
-        return best
+            fits.append((ll, pi, table))
+        if c["combine"] == "average":         # a mixture of the restarts' mixtures: pi / restarts each
+            return (float(np.mean([f[0] for f in fits])), np.concatenate([f[1] for f in fits]) / len(fits),
+                    np.concatenate([f[2] for f in fits]))
+        return max(fits, key=lambda f: f[0])
 
     def _scores(self, queries: QueryBatch, pi: np.ndarray, table: np.ndarray) -> np.ndarray:
         z = np.log(pi) + self._log_lik(self._presence(queries.known), table, absent=False)
