@@ -1,0 +1,103 @@
+"""Calibrate after mixing in the latent-class expert? DEV worlds only.
+
+The networks' temperatures are fitted before the expert is mixed in; the mixture of two models is
+not calibrated by construction. For each world this fits the network alone (``expert=False``) and
+``lca``, picks the weight as link-ae / link-ar do (lowest validation NLL, kept if >= 0.5% below the
+network's own), and compares on the test split:
+
+    mix        (1 - w) p_net + w p_lca
+    mix+T      the mixture's log-probabilities divided by one temperature fitted on validation
+    mix+Trole  one temperature per target role, shrunk toward the global one (as the networks do)
+
+    .venv/bin/python docs/results/expert_calibration_dev.py --worlds 0,1,2,3,4 --household
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+
+import numpy as np
+
+WEIGHTS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
+
+
+def ece(p: np.ndarray, true: np.ndarray, bins: int = 10) -> float:
+    conf, hit = p.max(1), p.argmax(1) == true
+    idx = np.minimum((conf * bins).astype(int), bins - 1)
+    return float(sum(abs(hit[idx == b].mean() - conf[idx == b].mean()) * (idx == b).mean()
+                     for b in range(bins) if (idx == b).any()))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--worlds", default="0,1,2,3,4,5,6,7,8,9")
+    ap.add_argument("--reasoners", default="link-ae,link-ar")
+    ap.add_argument("--household", action="store_true")
+    args = ap.parse_args()
+    import torch
+
+    torch.set_num_threads(1)
+    from linkkb.ontology.worlds import generate_world
+    from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank
+    from linkkb.reasoners.registry import create
+    from linkkb.reasoners.training import fit_role_temperatures, fit_temperature
+
+    data = [(f"world-{s}", generate_world(int(s)).split(seed=0)) for s in args.worlds.split(",") if s]
+    if args.household:
+        from linkkb.sources import load_dataset
+
+        data.append(("household", load_dataset().split(0)))
+    out: dict[tuple[str, str], list[tuple[float, float, float]]] = {}
+    for wname, (tr, va, te) in data:
+        schema = tr.schema
+        qv, tv, _ = missing_one(va)
+        qt, tt, _ = missing_one(te)
+        cv, ct = candidate_mask(schema, qv), candidate_mask(schema, qt)
+        pb = create("bayes", schema).fit(tr, va).predict(qt)
+        rb = (1 / realistic_rank(pb, tt, ct)).mean()
+        nb = -np.log(pb[np.arange(len(tt)), tt]).mean()
+        lca = create("lca", schema).fit(tr, va, seed=0)
+        lv, lt = lca.predict(qv), lca.predict(qt)
+        n_obj = len(set(va.object_ids.tolist()))
+
+        def nll(p, true):
+            return float(-np.log(np.maximum(p[np.arange(len(true)), true], 1e-12)).mean())
+
+        def scaled(p, cand, temps):
+            z = np.where(cand, np.log(np.maximum(p, 1e-300)) / temps[:, None], -np.inf)
+            e = np.exp(z - z.max(1, keepdims=True))
+            return e / e.sum(1, keepdims=True)
+
+        for n in args.reasoners.split(","):
+            m = create(n, schema, expert=False).fit(tr, va, seed=0)
+            mv, mt = m.predict(qv), m.predict(qt)
+            val = {w: nll((1 - w) * mv + w * lv, tv) for w in WEIGHTS}
+            w = min(WEIGHTS, key=lambda x: val[x])
+            w = w if val[w] <= 0.995 * val[0.0] else 0.0
+            pv, pt = (1 - w) * mv + w * lv, (1 - w) * mt + w * lt
+            logv = torch.from_numpy(np.log(np.maximum(pv, 1e-300)))
+            cvt, tvt = torch.from_numpy(cv), torch.from_numpy(tv)
+            t_glob, nll_t, nll_1 = fit_temperature(logv, cvt, tvt)
+            t_glob = t_glob if nll_t < nll_1 else 1.0
+            t_role, _, _ = fit_role_temperatures(logv, cvt, tvt, torch.from_numpy(schema.value_role[tv]),
+                                                 schema.n_roles, n_objects=n_obj)
+            role_t = schema.value_role[tt]
+            variants = {"mix": pt, "mix+T": scaled(pt, ct, np.full(len(tt), t_glob)),
+                        "mix+Trole": scaled(pt, ct, t_role[role_t])}
+            line = [f"{wname:9s} {n:8s} w={w:.1f} T={t_glob:.2f}"]
+            for v, p in variants.items():
+                res = (float((1 / realistic_rank(p, tt, ct)).mean() / rb), nll(p, tt) / nb, ece(p, tt))
+                out.setdefault((n, v), []).append(res)
+                line.append(f"{v} {res[0]:.3f} x{res[1]:.3f} ece {res[2]:.3f}")
+            print(" | ".join(line), flush=True)
+    names = [d[0] for d in data]
+    for (n, v), rows in out.items():
+        worlds = [r for r, name in zip(rows, names) if name != "household"]
+        if worlds:
+            print(f"{n:8s} {v:10s} median MRR/bayes {statistics.median(r[0] for r in worlds):.3f} "
+                  f"NLL/bayes {statistics.median(r[1] for r in worlds):.3f} ECE {statistics.median(r[2] for r in worlds):.3f}")
+
+
+if __name__ == "__main__":
+    main()
