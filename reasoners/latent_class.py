@@ -14,8 +14,9 @@ shelf"), and any query is answered by the same joint
 A role missing from an observation is simply not evidence (missing at random). A multi-valued known
 counts only as "present" at query time (a query rarely says which values are absent). Training is
 EM: responsibilities ``q(k | x_n)`` (E), then counts with a symmetric Dirichlet ``alpha`` on each
-role's table and a Beta prior on each presence probability (M), from ``restarts`` random starts
-(the best training likelihood wins), until the log-likelihood gains less than ``tol`` relatively.
+role's table and a Beta prior on each presence probability (M), from ``restarts`` random starts,
+until the log-likelihood changes by less than ``tol`` relatively; the restarts' mixtures are then
+averaged into one (``combine="average"``; ``"best"`` keeps the best training likelihood).
 ``components`` and ``alpha`` are chosen on the validation missing-one NLL (the grid in ``search``).
 
 It needs no torch and trains in seconds. It is blind to what a mixture of its size cannot hold

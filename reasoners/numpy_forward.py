@@ -13,7 +13,8 @@ the eval-mode forward pass of one ``nn.Module`` written out:
     tucker-plus  TuckER+      (tucker.py)     weighted product (or average) of pairwise experts
 
 and ``AnswerOnly.predict`` applies what ``TorchReasoner.predict`` applies: the per-role temperature,
-the candidate mask (the target role's values not already known), a softmax in float64. The numbers
+the candidate mask (the target role's values not already known), a softmax in float64, and the
+latent-class expert's mix where the model has one (``latent_class.mix_expert``, numpy already). The numbers
 agree with torch's to float32 rounding and the rankings are the same (``tests/test_numpy_forward.py``
 checks every reasoner here against its torch twin).
 

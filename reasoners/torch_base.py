@@ -6,8 +6,11 @@ logit per value id. Everything else is shared and lives here:
     fit       seeded(seed) -> choose a config by successive halving on validation MRR
               (training.successive_halving over ``config["search"]``) -> train the winner to its
               early-stopping point -> fit a temperature per target role on validation where it lowers the NLL
-    predict   p = softmax(logits / T_role) over the target role's values that are not already known
-    save      the network's weights and the temperature (safetensors), the chosen config (JSON)
+              -> with ``expert="lca"``, fit a latent-class expert and its mixing weight on validation
+              (``latent_class.fit_expert``; kept only where it lowers the validation NLL by >= 0.5%)
+    predict   p = softmax(logits / T_role) over the target role's values that are not already known,
+              mixed (1 - w) p + w p_expert when there is an expert
+    save      the network's weights, the temperature and the expert (safetensors), the chosen config (JSON)
 
 A subclass says only what is its own (see ``LinkAE`` for the shortest complete example):
 
