@@ -53,7 +53,7 @@ from torch.nn.parallel import DistributedDataParallel
 from linkkb.ontology import Dataset, ReasonerError
 
 from . import training
-from .latent_class import fit_expert
+from .experts import fit_experts
 from .metrics import missing_one
 from .torch_base import TorchReasoner
 from .torch_util import split_off_valid
@@ -243,7 +243,7 @@ def fit(reasoner: TorchReasoner, train: Dataset, valid: Dataset | None = None, s
     config = reasoner.config
     per_rank = {int(b): max(1, math.ceil(int(b) / ctx.world_size))
                 for b in [config["batch_size"], *config["search"].get("batch_size", [])]}
-    # the latent-class expert (numpy, seconds) is fitted after the network, on the whole training data
+    # the experts (seconds) are fitted after the network, on the whole training data
     reasoner.config = {**config, "batch_size": per_rank[int(config["batch_size"])], "expert": False}
     if "batch_size" in config["search"]:
         reasoner.config["search"] = {**config["search"],
@@ -262,9 +262,10 @@ def fit(reasoner: TorchReasoner, train: Dataset, valid: Dataset | None = None, s
     reasoner.temperature = temperature.numpy()
     if config["expert"]:                                    # deterministic: the same on every rank
         queries, true, _ = missing_one(valid)
-        reasoner.expert, reasoner.expert_weight, log = fit_expert(reasoner.schema, train, valid, queries, true,
-                                                                  reasoner.predict(queries), seed)
-        reasoner.fit_info.update({"expert_weight": reasoner.expert_weight, "expert_search": log})
+        reasoner.experts, log = fit_experts(config["expert"], reasoner.schema, train, valid, queries, true,
+                                            reasoner.predict(queries), seed)
+        reasoner.fit_info.update({"experts": {m.name: {"weight": w} for m, w in reasoner.experts},
+                                  "expert_search": log})
     digests = [None] * ctx.world_size
     dist.all_gather_object(digests, weights_digest(reasoner.net))
     reasoner.fit_info.update({

@@ -21,7 +21,7 @@ averaged into one (``combine="average"``; ``"best"`` keeps the best training lik
 
 It needs no torch and trains in seconds. It is blind to what a mixture of its size cannot hold
 (fine-grained interactions need many components, and few data choose few), so it is strongest
-where the data are scarce; ``link-ae`` / ``link-ar`` can mix it in as an expert (``expert="lca"``).
+where the data are scarce; ``link-ae`` / ``link-ar`` mix it in as an expert (``reasoners/experts.py``).
 On the DEV worlds: docs/results/latent-class-dev.md.
 """
 
@@ -175,61 +175,3 @@ class LatentClass(Reasoner):
         if not (np.all(np.isfinite(pi)) and np.all(np.isfinite(table)) and np.all(table > 0) and np.all(pi > 0)):
             raise ValueError("lca weights hold non-finite or non-positive probabilities")
         self.pi, self.table = pi, table
-
-
-# ---- as an expert inside another reasoner ----------------------------------------------------------
-#: the mixing weights of the expert a torch reasoner tries on validation (0: the network alone)
-EXPERT_WEIGHTS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
-
-
-#: the expert is kept only where it lowers the validation NLL by at least this fraction (DEV and
-#: household: docs/results/latent-class-dev.md; the household gains, 0.06% and 0.35%, cost test MRR)
-EXPERT_MARGIN = 0.005
-
-
-def fit_expert(schema: Schema, train: Dataset, valid: Dataset, queries: QueryBatch, true: np.ndarray,
-               p_model: np.ndarray, seed: int, weights: tuple[float, ...] = EXPERT_WEIGHTS,
-               margin: float = EXPERT_MARGIN) -> tuple["LatentClass | None", float, list[dict[str, float]]]:
-    """Fit a latent-class expert and choose how much of it to mix into ``p_model`` (the model's
-    probabilities on the validation ``queries``): ``p = (1 - w) p_model + w p_lca`` with the ``w`` of
-    the lowest validation NLL, if that is at least ``margin`` below the model's own (else w = 0).
-    Returns (expert or None when w = 0, w, the NLL of every w)."""
-    expert = LatentClass(schema).fit(train, valid, seed=seed)
-    p_expert = expert.predict(queries)
-    rows = np.arange(len(true))
-    log = []
-    for w in weights:
-        p = (1.0 - w) * p_model[rows, true] + w * p_expert[rows, true]
-        log.append({"weight": w, "valid_nll": round(float(-np.log(np.maximum(p, 1e-12)).mean()), 5)})
-    if not len(true):
-        return None, 0.0, log
-    alone = next(e["valid_nll"] for e in log if e["weight"] == 0.0) if 0.0 in weights else float("inf")
-    best = min(log, key=lambda e: e["valid_nll"])
-    w = float(best["weight"]) if best["valid_nll"] <= (1.0 - margin) * alone else 0.0
-    return (expert if w > 0 else None), w, log
-
-
-def expert_state(expert: "LatentClass | None", weight: float) -> dict[str, np.ndarray]:
-    """The expert's arrays for a model's safetensors (nothing when there is no expert)."""
-    if expert is None:
-        return {}
-    return {"expert.pi": expert.pi, "expert.table": expert.table, "expert.weight": np.array([weight])}
-
-
-def load_expert(schema: Schema, tensors: dict[str, np.ndarray]) -> tuple["LatentClass | None", float]:
-    """The expert and its weight from a model's arrays (None, 0 when it has none)."""
-    if "expert.weight" not in tensors:
-        return None, 0.0
-    expert = LatentClass(schema)
-    expert.load_state({"pi": tensors["expert.pi"], "table": tensors["expert.table"]})
-    w = float(np.asarray(tensors["expert.weight"]).reshape(-1)[0])
-    if not 0.0 < w <= 1.0:
-        raise ValueError(f"expert weight {w} is outside (0, 1]")
-    return expert, w
-
-
-def mix_expert(p_model: np.ndarray, queries: QueryBatch, expert: "LatentClass | None", weight: float) -> np.ndarray:
-    """``(1 - w) p_model + w p_expert`` (both are distributions over the same candidates)."""
-    if expert is None:
-        return p_model
-    return (1.0 - weight) * p_model + weight * expert.predict(queries)

@@ -100,7 +100,7 @@ class LinkAE(TorchReasoner):
                 "pair_drop": 0.3,           # drop other knowns in training: breaks the object fingerprint
                 "loss": "softmax",          # CE over the target role's candidates: the ranking asked for
                 "linear": False,            # add a log-linear path (b + x A) to the logits
-                "expert": "lca"}            # mix in a latent-class expert (weight on valid NLL): DEV +0.004 median
+                "expert": "lca+logreg"}     # experts mixed in, weights on valid NLL (experts.py; DEV: +0.005 median)
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)

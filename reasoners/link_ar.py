@@ -110,7 +110,7 @@ class LinkAR(TorchReasoner):
                 "max_steps": 1000, "eval_steps": 16, "patience": 8,
                 "orders_per_epoch": 2,      # each observation is seen under that many random orders an epoch
                 "linear": False,            # add a log-linear path (b + x A) to the logits
-                "expert": "lca",            # mix in a latent-class expert (weight on valid NLL): see latent-class-dev.md
+                "expert": "lca+logreg",     # experts mixed in, weights on valid NLL (experts.py; DEV: +0.008 median)
                 "predict_tail": 1.0}        # train the factors of the last this fraction of each order;
                 # 0.5 (XLNet's partial prediction) reached 0.964 on dev world 4 in 570 steps, but
                 # then one known of an xor decides the answer (0.99 sure): small contexts untrained

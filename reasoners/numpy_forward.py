@@ -14,8 +14,8 @@ the eval-mode forward pass of one ``nn.Module`` written out:
 
 and ``AnswerOnly.predict`` applies what ``TorchReasoner.predict`` applies: the per-role temperature,
 the candidate mask (the target role's values not already known), a softmax in float64, and the
-latent-class expert's mix where the model has one (``latent_class.mix_expert``, numpy already). The numbers
-agree with torch's to float32 rounding and the rankings are the same (``tests/test_numpy_forward.py``
+experts' mix where the model has experts (``experts.mix``: lca is numpy, logreg answers here too).
+The numbers agree with torch's to float32 rounding and the rankings are the same (``tests/test_numpy_forward.py``
 checks every reasoner here against its torch twin).
 
 An answer-only model can answer, explain (``attention`` for LINK-AE/AR), hash and save itself; it
@@ -34,7 +34,7 @@ import numpy as np
 from linkkb.ontology import ModelError, QueryBatch, Schema
 
 from .base import Reasoner
-from .latent_class import load_expert, mix_expert
+from .experts import load_experts, mix
 from .metrics import candidate_mask
 from .simple import class_role_id
 
@@ -208,7 +208,7 @@ class AnswerOnly(Reasoner):
         if t.shape != (schema.n_roles,):
             raise ValueError(f"temperature has shape {t.shape}, the schema needs ({schema.n_roles},)")
         self.temperature = t
-        self.expert, self.expert_weight = load_expert(schema, tensors)
+        self.experts = load_experts(schema, tensors, answer_only=True)
         self.fitted = True
         self.check()
 
@@ -235,7 +235,7 @@ class AnswerOnly(Reasoner):
                 e = np.where(cand, np.exp(z - top), 0.0)
                 total = e.sum(1, keepdims=True)
                 out.append(e / np.where(total > 0, total, 1.0))
-        return mix_expert(np.concatenate(out), queries, self.expert, self.expert_weight)
+        return mix(np.concatenate(out), queries, self.experts)
 
     def fit(self, *args: Any, **kwargs: Any) -> "AnswerOnly":
         raise ModelError(f"{self.name}: this model was loaded to answer only (numpy, no torch); "

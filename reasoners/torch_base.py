@@ -6,11 +6,11 @@ logit per value id. Everything else is shared and lives here:
     fit       seeded(seed) -> choose a config by successive halving on validation MRR
               (training.successive_halving over ``config["search"]``) -> train the winner to its
               early-stopping point -> fit a temperature per target role on validation where it lowers the NLL
-              -> with ``expert="lca"``, fit a latent-class expert and its mixing weight on validation
-              (``latent_class.fit_expert``; kept only where it lowers the validation NLL by >= 0.5%)
+              -> with ``expert="lca"`` (or ``"lca+logreg"``), fit the experts and their mixing weights on
+              validation (``experts.fit_experts``; kept only where they lower the validation NLL by >= 0.5%)
     predict   p = softmax(logits / T_role) over the target role's values that are not already known,
-              mixed (1 - w) p + w p_expert when there is an expert
-    save      the network's weights, the temperature and the expert (safetensors), the chosen config (JSON)
+              mixed (1 - sum w) p + sum w_i p_i with the experts
+    save      the network's weights, the temperature and the experts (safetensors), the chosen config (JSON)
 
 A subclass says only what is its own (see ``LinkAE`` for the shortest complete example):
 
@@ -38,7 +38,7 @@ from torch import Tensor, nn
 from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
 from .base import Reasoner
-from .latent_class import LatentClass, expert_state, fit_expert, load_expert, mix_expert
+from .experts import Experts, experts_state, fit_experts, load_experts, mix, parse_expert
 from .torch_util import known_mask, load_module_state, missing_one_eval, module_state, split_off_valid
 from . import numpy_forward, training
 from .training import FitResult, Run, Schedule, fit_role_temperatures, fit_temperature, new_run, num_threads, seeded, successive_halving
@@ -58,7 +58,7 @@ LOOP_DEFAULTS: dict[str, Any] = {
     "first_rung": 300,         # steps every search candidate trains before the first halving
     "calibrate": "role",       # temperature on validation where it lowers the NLL: "role", "global", false
     "threads": 1,              # torch intra-op threads while fitting and answering (0: torch's setting)
-    "expert": False,           # "lca": mix in a latent-class expert, its weight chosen on validation NLL
+    "expert": False,           # "lca", "logreg", "lca+logreg": experts mixed in, weights chosen on validation
 }
 
 
@@ -72,11 +72,12 @@ class TorchReasoner(Reasoner):
             raise ModelError(f"{self.name}: search over unknown config keys {sorted(bad)}")
         self.temperature = np.ones(schema.n_roles)    # per target role, fitted on validation
         self._role_values = torch.from_numpy(schema.value_role[None, :] == np.arange(schema.n_roles)[:, None])
-        if self.config["expert"] not in (False, None, "lca"):
-            raise ModelError(f"{self.name}: expert must be 'lca' or false, not {self.config['expert']!r}")
+        try:
+            parse_expert(self.config["expert"])
+        except ModelError as e:
+            raise ModelError(f"{self.name}: {e}") from None
         self.net: nn.Module | None = None     # built by fit or load_state (building draws random weights)
-        self.expert: LatentClass | None = None      # the latent-class expert and its weight (0: none)
-        self.expert_weight = 0.0
+        self.experts: Experts = []            # (expert, weight) mixed into the answers (experts.py)
         self.fitted = False
         # the loop ``fit`` trains with (``training.train``'s signature); ``distributed.fit`` swaps in a DDP one
         self.train_loop: Callable[..., FitResult] = training.train
@@ -142,16 +143,16 @@ class TorchReasoner(Reasoner):
                 n_objects = len(set(valid.object_ids.tolist()))
                 self.temperature, nll_t, nll_1 = self.calibrate(ev, known_v, target_v, c["calibrate"], n_objects)
             self.fitted = True
-            self.expert, self.expert_weight, expert_log = None, 0.0, []
-            if c["expert"] and len(ev.true):
-                self.expert, self.expert_weight, expert_log = fit_expert(
-                    self.schema, train, valid, ev.queries, ev.true, self.predict(ev.queries), seed)
+            self.experts = []
+            self.experts, expert_log = fit_experts(c["expert"], self.schema, train, valid, ev.queries, ev.true,
+                                                   self.predict(ev.queries), seed)
         self.fit_info = {**run.result.as_dict(), "seed": seed, "train_rows": len(train), "valid_rows": len(valid),
                          "selected": cands[win], "search": log if len(cands) > 1 else [],
                          "temperature": [round(float(t), 4) for t in self.temperature], "valid_nll": nll_t,
                          "valid_nll_t1": nll_1, "torch_threads": c["threads"] or torch.get_num_threads(),
-                         "expert_weight": self.expert_weight, "expert_search": expert_log,
-                         "expert": self.expert.fit_info.get("selected", {}) if self.expert is not None else None,
+                         "experts": {m.name: {"weight": w, "selected": m.fit_info.get("selected", {})}
+                                     for m, w in self.experts},
+                         "expert_search": expert_log,
                          "train_seconds": round(time.perf_counter() - t0, 3)}
         return self
 
@@ -202,7 +203,7 @@ class TorchReasoner(Reasoner):
                 z = self.query_logits(self.net, known, target).double() / torch.from_numpy(self.temperature)[target, None]
                 z = z.masked_fill(~(self._role_values[target] & ~known), float("-inf"))
                 out.append(torch.softmax(z, dim=1).nan_to_num(0.0).numpy())
-        return mix_expert(np.concatenate(out), queries, self.expert, self.expert_weight)
+        return mix(np.concatenate(out), queries, self.experts)
 
     known_columns = staticmethod(numpy_forward.known_columns)   # (n, V + extra) attention -> (n, L) over the knowns
 
@@ -212,7 +213,7 @@ class TorchReasoner(Reasoner):
             raise ModelError(f"{self.name}: nothing to save before fit()")
         return {**{f"net.{k}": v for k, v in module_state(self.net).items()},
                 "temperature": np.asarray(self.temperature, dtype=np.float64),
-                **expert_state(self.expert, self.expert_weight)}
+                **experts_state(self.experts)}
 
     def load_state(self, tensors: dict[str, np.ndarray]) -> None:
         if "temperature" not in tensors:
@@ -221,7 +222,7 @@ class TorchReasoner(Reasoner):
         if t.shape != (self.schema.n_roles,):
             raise ValueError(f"temperature has shape {t.shape}, the schema needs ({self.schema.n_roles},)")
         self.temperature = t
-        self.expert, self.expert_weight = load_expert(self.schema, tensors)
+        self.experts = load_experts(self.schema, tensors)
         self.net = self.build(self.config)
         load_module_state(self.net, {k[4:]: v for k, v in tensors.items() if k.startswith("net.")})
         self.fitted = True

@@ -120,32 +120,55 @@ TINY_AE = {"d_model": 16, "n_heads": 2, "d_ff": 16, "max_steps": 4, "eval_steps"
 
 @pytest.fixture(scope="module")
 def undertrained_ae():
-    """Four steps of LINK-AE on mixture data: the expert must carry the answer."""
-    return create("link-ae", SCHEMA, **TINY_AE).fit(TRAIN, VALID, seed=0)
+    """Four steps of LINK-AE on mixture data: the experts must carry the answer."""
+    return create("link-ae", SCHEMA, **TINY_AE, expert="lca+logreg").fit(TRAIN, VALID, seed=0)
 
 
-def test_a_torch_reasoner_mixes_in_the_expert_with_the_weight_validation_chose(undertrained_ae):
+def test_a_torch_reasoner_mixes_in_the_experts_with_the_weights_validation_chose(undertrained_ae):
     m = undertrained_ae
     log = m.fit_info["expert_search"]
-    assert m.expert_weight == min(log, key=lambda e: e["valid_nll"])["weight"] > 0
+    best = min(log, key=lambda e: e["valid_nll"])
+    assert {e.name: w for e, w in m.experts} == {n: w for n, w in best["weights"].items() if w > 0}
+    assert sum(w for _, w in m.experts) > 0 and log[0]["weights"] == {"lca": 0.0, "logreg": 0.0}
     q = _q([("class", "cup")], "room")
     alone = create("link-ae", SCHEMA, **TINY_AE, expert=False).fit(TRAIN, VALID, seed=0)
-    assert alone.expert is None and not any(k.startswith("expert.") for k in alone.state())
-    mixed = (1 - m.expert_weight) * alone.predict(q) + m.expert_weight * m.expert.predict(q)
-    assert np.allclose(m.predict(q), mixed)            # the same network, plus the expert
+    assert alone.experts == [] and not any(k.startswith("expert.") for k in alone.state())
+    total = sum(w for _, w in m.experts)
+    mixed = (1 - total) * alone.predict(q) + sum(w * e.predict(q) for e, w in m.experts)
+    assert np.allclose(m.predict(q), mixed)            # the same network, plus the experts
 
 
-def test_the_expert_is_saved_and_answers_in_numpy_too(tmp_path, undertrained_ae):
+def test_the_experts_are_saved_and_answer_in_numpy_too(tmp_path, undertrained_ae):
     m = undertrained_ae
     path = m.save(tmp_path / "ae")
     q = QueryBatch.from_lists([[SCHEMA.value_id("class", "cup")], [], [SCHEMA.value_id("color", "blue")]],
                               [SCHEMA.role_id("room"), SCHEMA.role_id("material"), SCHEMA.role_id("class")])
     for answer_only in (False, True):
         back = load_model(path, answer_only=answer_only)
-        assert back.expert_weight == m.expert_weight
+        assert [(e.name, w) for e, w in back.experts] == [(e.name, w) for e, w in m.experts]
         assert np.allclose(back.predict(q), m.predict(q), atol=1e-6)
 
 
-def test_an_unknown_expert_is_refused():
-    with pytest.raises(ModelError, match="expert must be 'lca' or false"):
-        create("link-ae", SCHEMA, expert="gmm")
+def test_no_gain_on_validation_no_experts():
+    from linkkb.reasoners.experts import fit_experts
+    from linkkb.reasoners.metrics import missing_one
+
+    q, true, _ = missing_one(VALID)
+    exact = np.zeros((len(true), SCHEMA.n_values))
+    exact[np.arange(len(true)), true] = 1.0              # a model that is always sure and right
+    experts, log = fit_experts("lca", SCHEMA, TRAIN, VALID, q, true, exact, seed=0)
+    assert experts == [] and log[0]["valid_nll"] == 0.0
+
+
+@pytest.mark.parametrize("spec", ["gmm", "lca+lca", "lca,logreg"])
+def test_an_unknown_expert_is_refused(spec):
+    with pytest.raises(ModelError, match="expert must be 'lca', 'logreg', 'lca\\+logreg' or false"):
+        create("link-ae", SCHEMA, expert=spec)
+
+
+def test_expert_weights_that_do_not_add_up_are_refused(undertrained_ae):
+    from linkkb.reasoners.experts import load_experts
+
+    state = undertrained_ae.state()
+    with pytest.raises(ValueError, match="sum to at most 1"):
+        load_experts(SCHEMA, {**state, "expert.weights": np.array([0.9, 0.9])})
