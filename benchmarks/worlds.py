@@ -330,8 +330,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.out:
             Path(args.out).write_text("\n\n".join(parts) + "\n")
         if args.json:
-            Path(args.json).write_text(json.dumps({"merged": args.merge, "reasoners": reasoners, "worlds": results},
-                                                  indent=1, default=float))
+            seed = json.loads(Path(args.merge[0]).read_text())["seed"]      # merge() checked they agree
+            Path(args.json).write_text(json.dumps({"merged": args.merge, "seed": seed, "reasoners": reasoners,
+                                                   "worlds": results}, indent=1, default=float))
         return 0
 
     from tqdm import tqdm

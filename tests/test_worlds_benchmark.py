@@ -56,7 +56,7 @@ def test_merge_joins_chunks_and_refuses_runs_of_other_data(bench, tmp_path, caps
             w: {"_info": {"observations": 10}, "bayes": {"status": "ok", "mrr": ok_bayes, "nll": 0.5, "ece": 0.0, "train_s": 0},
                 reasoner: {"status": "ok", "mrr": m, "nll": 1.0, "ece": 0.0, "train_s": 1.0,
                            "per_k": {"3": m, "4": m}}} for w, m in worlds.items()}}
-    a, b, c = tmp_path / "a.json", tmp_path / "b.json", tmp_path / "c.json"
+    a, b, c, d = (tmp_path / f"{n}.json" for n in "abcd")
     a.write_text(json.dumps(run(0.8, "link-ae", {"world-100": 0.4, "world-101": 0.6})))
     b.write_text(json.dumps(run(0.8, "link-ar", {"world-100": 0.8, "world-101": 0.4})))
     assert bench.main(["--merge", str(a), str(b), "--out", str(tmp_path / "m.txt")]) == 0
@@ -68,6 +68,12 @@ def test_merge_joins_chunks_and_refuses_runs_of_other_data(bench, tmp_path, caps
     assert "k=3" in text                                  # per-k keys from JSON strings work
     band = next(line for line in text.splitlines() if line.startswith("9-20"))
     assert band.split()[1:4] == ["2", "0.625", "0.750"]   # worlds 100 and 101: 11 and 9 objects a class
+    merged = tmp_path / "ab.json"                         # a merged file merges again (one more chunk)
+    assert bench.main(["--merge", str(a), str(b), "--json", str(merged)]) == 0
+    d.write_text(json.dumps(run(0.8, "lca", {"world-101": 0.7})))
+    assert bench.main(["--merge", str(merged), str(d)]) == 0
+    again = capsys.readouterr().out
+    assert "lca" in again and "link-ar" in again
     c.write_text(json.dumps(run(0.7, "logreg", {"world-100": 0.5})))
     with pytest.raises(SystemExit, match="bayes differs on world-100"):
         bench.main(["--merge", str(a), str(c)])
