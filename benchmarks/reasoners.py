@@ -39,7 +39,7 @@ def per_role_mrr(schema, probs, queries, true) -> dict[str, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--reasoners", default="link-ae,link-ar")
-    ap.add_argument("--seeds", default="0,1,2,3,4")
+    ap.add_argument("--seeds", default="0,1,2,3,4", help="split seeds: 0,1,2 or 0-4")
     ap.add_argument("--threads", type=int, default=0, help="torch threads (0: leave torch's default)")
     ap.add_argument("--single", type=int, default=300, help="timed single-query calls per seed")
     ap.add_argument("--roles", action="store_true", help="also print per-role MRR")
@@ -56,7 +56,8 @@ def main() -> None:
 
     ds = load_dataset()
     schema = ds.schema
-    seeds = [int(s) for s in args.seeds.split(",")]
+    seeds = [x for part in args.seeds.split(",") if part
+             for x in (range(int(part.split("-")[0]), int(part.split("-")[1]) + 1) if "-" in part else [int(part)])]
     names = args.reasoners.split(",")
     try:
         bayes_cls = get_reasoner("bayes")
