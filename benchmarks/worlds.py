@@ -264,12 +264,12 @@ def curve_table(curve: dict, reasoners: list[str], sizes: list[int]) -> str:
     return "\n\n".join(parts)
 
 
-def merge(files: list[str]) -> tuple[dict[str, Any], list[str]]:
+def merge(files: list[str]) -> tuple[dict[str, Any], list[str], int]:
     """Family results of several ``--json`` runs (chunks of worlds, or other reasoners on the same
     worlds) as one: world -> reasoner -> metrics. Runs must share the split seed and agree on bayes
     (the exact posterior), so that their rows are comparable; later files add reasoners or worlds,
     and their metrics replace an earlier file's for the same reasoner and world (keys a later run did
-    not measure, such as known-k, are kept)."""
+    not measure, such as known-k, are kept). Returns (results, reasoners, the shared seed)."""
     from linkkb.ontology.worlds import world_from_schema_name
 
     worlds: dict[str, dict[str, Any]] = {}
@@ -295,7 +295,7 @@ def merge(files: list[str]) -> tuple[dict[str, Any], list[str]]:
                 have[n] = {**have.get(n, {}), **m} if m.get("status") == "ok" else m
     order = sorted((w for w in worlds if w != "household"), key=lambda w: int(w.split("-")[1])) + \
         (["household"] if "household" in worlds else [])
-    return {w: worlds[w] for w in order}, reasoners
+    return {w: worlds[w] for w in order}, reasoners, seed
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -320,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="print the family tables of earlier --json runs (chunks of worlds) as one; trains nothing")
     args = ap.parse_args(argv)
     if args.merge:
-        results, reasoners = merge(args.merge)
+        results, reasoners, seed = merge(args.merge)
         parts = [f"worlds benchmark, merged from {', '.join(Path(f).name for f in args.merge)}: "
                  f"{sum(w != 'household' for w in results)} worlds",
                  family_tables(results, reasoners)]
@@ -330,7 +330,6 @@ def main(argv: list[str] | None = None) -> int:
         if args.out:
             Path(args.out).write_text("\n\n".join(parts) + "\n")
         if args.json:
-            seed = json.loads(Path(args.merge[0]).read_text())["seed"]      # merge() checked they agree
             Path(args.json).write_text(json.dumps({"merged": args.merge, "seed": seed, "reasoners": reasoners,
                                                    "worlds": results}, indent=1, default=float))
         return 0

@@ -43,8 +43,7 @@ def parse_expert(spec: Any) -> tuple[str, ...]:
     if spec in (False, None, ""):
         return ()
     names = tuple(str(spec).split("+"))
-    bad = [n for n in names if n not in EXPERT_NAMES] or (len(set(names)) < len(names)) * ["repeated"]
-    if bad:
+    if not set(names) <= set(EXPERT_NAMES) or len(set(names)) < len(names):
         raise ModelError(f"expert must be 'lca', 'logreg', 'lca+logreg' or false, not {spec!r}")
     return names
 

@@ -37,6 +37,7 @@ from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
 from .base import Reasoner, normalise_rows, split_off_valid
 from .metrics import missing_one
+from .numpy_forward import known_mask
 
 
 class LatentClass(Reasoner):
@@ -64,11 +65,10 @@ class LatentClass(Reasoner):
         self._multi = np.array([r.multi_valued for r in schema.roles])[schema.value_role]   # (V,)
 
     # ---- the model ----------------------------------------------------------------------------------
-    def _presence(self, rows: list[np.ndarray] | np.ndarray) -> np.ndarray:
-        """(n, V) 0/1 of the values each row holds."""
+    def _presence(self, rows: list[np.ndarray]) -> np.ndarray:
+        """(n, V) 0/1 of the values each training row holds."""
         x = np.zeros((len(rows), self.schema.n_values))
-        for i, r in enumerate(rows):
-            x[i, r[r >= 0]] = 1.0
+        x[np.repeat(np.arange(len(rows)), [len(r) for r in rows]), np.concatenate(rows + [np.zeros(0, int)])] = 1.0
         return x
 
     def _log_lik(self, x: np.ndarray, table: np.ndarray, absent: bool) -> np.ndarray:
@@ -118,7 +118,8 @@ class LatentClass(Reasoner):
         return max(fits, key=lambda f: f[0])
 
     def _scores(self, queries: QueryBatch, pi: np.ndarray, table: np.ndarray) -> np.ndarray:
-        z = np.log(pi) + self._log_lik(self._presence(queries.known), table, absent=False)
+        x = known_mask(queries.known, self.schema.n_values).astype(np.float64)
+        z = np.log(pi) + self._log_lik(x, table, absent=False)
         w = np.exp(z - z.max(1, keepdims=True))
         return (w / w.sum(1, keepdims=True)) @ table
 

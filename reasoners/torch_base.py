@@ -143,7 +143,7 @@ class TorchReasoner(Reasoner):
                 n_objects = len(set(valid.object_ids.tolist()))
                 self.temperature, nll_t, nll_1 = self.calibrate(ev, known_v, target_v, c["calibrate"], n_objects)
             self.fitted = True
-            self.experts = []
+            self.experts = []                 # the network alone answers the validation queries below
             self.experts, expert_log = fit_experts(c["expert"], self.schema, train, valid, ev.queries, ev.true,
                                                    self.predict(ev.queries), seed)
         self.fit_info = {**run.result.as_dict(), "seed": seed, "train_rows": len(train), "valid_rows": len(valid),

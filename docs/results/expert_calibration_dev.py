@@ -19,9 +19,6 @@ import statistics
 
 import numpy as np
 
-WEIGHTS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
-
-
 def ece(p: np.ndarray, true: np.ndarray, bins: int = 10) -> float:
     conf, hit = p.max(1), p.argmax(1) == true
     idx = np.minimum((conf * bins).astype(int), bins - 1)
@@ -38,31 +35,18 @@ def main() -> None:
     import torch
 
     torch.set_num_threads(1)
-    from linkkb.ontology.worlds import generate_world
-    from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank
+    from expert_rule_dev import WEIGHTS, dev_data, nll, prepared     # this folder: the shared DEV setup
+    from linkkb.reasoners.metrics import realistic_rank
     from linkkb.reasoners.registry import create
     from linkkb.reasoners.training import fit_role_temperatures, fit_temperature
 
-    data = [(f"world-{s}", generate_world(int(s)).split(seed=0)) for s in args.worlds.split(",") if s]
-    if args.household:
-        from linkkb.sources import load_dataset
-
-        data.append(("household", load_dataset().split(0)))
+    data = dev_data(args.worlds, args.household)
     out: dict[tuple[str, str], list[tuple[float, float, float]]] = {}
     for wname, (tr, va, te) in data:
-        schema = tr.schema
-        qv, tv, _ = missing_one(va)
-        qt, tt, _ = missing_one(te)
-        cv, ct = candidate_mask(schema, qv), candidate_mask(schema, qt)
-        pb = create("bayes", schema).fit(tr, va).predict(qt)
-        rb = (1 / realistic_rank(pb, tt, ct)).mean()
-        nb = -np.log(pb[np.arange(len(tt)), tt]).mean()
-        lca = create("lca", schema).fit(tr, va, seed=0)
-        lv, lt = lca.predict(qv), lca.predict(qt)
+        d = prepared(tr, va, te)
+        schema, qv, tv, qt, tt, cv, ct, rb, nb, lv, lt = (d.schema, d.qv, d.tv, d.qt, d.tt, d.cv, d.ct, d.rb, d.nb,
+                                                          d.lv, d.lt)
         n_obj = len(set(va.object_ids.tolist()))
-
-        def nll(p, true):
-            return float(-np.log(np.maximum(p[np.arange(len(true)), true], 1e-12)).mean())
 
         def scaled(p, cand, temps):
             z = np.where(cand, np.log(np.maximum(p, 1e-300)) / temps[:, None], -np.inf)

@@ -18,10 +18,44 @@ from __future__ import annotations
 
 import argparse
 import statistics
+from types import SimpleNamespace
 
 import numpy as np
 
 WEIGHTS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
+
+
+def dev_data(worlds: str, household: bool) -> list[tuple[str, tuple]]:
+    """(name, (train, valid, test)) of the DEV worlds ``worlds`` ("0,1,2"), household last if asked."""
+    from linkkb.ontology.worlds import generate_world
+
+    data = [(f"world-{s}", generate_world(int(s)).split(seed=0)) for s in worlds.split(",") if s]
+    if household:
+        from linkkb.sources import load_dataset
+
+        data.append(("household", load_dataset().split(0)))
+    return data
+
+
+def prepared(tr, va, te) -> SimpleNamespace:
+    """What every rule is scored with: the validation and test missing-one queries (q, true values t,
+    candidates c), bayes' test MRR and NLL, and lca's probabilities on both splits (lv, lt)."""
+    from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank
+    from linkkb.reasoners.registry import create
+
+    schema = tr.schema
+    qv, tv, _ = missing_one(va)
+    qt, tt, _ = missing_one(te)
+    cv, ct = candidate_mask(schema, qv), candidate_mask(schema, qt)
+    pb = create("bayes", schema).fit(tr, va).predict(qt)
+    lca = create("lca", schema).fit(tr, va, seed=0)
+    return SimpleNamespace(schema=schema, qv=qv, tv=tv, qt=qt, tt=tt, cv=cv, ct=ct,
+                           rb=(1 / realistic_rank(pb, tt, ct)).mean(), nb=nll(pb, tt),
+                           lv=lca.predict(qv), lt=lca.predict(qt))
+
+
+def nll(p: np.ndarray, true: np.ndarray) -> float:
+    return float(-np.log(np.maximum(p[np.arange(len(true)), true], 1e-12)).mean())
 
 
 def main() -> None:
@@ -34,33 +68,19 @@ def main() -> None:
     import torch
 
     torch.set_num_threads(1)
-    from linkkb.ontology.worlds import generate_world
-    from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank
+    from linkkb.reasoners.metrics import realistic_rank
     from linkkb.reasoners.registry import create
 
-    data = [(f"world-{s}", generate_world(int(s)).split(seed=0)) for s in args.worlds.split(",") if s]
-    if args.household:
-        from linkkb.sources import load_dataset
-
-        data.append(("household", load_dataset().split(0)))
+    data = dev_data(args.worlds, args.household)
     rules = ("alone", "nll", "score", "guard", "margin")
     out: dict[tuple[str, str], list[tuple[float, float]]] = {}
     for wname, (tr, va, te) in data:
-        schema = tr.schema
-        qv, tv, _ = missing_one(va)
-        qt, tt, _ = missing_one(te)
-        cv, ct = candidate_mask(schema, qv), candidate_mask(schema, qt)
-        pb = create("bayes", schema).fit(tr, va).predict(qt)
-        rb = (1 / realistic_rank(pb, tt, ct)).mean()
-        nb = -np.log(pb[np.arange(len(tt)), tt]).mean()
-        lca = create("lca", schema).fit(tr, va, seed=0)
-        lv, lt = lca.predict(qv), lca.predict(qt)
+        d = prepared(tr, va, te)
+        schema, qv, tv, qt, tt, cv, ct, rb, nb, lv, lt = (d.schema, d.qv, d.tv, d.qt, d.tt, d.cv, d.ct, d.rb, d.nb,
+                                                          d.lv, d.lt)
 
         def mrr(p, true, cand):
             return float((1 / realistic_rank(p, true, cand)).mean())
-
-        def nll(p, true):
-            return float(-np.log(np.maximum(p[np.arange(len(true)), true], 1e-12)).mean())
 
         for n in args.reasoners.split(","):
             m = create(n, schema, expert=False).fit(tr, va, seed=0)
