@@ -115,7 +115,8 @@ VALID_MAX = 2000
 def one_epoch_config(schema) -> dict:
     """link-ar for exactly one epoch of the shared step-based loop (``epochs`` caps the epochs; one
     epoch always runs in full), no config search, 1 torch thread."""
-    return {"epochs": 1, "max_steps": 10**9, "search": {}, "threads": 1}
+    return {"epochs": 1, "max_steps": 10**9, "search": {}, "threads": 1,
+            "expert": False}        # the epoch alone (the experts learn from <= 20,000 rows, seconds)
 
 
 def train_one_epoch(out: dict, data, progress: bool):

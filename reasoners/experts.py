@@ -34,6 +34,10 @@ EXPERT_NAMES = ("lca", "logreg")
 #: the experts are kept only where they lower the validation NLL by at least this fraction
 EXPERT_MARGIN = 0.005
 WEIGHT_STEP, MAX_WEIGHT = 0.1, 0.8
+#: the experts learn from at most this many training observations (a seeded sample above it): lca's EM
+#: and logreg's 1-N examples are dense in the rows, and at 1M rows they would cost hours and GiBs for
+#: tables that 20,000 rows estimate as well (every world measured so far has fewer than 3,000)
+EXPERT_MAX_ROWS = 20_000
 
 Experts = list[tuple[Reasoner, float]]
 
@@ -65,6 +69,9 @@ def fit_experts(spec: Any, schema: Schema, train: Dataset, valid: Dataset, queri
     names = parse_expert(spec)
     if not names or not len(true):
         return [], []
+    if len(train) > EXPERT_MAX_ROWS:
+        keep = np.sort(np.random.default_rng([seed, 0xE8]).choice(len(train), EXPERT_MAX_ROWS, replace=False))
+        train = train.subset(keep, "train")
     fitted = [create(n, schema).fit(train, valid, seed=seed) for n in names]
     rows = np.arange(len(true))
     p_true = [p_model[rows, true]] + [m.predict(queries)[rows, true] for m in fitted]

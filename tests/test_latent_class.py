@@ -172,3 +172,14 @@ def test_expert_weights_that_do_not_add_up_are_refused(undertrained_ae):
     state = undertrained_ae.state()
     with pytest.raises(ValueError, match="sum to at most 1"):
         load_experts(SCHEMA, {**state, "expert.weights": np.array([0.9, 0.9])})
+
+
+def test_the_experts_learn_from_a_bounded_sample_of_a_large_training_set(monkeypatch):
+    from linkkb.reasoners import experts
+    from linkkb.reasoners.metrics import missing_one
+
+    monkeypatch.setattr(experts, "EXPERT_MAX_ROWS", 500)
+    q, true, _ = missing_one(VALID)
+    uniform = create("random", SCHEMA).fit(TRAIN).predict(q)        # a model the expert surely improves
+    kept, _ = experts.fit_experts("lca", SCHEMA, TRAIN, VALID, q, true, uniform, seed=0)
+    assert [e.fit_info["n_train"] for e, _ in kept] == [500]
