@@ -47,6 +47,22 @@ def pad_rows(rows: list[np.ndarray], pad: int, width: int | None = None) -> np.n
 
 
 # ---- the transformer layer ------------------------------------------------------------------------
+def dropout(x: Tensor, p: float, training: bool) -> Tensor:
+    """Inverted dropout, as ``F.dropout``, with a cheaper mask. Torch's CPU ``bernoulli_`` (what
+    ``F.dropout`` uses) draws one number per element and was a quarter of LINK-AR's training step;
+    here one 64-bit draw gives 8 bytes, each byte's low 7 bits a uniform 0..127 (``random_`` on int64
+    leaves the top bit 0), so the rate is ``p`` rounded to 1/128 (0.3 -> 0.297) and the mask costs
+    about a third (``benchmarks/train_step.py``). Draws from torch's generator: seeded fits stay
+    deterministic."""
+    if not training or p <= 0.0:
+        return x
+    k, n = round(128 * p), x.numel()
+    if k >= 128:
+        return torch.zeros_like(x)
+    r = torch.empty(-(-n // 8), dtype=torch.int64).random_().view(torch.uint8)[:n].view(x.shape)
+    return x * r.bitwise_and_(127).ge_(k).to(x.dtype).mul_(128.0 / (128 - k))
+
+
 class Block(nn.Module):
     """One post-norm transformer encoder layer (as ``nn.TransformerEncoderLayer(norm_first=False,
     activation="relu")``) whose keys are a SET of tokens, written as attention over the vocabulary.
@@ -112,7 +128,7 @@ class Block(nn.Module):
         s_t = (q @ k_t.transpose(-1, -2)).masked_fill(~visible.reshape(1, N, V), float("-inf"))  # (H, N, V)
         s_x = (q * k_x).sum(-1, keepdim=True)                                      # (H, N, 1)
         att = torch.softmax(torch.cat([s_t, s_x], -1), dim=-1)                     # (H, N, V+1)
-        a = F.dropout(att, self.dropout, self.training)
+        a = dropout(att, self.dropout, self.training)
         y = a[..., :V] @ v_t + a[..., V:] * v_x                                    # (H, N, dh)
         y = y.transpose(0, 1).reshape(B, Lq, d)
         return self._residual_ff(x_q, y), (att.mean(0).view(B, Lq, V + 1) if return_attention else None)
@@ -124,18 +140,20 @@ class Block(nn.Module):
         B, Lq, d = x_q.shape
         H, dh, Lk = self.n_heads, d // self.n_heads, key_ids.shape[1]
         q = self.q(x_q).view(B, Lq, H, dh).transpose(1, 2) * (1.0 / math.sqrt(dh))   # (B, H, Lq, dh)
-        k, v = self.token_kv(tokens)[key_ids].view(B, Lk, 2, H, dh).permute(2, 0, 3, 1, 4)  # 2 x (B, H, Lk, dh)
-        kx, vx = self.kv(extra).view(-1, 1, 2, H, dh).permute(2, 0, 3, 1, 4)       # 2 x (B or 1, H, 1, dh)
-        s = (q @ k.transpose(-1, -2)).masked_fill(~allowed[:, None], float("-inf"))  # (B, H, Lq, Lk)
-        s_x = q @ kx.transpose(-1, -2)                                              # (B, H, Lq, 1)
-        att = F.dropout(torch.softmax(torch.cat([s, s_x], -1), dim=-1), self.dropout, self.training)
-        y = att[..., :Lk] @ v + att[..., Lk:] * vx                                  # (B, H, Lq, dh)
+        kv = self.token_kv(tokens)[key_ids]                                         # (B, Lk, 2d)
+        kv_x = self.kv(extra).reshape(-1, 1, 2 * d).expand(B, 1, 2 * d)             # the extra key, last
+        k, v = torch.cat([kv, kv_x], 1).view(B, Lk + 1, 2, H, dh).permute(2, 0, 3, 1, 4)  # 2 x (B, H, Lk+1, dh)
+        # -inf where a key is not allowed, as an additive bias (no gradient; cheaper than masked_fill)
+        bias = torch.zeros(B, 1, Lq, Lk + 1, dtype=q.dtype)
+        bias[..., :Lk].masked_fill_(~allowed[:, None], float("-inf"))
+        att = dropout(torch.softmax(q @ k.transpose(-1, -2) + bias, dim=-1), self.dropout, self.training)
+        y = att @ v                                                                 # (B, H, Lq, dh)
         return self._residual_ff(x_q, y.transpose(1, 2).reshape(B, Lq, d))
 
     def _residual_ff(self, x_q: Tensor, y: Tensor) -> Tensor:
-        x = self.ln1(x_q + F.dropout(self.o(y), self.dropout, self.training))
-        f = self.ff2(F.dropout(F.relu(self.ff1(x)), self.dropout, self.training))
-        return self.ln2(x + F.dropout(f, self.dropout, self.training))
+        x = self.ln1(x_q + dropout(self.o(y), self.dropout, self.training))
+        f = self.ff2(dropout(F.relu(self.ff1(x)), self.dropout, self.training))
+        return self.ln2(x + dropout(f, self.dropout, self.training))
 
 
 def known_mask(known: np.ndarray, n_values: int) -> Tensor:
