@@ -112,22 +112,31 @@ def stream_world(n: int, seed: int = 0):
 VALID_MAX = 2000
 
 
-def one_epoch_config(schema) -> dict:
+def one_epoch_config(schema, threads: int = 1) -> dict:
     """link-ar for exactly one epoch of the shared step-based loop (``epochs`` caps the epochs; one
-    epoch always runs in full), no config search, 1 torch thread."""
-    return {"epochs": 1, "max_steps": 10**9, "search": {}, "threads": 1,
+    epoch always runs in full), no config search, ``threads`` torch threads."""
+    return {"epochs": 1, "max_steps": 10**9, "search": {}, "threads": threads,
             "expert": False}        # the epoch alone (the experts learn from <= 20,000 rows, seconds)
 
 
-def train_one_epoch(out: dict, data, progress: bool):
-    """Fit link-ar for one epoch on ``data`` minus a validation split of <= VALID_MAX observations."""
-    from linkkb.reasoners import create
+def train_one_epoch(out: dict, data, progress: bool, threads: int = 1):
+    """Fit link-ar for one epoch on ``data`` minus a validation split of <= VALID_MAX observations;
+    under torchrun, data-parallel over the process group (each rank on its shard, as ``linkkb train
+    --distributed``)."""
+    from linkkb.reasoners import create, distributed
 
     fraction = min(0.1, VALID_MAX / max(len(data), 1))
     train, valid, _ = data.split(seed=0, fractions=(1.0 - fraction, fraction, 0.0))
-    model = create("link-ar", data.schema, **one_epoch_config(data.schema))
+    model = create("link-ar", data.schema, **one_epoch_config(data.schema, threads))
+    ctx = distributed.init_from_env() if distributed.launched_by_torchrun() else None
     with Step(out, "train 1 epoch"):
-        model.fit(train, valid, seed=0, progress=progress)
+        if ctx is None:
+            model.fit(train, valid, seed=0, progress=progress)
+        else:
+            distributed.fit(model, train, valid, seed=0, progress=progress, ctx=ctx)
+    if ctx is not None:
+        out["processes"] = ctx.world_size
+        distributed.shutdown()
     info = getattr(model, "fit_info", {})
     out["train_info"] = {k: v for k, v in info.items() if isinstance(v, (int, float, str))}
     out["train_info"].update(train_rows=len(train), valid_rows=len(valid),
@@ -135,14 +144,14 @@ def train_one_epoch(out: dict, data, progress: bool):
     return model
 
 
-def run_train_only(n: int) -> dict:
+def run_train_only(n: int, threads: int = 1) -> dict:
     """generate (in memory, no files, no store) and one link-ar epoch: the training cost alone."""
     from linkkb.ontology import Dataset, load_schema
 
     out: dict = {"n": n}
     with Step(out, "generate"):
         data = Dataset.from_observations(load_schema("link"), stream_world(n), name="scale")
-    train_one_epoch(out, data, progress=n >= 100_000)
+    train_one_epoch(out, data, progress=n >= 100_000 and os.environ.get("RANK", "0") == "0", threads=threads)
     return out
 
 
@@ -225,10 +234,11 @@ def run_raw(n: int, tmp: Path) -> dict:
     return out
 
 
-def sub(mode: str, n: int, tmp: Path, train_max: int) -> dict:
-    r = subprocess.run([sys.executable, __file__, "--case", mode, str(n), str(tmp), "--train-max", str(train_max)],
-                       stdout=subprocess.PIPE,
-                       env={**os.environ, "OMP_NUM_THREADS": "1"})
+def sub(mode: str, n: int, tmp: Path, train_max: int, threads: int = 1, nproc: int = 1) -> dict:
+    case = [__file__, "--case", mode, str(n), str(tmp), "--train-max", str(train_max), "--threads", str(threads)]
+    launch = ["-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={nproc}"] if nproc > 1 else []
+    r = subprocess.run([sys.executable, *launch, *case], stdout=subprocess.PIPE,
+                       env={**os.environ, "OMP_NUM_THREADS": str(threads)})
     if r.returncode != 0:
         raise SystemExit(f"{mode} at {n:,} failed (exit {r.returncode})")
     return json.loads(r.stdout.decode().strip().splitlines()[-1])
@@ -246,6 +256,10 @@ def main() -> None:
                          "use a model trained on 10k rows")
     ap.add_argument("--train-only", action="store_true",
                     help="only generate (in memory) and train one link-ar epoch at each size: no files, no store")
+    ap.add_argument("--threads", type=int, default=1, help="torch threads of the link-ar epoch (default 1)")
+    ap.add_argument("--nproc", type=int, default=1,
+                    help="--train-only: train data-parallel in this many processes (torchrun, gloo), each "
+                         "with --threads threads, as `torchrun -m linkkb train --distributed`")
     ap.add_argument("--case", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.case:
@@ -258,8 +272,9 @@ def main() -> None:
 
         one_epoch_config(load_schema("link"))
         res = (run_size(int(n), Path(tmp), args.train_max) if mode == "kb" else
-               run_train_only(int(n)) if mode == "train" else run_raw(int(n), Path(tmp)))
-        print(json.dumps(res))
+               run_train_only(int(n), args.threads) if mode == "train" else run_raw(int(n), Path(tmp)))
+        if os.environ.get("RANK", "0") == "0":            # under torchrun, rank 0 reports
+            print(json.dumps(res), flush=True)
         return
     from linkkb.ontology.text import table
 
@@ -268,13 +283,14 @@ def main() -> None:
         rows = []
         for n in [int(x) for x in args.sizes.split(",")]:
             print(f"{n:,} observations (train only)", file=sys.stderr)
-            r = sub("train", n, Path(tempfile.gettempdir()), args.train_max)
+            r = sub("train", n, Path(tempfile.gettempdir()), args.train_max, args.threads, args.nproc)
             print(json.dumps(r), file=sys.stderr, flush=True)
             t, info = r["train 1 epoch"], r["train_info"]
             rows.append([f"{n:,}", f"{info['train_rows']:,}", f"{info['steps']:,}", f"{t['s']:.1f}", f"{t['cpu']:.1f}",
                          f"{info['ms_per_step']:.1f}", gib(t["peak"]), f"{r['generate']['s']:.1f}"])
         print(f"benchmarks/scale.py --train-only: {os.cpu_count()} CPUs, load average at start {load:.1f} "
-              f"(shared machine), now {os.getloadavg()[0]:.1f}; link-ar one epoch, 1 torch thread")
+              f"(shared machine), now {os.getloadavg()[0]:.1f}; link-ar one epoch, {args.nproc} process(es) "
+              f"x {args.threads} torch thread(s)")
         print(table(rows, ["observations", "train rows", "steps", "epoch wall s", "cpu s", "ms/step",
                            "peak RSS GiB", "generate s"]))
         return

@@ -153,3 +153,48 @@ def test_grouping_is_order_free():
 def test_unknown_loss_is_refused():
     with pytest.raises(ModelError):
         LinkAE(SCHEMA, loss="hinge")
+
+
+# ---- the shared transformer layer -------------------------------------------------------------------
+def test_dropout_keeps_the_rate_and_the_mean():
+    from linkkb.reasoners.torch_util import dropout
+
+    torch.manual_seed(0)
+    x = torch.ones(200_000)
+    y = dropout(x, 0.3, True)
+    kept = (y > 0).float().mean().item()
+    assert abs(kept - (1 - 38 / 128)) < 0.005          # p rounded to 1/128: 0.3 -> 38/128
+    assert abs(y.mean().item() - 1.0) < 0.01            # inverted: E[y] = x
+    assert torch.equal(dropout(x, 0.3, False), x) and torch.equal(dropout(x, 0.0, True), x)
+    assert torch.count_nonzero(dropout(x, 1.0, True)) == 0
+    torch.manual_seed(1)
+    a = dropout(x, 0.5, True)
+    torch.manual_seed(1)
+    assert torch.equal(a, dropout(x, 0.5, True))        # torch's generator: seeded fits repeat
+    g = torch.ones(1000, requires_grad=True)
+    torch.manual_seed(2)
+    out = dropout(g, 0.5, True)
+    out.sum().backward()
+    assert torch.equal(g.grad, out.detach())            # the gradient passes where the mask kept
+
+
+def test_forward_ids_is_the_vocabulary_forward():
+    """LINK-AR trains with keys given as ids (``forward_ids``) and answers with keys as a
+    vocabulary mask (``forward``): the same layer, so the same numbers for the same visible sets."""
+    from linkkb.reasoners.torch_util import Block
+
+    torch.manual_seed(0)
+    V, d, B, L = 30, 16, 5, 6
+    block = Block(d, 4, 32, dropout=0.3).eval()
+    tokens, extra = torch.randn(V, d), torch.randn(1, 1, d)
+    key_ids = torch.stack([torch.randperm(V)[:L] for _ in range(B)])          # distinct values per row
+    allowed = torch.rand(B, L, L) < 0.5
+    x_q = torch.randn(B, L, d)
+    visible = torch.zeros(B, L, V, dtype=torch.bool)
+    for b in range(B):
+        for i in range(L):
+            visible[b, i, key_ids[b][allowed[b, i]]] = True
+    with torch.no_grad():
+        by_ids = block.forward_ids(x_q, tokens, key_ids, allowed, extra)
+        by_mask, _ = block(x_q, tokens, visible, extra)
+    assert torch.allclose(by_ids, by_mask, atol=1e-5)
