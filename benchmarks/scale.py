@@ -112,14 +112,18 @@ def stream_world(n: int, seed: int = 0):
 VALID_MAX = 2000
 
 
-def one_epoch_config(schema, threads: int = 1) -> dict:
+def one_epoch_config(schema, threads: int = 1, orders: int = 1) -> dict:
     """link-ar for exactly one epoch of the shared step-based loop (``epochs`` caps the epochs; one
-    epoch always runs in full), no config search, ``threads`` torch threads."""
-    return {"epochs": 1, "max_steps": 10**9, "search": {}, "threads": threads,
+    epoch always runs in full), no config search, ``threads`` torch threads. The epoch is one pass
+    over the training data, each observation under one random order (``orders`` = 1). The default
+    config's epoch is two such passes (``orders_per_epoch`` 2): the loop counts steps, so that only
+    sets how often a small world validates; its default 1,000 steps would be an eighth of one pass
+    here."""
+    return {"epochs": 1, "max_steps": 10**9, "search": {}, "threads": threads, "orders_per_epoch": orders,
             "expert": False}        # the epoch alone (the experts learn from <= 20,000 rows, seconds)
 
 
-def train_one_epoch(out: dict, data, progress: bool, threads: int = 1):
+def train_one_epoch(out: dict, data, progress: bool, threads: int = 1, orders: int = 1):
     """Fit link-ar for one epoch on ``data`` minus a validation split of <= VALID_MAX observations;
     under torchrun, data-parallel over the process group (each rank on its shard, as ``linkkb train
     --distributed``)."""
@@ -127,7 +131,7 @@ def train_one_epoch(out: dict, data, progress: bool, threads: int = 1):
 
     fraction = min(0.1, VALID_MAX / max(len(data), 1))
     train, valid, _ = data.split(seed=0, fractions=(1.0 - fraction, fraction, 0.0))
-    model = create("link-ar", data.schema, **one_epoch_config(data.schema, threads))
+    model = create("link-ar", data.schema, **one_epoch_config(data.schema, threads, orders))
     ctx = distributed.init_from_env() if distributed.launched_by_torchrun() else None
     with Step(out, "train 1 epoch"):
         if ctx is None:
@@ -144,14 +148,15 @@ def train_one_epoch(out: dict, data, progress: bool, threads: int = 1):
     return model
 
 
-def run_train_only(n: int, threads: int = 1) -> dict:
+def run_train_only(n: int, threads: int = 1, orders: int = 1) -> dict:
     """generate (in memory, no files, no store) and one link-ar epoch: the training cost alone."""
     from linkkb.ontology import Dataset, load_schema
 
     out: dict = {"n": n}
     with Step(out, "generate"):
         data = Dataset.from_observations(load_schema("link"), stream_world(n), name="scale")
-    train_one_epoch(out, data, progress=n >= 100_000 and os.environ.get("RANK", "0") == "0", threads=threads)
+    train_one_epoch(out, data, progress=n >= 100_000 and os.environ.get("RANK", "0") == "0", threads=threads,
+                    orders=orders)
     return out
 
 
@@ -234,8 +239,9 @@ def run_raw(n: int, tmp: Path) -> dict:
     return out
 
 
-def sub(mode: str, n: int, tmp: Path, train_max: int, threads: int = 1, nproc: int = 1) -> dict:
-    case = [__file__, "--case", mode, str(n), str(tmp), "--train-max", str(train_max), "--threads", str(threads)]
+def sub(mode: str, n: int, tmp: Path, train_max: int, threads: int = 1, nproc: int = 1, orders: int = 1) -> dict:
+    case = [__file__, "--case", mode, str(n), str(tmp), "--train-max", str(train_max), "--threads", str(threads),
+            "--orders-per-epoch", str(orders)]
     launch = ["-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={nproc}"] if nproc > 1 else []
     r = subprocess.run([sys.executable, *launch, *case], stdout=subprocess.PIPE,
                        env={**os.environ, "OMP_NUM_THREADS": str(threads)})
@@ -257,6 +263,9 @@ def main() -> None:
     ap.add_argument("--train-only", action="store_true",
                     help="only generate (in memory) and train one link-ar epoch at each size: no files, no store")
     ap.add_argument("--threads", type=int, default=1, help="torch threads of the link-ar epoch (default 1)")
+    ap.add_argument("--orders-per-epoch", type=int, default=1,
+                    help="passes over the data in the epoch, each observation under a new random order "
+                         "(default 1; link-ar's own default config has 2)")
     ap.add_argument("--nproc", type=int, default=1,
                     help="--train-only: train data-parallel in this many processes (torchrun, gloo), each "
                          "with --threads threads, as `torchrun -m linkkb train --distributed`")
@@ -272,7 +281,7 @@ def main() -> None:
 
         one_epoch_config(load_schema("link"))
         res = (run_size(int(n), Path(tmp), args.train_max) if mode == "kb" else
-               run_train_only(int(n), args.threads) if mode == "train" else run_raw(int(n), Path(tmp)))
+               run_train_only(int(n), args.threads, args.orders_per_epoch) if mode == "train" else run_raw(int(n), Path(tmp)))
         if os.environ.get("RANK", "0") == "0":            # under torchrun, rank 0 reports
             print(json.dumps(res), flush=True)
         return
@@ -283,14 +292,15 @@ def main() -> None:
         rows = []
         for n in [int(x) for x in args.sizes.split(",")]:
             print(f"{n:,} observations (train only)", file=sys.stderr)
-            r = sub("train", n, Path(tempfile.gettempdir()), args.train_max, args.threads, args.nproc)
+            r = sub("train", n, Path(tempfile.gettempdir()), args.train_max, args.threads, args.nproc,
+                    args.orders_per_epoch)
             print(json.dumps(r), file=sys.stderr, flush=True)
             t, info = r["train 1 epoch"], r["train_info"]
             rows.append([f"{n:,}", f"{info['train_rows']:,}", f"{info['steps']:,}", f"{t['s']:.1f}", f"{t['cpu']:.1f}",
                          f"{info['ms_per_step']:.1f}", gib(t["peak"]), f"{r['generate']['s']:.1f}"])
         print(f"benchmarks/scale.py --train-only: {os.cpu_count()} CPUs, load average at start {load:.1f} "
               f"(shared machine), now {os.getloadavg()[0]:.1f}; link-ar one epoch, {args.nproc} process(es) "
-              f"x {args.threads} torch thread(s)")
+              f"x {args.threads} torch thread(s), {args.orders_per_epoch} order(s) per observation")
         print(table(rows, ["observations", "train rows", "steps", "epoch wall s", "cpu s", "ms/step",
                            "peak RSS GiB", "generate s"]))
         return

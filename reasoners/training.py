@@ -179,8 +179,8 @@ def train(run: Run, batches: Callable[[np.random.Generator], Iterable[Any]], los
                 run.ema.update()
             total, count = total + float(loss.detach()), count + 1
             res.steps += 1
+            bar.update(1)                                         # per step: one epoch can be an hour
         res.epochs += 1
-        bar.update(res.steps - bar.n)
         if res.steps % schedule.eval_steps and res.steps < stop_at:
             continue
         score = _validate(run, evaluate)
