@@ -40,7 +40,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--reasoners", default="link-ae,link-ar")
     ap.add_argument("--seeds", default="0,1,2,3,4", help="split seeds: 0,1,2 or 0-4")
-    ap.add_argument("--threads", type=int, default=0, help="torch threads (0: leave torch's default)")
+    ap.add_argument("--threads", type=int, default=0,
+                    help="torch threads, also the torch reasoners' own \"threads\" config (0: their defaults)")
     ap.add_argument("--single", type=int, default=300, help="timed single-query calls per seed")
     ap.add_argument("--roles", action="store_true", help="also print per-role MRR")
     ap.add_argument("--progress", action="store_true")
@@ -84,7 +85,8 @@ def main() -> None:
         for s in seeds:
             tr, va, te = splits[s]
             q, true, _ = missing_one(te)
-            model = cls(schema)
+            # a torch reasoner sets its own threads while it fits and answers (config "threads", default 1)
+            model = cls(schema, threads=args.threads) if args.threads and "threads" in cls.default_config() else cls(schema)
             t0, c0 = time.perf_counter(), time.process_time()
             model.fit(tr, va, seed=s, progress=args.progress)
             fit_s.append(time.perf_counter() - t0)

@@ -214,9 +214,13 @@ def candidate_softmax_loss(logits: Tensor, cand: Tensor, counts: Tensor, label_s
     the candidates; rows weigh by their count (the same as one row per original example)."""
     y = counts * cand
     n = y.sum(1, keepdim=True)
-    y = (1.0 - label_smoothing) * y / n.clamp(min=1e-9) + label_smoothing * cand / cand.sum(1, keepdim=True).clamp(min=1)
-    logp = torch.log_softmax(logits.masked_fill(~cand, float("-inf")), dim=1)
-    ce = -(y * logp.masked_fill(~cand, 0.0)).sum(1)
+    if label_smoothing:
+        y = (1.0 - label_smoothing) * y / n.clamp(min=1e-9) + label_smoothing * cand / cand.sum(1, keepdim=True).clamp(min=1)
+    else:                                                # the same numbers with fewer passes
+        y = y / n.clamp(min=1e-9)
+    off = ~cand
+    logp = torch.log_softmax(logits.masked_fill(off, float("-inf")), dim=1)
+    ce = -(y * logp.masked_fill(off, 0.0)).sum(1)
     w = n[:, 0]
     return (ce * w).sum() / w.sum().clamp(min=1e-9)
 

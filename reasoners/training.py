@@ -145,7 +145,7 @@ class Run:
 
 
 def new_run(model: nn.Module, *, lr: float, weight_decay: float, ema: float) -> Run:
-    opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=weight_decay)
+    opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=weight_decay, foreach=True)
     return Run(model, opt, EMA(model, ema) if ema > 0 else None)
 
 
