@@ -51,14 +51,14 @@ def main() -> None:
 
     if args.threads:
         torch.set_num_threads(args.threads)
+    from linkkb.reasoners.evaluation import parse_seeds
     from linkkb.reasoners.metrics import missing_one
     from linkkb.reasoners.registry import get_reasoner
     from linkkb.sources import load_dataset
 
     ds = load_dataset()
     schema = ds.schema
-    seeds = [x for part in args.seeds.split(",") if part
-             for x in (range(int(part.split("-")[0]), int(part.split("-")[1]) + 1) if "-" in part else [int(part)])]
+    seeds = parse_seeds(args.seeds)
     names = args.reasoners.split(",")
     try:
         bayes_cls = get_reasoner("bayes")

@@ -112,6 +112,11 @@ def stream_world(n: int, seed: int = 0):
 VALID_MAX = 2000
 
 
+def is_rank0() -> bool:
+    """Whether this process reports: always, except the other ranks under torchrun."""
+    return os.environ.get("RANK", "0") == "0"
+
+
 def one_epoch_config(schema, threads: int = 1, orders: int = 1) -> dict:
     """link-ar for exactly one epoch of the shared step-based loop (``epochs`` caps the epochs; one
     epoch always runs in full), no config search, ``threads`` torch threads. The epoch is one pass
@@ -155,7 +160,7 @@ def run_train_only(n: int, threads: int = 1, orders: int = 1) -> dict:
     out: dict = {"n": n}
     with Step(out, "generate"):
         data = Dataset.from_observations(load_schema("link"), stream_world(n), name="scale")
-    train_one_epoch(out, data, progress=n >= 100_000 and os.environ.get("RANK", "0") == "0", threads=threads,
+    train_one_epoch(out, data, progress=n >= 100_000 and is_rank0(), threads=threads,
                     orders=orders)
     return out
 
@@ -282,7 +287,7 @@ def main() -> None:
         one_epoch_config(load_schema("link"))
         res = (run_size(int(n), Path(tmp), args.train_max) if mode == "kb" else
                run_train_only(int(n), args.threads, args.orders_per_epoch) if mode == "train" else run_raw(int(n), Path(tmp)))
-        if os.environ.get("RANK", "0") == "0":            # under torchrun, rank 0 reports
+        if is_rank0():
             print(json.dumps(res), flush=True)
         return
     from linkkb.ontology.text import table

@@ -53,7 +53,7 @@ from torch.nn.parallel import DistributedDataParallel
 from linkkb.ontology import Dataset, ReasonerError
 
 from . import training
-from .experts import fit_experts
+from .experts import experts_info, fit_experts
 from .metrics import missing_one
 from .torch_base import TorchReasoner
 from .torch_util import split_off_valid
@@ -264,8 +264,7 @@ def fit(reasoner: TorchReasoner, train: Dataset, valid: Dataset | None = None, s
         queries, true, _ = missing_one(valid)
         reasoner.experts, log = fit_experts(config["expert"], reasoner.schema, train, valid, queries, true,
                                             reasoner.predict(queries), seed)
-        reasoner.fit_info.update({"experts": {m.name: {"weight": w} for m, w in reasoner.experts},
-                                  "expert_search": log})
+        reasoner.fit_info.update({"experts": experts_info(reasoner.experts), "expert_search": log})
     digests = [None] * ctx.world_size
     dist.all_gather_object(digests, weights_digest(reasoner.net))
     reasoner.fit_info.update({

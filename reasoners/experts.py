@@ -85,6 +85,11 @@ def fit_experts(spec: Any, schema: Schema, train: Dataset, valid: Dataset, queri
     return [(m, float(best["weights"][n])) for m, n in zip(fitted, names) if best["weights"][n] > 0], log
 
 
+def experts_info(experts: Experts) -> dict[str, dict[str, Any]]:
+    """For ``fit_info``: each kept expert's weight and the config its own validation chose."""
+    return {m.name: {"weight": w, "selected": m.fit_info.get("selected", {})} for m, w in experts}
+
+
 def mix(p_model: np.ndarray, queries: QueryBatch, experts: Experts) -> np.ndarray:
     """``(1 - sum w) p_model + sum w_i p_i`` (all are distributions over the same candidates)."""
     if not experts:

@@ -38,7 +38,7 @@ from torch import Tensor, nn
 from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
 from .base import Reasoner
-from .experts import Experts, experts_state, fit_experts, load_experts, mix, parse_expert
+from .experts import Experts, experts_info, experts_state, fit_experts, load_experts, mix, parse_expert
 from .torch_util import known_mask, load_module_state, missing_one_eval, module_state, split_off_valid
 from . import numpy_forward, training
 from .training import FitResult, Run, Schedule, fit_role_temperatures, fit_temperature, new_run, num_threads, seeded, successive_halving
@@ -150,9 +150,7 @@ class TorchReasoner(Reasoner):
                          "selected": cands[win], "search": log if len(cands) > 1 else [],
                          "temperature": [round(float(t), 4) for t in self.temperature], "valid_nll": nll_t,
                          "valid_nll_t1": nll_1, "torch_threads": c["threads"] or torch.get_num_threads(),
-                         "experts": {m.name: {"weight": w, "selected": m.fit_info.get("selected", {})}
-                                     for m, w in self.experts},
-                         "expert_search": expert_log,
+                         "experts": experts_info(self.experts), "expert_search": expert_log,
                          "train_seconds": round(time.perf_counter() - t0, 3)}
         return self
 
