@@ -38,6 +38,12 @@ WEIGHT_STEP, MAX_WEIGHT = 0.1, 0.8
 #: and logreg's 1-N examples are dense in the rows, and at 1M rows they would cost hours and GiBs for
 #: tables that 20,000 rows estimate as well (every world measured so far has fewer than 3,000)
 EXPERT_MAX_ROWS = 20_000
+#: the experts' own config, over their defaults. logreg as an expert trains one L2 and stops after 3
+#: flat validations: on DEV 0-9 and household its validation MRR peaks at the first or second
+#: validation whatever the L2, so the L2 search and the longer patience gave the same test MRR (mean
+#: 0.7414 against 0.7408 with the search) in a third of the time (household: 2.4 s against 6.8 s;
+#: docs/results/expert-logreg-config-dev.txt). ``logreg`` on its own keeps its L2 search.
+EXPERT_CONFIG: dict[str, dict[str, Any]] = {"logreg": {"search": {}, "l2": 1e-5, "patience": 3}}
 
 Experts = list[tuple[Reasoner, float]]
 
@@ -72,7 +78,7 @@ def fit_experts(spec: Any, schema: Schema, train: Dataset, valid: Dataset, queri
     if len(train) > EXPERT_MAX_ROWS:
         keep = np.sort(np.random.default_rng([seed, 0xE8]).choice(len(train), EXPERT_MAX_ROWS, replace=False))
         train = train.subset(keep, "train")
-    fitted = [create(n, schema).fit(train, valid, seed=seed) for n in names]
+    fitted = [create(n, schema, **EXPERT_CONFIG.get(n, {})).fit(train, valid, seed=seed) for n in names]
     rows = np.arange(len(true))
     p_true = [p_model[rows, true]] + [m.predict(queries)[rows, true] for m in fitted]
     log = []
