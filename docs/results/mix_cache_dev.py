@@ -1,0 +1,31 @@
+"""DEV, offline (for mix_rules_dev.py, role_kind_dev.py): cache each DEV world's valid/test probabilities of a network (expert=False), lca, logreg, bayes.
+
+    MIX_CACHE=/tmp/c .venv/bin/python docs/results/mix_cache_dev.py 0,1,2,3,4,household link-ar,link-ae
+"""
+import sys, os
+import numpy as np, torch
+torch.set_num_threads(1)
+from linkkb.ontology.worlds import generate_world
+from linkkb.sources import load_dataset
+from linkkb.reasoners.metrics import candidate_mask, missing_one
+from linkkb.reasoners.registry import create
+worlds = sys.argv[1].split(","); nets = sys.argv[2].split(",")
+out = os.environ.get("MIX_CACHE", "/tmp/linkkb-mix-cache"); os.makedirs(out, exist_ok=True)
+for w in worlds:
+    ds = load_dataset() if w == "household" else None
+    tr, va, te = (ds.split(0) if ds else generate_world(int(w)).split(seed=0))
+    sc = tr.schema
+    qv, tv, _ = missing_one(va); qt, tt, _ = missing_one(te)
+    f = f"{out}/{w}-base.npz"
+    if not os.path.exists(f):
+        L = create("lca", sc).fit(tr, va); G = create("logreg", sc).fit(tr, va, seed=0)
+        B = create("bayes", sc).fit(tr, va)
+        np.savez(f, tv=tv, tt=tt, rv=sc.value_role[tv], rt=sc.value_role[tt], ct=candidate_mask(sc, qt),
+                 lv=L.predict(qv), lt=L.predict(qt), gv=G.predict(qv), gt=G.predict(qt), bt=B.predict(qt),
+                 nvobj=len(set(va.object_ids)) if hasattr(va, "object_ids") else -1)
+    for n in nets:
+        f = f"{out}/{w}-{n}.npz"
+        if os.path.exists(f): continue
+        m = create(n, sc, expert=False).fit(tr, va, seed=0)
+        np.savez(f, mv=m.predict(qv), mt=m.predict(qt))
+        print(w, n, "done", flush=True)
