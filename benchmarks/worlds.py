@@ -240,7 +240,33 @@ def known_k_table(results: dict, reasoners: list[str]) -> str:
         worse = [k for k in ks if k >= 3 and ar[k] < ae[k]]
         text += ("\nlink-ar >= link-ae (median) at every k >= 3" if not worse else
                  f"\nlink-ar < link-ae (median) at k = {', '.join(map(str, worse))}")
+        text += "\n\n" + paired_k_table(results, worlds, ks)
     return text
+
+
+def paired_k_table(results: dict, worlds: list[str], ks: list[int], draws: int = 2000) -> str:
+    """link-ar minus link-ae per world and k: the median difference over worlds, a 90% bootstrap
+    interval of that median (worlds resampled; seeded), and on how many worlds link-ar is not below.
+    The difference of two medians above is not a paired comparison; this is."""
+    import numpy as np
+
+    from linkkb.ontology.text import table
+
+    both = [w for w in worlds if "per_k" in results[w].get("link-ae", {}) and "per_k" in results[w].get("link-ar", {})]
+    rng = np.random.default_rng(0)
+    rows = []
+    for k in ks:
+        d = np.array([results[w]["link-ar"]["per_k"][k] - results[w]["link-ae"]["per_k"][k] for w in both
+                      if k in results[w]["link-ar"]["per_k"] and k in results[w]["link-ae"]["per_k"]])
+        d = d[np.isfinite(d)]                    # a world with no novel relation of k knowns has no MRR there
+        if not len(d):
+            continue
+        boot = np.median(d[rng.integers(0, len(d), (draws, len(d)))], axis=1)
+        rows.append([f"k={k}", _f(100 * float(np.median(d)), "+.1f"),
+                     f"[{100 * np.quantile(boot, 0.05):+.1f}, {100 * np.quantile(boot, 0.95):+.1f}]",
+                     f"{int((d >= 0).sum())} of {len(d)}"])
+    return ("link-ar - link-ae on known-k, paired by world (MRR points; bootstrap over worlds)\n"
+            + table(rows, ["k", "median difference", "90% interval", "worlds link-ar >= link-ae"]))
 
 
 def curve_table(curve: dict, reasoners: list[str], sizes: list[int]) -> str:

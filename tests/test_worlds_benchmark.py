@@ -77,3 +77,27 @@ def test_merge_joins_chunks_and_refuses_runs_of_other_data(bench, tmp_path, caps
     c.write_text(json.dumps(run(0.7, "logreg", {"world-100": 0.5})))
     with pytest.raises(SystemExit, match="bayes differs on world-100"):
         bench.main(["--merge", str(a), str(c)])
+
+
+def test_known_k_paired_differences_are_per_world(bench):
+    # two worlds where link-ar is 2 points above at k=3 and one below at k=4, and a world with no k=1 sample
+    ae = [{1: float("nan"), 3: 0.70, 4: 0.70}, {1: 0.50, 3: 0.60, 4: 0.80}]
+    ar = [{1: float("nan"), 3: 0.72, 4: 0.69}, {1: 0.55, 3: 0.62, 4: 0.79}]
+    results = {f"world-{i}": {"link-ae": {"per_k": a}, "link-ar": {"per_k": r}} for i, (a, r) in enumerate(zip(ae, ar))}
+    text = bench.paired_k_table(results, list(results), [1, 3, 4])
+    rows = {line.split()[0]: line.split() for line in text.splitlines() if line.startswith("k=")}
+    assert rows["k=3"][1] == "+2.0" and rows["k=3"][-3:] == ["2", "of", "2"]
+    assert rows["k=4"][1] == "-1.0" and rows["k=4"][-3:] == ["0", "of", "2"]
+    assert rows["k=1"][1] == "+5.0" and rows["k=1"][-3:] == ["1", "of", "1"]     # the NaN world is left out
+
+
+def test_ece_floor_measures_the_exact_posterior_on_fresh_test_sets(capsys):
+    spec = importlib.util.spec_from_file_location("ece_floor", SCRIPT.parent / "ece_floor.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.main(["--family", "dev", "--worlds", "0", "--draws", "3"])
+    text = capsys.readouterr().out
+    row = next(line.split() for line in text.splitlines() if line.startswith("world-0"))
+    values = [float(v) for v in row[2:]]
+    assert len(values) == 10 and all(0 < v < 100 for v in values)
+    assert "fresh test sets: the exact posterior's family-median ECE is" in text and "of 3 draws" in text
