@@ -154,7 +154,9 @@ def test_sparql_does_not_follow_service_unless_asked(kbdir, capsys):
     assert err.startswith("error: the query failed") and err.count("\n") == 1
 
 
-CARTESIAN = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?p ?b . ?c ?q ?d . ?e ?r ?f . ?g ?s ?h }"   # ~10 s here
+# 65 triples to the 5th power: minutes of work, so it is still running when the tests stop it (the
+# 4th power took 2.7 s on the 2-core VM in 2026-12, and a Ctrl-C sent 1 s in could arrive after the end)
+CARTESIAN = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?p ?b . ?c ?q ?d . ?e ?r ?f . ?g ?s ?h . ?i ?t ?j }"
 SHORTER = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?p ?b . ?c ?q ?d . ?e ?r ?f . ?g a lk:Observation }"  # ~1 s
 
 

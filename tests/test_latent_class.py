@@ -183,3 +183,17 @@ def test_the_experts_learn_from_a_bounded_sample_of_a_large_training_set(monkeyp
     uniform = create("random", SCHEMA).fit(TRAIN).predict(q)        # a model the expert surely improves
     kept, _ = experts.fit_experts("lca", SCHEMA, TRAIN, VALID, q, true, uniform, seed=0)
     assert [e.fit_info["n_train"] for e, _ in kept] == [500]
+
+
+def test_the_logreg_expert_trains_one_l2_with_the_expert_config():
+    from linkkb.reasoners import experts
+    from linkkb.reasoners.metrics import missing_one
+
+    q, true, _ = missing_one(VALID)
+    uniform = create("random", SCHEMA).fit(TRAIN).predict(q)
+    kept, _ = experts.fit_experts("logreg", SCHEMA, TRAIN, VALID, q, true, uniform, seed=0)
+    (model, _), = kept
+    cfg = experts.EXPERT_CONFIG["logreg"]
+    assert model.fit_info["selected"] == {} and model.fit_info["search"] == []      # no L2 search
+    assert model.config["l2"] == cfg["l2"] and model.config["patience"] == cfg["patience"]
+    assert create("logreg", SCHEMA).config["search"]["l2"]          # the logreg reasoner keeps its search
