@@ -155,7 +155,7 @@ def test_sparql_does_not_follow_service_unless_asked(kbdir, capsys):
 
 
 # 65 triples to the 5th power: minutes of work, so it is still running when the tests stop it (the
-# 4th power took 2.7 s on the 2-core VM in 2026-12, and a Ctrl-C sent 1 s in could arrive after the end)
+# 4th power took 2.7 s on the 2-core VM in 2026-12, too close to the 1 s the Ctrl-C test waits)
 CARTESIAN = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?p ?b . ?c ?q ?d . ?e ?r ?f . ?g ?s ?h . ?i ?t ?j }"
 SHORTER = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?p ?b . ?c ?q ?d . ?e ?r ?f . ?g a lk:Observation }"  # ~1 s
 
@@ -191,14 +191,25 @@ def _wait_until_open(pid: int, folder: Path, timeout: float = 60.0) -> None:
     raise AssertionError(f"process {pid} did not open {folder} within {timeout} s")
 
 
+def _default_sigint() -> None:
+    """In the child, before exec: Ctrl-C as a terminal gives it. A test run started in the background
+    (``make test &``) inherits SIGINT ignored, and Python then leaves it ignored, as it should."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_sparql_honours_ctrl_c_at_once(kbdir):
     p = subprocess.Popen(LINKKB + ["sparql", CARTESIAN, "--kb", str(kbdir), "--timeout", "120"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _wait_until_open(p.pid, kbdir)                              # started (a loaded machine imports slowly)
-    time.sleep(1.0)                                             # and deep in the query
-    t0 = time.monotonic()
-    p.send_signal(signal.SIGINT)
-    err = p.communicate(timeout=30)[1]
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
+    try:
+        _wait_until_open(p.pid, kbdir)                          # started (a loaded machine imports slowly)
+        time.sleep(1.0)                                         # and deep in the query
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        err = p.communicate(timeout=30)[1]
+    finally:
+        if p.poll() is None:                                    # a failure must not leave the query running
+            p.kill()
+            p.communicate()
     assert p.returncode == 130 and err.strip() == "cancelled" and time.monotonic() - t0 < 5
     # the folder is free again: a writer can open it at once
     with KnowledgeBase(path=kbdir, lock_timeout=1) as kb:
