@@ -29,19 +29,16 @@ import argparse
 import numpy as np
 
 
-def bayes_ece(world, train, valid, test, single: bool) -> tuple[float, np.ndarray]:
-    """(ECE, top-1 confidences) of bayes on ``test``'s missing-one queries (``single``: single-valued targets)."""
-    from linkkb.reasoners.metrics import candidate_mask, ece, missing_one, top1
-    from linkkb.reasoners.registry import create
+def top1_answers(model, test) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """bayes' top-1 (confidence, correct) on ``test``'s missing-one queries, and which queries have a
+    single-valued target (there bayes is the exact posterior of the hidden value)."""
+    from linkkb.reasoners.metrics import candidate_mask, missing_one, top1
 
-    schema = train.schema
+    schema = model.schema
     queries, true, _ = missing_one(test)
-    probs = create("bayes", schema).fit(train, valid).predict(queries)
-    conf, correct = top1(probs, true, candidate_mask(schema, queries))
-    if single:
-        keep = ~np.array([schema.roles[r].multi_valued for r in schema.value_role[true]], dtype=bool)
-        conf, correct = conf[keep], correct[keep]
-    return ece(conf, correct), conf
+    conf, correct = top1(model.predict(queries), true, candidate_mask(schema, queries))
+    single = ~np.array([schema.roles[r].multi_valued for r in schema.value_role[true]], dtype=bool)
+    return conf, correct, single
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -56,45 +53,47 @@ def main(argv: list[str] | None = None) -> None:
     from tqdm import tqdm
 
     from linkkb.ontology import Dataset
+    from linkkb.ontology.text import table
     from linkkb.ontology.worlds import family_seeds, generate_world
+    from linkkb.reasoners.evaluation import parse_seeds
     from linkkb.reasoners.metrics import ece
+    from linkkb.reasoners.registry import create
 
     seeds = family_seeds(args.family)
     if args.worlds:
-        lo, _, hi = args.worlds.partition("-")
-        seeds = tuple(s for s in seeds if int(lo) <= s <= int(hi or lo))
+        seeds = tuple(s for s in seeds if s in set(parse_seeds(args.worlds)))
     rng = np.random.default_rng([args.seed, 0xECE])
     rows, fresh_all = [], {False: [], True: []}
     for s in tqdm(seeds, desc="worlds", leave=False):
         world = generate_world(s)
         train, valid, test = world.split(seed=args.seed)
+        bayes = create("bayes", train.schema).fit(train, valid)
         n_test_objects = len(set(test.object_ids.tolist()))
         per_class = max(1, round(n_test_objects / world.shape.n_classes))
-        row = [world.name, str(n_test_objects)]
+        split = top1_answers(bayes, test)
+        fresh = [top1_answers(bayes, Dataset.from_observations(train.schema, world.sample(
+                     np.random.default_rng([s, args.seed, d, 0xF8E5]), per_class, object_offset=10**6)))
+                 for d in range(args.draws)]
+        row = [world.name, n_test_objects]
         for single in (False, True):
-            split_ece, conf = bayes_ece(world, train, valid, test, single)
-            fresh = []
-            for d in range(args.draws):
-                obs = world.sample(np.random.default_rng([s, args.seed, d, 0xF8E5]), per_class, object_offset=10**6)
-                fresh.append(bayes_ece(world, train, valid, Dataset.from_observations(train.schema, obs), single)[0])
+            def ece_of(answers):
+                conf, correct, keep = answers
+                return ece(conf[keep], correct[keep]) if single else ece(conf, correct)
+            fresh_ece = [ece_of(f) for f in fresh]
+            conf = split[0][split[2]] if single else split[0]
             indep = [ece(conf, rng.random(len(conf)) < conf) for _ in range(200)]
-            fresh_all[single].append(fresh)
-            row += [split_ece, float(np.median(fresh)), float(np.quantile(fresh, 0.1)), float(np.quantile(fresh, 0.9)),
-                    float(np.median(indep))]
+            fresh_all[single].append(fresh_ece)
+            row += [ece_of(split), float(np.median(fresh_ece)), float(np.quantile(fresh_ece, 0.1)),
+                    float(np.quantile(fresh_ece, 0.9)), float(np.median(indep))]
         rows.append(row)
 
     print(f"ECE (top-1, 10 bins) of the exact posterior (bayes); {args.family} family, split seed {args.seed}, "
           f"{args.draws} fresh test sets per world\n")
     head = ["world", "test objects"] + [f"{p}{c} %" for p in ("all ", "single ")
                                         for c in ("split", "fresh median", "fresh p10", "fresh p90", "independent")]
-    table = [r[:2] + [f"{100 * v:.1f}" for v in r[2:]] for r in rows]
-    width = [max(len(h), *(len(t[i]) for t in table)) for i, h in enumerate(head)]
-    print("  ".join(h.ljust(w) for h, w in zip(head, width)))
-    print("  ".join("-" * w for w in width))
-    for t in table:
-        print("  ".join(v.ljust(w) for v, w in zip(t, width)))
-    print("  ".join(["median".ljust(width[0]), "".ljust(width[1])]
-                    + [f"{100 * np.median([r[i] for r in rows]):.1f}".ljust(width[i]) for i in range(2, len(head))]))
+    median = ["median", ""] + [float(np.median([r[i] for r in rows])) for i in range(2, len(head))]
+    print(table([r[:2] + [100 * v for v in r[2:]] for r in rows] + [median[:2] + [100 * v for v in median[2:]]],
+                head, floatfmt=".1f"))
     for single in (False, True):
         fam = np.median(np.array(fresh_all[single]), axis=0)          # per draw: the median over worlds
         print(f"\n{'single-valued' if single else 'all'} targets, fresh test sets: the exact posterior's family-median "

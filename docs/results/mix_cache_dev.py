@@ -5,15 +5,13 @@
 import sys, os
 import numpy as np, torch
 torch.set_num_threads(1)
-from linkkb.ontology.worlds import generate_world
-from linkkb.sources import load_dataset
 from linkkb.reasoners.metrics import candidate_mask, missing_one
 from linkkb.reasoners.registry import create
+from mix_dev_common import CACHE as out, split
 worlds = sys.argv[1].split(","); nets = sys.argv[2].split(",")
-out = os.environ.get("MIX_CACHE", "/tmp/linkkb-mix-cache"); os.makedirs(out, exist_ok=True)
+os.makedirs(out, exist_ok=True)
 for w in worlds:
-    ds = load_dataset() if w == "household" else None
-    tr, va, te = (ds.split(0) if ds else generate_world(int(w)).split(seed=0))
+    tr, va, te = split(w)
     sc = tr.schema
     qv, tv, _ = missing_one(va); qt, tt, _ = missing_one(te)
     f = f"{out}/{w}-base.npz"
@@ -21,8 +19,7 @@ for w in worlds:
         L = create("lca", sc).fit(tr, va); G = create("logreg", sc).fit(tr, va, seed=0)
         B = create("bayes", sc).fit(tr, va)
         np.savez(f, tv=tv, tt=tt, rv=sc.value_role[tv], rt=sc.value_role[tt], ct=candidate_mask(sc, qt),
-                 lv=L.predict(qv), lt=L.predict(qt), gv=G.predict(qv), gt=G.predict(qt), bt=B.predict(qt),
-                 nvobj=len(set(va.object_ids)) if hasattr(va, "object_ids") else -1)
+                 lv=L.predict(qv), lt=L.predict(qt), gv=G.predict(qv), gt=G.predict(qt), bt=B.predict(qt))
     for n in nets:
         f = f"{out}/{w}-{n}.npz"
         if os.path.exists(f): continue

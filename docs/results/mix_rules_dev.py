@@ -7,15 +7,11 @@ n / (n + K), n the role's validation queries. Test missing-one: MRR / bayes, NLL
 
     MIX_CACHE=/tmp/c .venv/bin/python docs/results/mix_rules_dev.py 0,1,2,3,4,5,6,7,8,9,household link-ar
 """
-import os
-import sys, itertools, statistics as st
+import sys, statistics as st
 import numpy as np
 from linkkb.reasoners.metrics import realistic_rank, ece, top1
-C = os.environ.get("MIX_CACHE", "/tmp/linkkb-mix-cache")
+from mix_dev_common import CACHE as C, arith, grid, nll
 worlds = sys.argv[1].split(","); net = sys.argv[2]
-def nll(p, t): return float(-np.log(np.maximum(p[np.arange(len(t)), t], 1e-12)).mean())
-def grid(mx): return [(a/10, b/10) for a in range(11) for b in range(11) if a + b <= mx*10 + 1e-9]
-def arith(m, l, g, w): return (1-w[0]-w[1])*m + w[0]*l + w[1]*g
 def geo(m, l, g, w, ct):
     z = (1-w[0]-w[1])*np.log(np.maximum(m,1e-12)) + w[0]*np.log(np.maximum(l,1e-12)) + w[1]*np.log(np.maximum(g,1e-12))
     z = np.where(ct, z, -np.inf); z -= z.max(1, keepdims=True); e = np.exp(z); return e / e.sum(1, keepdims=True)

@@ -5,15 +5,12 @@ mix_cache_dev.py's cache. MRR / bayes, unfiltered missing-one.
 
     MIX_CACHE=/tmp/c .venv/bin/python docs/results/object_lca_dev.py 0,1,2,3,4,5,6,7,8,9,household
 """
-import os, sys, statistics as st, time
+import sys
 import numpy as np
-from linkkb.ontology.worlds import generate_world
-from linkkb.sources import load_dataset
 from linkkb.reasoners.latent_class import LatentClass
 from linkkb.reasoners.base import normalise_rows
 from linkkb.reasoners.numpy_forward import known_mask
-from linkkb.reasoners.metrics import missing_one, realistic_rank
-C = os.environ.get("MIX_CACHE", "/tmp/linkkb-mix-cache")
+from mix_dev_common import compare_expert, nll
 
 def lse(z, axis):
     m = z.max(axis, keepdims=True); return m + np.log(np.exp(z - m).sum(axis, keepdims=True))
@@ -72,29 +69,17 @@ class OLCA(LatentClass):
             out = out + normalise_rows(sc, queries, self.schema)
         return out / len(self.fits)
 
-def nll(p, t): return float(-np.log(np.maximum(p[np.arange(len(t)), t], 1e-12)).mean())
-def grid(mx): return [(a/10, b/10) for a in range(11) for b in range(11) if a + b <= mx*10 + 1e-9]
-res = []
-for w in sys.argv[1].split(","):
-    tr, va, te = load_dataset().split(0) if w == "household" else generate_world(int(w)).split(seed=0)
-    sc = tr.schema; qv, tv, _ = missing_one(va); qt, tt, _ = missing_one(te)
-    b = np.load(f"{C}/{w}-base.npz"); ct = b["ct"]; rb = (1/realistic_rank(b["bt"], tt, ct)).mean()
-    t0 = time.perf_counter(); best = None
+def fit_best(tr, va, qv, tv):
+    """K, S and the smoothing chosen on the validation NLL."""
+    best = None
     for K in (8, 16, 32, 64):
         for S in (2, 6):
             for a in (0.1, 0.5):
-                M = OLCA(sc).setup(K, S, a).fit_em(tr, 0); v = nll(M.predict(qv), tv)
-                if best is None or v < best[0]: best = (v, K, S, a, M)
-    dt = time.perf_counter() - t0
-    M = best[4]; ov, ot = M.predict(qv), M.predict(qt)
-    r = lambda p: (1/realistic_rank(p, tt, ct)).mean()/rb
-    out = {"lca": r(b["lt"]), "olca": r(ot)}
-    for net in ("link-ar", "link-ae"):
-        n = np.load(f"{C}/{net and w}-{net}.npz"); mv, mt = n["mv"], n["mt"]
-        for name, (ev, et) in (("lca", (b["lv"], b["lt"])), ("olca", (ov, ot))):
-            vals = {c: nll((1-c[0]-c[1])*mv + c[0]*ev + c[1]*b["gv"], tv) for c in grid(0.8)}
-            c = min(vals, key=vals.get); c = c if vals[c] <= 0.995*vals[(0.0,0.0)] else (0.0,0.0)
-            out[f"{net}+{name}"] = r((1-c[0]-c[1])*mt + c[0]*et + c[1]*b["gt"])
-    res.append((w, out)); print(w, "sel", best[1:4], f"{dt:.1f}s", " ".join(f"{k}:{v:.3f}" for k, v in out.items()), flush=True)
-keys = list(res[0][1])
-print("median", " ".join(f"{k}:{st.median(o[k] for w, o in res if w != 'household'):.4f}" for k in keys))
+                M = OLCA(tr.schema).setup(K, S, a).fit_em(tr, 0)
+                v = nll(M.predict(qv), tv)
+                if best is None or v < best[0]:
+                    best = (v, (K, S, a), M)
+    return best[2], best[1]
+
+
+compare_expert(sys.argv[1].split(","), "olca", fit_best)
