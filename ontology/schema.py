@@ -28,6 +28,20 @@ def normalise(name: str) -> str:
     return re.sub(r"[\s\-]+", "_", str(name).strip().lower())
 
 
+READING_DIGITS = 12
+
+
+def portable_reading(x: float) -> float:
+    """``x`` rounded to ``READING_DIGITS`` significant digits: the precision at which readings and
+    bin edges are compared.
+
+    A percentile edge is an interpolation whose last bits depend on the CPU and the numpy release
+    (one unit in the last place differs between machines), and with repeated readings an edge can
+    equal a reading exactly. Compared at 12 digits, an edge and a reading give the same bin on every
+    machine, and the shipped edges (written rounded) reproduce everywhere."""
+    return float(f"{float(x):.{READING_DIGITS}g}")
+
+
 @dataclass(frozen=True)
 class Bins:
     """How a continuous reading becomes a value: edges between consecutive values (low -> high)."""
@@ -53,11 +67,13 @@ class Role:
     bins: Bins | None = None
 
     def bin(self, reading: float) -> str:
-        """The value of a continuous reading, by this role's bin edges (strict ``<``, as LINK)."""
+        """The value of a continuous reading, by this role's bin edges (strict ``<``, as LINK; both
+        compared at ``READING_DIGITS`` significant digits, see ``portable_reading``)."""
         if self.bins is None or len(self.bins.edges) != len(self.values) - 1:
             raise SchemaError(f"role {self.name!r} has no bins for continuous readings")
+        r = portable_reading(reading)
         for edge, value in zip(self.bins.edges, self.values):
-            if reading < edge:
+            if r < portable_reading(edge):
                 return value
         return self.values[-1]
 

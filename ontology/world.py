@@ -71,7 +71,7 @@ from typing import Sequence
 import numpy as np
 
 from .jsonl import read_jsonl, write_jsonl
-from .schema import Schema, load_schema
+from .schema import Schema, load_schema, portable_reading
 from .types import Observation
 
 GENERATOR_VERSION = "1.0"
@@ -329,14 +329,18 @@ def normal_cdf(x: np.ndarray) -> np.ndarray:
 
 
 def percentile_edges(readings: np.ndarray, quantiles: Sequence[float] = (33.0, 66.0)) -> tuple[float, ...]:
-    """LINK's bin edges: percentiles of the readings over all situated instances (numpy linear)."""
-    return tuple(float(e) for e in np.percentile(np.asarray(readings, dtype=np.float64), list(quantiles)))
+    """LINK's bin edges: percentiles of the readings over all situated instances (numpy linear),
+    rounded by ``portable_reading`` so that another CPU or numpy release writes the same numbers."""
+    raw = np.percentile(np.asarray(readings, dtype=np.float64), list(quantiles))
+    return tuple(portable_reading(e) for e in raw)
 
 
 def bin_index(reading: float, edges: Sequence[float]) -> int:
-    """LINK's rule with strict ``<``: below edge 0 -> bin 0, below edge 1 -> bin 1, else bin 2."""
+    """LINK's rule with strict ``<``: below edge 0 -> bin 0, below edge 1 -> bin 1, else bin 2
+    (compared at 12 significant digits, as ``Role.bin``)."""
+    r = portable_reading(reading)
     for i, e in enumerate(edges):
-        if reading < e:
+        if r < portable_reading(e):
             return i
     return len(edges)
 
