@@ -1,11 +1,11 @@
-"""The outside world: perception outputs, language commands, planners and the HTTP service.
+"""The outside world: perception outputs, language commands and planners.
 
 - ``language/``: commands in English -> KB queries (lexicon from the ontology).
 - ``perception/``: detector labels and scores, material probabilities, colors, binned readings ->
   readings with provenance, merged into one observation or query.
 - ``planner/``: a home graph (networkx) and the search order that minimises expected travel.
-- ``service``: the HTTP service (issue 10).
 
 These adapters use only the public API of ``linkkb`` (``KnowledgeBase``, ``Query``, ``Distribution``)
-and the ontology, never a reasoner's internals; nothing below them imports them.
+and the ontology, never a reasoner's internals; only the front ends (``linkkb.app``: the CLI and
+the HTTP service) import them, which ``tests/test_layers.py`` holds.
 """

@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     from linkkb import KnowledgeBase
     from linkkb.ontology import Dataset, Observation, load_schema
     from linkkb.ontology.text import table
-    from linkkb.ontology.world import load_observations
+    from linkkb.ontology.generators.household import load_observations
     from linkkb.reasoners.registry import create
 
     schema = load_schema("link")

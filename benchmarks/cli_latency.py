@@ -33,7 +33,7 @@ TARGETS = {"cooccur": 0.6, "link-ar": 1.5}
 QUERY = ["class=cup material=glass", "--target", "location"]
 
 # runs the CLI in this process and reports afterwards which heavy modules it imported
-PROBE = ("import sys; from linkkb.cli import main; code = main(sys.argv[1:]); "
+PROBE = ("import sys; from linkkb.app.cli import main; code = main(sys.argv[1:]); "
          "print('MODULES', ' '.join(m for m in ('torch', 'rdflib', 'rdflib.plugins.sparql', 'fastapi', 'matplotlib') "
          "if m in sys.modules), file=sys.stderr); sys.exit(code)")
 TORCH_REASONERS = ("link-ae", "link-ar", "logreg", "tucker", "tucker-plus")
@@ -69,12 +69,12 @@ def main() -> None:
     try:
         if not (folder / "kb.json").exists():
             household = Path(__file__).resolve().parents[1] / "ontology" / "data" / "household.jsonl"
-            subprocess.run([py, "-m", "linkkb.cli", "import", str(household), "--kb", str(folder)], check=True,
+            subprocess.run([py, "-m", "linkkb.app.cli", "import", str(household), "--kb", str(folder)], check=True,
                            capture_output=True)
         for r in reasoners:
             if not (folder / "models" / r / "trained_on.json").exists():
                 print(f"setup: training {r} into {folder} ...", file=sys.stderr)
-                subprocess.run([py, "-m", "linkkb.cli", "train", "--kb", str(folder), "--reasoner", r,
+                subprocess.run([py, "-m", "linkkb.app.cli", "train", "--kb", str(folder), "--reasoner", r,
                                 "--no-progress"], check=True, capture_output=True)
         rows = []
         floor, _ = timed([py, "-c", "pass"], args.runs)

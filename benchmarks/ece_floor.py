@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> None:
 
     from linkkb.ontology import Dataset
     from linkkb.ontology.text import table
-    from linkkb.ontology.worlds import family_seeds, generate_world
+    from linkkb.ontology.generators.family import family_seeds, generate_world
     from linkkb.reasoners.evaluation import parse_seeds
     from linkkb.reasoners.metrics import ece
     from linkkb.reasoners.registry import create

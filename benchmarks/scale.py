@@ -85,7 +85,7 @@ def stream_world(n: int, seed: int = 0):
     import numpy as np
 
     from linkkb.ontology import Observation
-    from linkkb.ontology import world as W
+    from linkkb.ontology.generators import household as W
 
     world = W.HouseholdWorld()
     n_objects = max(1, round(n * W.N_OBJECTS / W.N_INSTANCES))

@@ -105,7 +105,7 @@ def main() -> None:
     port = free_port()
     base = f"http://127.0.0.1:{port}"
     env = {**os.environ, "OMP_NUM_THREADS": str(args.threads)}
-    proc = subprocess.Popen([sys.executable, "-m", "linkkb.cli", "serve", "--port", str(port),
+    proc = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--port", str(port),
                              "--reasoner", "cooccur"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         for _ in range(600):

@@ -128,7 +128,7 @@ def run_curve(worlds, reasoners: list[str], sizes: list[int], seed: int, configs
 def curve_worlds(family: str, count: int, quick: bool):
     """The first ``count`` worlds of the family, redrawn with enough objects for 300 training
     objects (about 460 in all, 4 situated instances each; the network is the seed's own)."""
-    from linkkb.ontology.worlds import draw_shape, family_seeds, generate_world
+    from linkkb.ontology.generators.family import draw_shape, family_seeds, generate_world
 
     out = []
     for s in family_seeds(family)[:count]:
@@ -296,7 +296,7 @@ def merge(files: list[str]) -> tuple[dict[str, Any], list[str], int]:
     (the exact posterior), so that their rows are comparable; later files add reasoners or worlds,
     and their metrics replace an earlier file's for the same reasoner and world (keys a later run did
     not measure, such as known-k, are kept). Returns (results, reasoners, the shared seed)."""
-    from linkkb.ontology.worlds import world_from_schema_name
+    from linkkb.ontology.generators.family import world_from_schema_name
 
     worlds: dict[str, dict[str, Any]] = {}
     reasoners: list[str] = []
@@ -362,8 +362,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from tqdm import tqdm
 
-    from linkkb.commands.evaluate import parse_sets
-    from linkkb.ontology.worlds import family_seeds, generate_world
+    from linkkb.app.commands.evaluate import parse_sets
+    from linkkb.ontology.generators.family import family_seeds, generate_world
 
     t0 = time.perf_counter()
     reasoners = [r for r in (args.reasoners or (QUICK_REASONERS if args.quick else DEFAULT_REASONERS)).split(",")

@@ -33,7 +33,8 @@ from .interrupts import Cancelled, deferred
 
 from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, now, object_iri,
                      observation_placement, run_iri)
-from .store import SelectResult, Store, StoreError, open_store
+from .store import SelectResult, Store, StoreError
+from .stores import open_store
 
 DEFAULT_REASONER = "link-ar"
 META_FILE = "kb.json"
@@ -675,13 +676,13 @@ class KnowledgeBase:
         """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask.
 
         The model learns from every observation except two object-level splits (see
-        :mod:`linkkb.training`): ``valid``, the fraction of objects kept for early stopping and model
+        :mod:`linkkb.fitting`): ``valid``, the fraction of objects kept for early stopping and model
         selection (default: 0.1 when the KB holds at least 20 objects, else none), and ``holdout``,
         a test fraction (default none) whose missing-one MRR is reported in :meth:`training`.
         ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw.
-        ``distributed``: data-parallel over the processes torchrun started (see :func:`linkkb.training.fit`);
+        ``distributed``: data-parallel over the processes torchrun started (see :func:`linkkb.fitting.fit`);
         pass ``save`` True on rank 0 only."""
-        from .training import fit
+        from .fitting import fit
 
         data = self.dataset()
         if len(data) == 0:
@@ -705,7 +706,8 @@ class KnowledgeBase:
 
     def use(self, model_dir: str | Path):
         """Answer with a saved model folder (refused if trained on another schema); returns it."""
-        from linkkb.reasoners.base import WEIGHTS_FILE, load_model
+        from linkkb.reasoners.base import WEIGHTS_FILE
+        from linkkb.reasoners.loading import load_model
 
         model = load_model(model_dir, schema=self.schema, answer_only=True)   # no torch to answer
         self._models[model.name] = model
@@ -728,7 +730,8 @@ class KnowledgeBase:
                 "stale": sm.data_version != self.data_version, "info": sm.info}
 
     def _load_stored(self, name: str):
-        from linkkb.reasoners.base import WEIGHTS_FILE, load_model
+        from linkkb.reasoners.base import WEIGHTS_FILE
+        from linkkb.reasoners.loading import load_model
 
         status = self.model_status(name)
         if status is None:

@@ -52,7 +52,7 @@ def builtin_observations() -> list[Observation]:
     """The built-in household world (shipped JSONL, regenerable from its seed). Each observation's
     source is ``household``, so a KB holding them knows its data is that world (the ``bayes``
     reasoner applies only to it)."""
-    from linkkb.ontology.world import load_observations
+    from linkkb.ontology.generators.household import load_observations
 
     return [o if o.source else Observation(o.pairs, o.object_id, o.instance_id, o.time, BUILTIN_SOURCE, o.iri)
             for o in load_observations()]

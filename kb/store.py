@@ -473,30 +473,3 @@ class MemoryStore(Store):
             warnings.simplefilter("ignore", DeprecationWarning)
             with atomic_write(path, binary=True) as f:
                 out.serialize(destination=f, format=rdflib_format, encoding="utf-8")
-
-
-def open_store(kind: str | None = None, path: str | Path | None = None, read_only: bool = False,
-               **options) -> Store:
-    """A store by kind (``"oxigraph"``, the default, ``"memory"`` or ``"sparql"``); ``path`` makes
-    Oxigraph's on disk (``read_only`` opens it for reading, shared with other readers); ``options``
-    go to the remote store (``endpoint=URL``, ``update``, ``gsp``, ``auth``, ``token``: see
-    :mod:`linkkb.sparql_store`)."""
-    kind = kind or DEFAULT_STORE
-    options = {k: v for k, v in options.items() if v is not None}
-    if kind not in STORE_KINDS:
-        from linkkb.ontology import suggest
-
-        near = suggest(kind, STORE_KINDS)
-        raise StoreError(f"unknown store {kind!r}; use one of {', '.join(STORE_KINDS)}"
-                         + (f" (did you mean {near[0]!r}?)" if near else ""))
-    if kind == "sparql":
-        from .sparql_store import SparqlStore
-
-        return SparqlStore(**options)
-    if options:
-        raise StoreError(f"store {kind!r} takes no options ({', '.join(options)}); they are for store='sparql'")
-    if kind == "memory":
-        if path is not None:
-            raise StoreError("the rdflib 'memory' store cannot live on disk; use store='oxigraph' with a path")
-        return MemoryStore()
-    return OxigraphStore(path, read_only=read_only)

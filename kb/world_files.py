@@ -1,4 +1,4 @@
-"""Write a generated world (``linkkb.ontology.worlds``) in every input format the KB reads.
+"""Write a generated world (``linkkb.ontology.generators.family``) in every input format the KB reads.
 
 ``write_world_files(world, folder)`` writes, named by the world (``world-7``):
 
@@ -27,7 +27,7 @@ from typing import Sequence
 
 from linkkb.ontology import Observation
 from linkkb.ontology.jsonl import write_jsonl
-from linkkb.ontology.worlds import RAW_NAMES, World
+from linkkb.ontology.generators.family import RAW_NAMES, World
 
 FORMATS = ("jsonl", "pkl", "ttl", "nq")
 

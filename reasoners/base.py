@@ -33,6 +33,9 @@ class Reasoner:
     exact_joint: ClassVar[bool] = False
     #: Names (or fnmatch patterns, ``world-*``) of the datasets the reasoner applies to; None: any data.
     applies_to: ClassVar[tuple[str, ...] | None] = None
+    #: a class that answers this reasoner's stored models without its heavy imports (see
+    #: ``linkkb.reasoners.loading``); lazy declarations name it in ``LazyReasoner.answerer`` instead
+    numpy_answerer: ClassVar["type[Reasoner] | None"] = None
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         unknown = set(config) - set(self.default_config())
@@ -155,55 +158,6 @@ def read_model_config(path: str | Path) -> dict:
     except (json.JSONDecodeError, KeyError, TypeError) as e:
         raise ModelError(f"{cfg} is corrupt: {e}") from None
     return meta
-
-
-def load_model(path: str | Path, schema: Schema | None = None, answer_only: bool = False) -> Reasoner:
-    """Load a model folder. With ``schema``, refuse a model trained on another schema.
-
-    ``answer_only=True`` says the model will only answer (``predict``, ``attention``): the reasoner
-    family may then return a lighter model that answers the same way without importing torch
-    (:mod:`linkkb.reasoners.numpy_forward`). ``LINKKB_TORCH_ANSWERS=1`` turns that off."""
-    import os
-
-    from safetensors import SafetensorError
-    from safetensors.numpy import load_file
-
-    from .registry import get_reasoner
-
-    path = Path(path)
-    meta = read_model_config(path)
-    if schema is not None and meta["schema_fingerprint"] != schema.fingerprint:
-        raise ModelError(f"model {path} was trained on schema {meta['schema'].get('name')!r} "
-                         f"(fingerprint {meta['schema_fingerprint']}), not on {schema.name!r} "
-                         f"({schema.fingerprint}); retrain it on this schema")
-    answerer = None
-    if answer_only and os.environ.get("LINKKB_TORCH_ANSWERS", "") in ("", "0"):
-        from .numpy_forward import ANSWERERS
-
-        answerer = ANSWERERS.get(meta["reasoner"])
-    cls = get_reasoner(meta["reasoner"]) if answerer is None else None
-    schema = schema or Schema.from_dict(meta["schema"])
-    model = cls(schema, **meta.get("config", {})) if cls is not None else None
-    try:
-        tensors = load_file(str(path / WEIGHTS_FILE))
-    except (SafetensorError, OSError, ValueError) as e:
-        raise ModelError(f"{path / WEIGHTS_FILE} is corrupt: {e}") from None
-    bad = [k for k, v in tensors.items() if v.dtype.kind == "f" and np.isnan(v).any()]
-    if bad:
-        raise ModelError(f"{path / WEIGHTS_FILE}: weights {', '.join(sorted(bad)[:3])} hold NaN; the model "
-                         "is broken (a diverged or damaged training run): train it again")
-    if answerer is not None:
-        try:
-            model = answerer(schema, meta.get("config", {}), tensors)
-        except (KeyError, ValueError, IndexError):     # not a folder it can answer from: torch decides
-            return load_model(path, schema, answer_only=False)
-    else:
-        try:
-            model.load_state(tensors)
-        except (KeyError, ValueError, RuntimeError) as e:
-            raise ModelError(f"{path}: weights do not fit the {meta['reasoner']} model: {e}") from None
-    model.fit_info = meta.get("fit_info", {})
-    return model
 
 
 def _jsonable(x: Any) -> Any:

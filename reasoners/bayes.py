@@ -3,11 +3,11 @@ no learned reasoner beats.
 
 Which network: the household world under the LINK schema; otherwise the generated world named by
 the config ``world`` (a spec such as ``{"seed": 7}`` or ``{"seed": 7, "n_classes": 5}``) or, without
-it, by the schema's name (``world-7``, as :attr:`linkkb.ontology.worlds.World.schema` names it). The
+it, by the schema's name (``world-7``, as :attr:`linkkb.ontology.generators.family.World.schema` names it). The
 generated worlds' inference is in :mod:`linkkb.reasoners.bayes_worlds`; what follows is the
 household world's.
 
-Why: the household world is drawn from a known Bayesian network (``linkkb.ontology.world``), so the
+Why: the household world is drawn from a known Bayesian network (``linkkb.ontology.generators.household``), so the
 best possible answer to any query is that network's posterior. A learned reasoner is judged by how
 close it comes to this reasoner's MRR.
 
@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from linkkb.ontology import Dataset, QueryBatch, ReasonerError, Schema, load_schema
-from linkkb.ontology.world import ACTIVITIES, MULTI_ROLES, HouseholdWorld
+from linkkb.ontology.generators.household import ACTIVITIES, MULTI_ROLES, HouseholdWorld
 
 from .base import Reasoner, normalise_rows
 
@@ -66,7 +66,7 @@ class Bayes(Reasoner):
             self.world = HouseholdWorld(int(self.config["param_seed"]), schema)
             self._build()
             return
-        from linkkb.ontology.worlds import generate_world, world_from_schema_name
+        from linkkb.ontology.generators.family import generate_world, world_from_schema_name
 
         from .bayes_worlds import WorldPosterior
 
@@ -211,7 +211,7 @@ def class_only_scores(train: Dataset, batch: QueryBatch) -> np.ndarray:
 def ceiling_report(seeds: "range | list[int]" = range(5)) -> dict[str, dict[str, float]]:
     """Missing-one test MRR of bayes and of class-only, overall and per role, pooled over the
     object-level splits ``Dataset.split(seed)`` of the shipped world."""
-    from linkkb.ontology.world import load_observations
+    from linkkb.ontology.generators.household import load_observations
 
     from .metrics import candidate_mask, missing_one, realistic_rank, summarise
 

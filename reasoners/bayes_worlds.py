@@ -1,4 +1,4 @@
-"""The exact posterior of a generated world (``linkkb.ontology.worlds``), used by the ``bayes`` reasoner.
+"""The exact posterior of a generated world (``linkkb.ontology.generators.family``), used by the ``bayes`` reasoner.
 
 The world's docstring derives it; in short, for a situated instance of a new object::
 
@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from linkkb.ontology import PAD, QueryBatch, ReasonerError, Schema
-from linkkb.ontology.worlds import World
+from linkkb.ontology.generators.family import World
 
 LOG_FLOOR = 1e-300
 CHUNK = 512

@@ -32,7 +32,18 @@ REASONERS = {
 }
 
 
+#: name -> module:Class of the numpy answerer of its stored models (answers without importing torch)
+ANSWERERS = {
+    "link-ae": "linkkb.reasoners.numpy_forward:LinkAEAnswers",
+    "link-ar": "linkkb.reasoners.numpy_forward:LinkARAnswers",
+    "logreg": "linkkb.reasoners.numpy_forward:LogRegAnswers",
+    "tucker": "linkkb.reasoners.numpy_forward:TuckERAnswers",
+    "tucker-plus": "linkkb.reasoners.numpy_forward:TuckERPlusAnswers",
+}
+
+
 @hookimpl
 def linkkb_reasoners() -> list:
     """The built-in reasoners as lazy declarations (see :class:`linkkb.reasoners.registry.LazyReasoner`)."""
-    return [LazyReasoner(name, target, description) for name, (target, description) in REASONERS.items()]
+    return [LazyReasoner(name, target, description, answerer=ANSWERERS.get(name, ""))
+            for name, (target, description) in REASONERS.items()]

@@ -143,11 +143,11 @@ def _expert_model(name: str, schema: Schema, tensors: dict[str, np.ndarray], ans
         model: Reasoner = LatentClass(schema)
         model.load_state(tensors)
         return model
-    if answer_only:
-        from .numpy_forward import ANSWERERS
+    from .registry import create, get_answerer
 
-        return ANSWERERS[name](schema, {}, tensors)
-    from .registry import create
+    answerer = get_answerer(name) if answer_only else None
+    if answerer is not None:
+        return answerer(schema, {}, tensors)
 
     model = create(name, schema)
     model.load_state(tensors)

@@ -37,7 +37,7 @@ from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
 from .base import Reasoner, normalise_rows, split_off_valid
 from .metrics import missing_one
-from .numpy_forward import known_mask
+from .numpy_ops import known_mask
 
 
 class LatentClass(Reasoner):

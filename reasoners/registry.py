@@ -39,6 +39,12 @@ from .base import Reasoner
 BUILTIN = "linkkb.reasoners.builtin"   # the module of linkkb's own reasoners (also an entry point)
 
 
+def import_target(target: str) -> Any:
+    """The object a ``"package.module:Attr"`` declaration names (imports the module)."""
+    module, _, attr = target.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
 @dataclass(frozen=True)
 class LazyReasoner:
     """A reasoner declared without importing it: its name, where its class lives
@@ -50,10 +56,10 @@ class LazyReasoner:
     target: str
     description: str = ""
     version: str = ""           # empty: the class's own version, else the distribution's
+    answerer: str = ""          # "package.module:Class" of a numpy answerer of the stored model (optional)
 
     def load(self) -> type:
-        module, _, attr = self.target.partition(":")
-        cls = getattr(importlib.import_module(module), attr)
+        cls = import_target(self.target)
         if getattr(cls, "name", None) != self.name:
             raise ReasonerError(f"{self.target} is named {getattr(cls, 'name', None)!r}, "
                                 f"but was declared as {self.name!r}")
@@ -89,6 +95,7 @@ class Registry:
         self.pm.add_hookspecs(hookspec)
         self._reasoners: dict[str, ReasonerInfo] = {}
         self._lazy: dict[str, LazyReasoner] = {}       # declared, not imported yet
+        self._answerers: dict[str, str] = {}           # name -> "module:Class" of its numpy answerer
         self._failed_names: set[str] = set()            # declared, but their import failed
         self._broken: list[BrokenPlugin] = []
         self._loaded = False
@@ -120,6 +127,8 @@ class Registry:
         if isinstance(cls, LazyReasoner):
             self._check_free(cls.name, None)
             self._lazy[cls.name] = cls
+            if cls.answerer:
+                self._answerers[cls.name] = cls.answerer
             self._reasoners[cls.name] = ReasonerInfo(cls.name, cls.version or _dist_version(package, "?"),
                                                      package, cls.description, None)
             return
@@ -195,6 +204,22 @@ class Registry:
                                 f"(available: {', '.join(sorted(self._reasoners))})")
         return self._reasoners[name].cls  # type: ignore[return-value]
 
+    def answerer(self, name: str) -> "type[Reasoner] | None":
+        """The numpy answerer of reasoner ``name``'s stored models, or None when it has none.
+
+        A lazy declaration names it (``LazyReasoner.answerer``), so answering never imports the
+        reasoner's own module (torch); an eagerly registered class may set ``numpy_answerer``."""
+        self.load()
+        target = self._answerers.get(name)
+        if target:
+            try:
+                return import_target(target)
+            except Exception as e:
+                raise ReasonerError(f"the numpy answerer {target} of reasoner {name!r} cannot be loaded: "
+                                    f"{type(e).__name__}: {e}") from None
+        info = self._reasoners.get(name)
+        return getattr(info.cls, "numpy_answerer", None) if info is not None and info.cls is not None else None
+
     def names(self) -> list[str]:
         """Every registered name, without importing any declared reasoner."""
         self.load()
@@ -238,6 +263,11 @@ def registry() -> Registry:
 def get_reasoner(name: str) -> type[Reasoner]:
     """The reasoner class registered under ``name`` (suggests the nearest names when unknown)."""
     return _REGISTRY.get(name)
+
+
+def get_answerer(name: str) -> "type[Reasoner] | None":
+    """The numpy answerer declared for reasoner ``name`` (None: its own class answers)."""
+    return _REGISTRY.answerer(name)
 
 
 def available() -> list[ReasonerInfo]:

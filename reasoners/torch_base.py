@@ -40,7 +40,7 @@ from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 from .base import Reasoner
 from .experts import Experts, experts_info, experts_state, fit_experts, load_experts, mix, parse_expert
 from .torch_util import known_mask, load_module_state, missing_one_eval, module_state, split_off_valid
-from . import numpy_forward, training
+from . import numpy_ops, training
 from .training import FitResult, Run, Schedule, fit_role_temperatures, fit_temperature, new_run, num_threads, seeded, successive_halving
 
 Batches = Callable[[np.random.Generator], Iterable[Any]]
@@ -203,7 +203,7 @@ class TorchReasoner(Reasoner):
                 out.append(torch.softmax(z, dim=1).nan_to_num(0.0).numpy())
         return mix(np.concatenate(out), queries, self.experts)
 
-    known_columns = staticmethod(numpy_forward.known_columns)   # (n, V + extra) attention -> (n, L) over the knowns
+    known_columns = staticmethod(numpy_ops.known_columns)   # (n, V + extra) attention -> (n, L) over the knowns
 
     # ---- persistence --------------------------------------------------------------------------------
     def state(self) -> dict[str, np.ndarray]:

@@ -24,7 +24,7 @@ from torch.nn import functional as F
 
 from linkkb.ontology import Dataset, QueryBatch, Schema
 
-from . import numpy_forward
+from . import numpy_ops
 from .base import split_off_valid  # noqa: F401  (re-exported: the torch reasoners import it from here)
 from .metrics import candidate_mask, missing_one, realistic_rank, summarise
 
@@ -160,7 +160,7 @@ class Block(nn.Module):
 
 def known_mask(known: np.ndarray, n_values: int) -> Tensor:
     """(n, L) value ids padded with -1 -> (n, V) bool set membership."""
-    return torch.from_numpy(numpy_forward.known_mask(known, n_values))
+    return torch.from_numpy(numpy_ops.known_mask(known, n_values))
 
 
 # ---- 1-N missing-one examples and their loss --------------------------------------------------------

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from linkkb.cli import main
+from linkkb.app.cli import main
 
 
 def test_ask_a_command_gives_ranked_room_location_pairs(capsys):

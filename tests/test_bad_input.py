@@ -13,11 +13,11 @@ from pathlib import Path
 
 import pytest
 
-from linkkb.cli import main
+from linkkb.app.cli import main
 from linkkb.knowledge_base import KnowledgeBase
 from linkkb.ontology import DataFormatError, Observation, QueryError, write_jsonl
 
-LINKKB = [sys.executable, "-m", "linkkb.cli"]
+LINKKB = [sys.executable, "-m", "linkkb.app.cli"]
 
 
 @pytest.fixture

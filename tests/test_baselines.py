@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from linkkb.ontology import Dataset, Observation, QueryBatch, Role, Schema
-from linkkb.reasoners.base import load_model
+from linkkb.reasoners.loading import load_model
 from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank, summarise
 from linkkb.reasoners.registry import create
 from linkkb.reasoners.tucker import tail_mrr, train_triples

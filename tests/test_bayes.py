@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from linkkb.ontology import Dataset, QueryBatch, ReasonerError, Schema, encode_query, load_schema
-from linkkb.ontology import world as W
+from linkkb.ontology.generators import household as W
 from linkkb.reasoners.bayes import Bayes
 from linkkb.reasoners.simple import CoOccur
 from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank, summarise

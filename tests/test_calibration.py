@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from linkkb.ontology.worlds import generate_world
+from linkkb.ontology.generators.family import generate_world
 from linkkb.reasoners.evaluation import evaluate
 from linkkb.reasoners.metrics import ece, nll, top1, true_probability
 

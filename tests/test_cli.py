@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from linkkb.cli import build_parser, main
-from linkkb.commands import COMMANDS
+from linkkb.app.cli import build_parser, main
+from linkkb.app.commands import COMMANDS
 
 
 def test_help_everywhere(capsys: pytest.CaptureFixture) -> None:

@@ -11,7 +11,7 @@ from pathlib import Path
 from linkkb.knowledge_base import KnowledgeBase
 from linkkb.ontology import Observation, write_jsonl
 
-LINKKB = [sys.executable, "-m", "linkkb.cli"]
+LINKKB = [sys.executable, "-m", "linkkb.app.cli"]
 
 READER = textwrap.dedent("""
     import sys

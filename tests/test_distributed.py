@@ -22,10 +22,10 @@ import numpy as np
 import pytest
 import torch.multiprocessing as mp
 
-from linkkb.cli import main
+from linkkb.app.cli import main
 from linkkb.ontology import ReasonerError, write_jsonl
 from linkkb.reasoners import distributed
-from linkkb.reasoners.base import load_model
+from linkkb.reasoners.loading import load_model
 from linkkb.reasoners.metrics import missing_one, quick_mrr
 from linkkb.reasoners.registry import create
 from loglin import loglin_schema, loglin_world

@@ -319,7 +319,7 @@ def test_object_search_own_and_acceptable_pairs():
 # ---- CLI ------------------------------------------------------------------------------------------------
 
 def _cli(argv: list[str]) -> int:
-    from linkkb.cli import main
+    from linkkb.app.cli import main
 
     return main(argv)
 
@@ -341,7 +341,7 @@ def test_cli_end_to_end_with_inferred_schema(toy_file, tmp_path, capsys):
 
 
 def test_cli_rejects_bad_set_and_seeds():
-    from linkkb.commands.evaluate import parse_sets
+    from linkkb.app.commands.evaluate import parse_sets
 
     assert parse_sets(["link-ae.epochs=3", "tucker.name=x"]) == {"link-ae": {"epochs": 3}, "tucker": {"name": "x"}}
     with pytest.raises(DataFormatError):

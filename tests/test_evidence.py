@@ -12,7 +12,7 @@ import pytest
 
 from linkkb import KnowledgeBase
 from linkkb.ontology import Dataset, Query, QueryBatch, QueryError, load_schema
-from linkkb.ontology import world as W
+from linkkb.ontology.generators import household as W
 from linkkb.ontology.evidence import BELIEF, LIKELIHOOD, belief, likelihood
 from linkkb.reasoners.bayes import Bayes
 from linkkb.reasoners.chain import chain_joint, checked_predict

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from linkkb.cli import main
+from linkkb.app.cli import main
 from linkkb.knowledge_base import KnowledgeBase
 from linkkb.ontology import DataFormatError, LinkKBError, Observation, Query, QueryError, parse_pairs, read_jsonl
 from linkkb.ontology.jsonl import parse_line

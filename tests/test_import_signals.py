@@ -15,7 +15,7 @@ import pytest
 
 from linkkb.knowledge_base import KnowledgeBase
 
-LINKKB = [sys.executable, "-m", "linkkb.cli"]
+LINKKB = [sys.executable, "-m", "linkkb.app.cli"]
 HOUSEHOLD = Path(__file__).resolve().parents[1] / "ontology" / "data" / "household.jsonl"
 BASE, NEW = 40, 3000           # observations already in the KB, and in the file being imported (large
 #                                 enough that a signal sent right after "writing" lands inside the write)

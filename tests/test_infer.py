@@ -10,7 +10,8 @@ import pytest
 
 from linkkb import KnowledgeBase
 from linkkb.ontology import QueryError
-from linkkb.reasoners.base import WEIGHTS_FILE, load_model, model_hash
+from linkkb.reasoners.base import WEIGHTS_FILE, model_hash
+from linkkb.reasoners.loading import load_model
 
 
 def _runs(kb):

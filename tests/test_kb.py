@@ -234,7 +234,7 @@ def test_failed_import_leaves_kb_unchanged(kb, tmp_path):
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "linkkb.cli", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-m", "linkkb.app.cli", *args], capture_output=True, text=True, timeout=120)
 
 
 def test_cli_import_export_sparql_stats(tmp_path, observations):

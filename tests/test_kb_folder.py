@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-import linkkb.training as training
-from linkkb.cli import main
+import linkkb.fitting as training
+from linkkb.app.cli import main
 from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
 from linkkb.ontology import DataFormatError, ModelError, Observation, QueryError, write_jsonl
 from linkkb.sources import builtin_observations

@@ -11,7 +11,7 @@ import pytest
 import torch  # a hard dependency of linkkb: never skipped
 
 from linkkb.ontology import Dataset, ModelError, Observation, QueryBatch, Role, Schema
-from linkkb.reasoners.base import load_model
+from linkkb.reasoners.loading import load_model
 from linkkb.reasoners.link_ae import LinkAE, masked_examples  # noqa: E402
 from linkkb.reasoners.link_ar import LinkAR  # noqa: E402
 from linkkb.reasoners.metrics import candidate_mask, missing_one, quick_mrr  # noqa: E402

@@ -127,7 +127,7 @@ def test_cli_import_pickle_infer_and_refusal(tmp_path):
     import sys
 
     path = write(tmp_path / "other.pkl", link_data(classes=("teapot", "vase", "pan"), rooms=("kitchen", "attic", "cellar")))
-    cli = [sys.executable, "-m", "linkkb.cli", "import", path]
+    cli = [sys.executable, "-m", "linkkb.app.cli", "import", path]
     refused = subprocess.run(cli + ["--kb", str(tmp_path / "a")], capture_output=True, text=True, timeout=120)
     assert refused.returncode == 2
     assert all(n in refused.stderr for n in ("teapot", "vase", "attic", "cellar")) and "mood" in refused.stderr

@@ -18,9 +18,13 @@ import pytest
 
 from linkkb.knowledge_base import KnowledgeBase
 from linkkb.ontology import Dataset, ModelError, Observation, QueryBatch, Role, Schema
-from linkkb.reasoners.base import WEIGHTS_FILE, load_model, model_hash
-from linkkb.reasoners.numpy_forward import ANSWERERS, AnswerOnly
-from linkkb.reasoners.registry import create, get_reasoner
+from linkkb.reasoners.base import WEIGHTS_FILE, model_hash
+from linkkb.reasoners.loading import load_model
+from linkkb.reasoners.numpy_forward import AnswerOnly
+from linkkb.reasoners.registry import create, get_answerer, get_reasoner, registry
+
+TORCH_REASONERS = ("link-ae", "link-ar", "logreg", "tucker", "tucker-plus")
+ANSWERERS = {name: get_answerer(name) for name in TORCH_REASONERS}
 
 SCHEMA = Schema([Role("class", ("cup", "bowl", "plate")), Role("material", ("glass", "metal", "wood")),
                  Role("room", ("kitchen", "bath", "study")), Role("tag", ("t0", "t1", "t2", "t3"), multi_valued=True)],
@@ -115,8 +119,10 @@ def test_answer_only_model_keeps_the_model_identity(saved, case, tmp_path):
 
 
 def test_every_torch_reasoner_has_an_answerer():
-    assert set(ANSWERERS) == {"link-ae", "link-ar", "logreg", "tucker", "tucker-plus"}
+    declared = {n for n in registry().names() if get_answerer(n) is not None}
+    assert declared == set(TORCH_REASONERS)                   # and the numpy reasoners answer themselves
     for name, cls in ANSWERERS.items():
+        assert issubclass(cls, AnswerOnly)
         torch_cls = get_reasoner(name)
         assert (cls.name, cls.version, cls.exact_joint) == (torch_cls.name, torch_cls.version, torch_cls.exact_joint)
         assert cls.torch_class == f"{torch_cls.__module__}:{torch_cls.__name__}"
@@ -160,7 +166,7 @@ def test_ask_with_a_stored_link_ar_model_does_not_import_torch(tmp_path):
                     "location": "in_sink" if i % 2 else "on_shelf"}, object_id=f"o{i}")
     kb.train("link-ar", **LINK)
     kb.close()
-    probe = HEAVY + ("; from linkkb.cli import main; code = main(sys.argv[1:]); "
+    probe = HEAVY + ("; from linkkb.app.cli import main; code = main(sys.argv[1:]); "
                      "print(json.dumps(heavy()), file=sys.stderr); sys.exit(code)")
     out = subprocess.run([sys.executable, "-c", probe, "ask", "class=cup material=glass", "--target", "location",
                           "--kb", str(tmp_path / "kb"), "--reasoner", "link-ar", "--json", "--top", "3"],

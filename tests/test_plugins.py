@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from linkkb.ontology import Dataset, Observation, QueryBatch, ReasonerError, Role, Schema
-from linkkb.reasoners.base import Reasoner, load_model
+from linkkb.reasoners.base import Reasoner
+from linkkb.reasoners.loading import load_model
 from linkkb.reasoners.metrics import candidate_mask, missing_one, quick_mrr
 from linkkb.reasoners.hookspec import hookimpl
 from linkkb.reasoners.registry import (Registry, ReasonerFailure, check_prediction, create, guarded, safe_fit,
@@ -253,7 +254,7 @@ def test_pip_installed_example_plugin_is_found_and_learns(installed_example, mon
 def test_cli_lists_the_installed_plugin(installed_example):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(installed_example), os.environ.get("PYTHONPATH", "")])}
     linkkb = Path(sys.executable).with_name("linkkb")
-    cmd = [str(linkkb)] if linkkb.exists() else [sys.executable, "-m", "linkkb.cli"]
+    cmd = [str(linkkb)] if linkkb.exists() else [sys.executable, "-m", "linkkb.app.cli"]
     out = subprocess.run(cmd + ["reasoners"], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     line = next(ln for ln in out.stdout.splitlines() if ln.startswith("naive-bayes"))

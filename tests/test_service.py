@@ -25,7 +25,7 @@ MAX_BODY = 200_000
 def start_server(args: list[str], port: int) -> subprocess.Popen:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     env.pop("LINKKB_SERVE_TOKEN", None)
-    return subprocess.Popen([sys.executable, "-m", "linkkb.cli", "serve", "--port", str(port), *args],
+    return subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--port", str(port), *args],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
 
 
@@ -217,7 +217,7 @@ def test_concurrent_writers_and_readers_lose_or_tear_nothing(server):
 
 
 def test_non_loopback_bind_needs_a_token():
-    r = subprocess.run([sys.executable, "-m", "linkkb.cli", "serve", "--host", "0.0.0.0", "--port", "1"],
+    r = subprocess.run([sys.executable, "-m", "linkkb.app.cli", "serve", "--host", "0.0.0.0", "--port", "1"],
                        capture_output=True, text=True, timeout=60,
                        env={k: v for k, v in os.environ.items() if k != "LINKKB_SERVE_TOKEN"})
     assert r.returncode == 2 and "needs a token" in r.stderr
@@ -227,7 +227,7 @@ def test_non_loopback_bind_needs_a_token():
 def test_sparql_update_without_a_configured_token_is_refused():
     from fastapi.testclient import TestClient
 
-    from linkkb.adapters.service import create_app
+    from linkkb.app.service import create_app
 
     kb = KnowledgeBase("link")
     kb.observe(make_observations())

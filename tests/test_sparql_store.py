@@ -13,7 +13,7 @@ import httpx
 import pytest
 
 from linkkb import KnowledgeBase
-from linkkb.cli import main
+from linkkb.app.cli import main
 from linkkb.ontology import Observation, QueryError, write_jsonl
 from linkkb.ontology import namespaces as ns
 from linkkb.sparql_store import STAGING_PREFIX, SparqlStore

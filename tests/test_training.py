@@ -9,7 +9,7 @@ import pytest
 import torch  # a hard dependency of linkkb: never skipped
 
 from linkkb.ontology import QueryBatch
-from linkkb.reasoners.base import load_model
+from linkkb.reasoners.loading import load_model
 from linkkb.reasoners.metrics import candidate_mask, missing_one, quick_mrr
 from linkkb.reasoners.registry import create
 from linkkb.reasoners.training import (Schedule, fit_role_temperatures, fit_temperature, new_run,

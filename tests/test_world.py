@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from linkkb.ontology import Dataset, load_schema
-from linkkb.ontology import world as W
+from linkkb.ontology.generators import household as W
 
 MULTI = W.MULTI_ROLES
 

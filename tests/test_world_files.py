@@ -11,7 +11,7 @@ import pytest
 from linkkb import KnowledgeBase
 from linkkb.harness import evaluate
 from linkkb.ontology import QueryBatch
-from linkkb.ontology.worlds import generate_world, value_names
+from linkkb.ontology.generators.family import generate_world, value_names
 from linkkb.reasoners.bayes import Bayes
 from linkkb.sources import load_observations
 from linkkb.world_files import write_world_files
@@ -95,7 +95,7 @@ def test_file_to_harness_scores_bayes_exactly(world, files, fmt):
 
 
 def test_cli_evaluates_a_world_pickle(files, capsys):
-    from linkkb.cli import main
+    from linkkb.app.cli import main
 
     rc = main(["evaluate", "--reasoners", "bayes,cooccur", "--data", str(files["pkl"]), "--schema",
                str(files["schema"]), "--quiet"])

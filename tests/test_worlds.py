@@ -1,4 +1,4 @@
-"""Generated worlds (``linkkb.ontology.worlds``) and the exact ``bayes`` posterior over them.
+"""Generated worlds (``linkkb.ontology.generators.family``) and the exact ``bayes`` posterior over them.
 
 The posterior is checked against brute-force enumeration of the whole joint (every latent and every
 true value of every role, label noise as an explicit channel) on tiny worlds, and against sampling.
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from linkkb.ontology import QueryBatch, ReasonerError, Schema
-from linkkb.ontology.worlds import (DEV_SEEDS, TEST_SEEDS, Shape, draw_shape, family, family_seeds,
+from linkkb.ontology.generators.family import (DEV_SEEDS, TEST_SEEDS, Shape, draw_shape, family, family_seeds,
                                     generate_world, value_names, world_from_schema_name)
 from linkkb.reasoners.bayes import Bayes
 

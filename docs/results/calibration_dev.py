@@ -2,7 +2,7 @@
 import sys, statistics
 import numpy as np, torch
 torch.set_num_threads(1)
-from linkkb.ontology.worlds import generate_world
+from linkkb.ontology.generators.family import generate_world
 from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank
 from linkkb.reasoners.registry import create
 from linkkb.reasoners.torch_util import known_mask, missing_one_eval

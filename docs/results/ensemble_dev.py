@@ -2,7 +2,7 @@
 import sys, time, itertools, statistics, json
 import numpy as np, torch
 torch.set_num_threads(1)
-from linkkb.ontology.worlds import generate_world
+from linkkb.ontology.generators.family import generate_world
 from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank
 from linkkb.reasoners.registry import create
 

@@ -27,7 +27,7 @@ WEIGHTS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
 
 def dev_data(worlds: str, household: bool) -> list[tuple[str, tuple]]:
     """(name, (train, valid, test)) of the DEV worlds ``worlds`` ("0,1,2"), household last if asked."""
-    from linkkb.ontology.worlds import generate_world
+    from linkkb.ontology.generators.family import generate_world
 
     data = [(f"world-{s}", generate_world(int(s)).split(seed=0)) for s in worlds.split(",") if s]
     if household:

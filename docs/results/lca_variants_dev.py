@@ -4,7 +4,7 @@
 """
 import sys, time, statistics as st, json
 import numpy as np
-from linkkb.ontology.worlds import generate_world
+from linkkb.ontology.generators.family import generate_world
 from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank
 from linkkb.reasoners.registry import create
 variants = {

@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from linkkb.ontology.worlds import generate_world
+from linkkb.ontology.generators.family import generate_world
 from linkkb.reasoners.experts import EXPERT_MARGIN, weight_grid
 from linkkb.reasoners.metrics import missing_one, nll as mean_nll, realistic_rank, true_probability
 from linkkb.sources import load_dataset

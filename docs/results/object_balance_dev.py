@@ -10,7 +10,7 @@ import sys, os, statistics as st
 from collections import Counter
 import numpy as np, torch
 torch.set_num_threads(1)
-from linkkb.ontology.worlds import generate_world
+from linkkb.ontology.generators.family import generate_world
 from linkkb.sources import load_dataset
 from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank
 from linkkb.reasoners.link_ae import LinkAE

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 from linkkb.reasoners.latent_class import LatentClass
 from linkkb.reasoners.base import normalise_rows
-from linkkb.reasoners.numpy_forward import known_mask
+from linkkb.reasoners.numpy_ops import known_mask
 from mix_dev_common import compare_expert, nll
 
 def lse(z, axis):

@@ -6,7 +6,7 @@ parent or child of a sparse or xor interaction), pooled over worlds, from mix_ca
 import os
 import sys, numpy as np, statistics as st
 from collections import defaultdict
-from linkkb.ontology.worlds import generate_world
+from linkkb.ontology.generators.family import generate_world
 from linkkb.reasoners.metrics import realistic_rank
 C = os.environ.get("MIX_CACHE", "/tmp/linkkb-mix-cache")
 agg = defaultdict(lambda: defaultdict(list))

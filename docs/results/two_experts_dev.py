@@ -6,7 +6,7 @@ together <= 0.8, lowest validation NLL, the same margin). Unfiltered missing-one
 import sys, statistics as st, itertools
 import numpy as np, torch
 torch.set_num_threads(1)
-from linkkb.ontology.worlds import generate_world
+from linkkb.ontology.generators.family import generate_world
 from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank
 from linkkb.reasoners.registry import create
 def nll(p, t): return float(-np.log(np.maximum(p[np.arange(len(t)), t], 1e-12)).mean())

@@ -123,7 +123,7 @@ def _data(data: Any, schema: "str | Path | Schema", train: Any, valid: Any, test
             raise DataFormatError("give either data (split by seed) or train/valid/test splits, not both")
         return None, make_splits(train, test, valid)
     if data is None:
-        from linkkb.ontology.world import load_observations
+        from linkkb.ontology.generators.household import load_observations
 
         return Dataset.from_observations(load_schema(schema), load_observations(), name="household"), None
     if not isinstance(data, Dataset):

@@ -36,7 +36,7 @@ def store_from_args(args: argparse.Namespace):
     endpoint = getattr(args, "endpoint", None)
     if endpoint is None and kind != "sparql":
         return kind
-    from linkkb.store import open_store
+    from linkkb.stores import open_store
 
     if kind not in (None, "sparql"):
         from linkkb.ontology import LinkKBError

@@ -21,7 +21,7 @@ DEFAULT_REASONER = "link-ar"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("known", nargs="?", default="", help='known pairs: "role=value role=value ..." (may be empty), '
-                   'or a command in words ("find a clean glass cup"; see linkkb.commands.ask_command)')
+                   'or a command in words ("find a clean glass cup"; see linkkb.app.commands.ask_command)')
     p.add_argument("--target", default=None, help="target role, or several separated by commas (room,location); "
                    "a command in words chooses its own")
     p.add_argument("--partial", action="store_true", help="answer a command even if some words were not understood")

@@ -27,7 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        from linkkb.adapters.service import TOKEN_ENV, check_bind, serve
+        from linkkb.app.service import TOKEN_ENV, check_bind, serve
     except ImportError as e:
         from linkkb.ontology import LinkKBError
 

@@ -1,4 +1,4 @@
-"""The ``linkkb`` command line. Each subcommand is a module in ``linkkb.commands`` with ``NAME``,
+"""The ``linkkb`` command line. Each subcommand is a module in ``linkkb.app.commands`` with ``NAME``,
 ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
 
 Every error linkkb raises on purpose, and every operating-system error (a missing or unreadable
@@ -24,7 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      "instance-level n-ary knowledge for robots.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        mod = importlib.import_module(f"linkkb.commands.{name}")
+        mod = importlib.import_module(f"linkkb.app.commands.{name}")
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
@@ -32,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from . import sparql_guard
+    from linkkb import sparql_guard
 
     mark = len(sparql_guard.ABANDONED)
     code = _main(argv)
@@ -54,7 +54,7 @@ def _main(argv: list[str] | None) -> int:
         return 0
     warnings.simplefilter("default")
     warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
-    from .interrupts import Cancelled
+    from linkkb.interrupts import Cancelled
 
     try:
         code = int(args._run(args) or 0)

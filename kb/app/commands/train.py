@@ -3,7 +3,7 @@
 ``--kb DIR`` trains on the KB's observations and stores the model in ``DIR/models/<reasoner>/``,
 where ``linkkb ask --kb DIR`` finds it. ``--data FILE... --out MODEL_DIR`` trains on files. Either
 way the model learns from every observation except a validation split of objects for early
-stopping (see ``linkkb.training``); ``--holdout`` also keeps a test split and reports its MRR. ``--distributed`` (under torchrun)
+stopping (see ``linkkb.fitting``); ``--holdout`` also keeps a test split and reports its MRR. ``--distributed`` (under torchrun)
 trains data-parallel, each process on its shard; rank 0 writes the model
 (:mod:`linkkb.reasoners.distributed`).
 """
@@ -77,7 +77,7 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
     from linkkb.folder import save_model_at
     from linkkb.ontology import DataFormatError
     from linkkb.rdf_io import now
-    from linkkb.training import fit
+    from linkkb.fitting import fit
 
     main = ctx is None or ctx.is_main       # under torchrun only rank 0 reports and writes
     say = note if main else (lambda msg: None)

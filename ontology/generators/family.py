@@ -8,7 +8,7 @@ drawn the same way) is for quoting figures and must never be looked at while cho
 
 Usage::
 
-    from linkkb.ontology.worlds import family, generate_world
+    from linkkb.ontology.generators.family import family, generate_world
     for world in family("dev"):
         train, valid, test = world.split(seed=0)        # object-level 70/15/15 Datasets
         ...fit on train, score on test, compare with Bayes(world.schema)...
@@ -79,9 +79,9 @@ from typing import Any, Iterator, Sequence
 
 import numpy as np
 
-from .dataset import Dataset
-from .schema import Role, Schema
-from .types import Observation
+from ..dataset import Dataset
+from ..schema import Role, Schema
+from ..types import Observation
 
 GENERATOR_VERSION = "1.0"
 DEV_SEEDS = tuple(range(0, 10))
@@ -454,7 +454,7 @@ def generate_world(seed: int, **shape: Any) -> World:
     valid = {f.name for f in fields(Shape)}
     unknown = set(shape) - valid
     if unknown:
-        from .errors import suggest
+        from ..errors import suggest
 
         bad = sorted(unknown)[0]
         near = suggest(bad, sorted(valid))
@@ -541,7 +541,7 @@ def shape_dict(shape: Shape) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m linkkb.ontology.worlds [dev|test|SEED...]``: one line per world, or ``--describe``."""
+    """``python -m linkkb.ontology.generators.family [dev|test|SEED...]``: one line per world, or ``--describe``."""
     import argparse
 
     ap = argparse.ArgumentParser(description="Describe generated worlds.")

@@ -55,7 +55,7 @@ strict ``<``. The shipped edges are written into
 
 Regenerate the shipped data (byte-identical)::
 
-    python -m linkkb.ontology.world --seed 0 --out ontology/data/household.jsonl
+    python -m linkkb.ontology.generators.household --seed 0 --out ontology/data/household.jsonl
 """
 
 from __future__ import annotations
@@ -70,12 +70,12 @@ from typing import Sequence
 
 import numpy as np
 
-from .jsonl import read_jsonl, write_jsonl
-from .schema import Schema, load_schema, portable_reading
-from .types import Observation
+from ..jsonl import read_jsonl, write_jsonl
+from ..schema import Schema, load_schema, portable_reading
+from ..types import Observation
 
 GENERATOR_VERSION = "1.0"
-DATA_DIR = Path(__file__).with_name("data")
+DATA_DIR = Path(__file__).parent.parent / "data"
 DATA_FILE = DATA_DIR / "household.jsonl"
 META_FILE = DATA_DIR / "household.json"
 
@@ -614,7 +614,7 @@ def write_world(seed: int, out: Path, meta_out: Path | None = None) -> dict:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m linkkb.ontology.world --seed 0 --out ontology/data/household.jsonl``."""
+    """``python -m linkkb.ontology.generators.household --seed 0 --out ontology/data/household.jsonl``."""
     ap = argparse.ArgumentParser(description="Generate the built-in household world.")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=DATA_FILE)

@@ -1,0 +1,86 @@
+"""The layers of ARCHITECTURE.md hold, by a tool: import-linter's contract in ``pyproject.toml``, and
+no import cycle between modules (imports inside functions included).
+
+The folders map onto one import name (``kb/`` -> ``linkkb``, ``reasoners/`` -> ``linkkb.reasoners``
+...), which an editable install resolves at import time; import-linter and grimp read packages from
+disk, so the tests lay the package out as ``pip install .`` does, in a temporary folder, and check
+that copy.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import grimp
+import networkx as nx
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE_DIRS = {"linkkb": "kb", "linkkb/reasoners": "reasoners", "linkkb/adapters": "adapters",
+                "linkkb/ontology": "ontology"}
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory) -> Path:
+    """The package as installed: one ``linkkb`` tree of the project's Python files."""
+    out = tmp_path_factory.mktemp("layout")
+    for target, source in PACKAGE_DIRS.items():
+        shutil.copytree(ROOT / source, out / target, dirs_exist_ok=True,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "data"))
+    return out
+
+
+def test_package_dirs_match_pyproject():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    mapping = config["tool"]["setuptools"]["package-dir"]
+    assert {k.replace(".", "/"): v for k, v in mapping.items()} == PACKAGE_DIRS
+
+
+def test_import_linter_contract_passes(installed):
+    """``lint-imports`` exits 0: no import goes up a layer (the contract is in pyproject.toml)."""
+    env = {**os.environ, "PYTHONPATH": str(installed)}
+    lint = Path(sys.executable).with_name("lint-imports")
+    proc = subprocess.run([str(lint), "--config", str(ROOT / "pyproject.toml"), "--no-cache"],
+                          cwd=installed, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
+    assert "1 kept, 0 broken" in proc.stdout, proc.stdout[-2000:]
+
+
+def test_contract_covers_every_kb_module():
+    """Each module of kb/ is named in the kb layer, so a new module cannot escape the contract."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    (contract,) = config["tool"]["importlinter"]["contracts"]
+    named = {m.strip() for layer in contract["layers"] for m in layer.replace("|", ":").split(":")}
+    modules = {p.stem for p in (ROOT / "kb").glob("*.py") if p.stem != "__init__"}
+    modules |= {p.name for p in (ROOT / "kb").iterdir() if (p / "__init__.py").exists()}
+    modules |= {"reasoners", "adapters", "ontology"}
+    assert modules - named == set(), "add these modules of kb/ to a layer in pyproject.toml"
+    assert named - modules == set(), "the contract names modules that do not exist"
+
+
+def import_graph(installed: Path) -> nx.DiGraph:
+    sys.path.insert(0, str(installed))
+    try:
+        g = grimp.build_graph("linkkb", cache_dir=None, exclude_type_checking_imports=True)
+    finally:
+        sys.path.remove(str(installed))
+    out = nx.DiGraph()
+    for m in g.modules:
+        out.add_node(m)
+        out.add_edges_from((m, i) for i in g.find_modules_directly_imported_by(m))
+    return out
+
+
+def test_no_import_cycles(installed, monkeypatch):
+    """No cycle between modules, counting imports inside functions (grimp reads every import)."""
+    for name in [m for m in sys.modules if m == "linkkb" or m.startswith("linkkb.")]:
+        monkeypatch.delitem(sys.modules, name)          # grimp must find the copy, not the editable install
+    graph = import_graph(installed)
+    assert graph.number_of_nodes() > 90                  # the whole package was read
+    cycles = [sorted(c) for c in nx.strongly_connected_components(graph) if len(c) > 1]
+    assert cycles == [], cycles
