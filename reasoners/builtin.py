@@ -29,6 +29,8 @@ REASONERS = {
                 "LINK-AE: autoencoding transformer over role:value sets (Liu et al.), tied output, 1-N scoring"),
     "link-ar": ("linkkb.reasoners.link_ar:LinkAR",
                 "LINK-AR: autoregressive two-stream transformer over role:value sets (Liu et al.)"),
+    "persistence": ("linkkb.reasoners.temporal:Persistence",
+                    "temporal: how each role of each class persists between sightings, over a static reasoner"),
 }
 
 

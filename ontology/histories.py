@@ -1,0 +1,134 @@
+"""Object histories: one object's time-stamped observations, encoded for the temporal reasoners.
+
+Why: a robot mostly meets objects it has already seen. What it saw of one object, and when, is the
+evidence for where that object is *now*. This module turns the observations of one object (plain
+:class:`Observation` objects with ISO-8601 ``time``) into arrays a reasoner can use without RDF:
+
+- ``times[k]``: seconds since the epoch of sighting ``k`` (sorted, oldest first);
+- ``values[k, r]``: the value id (global, as in :class:`Schema`) reported for the single-valued
+  mutable role ``r`` at sighting ``k``, ``-1`` when the role was not reported;
+- ``fixed``: the object's immutable pairs, the union over its sightings, with the conflicts (a
+  single-valued immutable role reported with two different values) listed, never silently resolved.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from typing import Sequence
+
+import numpy as np
+
+from .errors import QueryError
+from .schema import Schema
+from .types import Observation
+
+EPOCH = datetime(1970, 1, 1, tzinfo=timezone.utc)
+
+
+def parse_time(text: "str | float | int | datetime") -> float:
+    """Seconds since the epoch (UTC) of an ISO-8601 time (``2026-12-12T10:00:00Z``; a time without a
+    zone is read as UTC), a ``datetime``, or a number of seconds. Raises :class:`QueryError` with the
+    expected format on anything else."""
+    if isinstance(text, bool):
+        raise QueryError(f"cannot read {text!r} as a time: give an ISO-8601 time such as 2026-12-12T10:00:00Z")
+    if isinstance(text, (int, float)):
+        return float(text)
+    if isinstance(text, datetime):
+        dt = text
+    else:
+        s = str(text).strip()
+        try:
+            dt = datetime.fromisoformat(s[:-1] + "+00:00" if s.endswith(("Z", "z")) else s)
+        except ValueError:
+            raise QueryError(f"cannot read {text!r} as a time: give an ISO-8601 time such as "
+                             "2026-12-12T10:00:00Z") from None
+    if dt.tzinfo is None:
+        dt = dt.replace(tzinfo=timezone.utc)
+    return (dt - EPOCH).total_seconds()
+
+
+def format_time(seconds: float) -> str:
+    """The ISO-8601 UTC text of ``seconds`` since the epoch (``2026-12-12T10:00:00Z``)."""
+    dt = datetime.fromtimestamp(float(seconds), tz=timezone.utc)
+    return dt.isoformat(timespec="seconds").replace("+00:00", "Z")
+
+
+def tracked_roles(schema: Schema) -> list[int]:
+    """Role ids a temporal reasoner tracks: the single-valued mutable roles (room, location, ...)."""
+    return [i for i, r in enumerate(schema.roles) if r.mutable and not r.multi_valued]
+
+
+@dataclass
+class History:
+    """One object's sightings (see the module docstring)."""
+
+    object_id: str
+    times: np.ndarray                      # (k,) float seconds, sorted
+    values: np.ndarray                     # (k, n_tracked) int64 value ids, -1 = not reported
+    roles: tuple[int, ...]                 # the tracked role ids (columns of ``values``)
+    fixed: tuple[tuple[str, str], ...]     # immutable pairs (all values ever reported)
+    conflicts: dict[str, tuple[str, ...]]  # single-valued immutable role -> the differing values
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def before(self, t: float) -> "History":
+        """The sightings strictly before ``t`` (what is known when asking about time ``t``)."""
+        k = int(np.searchsorted(self.times, t, side="left"))
+        return History(self.object_id, self.times[:k], self.values[:k], self.roles, self.fixed, self.conflicts)
+
+    def upto(self, t: float) -> "History":
+        """The sightings at or before ``t``."""
+        k = int(np.searchsorted(self.times, t, side="right"))
+        return History(self.object_id, self.times[:k], self.values[:k], self.roles, self.fixed, self.conflicts)
+
+    def last_seen(self, column: int) -> tuple[int, float]:
+        """(value id, time) of the latest sighting that reported tracked column ``column``;
+        ``(-1, nan)`` when it was never reported."""
+        hit = np.flatnonzero(self.values[:, column] >= 0)
+        if not len(hit):
+            return -1, float("nan")
+        k = int(hit[-1])
+        return int(self.values[k, column]), float(self.times[k])
+
+    def fixed_pairs(self) -> tuple[tuple[str, str], ...]:
+        """The immutable pairs without the conflicting roles (what may be used as knowns)."""
+        return tuple((r, v) for r, v in self.fixed if r not in self.conflicts)
+
+
+def encode_history(schema: Schema, observations: Sequence[Observation], object_id: str = "") -> History:
+    """Encode one object's observations (any order; those without a time are dropped, since a
+    history without times says nothing about change). Value names are canonicalised by the schema."""
+    timed = [(parse_time(o.time), i, o) for i, o in enumerate(observations) if o.time is not None]
+    timed.sort(key=lambda x: (x[0], x[1]))
+    roles = tracked_roles(schema)
+    col = {r: j for j, r in enumerate(roles)}
+    values = np.full((len(timed), len(roles)), -1, dtype=np.int64)
+    fixed: dict[str, list[str]] = {}
+    for k, (_, _, obs) in enumerate(timed):
+        for role, value in obs.pairs:
+            rid = schema.role_id(role)
+            vid = schema.value_id(rid, value)
+            if rid in col:
+                values[k, col[rid]] = vid
+            elif not schema.roles[rid].mutable:
+                name, canon = schema.canonical(role, value)
+                seen = fixed.setdefault(name, [])
+                if canon not in seen:
+                    seen.append(canon)
+    conflicts = {r: tuple(vs) for r, vs in fixed.items()
+                 if len(vs) > 1 and not schema.role(r).multi_valued}
+    pairs = tuple((r, v) for r, vs in fixed.items() for v in vs)
+    times = np.array([t for t, _, _ in timed], dtype=np.float64)
+    oid = object_id or (observations[0].object_id if observations else "") or ""
+    return History(str(oid), times, values, tuple(roles), pairs, conflicts)
+
+
+def group_by_object(observations: Sequence[Observation]) -> dict[str, list[Observation]]:
+    """Observations grouped by object id (in first-seen order); observations without an id are skipped."""
+    out: dict[str, list[Observation]] = {}
+    for o in observations:
+        if o.object_id is not None:
+            out.setdefault(o.object_id, []).append(o)
+    return out

@@ -1,0 +1,260 @@
+"""Temporal reasoners: how an object's mutable roles persist and change between sightings.
+
+Why: "where is the mug I saw at 8 o'clock?" needs a model of change. A static reasoner answers
+``P(location | class, material, ...)`` for an object seen for the first time: the long-run habit.
+A sighting a minute ago says far more; one a week ago says little. A temporal reasoner learns, from
+the KB's own time-stamped histories, how fast each role of each class forgets its last sighting,
+and answers by mixing three distributions for a role ``r`` of an object last reported ``d_r`` seconds
+ago (``d_s``: since its latest sighting of any role):
+
+    p(v) = alpha delta_eps(v_last) + beta p_same(v) + (1 - alpha - beta) p_long(v)
+    alpha = exp(-(q_c + lambda_cr) d_r)          nothing changed since the role was seen
+    beta  = max(exp(-q_c d_s) - alpha, 0)        the situation is the same, the role was redrawn
+    p_same = static P(v | immutable pairs, the other mutable pairs of the latest sighting)
+    p_long = static P(v | immutable pairs)       the long-run distribution (any static reasoner)
+
+``delta_eps`` is the last reported value smoothed by a label-noise rate ``eps_cr``. ``q_c`` (the
+rate at which the situation changes, per class) and ``lambda_cr`` (each role's own refresh rate)
+are chosen by maximum likelihood over every consecutive pair of sightings in the training
+histories, on a log grid (a class with few transitions uses the pooled fit). It mirrors the
+temporal worlds' process (:mod:`linkkb.ontology.generators.temporal`), where the situation is a
+latent activity that jumps and each role group refreshes on its own clock.
+
+A temporal reasoner never sees RDF. It gets :class:`Transitions`: encoded arrays built from
+:class:`linkkb.ontology.histories.History` objects by :func:`transitions`, where the static
+distributions come from any static reasoner's ``predict``. A plugin can register another
+temporal reasoner (``kind = "temporal"``) and the KB uses it by name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar, Sequence
+
+import numpy as np
+
+from linkkb.ontology import ModelError, QueryBatch, Schema
+from linkkb.ontology.histories import History
+
+from .base import Reasoner
+
+RATE_GRID = np.geomspace(1.0 / (30 * 86400.0), 1.0 / 60.0, 28)      # 1 / 30 days .. 1 / minute
+EPS_GRID = np.array([0.002, 0.01, 0.03, 0.06, 0.12, 0.25])
+MIN_TRANSITIONS = 60           # a class with fewer uses the pooled fit
+
+
+@dataclass
+class Transitions:
+    """Encoded questions "what is role ``role[i]`` of this object ``gap_role[i]`` seconds after it
+    was last reported as ``last[i]``" (``-1``: never reported), with the static answers ``same`` and
+    ``long`` (rows over all value ids), the class value id (``-1`` unknown) and, for fitting, the
+    reported answer ``target``."""
+
+    cls: np.ndarray          # (n,) class value id or -1
+    role: np.ndarray         # (n,) role id
+    gap_role: np.ndarray     # (n,) seconds since the role was last reported
+    gap_seen: np.ndarray     # (n,) seconds since the latest sighting
+    last: np.ndarray         # (n,) value id or -1
+    same: np.ndarray         # (n, V)
+    long: np.ndarray         # (n, V)
+    target: np.ndarray       # (n,) value id or -1
+
+    def __len__(self) -> int:
+        return len(self.role)
+
+
+class TemporalReasoner(Reasoner):
+    """Base class of temporal reasoners: ``fit_transitions`` and ``predict_transitions``."""
+
+    kind: ClassVar[str] = "temporal"
+    applies_to: ClassVar[tuple[str, ...] | None] = ()       # no static data set: not a static reasoner
+
+    def fit(self, train: Any, valid: Any = None, seed: int = 0, progress: bool = False) -> "Reasoner":
+        raise ModelError(f"{self.name} is a temporal reasoner: it learns from object histories "
+                         "(KnowledgeBase.memory().fit), not from a static data set")
+
+    def predict(self, queries: QueryBatch) -> np.ndarray:
+        raise ModelError(f"{self.name} is a temporal reasoner: ask with object=ID (and at=TIME)")
+
+    def fit_transitions(self, data: Transitions) -> "TemporalReasoner":
+        raise NotImplementedError
+
+    def predict_transitions(self, data: Transitions) -> np.ndarray:
+        raise NotImplementedError
+
+
+class Persistence(TemporalReasoner):
+    """The three-way mixture of the module docstring, with rates fitted by maximum likelihood."""
+
+    name = "persistence"
+    description = "temporal: per-class situation change and per-role refresh rates, mixed with a static reasoner"
+    version = "0.1.0"
+
+    def _check(self) -> None:
+        if not hasattr(self, "q"):
+            raise ModelError("persistence: not fitted (fit_transitions first)")
+
+    def fit_transitions(self, data: Transitions) -> "Persistence":
+        """Fit (q, lambda, eps) per class on a grid; row ``n_classes`` is the pooled fit."""
+        s = self.schema
+        classes = s.roles[s.role_id("class")] if "class" in s.role_names else None
+        n_cls = len(classes.values) if classes else 0
+        n_roles = len(s.roles)
+        self.q = np.full(n_cls + 1, RATE_GRID[len(RATE_GRID) // 2])
+        self.lam = np.full((n_cls + 1, n_roles), RATE_GRID[len(RATE_GRID) // 2])
+        self.eps = np.full((n_cls + 1, n_roles), EPS_GRID[2])
+        have = data.target >= 0
+        self._fit_rows(data, have, n_cls)
+        base = s.role_slice("class").start if classes else 0
+        counts = {}
+        for c in range(n_cls):
+            sel = have & (data.cls == base + c)
+            counts[classes.values[c]] = int(sel.sum())
+            if sel.sum() >= MIN_TRANSITIONS:
+                self._fit_rows(data, sel, c)
+            else:
+                self.q[c], self.lam[c], self.eps[c] = self.q[n_cls], self.lam[n_cls], self.eps[n_cls]
+        self.fit_info = {"transitions": int(have.sum()), "per_class": counts,
+                         "pooled_q_per_hour": float(self.q[n_cls] * 3600)}
+        return self
+
+    def _fit_rows(self, data: Transitions, sel: np.ndarray, row: int) -> None:
+        """Grid maximum likelihood of one parameter row: for each q, each role's best (lambda, eps);
+        then the q with the largest total."""
+        idx = np.flatnonzero(sel)
+        if not len(idx):
+            return
+        t = data.target[idx]
+        a_hit = (data.last[idx] == t).astype(np.float64)
+        k = np.array([len(self.schema.roles[r].values) for r in data.role[idx]], dtype=np.float64)
+        b = data.same[idx, t]
+        c = data.long[idx, t]
+        has_last = data.last[idx] >= 0
+        q = RATE_GRID[:, None, None]
+        lam = RATE_GRID[None, :, None]
+        roles = np.unique(data.role[idx])
+        total = np.zeros(len(RATE_GRID))
+        best: dict[int, np.ndarray] = {}
+        for r in roles:
+            m = data.role[idx] == r
+            dr, ds = data.gap_role[idx][m], data.gap_seen[idx][m]
+            alpha = np.where(has_last[m], np.exp(-(q + lam) * dr), 0.0)                 # [q, l, n]
+            beta = np.maximum(np.exp(-q * ds) - alpha, 0.0)
+            rest = np.maximum(1.0 - alpha - beta, 0.0)
+            mix = beta * b[m] + rest * c[m]                                              # [q, l, n]
+            ll = np.stack([np.log(np.maximum(alpha * ((1 - e) * a_hit[m] + e / k[m]) + mix, 1e-300)).sum(-1)
+                           for e in EPS_GRID], axis=-1)                                  # [q, l, e]
+            flat = ll.reshape(len(RATE_GRID), -1)
+            total += flat.max(1)
+            best[int(r)] = flat.argmax(1)
+        qi = int(total.argmax())
+        self.q[row] = RATE_GRID[qi]
+        for r, arg in best.items():
+            li, ei = divmod(int(arg[qi]), len(EPS_GRID))
+            self.lam[row, r], self.eps[row, r] = RATE_GRID[li], EPS_GRID[ei]
+
+    def predict_transitions(self, data: Transitions) -> np.ndarray:
+        """(n, V) probabilities: the mixture of the module docstring, zero outside each role."""
+        self._check()
+        s = self.schema
+        row = self._rows(data.cls)
+        q, lam, eps = self.q[row], self.lam[row, data.role], self.eps[row, data.role]
+        has = data.last >= 0
+        alpha = np.where(has, np.exp(-(q + lam) * data.gap_role), 0.0)
+        beta = np.maximum(np.exp(-q * data.gap_seen) - alpha, 0.0)
+        rest = np.maximum(1.0 - alpha - beta, 0.0)
+        out = beta[:, None] * data.same + rest[:, None] * data.long
+        mask = role_mask(s, data.role)
+        k = mask.sum(1)
+        out += (alpha * eps / k)[:, None] * mask
+        n = np.flatnonzero(has)
+        out[n, data.last[n]] += alpha[n] * (1 - eps[n])
+        return out / out.sum(1, keepdims=True)
+
+    def _rows(self, cls: np.ndarray) -> np.ndarray:
+        n_cls = len(self.q) - 1
+        base = self.schema.role_slice("class").start if n_cls else 0
+        row = np.where(cls >= 0, cls - base, n_cls)
+        return np.where((row >= 0) & (row <= n_cls), row, n_cls).astype(np.int64)
+
+    def state(self) -> dict[str, np.ndarray]:
+        self._check()
+        return {"q": self.q, "lam": self.lam, "eps": self.eps}
+
+    def load_state(self, tensors: dict[str, np.ndarray]) -> None:
+        self.q, self.lam, self.eps = (np.asarray(tensors[k], dtype=np.float64) for k in ("q", "lam", "eps"))
+
+
+def role_mask(schema: Schema, roles: np.ndarray) -> np.ndarray:
+    """(n, V) boolean: the values of each row's role."""
+    return np.asarray(schema.value_role)[None, :] == np.asarray(roles)[:, None]
+
+
+# ---- building transitions from histories -----------------------------------------------------------
+
+@dataclass
+class Cursor:
+    """One question about one object: its history up to (not including) time ``at``, and the role."""
+
+    history: History
+    at: float
+    column: int              # tracked column of the role
+    target: int = -1         # the reported value id (fitting, evaluation)
+
+
+def training_cursors(histories: Sequence[History]) -> list[Cursor]:
+    """Every (sighting k >= 1, reported tracked role) of every history: the questions the
+    rates are fitted on (each answered from the sightings before k)."""
+    out = []
+    for h in histories:
+        for k in range(1, len(h)):
+            for j in range(len(h.roles)):
+                v = int(h.values[k, j])
+                if v >= 0:
+                    out.append(Cursor(h.before(float(h.times[k])), float(h.times[k]), j, v))
+    return out
+
+
+def transitions(schema: Schema, cursors: Sequence[Cursor], static: Reasoner,
+                long_cache: dict | None = None) -> Transitions:
+    """Encode cursors, asking ``static`` (any static reasoner) for ``p_same`` and ``p_long`` in
+    two batched predict calls (``p_long`` once per (object, role), cached in ``long_cache``)."""
+    n, V = len(cursors), schema.n_values
+    cls_role = schema.role_id("class") if "class" in schema.role_names else -1
+    out = Transitions(np.full(n, -1, np.int64), np.zeros(n, np.int64), np.zeros(n), np.zeros(n),
+                      np.full(n, -1, np.int64), np.zeros((n, V)), np.zeros((n, V)), np.full(n, -1, np.int64))
+    same_known, long_known, long_keys = [], [], {}
+    cache = {} if long_cache is None else long_cache
+    need_long: list[int] = []
+    for i, cur in enumerate(cursors):
+        h, j = cur.history, cur.column
+        role = h.roles[j]
+        fixed = [schema.value_id(r, v) for r, v in h.fixed_pairs()]
+        out.role[i], out.target[i] = role, cur.target
+        if cls_role >= 0:
+            cl = [v for v in fixed if schema.value_role[v] == cls_role]
+            out.cls[i] = cl[0] if len(cl) == 1 else -1
+        last, t_last = h.last_seen(j)
+        t0 = float(h.times[0]) if len(h) else cur.at
+        out.last[i] = last
+        out.gap_role[i] = cur.at - (t_last if last >= 0 else t0)
+        out.gap_seen[i] = cur.at - (float(h.times[-1]) if len(h) else cur.at)
+        latest = [int(v) for c, v in enumerate(h.values[-1]) if c != j and v >= 0] if len(h) else []
+        same_known.append(sorted(set(fixed) | set(latest)))
+        key = (h.object_id, role, tuple(fixed))
+        if key not in cache:
+            if key not in long_keys:
+                long_keys[key] = len(long_known)
+                long_known.append((sorted(fixed), role))
+            need_long.append(i)
+    if n:
+        out.same[:] = static.predict(QueryBatch.from_lists(same_known, out.role))
+    if long_known:
+        probs = static.predict(QueryBatch.from_lists([k for k, _ in long_known], [r for _, r in long_known]))
+        for key, row in long_keys.items():
+            cache[key] = probs[row]
+    for i, cur in enumerate(cursors):
+        h = cur.history
+        key = (h.object_id, h.roles[cur.column], tuple(schema.value_id(r, v) for r, v in h.fixed_pairs()))
+        out.long[i] = cache[key]
+    return out
