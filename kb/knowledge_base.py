@@ -771,10 +771,13 @@ class KnowledgeBase:
     # ---- asking ----------------------------------------------------------------------------------------
     def ask(self, known: "Mapping | Sequence | str | Query", target: "str | Sequence[str] | None" = None,
             reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = None, write: bool = False,
-            about: str | None = None) -> Distribution:
+            about: str | None = None, object: object = None, at: object = None) -> Distribution:
         """Answer one query: the distribution over the target role's values (or, for several
         targets, over value tuples: p(a|k) p(b|a,k) ...). ``write=True`` stores the answer as
-        predictions about the observation ``about``."""
+        predictions about the observation ``about``. ``object=ID`` (and ``at=TIME``): about that
+        known object at that time, from its history (:mod:`linkkb.memory`)."""
+        if object is not None:
+            return self.memory().ask_query(known, target, object, at, self._resolve(reasoner))
         query = known if isinstance(known, Query) else Query.make(known, target if target is not None else ())
         if write and not about:
             raise QueryError("write=True needs about=IRI: the observation the predictions are about")
@@ -790,6 +793,20 @@ class KnowledgeBase:
                       reasoner=model.name, version=model.version, model_hash=self._hash(model), evidence=evidence)
             self.write_predictions(about, dist, run)
         return dist
+
+    def memory(self):
+        """The object memory: histories, object-anchored answers and ``find`` (:mod:`linkkb.memory`)."""
+        if getattr(self, "_memory", None) is None:
+            from .memory import ObjectMemory
+
+            self._memory = ObjectMemory(self)
+        return self._memory
+
+    def find(self, description: "Mapping | Sequence | str | Query", at: object = None,
+             reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = 10):
+        """Known objects ranked by the probability that each matches ``description`` at ``at``,
+        with the place to look (:meth:`linkkb.memory.ObjectMemory.find`)."""
+        return self.memory().find_query(description, self._resolve(reasoner), at, top_k)
 
     def ask_many(self, queries: Sequence[QueryLike], reasoner: "str | Any" = DEFAULT_REASONER,
                  top_k: int | None = None) -> list[Distribution]:
