@@ -33,6 +33,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--top", type=positive_int, default=5, help="how many values to show (default 5)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print the distribution as JSON")
+    p.add_argument("--object", default=None, metavar="ID", help="about this known object (its history)")
+    p.add_argument("--at", default=None, metavar="TIME", help="with --object: at this ISO-8601 time "
+                   "(default: the KB's latest sighting)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -79,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
                 kb.train(name, seed=args.seed, save=False)
         if command:
             return answer_command(kb, args.known, name, args.top, args.json, args.partial, note)
+        if args.object is not None or args.at is not None:
+            return _print(kb.ask(query, reasoner=name, object=args.object, at=args.at), args, name)
         dist = kb.ask(query, reasoner=name, top_k=args.top)
     finally:
         kb.close()
@@ -87,4 +92,17 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{{{args.known or ''}}} -> {', '.join(targets)} ? ({name})")
         print(dist.table(args.top))
+    return 0
+
+
+def _print(dist, args: argparse.Namespace, name: str) -> int:
+    """An object-anchored answer, with the time it is about, the last sighting and any conflicts."""
+    if args.json:
+        print(json.dumps({**dist.as_dict(), "object_id": dist.object_id, "at": dist.at,
+                          "last_seen": dist.last_seen, "conflicts": dist.conflicts}))
+        return 0
+    print(f"object {dist.object_id} at {dist.at} (last seen {dist.last_seen}) -> {dist.role} ? ({dist.reasoner})")
+    for role, values in dist.conflicts.items():
+        print(f"conflict: {role} was reported as {', '.join(values)}")
+    print(dist.table(args.top))
     return 0

@@ -1,0 +1,31 @@
+"""Resolve a description to the known objects it may mean: "the red cup", "a clean cup", "my mug",
+"something to drink from".
+
+Why: a command mostly refers to an object the robot has already seen. The parser grounds the words
+in the schema (categories become soft evidence over their values, "not" removes values); the KB's
+object memory then ranks its known objects by the probability that each matches now
+(:meth:`linkkb.knowledge_base.KnowledgeBase.find`), with the place to look for each.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from linkkb.ontology import Query, Schema
+
+from .parser import parse_command
+
+
+def description_query(schema: Schema, text: str) -> Query:
+    """``"class=cup color=red"`` as pairs, anything else through the command parser (unknown words
+    raise :class:`linkkb.adapters.language.parser.LanguageError` with suggestions)."""
+    if "=" in text:
+        return Query.make(text, "location")
+    parsed = parse_command(text, schema)
+    query = parsed.query(schema)
+    return Query(query.known, ("location",))
+
+
+def resolve(kb: Any, text: str, at: object = None, reasoner: str = "cooccur", top_k: int | None = 5) -> list:
+    """The known objects ``text`` may refer to, most probable first (:class:`linkkb.memory.Found`)."""
+    return kb.find(description_query(kb.schema, text), at=at, reasoner=reasoner, top_k=top_k)
