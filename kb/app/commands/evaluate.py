@@ -21,7 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"reasoner names, comma-separated (default: {DEFAULT_REASONERS})")
     p.add_argument("--task", default="missing-one", metavar="TASK",
                    help="missing-one (default), known-k, object-search, several comma-separated, or all "
-                        "(one training per reasoner and seed serves every task)")
+                        "(one training per reasoner and seed serves every task); object-tracking: known "
+                        "objects over time on the temporal household world")
     p.add_argument("--seeds", default="0", metavar="SEEDS", help="e.g. 0-4 or 0,3,7 (default: 0)")
     add_data_arguments(p)
     p.add_argument("--train", nargs="+", default=None, metavar="FILE", help="train split file(s) (fixed split)")
@@ -64,6 +65,8 @@ def parse_sets(items: list[str]) -> dict[str, dict]:
 def run(args: argparse.Namespace) -> int:
     from linkkb.harness import evaluate
 
+    if args.task == "object-tracking":
+        return _tracking(args)
     split_files = args.train or args.test or args.valid
     if split_files and args.data:
         raise DataFormatError("give either --data (split by seed) or --train/--valid/--test, not both")
@@ -85,3 +88,21 @@ def run(args: argparse.Namespace) -> int:
         for path in res.plots(args.plots):
             note(f"wrote {path}")
     return 0 if any(r.ok for r in res.reasoners) else 1
+
+
+def _tracking(args: argparse.Namespace) -> int:
+    """``--task object-tracking`` on the temporal household world, one table per seed; the static
+    reasoner is the first of ``--reasoners`` when given, else cooccur."""
+    from linkkb.ontology.generators.temporal import TemporalHousehold
+    from linkkb.reasoners.evaluation.protocol import parse_seeds
+    from linkkb.reasoners.evaluation.tracking import evaluate_tracking
+
+    names = [r.strip() for r in args.reasoners.split(",") if r.strip()]
+    static = "cooccur" if args.reasoners == DEFAULT_REASONERS else names[0]
+    results = [evaluate_tracking(TemporalHousehold(seed), static=static, seed=seed, report=print).as_dict()
+               for seed in parse_seeds(args.seeds)]
+    if args.json:
+        from pathlib import Path
+
+        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+    return 0

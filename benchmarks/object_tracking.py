@@ -1,0 +1,74 @@
+"""The ``object-tracking`` task on the temporal household worlds: DEV (seeds 0-2) to choose, TEST
+(seeds 100-102) to quote. Per bin of time since the object was last seen: MRR and NLL of the
+temporal reasoner, the last-seen and habit-only baselines and the exact filter (the ceiling),
+micro-averaged over the worlds' test questions, and each method's MRR as a ratio to the filter's.
+
+    .venv/bin/python benchmarks/object_tracking.py --family dev
+    .venv/bin/python benchmarks/object_tracking.py --family test --out docs/results/object-tracking-test
+
+Writes OUT.json (every world's result and the pooled table) and OUT.txt (the pooled table).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from linkkb.ontology.generators.temporal import TemporalHousehold
+from linkkb.reasoners.evaluation.tracking import BINS, METHODS, evaluate_tracking
+
+SEEDS = {"dev": (0, 1, 2), "test": (100, 101, 102)}
+
+
+def pool(results: list[dict]) -> list[dict]:
+    """Micro-average of every bin over the worlds (weights: questions per world and bin)."""
+    rows = []
+    for i, (_, _, name) in enumerate(list(BINS) + [(0, 0, "all")]):
+        cells = [r["bins"][i] if name != "all" else r["overall"] for r in results]
+        n = sum(c["n"] for c in cells)
+        row = {"bin": name, "n": n}
+        for m in METHODS:
+            row[m] = {k: sum(c[m][k] * c["n"] for c in cells if c["n"]) / max(n, 1) for k in ("mrr", "nll")}
+        rows.append(row)
+    return rows
+
+
+def table(rows: list[dict], title: str) -> str:
+    head = f"{'since last seen':<14} {'n':>5}  " + "  ".join(f"{m + ' MRR':>14} {'NLL':>6}" for m in METHODS)
+    lines = [title, head + "   temporal/filter  last-seen/filter  habit/filter"]
+    for r in rows:
+        f = r["filter"]["mrr"]
+        cells = "  ".join(f"{r[m]['mrr']:>14.3f} {r[m]['nll']:>6.3f}" for m in METHODS)
+        lines.append(f"{r['bin']:<14} {r['n']:>5}  {cells}   {r['temporal']['mrr'] / f:>15.3f}  "
+                     f"{r['last-seen']['mrr'] / f:>16.3f}  {r['habit']['mrr'] / f:>12.3f}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--family", choices=sorted(SEEDS), default="dev")
+    ap.add_argument("--objects", type=int, default=200, help="objects per world (default 200)")
+    ap.add_argument("--static", default="cooccur", help="static reasoner (default cooccur)")
+    ap.add_argument("--out", type=Path, default=None, help="write OUT.json and OUT.txt")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    results = [evaluate_tracking(TemporalHousehold(s, n_objects=args.objects), static=args.static, seed=s).as_dict()
+               for s in SEEDS[args.family]]
+    rows = pool(results)
+    cmd = "benchmarks/object_tracking.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    text = table(rows, f"object-tracking, temporal household {args.family.upper()} seeds "
+                       f"{list(SEEDS[args.family])}, {args.objects} objects each, static {args.static} "
+                       f"({time.perf_counter() - t0:.0f} s)\n{cmd}")
+    print(text)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        Path(f"{args.out}.json").write_text(json.dumps({"command": cmd, "pooled": rows, "worlds": results}, indent=2) + "\n")
+        Path(f"{args.out}.txt").write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
