@@ -392,6 +392,11 @@ class World:
                 out.append(Observation(tuple(self._report(rng, true)), str(oid), f"{oid}-{j}"))
         return out
 
+    def draw_object(self, rng: np.random.Generator, c: int) -> dict:
+        """The true values of one new object of class ``c``: role index -> value index (a set of
+        indices for a multi-valued role), and ``"_z"`` its subtype (the temporal worlds use it)."""
+        return self._draw_object(rng, c)
+
     def _draw_object(self, rng: np.random.Generator, c: int) -> dict:
         z = int(rng.choice(self.shape.n_subtypes, p=self.p_z[c]))
         out: dict = {"_z": z, 0: c}

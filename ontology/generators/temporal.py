@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -212,48 +212,60 @@ class TemporalHousehold:
         return pairs
 
     # ---- the exact filter -------------------------------------------------------------------------
-    def likelihood(self, g: Group, reported: dict[int, int]) -> np.ndarray:
-        """``L_g(x)``: probability of the reported values (role id -> value index) given each x."""
-        lik = np.ones(g.prior.shape[-1])
+    def hub(self, c: int) -> HubModel:
+        """The filter's model of an object of class ``c``."""
+        groups = [g for g in self.groups if self.has_group(g, c)]
+        return HubModel(self.stationary[c], float(self.rate[c]), self.jump[c], groups,
+                        [g.prior[c] for g in groups], self.noise)
+
+    def filter(self, c: int, times: Sequence[float], reports: Sequence[dict[int, int]],
+               queries: Sequence[float] = (), observations: Sequence[Observation] = ()
+               ) -> list[dict[int, np.ndarray]]:
+        """Run the exact filter over sightings ``(times[k], reports[k])`` (role id -> value index).
+        Returns, for each sighting after the first, the predictive of each tracked role's reported
+        value at that time given the sightings before it; then one for each extra query time."""
+        return run_filter(self.hub(c), times, reports, queries)[0]
+
+    def predictive(self, c: int, observations: Sequence[Observation]) -> list[dict[int, np.ndarray]]:
+        """The exact predictive before each sighting after the first of one object (its
+        observations in time order), from the reports of its tracked roles."""
+        times = [parse_seconds(o.time) for o in observations]
+        return self.filter(c, times, [reports_of(self.schema, o) for o in observations])
+
+
+@dataclass
+class HubModel:
+    """Everything the exact filter needs for one object type (household: a class; families: a class
+    and subtype): the activity chain and the situation groups with their priors ``[a, x]``."""
+
+    stationary: np.ndarray                      # [a]
+    rate: float                                 # q
+    jump: np.ndarray                            # [a, a']
+    groups: list[Group]                         # only the groups the hub has
+    priors: list[np.ndarray]                    # [a, x] per group
+    noise: dict[int, np.ndarray]                # role id -> [true, reported]
+    instant: Any = None                         # reports -> [a] likelihood of roles redrawn every sighting
+
+    def likelihood(self, i: int, reported: dict[int, int]) -> np.ndarray:
+        """``L_g(x)`` of group ``i``: probability of the reported values (role id -> value index)."""
+        g = self.groups[i]
+        lik = np.ones(self.priors[i].shape[-1])
         for r, m in zip(g.roles, g.maps):
             if r in reported:
                 lik = lik * self.noise[r][m, reported[r]]
         return lik
 
-    def filter(self, c: int, times: Sequence[float], reports: Sequence[dict[int, int]],
-               queries: Sequence[float] = ()) -> list[dict[int, np.ndarray]]:
-        """Run the exact filter over sightings ``(times[k], reports[k])`` (role id -> value index).
-        Returns, for each sighting after the first, the predictive of each tracked role's reported
-        value at that time given the sightings before it; then one for each extra query time."""
-        f = ExactFilter(self, c)
-        out: list[dict[int, np.ndarray]] = []
-        for k, (t, rep) in enumerate(zip(times, reports)):
-            if k:
-                f.predict(t)
-                out.append(f.marginals())
-            else:
-                f.now = t
-            f.update(rep)
-        for t in queries:
-            f2 = f.copy()
-            f2.predict(t)
-            out.append(f2.marginals())
-        return out
-
 
 class ExactFilter:
-    """The belief of one object's state as a mixture of product forms (see the module docstring)."""
+    """The belief of one object's state as a mixture of product forms (see the module docstring).
+    ``log_evidence`` accumulates ``log P(situation reports so far)``."""
 
-    def __init__(self, world: TemporalHousehold, c: int) -> None:
-        self.world, self.c = world, c
-        self.groups = [g for g in world.groups if world.has_group(g, c)]
-        self.priors = [g.prior[c] for g in self.groups]                  # [a, x] each
-        pi = world.stationary[c]
-        self.w = pi[None, :].copy()                                      # [j, a]; row 0 fresh
-        self.f = [p[None].copy() for p in self.priors]                   # [j, a, x]
-        self.q = float(world.rate[c])
-        self.gen = self.q * (world.jump[c] - np.eye(len(pi)))
-        self.now = 0.0
+    def __init__(self, hub: HubModel) -> None:
+        self.hub = hub
+        self.w = hub.stationary[None, :].copy()                          # [j, a]; row 0 fresh
+        self.f = [p[None].copy() for p in hub.priors]                    # [j, a, x]
+        self.gen = hub.rate * (hub.jump - np.eye(len(hub.stationary)))
+        self.now, self.log_evidence = 0.0, 0.0
 
     def copy(self) -> "ExactFilter":
         out = ExactFilter.__new__(ExactFilter)
@@ -264,34 +276,63 @@ class ExactFilter:
     def predict(self, t: float) -> None:
         d = max(0.0, t - self.now)
         self.now = t
-        s = math.exp(-self.q * d)
+        s = math.exp(-self.hub.rate * d)
         m = self.w.sum(0)
         fresh = np.maximum(m @ expm(self.gen * d) - m * s, 0.0)
         self.w = np.concatenate([fresh[None], self.w * s])
-        for i, (g, p) in enumerate(zip(self.groups, self.priors)):
+        for i, (g, p) in enumerate(zip(self.hub.groups, self.hub.priors)):
             keep = math.exp(-g.rate * d)
             self.f[i] = np.concatenate([p[None], keep * self.f[i] + (1 - keep) * p[None]])
         alive = self.w.sum(1) > 1e-14 * self.w.sum()
         self.w = self.w[alive]
         self.f = [f[alive] for f in self.f]
 
-    def update(self, reported: dict[int, int]) -> None:
-        for i, g in enumerate(self.groups):
-            lik = self.world.likelihood(g, reported)
+    def update(self, reported: dict[int, int], extra: Any = None) -> None:
+        """Condition on one sighting's reports (``extra``: passed to ``hub.instant``)."""
+        for i in range(len(self.hub.groups)):
+            lik = self.hub.likelihood(i, reported)
             z = self.f[i] @ lik                                          # [j, a]
             self.f[i] = self.f[i] * lik / np.maximum(z[..., None], 1e-300)
             self.w = self.w * z
-        self.w = self.w / self.w.sum()
+        if self.hub.instant is not None:
+            self.w = self.w * self.hub.instant(extra)[None, :]
+        total = float(self.w.sum())
+        self.log_evidence += math.log(max(total, 1e-300))
+        self.w = self.w / max(total, 1e-300)
 
     def marginals(self) -> dict[int, np.ndarray]:
         """Role id -> predictive over the role's reported values."""
         out = {}
-        for g, f in zip(self.groups, self.f):
+        for g, f in zip(self.hub.groups, self.f):
             px = np.einsum("ja,jax->x", self.w, f)
             for r, m in zip(g.roles, g.maps):
-                true = np.bincount(m, weights=px, minlength=self.world.noise[r].shape[0])
-                out[r] = true @ self.world.noise[r]
+                true = np.bincount(m, weights=px, minlength=self.hub.noise[r].shape[0])
+                out[r] = true @ self.hub.noise[r]
         return out
+
+
+def run_filter(hub: HubModel, times: Sequence[float], reports: Sequence[dict[int, int]],
+               queries: Sequence[float] = (), extras: Sequence[Any] | None = None
+               ) -> tuple[list[dict[int, np.ndarray]], list[float]]:
+    """The predictive before each sighting after the first (then at each query time), and the log
+    evidence of the sightings before each of those answers."""
+    f = ExactFilter(hub)
+    out: list[dict[int, np.ndarray]] = []
+    logz: list[float] = []
+    for k, (t, rep) in enumerate(zip(times, reports)):
+        if k:
+            f.predict(t)
+            out.append(f.marginals())
+            logz.append(f.log_evidence)
+        else:
+            f.now = t
+        f.update(rep, extras[k] if extras is not None else None)
+    for t in queries:
+        f2 = f.copy()
+        f2.predict(t)
+        out.append(f2.marginals())
+        logz.append(f.log_evidence)
+    return out, logz
 
 
 def _stationary(j: np.ndarray) -> np.ndarray:
@@ -300,6 +341,26 @@ def _stationary(j: np.ndarray) -> np.ndarray:
     for _ in range(500):
         p = p @ j
     return p / p.sum()
+
+
+def reports_of(schema: Schema, obs: Observation) -> dict[int, Any]:
+    """Role id -> reported value index (a tuple of indices for a multi-valued role)."""
+    out: dict[int, Any] = {}
+    for role, value in obs.pairs:
+        r = schema.role_id(role)
+        j = schema.roles[r].values.index(value)
+        if schema.roles[r].multi_valued:
+            out[r] = tuple(sorted(set(out.get(r, ())) | {j}))
+        else:
+            out[r] = j
+    return out
+
+
+def parse_seconds(text: str | None) -> float:
+    """Seconds since the epoch of a world's ISO time (``...Z``)."""
+    from datetime import datetime
+
+    return datetime.fromisoformat(str(text).replace("Z", "+00:00")).timestamp()
 
 
 def _iso(t: float) -> str:

@@ -88,7 +88,7 @@ def evaluate_tracking(world: Any, static: str = "cooccur", temporal: str = "pers
                       static_config: dict | None = None, report: Callable[[str], None] | None = None
                       ) -> TrackingResult:
     """Run the task on one temporal world (an object with ``schema``, ``name``, ``sample()`` and
-    ``filter(c, times, reports)``); see the module docstring."""
+    ``predictive(c, observations)``, the exact filter); see the module docstring."""
     t0 = time.perf_counter()
     schema = world.schema
     observations, classes, _ = world.sample()
@@ -109,7 +109,7 @@ def evaluate_tracking(world: Any, static: str = "cooccur", temporal: str = "pers
     t_pred = time.perf_counter() - t1
     probs["last-seen"] = last_seen_probs(schema, data)
     probs["habit"] = data.long
-    probs["filter"] = filter_probs(world, schema, classes, [histories[i] for i in test_ids], cursors)
+    probs["filter"] = filter_probs(world, schema, classes, by_obj, cursors)
     res = TrackingResult(world.name, static, temporal)
     res.bins, res.overall = _score(schema, data, probs)
     res.info = {"seed": seed, "train_objects": len(train_ids), "test_objects": len(test_ids),
@@ -120,20 +120,20 @@ def evaluate_tracking(world: Any, static: str = "cooccur", temporal: str = "pers
     return res
 
 
-def filter_probs(world: Any, schema: Schema, classes: dict[str, int], histories: Sequence[History],
+def filter_probs(world: Any, schema: Schema, classes: dict[str, int], by_obj: dict[str, list],
                  cursors: Sequence[Cursor]) -> np.ndarray:
     """The exact filter's predictive for every cursor (one filter pass per test object)."""
+    from linkkb.ontology.histories import parse_time
+
     out = np.zeros((len(cursors), schema.n_values))
     at: dict[tuple[str, float], dict[int, np.ndarray]] = {}
-    for h in histories:
-        reports = [{int(schema.value_role[v]): int(v - schema.role_slice(int(schema.value_role[v])).start)
-                    for v in row if v >= 0} for row in h.values]
-        for k, marg in enumerate(world.filter(classes[h.object_id], h.times, reports), start=1):
-            at[(h.object_id, float(h.times[k]))] = marg
+    for oid in {c.history.object_id for c in cursors}:
+        obs = sorted(by_obj[oid], key=lambda o: parse_time(o.time))
+        for o, marg in zip(obs[1:], world.predictive(classes[oid], obs)):
+            at[(oid, parse_time(o.time))] = marg
     for i, cur in enumerate(cursors):
         role = cur.history.roles[cur.column]
-        sl = schema.role_slice(role)
-        out[i, sl] = at[(cur.history.object_id, cur.at)][role]
+        out[i, schema.role_slice(role)] = at[(cur.history.object_id, cur.at)][role]
     return out
 
 
