@@ -21,7 +21,7 @@ The KB hands the reasoners encoded histories (:class:`linkkb.ontology.histories.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
 
 import numpy as np
@@ -175,13 +175,14 @@ class ObjectMemory:
         return out
 
     def _immutable(self, h: History, rid: int) -> np.ndarray:
-        """Share of the object's reported values of an immutable role (uniform if never reported)."""
+        """Share of the object's sightings that reported each value of an immutable role (uniform
+        if never reported): conflicting reports keep their weights."""
         out = np.zeros(self.schema.n_values)
         name = self.schema.roles[rid].name
-        vals = [self.schema.value_id(r, v) for r, v in h.fixed if r == name]
-        if vals:
-            out[vals] = 1.0
-        else:
+        for r, v in h.fixed:
+            if r == name:
+                out[self.schema.value_id(r, v)] = (h.counts or {}).get((r, v), 1)
+        if not out.any():
             out[self.schema.role_slice(rid)] = 1.0
         return out / out.sum()
 
@@ -191,7 +192,7 @@ class ObjectMemory:
         from linkkb.reasoners.temporal import Cursor, transitions
 
         if known:
-            h = History(h.object_id, h.times, h.values, h.roles, tuple(h.fixed) + tuple(known), h.conflicts)
+            h = replace(h, fixed=tuple(h.fixed) + tuple(known))
         model = self.model(static)
         cursors = [Cursor(h, t, j) for j in columns]
         data = (transitions(self.schema, cursors, static, self._long) if known
@@ -210,13 +211,15 @@ class ObjectMemory:
             for j, i in enumerate(miss):
                 gap_shift = cursors[i].at
                 self._rows[keys[i]] = (new.cls[j], new.role[j], gap_shift - new.gap_role[j],
-                                       gap_shift - new.gap_seen[j], new.last[j], new.same[j], new.long[j])
+                                       gap_shift - new.gap_seen[j], new.last[j], new.same[j], new.long[j],
+                                       new.own[j])
         rows = [self._rows[k] for k in keys]
         at = np.array([c.at for c in cursors])
         return Transitions(np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
                            at - np.array([r[2] for r in rows]), at - np.array([r[3] for r in rows]),
                            np.array([r[4] for r in rows]), np.stack([r[5] for r in rows]),
-                           np.stack([r[6] for r in rows]), np.full(len(rows), -1, np.int64))
+                           np.stack([r[6] for r in rows]), np.full(len(rows), -1, np.int64),
+                           np.stack([r[7] for r in rows]))
 
     # ---- finding among known objects ----------------------------------------------------------------
     def find(self, query: Query, static: Any, at: object = None, top_k: int | None = 10) -> list[Found]:

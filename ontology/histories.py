@@ -8,7 +8,9 @@ evidence for where that object is *now*. This module turns the observations of o
 - ``values[k, r]``: the value id (global, as in :class:`Schema`) reported for the single-valued
   mutable role ``r`` at sighting ``k``, ``-1`` when the role was not reported;
 - ``fixed``: the object's immutable pairs, the union over its sightings, with the conflicts (a
-  single-valued immutable role reported with two different values) listed, never silently resolved.
+  single-valued immutable role reported with two different values) listed, never silently resolved:
+  as evidence for other roles (:meth:`History.fixed_pairs`) a conflicting role counts with its
+  most often reported value, and not at all when two values tie.
 """
 
 from __future__ import annotations
@@ -69,6 +71,7 @@ class History:
     roles: tuple[int, ...]                 # the tracked role ids (columns of ``values``)
     fixed: tuple[tuple[str, str], ...]     # immutable pairs (all values ever reported)
     conflicts: dict[str, tuple[str, ...]]  # single-valued immutable role -> the differing values
+    counts: dict[tuple[str, str], int] | None = None   # immutable pair -> sightings that reported it
 
     def __len__(self) -> int:
         return len(self.times)
@@ -76,12 +79,14 @@ class History:
     def before(self, t: float) -> "History":
         """The sightings strictly before ``t`` (what is known when asking about time ``t``)."""
         k = int(np.searchsorted(self.times, t, side="left"))
-        return History(self.object_id, self.times[:k], self.values[:k], self.roles, self.fixed, self.conflicts)
+        return History(self.object_id, self.times[:k], self.values[:k], self.roles, self.fixed, self.conflicts,
+                       self.counts)
 
     def upto(self, t: float) -> "History":
         """The sightings at or before ``t``."""
         k = int(np.searchsorted(self.times, t, side="right"))
-        return History(self.object_id, self.times[:k], self.values[:k], self.roles, self.fixed, self.conflicts)
+        return History(self.object_id, self.times[:k], self.values[:k], self.roles, self.fixed, self.conflicts,
+                       self.counts)
 
     def last_seen(self, column: int) -> tuple[int, float]:
         """(value id, time) of the latest sighting that reported tracked column ``column``;
@@ -93,8 +98,20 @@ class History:
         return int(self.values[k, column]), float(self.times[k])
 
     def fixed_pairs(self) -> tuple[tuple[str, str], ...]:
-        """The immutable pairs without the conflicting roles (what may be used as knowns)."""
-        return tuple((r, v) for r, v in self.fixed if r not in self.conflicts)
+        """The immutable pairs used as knowns: a conflicting role by its most often reported value
+        (dropped on a tie). The immutable pairs of one history are the same at every time: a
+        conflict is about the object, not about when it was seen."""
+        out = []
+        for r, v in self.fixed:
+            if r not in self.conflicts:
+                out.append((r, v))
+                continue
+            counts = self.counts or {}
+            n = [counts.get((r, x), 0) for x in self.conflicts[r]]
+            best = max(n)
+            if n.count(best) == 1 and counts.get((r, v), 0) == best:
+                out.append((r, v))
+        return tuple(out)
 
 
 def encode_history(schema: Schema, observations: Sequence[Observation], object_id: str = "") -> History:
@@ -106,6 +123,7 @@ def encode_history(schema: Schema, observations: Sequence[Observation], object_i
     col = {r: j for j, r in enumerate(roles)}
     values = np.full((len(timed), len(roles)), -1, dtype=np.int64)
     fixed: dict[str, list[str]] = {}
+    counts: dict[tuple[str, str], int] = {}
     for k, (_, _, obs) in enumerate(timed):
         for role, value in obs.pairs:
             rid = schema.role_id(role)
@@ -114,6 +132,7 @@ def encode_history(schema: Schema, observations: Sequence[Observation], object_i
                 values[k, col[rid]] = vid
             elif not schema.roles[rid].mutable:
                 name, canon = schema.canonical(role, value)
+                counts[(name, canon)] = counts.get((name, canon), 0) + 1
                 seen = fixed.setdefault(name, [])
                 if canon not in seen:
                     seen.append(canon)
@@ -122,7 +141,7 @@ def encode_history(schema: Schema, observations: Sequence[Observation], object_i
     pairs = tuple((r, v) for r, vs in fixed.items() for v in vs)
     times = np.array([t for t, _, _ in timed], dtype=np.float64)
     oid = object_id or (observations[0].object_id if observations else "") or ""
-    return History(str(oid), times, values, tuple(roles), pairs, conflicts)
+    return History(str(oid), times, values, tuple(roles), pairs, conflicts, counts)
 
 
 def group_by_object(observations: Sequence[Observation]) -> dict[str, list[Observation]]:

@@ -13,6 +13,11 @@ ago (``d_s``: since its latest sighting of any role):
     p_same = static P(v | immutable pairs, the other mutable pairs of the latest sighting)
     p_long = static P(v | immutable pairs)       the long-run distribution (any static reasoner)
 
+Both static answers are then shrunk towards the object's own habits: with ``n(v)`` the times this
+object was reported with ``v`` before, ``p <- (n(v) + kappa_r p) / (sum n + kappa_r)`` (a Dirichlet
+prior with the static answer as its mean and ``kappa_r`` pseudo-counts), so an object that is always
+found in one place is expected there even after a week, whatever its class usually does.
+
 ``delta_eps`` is the last reported value smoothed by a label-noise rate ``eps_cr``. ``q_c`` (the
 rate at which the situation changes, per class) and ``lambda_cr`` (each role's own refresh rate)
 are chosen by maximum likelihood over every consecutive pair of sightings in the training
@@ -40,6 +45,7 @@ from .base import Reasoner
 
 RATE_GRID = np.geomspace(1.0 / (30 * 86400.0), 1.0 / 60.0, 28)      # 1 / 30 days .. 1 / minute
 EPS_GRID = np.array([0.002, 0.01, 0.03, 0.06, 0.12, 0.25])
+KAPPA_GRID = np.array([1.0, 3.0, 10.0, 30.0, 100.0, 1e9])          # 1e9: the static answer alone
 MIN_TRANSITIONS = 60           # a class with fewer uses the pooled fit
 
 
@@ -58,6 +64,7 @@ class Transitions:
     same: np.ndarray         # (n, V)
     long: np.ndarray         # (n, V)
     target: np.ndarray       # (n,) value id or -1
+    own: np.ndarray | None = None   # (n, V) counts of the object's own earlier reports of the role
 
     def __len__(self) -> int:
         return len(self.role)
@@ -103,7 +110,21 @@ class Persistence(TemporalReasoner):
         self.q = np.full(n_cls + 1, RATE_GRID[len(RATE_GRID) // 2])
         self.lam = np.full((n_cls + 1, n_roles), RATE_GRID[len(RATE_GRID) // 2])
         self.eps = np.full((n_cls + 1, n_roles), EPS_GRID[2])
+        self.kappa = np.full(n_roles, KAPPA_GRID[-1])
         have = data.target >= 0
+        counts = self._fit_all(data, have, n_cls)
+        self._fit_kappa(data, have)
+        counts = self._fit_all(data, have, n_cls)
+        self.fit_info = {"transitions": int(have.sum()), "per_class": counts,
+                         "pooled_q_per_hour": float(self.q[n_cls] * 3600),
+                         "kappa": {s.roles[r].name: float(self.kappa[r]) for r in np.unique(data.role)}}
+        return self
+
+    def _fit_all(self, data: Transitions, have: np.ndarray, n_cls: int) -> dict[str, int]:
+        """(q, lambda, eps) of the pooled row, then of every class with enough transitions."""
+        s = self.schema
+        classes = s.roles[s.role_id("class")] if n_cls else None
+        data = self._habits(data)
         self._fit_rows(data, have, n_cls)
         base = s.role_slice("class").start if classes else 0
         counts = {}
@@ -114,9 +135,34 @@ class Persistence(TemporalReasoner):
                 self._fit_rows(data, sel, c)
             else:
                 self.q[c], self.lam[c], self.eps[c] = self.q[n_cls], self.lam[n_cls], self.eps[n_cls]
-        self.fit_info = {"transitions": int(have.sum()), "per_class": counts,
-                         "pooled_q_per_hour": float(self.q[n_cls] * 3600)}
-        return self
+        return counts
+
+    def _fit_kappa(self, data: Transitions, have: np.ndarray) -> None:
+        """Each role's pseudo-count ``kappa_r``: the grid value with the largest likelihood of the
+        training transitions, the rates fixed."""
+        idx = np.flatnonzero(have)
+        sub = Transitions(*(getattr(data, f)[idx] if getattr(data, f) is not None else None
+                            for f in ("cls", "role", "gap_role", "gap_seen", "last", "same", "long", "target", "own")))
+        ll = []
+        for kappa in KAPPA_GRID:
+            self.kappa[:] = kappa
+            p = self.predict_transitions(sub)
+            ll.append(np.log(np.maximum(p[np.arange(len(idx)), sub.target], 1e-300)))
+        ll = np.array(ll)                                                    # [kappa, n]
+        for r in np.unique(sub.role):
+            m = sub.role == r
+            self.kappa[r] = KAPPA_GRID[int(ll[:, m].sum(1).argmax())]
+
+    def _habits(self, data: Transitions) -> Transitions:
+        """``p_same`` and ``p_long`` shrunk towards the object's own reports (module docstring)."""
+        from dataclasses import replace
+
+        if data.own is None:
+            return data
+        kappa = self.kappa[data.role][:, None]
+        n = data.own.sum(1, keepdims=True)
+        return replace(data, same=(data.own + kappa * data.same) / (n + kappa),
+                       long=(data.own + kappa * data.long) / (n + kappa))
 
     def _fit_rows(self, data: Transitions, sel: np.ndarray, row: int) -> None:
         """Grid maximum likelihood of one parameter row: for each q, each role's best (lambda, eps);
@@ -157,6 +203,7 @@ class Persistence(TemporalReasoner):
         """(n, V) probabilities: the mixture of the module docstring, zero outside each role."""
         self._check()
         s = self.schema
+        data = self._habits(data)
         row = self._rows(data.cls)
         q, lam, eps = self.q[row], self.lam[row, data.role], self.eps[row, data.role]
         has = data.last >= 0
@@ -179,10 +226,11 @@ class Persistence(TemporalReasoner):
 
     def state(self) -> dict[str, np.ndarray]:
         self._check()
-        return {"q": self.q, "lam": self.lam, "eps": self.eps}
+        return {"q": self.q, "lam": self.lam, "eps": self.eps, "kappa": self.kappa}
 
     def load_state(self, tensors: dict[str, np.ndarray]) -> None:
-        self.q, self.lam, self.eps = (np.asarray(tensors[k], dtype=np.float64) for k in ("q", "lam", "eps"))
+        self.q, self.lam, self.eps, self.kappa = (np.asarray(tensors[k], dtype=np.float64)
+                                                  for k in ("q", "lam", "eps", "kappa"))
 
 
 def role_mask(schema: Schema, roles: np.ndarray) -> np.ndarray:
@@ -222,10 +270,10 @@ def transitions(schema: Schema, cursors: Sequence[Cursor], static: Reasoner,
     n, V = len(cursors), schema.n_values
     cls_role = schema.role_id("class") if "class" in schema.role_names else -1
     out = Transitions(np.full(n, -1, np.int64), np.zeros(n, np.int64), np.zeros(n), np.zeros(n),
-                      np.full(n, -1, np.int64), np.zeros((n, V)), np.zeros((n, V)), np.full(n, -1, np.int64))
+                      np.full(n, -1, np.int64), np.zeros((n, V)), np.zeros((n, V)), np.full(n, -1, np.int64),
+                      np.zeros((n, V)))
     same_known, long_known, long_keys = [], [], {}
     cache = {} if long_cache is None else long_cache
-    need_long: list[int] = []
     for i, cur in enumerate(cursors):
         h, j = cur.history, cur.column
         role = h.roles[j]
@@ -237,6 +285,8 @@ def transitions(schema: Schema, cursors: Sequence[Cursor], static: Reasoner,
         last, t_last = h.last_seen(j)
         t0 = float(h.times[0]) if len(h) else cur.at
         out.last[i] = last
+        own = h.values[:, j]
+        np.add.at(out.own[i], own[own >= 0], 1.0)
         out.gap_role[i] = cur.at - (t_last if last >= 0 else t0)
         out.gap_seen[i] = cur.at - (float(h.times[-1]) if len(h) else cur.at)
         latest = [int(v) for c, v in enumerate(h.values[-1]) if c != j and v >= 0] if len(h) else []
@@ -246,7 +296,6 @@ def transitions(schema: Schema, cursors: Sequence[Cursor], static: Reasoner,
             if key not in long_keys:
                 long_keys[key] = len(long_known)
                 long_known.append((sorted(fixed), role))
-            need_long.append(i)
     if n:
         out.same[:] = static.predict(QueryBatch.from_lists(same_known, out.role))
     if long_known:
