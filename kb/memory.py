@@ -29,7 +29,7 @@ import numpy as np
 from linkkb.ontology import Distribution, Query, QueryError, suggest
 from linkkb.ontology.histories import History, encode_history, format_time, group_by_object, parse_time
 
-MAX_FIT = 20000          # transitions the temporal reasoner is fitted on (a seeded sample beyond)
+MAX_FIT = 10000          # transitions the temporal reasoner is fitted on (a seeded sample beyond)
 PLACE_ROLES = ("room", "location")
 
 
@@ -60,20 +60,20 @@ class Found:
 
 class ObjectMemory:
     """The histories of a KB's objects and the temporal reasoner fitted on them (one per static
-    reasoner). Built from ``kb.observations()``; rebuilt when the KB's size changes."""
+    reasoner). Built from ``kb.observations()``; rebuilt when the KB's data changes."""
 
     def __init__(self, kb: Any, temporal: str = "persistence") -> None:
         self.kb, self.temporal_name = kb, temporal
         self.schema = kb.schema
-        self._size = -1
+        self._size: object = None
         self._models: dict[int, Any] = {}
         self._long: dict = {}
         self._rows: dict = {}
 
     # ---- histories ----------------------------------------------------------------------------
     def refresh(self) -> None:
-        """Re-read the histories if the KB changed since they were read."""
-        n = len(self.kb)
+        """Re-read the histories if the KB changed since they were read (its ``data_version``)."""
+        n = self.kb.data_version
         if n == self._size:
             return
         groups = group_by_object(self.kb.observations())
@@ -192,7 +192,8 @@ class ObjectMemory:
         from linkkb.reasoners.temporal import Cursor, transitions
 
         if known:
-            h = replace(h, fixed=tuple(h.fixed) + tuple(known))
+            ids = {self.schema.value_id(r, v) for r, v in known}
+            h = replace(h, fixed=tuple(h.fixed) + tuple(known), evidence=tuple(sorted(set(h.evidence) | ids)))
         model = self.model(static)
         cursors = [Cursor(h, t, j) for j in columns]
         data = (transitions(self.schema, cursors, static, self._long) if known
@@ -239,7 +240,8 @@ class ObjectMemory:
                                   if r in self.histories[ids[0]].roles}
                                  | {self.histories[ids[0]].roles.index(s.role_id(p))
                                     for p in PLACE_ROLES if p in s.role_names})
-        cursors = [Cursor(self.histories[o].upto(t), t, j) for o in ids for j in cols]
+        seen = [self.histories[o].upto(t) for o in ids]
+        cursors = [Cursor(h, t, j) for h in seen for j in cols]
         probs = model.predict_transitions(self._transitions(cursors, static)).reshape(len(ids), len(cols), -1)
         score = np.ones(len(ids))
         for rid, v in wanted:

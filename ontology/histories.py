@@ -72,6 +72,7 @@ class History:
     fixed: tuple[tuple[str, str], ...]     # immutable pairs (all values ever reported)
     conflicts: dict[str, tuple[str, ...]]  # single-valued immutable role -> the differing values
     counts: dict[tuple[str, str], int] | None = None   # immutable pair -> sightings that reported it
+    evidence: tuple[int, ...] = ()         # value ids of ``fixed_pairs()`` (sorted)
 
     def __len__(self) -> int:
         return len(self.times)
@@ -80,13 +81,13 @@ class History:
         """The sightings strictly before ``t`` (what is known when asking about time ``t``)."""
         k = int(np.searchsorted(self.times, t, side="left"))
         return History(self.object_id, self.times[:k], self.values[:k], self.roles, self.fixed, self.conflicts,
-                       self.counts)
+                       self.counts, self.evidence)
 
     def upto(self, t: float) -> "History":
         """The sightings at or before ``t``."""
         k = int(np.searchsorted(self.times, t, side="right"))
         return History(self.object_id, self.times[:k], self.values[:k], self.roles, self.fixed, self.conflicts,
-                       self.counts)
+                       self.counts, self.evidence)
 
     def last_seen(self, column: int) -> tuple[int, float]:
         """(value id, time) of the latest sighting that reported tracked column ``column``;
@@ -141,7 +142,9 @@ def encode_history(schema: Schema, observations: Sequence[Observation], object_i
     pairs = tuple((r, v) for r, vs in fixed.items() for v in vs)
     times = np.array([t for t, _, _ in timed], dtype=np.float64)
     oid = object_id or (observations[0].object_id if observations else "") or ""
-    return History(str(oid), times, values, tuple(roles), pairs, conflicts, counts)
+    h = History(str(oid), times, values, tuple(roles), pairs, conflicts, counts)
+    h.evidence = tuple(sorted({schema.value_id(r, v) for r, v in h.fixed_pairs()}))
+    return h
 
 
 def group_by_object(observations: Sequence[Observation]) -> dict[str, list[Observation]]:

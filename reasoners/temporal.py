@@ -272,12 +272,13 @@ def transitions(schema: Schema, cursors: Sequence[Cursor], static: Reasoner,
     out = Transitions(np.full(n, -1, np.int64), np.zeros(n, np.int64), np.zeros(n), np.zeros(n),
                       np.full(n, -1, np.int64), np.zeros((n, V)), np.zeros((n, V)), np.full(n, -1, np.int64),
                       np.zeros((n, V)))
-    same_known, long_known, long_keys = [], [], {}
+    same_known, long_known, long_keys, keys = [], [], {}, []
     cache = {} if long_cache is None else long_cache
     for i, cur in enumerate(cursors):
         h, j = cur.history, cur.column
         role = h.roles[j]
-        fixed = [schema.value_id(r, v) for r, v in h.fixed_pairs()]
+        fixed = list(h.evidence) if h.evidence or not h.fixed else \
+            sorted({schema.value_id(r, v) for r, v in h.fixed_pairs()})
         out.role[i], out.target[i] = role, cur.target
         if cls_role >= 0:
             cl = [v for v in fixed if schema.value_role[v] == cls_role]
@@ -292,6 +293,7 @@ def transitions(schema: Schema, cursors: Sequence[Cursor], static: Reasoner,
         latest = [int(v) for c, v in enumerate(h.values[-1]) if c != j and v >= 0] if len(h) else []
         same_known.append(sorted(set(fixed) | set(latest)))
         key = (h.object_id, role, tuple(fixed))
+        keys.append(key)
         if key not in cache:
             if key not in long_keys:
                 long_keys[key] = len(long_known)
@@ -304,6 +306,5 @@ def transitions(schema: Schema, cursors: Sequence[Cursor], static: Reasoner,
             cache[key] = probs[row]
     for i, cur in enumerate(cursors):
         h = cur.history
-        key = (h.object_id, h.roles[cur.column], tuple(schema.value_id(r, v) for r, v in h.fixed_pairs()))
-        out.long[i] = cache[key]
+        out.long[i] = cache[keys[i]]
     return out

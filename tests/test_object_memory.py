@@ -73,7 +73,9 @@ def test_persistence_mixes_memory_and_habit(world):
     np.testing.assert_allclose(p.sum(1), 1.0)
     assert (p[:, s.value_role != s.role_id("location")] == 0).all()
     assert int(np.argmax(p[0])) == last and p[0, last] > 0.8
-    np.testing.assert_allclose(p[1], data.long[1], atol=1e-6)
+    kappa = model.kappa[s.role_id("location")]          # a week later: the habit, shrunk to its own reports
+    habit = (data.own[1] + kappa * data.long[1]) / (data.own[1].sum() + kappa)
+    np.testing.assert_allclose(p[1], habit, atol=1e-6)
 
 
 def test_persistence_saves_as_safetensors(world, tmp_path):

@@ -105,6 +105,7 @@ class TemporalHousehold:
     seed: int = 0
     n_objects: int = 98
     cycle: float = CYCLE
+    sightings: int = SIGHTINGS
     base: HouseholdWorld = field(default_factory=HouseholdWorld)
 
     def __post_init__(self) -> None:
@@ -162,7 +163,7 @@ class TemporalHousehold:
             bins = {r: bin_index(obj.readings[r], edges[r]) for r in ("price", "weight", "size")}
             fixed = [(r, v) for r, v in w.pairs(obj, {}, bins)]
             classes[str(oid)] = obj.c
-            n = max(2, int(rng.poisson(SIGHTINGS)))
+            n = max(2, int(rng.poisson(self.sightings)))
             t = START + rng.uniform(0, 2 * 24 * HOUR)
             for k, (tk, state) in enumerate(self._trajectory(rng, obj.c, t, n)):
                 pairs = fixed + self._report(rng, state)
