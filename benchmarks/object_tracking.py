@@ -1,10 +1,14 @@
-"""The ``object-tracking`` task on the temporal household worlds: DEV (seeds 0-2) to choose, TEST
-(seeds 100-102) to quote. Per bin of time since the object was last seen: MRR and NLL of the
-temporal reasoner, the last-seen and habit-only baselines and the exact filter (the ceiling),
-micro-averaged over the worlds' test questions, and each method's MRR as a ratio to the filter's.
+"""The ``object-tracking`` task on temporal worlds: DEV to choose, TEST to quote. ``--worlds
+household``: the temporal household world (DEV seeds 0-2, TEST 100-102); ``--worlds family``: the
+temporal versions of the generated families (DEV seeds 0-9, TEST 100-119). Per bin of time since the
+object was last seen: MRR and NLL of the temporal reasoner, the last-seen and habit-only baselines
+and the exact filter (the ceiling), micro-averaged over the worlds' test questions, and each
+method's MRR as a ratio to the filter's.
 
     .venv/bin/python benchmarks/object_tracking.py --family dev
     .venv/bin/python benchmarks/object_tracking.py --family test --out docs/results/object-tracking-test
+    .venv/bin/python benchmarks/object_tracking.py --worlds family --family test \
+        --out docs/results/object-tracking-family-test
 
 Writes OUT.json (every world's result and the pooled table) and OUT.txt (the pooled table).
 """
@@ -17,7 +21,9 @@ import sys
 import time
 from pathlib import Path
 
+from linkkb.ontology.generators.family import family_seeds, generate_world
 from linkkb.ontology.generators.temporal import TemporalHousehold
+from linkkb.ontology.generators.temporal_family import TemporalFamily
 from linkkb.reasoners.evaluation.tracking import BINS, METHODS, evaluate_tracking
 
 SEEDS = {"dev": (0, 1, 2), "test": (100, 101, 102)}
@@ -50,17 +56,27 @@ def table(rows: list[dict], title: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--family", choices=sorted(SEEDS), default="dev")
+    ap.add_argument("--worlds", choices=("household", "family"), default="household")
     ap.add_argument("--objects", type=int, default=200, help="objects per world (default 200)")
     ap.add_argument("--static", default="cooccur", help="static reasoner (default cooccur)")
     ap.add_argument("--out", type=Path, default=None, help="write OUT.json and OUT.txt")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    results = [evaluate_tracking(TemporalHousehold(s, n_objects=args.objects), static=args.static, seed=s).as_dict()
-               for s in SEEDS[args.family]]
+    if args.worlds == "household":
+        seeds = SEEDS[args.family]
+        worlds = (TemporalHousehold(s, n_objects=args.objects) for s in seeds)
+    else:
+        seeds = family_seeds(args.family)
+        worlds = (TemporalFamily(generate_world(s)) for s in seeds)
+    results = []
+    for s, w in zip(seeds, worlds):
+        results.append(evaluate_tracking(w, static=args.static, seed=s).as_dict())
+        print(f"{w.name}: {results[-1]['info']['questions']} questions", file=sys.stderr)
     rows = pool(results)
     cmd = "benchmarks/object_tracking.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    text = table(rows, f"object-tracking, temporal household {args.family.upper()} seeds "
-                       f"{list(SEEDS[args.family])}, {args.objects} objects each, static {args.static} "
+    size = f"{args.objects} objects each" if args.worlds == "household" else "the family's own sizes"
+    text = table(rows, f"object-tracking, temporal {args.worlds} {args.family.upper()} seeds "
+                       f"{list(seeds)}, {size}, static {args.static} "
                        f"({time.perf_counter() - t0:.0f} s)\n{cmd}")
     print(text)
     if args.out:

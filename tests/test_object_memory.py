@@ -133,3 +133,16 @@ def test_find_ranks_the_known_red_cup_first(kb):
     found = resolve(kb, "the red cup", at="2027-02-20T09:05:00Z")
     assert found[0].object_id == "mug" and found[0].place["location"] == "on_desk"
     assert all(a.probability >= b.probability for a, b in zip(found, found[1:]))
+
+
+@pytest.mark.filterwarnings("ignore:Using .httpx.")
+def test_find_over_http(kb):
+    from fastapi.testclient import TestClient
+
+    from linkkb.app.service import create_app
+
+    with TestClient(create_app(kb, reasoner="cooccur")) as c:
+        r = c.post("/find", json={"description": "the red cup", "at": "2027-02-20T09:05:00Z", "top_k": 3})
+        assert r.status_code == 200 and r.json()["objects"][0]["object_id"] == "mug"
+        bad = c.post("/find", json={"description": "the red gup"})
+        assert bad.status_code == 422 and "gup" in bad.json()["error"]

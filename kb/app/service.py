@@ -9,6 +9,7 @@ Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``)
 ``GET  /observations``      stored observations (``object_id``, ``latest``, ``limit``, ``offset``)
 ``POST /ask``               a query: ``known`` + ``target`` (or an English ``command``) -> distribution
 ``POST /search``            object search: ranked (room, location) pairs for a description
+``POST /find``              known objects that fit a description now, and where to look (find_router)
 ``GET|POST /sparql``        SPARQL 1.1 protocol; queries read-only, updates only with the token
 ``GET  /reasoners``         registered reasoners
 ``POST /train``             train a reasoner on the KB (stored in the KB folder when there is one)
@@ -355,6 +356,8 @@ def _nt_term(v: Any) -> str:
 
 def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body: int = DEFAULT_MAX_BODY) -> FastAPI:
     """The FastAPI app serving ``kb``. ``token``: required on every endpoint but /health when set."""
+    from .find_router import find_router
+
     service = Service(kb, reasoner, token)
 
     async def lifespan(app):
@@ -390,6 +393,8 @@ def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body
     @app.exception_handler(LinkKBError)
     async def _kb_error(request: Request, exc: LinkKBError):
         return JSONResponse(status_code=422, content={"error": str(exc), "field": None})
+
+    app.include_router(find_router(kb, service.read_lock))          # POST /find (linkkb.app.find_router)
 
     # ---- health, metrics, reasoners -----------------------------------------------------------------
     @app.get("/health", response_model=Health)
