@@ -69,6 +69,7 @@ class ObjectMemory:
         self._models: dict[int, Any] = {}
         self._long: dict = {}
         self._rows: dict = {}
+        self._blocks = {}
 
     # ---- histories ----------------------------------------------------------------------------
     def refresh(self) -> None:
@@ -81,6 +82,9 @@ class ObjectMemory:
         self.histories = {o: h for o, h in self.histories.items() if len(h)}
         self.clock = max((float(h.times[-1]) for h in self.histories.values()), default=0.0)
         self._ids = list(self.histories)
+        self._first = np.array([float(self.histories[o].times[0]) for o in self._ids])
+        self._last = np.array([float(self.histories[o].times[-1]) for o in self._ids])
+        self._blocks: dict = {}
         self._fixed = np.stack([self._immutable_all(self.histories[o]) for o in self._ids]) \
             if self._ids else np.zeros((0, self.schema.n_values))
         self._size, self._models, self._long, self._rows = n, {}, {}, {}
@@ -111,10 +115,7 @@ class ObjectMemory:
 
         key = id(static)
         if key not in self._models:
-            cursors = training_cursors(list(self.histories.values()))
-            if len(cursors) > MAX_FIT:
-                pick = np.random.default_rng(0).choice(len(cursors), MAX_FIT, replace=False)
-                cursors = [cursors[i] for i in np.sort(pick)]
+            cursors = training_cursors(list(self.histories.values()), limit=MAX_FIT)
             temporal = get_reasoner(self.temporal_name)(self.schema)
             self._models[key] = (static, temporal.fit_transitions(
                 transitions(self.schema, cursors, static, self._long)))
@@ -225,37 +226,65 @@ class ObjectMemory:
     # ---- finding among known objects ----------------------------------------------------------------
     def find(self, query: Query, static: Any, at: object = None, top_k: int | None = 10) -> list[Found]:
         """Known objects ranked by ``P(matches the description at at)``, with the place to look."""
-        from linkkb.reasoners.temporal import Cursor
-
         self.refresh()
         t = self.time(at)
         s = self.schema
-        known = [i for i, o in enumerate(self._ids) if float(self.histories[o].times[0]) <= t]
-        ids = [self._ids[i] for i in known]
-        if not ids:
+        if not self._ids:
             return []
         model = self.model(static)
+        roles = self.histories[self._ids[0]].roles
         wanted = [(s.role_id(r), v) for r, v in query.known]
-        cols: list[int] = sorted({self.histories[ids[0]].roles.index(r) for r, _ in wanted
-                                  if r in self.histories[ids[0]].roles}
-                                 | {self.histories[ids[0]].roles.index(s.role_id(p))
-                                    for p in PLACE_ROLES if p in s.role_names})
-        seen = [self.histories[o].upto(t) for o in ids]
-        cursors = [Cursor(h, t, j) for h in seen for j in cols]
-        probs = model.predict_transitions(self._transitions(cursors, static)).reshape(len(ids), len(cols), -1)
-        score = np.ones(len(ids))
+        cols = sorted({roles.index(r) for r, _ in wanted if r in roles}
+                      | {roles.index(s.role_id(p)) for p in PLACE_ROLES if p in s.role_names})
+        known = np.flatnonzero(self._first <= t)
+        if not len(known):
+            return []
+        probs = self._predict_block(known, cols, t, static, model)
+        score = np.ones(len(known))
         for rid, v in wanted:
-            score *= self._match(ids, probs, cols, rid, v, self._fixed[known])
-        order = np.argsort(-score, kind="stable")[: top_k or len(ids)]
-        return [self._found(ids[i], probs[i], cols, float(score[i])) for i in order if score[i] > 0]
+            score *= self._match(probs, roles, cols, rid, v, self._fixed[known])
+        k = min(top_k or len(known), len(known))
+        top = np.argpartition(-score, k - 1)[:k] if k < len(known) else np.arange(len(known))
+        top = top[np.lexsort((top, -score[top]))]
+        return [self._found(self._ids[known[i]], probs[i], cols, float(score[i])) for i in top if score[i] > 0]
 
-    def _match(self, ids: list[str], probs: np.ndarray, cols: list[int], rid: int, value: Any,
+    def _predict_block(self, known: np.ndarray, cols: list[int], t: float, static: Any, model: Any) -> np.ndarray:
+        """(len(known), len(cols), V): every known object's predictive of each column at ``t``.
+
+        The static answers of each object's full history are encoded once per (columns, static
+        reasoner) and kept as one block of arrays; asking at another time only changes the gaps.
+        Objects seen again after ``t`` (a question about the past) take the per-object path."""
+        from dataclasses import replace
+
+        from linkkb.reasoners.temporal import Cursor, Transitions
+
+        key = (tuple(cols), id(static))
+        if key not in self._blocks:
+            cursors = [Cursor(self.histories[o], float(self.histories[o].times[-1]), j)
+                       for o in self._ids for j in cols]
+            data = self._transitions(cursors, static)
+            if hasattr(model, "habits"):
+                data = replace(model.habits(data), own=None)
+            at = np.array([c.at for c in cursors])
+            self._blocks[key] = (data, at - data.gap_role, at - data.gap_seen)
+        data, t_role, t_seen = self._blocks[key]
+        rows = (known[:, None] * len(cols) + np.arange(len(cols))[None]).ravel()
+        pick = Transitions(data.cls[rows], data.role[rows], t - t_role[rows], t - t_seen[rows], data.last[rows],
+                           data.same[rows], data.long[rows], data.target[rows],
+                           None if data.own is None else data.own[rows])
+        probs = model.predict_transitions(pick).reshape(len(known), len(cols), -1)
+        past = np.flatnonzero(self._last[known] > t)
+        for i in past:
+            h = self.histories[self._ids[known[i]]].upto(t)
+            probs[i] = model.predict_transitions(self._transitions([Cursor(h, t, j) for j in cols], static))
+        return probs
+
+    def _match(self, probs: np.ndarray, roles: tuple[int, ...], cols: list[int], rid: int, value: Any,
                fixed: np.ndarray) -> np.ndarray:
         """(n,) ``P(role rid matches value)`` for each object; a soft value sums its weights."""
         s = self.schema
         options = [(value, 1.0)] if isinstance(value, str) else list(value)
-        roles = self.histories[ids[0]].roles
-        out = np.zeros(len(ids))
+        out = np.zeros(len(probs))
         for name, w in options:
             vid = s.value_id(rid, name)
             if rid in roles:

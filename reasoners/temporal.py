@@ -124,7 +124,7 @@ class Persistence(TemporalReasoner):
         """(q, lambda, eps) of the pooled row, then of every class with enough transitions."""
         s = self.schema
         classes = s.roles[s.role_id("class")] if n_cls else None
-        data = self._habits(data)
+        data = self.habits(data)
         self._fit_rows(data, have, n_cls)
         base = s.role_slice("class").start if classes else 0
         counts = {}
@@ -153,7 +153,7 @@ class Persistence(TemporalReasoner):
             m = sub.role == r
             self.kappa[r] = KAPPA_GRID[int(ll[:, m].sum(1).argmax())]
 
-    def _habits(self, data: Transitions) -> Transitions:
+    def habits(self, data: Transitions) -> Transitions:
         """``p_same`` and ``p_long`` shrunk towards the object's own reports (module docstring)."""
         from dataclasses import replace
 
@@ -203,7 +203,7 @@ class Persistence(TemporalReasoner):
         """(n, V) probabilities: the mixture of the module docstring, zero outside each role."""
         self._check()
         s = self.schema
-        data = self._habits(data)
+        data = self.habits(data)
         row = self._rows(data.cls)
         q, lam, eps = self.q[row], self.lam[row, data.role], self.eps[row, data.role]
         has = data.last >= 0
@@ -250,16 +250,20 @@ class Cursor:
     target: int = -1         # the reported value id (fitting, evaluation)
 
 
-def training_cursors(histories: Sequence[History]) -> list[Cursor]:
-    """Every (sighting k >= 1, reported tracked role) of every history: the questions the
-    rates are fitted on (each answered from the sightings before k)."""
+def training_cursors(histories: Sequence[History], limit: int | None = None, seed: int = 0) -> list[Cursor]:
+    """Every (sighting k >= 1, reported tracked role) of every history: the questions the rates
+    are fitted on (each answered from the sightings before k); a seeded sample of ``limit`` of them
+    when there are more."""
+    where = [(i, k, j) for i, h in enumerate(histories)
+             for k, j in zip(*np.nonzero(h.values[1:] >= 0))]
+    if limit is not None and len(where) > limit:
+        pick = np.sort(np.random.default_rng(seed).choice(len(where), limit, replace=False))
+        where = [where[i] for i in pick]
     out = []
-    for h in histories:
-        for k in range(1, len(h)):
-            for j in range(len(h.roles)):
-                v = int(h.values[k, j])
-                if v >= 0:
-                    out.append(Cursor(h.before(float(h.times[k])), float(h.times[k]), j, v))
+    for i, k, j in where:
+        h = histories[i]
+        t = float(h.times[k + 1])
+        out.append(Cursor(h.before(t), t, int(j), int(h.values[k + 1, j])))
     return out
 
 
