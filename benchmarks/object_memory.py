@@ -19,7 +19,7 @@ import time
 from dataclasses import replace
 
 from linkkb.knowledge_base import KnowledgeBase
-from linkkb.ontology.generators.temporal import TemporalHousehold, _iso, parse_seconds
+from linkkb.ontology.generators.temporal import TemporalHousehold, iso_time, parse_seconds
 
 
 def world(base: int, objects: int, sightings: int) -> tuple[list, object]:
@@ -33,7 +33,7 @@ def world(base: int, objects: int, sightings: int) -> tuple[list, object]:
             oid = int(o.object_id) + copy * base
             if oid < objects:
                 out.append(replace(o, object_id=str(oid), instance_id=f"{oid}-{o.instance_id}",
-                                   time=_iso(parse_seconds(o.time) + shift)))
+                                   time=iso_time(parse_seconds(o.time) + shift)))
     return out, w.schema
 
 

@@ -146,3 +146,22 @@ def test_find_over_http(kb):
         assert r.status_code == 200 and r.json()["objects"][0]["object_id"] == "mug"
         bad = c.post("/find", json={"description": "the red gup"})
         assert bad.status_code == 422 and "gup" in bad.json()["error"]
+
+
+def test_family_filter_infers_the_type_and_tracks():
+    from linkkb.ontology.generators.family import generate_world
+    from linkkb.ontology.generators.temporal_family import TemporalFamily
+    from linkkb.ontology.histories import group_by_object
+
+    w = TemporalFamily(generate_world(3, n_classes=3, objects_per_class=3))
+    obs, classes, truth = w.sample()
+    assert len({o.object_id for o in obs}) == 9 and all(o.time for o in obs)
+    one = group_by_object(obs)["0"]
+    pred = w.predictive(classes["0"], one)
+    assert len(pred) == len(one) - 1
+    s = w.schema
+    tracked = [r for r, role in enumerate(s.roles) if role.mutable and not role.multi_valued]
+    for p in pred:
+        assert set(tracked) <= set(p)
+        for r in tracked:
+            assert abs(p[r].sum() - 1) < 1e-9 and len(p[r]) == len(s.roles[r].values)

@@ -114,7 +114,7 @@ class TemporalHousehold:
         rng = np.random.default_rng([self.seed, 0x7135])
         self.rate = ACTIVITY_RATE * np.exp(rng.normal(0.0, 0.3, w.nc))           # q_c
         self.jump = np.stack([self._kernel(c) for c in range(w.nc)])              # [c, a, a']
-        self.stationary = np.stack([_stationary(j) for j in self.jump])           # [c, a]
+        self.stationary = np.stack([stationary_distribution(j) for j in self.jump])           # [c, a]
         self.groups = self._groups()
         self.noise = {r: (1 - NOISE) * np.eye(len(self.schema.roles[r].values)) + NOISE / len(self.schema.roles[r].values)
                       for g in self.groups for r in g.roles}
@@ -167,7 +167,7 @@ class TemporalHousehold:
             t = START + rng.uniform(0, 2 * 24 * HOUR)
             for k, (tk, state) in enumerate(self._trajectory(rng, obj.c, t, n)):
                 pairs = fixed + self._report(rng, state)
-                out.append(Observation.make(pairs, oid, f"{oid}-{k}", time=_iso(tk), source=self.name))
+                out.append(Observation.make(pairs, oid, f"{oid}-{k}", time=iso_time(tk), source=self.name))
                 truth.append(state)
         return out, classes, truth
 
@@ -336,7 +336,7 @@ def run_filter(hub: HubModel, times: Sequence[float], reports: Sequence[dict[int
     return out, logz
 
 
-def _stationary(j: np.ndarray) -> np.ndarray:
+def stationary_distribution(j: np.ndarray) -> np.ndarray:
     """The stationary distribution of a row-stochastic matrix (power iteration; J mixes fast)."""
     p = np.full(len(j), 1.0 / len(j))
     for _ in range(500):
@@ -364,7 +364,7 @@ def parse_seconds(text: str | None) -> float:
     return datetime.fromisoformat(str(text).replace("Z", "+00:00")).timestamp()
 
 
-def _iso(t: float) -> str:
+def iso_time(t: float) -> str:
     from datetime import datetime, timezone
 
     return datetime.fromtimestamp(t, tz=timezone.utc).isoformat(timespec="seconds").replace("+00:00", "Z")

@@ -32,7 +32,7 @@ import numpy as np
 from ..types import Observation
 from .family import World, value_names
 from .temporal import (ACTIVITY_RATE, CYCLE, GAP_MAX, GAP_MIN, HOUR, START, ExactFilter, Group, HubModel,
-                       _iso, _stationary, parse_seconds, reports_of)
+                       iso_time, stationary_distribution, parse_seconds, reports_of)
 
 PRUNE = 1e-10
 
@@ -48,7 +48,7 @@ class TemporalFamily:
         self.rate = ACTIVITY_RATE * np.exp(rng.normal(0.0, 0.3, sh.n_classes))
         nxt = np.eye(sh.n_states)[(np.arange(sh.n_states) + 1) % sh.n_states]
         self.jump = (1 - CYCLE) * world.p_s[:, :, None, :] + CYCLE * nxt          # [c, z, s, s']
-        self.stationary = np.array([[_stationary(j) for j in row] for row in self.jump])
+        self.stationary = np.array([[stationary_distribution(j) for j in row] for row in self.jump])
         self.groups: list[Group] = []
         self.multi: list[int] = []
         for g in world.groups:
@@ -95,7 +95,7 @@ class TemporalFamily:
             n = int(np.clip(rng.poisson(1.5 * sh.instances_per_object), 4, 40))
             for k, (t, state) in enumerate(self._trajectory(rng, int(c), obj["_z"], n)):
                 pairs = self._report(rng, {**obj, **state})
-                out.append(Observation(tuple(pairs), str(oid), f"{oid}-{k}", _iso(t), self.name))
+                out.append(Observation(tuple(pairs), str(oid), f"{oid}-{k}", iso_time(t), self.name))
                 truth.append(state)
         return out, cls, truth
 
