@@ -6,7 +6,7 @@ and the exact filter (the ceiling), micro-averaged over the worlds' test questio
 method's MRR as a ratio to the filter's.
 
     .venv/bin/python benchmarks/object_tracking.py --family dev
-    .venv/bin/python benchmarks/object_tracking.py --family test --out docs/results/object-tracking-test
+    .venv/bin/python benchmarks/object_tracking.py --family test --out docs/results/object-tracking-household-test
     .venv/bin/python benchmarks/object_tracking.py --worlds family --family test \
         --out docs/results/object-tracking-family-test
 

@@ -165,3 +165,14 @@ def test_family_filter_infers_the_type_and_tracks():
         assert set(tracked) <= set(p)
         for r in tracked:
             assert abs(p[r].sum() - 1) < 1e-9 and len(p[r]) == len(s.roles[r].values)
+
+
+def test_planner_starts_from_the_known_objects_place(kb):
+    from linkkb.adapters.planner import example_home
+    from linkkb.adapters.planner.known_object import known_object_places, plan_known_object
+
+    home = example_home()
+    places = known_object_places(kb, "mug", at="2027-02-20T09:01:00Z")
+    best = max(places, key=places.get)
+    assert best == ("study", "on_desk") and best in home
+    assert plan_known_object(home, kb, "mug", at="2027-02-20T09:01:00Z").order[0] == best
