@@ -81,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        Path(f"{args.out}.json").write_text(json.dumps({"command": cmd, "pooled": rows, "worlds": results}, indent=2) + "\n")
+        doc = {"command": cmd, "pooled": rows, "worlds": results}
+        Path(f"{args.out}.json").write_text(json.dumps(doc, indent=2) + "\n")
         Path(f"{args.out}.txt").write_text(text + "\n")
     return 0
 

@@ -78,7 +78,9 @@ class ObjectMemory:
         if n == self._size:
             return
         groups = group_by_object(self.kb.observations())
-        self.histories: dict[str, History] = {o: encode_history(self.schema, obs, o) for o, obs in groups.items()}
+        names: dict = {}
+        self.histories: dict[str, History] = {o: encode_history(self.schema, obs, o, names)
+                                              for o, obs in groups.items()}
         self.histories = {o: h for o, h in self.histories.items() if len(h)}
         self.clock = max((float(h.times[-1]) for h in self.histories.values()), default=0.0)
         self._ids = list(self.histories)

@@ -115,9 +115,12 @@ class History:
         return tuple(out)
 
 
-def encode_history(schema: Schema, observations: Sequence[Observation], object_id: str = "") -> History:
+def encode_history(schema: Schema, observations: Sequence[Observation], object_id: str = "",
+                   names: dict | None = None) -> History:
     """Encode one object's observations (any order; those without a time are dropped, since a
-    history without times says nothing about change). Value names are canonicalised by the schema."""
+    history without times says nothing about change). Value names are canonicalised by the schema;
+    ``names`` (a dict shared over many calls) caches the lookups."""
+    names = {} if names is None else names
     timed = [(parse_time(o.time), i, o) for i, o in enumerate(observations) if o.time is not None]
     timed.sort(key=lambda x: (x[0], x[1]))
     roles = tracked_roles(schema)
@@ -126,13 +129,14 @@ def encode_history(schema: Schema, observations: Sequence[Observation], object_i
     fixed: dict[str, list[str]] = {}
     counts: dict[tuple[str, str], int] = {}
     for k, (_, _, obs) in enumerate(timed):
-        for role, value in obs.pairs:
-            rid = schema.role_id(role)
-            vid = schema.value_id(rid, value)
+        for pair in obs.pairs:
+            if pair not in names:
+                rid = schema.role_id(pair[0])
+                names[pair] = (rid, schema.value_id(rid, pair[1]), schema.canonical(*pair))
+            rid, vid, (name, canon) = names[pair]
             if rid in col:
                 values[k, col[rid]] = vid
             elif not schema.roles[rid].mutable:
-                name, canon = schema.canonical(role, value)
                 counts[(name, canon)] = counts.get((name, canon), 0) + 1
                 seen = fixed.setdefault(name, [])
                 if canon not in seen:

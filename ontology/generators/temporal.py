@@ -116,8 +116,8 @@ class TemporalHousehold:
         self.jump = np.stack([self._kernel(c) for c in range(w.nc)])              # [c, a, a']
         self.stationary = np.stack([stationary_distribution(j) for j in self.jump])           # [c, a]
         self.groups = self._groups()
-        self.noise = {r: (1 - NOISE) * np.eye(len(self.schema.roles[r].values)) + NOISE / len(self.schema.roles[r].values)
-                      for g in self.groups for r in g.roles}
+        sizes = {r: len(self.schema.roles[r].values) for g in self.groups for r in g.roles}
+        self.noise = {r: (1 - NOISE) * np.eye(k) + NOISE / k for r, k in sizes.items()}
 
     @property
     def name(self) -> str:
