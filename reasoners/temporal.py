@@ -74,11 +74,11 @@ class TemporalReasoner(Reasoner):
     """Base class of temporal reasoners: ``fit_transitions`` and ``predict_transitions``."""
 
     kind: ClassVar[str] = "temporal"
-    applies_to: ClassVar[tuple[str, ...] | None] = ()       # no static data set: not a static reasoner
 
     def fit(self, train: Any, valid: Any = None, seed: int = 0, progress: bool = False) -> "Reasoner":
-        raise ModelError(f"{self.name} is a temporal reasoner: it learns from object histories "
-                         "(KnowledgeBase.memory().fit), not from a static data set")
+        raise ModelError(f"{self.name} is a temporal reasoner: it learns from the KB's time-stamped object "
+                         "histories when an object-anchored question needs it (linkkb ask --object ID), "
+                         "not from a static data set")
 
     def predict(self, queries: QueryBatch) -> np.ndarray:
         raise ModelError(f"{self.name} is a temporal reasoner: ask with object=ID (and at=TIME)")

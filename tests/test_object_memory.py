@@ -176,3 +176,15 @@ def test_planner_starts_from_the_known_objects_place(kb):
     best = max(places, key=places.get)
     assert best == ("study", "on_desk") and best in home
     assert plan_known_object(home, kb, "mug", at="2027-02-20T09:01:00Z").order[0] == best
+
+
+def test_object_tracking_task_scores_every_method_per_bin():
+    from linkkb.reasoners.evaluation.tracking import BINS, METHODS, evaluate_tracking
+
+    res = evaluate_tracking(TemporalHousehold(7, n_objects=30), static="cooccur")
+    assert [b["bin"] for b in res.bins] == [name for _, _, name in BINS]
+    assert sum(b["n"] for b in res.bins) == res.overall["n"] == res.info["questions"] > 300
+    nll = {m: res.overall[m]["nll"] for m in METHODS}
+    assert nll["filter"] == min(nll.values())          # the exact posterior is the ceiling
+    assert res.overall["temporal"]["mrr"] > res.overall["habit"]["mrr"]
+    assert "ratio" in res.table()
