@@ -59,6 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--worlds", choices=("household", "family"), default="household")
     ap.add_argument("--objects", type=int, default=200, help="objects per world (default 200)")
     ap.add_argument("--static", default="cooccur", help="static reasoner (default cooccur)")
+    ap.add_argument("--min-transitions", type=int, default=None,
+                    help="persistence: fewest transitions of a class for its own rates (default: the reasoner's)")
     ap.add_argument("--out", type=Path, default=None, help="write OUT.json and OUT.txt")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
@@ -70,7 +72,8 @@ def main(argv: list[str] | None = None) -> int:
         worlds = (TemporalFamily(generate_world(s)) for s in seeds)
     results = []
     for s, w in zip(seeds, worlds):
-        results.append(evaluate_tracking(w, static=args.static, seed=s).as_dict())
+        cfg = {} if args.min_transitions is None else {"min_transitions": args.min_transitions}
+        results.append(evaluate_tracking(w, static=args.static, seed=s, temporal_config=cfg).as_dict())
         print(f"{w.name}: {results[-1]['info']['questions']} questions", file=sys.stderr)
     rows = pool(results)
     cmd = "benchmarks/object_tracking.py " + " ".join(argv if argv is not None else sys.argv[1:])

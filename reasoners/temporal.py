@@ -97,6 +97,11 @@ class Persistence(TemporalReasoner):
     description = "temporal: per-class situation change and per-role refresh rates, mixed with a static reasoner"
     version = "0.1.0"
 
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        """``min_transitions``: a class with fewer training transitions uses the pooled rates."""
+        return {"min_transitions": MIN_TRANSITIONS}
+
     def _check(self) -> None:
         if not hasattr(self, "q"):
             raise ModelError("persistence: not fitted (fit_transitions first)")
@@ -131,7 +136,7 @@ class Persistence(TemporalReasoner):
         for c in range(n_cls):
             sel = have & (data.cls == base + c)
             counts[classes.values[c]] = int(sel.sum())
-            if sel.sum() >= MIN_TRANSITIONS:
+            if sel.sum() >= self.config["min_transitions"]:
                 self._fit_rows(data, sel, c)
             else:
                 self.q[c], self.lam[c], self.eps[c] = self.q[n_cls], self.lam[n_cls], self.eps[n_cls]

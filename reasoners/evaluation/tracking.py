@@ -85,8 +85,8 @@ def last_seen_probs(schema: Schema, data: Transitions) -> np.ndarray:
 
 
 def evaluate_tracking(world: Any, static: str = "cooccur", temporal: str = "persistence", seed: int = 0,
-                      static_config: dict | None = None, report: Callable[[str], None] | None = None
-                      ) -> TrackingResult:
+                      static_config: dict | None = None, report: Callable[[str], None] | None = None,
+                      temporal_config: dict | None = None) -> TrackingResult:
     """Run the task on one temporal world (an object with ``schema``, ``name``, ``sample()`` and
     ``predictive(c, observations)``, the exact filter); see the module docstring."""
     t0 = time.perf_counter()
@@ -99,7 +99,7 @@ def evaluate_tracking(world: Any, static: str = "cooccur", temporal: str = "pers
     model = create(static, schema, **(static_config or {}))
     model.fit(Dataset.from_observations(schema, train_obs, name=world.name), seed=seed)
     tcls = get_reasoner(temporal)
-    tmodel = tcls(schema).fit_transitions(
+    tmodel = tcls(schema, **(temporal_config or {})).fit_transitions(
         transitions(schema, training_cursors([histories[i] for i in train_ids]), model))
     t_fit = time.perf_counter() - t0
     cursors = test_cursors([histories[i] for i in test_ids])
