@@ -19,9 +19,11 @@ prior with the static answer as its mean and ``kappa_r`` pseudo-counts), so an o
 found in one place is expected there even after a week, whatever its class usually does.
 
 ``delta_eps`` is the last reported value smoothed by a label-noise rate ``eps_cr``. ``q_c`` (the
-rate at which the situation changes, per class) and ``lambda_cr`` (each role's own refresh rate)
-are chosen by maximum likelihood over every consecutive pair of sightings in the training
-histories, on a log grid (a class with few transitions uses the pooled fit). It mirrors the
+rate at which the situation changes) and ``lambda_cr`` (each role's own refresh rate) are chosen
+by maximum likelihood over every consecutive pair of sightings in the training histories, on a log
+grid. By default one set of rates serves every class (the pooled fit); with ``min_transitions=N`` a
+class with at least N transitions gets its own. On the DEV temporal worlds (household and family)
+the pooled rates beat per-class rates (``N = 60``) in MRR and NLL in every time bin. It mirrors the
 temporal worlds' process (:mod:`linkkb.ontology.generators.temporal`), where the situation is a
 latent activity that jumps and each role group refreshes on its own clock.
 
@@ -46,7 +48,7 @@ from .base import Reasoner
 RATE_GRID = np.geomspace(1.0 / (30 * 86400.0), 1.0 / 60.0, 28)      # 1 / 30 days .. 1 / minute
 EPS_GRID = np.array([0.002, 0.01, 0.03, 0.06, 0.12, 0.25])
 KAPPA_GRID = np.array([1.0, 3.0, 10.0, 30.0, 100.0, 1e9])          # 1e9: the static answer alone
-MIN_TRANSITIONS = 60           # a class with fewer uses the pooled fit
+MIN_TRANSITIONS = 10 ** 9      # a class with fewer uses the pooled fit (default: always pooled; DEV)
 
 
 @dataclass
