@@ -18,7 +18,11 @@ replaces (before the store is written, so a crash can only make a model look sta
 A stored model records the version it was trained on; ``ask`` compares the two.
 
 **Models** are written to a fresh folder under ``models/`` and swapped in by renames, so a reader
-sees the old model or the new one, never half of one.
+sees the old model or the new one, never half of one. Writers of models (``train`` runs, which hold
+the folder's lock only shared) take ``models/.save.lock`` alone for the swap and for clearing what a
+killed writer left, so two trains at once end one after the other (the last one wins) and neither
+removes the other's model in progress; each writes its model to its own ``.new-<name>-<uuid>`` folder
+and holds ``.new-<name>-<uuid>.lock`` while it does, so a cleanup removes only folders of dead writers.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from linkkb.ontology.errors import LinkKBError
 
 LOCK_FILE = "kb.lock"
 MODELS_DIR = "models"
+SAVE_LOCK = ".save.lock"
 TRAINED_ON = "trained_on.json"
 DEFAULT_LOCK_TIMEOUT = 30.0
 
@@ -127,41 +132,78 @@ def _safe(name: str) -> str:
 
 
 def save_model(folder: Path, model: Any, trained_on: dict) -> Path:
-    """Save ``model`` as ``DIR/models/<name>/`` atomically (see :func:`save_model_at`)."""
-    recover(folder)
+    """Save ``model`` as ``DIR/models/<name>/`` atomically (see :func:`save_model_at`); model writers
+    of one folder take turns (``models/.save.lock``), and the first clears what killed ones left."""
     return save_model_at(model_dir(folder, model.name), model, trained_on)
 
 
 def save_model_at(target: Path, model: Any, trained_on: dict) -> Path:
-    """Save ``model`` as the folder ``target``, atomically: written to a fresh sibling folder, then
-    swapped in by two renames (the old folder is removed after). Returns the folder."""
+    """Save ``model`` as the folder ``target``, atomically: written to a fresh sibling folder (unique
+    to this writer), then swapped in by two renames (the old folder is removed after), while this
+    writer holds the sibling ``.save.lock`` alone. Returns the folder."""
     target = Path(target)
     if target.exists() and not target.is_dir():
         raise ModelError(f"cannot save a model as {target}: it is a file")
     target.parent.mkdir(parents=True, exist_ok=True)
-    fresh = target.with_name(f".new-{target.name}-{uuid.uuid4().hex[:8]}")
-    old = target.with_name(f".old-{target.name}-{uuid.uuid4().hex[:8]}")
+    fresh = target.with_name(f".new-{target.name}-{uuid.uuid4().hex}")
+    with _writer(fresh):
+        try:
+            model.save(fresh)               # outside the save lock: writers write side by side
+            write_text(fresh / TRAINED_ON, json.dumps(trained_on, indent=1))
+            with _save_lock(target.parent):
+                _clear_leftovers(target.parent, keep=fresh)
+                _swap_in(fresh, target)
+        finally:
+            shutil.rmtree(fresh, ignore_errors=True)
+    return target
+
+
+def _swap_in(fresh: Path, target: Path) -> None:
+    """Rename ``fresh`` to ``target``; an existing ``target`` moves aside first and is removed after
+    (put back if the second rename fails)."""
+    old = target.with_name(f".old-{target.name}-{uuid.uuid4().hex}")
+    if target.exists():
+        os.replace(target, old)
     try:
-        model.save(fresh)
-        write_text(fresh / TRAINED_ON, json.dumps(trained_on, indent=1))
-        if target.exists():
-            os.replace(target, old)
         os.replace(fresh, target)
     except BaseException:
         if old.exists() and not target.exists():
             os.replace(old, target)
-        shutil.rmtree(fresh, ignore_errors=True)
         raise
     shutil.rmtree(old, ignore_errors=True)
-    return target
+
+
+class _save_lock:
+    """``flock`` of ``<models>/.save.lock`` held alone (the kernel drops it if the process dies)."""
+
+    def __init__(self, models: Path) -> None:
+        self.path = models / SAVE_LOCK
+        self._fd = -1
+
+    def __enter__(self) -> "_save_lock":
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        fcntl.flock(self._fd, fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        fcntl.flock(self._fd, fcntl.LOCK_UN)
+        os.close(self._fd)
 
 
 def recover(folder: Path) -> None:
-    """Finish what a killed :func:`save_model` left: put back an ``.old-`` folder whose model is
-    missing, and remove unfinished ``.new-`` folders and superseded ``.old-`` ones."""
+    """Finish what a killed :func:`save_model` left (under ``models/.save.lock``): put back an
+    ``.old-`` folder whose model is missing, and remove superseded ``.old-`` folders and the
+    ``.new-`` folders of writers that are gone."""
     models = folder / MODELS_DIR
     if not models.is_dir():
         return
+    with _save_lock(models):
+        _clear_leftovers(models)
+
+
+def _clear_leftovers(models: Path, keep: Path | None = None) -> None:
+    """What killed writers left in ``models`` (the caller holds the save lock): ``.old-`` folders,
+    and ``.new-`` folders whose writer is gone (its ``.lock`` file is no longer locked)."""
     for p in sorted(models.glob(".old-*")):
         name = p.name[len(".old-"):].rsplit("-", 1)[0]
         if not (models / name).exists():
@@ -172,7 +214,45 @@ def recover(folder: Path) -> None:
                 pass
         shutil.rmtree(p, ignore_errors=True)
     for p in models.glob(".new-*"):
-        shutil.rmtree(p, ignore_errors=True)
+        if p == keep or p.suffix == ".lock":
+            continue
+        if _writer_gone(p.with_name(p.name + ".lock")):
+            shutil.rmtree(p, ignore_errors=True)
+    for lock in models.glob(".new-*.lock"):
+        if not lock.with_suffix("").exists() and _writer_gone(lock):
+            lock.unlink(missing_ok=True)
+
+
+def _writer_gone(lock: Path) -> bool:
+    """Whether no live process holds ``lock`` (a writer holds its own for as long as it writes)."""
+    try:
+        fd = os.open(lock, os.O_RDWR)
+    except FileNotFoundError:
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+
+
+class _writer:
+    """This writer's claim on its ``.new-`` folder: ``<fresh>.lock``, held while the model is written."""
+
+    def __init__(self, fresh: Path) -> None:
+        self.path = fresh.with_name(fresh.name + ".lock")
+        self._fd = -1
+
+    def __enter__(self) -> "_writer":
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        fcntl.flock(self._fd, fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.path.unlink(missing_ok=True)
+        os.close(self._fd)
 
 
 def stored_model(folder: Path, reasoner: str) -> StoredModel | None:
@@ -183,12 +263,24 @@ def stored_model(folder: Path, reasoner: str) -> StoredModel | None:
             raise ModelError(f"{path} is not a complete model folder (no {TRAINED_ON}); "
                              f"train it again with 'linkkb train --kb {folder} --reasoner {reasoner}'")
         return None
+    _check_holds(path, reasoner, folder)
     try:
         meta = json.loads((path / TRAINED_ON).read_text())
         return StoredModel(path, reasoner, str(meta["data_version"]), int(meta["observations"]),
                            str(meta.get("trained_at", "")), dict(meta.get("info", {})))
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
         raise ModelError(f"{path / TRAINED_ON} is corrupt: {e}") from None
+
+
+def _check_holds(path: Path, reasoner: str, folder: Path) -> None:
+    """Refuse a model folder whose stored reasoner is not ``reasoner`` (a folder copied or renamed
+    by hand would otherwise answer, and be recorded in provenance, under the wrong name)."""
+    from linkkb.reasoners.base import read_model_config
+
+    held = read_model_config(path)["reasoner"]
+    if held != reasoner:
+        raise ModelError(f"{path} holds a {held!r} model, not {reasoner!r}; ask with --reasoner {held}, "
+                         f"or train it again: linkkb train --kb {folder} --reasoner {reasoner}")
 
 
 def stored_models(folder: Path) -> list[str]:

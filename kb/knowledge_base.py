@@ -23,7 +23,7 @@ from typing import Any, Iterable, Mapping, Sequence, Union
 
 import numpy as np
 
-from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation, Query,
+from linkkb.ontology import (Dataset, DataFormatError, Distribution, ModelError, Observation, Query,
                              QueryBatch, QueryError, ReasonerError, Schema, SchemaError, UnknownRoleError,
                              UnknownValueError, load_schema, write_text)
 from linkkb.ontology import namespaces as ns
@@ -704,11 +704,16 @@ class KnowledgeBase:
         ``info`` (split sizes; ``holdout_mrr`` when a holdout was kept). Empty if unknown."""
         return dict(self._trained_on.get(name, {}))
 
-    def use(self, model_dir: str | Path):
-        """Answer with a saved model folder (refused if trained on another schema); returns it."""
-        from linkkb.reasoners.base import WEIGHTS_FILE
+    def use(self, model_dir: str | Path, reasoner: str | None = None):
+        """Answer with a saved model folder (refused if trained on another schema, or, with
+        ``reasoner``, if it holds another reasoner's model); returns it."""
+        from linkkb.reasoners.base import WEIGHTS_FILE, read_model_config
         from linkkb.reasoners.loading import load_model
 
+        held = read_model_config(model_dir)["reasoner"]
+        if reasoner is not None and held != reasoner:
+            raise ModelError(f"{model_dir} holds a {held!r} model, not {reasoner!r}; "
+                             f"give a {reasoner} model folder or ask with {held}")
         model = load_model(model_dir, schema=self.schema, answer_only=True)   # no torch to answer
         self._models[model.name] = model
         self._model_hash[model.name] = hashlib.sha256((Path(model_dir) / WEIGHTS_FILE).read_bytes()).hexdigest()

@@ -41,9 +41,10 @@ def load_model(path: str | Path, schema: Schema | None = None, answer_only: bool
         tensors = load_file(str(path / WEIGHTS_FILE))
     except (SafetensorError, OSError, ValueError) as e:
         raise ModelError(f"{path / WEIGHTS_FILE} is corrupt: {e}") from None
-    bad = [k for k, v in tensors.items() if v.dtype.kind == "f" and np.isnan(v).any()]
+    bad = [k for k, v in tensors.items() if v.dtype.kind == "f" and not np.isfinite(v).all()]
     if bad:
-        raise ModelError(f"{path / WEIGHTS_FILE}: weights {', '.join(sorted(bad)[:3])} hold NaN; the model "
+        what = "NaN" if any(np.isnan(tensors[k]).any() for k in bad) else "infinite values"
+        raise ModelError(f"{path / WEIGHTS_FILE}: weights {', '.join(sorted(bad)[:3])} hold {what}; the model "
                          "is broken (a diverged or damaged training run): train it again")
     if answerer is not None:
         try:

@@ -199,8 +199,11 @@ class TorchReasoner(Reasoner):
                 q = queries.slice(s, s + batch)
                 known, target = known_mask(q.known, self.schema.n_values), torch.from_numpy(q.target)
                 z = self.query_logits(self.net, known, target).double() / torch.from_numpy(self.temperature)[target, None]
-                z = z.masked_fill(~(self._role_values[target] & ~known), float("-inf"))
-                out.append(torch.softmax(z, dim=1).nan_to_num(0.0).numpy())
+                candidates = self._role_values[target] & ~known
+                p = torch.softmax(z.masked_fill(~candidates, float("-inf")), dim=1)
+                # only a query without candidates gets a zero row; NaN from overflowing weights stays
+                # NaN, so the answer is refused as on the numpy path
+                out.append(p.masked_fill(~candidates.any(1, keepdim=True), 0.0).numpy())
         return mix(np.concatenate(out), queries, self.experts)
 
     known_columns = staticmethod(numpy_ops.known_columns)   # (n, V + extra) attention -> (n, L) over the knowns

@@ -569,7 +569,7 @@ def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body
                                " (this KB has no folder; give model_dir)"), "model_dir")
         try:
             with service.write_lock:
-                model = kb.use(folder)
+                model = kb.use(folder, reasoner=body.reasoner)
         except LinkKBError as e:
             raise ServiceError(422, str(e), "model_dir") from None
         return JSONResponse({"reasoner": model.name, "model_dir": str(folder)})

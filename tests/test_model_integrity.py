@@ -1,0 +1,145 @@
+"""Models in a KB folder stay whole and honest: trains at once end with one complete model, a model
+folder answers only under the reasoner it holds, and weights that overflow are refused on the torch
+answer path as on the numpy one. Real processes and real model folders."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from linkkb import folder as kbfolder
+from linkkb.app.cli import main
+from linkkb.knowledge_base import KnowledgeBase
+from linkkb.ontology import Dataset, ModelError, Observation, Query, ReasonerError, Role, Schema, write_jsonl
+
+LINKKB = [sys.executable, "-m", "linkkb.app.cli"]
+
+
+def tools(n_objects: int = 20) -> list[Observation]:
+    out = []
+    for i in range(2 * n_objects):
+        tool = ["drill", "hammer", "saw", "wrench"][(i // 2) % 4]
+        place = {"drill": "dock", "hammer": "pegboard", "saw": "pegboard", "wrench": "toolbox"}[tool]
+        out.append(Observation.make({"tool": tool, "place": place}, object_id=f"o{i // 2}", instance_id=f"i{i}"))
+    return out
+
+
+@pytest.fixture
+def kbdir(tmp_path, capsys) -> Path:
+    write_jsonl(tmp_path / "tools.jsonl", tools())
+    assert main(["import", str(tmp_path / "tools.jsonl"), "--kb", str(tmp_path / "kb"), "--schema", "infer"]) == 0
+    capsys.readouterr()
+    return tmp_path / "kb"
+
+
+def _complete(folder: Path, reasoner: str) -> None:
+    models = folder / "models"
+    assert kbfolder.stored_models(folder) == [reasoner]
+    assert sorted(p.name for p in (models / reasoner).iterdir()) == ["config.json", "trained_on.json",
+                                                                     "weights.safetensors"]
+    assert [p.name for p in models.iterdir() if p.name not in (reasoner, kbfolder.SAVE_LOCK)] == []
+
+
+def test_two_trains_at_once_both_succeed_and_leave_one_complete_model(kbdir):
+    cmd = LINKKB + ["train", "--kb", str(kbdir), "--reasoner", "cooccur", "--no-progress"]
+    for _ in range(3):
+        procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+        for p in procs:
+            out, err = p.communicate(timeout=300)
+            assert p.returncode == 0, err
+        _complete(kbdir, "cooccur")
+        with KnowledgeBase(path=kbdir, read_only=True) as kb:
+            assert kb.ask({"tool": "saw"}, target="place", reasoner="cooccur").best == "pegboard"
+
+
+def test_many_model_writers_at_once_never_remove_each_others_work(kbdir):
+    with KnowledgeBase(path=kbdir, read_only=True) as kb:
+        model = kb.train("cooccur", save=False)
+        trained_on = kb.training("cooccur")
+    errors: list[BaseException] = []
+
+    def write() -> None:
+        try:
+            for _ in range(5):
+                kbfolder.save_model(kbdir, model, trained_on)
+        except BaseException as e:  # noqa: BLE001 - reported by the test
+            errors.append(e)
+
+    threads = [threading.Thread(target=write) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    _complete(kbdir, "cooccur")
+
+
+def test_what_a_killed_writer_left_is_cleared_by_the_next_save(kbdir):
+    with KnowledgeBase(path=kbdir, read_only=True) as kb:
+        model = kb.train("cooccur", save=False)
+        trained_on = kb.training("cooccur")
+    models = kbdir / "models"
+    models.mkdir(exist_ok=True)
+    (models / ".new-cooccur-dead").mkdir()                  # its writer's .lock is gone: dead
+    (models / ".new-cooccur-dead" / "config.json").write_text("{")
+    (models / ".new-cooccur-gone.lock").write_text("")      # a lock nobody holds, without its folder
+    kbfolder.save_model(kbdir, model, trained_on)
+    _complete(kbdir, "cooccur")
+
+
+def test_a_model_folder_holding_another_reasoner_is_refused_by_ask_infer_and_the_api(kbdir, capsys):
+    assert main(["train", "--kb", str(kbdir), "--reasoner", "cooccur", "--no-progress"]) == 0
+    shutil.copytree(kbdir / "models" / "cooccur", kbdir / "models" / "link-ae")
+    capsys.readouterr()
+    line = f"{kbdir / 'models' / 'link-ae'} holds a 'cooccur' model, not 'link-ae'"
+    for argv in (["ask", "tool=saw", "--target", "place"], ["infer", "--roles", "place"]):
+        assert main([*argv, "--kb", str(kbdir), "--reasoner", "link-ae"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"error: {line}"), err
+    with KnowledgeBase(path=kbdir, read_only=True) as kb:
+        with pytest.raises(ModelError, match="holds a 'cooccur' model"):
+            kb.ask({"tool": "saw"}, target="place", reasoner="link-ae")
+        with pytest.raises(ModelError, match="holds a 'cooccur' model"):
+            kb.use(kbdir / "models" / "link-ae", reasoner="link-ae")      # what the service's /reload calls
+
+
+SCHEMA = Schema([Role("class", ("cup", "bowl")), Role("room", ("kitchen", "bath"))], name="tiny")
+
+
+def _tiny_link_ae(tmp_path: Path) -> Path:
+    from linkkb.reasoners.registry import create
+
+    obs = [Observation((("class", c), ("room", r)), f"o{i}", f"i{i}")
+           for i, (c, r) in enumerate([("cup", "kitchen"), ("bowl", "bath")] * 10)]
+    data = Dataset.from_observations(SCHEMA, obs, name="tiny")
+    cfg = {"max_steps": 10, "eval_steps": 10, "patience": 1, "threads": 1, "d_model": 8, "n_heads": 2, "d_ff": 8}
+    return create("link-ae", SCHEMA, **cfg).fit(data, None, seed=0).save(tmp_path / "m")
+
+
+@pytest.mark.parametrize("torch_answers", ["0", "1"])
+def test_overflowing_or_infinite_weights_are_refused_on_both_answer_paths(tmp_path, monkeypatch, torch_answers):
+    from safetensors.numpy import load_file, save_file
+
+    from linkkb.reasoners.loading import load_model
+
+    folder = _tiny_link_ae(tmp_path)
+    monkeypatch.setenv("LINKKB_TORCH_ANSWERS", torch_answers)
+    weights = folder / "weights.safetensors"
+    good = load_file(str(weights))
+    save_file({k: v * 1e30 if k.startswith("net.") and v.dtype.kind == "f" else v for k, v in good.items()},
+              str(weights))
+    kb = KnowledgeBase(SCHEMA)
+    kb.observe([{"class": "cup", "room": "kitchen"}])
+    model = kb.use(folder)
+    assert (type(model).__name__ == "LinkAE") == (torch_answers == "1")
+    with np.errstate(all="ignore"), pytest.raises(ReasonerError, match="NaN or infinite"):
+        kb.ask(Query.make({"class": "cup"}, "room"), reasoner=model)
+    save_file({k: np.full_like(v, np.inf) if k == "net.fcn.weight" else v for k, v in good.items()}, str(weights))
+    with pytest.raises(ModelError, match="hold infinite values; the model is broken"):
+        load_model(folder, SCHEMA, answer_only=True)
