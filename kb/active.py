@@ -20,6 +20,8 @@ import numpy as np
 
 from linkkb.ontology import Query, QueryError
 
+from .arguments import mapping_arg
+
 
 @dataclass(frozen=True)
 class ActionScore:
@@ -57,7 +59,7 @@ def next_best_observation(kb, known: "Mapping | Query", target: str, actions: Ma
     t = kb.schema.role(target).name
     have = {kb.schema.role(r).name for r, _ in base}
     costs: dict[str, float] = {}
-    for role, cost in actions.items():
+    for role, cost in mapping_arg(actions, "actions", "a mapping of role -> cost", QueryError).items():
         name = kb.schema.role(role).name
         c = float(cost)
         if not np.isfinite(c) or c <= 0:

@@ -32,6 +32,7 @@ import fcntl
 import json
 import os
 import shutil
+import sys
 import time
 import uuid
 from dataclasses import dataclass
@@ -46,6 +47,23 @@ MODELS_DIR = "models"
 SAVE_LOCK = ".save.lock"
 TRAINED_ON = "trained_on.json"
 DEFAULT_LOCK_TIMEOUT = 30.0
+
+
+_COMMAND: list[str] = []
+
+
+def set_command(text: str) -> None:
+    """Name the command this process runs (``linkkb serve``): a writer records it in the lock file,
+    so those who wait are told who holds the folder."""
+    _COMMAND[:] = [text]
+
+
+def this_command() -> str:
+    """The command set with :func:`set_command`, else this program's name (``python robot.py``)."""
+    if _COMMAND:
+        return _COMMAND[0]
+    script = Path(sys.argv[0]).name if sys.argv and sys.argv[0] else ""
+    return " ".join(x for x in (Path(sys.executable).name, script) if x) or "python"
 
 
 class LockTimeout(LinkKBError, TimeoutError):
@@ -88,7 +106,7 @@ class FolderLock:
             time.sleep(0.05)
         if self.exclusive:          # say who holds it, for the messages of those who wait
             os.ftruncate(fd, 0)
-            os.pwrite(fd, f"written by pid {os.getpid()}{': ' + self.what if self.what else ''}".encode(), 0)
+            os.pwrite(fd, f"written by pid {os.getpid()}: {self.what or this_command()}".encode(), 0)
         self._fd = fd
         return self
 

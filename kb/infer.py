@@ -31,6 +31,7 @@ from typing import Any, Sequence
 from linkkb.ontology import Distribution, Query, QueryError
 from linkkb.ontology import namespaces as ns
 
+from .arguments import iterable_arg
 from .rdf_io import XSD_DATETIME, Run, new_iri, now, object_iri
 from .store import nt_iri, nt_literal
 
@@ -58,7 +59,7 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
           reasoner: "str | Any" = "link-ar", top_k: int | None = 5, batch_size: int = 512,
           progress: bool = False) -> InferReport:
     """Answer ``roles`` for ``objects`` (ids; None: every object) and write the answers back."""
-    roles = [roles] if isinstance(roles, str) else list(roles)
+    roles = [roles] if isinstance(roles, str) else list(iterable_arg(roles, "infer's roles", "role names", QueryError))
     if not roles:
         raise QueryError("infer needs at least one role to predict")
     role_names = [kb.schema.role(r).name for r in roles]
@@ -66,7 +67,7 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
     mhash = kb._hash(model)
     current = kb.observations(latest=True)
     if objects is not None:
-        wanted = [str(o) for o in objects]
+        wanted = [str(o) for o in iterable_arg(objects, "infer's objects", "object ids", QueryError)]
         have = {o.object_id: o for o in current}
         missing = [o for o in wanted if o not in have]
         if missing:

@@ -29,6 +29,7 @@ from linkkb.ontology import (Dataset, DataFormatError, Distribution, ModelError,
 from linkkb.ontology import namespaces as ns
 
 from . import folder as kbfolder
+from .arguments import iterable_arg, mapping_arg, path_arg
 from .interrupts import Cancelled, deferred
 
 from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, now, object_iri,
@@ -117,7 +118,7 @@ class KnowledgeBase:
         """``read_only=True`` opens an existing on-disk KB for reading: any number of readers share
         it. A writer (the default) holds the folder alone; while others use it, it tells ``report``
         (a callable taking a string) once and waits up to ``lock_timeout`` seconds."""
-        self.path = Path(path) if path is not None else None
+        self.path = path_arg(path, "path") if path is not None else None
         self.read_only = bool(read_only and self.path is not None)
         self._lock: kbfolder.FolderLock | None = None
         self._models: dict[str, Any] = {}
@@ -133,7 +134,7 @@ class KnowledgeBase:
                                       f"'linkkb import FILE --kb {self.path}'")
             self.path.mkdir(parents=True, exist_ok=True)
             self._lock = kbfolder.FolderLock(self.path, exclusive=not self.read_only, timeout=lock_timeout,
-                                             report=report, what="a write (import)").acquire()
+                                             report=report).acquire()
         try:
             self._open(schema, store, name, endpoint)
         except BaseException:
@@ -282,7 +283,8 @@ class KnowledgeBase:
                          time: str | None) -> list[Observation]:
         single = isinstance(items, (Observation, Mapping, str))
         out = []
-        for x in ([items] if single else items):
+        for x in ([items] if single else iterable_arg(items, "observe", "an Observation, a dict of role -> "
+                                                            "value(s), or a list of them")):
             if isinstance(x, Observation):
                 o = x
             elif isinstance(x, Mapping) and "properties" in x:
@@ -398,7 +400,8 @@ class KnowledgeBase:
         if not current:
             raise QueryError(f"no observation of object {object_id!r} to change")
         changed = {}
-        for role, value in changes.items():
+        for role, value in mapping_arg(changes, "observe_change", "a dict of role -> new value(s)",
+                                       QueryError).items():
             r = self.schema.role(role)
             if not r.mutable:
                 mutable = [x.name for x in self.schema.roles if x.mutable]
@@ -593,7 +596,9 @@ class KnowledgeBase:
         from .sources import load_observations
 
         self._check_writable()
-        paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
+        paths = ([paths] if isinstance(paths, (str, Path)) else
+                 list(iterable_arg(paths, "import_file", "a path or a list of paths")))
+        paths = [path_arg(p, "a file to import") for p in paths]
         if not paths:
             raise DataFormatError("no files to import")
         if schema is not None and str(schema) == "infer":
@@ -645,7 +650,7 @@ class KnowledgeBase:
     def export(self, path: str | Path, format: str | None = None, predictions: bool = True) -> Path:
         """Write the KB to a file: ``nq`` (N-Quads, both graphs), ``trig``, ``ttl`` / ``nt`` (graphs
         merged) or ``jsonl`` (observations only). The format defaults to the file's suffix."""
-        path = Path(path)
+        path = path_arg(path, "the export file")
         fmt = export_format(path, format)
         if fmt == "jsonl":
             export_jsonl(self.observations(), path)
@@ -710,7 +715,7 @@ class KnowledgeBase:
         from linkkb.reasoners.base import WEIGHTS_FILE, read_model_config
         from linkkb.reasoners.loading import load_model
 
-        held = read_model_config(model_dir)["reasoner"]
+        held = read_model_config(path_arg(model_dir, "model_dir", ModelError))["reasoner"]
         if reasoner is not None and held != reasoner:
             raise ModelError(f"{model_dir} holds a {held!r} model, not {reasoner!r}; "
                              f"give a {reasoner} model folder or ask with {held}")
@@ -801,13 +806,16 @@ class KnowledgeBase:
         """Answer many queries with batched predict calls (one per target of the longest chain).
         A query is a :class:`Query`, a ``(known, target)`` tuple or ``{"known": ..., "target": ...}``."""
         qs = []
-        for q in queries:
+        for q in iterable_arg(queries, "ask_many", "a list of queries", QueryError):
             if isinstance(q, Query):
                 qs.append(q)
             elif isinstance(q, Mapping):
                 qs.append(Query.make(q.get("known", {}), q.get("target", ())))
-            else:
+            elif isinstance(q, (tuple, list)) and len(q) == 2:
                 qs.append(Query.make(*q))
+            else:
+                raise QueryError(f"not a query: {q!r}; give a Query, a (known, target) tuple or "
+                                 "{'known': ..., 'target': ...}")
         for q in qs:
             self.check_query(q)
         return self._answer(self._resolve(reasoner), qs, top_k)

@@ -1,7 +1,7 @@
 """The LINK RDF model in both directions: observations and predictions to N-Quads lines, RDF files
 back to observations, and export.
 
-One situated observation is one node in graph ``<urn:linkkb:observed>`` (see ARCHITECTURE.md):
+One situated observation is one node in graph ``<urn:linkkb:observed>``, typed ``lk:Observation``:
 ``lk:ofObject`` the object, one role property per pair with a value IRI, PROV-O provenance. A
 prediction is an ``lk:Prediction`` node in ``<urn:linkkb:predicted>``. Node IRIs, never blank nodes.
 """
@@ -238,7 +238,9 @@ def read_rdf_observations(path: str | Path, format: str | None = None) -> list[O
     if not out:
         raise DataFormatError(f"{path}: no linkkb observations (nodes typed lk:Observation, {ns.OBSERVATION}) "
                               f"among its {triples} triples, so nothing would be imported; linkkb imports "
-                              "observations in the RDF model of ARCHITECTURE.md (or use JSONL)")
+                              f"observation nodes such as <urn:linkkb:obs:1> a <{ns.OBSERVATION}> ; "
+                              f"<{ns.role_iri('class')}> <{ns.VAL}class/cup> (the model: "
+                              "python -c 'import linkkb.rdf_io; help(linkkb.rdf_io)'; or use JSONL)")
     return out
 
 

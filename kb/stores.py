@@ -18,6 +18,8 @@ def open_store(kind: str | None = None, path: str | Path | None = None, read_onl
     go to the remote store (``endpoint=URL``, ``update``, ``gsp``, ``auth``, ``token``: see
     :mod:`linkkb.sparql_store`)."""
     kind = kind or DEFAULT_STORE
+    if not isinstance(kind, str):
+        raise StoreError(f"a store is a kind ({', '.join(STORE_KINDS)}) or a Store object, not {kind!r}")
     options = {k: v for k, v in options.items() if v is not None}
     if kind not in STORE_KINDS:
         near = suggest(kind, STORE_KINDS)

@@ -12,6 +12,8 @@ class LinkKBError(Exception):
 
 def suggest(name: str, choices: Iterable[str], n: int = 3) -> list[str]:
     """The valid names closest to ``name`` (``glas`` -> ``glass``)."""
+    if not isinstance(name, str):       # a wrong type has no near names
+        return []
     choices = list(choices)
     lowered = {c.lower(): c for c in choices}
     hits = difflib.get_close_matches(name.lower(), list(lowered), n=n, cutoff=0.5)

@@ -118,7 +118,7 @@ class Schema:
     # ---- lookup -------------------------------------------------------------------------------
     def role_id(self, role: str) -> int:
         """Index of a role given its name, raw-data name or synonym."""
-        i = self._role_lookup.get(normalise(role))
+        i = self._role_lookup.get(normalise(role)) if isinstance(role, str) else None
         if i is None:
             raise UnknownRoleError(role, self.role_names, self.name)
         return i

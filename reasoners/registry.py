@@ -191,6 +191,9 @@ class Registry:
 
     def get(self, name: str) -> type[Reasoner]:
         """The class of reasoner ``name``, importing its module if it was only declared."""
+        if not isinstance(name, str):
+            raise ReasonerError(f"a reasoner name must be a string, not {name!r} "
+                                f"(available: {', '.join(sorted(self.names()))})")
         self.load()
         if not self._resolve(name):
             failed = [b for b in self._broken if b.name.endswith(f":{name}") and b.package]

@@ -52,6 +52,9 @@ def _main(argv: list[str] | None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 0
+    from linkkb.folder import set_command
+
+    set_command(f"linkkb {args.command}")        # named in the lock file, for those who wait
     warnings.simplefilter("default")
     warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
     from linkkb.interrupts import Cancelled
