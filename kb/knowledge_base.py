@@ -32,7 +32,7 @@ from . import folder as kbfolder
 from .arguments import iterable_arg, mapping_arg, path_arg
 from .interrupts import Cancelled, deferred
 
-from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, now, object_iri,
+from .rdf_io import (Encoder, Run, check_iri, new_iri, now, object_iri,
                      observation_placement, run_iri)
 from .store import SelectResult, Store, StoreError
 from .stores import open_store
@@ -647,17 +647,13 @@ class KnowledgeBase:
         if self.path is not None:
             self._write_meta()
 
-    def export(self, path: str | Path, format: str | None = None, predictions: bool = True) -> Path:
-        """Write the KB to a file: ``nq`` (N-Quads, both graphs), ``trig``, ``ttl`` / ``nt`` (graphs
-        merged) or ``jsonl`` (observations only). The format defaults to the file's suffix."""
-        path = path_arg(path, "the export file")
-        fmt = export_format(path, format)
-        if fmt == "jsonl":
-            export_jsonl(self.observations(), path)
-            return path
-        graphs = [ns.OBSERVED_GRAPH] + ([ns.PREDICTED_GRAPH] if predictions else [])
-        self.store.dump(path, fmt, graphs)
-        return path
+    def export(self, path: str | Path, format: str | None = None, predictions: bool = True) -> "Path | str":
+        """Write the KB to a file (``"-"``: standard output): ``nq`` (N-Quads, both graphs), ``trig``,
+        ``ttl`` / ``nt`` (graphs merged) or ``jsonl`` (observations only). The format defaults to the
+        file's suffix (N-Quads for ``"-"``); links, devices and FIFOs are refused (:mod:`linkkb.exporting`)."""
+        from .exporting import export
+
+        return export(self, path, format, predictions)
 
     # ---- statistics ----------------------------------------------------------------------------------
     def stats(self) -> KBStats:

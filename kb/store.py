@@ -12,11 +12,12 @@ smaller, see ``benchmarks/kb_ingest.py``), ``open_store("oxigraph", path)`` on d
 
 from __future__ import annotations
 
+import contextlib
 import io
 import itertools
 import warnings
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Sequence
+from typing import BinaryIO, Callable, Iterable, Iterator, Sequence
 
 from linkkb.ontology import DataFormatError, LinkKBError, QueryError, atomic_write
 from linkkb.ontology import namespaces as ns
@@ -171,8 +172,9 @@ class Store:
         """Quads in a graph, or in the whole store."""
         raise NotImplementedError
 
-    def dump(self, path: str | Path, fmt: str, graphs: Sequence[str]) -> None:
-        """Write ``graphs`` to a file in a format of :data:`FORMATS` (triple formats merge them)."""
+    def dump(self, path: "str | Path | BinaryIO", fmt: str, graphs: Sequence[str]) -> None:
+        """Write ``graphs`` to a file (a path, written atomically, or an open binary file) in a
+        format of :data:`FORMATS` (triple formats merge them)."""
         raise NotImplementedError
 
     def close(self) -> None:
@@ -180,6 +182,14 @@ class Store:
 
     def __len__(self) -> int:
         return self.count()
+
+
+def output(target: "str | Path | BinaryIO"):
+    """A context giving a binary file to write an export to: ``target`` itself when it is an open
+    file (standard output), else a temporary file renamed over the path at the end (atomic)."""
+    if hasattr(target, "write"):
+        return contextlib.nullcontext(target)
+    return atomic_write(target, binary=True)
 
 
 def _check_format(fmt: str) -> tuple[str, str, bool]:
@@ -313,7 +323,7 @@ class OxigraphStore(Store):
         ox = self._ox
         rdf_format = getattr(ox.RdfFormat, attr)
         prefixes = {"lk": ns.LK, "prov": ns.PROV, "xsd": ns.XSD, "rdf": ns.RDF, "rdfs": ns.RDFS}
-        with atomic_write(path, binary=True) as f:         # temp file + rename: never half-written
+        with output(path) as f:         # temp file + rename: never half-written
             if quads:
                 chosen = [ox.NamedNode(g) for g in graphs]
                 temp = ox.Store()
@@ -471,5 +481,5 @@ class MemoryStore(Store):
             out.bind(k, v)
         with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
             warnings.simplefilter("ignore", DeprecationWarning)
-            with atomic_write(path, binary=True) as f:
+            with output(path) as f:
                 out.serialize(destination=f, format=rdflib_format, encoding="utf-8")

@@ -1,8 +1,12 @@
-"""``linkkb export OUT``: write a knowledge base as N-Quads, TriG, Turtle, N-Triples or JSONL."""
+"""``linkkb export OUT``: write a knowledge base as N-Quads, TriG, Turtle, N-Triples or JSONL.
+
+``OUT`` ``-`` writes to standard output (N-Quads unless ``--format``); a file is written atomically;
+a symbolic link, device, FIFO or socket is refused with one line (see ``linkkb.exporting``)."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from .common import store_from_args, add_data_arguments, add_store_arguments, note
 
@@ -11,7 +15,8 @@ HELP = "export a knowledge base (default: the built-in world) as RDF or JSONL"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("out", metavar="OUT", help="output file; the format follows its suffix unless --format is given")
+    p.add_argument("out", metavar="OUT", help="output file ('-': standard output, N-Quads unless --format); the "
+                   "format follows its suffix unless --format is given")
     p.add_argument("--format", default=None, choices=["nq", "trig", "ttl", "nt", "jsonl"],
                    help="nq/trig keep the observed and predicted graphs; ttl/nt merge them; jsonl: observations only")
     p.add_argument("--no-predictions", action="store_true", help="leave the predicted graph out")
@@ -23,11 +28,19 @@ def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import KnowledgeBase
     from linkkb.rdf_io import export_format
 
+    from linkkb.exporting import STDOUT, STDOUT_FORMAT, check_target
+
+    if args.out != STDOUT:
+        export_format(args.out, args.format)       # a bad format or target before the KB is opened
+        check_target(Path(args.out))
     kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note,
                             lock_timeout=args.lock_timeout)
-    path = kb.export(args.out, args.format, predictions=not args.no_predictions)
-    s = kb.stats()
-    kb.close()
-    note(f"wrote {path} ({export_format(path, args.format)}): {s.observations} observations, "
+    try:
+        path = kb.export(args.out, args.format, predictions=not args.no_predictions)
+        s = kb.stats()
+    finally:
+        kb.close()
+    fmt = args.format or STDOUT_FORMAT if path == STDOUT else export_format(path, args.format)
+    note(f"wrote {'standard output' if path == STDOUT else path} ({fmt}): {s.observations} observations, "
          f"{s.predictions} predictions, {s.triples} triples")
     return 0
