@@ -128,6 +128,27 @@ def _holder(fd: int) -> str:
     return text or "read by another process"
 
 
+# ---- the folder of a remote store ------------------------------------------------------------------
+def data_home() -> Path:
+    """linkkb's own data folder: ``$LINKKB_HOME``, else ``$XDG_DATA_HOME/linkkb``, else
+    ``~/.local/share/linkkb``."""
+    if os.environ.get("LINKKB_HOME"):
+        return Path(os.environ["LINKKB_HOME"])
+    xdg = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(xdg) / "linkkb"
+
+
+def remote_folder(endpoint: str) -> Path:
+    """The KB folder that a remote store used without ``--kb DIR`` gets: ``kb.json`` (schema, URLs,
+    data version) and ``models/`` under :func:`data_home` ``/remote/<host_port_path>-<hash>/``, one
+    per query URL, so ``train`` and a later ``ask`` or ``infer`` on the same endpoint meet."""
+    import hashlib
+    import re
+
+    slug = re.sub(r"[^A-Za-z0-9.-]+", "_", endpoint.split("://", 1)[-1]).strip("_")[:80] or "endpoint"
+    return data_home() / "remote" / f"{slug}-{hashlib.sha256(endpoint.encode()).hexdigest()[:10]}"
+
+
 # ---- models in the folder ------------------------------------------------------------------------
 @dataclass(frozen=True)
 class StoredModel:

@@ -7,9 +7,10 @@ https://www.w3.org/TR/sparql11-http-rdf-update/):
   ``application/sparql-results+json``, CONSTRUCT/DESCRIBE answers as N-Triples.
 - ``update``: SPARQL 1.1 Update (POST, form-encoded). Defaults to the query URL with a trailing
   ``/query`` replaced by ``/update`` (Oxigraph, Fuseki), else to the query URL itself (Virtuoso, QLever).
-- ``gsp`` (optional): the Graph Store Protocol URL. Bulk writes then POST N-Triples to
-  ``gsp?graph=IRI`` and graph reads GET it; without it, writes are chunked ``INSERT DATA`` updates and
-  reads are streamed ``CONSTRUCT`` queries.
+- ``gsp`` (optional): the Graph Store Protocol URL. A bulk write is then one streamed POST of
+  N-Quads to it (one request, so one transaction in the store), and
+  graph reads GET ``gsp?graph=IRI``; without it (or if the URL refuses N-Quads), writes are chunked
+  through staging graphs and reads are streamed ``CONSTRUCT`` queries.
 
 Credentials: ``auth=("user", "password")`` (HTTP basic; any ``httpx.Auth`` also works) or
 ``token="..."`` (``Authorization: Bearer``), else the environment variables ``LINKKB_SPARQL_USER`` /
@@ -17,7 +18,8 @@ Credentials: ``auth=("user", "password")`` (HTTP basic; any ``httpx.Auth`` also 
 ``LINKKB_SPARQL_UPDATE`` and ``LINKKB_SPARQL_GSP`` supply the URLs when none are given.
 
 All or nothing. A write that fits in one request (``chunk_bytes``, default 4 MB) is one ``INSERT
-DATA`` update, atomic by itself. A bigger one is written in chunks to fresh *staging graphs*
+DATA`` update, atomic by itself. With a GSP URL, a bigger one is one streamed N-Quads POST, which the
+store loads in one transaction (an aborted body changes nothing). Without one, a bigger write goes in chunks to fresh *staging graphs*
 (``urn:linkkb:staging:<uuid>:<n>``, one per target graph), then moved into place by a single update
 request (``ADD SILENT <staging> TO <target> ; DROP SILENT GRAPH <staging>``), which the store runs as one
 transaction. If anything fails before that last request (a bad row, a rejected chunk, a store that
@@ -33,8 +35,10 @@ and QLever do this already); the KB's own queries name their graphs. See ``docs/
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import os
+import tempfile
 import time
 import uuid
 from pathlib import Path
@@ -47,6 +51,7 @@ from .store import IRI, FORMATS, SelectResult, Store, StoreError, oxigraph_value
 STAGING_PREFIX = "urn:linkkb:staging:"
 RESULTS_JSON = "application/sparql-results+json"
 N_TRIPLES = "application/n-triples"
+N_QUADS = "application/n-quads"
 
 
 class SparqlStore(Store):
@@ -82,6 +87,7 @@ class SparqlStore(Store):
         if token:
             headers["Authorization"] = f"Bearer {token}"
         self.retries, self.chunk_bytes = max(1, retries), chunk_bytes
+        self._quads_ok = True                 # the GSP URL takes N-Quads POSTs (until it refuses one)
         self._client = httpx.Client(auth=auth, headers=headers, timeout=timeout)
 
     def options(self) -> dict:
@@ -131,8 +137,22 @@ class SparqlStore(Store):
 
     # ---- writing ----------------------------------------------------------------------------------
     def add_nquads(self, lines: Iterable[str], check=None) -> int:
-        """Write N-Quads blocks all or nothing (one INSERT DATA, or staging graphs then one move).
-        ``check`` (if given) is called before each request; an exception from it aborts the write."""
+        """Write N-Quads blocks all or nothing: a write that fits in ``chunk_bytes`` is one INSERT
+        DATA; a bigger one is one streamed Graph Store Protocol POST of N-Quads when there is a GSP
+        URL (:meth:`_post_nquads`), else staging graphs then one move. ``check`` (if given)
+        is called before each request or streamed chunk; an exception from it aborts the write."""
+        if self.gsp_url and self._quads_ok:
+            head, rest, size = [], iter(lines), 0
+            for block in rest:
+                head.append(block)
+                size += len(block)
+                if size >= self.chunk_bytes:
+                    return self._post_nquads(head, rest, check)
+            lines = head
+        return self._add_staged(lines, check)
+
+    def _add_staged(self, lines: Iterable[str], check=None) -> int:
+        """One INSERT DATA, or chunks into staging graphs then one move (the module docstring)."""
         run = uuid.uuid4().hex[:16]
         staging: dict[str, str] = {}          # target graph -> its staging graph
         chunk: dict[str, list[str]] = {}      # target graph -> N-Triples lines of the pending chunk
@@ -165,6 +185,53 @@ class SparqlStore(Store):
         finally:
             if staging:                       # failed before the move: the targets were never touched
                 self._drop_staging(staging)
+
+    def _post_nquads(self, head: list[str], rest: Iterator[str], check=None) -> int:
+        """One streamed POST of N-Quads to the GSP URL: the body is made while it is sent, and a copy
+        goes to a local spool file. The store loads one request in one transaction, so an aborted
+        body (``check`` raising, Ctrl-C, a bad line) leaves it unchanged. A connection failure or
+        5xx answer is retried from the spool; a URL that refuses N-Quads (400, 405, 415) gets the
+        same lines through staging graphs, and later writes go there at once."""
+        with tempfile.TemporaryFile() as spool:
+            body = _SpooledBody(itertools.chain(head, rest), spool, check)
+            answer = self._try_post(body)
+            if answer is None or answer.startswith("HTTP 5"):
+                answer = self._retry_post(body, spool, answer or "")
+            if answer == "":
+                return body.count
+            if answer.split()[1].rstrip(":") not in ("400", "405", "415"):
+                raise StoreError(f"the SPARQL store at {self.gsp_url} rejected the graph store write ({answer})")
+            self._quads_ok = False
+            body.finish()
+            spool.seek(0)
+            self._add_staged(_spooled_lines(spool), check)
+            return body.count
+
+    def _try_post(self, content) -> "str | None":
+        """POST ``content`` (bytes or an iterator of them) as N-Quads: "" when stored, "HTTP <code>:
+        <body>" when the store answered otherwise, None when the connection failed."""
+        try:
+            r = self._client.post(self.gsp_url, content=content, headers={"Content-Type": N_QUADS})
+        except self._httpx.TransportError:
+            return None
+        if r.status_code < 300:
+            return ""
+        if r.status_code in (401, 403):
+            raise StoreError(f"the SPARQL store at {self.gsp_url} refused the credentials (HTTP {r.status_code}): "
+                             f"{_body(r)}; set auth/token or LINKKB_SPARQL_USER/PASSWORD/TOKEN")
+        return f"HTTP {r.status_code}: {_body(r)}"
+
+    def _retry_post(self, body: "_SpooledBody", spool, last: str) -> str:
+        body.finish()
+        for attempt in range(1, self.retries):
+            time.sleep(0.2 * 2 ** (attempt - 1))
+            spool.seek(0)
+            answer = self._try_post(iter(lambda: spool.read(1 << 20), b""))
+            if answer is not None and not answer.startswith("HTTP 5"):
+                return answer
+            last = answer or last
+        raise StoreError(f"the SPARQL store at {self.gsp_url} does not answer ({self.retries} tries): "
+                         f"{last or 'the connection failed'}")
 
     def _write_chunk(self, chunk: dict[str, list[str]], staging: dict[str, str], run: str) -> None:
         for graph in chunk:
@@ -284,6 +351,45 @@ def _body(r) -> str:
         return "(no readable body)"
     text = " ".join(text.split())
     return text[:500] + ("..." if len(text) > 500 else "") if text else "(empty body)"
+
+
+class _SpooledBody:
+    """The bytes of N-Quads blocks in pieces of about 1 MB, each also written to ``spool``;
+    ``check`` runs before each piece, and :meth:`finish` spools what was not sent yet."""
+
+    def __init__(self, blocks: Iterator[str], spool, check=None) -> None:
+        self._blocks, self._spool, self._check = blocks, spool, check
+        self.count = 0
+
+    def __iter__(self) -> Iterator[bytes]:
+        piece: list[str] = []
+        size = 0
+        for block in self._blocks:
+            self.count += 1
+            piece.append(block)
+            size += len(block)
+            if size >= 1 << 20:
+                yield self._spooled(piece)
+                piece, size = [], 0
+        data = self._spooled(piece)
+        if data:                        # an empty piece would end a chunked body early
+            yield data
+
+    def _spooled(self, piece: list[str]) -> bytes:
+        if self._check is not None:
+            self._check()
+        data = "".join(piece).encode()
+        self._spool.write(data)
+        return data
+
+    def finish(self) -> None:
+        for _ in self:
+            pass
+
+
+def _spooled_lines(spool) -> Iterator[str]:
+    for line in spool:
+        yield line.decode()
 
 
 def _split_graph(line: str) -> tuple[str, str]:

@@ -20,9 +20,18 @@ def canonicalise_all(schema: Schema, observations: Sequence[Observation]) -> lis
     """Every observation in the schema's own names. Unknown names raise the error of the first one,
     its message listing ALL unknown roles and values found (with counts), so one run shows them all."""
     out, first, unknown = [], None, {}
+    names: dict[tuple[str, str], tuple[str, str]] = {}      # each distinct pair is looked up once
+
+    def canonical(pair: tuple[str, str]) -> tuple[str, str]:
+        c = names.get(pair)
+        if c is None:
+            c = names[pair] = schema.canonical(*pair)
+        return c
+
     for o in observations:
         try:
-            out.append(canonicalise(schema, o))
+            pairs = tuple(dict.fromkeys(canonical(p) for p in o.pairs))
+            out.append(Observation(pairs, o.object_id, o.instance_id, o.time, o.source, o.iri))
         except (UnknownRoleError, UnknownValueError):
             for r, v in o.pairs:
                 try:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import sys
+import tempfile
 
 import numpy as np
 import pytest
@@ -11,6 +13,9 @@ from linkkb.ontology import Observation, load_schema
 from linkkb.reasoners.base import Reasoner, normalise_rows
 from linkkb.reasoners.hookspec import hookimpl
 from linkkb.reasoners.registry import Registry
+
+# a remote store used without --kb keeps kb.json and its models under linkkb's data home: never the user's
+os.environ["LINKKB_HOME"] = tempfile.mkdtemp(prefix="linkkb-home-")
 
 registry_module = sys.modules["linkkb.reasoners.registry"]   # the module (the package exports a function so named)
 

@@ -41,9 +41,44 @@ def graphs(base: str) -> set[str]:
     return {b["g"]["value"] for b in r.json()["results"]["bindings"]}
 
 
+def _requests(store: SparqlStore) -> list[tuple[str, str, str]]:
+    """(method, URL path, content type) of every request the store sends from now on (httpx's hooks)."""
+    sent: list[tuple[str, str, str]] = []
+    store._client.event_hooks["request"] = [lambda r: sent.append((r.method, r.url.path,
+                                                                   r.headers.get("content-type", "")))]
+    return sent
+
+
+def test_big_write_with_a_graph_store_url_is_one_streamed_nquads_post(base):
+    store = SparqlStore(base + "/query", gsp=base + "/store", chunk_bytes=2000)
+    sent = _requests(store)
+    assert store.add_nquads(blocks(300)) == 300
+    assert sent == [("POST", "/store", "application/n-quads")]
+    assert store.count(ns.OBSERVED_GRAPH) == 600 and graphs(base) == {ns.OBSERVED_GRAPH}
+
+
+def test_a_graph_store_url_that_refuses_nquads_gets_the_write_through_staging(base):
+    proxy = auth_proxy(base, None, refuse_quads=True)         # a store whose GSP takes graphs only
+    try:
+        url = f"http://127.0.0.1:{proxy.server_address[1]}"
+        store = SparqlStore(url + "/query", gsp=url + "/store", chunk_bytes=2000)
+        sent = _requests(store)
+        assert store.add_nquads(blocks(300)) == 300
+        assert sent[0][2] == "application/n-quads" and len(sent) > 2
+        assert store.count(ns.OBSERVED_GRAPH) == 600 and graphs(base) == {ns.OBSERVED_GRAPH}
+        sent.clear()
+        store.add_nquads(blocks(300, start=300))
+        assert "application/n-quads" not in {c for _, _, c in sent}       # it does not ask again
+        assert store.count(ns.OBSERVED_GRAPH) == 1200
+    finally:
+        proxy.shutdown()
+        proxy.server_close()
+
+
 @pytest.mark.parametrize("gsp", [True, False], ids=["graph-store-protocol", "insert-data"])
 def test_big_write_is_chunked_through_staging(base, gsp):
     store = SparqlStore(base + "/query", gsp=base + "/store" if gsp else None, chunk_bytes=2000)
+    store._quads_ok = False                     # the staging path, as for a GSP URL that refuses N-Quads
     sent = []
     real = store._send
     store._send = lambda *a, **k: sent.append(a[1]) or real(*a, **k)
@@ -117,19 +152,30 @@ class _AuthProxy(http.server.ThreadingHTTPServer):
     daemon_threads = True
 
 
-def auth_proxy(upstream: str, expected: str):
+def auth_proxy(upstream: str, expected: "str | None", refuse_quads: bool = False):
+    """A real proxy to ``upstream`` that demands ``expected`` as the Authorization header (None:
+    any), and with ``refuse_quads`` answers 415 to N-Quads bodies, as a graph-only GSP does."""
     class Handler(http.server.BaseHTTPRequestHandler):
         def log_message(self, *a):
             pass
 
         def _forward(self):
-            if self.headers.get("Authorization") != expected:
+            if refuse_quads and self.headers.get("Content-Type") == "application/n-quads":
+                _read_chunked(self.rfile) if self.headers.get("Transfer-Encoding") else None
+                self.send_response(415)
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+                return
+            if expected is not None and self.headers.get("Authorization") != expected:
                 self.send_response(401)
                 self.send_header("Content-Length", "12")
                 self.end_headers()
                 self.wfile.write(b"unauthorized")
                 return
-            body = self.rfile.read(int(self.headers.get("Content-Length") or 0))
+            if self.headers.get("Transfer-Encoding", "").lower() == "chunked":
+                body = _read_chunked(self.rfile)
+            else:
+                body = self.rfile.read(int(self.headers.get("Content-Length") or 0))
             keep = {k: v for k, v in self.headers.items() if k.lower() in ("content-type", "accept")}
             r = httpx.request(self.command, upstream + self.path, content=body, headers=keep, timeout=10)
             self.send_response(r.status_code)
@@ -147,6 +193,19 @@ def auth_proxy(upstream: str, expected: str):
     return server
 
 
+def _read_chunked(rfile) -> bytes:
+    """An HTTP/1.1 chunked request body (what a streamed upload sends)."""
+    out = b""
+    while True:
+        size = int(rfile.readline().split(b";")[0].strip(), 16)
+        if size == 0:
+            while rfile.readline() not in (b"\r\n", b"\n", b""):
+                pass
+            return out
+        out += rfile.read(size)
+        rfile.readline()
+
+
 @pytest.mark.parametrize("kind", ["basic", "bearer"])
 def test_basic_and_bearer_auth(base, kind):
     expected = ("Basic " + base64.b64encode(b"robot:s3cret").decode()) if kind == "basic" else "Bearer tok-1"
@@ -157,6 +216,8 @@ def test_basic_and_bearer_auth(base, kind):
         store = SparqlStore(url + "/query", gsp=url + "/store", chunk_bytes=500, **creds)
         store.add_nquads(blocks(20))
         assert store.count() == 40
+        with pytest.raises(StoreError, match="refused the credentials"):
+            SparqlStore(url + "/query", gsp=url + "/store", chunk_bytes=500, token="wrong").add_nquads(blocks(20))
         with pytest.raises(StoreError, match="refused the credentials"):
             SparqlStore(url + "/query", token="wrong").query("ASK {}")
     finally:

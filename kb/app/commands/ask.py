@@ -11,7 +11,7 @@ import argparse
 import json
 import warnings
 
-from .common import add_data_arguments, add_kb_argument, note, positive_int
+from .common import add_data_arguments, add_store_arguments, note, open_kb, positive_int, uses_kb
 
 NAME = "ask"
 HELP = ('answer a partial query, e.g. linkkb ask "class=cup material=glass" --target location, '
@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reasoner", default=None,
                    help=f"registered reasoner (default {DEFAULT_REASONER}, or the one in --model)")
     p.add_argument("--model", default=None, metavar="DIR", help="use a saved model folder instead of training")
-    add_kb_argument(p)
+    add_store_arguments(p)
     add_data_arguments(p)
     p.add_argument("--top", type=positive_int, default=5, help="how many values to show (default 5)")
     p.add_argument("--seed", type=int, default=0)
@@ -47,10 +47,12 @@ def run(args: argparse.Namespace) -> int:
     if not command:
         targets = [t.strip() for t in args.target.split(",") if t.strip()]
         query = Query.make(args.known, targets[0] if len(targets) == 1 else targets)
-    if args.kb is not None:
+    stored = uses_kb(args)
+    if stored:
         if args.data:
-            raise DataFormatError("give either an on-disk KB (--kb) or data files (--data), not both")
-        kb = KnowledgeBase(path=args.kb, read_only=True, lock_timeout=args.lock_timeout, report=note)
+            raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files "
+                                  "(--data), not both")
+        kb = open_kb(args, read_only=True)
     else:
         kb = KnowledgeBase.from_sources(args.data, args.schema, report=note)
     try:
@@ -66,15 +68,15 @@ def run(args: argparse.Namespace) -> int:
             name = model.name
         else:
             name = args.reasoner or DEFAULT_REASONER
-            if args.kb is not None and kb.model_status(name) is not None:
+            if stored and kb.model_status(name) is not None:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always", StaleModelWarning)
                     kb.reasoner(name)                  # the stored model (warns when it is stale)
                 for w in caught:
                     note(f"warning: {w.message}")
             else:
-                where = (f"no stored {name} model in {args.kb} (keep one with 'linkkb train --kb {args.kb} "
-                         f"--reasoner {name}'); " if args.kb is not None else "")
+                where = (f"no stored {name} model in {kb.path or kb.store!r} (keep one with 'linkkb train "
+                         f"{_kb_options(args)} --reasoner {name}'); " if stored else "")
                 note(f"{where}training {name} on {len(kb)} observations (seed {args.seed}) ...")
                 kb.train(name, seed=args.seed, save=False)
         if command:
@@ -88,3 +90,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"{{{args.known or ''}}} -> {', '.join(targets)} ? ({name})")
         print(dist.table(args.top))
     return 0
+
+
+def _kb_options(args: argparse.Namespace) -> str:
+    """The options that name this command's KB, to repeat in a hint."""
+    if args.kb:
+        return f"--kb {args.kb}"
+    return "--store sparql" + (f" --endpoint {args.endpoint}" if args.endpoint else "")

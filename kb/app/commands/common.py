@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from linkkb.ontology import Dataset
 from linkkb.ontology.text import table  # noqa: F401  (re-exported for the commands)
@@ -18,11 +19,15 @@ def add_data_arguments(p: argparse.ArgumentParser, required: bool = False) -> No
 
 
 def add_store_arguments(p: argparse.ArgumentParser) -> None:
+    """The options every command that reads or writes a KB takes: ``--kb DIR``, ``--store KIND``,
+    ``--lock-timeout``, and the remote store's ``--endpoint``, ``--update-endpoint``, ``--gsp-endpoint``
+    (credentials from the environment, the same for every command)."""
     p.add_argument("--store", default=None, metavar="KIND",
                    help="store kind: 'oxigraph' (default), 'memory' (rdflib), 'sparql' (remote, with --endpoint)")
     add_kb_argument(p)
     g = p.add_argument_group("remote SPARQL store (--store sparql; credentials from LINKKB_SPARQL_USER/"
-                             "PASSWORD or LINKKB_SPARQL_TOKEN)")
+                             "PASSWORD or LINKKB_SPARQL_TOKEN; without --kb, kb.json and the models live in "
+                             "$XDG_DATA_HOME/linkkb/remote/, see docs/stores.md)")
     g.add_argument("--endpoint", default=None, metavar="URL", help="SPARQL 1.1 query URL")
     g.add_argument("--update-endpoint", default=None, metavar="URL",
                    help="SPARQL 1.1 update URL (default: .../query -> .../update, else the query URL)")
@@ -45,6 +50,46 @@ def store_from_args(args: argparse.Namespace):
     if endpoint is None and getattr(args, "kb", None):
         return "sparql"                     # the KB folder's kb.json names the endpoint
     return open_store("sparql", endpoint=endpoint, update=args.update_endpoint, gsp=args.gsp_endpoint)
+
+
+def uses_kb(args: argparse.Namespace) -> bool:
+    """Whether the command works on a stored KB (``--kb DIR`` or a remote store), not on data files."""
+    return bool(getattr(args, "kb", None) or getattr(args, "store", None) == "sparql" or getattr(args, "endpoint", None))
+
+
+def kb_folder(args: argparse.Namespace, store=None) -> "Path | None":
+    """The KB folder of a command: ``--kb DIR``, else for a remote store (``--store sparql``) its
+    own folder under the data home (:func:`linkkb.folder.remote_folder`), else None (in memory)."""
+    if getattr(args, "kb", None):
+        return Path(args.kb)
+    if getattr(store, "kind", None) == "sparql" and hasattr(store, "query_url"):
+        from linkkb.folder import remote_folder
+
+        return remote_folder(store.query_url)
+    return None
+
+
+def open_kb(args: argparse.Namespace, read_only: bool = True, keep_models: bool = False):
+    """The KB a command works on, opened once: ``--kb DIR``; a remote store (``--store sparql
+    --endpoint URL``) with its folder from :func:`kb_folder` (made when ``keep_models`` or a writer
+    needs it, else the store alone); or an in-memory KB of ``--data`` files / the built-in world."""
+    from linkkb.knowledge_base import META_FILE, KnowledgeBase
+    from linkkb.ontology import DataFormatError
+
+    store = store_from_args(args)
+    folder = kb_folder(args, store)
+    data, schema = getattr(args, "data", None) or [], getattr(args, "schema", None) or "link"
+    timeout = getattr(args, "lock_timeout", 30.0)
+    if folder is not None and not getattr(args, "kb", None) and not (folder / META_FILE).exists():
+        if read_only and not keep_models:
+            return KnowledgeBase.open(None, store, (), schema, report=note)     # the remote store alone
+        KnowledgeBase(None if schema == "infer" else schema, store=store, path=folder, lock_timeout=timeout,
+                      report=note).close()
+        store = store_from_args(args)       # closing the KB closed that store object
+    if folder is not None and data:
+        raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files "
+                              "(--data), not both; add files to a KB with 'linkkb import FILE --kb DIR'")
+    return KnowledgeBase.open(folder, store, data, schema, report=note, read_only=read_only, lock_timeout=timeout)
 
 
 def add_kb_argument(p: argparse.ArgumentParser) -> None:

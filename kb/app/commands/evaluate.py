@@ -8,7 +8,7 @@ import json
 
 from linkkb.ontology import DataFormatError
 
-from .common import add_data_arguments, note
+from .common import add_data_arguments, add_store_arguments, note, open_kb, uses_kb
 
 NAME = "evaluate"
 HELP = "evaluate reasoners (missing-one, known-k, object search, or a query file) over seeds"
@@ -24,6 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(one training per reasoner and seed serves every task)")
     p.add_argument("--seeds", default="0", metavar="SEEDS", help="e.g. 0-4 or 0,3,7 (default: 0)")
     add_data_arguments(p)
+    add_store_arguments(p)
     p.add_argument("--train", nargs="+", default=None, metavar="FILE", help="train split file(s) (fixed split)")
     p.add_argument("--valid", nargs="+", default=None, metavar="FILE", help="validation split file(s)")
     p.add_argument("--test", nargs="+", default=None, metavar="FILE", help="test split file(s)")
@@ -67,12 +68,18 @@ def run(args: argparse.Namespace) -> int:
     split_files = args.train or args.test or args.valid
     if split_files and args.data:
         raise DataFormatError("give either --data (split by seed) or --train/--valid/--test, not both")
+    data, schema = args.data or None, args.schema
+    if uses_kb(args):
+        if split_files or args.data:
+            raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files, not both")
+        with open_kb(args, read_only=True) as kb:
+            data, schema = kb.dataset(), kb.schema
     reasoners = [r.strip() for r in args.reasoners.split(",") if r.strip()]
     search_roles = tuple(r.strip() for r in args.search_roles.split(","))
     if len(search_roles) != 2:
         raise DataFormatError(f"--search-roles takes two role names, e.g. room,location; got {args.search_roles!r}")
     res = evaluate(reasoners=reasoners, task=args.task, seeds=args.seeds,
-                   data=args.data or None, schema=args.schema, queries=args.queries,
+                   data=data, schema=schema, queries=args.queries,
                    train=args.train, valid=args.valid, test=args.test,
                    k_max=args.k_max, samples_per_k=args.samples, search_roles=search_roles,  # type: ignore[arg-type]
                    configs=parse_sets(args.set),

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import store_from_args, add_data_arguments, add_store_arguments, note
+from .common import add_data_arguments, add_store_arguments, note, open_kb
 
 NAME = "export"
 HELP = "export a knowledge base (default: the built-in world) as RDF or JSONL"
@@ -25,7 +25,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.knowledge_base import KnowledgeBase
     from linkkb.rdf_io import export_format
 
     from linkkb.exporting import STDOUT, STDOUT_FORMAT, check_target
@@ -33,8 +32,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out != STDOUT:
         export_format(args.out, args.format)       # a bad format or target before the KB is opened
         check_target(Path(args.out))
-    kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note,
-                            lock_timeout=args.lock_timeout)
+    kb = open_kb(args)
     try:
         path = kb.export(args.out, args.format, predictions=not args.no_predictions)
         s = kb.stats()

@@ -13,7 +13,7 @@ import shutil
 import time
 from pathlib import Path
 
-from .common import store_from_args, add_store_arguments, note, table
+from .common import add_store_arguments, kb_folder, note, store_from_args, table
 
 NAME = "import"
 HELP = "import data files (JSONL, LINK .pkl, Turtle, N-Quads, TriG, JSON-LD) into a knowledge base"
@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import META_FILE, KnowledgeBase
 
     start = time.perf_counter()
-    folder = Path(args.kb) if args.kb is not None else None
+    folder = kb_folder(args, store_from_args(args))    # --kb DIR, or a remote store's own folder
     new_folder = folder is not None and not folder.exists()
     exists = folder is not None and (folder / META_FILE).exists()
     kb = None

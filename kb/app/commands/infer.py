@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import warnings
 
-from .common import add_kb_argument, note, positive_int
+from .common import add_store_arguments, note, open_kb, positive_int, uses_kb
 
 NAME = "infer"
 HELP = "predict roles for the KB's objects with the stored model and write them back as predictions"
@@ -22,18 +22,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--objects", nargs="+", default=None, metavar="ID", help="object ids (default: every object)")
     p.add_argument("--reasoner", default="link-ar", help="reasoner whose stored model answers (default link-ar)")
     p.add_argument("--top", type=positive_int, default=5, help="predictions kept per object and role (default 5)")
-    add_kb_argument(p)
+    add_store_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
     from linkkb.interrupts import cancellable
-    from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
+    from linkkb.knowledge_base import StaleModelWarning
     from linkkb.ontology import DataFormatError
 
-    if args.kb is None:
-        raise DataFormatError("linkkb infer writes into a KB folder: give --kb DIR")
+    if not uses_kb(args):
+        raise DataFormatError("linkkb infer writes into a KB: give --kb DIR or --store sparql --endpoint URL")
     roles = [r.strip() for r in args.roles.split(",") if r.strip()]
-    with cancellable(), KnowledgeBase(path=args.kb, lock_timeout=args.lock_timeout, report=note) as kb:
+    with cancellable(), open_kb(args, read_only=False) as kb:
         for r in roles:
             kb.schema.role(r)                              # unknown roles named before anything runs
         if kb.model_status(args.reasoner) is not None:
@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
             for w in caught:
                 note(f"warning: {w.message}")
         else:
-            note(f"no stored {args.reasoner} model in {args.kb}; training one now (not stored) ...")
+            note(f"no stored {args.reasoner} model in {kb.path}; training one now (not stored) ...")
             kb.train(args.reasoner, save=False)
         report = kb.infer(args.objects, roles, reasoner=args.reasoner, top_k=args.top, progress=True)
     print(report)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from .common import add_data_arguments, add_store_arguments, note, store_from_args
+from .common import add_data_arguments, add_store_arguments, note, open_kb
 
 NAME = "serve"
 HELP = "serve a knowledge base over HTTP (observe, ask, search, SPARQL, train; OpenAPI at /docs)"
@@ -32,12 +32,10 @@ def run(args: argparse.Namespace) -> int:
         from linkkb.ontology import LinkKBError
 
         raise LinkKBError(f"linkkb serve needs FastAPI and uvicorn: pip install 'linkkb[serve]' ({e})") from None
-    from linkkb.knowledge_base import KnowledgeBase
 
     token = args.token or os.environ.get(TOKEN_ENV) or None
     check_bind(args.host, token)                 # before loading anything
-    kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note,
-                            read_only=False, lock_timeout=args.lock_timeout)   # the service writes
+    kb = open_kb(args, read_only=False)          # the service writes
     note(f"linkkb: serving {kb!r} on http://{args.host}:{args.port} (OpenAPI: /docs)")
     try:
         serve(kb, args.host, args.port, reasoner=args.reasoner, token=token, max_body=args.max_body,

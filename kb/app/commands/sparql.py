@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import add_data_arguments, add_store_arguments, note, seconds, store_from_args, table
+from .common import add_data_arguments, add_store_arguments, note, open_kb, seconds, table
 
 NAME = "sparql"
 HELP = "run a read-only SPARQL query (text or file) over observed and predicted facts; prints a table"
@@ -56,13 +56,11 @@ def read_query(text: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.knowledge_base import KnowledgeBase
     from linkkb.sparql_guard import check
 
     text = read_query(args.query)
     check(text, allow_service=args.allow_service)          # before the KB is even opened
-    kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note,
-                            lock_timeout=args.lock_timeout)
+    kb = open_kb(args)
     try:
         answer = kb.sparql(text, timeout=args.timeout or None, allow_service=args.allow_service)
     finally:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import store_from_args, add_data_arguments, add_store_arguments, note, table
+from .common import add_data_arguments, add_store_arguments, open_kb, table
 
 NAME = "stats"
 HELP = "print counts of a knowledge base (default: the built-in world): totals and per role"
@@ -16,10 +16,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.knowledge_base import KnowledgeBase
-
-    kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note,
-                            lock_timeout=args.lock_timeout)
+    kb = open_kb(args)
     s = kb.stats()
     kb.close()
     print(table([["observations", s.observations], ["objects", s.objects], ["triples", s.triples],

@@ -14,7 +14,8 @@ import argparse
 import json
 import time
 
-from .common import add_data_arguments, add_kb_argument, dataset_from_args, fraction, note, table
+from .common import (add_data_arguments, add_store_arguments, dataset_from_args, fraction, note, open_kb, table,
+                     uses_kb)
 
 NAME = "train"
 HELP = "train a reasoner on all the data (a validation split for early stopping) and keep the model"
@@ -22,7 +23,7 @@ HELP = "train a reasoner on all the data (a validation split for early stopping)
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reasoner", default="link-ar", help="registered reasoner name (see `linkkb reasoners`)")
-    add_kb_argument(p)
+    add_store_arguments(p)
     add_data_arguments(p)
     p.add_argument("--out", default=None, metavar="MODEL_DIR",
                    help="folder to write the model to (needed without --kb; with --kb, an extra copy)")
@@ -82,13 +83,12 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
     main = ctx is None or ctx.is_main       # under torchrun only rank 0 reports and writes
     say = note if main else (lambda msg: None)
     t0 = time.perf_counter()
-    if args.kb is not None:
-        from linkkb.knowledge_base import KnowledgeBase
-
+    if uses_kb(args):
         if args.data:
-            raise DataFormatError("give either an on-disk KB (--kb) or data files (--data), not both")
-        with KnowledgeBase(path=args.kb, read_only=True, lock_timeout=args.lock_timeout, report=say) as kb:
-            say(f"training {args.reasoner} on the {len(kb)} observations of {args.kb} (seed {args.seed}"
+            raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files "
+                                  "(--data), not both")
+        with open_kb(args, read_only=True, keep_models=True) as kb:
+            say(f"training {args.reasoner} on the {len(kb)} observations of {args.kb or kb.store!r} (seed {args.seed}"
                 f"{f', {ctx.world_size} processes' if ctx else ''}) ...")
             model = kb.train(args.reasoner, seed=args.seed, valid=args.valid, holdout=args.holdout, save=main,
                              progress=not args.no_progress, distributed=ctx is not None, **config)
@@ -96,7 +96,8 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
             where = kb.model_status(args.reasoner)["path"] if main else None   # type: ignore[index]
     else:
         if args.out is None:
-            raise DataFormatError("say where the model goes: --kb DIR (kept in the KB folder) or --out MODEL_DIR")
+            raise DataFormatError("say where the model goes: --kb DIR (kept in the KB folder), --store sparql "
+                                  "--endpoint URL (kept beside the remote store) or --out MODEL_DIR")
         data = dataset_from_args(args)
         say(f"training {args.reasoner} on {len(data)} observations of {data.name!r} (seed {args.seed}"
             f"{f', {ctx.world_size} processes' if ctx else ''}) ...")
