@@ -5,6 +5,8 @@ data home ($XDG_DATA_HOME/linkkb/remote/...)."""
 
 from __future__ import annotations
 
+import argparse
+import importlib
 import json
 import re
 import subprocess
@@ -14,7 +16,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from linkkb.app.cli import build_parser, main
+from linkkb.app.cli import main
 from linkkb.folder import remote_folder
 from linkkb.ontology import Observation, write_jsonl
 
@@ -25,11 +27,12 @@ STORE_OPTIONS = {"--kb", "--store", "--endpoint", "--update-endpoint", "--gsp-en
 
 
 def test_every_kb_command_takes_the_same_store_options():
-    parser = build_parser()
-    subparsers = next(a for a in parser._actions if a.dest == "command").choices
     for name in KB_COMMANDS:
-        options = {o for a in subparsers[name]._actions for o in a.option_strings}
-        assert STORE_OPTIONS <= options, (name, STORE_OPTIONS - options)
+        module = importlib.import_module(f"linkkb.app.commands.{name.replace('import', 'import_')}")
+        parser = argparse.ArgumentParser(prog=f"linkkb {name}")
+        module.add_arguments(parser)
+        shown = set(re.findall(r"--[a-z-]+", parser.format_help()))
+        assert STORE_OPTIONS <= shown, (name, STORE_OPTIONS - shown)
 
 
 def tools() -> list[Observation]:
