@@ -143,3 +143,20 @@ def test_overflowing_or_infinite_weights_are_refused_on_both_answer_paths(tmp_pa
     save_file({k: np.full_like(v, np.inf) if k == "net.fcn.weight" else v for k, v in good.items()}, str(weights))
     with pytest.raises(ModelError, match="hold infinite values; the model is broken"):
         load_model(folder, SCHEMA, answer_only=True)
+
+
+@pytest.mark.filterwarnings("ignore:Using .httpx.")
+def test_the_service_refuses_a_model_folder_holding_another_reasoner(kbdir, capsys):
+    from fastapi.testclient import TestClient
+
+    from linkkb.app.service import create_app
+
+    assert main(["train", "--kb", str(kbdir), "--reasoner", "cooccur", "--no-progress"]) == 0
+    shutil.copytree(kbdir / "models" / "cooccur", kbdir / "models" / "link-ae")
+    with KnowledgeBase(path=kbdir) as kb, TestClient(create_app(kb, reasoner="cooccur")) as c:
+        r = c.post("/ask", json={"known": {"tool": "saw"}, "target": "place", "reasoner": "link-ae"})
+        assert r.status_code == 422 and "holds a 'cooccur' model, not 'link-ae'" in r.json()["error"], r.text
+        r = c.post("/reload", json={"reasoner": "link-ae"})
+        assert r.status_code == 422 and "holds a 'cooccur' model" in r.json()["error"], r.text
+        r = c.post("/ask", json={"known": {"tool": "saw"}, "target": "place", "reasoner": "cooccur"})
+        assert r.status_code == 200 and r.json()["values"][0] == "pegboard"
