@@ -121,3 +121,29 @@ def test_a_remote_store_with_a_kb_folder_keeps_the_models_there(server, tmp_path
     assert main(["train", "--reasoner", "cooccur", "--no-progress", "--kb", str(folder), *remote]) == 0
     assert (folder / "models" / "cooccur").is_dir() and not (folder / "oxigraph").exists()
     assert not remote_folder(server + "/query").exists()
+
+
+STREAMER = """
+import sys, time
+from linkkb.sparql_store import SparqlStore
+
+def blocks():
+    for i in range(200000):
+        if i == 100000:
+            print("half sent", flush=True)
+            time.sleep(600)
+        yield f"<urn:x:{i}> <urn:p> <urn:y:{i}> <urn:linkkb:observed> .\\n"
+
+SparqlStore(sys.argv[1] + "/query", gsp=sys.argv[1] + "/store").add_nquads(blocks())
+"""
+
+
+def test_a_streamed_import_killed_half_way_leaves_the_remote_store_unchanged(server):
+    proc = subprocess.Popen([sys.executable, "-c", STREAMER, server], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline() == "half sent\n"      # over 4 MB already sent in the one POST
+        proc.kill()
+        proc.wait(timeout=30)
+    finally:
+        proc.stdout.close()
+    assert _count(server, "GRAPH ?g { ?s ?p ?o }") == 0

@@ -32,7 +32,8 @@ def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import META_FILE, KnowledgeBase
 
     start = time.perf_counter()
-    folder = kb_folder(args, store_from_args(args))    # --kb DIR, or a remote store's own folder
+    store = store_from_args(args)
+    folder = kb_folder(args, store)        # --kb DIR, or a remote store's own folder
     new_folder = folder is not None and not folder.exists()
     exists = folder is not None and (folder / META_FILE).exists()
     kb = None
@@ -40,13 +41,13 @@ def run(args: argparse.Namespace) -> int:
     try:
         with cancellable():                 # SIGTERM too: undo, then say so
             if exists:
-                kb = KnowledgeBase(path=folder, store=store_from_args(args), lock_timeout=args.lock_timeout, report=note)
+                kb = KnowledgeBase(path=folder, store=store, lock_timeout=args.lock_timeout, report=note)
                 n = kb.import_file(args.files, schema=args.schema, progress=True, report=note)
             elif args.schema == "infer":
-                kb = KnowledgeBase(store=store_from_args(args), path=folder, lock_timeout=args.lock_timeout, report=note)
+                kb = KnowledgeBase(store=store, path=folder, lock_timeout=args.lock_timeout, report=note)
                 n = kb.import_file(args.files, schema="infer", progress=True, report=note)
             else:
-                kb = KnowledgeBase(args.schema or "link", store=store_from_args(args), path=folder,
+                kb = KnowledgeBase(args.schema or "link", store=store, path=folder,
                                    lock_timeout=args.lock_timeout, report=note)
                 n = kb.import_file(args.files, progress=True, report=note)
     except BaseException as e:
