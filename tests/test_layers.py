@@ -13,12 +13,16 @@ import os
 import shutil
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import grimp
 import networkx as nx
 import pytest
+
+try:
+    import tomllib
+except ModuleNotFoundError:             # Python 3.10
+    import tomli as tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE_DIRS = {"linkkb": "kb", "linkkb/reasoners": "reasoners", "linkkb/adapters": "adapters",
