@@ -474,20 +474,31 @@ class KnowledgeBase:
 
     # ---- SPARQL ----------------------------------------------------------------------------------
     def sparql(self, query: str, timeout: float | None = 30.0, allow_service: bool = False,
-               reasoner: "str | Any | None" = None) -> "SelectResult | bool | list[tuple]":
+               reasoner: "str | Any | None" = None, terms: bool = False, default_graph: Sequence[str] | None = None,
+               named_graphs: Sequence[str] | None = None, base_iri: str | None = None) -> "SelectResult | bool | list[tuple]":
         """Run a read-only SPARQL query over observed and predicted facts (the default graph is their
         union; the prefixes lk, val, prov, rdf, rdfs, skos, xsd are predeclared). SELECT -> rows
-        (dicts of python values: IRIs as :class:`linkkb.store.IRI` strings, numbers as int/float),
-        ASK -> bool, CONSTRUCT/DESCRIBE -> list of (s, p, o).
+        (dicts variable -> value, None where unbound, with ``.variables``), ASK -> bool,
+        CONSTRUCT/DESCRIBE -> list of (s, p, o).
 
-        Updates are refused by name; ``SERVICE`` (a call to another endpoint over the network) only
-        with ``allow_service=True``; after ``timeout`` seconds (None: no limit) the query is abandoned
-        with a :class:`QueryError`, and Ctrl-C returns at once (see :mod:`linkkb.sparql_guard`).
+        Values are lossless Python values by default (IRIs as :class:`linkkb.store.IRI`, language
+        tags and datatypes kept: see :mod:`linkkb.sparql_results`), because planners use them as
+        numbers, dates and strings at once; ``terms=True`` gives the pyoxigraph terms themselves
+        (``NamedNode``, ``Literal``, ``BlankNode``; graphs as ``Triple``), which
+        :func:`linkkb.sparql_results.serialize` writes in any standard format.
+        ``default_graph`` / ``named_graphs``: the protocol dataset (graph IRIs; it replaces the
+        query's FROM / FROM NAMED); ``base_iri`` resolves relative IRIs.
+
+        Updates are refused by name (use :meth:`update`); ``SERVICE`` (a call to another endpoint
+        over the network) only with ``allow_service=True``; after ``timeout`` seconds (None: no
+        limit) the query is abandoned with a :class:`QueryError`, and Ctrl-C returns at once (see
+        :mod:`linkkb.sparql_guard`).
 
         With ``reasoner``, the query may call it inline: ``lk:predict(?obs, lk:location)``,
         ``lk:probability(?obs, lk:location, ?value)`` (:mod:`linkkb.sparql_functions`; in-process
         stores only)."""
         from .sparql_guard import check, run_with_timeout
+        from .sparql_results import as_python
 
         check(query, allow_service=allow_service)
         functions = None
@@ -501,12 +512,54 @@ class KnowledgeBase:
 
         def run():
             try:
-                return self.store.query(query, functions=functions) if functions else self.store.query(query)
+                answer = self.store.query_terms(query, functions=functions, default_graph=default_graph,
+                                                named_graphs=named_graphs, base_iri=base_iri)
+                return answer if terms else as_python(answer)
             except OSError as e:           # e.g. a SERVICE endpoint that cannot be reached
                 why = str(e)               # (raised outside the handler: the store's result objects
             raise QueryError(f"the query failed: {why}")   # must not travel to another thread)
 
         return run_with_timeout(run, timeout)
+
+    def update(self, sparql: str, allow_network: bool = False, using_graphs: Sequence[str] = (),
+               using_named_graphs: Sequence[str] = (), base_iri: str | None = None) -> int:
+        """Run a SPARQL 1.1 update on the KB; returns how many observed facts it added or removed.
+
+        It is tried first on a staged copy of the store and made only if every observation it
+        touched is still valid under the schema (known values of their roles, at most one value of a
+        single-valued role): a refused update (:class:`QueryError` naming the problem) changes
+        nothing. ``LOAD`` and ``SERVICE`` reach the network and are refused unless
+        ``allow_network``. A change of the observed facts gives a new ``data_version``, so stored
+        models trained before it are stale. ``using_graphs`` / ``using_named_graphs``: the
+        protocol's update dataset (:func:`linkkb.sparql_update.with_using`); ``base_iri`` resolves
+        relative IRIs. Inside an update the default graph is the store's own (no union)."""
+        from .sparql_guard import check_update
+        from .sparql_update import schema_problems, with_using
+
+        self._check_writable()
+        check_update(sparql, allow_network=allow_network)
+        text = with_using(sparql, using_graphs, using_named_graphs)
+        staged = self.store.staged_copy()
+        try:
+            try:
+                staged.update(text, base_iri=base_iri)
+            except OSError as e:
+                raise QueryError(f"the update failed: {e}") from None
+            before, after = set(self.store.triples(ns.OBSERVED_GRAPH)), set(staged.triples(ns.OBSERVED_GRAPH))
+        finally:
+            staged.close()
+        single = {iri: self._single[i] for i, iri in enumerate(self._encoder.role_iris)}
+        owner = {iri: self._encoder.role_iris[self._role_of[g]] for g, iri in enumerate(self._encoder.value_iris)}
+        problems = schema_problems(before, after, single, owner)
+        if problems:
+            more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
+            raise QueryError("the update was refused, nothing changed: it would leave observations invalid "
+                             "under the schema: " + "; ".join(problems[:3]) + more)
+        changed = len(before ^ after)
+        if changed:
+            self._data_changed()
+        self.store.update(text, base_iri=base_iri)
+        return changed
 
     # ---- predictions ------------------------------------------------------------------------------
     def _exists(self, iri: str) -> str | None:

@@ -29,9 +29,15 @@ _BLANK = re.compile(r'"""(?:[^"\\]|\\.|"(?!""))*"""|\'\'\'(?:[^\'\\]|\\.|\'(?!\'
                     r'|"(?:[^"\\\n]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\'|<[^<>"{}|^`\\\s]*>|#[^\n]*')
 
 
+def blanked(text: str) -> str:
+    """``text`` with its strings, IRIs and comments replaced by spaces of the same length, so the
+    positions of its keywords and braces are those of the original."""
+    return _BLANK.sub(lambda m: " " * len(m.group(0)), text)
+
+
 def _keywords(query: str) -> list[str]:
     """Bare words of the query (not in strings, IRIs, comments; not variables or prefixed names)."""
-    text = _BLANK.sub(" ", query)
+    text = blanked(query)
     return [m.group(1).upper() for m in re.finditer(r"(?<![\w?$:.\-])([A-Za-z]+)(?![\w:\-])", text)]
 
 
@@ -47,6 +53,28 @@ def check(query: str, allow_service: bool = False) -> None:
     if "SERVICE" in words and not allow_service:
         raise QueryError("the query calls another endpoint (SERVICE) over the network; linkkb does not do "
                          "that unless asked: add --allow-service (kb.sparql(..., allow_service=True))")
+
+
+def check_update(update: str, allow_network: bool = False) -> None:
+    """Raise :class:`QueryError` for an empty update, or one that reaches the network (``LOAD``,
+    ``SERVICE``) when ``allow_network`` is False. What the update may change is checked by
+    ``KnowledgeBase.update`` on a staged copy."""
+    if not isinstance(update, str) or not update.strip():
+        raise QueryError("empty SPARQL update")
+    words = set(_keywords(update))
+    reach = sorted(words & {"LOAD", "SERVICE"})
+    if reach and not allow_network:
+        raise QueryError(f"the update reaches the network ({', '.join(reach)}); linkkb does not do that unless "
+                         "asked: kb.update(..., allow_network=True), 'linkkb sparql --update --allow-network'")
+    if "RAND" in words:
+        raise QueryError("the update uses RAND(): it is checked on a staged copy before it is made, and a "
+                         "random choice would differ between the two runs")
+
+
+def keywords(text: str) -> list[str]:
+    """The bare SPARQL keywords of ``text`` in order (upper case; strings, IRIs, comments, variables
+    and prefixed names left out)."""
+    return _keywords(text)
 
 
 def run_with_timeout(fn: Callable[[], Any], timeout: float | None) -> Any:

@@ -33,7 +33,6 @@ and QLever do this already); the KB's own queries name their graphs. See ``docs/
 from __future__ import annotations
 
 import io
-import json
 import os
 import time
 import uuid
@@ -42,7 +41,7 @@ from typing import Iterable, Iterator, Sequence
 
 from linkkb.ontology import DataFormatError, QueryError
 
-from .store import IRI, FORMATS, SelectResult, Store, StoreError, oxigraph_value, python_value, with_prefixes
+from .store import FORMATS, SelectResult, Store, StoreError, oxigraph_value, terms_of_answer, with_prefixes
 
 STAGING_PREFIX = "urn:linkkb:staging:"
 RESULTS_JSON = "application/sparql-results+json"
@@ -188,22 +187,41 @@ class SparqlStore(Store):
                           f"store at {self.update_url} ({e}); they hold no observed facts of the KB but "
                           "can be removed with DROP GRAPH")
 
-    def update(self, sparql_update: str) -> None:
-        self._update(with_prefixes(sparql_update))
+    def update(self, sparql_update: str, base_iri: str | None = None) -> None:
+        self._update(with_prefixes(_with_base(sparql_update, base_iri)))
+
+    def staged_copy(self) -> Store:
+        raise StoreError(f"the SPARQL store at {self.query_url} cannot be copied to try an update first; "
+                         "run updates on that store directly")
 
     # ---- reading ----------------------------------------------------------------------------------
-    def query(self, sparql: str):
-        r = self._send("POST", self.query_url, "query", data={"query": with_prefixes(sparql)},
+    def query_terms(self, sparql: str, functions=None, default_graph: Sequence[str] | None = None,
+                    named_graphs: Sequence[str] | None = None, base_iri: str | None = None):
+        """The store's answer parsed by pyoxigraph (SPARQL JSON results or N-Triples); the protocol
+        dataset travels as ``default-graph-uri`` / ``named-graph-uri``."""
+        import pyoxigraph as ox
+
+        data: list[tuple[str, str]] = [("query", with_prefixes(_with_base(sparql, base_iri)))]
+        data += [("default-graph-uri", g) for g in default_graph or ()]
+        data += [("named-graph-uri", g) for g in named_graphs or ()]
+        r = self._send("POST", self.query_url, "query", data=data,
                        headers={"Accept": f"{RESULTS_JSON}, {N_TRIPLES};q=0.9"})
         ctype = r.headers.get("content-type", "").split(";")[0].strip()
         if ctype in (RESULTS_JSON, "application/json"):
-            data = json.loads(r.content)
-            if "boolean" in data:
-                return bool(data["boolean"])
-            names = data["head"]["vars"]
-            rows = [{n: _json_value(b.get(n)) for n in names} for b in data["results"]["bindings"]]
-            return SelectResult(names, rows)
-        return [(s, p, o) for s, p, o, _ in self._parse(io.BytesIO(r.content))]
+            try:
+                return terms_of_answer(ox.parse_query_results(r.content, format=ox.QueryResultsFormat.JSON))
+            except SyntaxError as e:
+                raise StoreError(f"the SPARQL store at {self.query_url} sent invalid SPARQL JSON: {e}") from None
+        return list(ox.parse(r.content, format=ox.RdfFormat.N_TRIPLES))
+
+    def query(self, sparql: str, functions=None):
+        answer = self.query_terms(sparql)
+        if isinstance(answer, SelectResult):
+            return SelectResult(answer.variables, ({n: None if row.get(n) is None else oxigraph_value(row[n])
+                                                    for n in answer.variables} for row in answer))
+        if isinstance(answer, bool):
+            return answer
+        return [(oxigraph_value(t.subject), oxigraph_value(t.predicate), oxigraph_value(t.object)) for t in answer]
 
     def _parse(self, stream) -> Iterator[tuple]:
         import pyoxigraph as ox
@@ -303,17 +321,9 @@ def _insert_data(chunk: dict[str, list[str]]) -> str:
     return "INSERT DATA {\n" + "\n".join(parts) + "\n}"
 
 
-def _json_value(b: dict | None) -> object:
-    if b is None:
-        return None
-    t = b.get("type")
-    if t == "uri":
-        return IRI(b["value"])
-    if t == "bnode":
-        return f"_:{b['value']}"
-    return python_value(b["value"], b.get("datatype"))
-
-
+def _with_base(text: str, base_iri: str | None) -> str:
+    """The query or update with a BASE declaration first, when a base IRI is given."""
+    return f"BASE <{base_iri}>\n{text}" if base_iri else text
 
 
 class _ResponseReader(io.RawIOBase):

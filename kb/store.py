@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import io
 import itertools
-import warnings
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Sequence
 
@@ -101,29 +100,17 @@ def python_value(lexical: str, datatype: str | None) -> object:
     return lexical
 
 
-def _unescape(text: str) -> str:
-    if "\\" not in text:
-        return text
-    out, i = [], 0
-    while i < len(text):
-        c = text[i]
-        if c == "\\" and i + 1 < len(text):
-            out.append({"n": "\n", "r": "\r", '"': '"', "\\": "\\"}.get(text[i + 1], text[i + 1]))
-            i += 2
-        else:
-            out.append(c)
-            i += 1
-    return "".join(out)
+def terms_of_answer(res) -> "SelectResult | bool | list":
+    """A pyoxigraph answer (QuerySolutions, QueryBoolean, QueryTriples) read into a
+    :class:`SelectResult` of terms (None where unbound), a bool, or a list of Triples."""
+    import pyoxigraph as ox
 
-
-def split_nquad(line: str) -> tuple[str, str, str, str]:
-    """(subject, predicate, object, graph) terms of an N-Quads line written by this package."""
-    body = line.rstrip()
-    if not body.endswith(" ."):
-        raise DataFormatError(f"not an N-Quads line: {line!r}")
-    s, p, rest = body[:-2].split(" ", 2)
-    o, g = rest.rsplit(" ", 1)
-    return s, p, o, g
+    if isinstance(res, ox.QuerySolutions):
+        names = [v.value for v in res.variables]
+        return SelectResult(names, ({n: sol[n] for n in names} for sol in res))
+    if isinstance(res, ox.QueryBoolean):
+        return bool(res)
+    return list(res)
 
 
 def with_prefixes(query: str) -> str:
@@ -152,8 +139,22 @@ class Store:
         ``check`` is called between pieces; an exception from it aborts the transaction."""
         raise NotImplementedError
 
-    def update(self, sparql_update: str) -> None:
-        """Run a SPARQL 1.1 update (standard prefixes predeclared)."""
+    def update(self, sparql_update: str, base_iri: str | None = None) -> None:
+        """Run a SPARQL 1.1 update (standard prefixes predeclared; relative IRIs resolved against
+        ``base_iri``). The KB's own writes use it; changes by users go through ``KnowledgeBase.update``."""
+        raise NotImplementedError
+
+    def query_terms(self, sparql: str, functions: "dict | None" = None, default_graph: "Sequence[str] | None" = None,
+                    named_graphs: "Sequence[str] | None" = None, base_iri: str | None = None):
+        """Like :meth:`query`, but every value is the RDF term the store holds (a pyoxigraph
+        ``NamedNode``, ``Literal`` or ``BlankNode``); CONSTRUCT/DESCRIBE give pyoxigraph ``Triple``\ s.
+        ``default_graph`` / ``named_graphs`` (graph IRIs; either given: both replace the query's own
+        dataset, an absent one meaning no graph) are the SPARQL protocol's dataset; ``base_iri``
+        resolves relative IRIs."""
+        raise NotImplementedError
+
+    def staged_copy(self) -> "Store":
+        """An in-memory copy of every quad, on which an update can be tried before it is made here."""
         raise NotImplementedError
 
     def query(self, sparql: str, functions: "dict | None" = None) -> "SelectResult | bool | list[tuple]":
@@ -182,7 +183,8 @@ class Store:
         return self.count()
 
 
-def _check_format(fmt: str) -> tuple[str, str, bool]:
+def check_format(fmt: str) -> tuple[str, str, bool]:
+    """The :data:`FORMATS` entry of an export format, or a clear error naming the formats."""
     if fmt not in FORMATS:
         raise DataFormatError(f"unknown RDF export format {fmt!r}; use one of {', '.join(FORMATS)}")
     return FORMATS[fmt]
@@ -251,9 +253,17 @@ class OxigraphStore(Store):
         if self.read_only:
             raise StoreError(f"the store at {self.path} is open read-only")
 
-    def update(self, sparql_update: str) -> None:
+    def update(self, sparql_update: str, base_iri: str | None = None) -> None:
         self._writable()
-        self._store.update(sparql_update, prefixes=PREFIXES)
+        try:
+            self._store.update(sparql_update, prefixes=PREFIXES, base_iri=base_iri)
+        except SyntaxError as e:
+            raise QueryError(f"SPARQL update syntax error: {e}") from None
+
+    def staged_copy(self) -> "OxigraphStore":
+        copy = OxigraphStore()
+        copy._store.extend(self._store)
+        return copy
 
     def _value(self, term) -> object:
         return oxigraph_value(term)
@@ -272,30 +282,39 @@ class OxigraphStore(Store):
             return ox.Literal(repr(value), datatype=ox.NamedNode(ns.XSD + "double"))
         return ox.Literal(str(value))
 
-    def query(self, sparql: str, functions: "dict | None" = None):
-        custom = None
+    def _run(self, sparql: str, functions, default_graph=None, named_graphs=None, base_iri=None):
+        """pyoxigraph's own answer object (lazy: read it in the calling thread)."""
+        ox = self._ox
+        kw: dict = {"prefixes": PREFIXES, "base_iri": base_iri}
         if functions:
-            custom = {self._ox.NamedNode(iri): (lambda f: lambda *args: self._term(f(*map(self._value, args))))(f)
-                      for iri, f in functions.items()}
+            kw["custom_functions"] = {
+                ox.NamedNode(iri): (lambda f: lambda *args: self._term(f(*map(self._value, args))))(f)
+                for iri, f in functions.items()}
+        if default_graph is None and named_graphs is None:
+            kw["use_default_graph_as_union"] = True
+        else:
+            kw["default_graph"] = [ox.NamedNode(g) for g in default_graph or ()]
+            kw["named_graphs"] = [ox.NamedNode(g) for g in named_graphs or ()]
         try:
-            res = self._store.query(sparql, prefixes=PREFIXES, use_default_graph_as_union=True,
-                                    **({"custom_functions": custom} if custom else {}))
+            return self._store.query(sparql, **kw)
         except SyntaxError as e:
             raise QueryError(f"SPARQL syntax error: {e}") from None
-        ox = self._ox
+
+    def query(self, sparql: str, functions: "dict | None" = None):
+        res = self._run(sparql, functions)
+        ox, value = self._ox, self._value
         if isinstance(res, ox.QuerySolutions):
             names = [v.value for v in res.variables]
-            rows = []
-            for sol in res:
-                row = {}
-                for n in names:
-                    t = sol[n]
-                    row[n] = None if t is None else self._value(t)
-                rows.append(row)
-            return SelectResult(names, rows)
+            return SelectResult(names, ({n: None if sol[n] is None else value(sol[n]) for n in names}
+                                        for sol in res))
         if isinstance(res, ox.QueryBoolean):
             return bool(res)
-        return [(self._value(t.subject), self._value(t.predicate), self._value(t.object)) for t in res]
+        return [(value(t.subject), value(t.predicate), value(t.object)) for t in res]
+
+    def query_terms(self, sparql: str, functions: "dict | None" = None, default_graph=None, named_graphs=None,
+                    base_iri: str | None = None):
+        res = self._run(sparql, functions, default_graph, named_graphs, base_iri)
+        return terms_of_answer(res)
 
     def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
         value = self._value
@@ -309,7 +328,7 @@ class OxigraphStore(Store):
         return int(next(iter(res))["n"].value)
 
     def dump(self, path: str | Path, fmt: str, graphs: Sequence[str]) -> None:
-        attr, _, quads = _check_format(fmt)
+        attr, _, quads = check_format(fmt)
         ox = self._ox
         rdf_format = getattr(ox.RdfFormat, attr)
         prefixes = {"lk": ns.LK, "prov": ns.PROV, "xsd": ns.XSD, "rdf": ns.RDF, "rdfs": ns.RDFS}
@@ -334,142 +353,3 @@ class OxigraphStore(Store):
             if not self.read_only:
                 self.flush()
             self._store = None
-
-
-# ---- rdflib -------------------------------------------------------------------------------------
-class MemoryStore(Store):
-    """rdflib's in-memory ``Dataset`` (pure python; about 1 KB per triple)."""
-
-    kind = "memory"
-
-    def __init__(self) -> None:
-        import rdflib
-
-        self._rdflib = rdflib
-        self._ds = rdflib.Dataset(default_union=True)
-        self._iris: dict[str, object] = {}
-
-    def _term(self, text: str):
-        rdflib = self._rdflib
-        if text.startswith("<"):
-            node = self._iris.get(text)
-            if node is None:
-                node = self._iris[text] = rdflib.URIRef(text[1:-1])
-            return node
-        if text.startswith('"'):
-            end = text.rfind('"')
-            lexical, tail = _unescape(text[1:end]), text[end + 1:]
-            if tail.startswith("^^<"):
-                return rdflib.Literal(lexical, datatype=rdflib.URIRef(tail[3:-1]), normalize=False)
-            if tail.startswith("@"):
-                return rdflib.Literal(lexical, lang=tail[1:])
-            return rdflib.Literal(lexical)
-        raise DataFormatError(f"unsupported RDF term {text!r}")
-
-    def add_nquads(self, lines: Iterable[str], check: Callable[[], None] | None = None) -> int:
-        quads, count = [], 0
-        for block in lines:
-            count += 1                     # build every term first: nothing written on error
-            if check is not None and count % 1000 == 0:
-                check()
-            for line in block.splitlines():
-                s, p, o, g = split_nquad(line)
-                quads.append((self._term(s), self._term(p), self._term(o), self._term(g)))
-        store = self._ds.store
-        graphs = {}
-        added = []
-        try:
-            for s, p, o, g in quads:
-                ctx = graphs.get(g)
-                if ctx is None:
-                    ctx = graphs[g] = self._ds.graph(g)
-                if (s, p, o) not in ctx:
-                    store.add((s, p, o), ctx)
-                    added.append((s, p, o, ctx))
-        except BaseException:                   # undo: the store is as it was before
-            for s, p, o, ctx in added:
-                store.remove((s, p, o), ctx)
-            raise
-        return count
-
-    def update(self, sparql_update: str) -> None:
-        with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
-            warnings.simplefilter("ignore", DeprecationWarning)
-            self._ds.update(with_prefixes(sparql_update))
-
-    def _value(self, term) -> object:
-        rdflib = self._rdflib
-        if isinstance(term, rdflib.URIRef):
-            return IRI(str(term))
-        if isinstance(term, rdflib.Literal):
-            return python_value(str(term), str(term.datatype) if term.datatype else None)
-        if isinstance(term, rdflib.BNode):
-            return f"_:{term}"
-        return None if term is None else str(term)
-
-    def _rdf_term(self, value):
-        rdflib = self._rdflib
-        if value is None:
-            return None
-        if isinstance(value, IRI):
-            return rdflib.URIRef(value)
-        return rdflib.Literal(value)
-
-    def query(self, sparql: str, functions: "dict | None" = None):
-        from contextlib import ExitStack
-
-        with warnings.catch_warnings(), ExitStack() as stack:   # rdflib warns about its own deprecated internals
-            warnings.simplefilter("ignore", DeprecationWarning)
-            if functions:
-                from rdflib.plugins.sparql.operators import register_custom_function, unregister_custom_function
-
-                for iri, f in functions.items():
-                    fn = (lambda f: lambda *args: self._rdf_term(f(*map(self._value, args))))(f)
-                    register_custom_function(self._rdflib.URIRef(iri), fn, override=True)
-                    stack.callback(unregister_custom_function, self._rdflib.URIRef(iri), fn)
-            try:
-                res = self._ds.query(with_prefixes(sparql))
-            except Exception as e:  # pyparsing raises its own exception types
-                if type(e).__name__ in ("ParseException", "ParseSyntaxException"):
-                    raise QueryError(f"SPARQL syntax error: {e}") from None
-                raise
-            if res.type == "SELECT":
-                names = [str(v) for v in res.vars]
-                rows = [{n: self._value(row[i]) for i, n in enumerate(names)} for row in res]
-                return SelectResult(names, rows)
-            if res.type == "ASK":
-                return bool(res.askAnswer)
-            return [(self._value(s), self._value(p), self._value(o)) for s, p, o in res.graph]
-
-    def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
-        value = self._value
-        for s, p, o in self._ds.graph(self._rdflib.URIRef(graph)).triples((None, None, None)):
-            yield str(s), str(p), value(o)
-
-    def count(self, graph: str | None = None) -> int:
-        if graph is None:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", DeprecationWarning)
-                return sum(len(g) for g in self._ds.graphs())
-        return len(self._ds.graph(self._rdflib.URIRef(graph)))
-
-    def dump(self, path: str | Path, fmt: str, graphs: Sequence[str]) -> None:
-        _, rdflib_format, quads = _check_format(fmt)
-        rdflib = self._rdflib
-        if quads:
-            out = rdflib.Dataset()
-            for g in graphs:
-                target = out.graph(rdflib.URIRef(g))
-                for t in self._ds.graph(rdflib.URIRef(g)):
-                    target.add(t)
-        else:
-            out = rdflib.Graph()
-            for g in graphs:
-                for t in self._ds.graph(rdflib.URIRef(g)):
-                    out.add(t)
-        for k, v in PREFIXES.items():
-            out.bind(k, v)
-        with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
-            warnings.simplefilter("ignore", DeprecationWarning)
-            with atomic_write(path, binary=True) as f:
-                out.serialize(destination=f, format=rdflib_format, encoding="utf-8")

@@ -8,7 +8,8 @@ from pathlib import Path
 from linkkb.ontology import suggest
 
 from .sparql_store import SparqlStore
-from .store import DEFAULT_STORE, STORE_KINDS, MemoryStore, OxigraphStore, Store, StoreError
+from .memory_store import MemoryStore
+from .store import DEFAULT_STORE, STORE_KINDS, OxigraphStore, Store, StoreError
 
 
 def open_store(kind: str | None = None, path: str | Path | None = None, read_only: bool = False,

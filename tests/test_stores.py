@@ -9,7 +9,8 @@ import pytest
 from linkkb import KnowledgeBase
 from linkkb.ontology import Observation, SchemaError, UnknownValueError, write_jsonl
 from linkkb.ontology import namespaces as ns
-from linkkb.store import IRI, MemoryStore, StoreError, nt_iri, nt_literal
+from linkkb.memory_store import MemoryStore
+from linkkb.store import IRI, StoreError, nt_iri, nt_literal
 from linkkb.stores import open_store
 
 G = nt_iri(ns.OBSERVED_GRAPH)

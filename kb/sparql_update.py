@@ -1,0 +1,98 @@
+"""What ``KnowledgeBase.update`` needs beside the store: the protocol's update dataset written into
+the update, and the schema check of the observations an update touched.
+
+**The update dataset.** The SPARQL 1.1 Protocol's ``using-graph-uri`` / ``using-named-graph-uri``
+parameters mean ``USING <g>`` / ``USING NAMED <g>`` in every ``DELETE/INSERT ... WHERE`` operation of
+the request (https://www.w3.org/TR/sparql11-protocol/#update-dataset). No store of the KB takes
+them as arguments, so :func:`with_using` writes the clauses before each operation's top-level
+``WHERE`` (found with strings, IRIs and comments blanked out; ``DELETE WHERE`` takes none). An update
+that names its own dataset (``USING``, ``WITH``) as well is refused, as the protocol requires.
+
+**The schema check.** :func:`schema_problems` compares the observed graph before and after the
+update, and checks every observation whose facts changed: each role property holds a known value of
+that role, a single-valued role holds at most one, and role facts never outlive the node's
+``a lk:Observation``. ``KnowledgeBase.update`` runs the update on a staged copy of the store first and
+makes it only when this finds nothing, so a refused update changes nothing.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Iterable, Mapping, Sequence
+
+from linkkb.ontology import QueryError
+from linkkb.ontology import namespaces as ns
+
+from .sparql_guard import blanked
+
+_TOKEN = re.compile(r"[{}]|(?<![\w?$:.\-])[A-Za-z]+(?![\w:\-])")
+_IRI = re.compile(r"[A-Za-z][A-Za-z0-9+.\-]*:[^<>\"{}|^`\\\s]*")
+
+
+def check_graph_iris(iris: Sequence[str], parameter: str) -> list[str]:
+    """The graph IRIs of a protocol parameter, each checked to be an absolute IRI."""
+    for iri in iris:
+        if not _IRI.fullmatch(iri):
+            raise QueryError(f"{parameter}={iri!r} is not an absolute IRI")
+    return list(iris)
+
+
+def with_using(update: str, graphs: Sequence[str] = (), named: Sequence[str] = ()) -> str:
+    """``update`` with ``USING <g>`` for each of ``graphs`` and ``USING NAMED <g>`` for each of
+    ``named`` before the top-level ``WHERE`` of each of its DELETE/INSERT operations."""
+    graphs = check_graph_iris(graphs, "using-graph-uri")
+    named = check_graph_iris(named, "using-named-graph-uri")
+    if not graphs and not named:
+        return update
+    clause = " ".join([f"USING <{g}>" for g in graphs] + [f"USING NAMED <{g}>" for g in named]) + " "
+    text, depth, previous, cuts = blanked(update), 0, "", []
+    for m in _TOKEN.finditer(text):
+        token = m.group(0)
+        if token == "{":
+            depth += 1
+        elif token == "}":
+            depth -= 1
+        elif depth == 0:
+            word = token.upper()
+            if word in ("USING", "WITH"):
+                raise QueryError(f"the update names its own dataset ({word}) and the request gives "
+                                 "using-graph-uri / using-named-graph-uri; give one or the other")
+            if word == "WHERE" and previous != "DELETE":
+                cuts.append(m.start())
+            previous = word
+            continue
+        previous = token
+    for at in reversed(cuts):
+        update = update[:at] + clause + update[at:]
+    return update
+
+
+def schema_problems(before: Iterable[tuple], after: Iterable[tuple], roles: Mapping[str, bool],
+                    value_roles: Mapping[str, str]) -> list[str]:
+    """What is wrong with the observations whose facts differ between ``before`` and ``after``
+    (sets of (subject, predicate, object) of the observed graph). ``roles``: role IRI -> whether
+    single-valued; ``value_roles``: value IRI -> the role IRI it belongs to."""
+    before, after = set(before), set(after)
+    touched = {t[0] for t in before ^ after}
+    facts: dict[str, list[tuple[str, object]]] = {s: [] for s in touched}
+    for s, p, o in after:
+        if s in facts:
+            facts[s].append((str(p), o))
+    problems = []
+    for s in sorted(touched):
+        pairs = facts[s]
+        typed = (ns.RDF_TYPE, ns.OBSERVATION) in [(p, str(o)) for p, o in pairs]
+        held = [(p, o) for p, o in pairs if p in roles]
+        if held and not typed:
+            problems.append(f"<{s}> keeps role facts but is no longer an lk:Observation")
+            continue
+        for p, o in held:
+            if value_roles.get(str(o)) != p:
+                shown = f"<{o}>" if type(o).__name__ == "IRI" else repr(o)
+                problems.append(f"<{s}> <{p}> {shown}: not a value of that role in the schema")
+        for p, single in roles.items():
+            values = sorted(str(o) for q, o in held if q == p)
+            if single and len(values) > 1:
+                problems.append(f"<{s}> has {len(values)} values of the single-valued role <{p}>: "
+                                + ", ".join(values))
+    return problems
