@@ -147,7 +147,7 @@ class Store:
     def query_terms(self, sparql: str, functions: "dict | None" = None, default_graph: "Sequence[str] | None" = None,
                     named_graphs: "Sequence[str] | None" = None, base_iri: str | None = None):
         """Like :meth:`query`, but every value is the RDF term the store holds (a pyoxigraph
-        ``NamedNode``, ``Literal`` or ``BlankNode``); CONSTRUCT/DESCRIBE give pyoxigraph ``Triple``\ s.
+        ``NamedNode``, ``Literal`` or ``BlankNode``); CONSTRUCT/DESCRIBE give pyoxigraph ``Triple`` objects.
         ``default_graph`` / ``named_graphs`` (graph IRIs; either given: both replace the query's own
         dataset, an absent one meaning no graph) are the SPARQL protocol's dataset; ``base_iri``
         resolves relative IRIs."""

@@ -9,7 +9,7 @@ Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``)
 ``GET  /observations``      stored observations (``object_id``, ``latest``, ``limit``, ``offset``)
 ``POST /ask``               a query: ``known`` + ``target`` (or an English ``command``) -> distribution
 ``POST /search``            object search: ranked (room, location) pairs for a description
-``GET|POST /sparql``        SPARQL 1.1 protocol; queries read-only, updates only with the token
+``GET|POST /sparql``        SPARQL 1.1 protocol (``sparql_protocol``); updates need --allow-updates + token
 ``GET  /reasoners``         registered reasoners
 ``POST /train``             train a reasoner on the KB (stored in the KB folder when there is one)
 ``POST /reload``            load a reasoner's model from a model folder / the KB folder
@@ -24,7 +24,8 @@ is being answered, new asks queue, and the next batch answers them all with one 
 
 Security: with a token (``--token`` / ``LINKKB_SERVE_TOKEN``) every endpoint except ``/health`` needs
 ``Authorization: Bearer TOKEN`` (401 otherwise); binding to anything but loopback requires one. A
-SPARQL update needs the token even on loopback. Bodies over ``max_body`` bytes get 413; malformed
+SPARQL update needs ``--allow-updates`` and the token, even on loopback. CORS is off unless
+``--cors ORIGIN`` (``http_options``). Bodies over ``max_body`` bytes get 413; malformed
 bodies 422 with JSON naming the field (``{"error": "...", "field": "observations.0.properties"}``).
 """
 
@@ -46,7 +47,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse, Response
 
 from linkkb.ontology import LinkKBError, Query, QueryError
-from linkkb.store import IRI, StoreError, nt_iri, nt_literal
+from linkkb.store import StoreError
 
 from .service_schemas import (AskRequest, AskResponse, Health, ObservationList, ObserveRequest, ObserveResponse,
                               ReasonerOut, ReloadRequest, ReloadResponse, SearchRequest, SearchResponse,
@@ -55,7 +56,6 @@ from .service_schemas import (AskRequest, AskResponse, Health, ObservationList, 
 TOKEN_ENV = "LINKKB_SERVE_TOKEN"
 DEFAULT_MAX_BODY = 8 << 20
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
-XSD = "http://www.w3.org/2001/XMLSchema#"
 MAX_BATCH = 512
 
 
@@ -330,32 +330,14 @@ def _refused(status: int, field: str, errors: tuple = (LinkKBError,), prefix: st
                            ) from None
 
 
-def _sparql_term(v: Any) -> dict:
-    if isinstance(v, IRI):
-        return {"type": "uri", "value": str(v)}
-    if isinstance(v, bool):
-        return {"type": "literal", "value": "true" if v else "false", "datatype": XSD + "boolean"}
-    if isinstance(v, int):
-        return {"type": "literal", "value": str(v), "datatype": XSD + "integer"}
-    if isinstance(v, float):
-        return {"type": "literal", "value": repr(v), "datatype": XSD + "double"}
-    if isinstance(v, str) and v.startswith("_:"):
-        return {"type": "bnode", "value": v[2:]}
-    return {"type": "literal", "value": str(v)}
+def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body: int = DEFAULT_MAX_BODY,
+               allow_updates: bool = False, cors: tuple[str, ...] = ()) -> FastAPI:
+    """The FastAPI app serving ``kb``. ``token``: required on every endpoint but /health when set.
+    ``allow_updates``: accept SPARQL updates (with the token); ``cors``: browser origins allowed."""
+    from .http_options import OptionsAndCors
 
-
-def _nt_term(v: Any) -> str:
-    if isinstance(v, IRI):
-        return nt_iri(v)
-    if isinstance(v, str) and v.startswith("_:"):
-        return v
-    t = _sparql_term(v)
-    return nt_literal(t["value"], t.get("datatype"))
-
-
-def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body: int = DEFAULT_MAX_BODY) -> FastAPI:
-    """The FastAPI app serving ``kb``. ``token``: required on every endpoint but /health when set."""
     service = Service(kb, reasoner, token)
+    service.allow_updates = bool(allow_updates)
 
     async def lifespan(app):
         service.batcher = AskBatcher(service)
@@ -368,6 +350,7 @@ def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body
                               "observations in, ranked answers out.", lifespan=lifespan)
     app.state.service = service
     app.add_middleware(_Guard, limit=max_body, token=token, metrics=service.metrics)
+    app.add_middleware(OptionsAndCors, routes=lambda: app.routes, origins=cors)     # outside the token check
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError):
@@ -483,60 +466,12 @@ def create_app(kb, reasoner: str = "link-ar", token: str | None = None, max_body
         hits = [{"room": v[0], "location": v[1], "probability": float(p)} for v, p in zip(d.values, d.probs)]
         return JSONResponse({"hits": hits, "mode": "joint", "reasoner": d.reasoner})
 
-    # ---- SPARQL 1.1 protocol ---------------------------------------------------------------------------
-    @app.get("/sparql")
-    def sparql_get(query: Optional[str] = None):
-        if not query:
-            raise ServiceError(400, "GET /sparql needs a query parameter (updates go by POST)", "query")
-        return _sparql_query(query)
+    # ---- SPARQL 1.1 protocol (linkkb.app.sparql_protocol) ----------------------------------------------
+    @app.api_route("/sparql", methods=["GET", "POST"])
+    async def sparql(request: Request):
+        from .sparql_protocol import handle
 
-    @app.post("/sparql")
-    async def sparql_post(request: Request):
-        ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
-        raw = await request.body()
-        query = update = None
-        if ctype == "application/sparql-query":
-            query = raw.decode("utf-8", "replace")
-        elif ctype == "application/sparql-update":
-            update = raw.decode("utf-8", "replace")
-        elif ctype == "application/x-www-form-urlencoded":
-            from urllib.parse import parse_qs
-
-            form = parse_qs(raw.decode("utf-8", "replace"))
-            query = (form.get("query") or [None])[0]
-            update = (form.get("update") or [None])[0]
-        else:
-            raise ServiceError(415, f"unsupported content type {ctype!r}: use application/sparql-query, "
-                                    "application/sparql-update or application/x-www-form-urlencoded", "content-type")
-        from starlette.concurrency import run_in_threadpool
-
-        if update is not None:
-            if not service.token:
-                raise ServiceError(403, "SPARQL updates need the write token: start the server with --token "
-                                        f"(or {TOKEN_ENV}) and send it as 'Authorization: Bearer TOKEN'", "update")
-            return await run_in_threadpool(_sparql_update, update)
-        if not query:
-            raise ServiceError(400, "POST /sparql needs a query or an update", "query")
-        return await run_in_threadpool(_sparql_query, query)
-
-    def _sparql_query(text: str):
-        with _refused(400, "query"), service.read_lock:
-            result = kb.sparql(text)
-        if isinstance(result, bool):
-            return JSONResponse({"head": {}, "boolean": result}, media_type="application/sparql-results+json")
-        if hasattr(result, "variables"):
-            names = result.variables
-            bindings = [{n: _sparql_term(row[n]) for n in names if row.get(n) is not None} for row in result]
-            return JSONResponse({"head": {"vars": names}, "results": {"bindings": bindings}},
-                                media_type="application/sparql-results+json")
-        body = "".join(f"{_nt_term(s)} {_nt_term(p)} {_nt_term(o)} .\n" for s, p, o in result)
-        return Response(body, media_type="application/n-triples")
-
-    def _sparql_update(text: str):
-        refused = _refused(400, "update", (LinkKBError, SyntaxError, ValueError, OSError), "the update was refused: ")
-        with refused, service.write_lock:
-            kb.store.update(text)
-        return Response(status_code=204)
+        return await handle(request, service)
 
     # ---- models -------------------------------------------------------------------------------------------
     @app.post("/train", response_model=TrainResponse)
@@ -588,11 +523,15 @@ def _version() -> str:
 
 
 def serve(kb, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "link-ar", token: str | None = None,
-          max_body: int = DEFAULT_MAX_BODY, log_level: str = "warning") -> None:
+          max_body: int = DEFAULT_MAX_BODY, log_level: str = "warning", allow_updates: bool = False,
+          cors: tuple[str, ...] = ()) -> None:
     """Run the service with uvicorn until interrupted (one process: the KB lives in it)."""
     import uvicorn
 
     token = token or os.environ.get(TOKEN_ENV) or None
     check_bind(host, token)
-    app = create_app(kb, reasoner=reasoner, token=token, max_body=max_body)
+    if allow_updates and not token:
+        raise LinkKBError("--allow-updates needs a token (--token TOKEN or LINKKB_SERVE_TOKEN): updates "
+                          "change the robot's memory")
+    app = create_app(kb, reasoner=reasoner, token=token, max_body=max_body, allow_updates=allow_updates, cors=cors)
     uvicorn.run(app, host=host, port=port, log_level=log_level, access_log=False)

@@ -18,10 +18,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "needs --token)")
     p.add_argument("--port", type=int, default=8000, help="port (default 8000)")
     p.add_argument("--token", default=None, help="bearer token every request but /health must send "
-                   "(default: $LINKKB_SERVE_TOKEN); also the write token for SPARQL updates")
+                   "(default: $LINKKB_SERVE_TOKEN); SPARQL updates also need --allow-updates")
     p.add_argument("--reasoner", default="link-ar", help="default reasoner for ask and search (default link-ar)")
     p.add_argument("--max-body", type=int, default=8 << 20, metavar="BYTES",
                    help="largest request body in bytes; bigger ones get 413 (default 8 MiB)")
+    p.add_argument("--allow-updates", action="store_true",
+                   help="accept SPARQL updates at /sparql (needs --token; checked against the schema)")
+    p.add_argument("--cors", nargs="+", default=[], metavar="ORIGIN",
+                   help="let browser clients of these origins call the service (e.g. https://yasgui.org; "
+                   "'*' for any); off by default")
     p.add_argument("--log-level", default="warning", choices=["critical", "error", "warning", "info", "debug"])
 
 
@@ -36,12 +41,17 @@ def run(args: argparse.Namespace) -> int:
 
     token = args.token or os.environ.get(TOKEN_ENV) or None
     check_bind(args.host, token)                 # before loading anything
+    if args.allow_updates and not token:
+        from linkkb.ontology import LinkKBError
+
+        raise LinkKBError("--allow-updates needs a token (--token TOKEN or LINKKB_SERVE_TOKEN): updates "
+                          "change the robot's memory")
     kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note,
                             read_only=False, lock_timeout=args.lock_timeout)   # the service writes
     note(f"linkkb: serving {kb!r} on http://{args.host}:{args.port} (OpenAPI: /docs)")
     try:
         serve(kb, args.host, args.port, reasoner=args.reasoner, token=token, max_body=args.max_body,
-              log_level=args.log_level)
+              log_level=args.log_level, allow_updates=args.allow_updates, cors=tuple(args.cors))
     finally:
         kb.close()
     return 0

@@ -1,0 +1,84 @@
+"""``OPTIONS``, ``Allow`` and CORS for every route of the service (pure ASGI middleware).
+
+- ``OPTIONS PATH`` answers 204 with ``Allow`` listing every method some route serves at PATH
+  (GET, POST, ...; HEAD with GET; OPTIONS itself), 404 for a path no route serves. It needs no token,
+  so browsers can ask before they send one.
+- A 405 answer gets the same complete ``Allow`` (Starlette names only the first route that matched
+  the path, so ``GET`` and ``POST`` routes of one path hid each other).
+- CORS is off by default: no ``Access-Control-*`` header is ever sent. ``linkkb serve --cors ORIGIN``
+  (repeatable; ``*`` for any) allows browser clients of those origins: preflight requests get
+  ``Access-Control-Allow-Origin/-Methods/-Headers``, every answer to such an origin gets
+  ``Access-Control-Allow-Origin`` and ``Vary: Origin``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Iterable, Sequence
+
+ALLOW_HEADERS = "Accept, Authorization, Content-Type, Idempotency-Key"
+
+
+def allowed_methods(routes: Iterable[Any], path: str) -> list[str]:
+    """Every method that a route serving ``path`` takes (with HEAD beside GET, and OPTIONS), or []
+    when no route serves the path."""
+    methods: set[str] = set()
+    for route in routes:
+        regex = getattr(route, "path_regex", None)
+        if regex is not None and regex.match(path) and getattr(route, "methods", None):
+            methods |= set(route.methods)
+    if not methods:
+        return []
+    if "GET" in methods:
+        methods.add("HEAD")
+    methods.add("OPTIONS")
+    order = ["GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"]
+    return sorted(methods, key=lambda m: order.index(m) if m in order else len(order))
+
+
+class OptionsAndCors:
+    """ASGI middleware: OPTIONS, a complete Allow on 405, and CORS for ``origins`` (see the module)."""
+
+    def __init__(self, app: Any, routes: Callable[[], Sequence[Any]], origins: Sequence[str] = ()) -> None:
+        self.app, self.routes, self.origins = app, routes, tuple(origins)
+
+    def _origin(self, headers: dict) -> str | None:
+        origin = headers.get(b"origin", b"").decode("latin-1")
+        if origin and ("*" in self.origins or origin in self.origins):
+            return origin
+        return None
+
+    async def __call__(self, scope: dict, receive: Callable, send: Callable) -> None:
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        headers = dict(scope["headers"])
+        origin = self._origin(headers)
+        allow = allowed_methods(self.routes(), scope["path"])
+        if scope["method"] == "OPTIONS":
+            extra = [(b"allow", ", ".join(allow).encode())] if allow else []
+            if origin is not None and allow:
+                asked = headers.get(b"access-control-request-headers", b"").decode("latin-1")
+                extra += [(b"access-control-allow-methods", ", ".join(allow).encode()),
+                          (b"access-control-allow-headers", (asked or ALLOW_HEADERS).encode("latin-1")),
+                          (b"access-control-max-age", b"600")]
+            extra += self._cors(origin)
+            await send({"type": "http.response.start", "status": 204 if allow else 404,
+                        "headers": extra + [(b"content-length", b"0")]})
+            return await send({"type": "http.response.body", "body": b""})
+
+        async def patched(message: dict) -> None:
+            if message["type"] == "http.response.start":
+                out = [(k, v) for k, v in message.get("headers", [])
+                       if not (message["status"] == 405 and k.lower() == b"allow")]
+                if message["status"] == 405 and allow:
+                    out.append((b"allow", ", ".join(allow).encode()))
+                message = {**message, "headers": out + self._cors(origin)}
+            await send(message)
+
+        await self.app(scope, receive, patched)
+
+    def _cors(self, origin: str | None) -> list[tuple[bytes, bytes]]:
+        if origin is None:
+            return []
+        value = b"*" if self.origins == ("*",) else origin.encode("latin-1")
+        return [(b"access-control-allow-origin", value), (b"vary", b"Origin"),
+                (b"access-control-expose-headers", b"Content-Type, Allow")]

@@ -1,0 +1,219 @@
+"""The SPARQL 1.1 Protocol at ``/sparql`` (https://www.w3.org/TR/sparql11-protocol/): requests
+read strictly, answers negotiated, written by pyoxigraph.
+
+- **Operations.** Query by ``GET ?query=``, ``POST`` form (``query=``) or ``POST
+  application/sparql-query``; update by ``POST`` form (``update=``) or ``POST
+  application/sparql-update``. Exactly one ``query`` or one ``update``: two of either, or both, are
+  400. An update by GET is 400. Any other content type is 415.
+- **Bodies are UTF-8**: a ``charset`` other than UTF-8, or bytes that are not UTF-8, get 400 naming it.
+- **Dataset.** ``default-graph-uri`` / ``named-graph-uri`` (queries) replace the query's own FROM /
+  FROM NAMED; ``using-graph-uri`` / ``using-named-graph-uri`` (updates) become USING / USING NAMED
+  (a conflict with the update's own USING / WITH is 400). A parameter of the other operation is 400
+  by name, never ignored.
+- **Base IRI.** Relative IRIs resolve against the endpoint's own URL.
+- **Answers.** ``Accept`` picks the format: SELECT / ASK as SPARQL JSON, XML, CSV or TSV; CONSTRUCT /
+  DESCRIBE as Turtle, N-Triples, N-Quads, TriG, RDF/XML or JSON-LD. No acceptable type: 406 with the
+  list. Without ``Accept`` (or ``*/*``): JSON, and N-Triples for graphs.
+- **Updates** need the service started with ``--allow-updates`` (and a token); they run through
+  ``KnowledgeBase.update``, which refuses LOAD / SERVICE and any update leaving an observation invalid.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+from urllib.parse import parse_qsl
+
+from starlette.requests import Request
+from starlette.responses import JSONResponse, Response
+
+from linkkb.ontology import LinkKBError
+from linkkb.sparql_results import format_names, serialize
+from linkkb.store import StoreError
+
+FORM = "application/x-www-form-urlencoded"
+QUERY_TYPE = "application/sparql-query"
+UPDATE_TYPE = "application/sparql-update"
+QUERY_DATASET = ("default-graph-uri", "named-graph-uri")
+UPDATE_DATASET = ("using-graph-uri", "using-named-graph-uri")
+#: Extra names clients send for a format (beside pyoxigraph's own media types).
+ALIASES = {"application/json": "json", "application/xml": "xml", "text/xml": "xml", "text/plain": "nt",
+           "application/x-turtle": "ttl", "application/turtle": "ttl"}
+#: Without a preference: the first of these that the answer can be written in.
+DEFAULTS = ("json", "nt")
+
+
+class ProtocolError(Exception):
+    """A request the protocol refuses: answered as ``{"error", "field"}`` with ``status``."""
+
+    def __init__(self, status: int, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.status, self.message, self.field = status, message, field
+
+
+def _params(raw: bytes, where: str) -> list[tuple[str, str]]:
+    """Name/value pairs of a URL query string or a form body, decoded as UTF-8 (strictly)."""
+    try:
+        return parse_qsl(raw.decode("ascii"), keep_blank_values=True, encoding="utf-8", errors="strict")
+    except UnicodeDecodeError:
+        raise ProtocolError(400, f"the {where} is not UTF-8 (percent-encoded UTF-8 is required)", where) from None
+
+
+def _text(raw: bytes, ctype_header: str) -> str:
+    """A direct POST body as text: UTF-8 only, as the protocol requires."""
+    params = [p.strip() for p in ctype_header.split(";")[1:]]
+    for p in params:
+        key, _, value = p.partition("=")
+        if key.strip().lower() == "charset" and value.strip().strip('"').lower() not in ("utf-8", "utf8"):
+            raise ProtocolError(400, f"charset={value.strip()} is not supported: a SPARQL body must be UTF-8",
+                                "content-type")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ProtocolError(400, f"the body is not UTF-8 (byte {e.start}): a SPARQL body must be UTF-8",
+                            "body") from None
+
+
+async def read_request(request: Request) -> tuple[str, str, dict[str, list[str]]]:
+    """(``"query"`` or ``"update"``, its text, every parameter by name) of a protocol request."""
+    params = _params(request.scope.get("query_string", b""), "query string")
+    ctype_header = request.headers.get("content-type", "")
+    ctype = ctype_header.split(";")[0].strip().lower()
+    if request.method == "POST":
+        raw = await request.body()
+        if ctype == FORM:
+            params += _params(raw, "form body")
+        elif ctype in (QUERY_TYPE, UPDATE_TYPE):
+            params.append(("query" if ctype == QUERY_TYPE else "update", _text(raw, ctype_header)))
+        else:
+            raise ProtocolError(415, f"unsupported content type {ctype or '(none)'!r}: use {QUERY_TYPE}, "
+                                     f"{UPDATE_TYPE} or {FORM}", "content-type")
+    by_name: dict[str, list[str]] = {}
+    for k, v in params:
+        by_name.setdefault(k, []).append(v)
+    queries, updates = by_name.get("query", []), by_name.get("update", [])
+    if request.method == "GET" and updates:
+        raise ProtocolError(400, "an update must be sent by POST, never GET", "update")
+    if len(queries) + len(updates) != 1:
+        if queries and updates:
+            raise ProtocolError(400, "the request holds both a query and an update; send one", "query")
+        name = "query" if queries or not updates else "update"
+        if not queries and not updates:
+            raise ProtocolError(400, "the request holds no query (GET ?query=... or POST) and no update", "query")
+        raise ProtocolError(400, f"the request holds {len(by_name[name])} {name} values; send exactly one", name)
+    kind = "query" if queries else "update"
+    wrong = UPDATE_DATASET if kind == "query" else QUERY_DATASET
+    for name in wrong:
+        if name in by_name:
+            right = "updates" if kind == "query" else "queries"
+            raise ProtocolError(400, f"{name} is for {right}; this request is a {kind}", name)
+    return kind, (queries or updates)[0], by_name
+
+
+def _accepted(header: str) -> list[tuple[float, int, str]]:
+    """(q, specificity, media type) of each Accept entry, best first."""
+    out = []
+    for i, part in enumerate(header.split(",")):
+        fields = [f.strip() for f in part.split(";")]
+        media = fields[0].lower()
+        if not media:
+            continue
+        q = 1.0
+        for f in fields[1:]:
+            k, _, v = f.partition("=")
+            if k.strip().lower() == "q":
+                try:
+                    q = float(v)
+                except ValueError:
+                    q = 0.0
+        specific = 0 if media == "*/*" else 1 if media.endswith("/*") else 2
+        out.append((q, specific, i, media))
+    out.sort(key=lambda e: (-e[0], -e[1], e[2]))
+    return [(q, s, m) for q, s, _, m in out]
+
+
+def negotiate(accept: str, result: Any) -> str:
+    """The short format name to answer ``result`` in for an ``Accept`` header (406 if none fits)."""
+    formats = format_names(result)                    # short name -> media type
+    by_type = {m.split(";")[0].strip(): k for k, m in formats.items()}
+    by_type.update({m: k for m, k in ALIASES.items() if k in formats})
+    preferred = [k for k in DEFAULTS if k in formats] + list(formats)
+    entries = _accepted(accept) if accept.strip() else [(1.0, 0, "*/*")]
+    refused = {m for q, _, m in entries if q <= 0}
+    for q, specific, media in entries:
+        if q <= 0:
+            continue
+        if specific == 2 and media in by_type:
+            return by_type[media]
+        if specific < 2:
+            major = media.split("/")[0]
+            for k in preferred:
+                full = formats[k].split(";")[0].strip()
+                if full not in refused and (specific == 0 or full.startswith(major + "/")):
+                    return k
+    what = "a SELECT or ASK answer" if isinstance(result, bool) or hasattr(result, "variables") else "a graph"
+    types = ", ".join(dict.fromkeys(m.split(";")[0].strip() for m in formats.values()))
+    raise ProtocolError(406, f"none of the accepted types ({accept}) can hold {what}; this endpoint writes it "
+                             f"as: {types}", "accept")
+
+
+def _error(e: ProtocolError) -> JSONResponse:
+    return JSONResponse(status_code=e.status, content={"error": e.message, "field": e.field})
+
+
+def endpoint_iri(request: Request) -> str:
+    """The URL of the endpoint itself (no query string): the base IRI of relative IRIs."""
+    url = request.url
+    return f"{url.scheme}://{url.netloc}{url.path}"
+
+
+async def handle(request: Request, service: Any) -> Response:
+    """Answer one ``/sparql`` request for ``service`` (its ``kb``, ``read_lock``, ``write_lock``,
+    ``token`` and ``allow_updates``)."""
+    from starlette.concurrency import run_in_threadpool
+
+    try:
+        kind, text, params = await read_request(request)
+        if kind == "update":
+            if not getattr(service, "allow_updates", False) or not service.token:
+                raise ProtocolError(403, "this service accepts no SPARQL update: start it with --allow-updates "
+                                         "and --token TOKEN, and send 'Authorization: Bearer TOKEN'", "update")
+            await run_in_threadpool(_update, service, text, params, endpoint_iri(request))
+            return Response(status_code=204)
+        return await run_in_threadpool(_query, service, text, params, endpoint_iri(request),
+                                       request.headers.get("accept", ""))
+    except ProtocolError as e:
+        return _error(e)
+
+
+def _query(service: Any, text: str, params: dict[str, list[str]], base: str, accept: str) -> Response:
+    from linkkb.sparql_update import check_graph_iris
+
+    dataset: dict[str, Any] = {}
+    if any(name in params for name in QUERY_DATASET):
+        try:
+            dataset = {"default_graph": check_graph_iris(params.get("default-graph-uri", []), "default-graph-uri"),
+                       "named_graphs": check_graph_iris(params.get("named-graph-uri", []), "named-graph-uri")}
+        except LinkKBError as e:
+            raise ProtocolError(400, str(e), "default-graph-uri") from None
+    try:
+        with service.read_lock:
+            result = service.kb.sparql(text, terms=True, base_iri=base, **dataset)
+    except StoreError as e:
+        raise ProtocolError(503, str(e)) from None
+    except LinkKBError as e:
+        raise ProtocolError(400, str(e), "query") from None
+    fmt = negotiate(accept, result)
+    media = format_names(result)[fmt]
+    return Response(serialize(result, fmt), media_type=media, headers={"Vary": "Accept"})
+
+
+def _update(service: Any, text: str, params: dict[str, list[str]], base: str) -> None:
+    try:
+        with service.write_lock:
+            service.kb.update(text, using_graphs=params.get("using-graph-uri", []),
+                              using_named_graphs=params.get("using-named-graph-uri", []), base_iri=base)
+    except StoreError as e:
+        raise ProtocolError(503, str(e)) from None
+    except LinkKBError as e:
+        raise ProtocolError(400, f"the update was refused: {e}" if not str(e).startswith("the update") else str(e),
+                            "update") from None
