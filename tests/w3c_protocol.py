@@ -226,8 +226,9 @@ def summary(results: list[dict]) -> dict:
 
 
 @contextlib.contextmanager
-def linkkb_endpoint(folder: Path) -> Iterator[Endpoint]:
-    """``linkkb serve --kb FOLDER --token T --allow-updates`` on a free loopback port."""
+def linkkb_endpoint(folder: Path, updates: bool = True) -> Iterator[Endpoint]:
+    """``linkkb serve --kb FOLDER --token T --allow-updates`` on a free loopback port (``updates``
+    False: no token, no updates)."""
     from linkkb import KnowledgeBase
 
     if not folder.exists():
@@ -235,13 +236,14 @@ def linkkb_endpoint(folder: Path) -> Iterator[Endpoint]:
     port = free_port()
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     env.pop("LINKKB_SERVE_TOKEN", None)
+    extra = ["--token", TOKEN, "--allow-updates"] if updates else []
     proc = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--kb", str(folder), "--port",
-                             str(port), "--token", TOKEN, "--allow-updates"],
+                             str(port), *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
     try:
         wait_for_port(port, proc, "linkkb serve", timeout=60)
         url = f"http://127.0.0.1:{port}/sparql"
-        yield Endpoint("linkkb serve", url, url, {"Authorization": f"Bearer {TOKEN}"}, True)
+        yield Endpoint("linkkb serve", url, url, {"Authorization": f"Bearer {TOKEN}"} if updates else {}, updates)
     finally:
         stop(proc)
 
