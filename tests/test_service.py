@@ -135,7 +135,7 @@ def test_oversized_payload_is_413(server):
     assert r.status_code == 413
 
 
-def test_sparql_protocol_read_only_and_update_with_token(server):
+def test_sparql_protocol_read_only_and_no_update_without_allow_updates(server):
     client, _ = server
     q = "SELECT ?s WHERE { GRAPH ?g { ?s a lk:Observation } } LIMIT 2"
     for r in (client.get("/sparql", params={"query": q}),
@@ -154,9 +154,8 @@ def test_sparql_protocol_read_only_and_update_with_token(server):
     r = httpx.post(str(client.base_url) + "/sparql", data={"update": upd})
     assert r.status_code == 401                                            # without the token
     r = client.post("/sparql", content=upd, headers={"Content-Type": "application/sparql-update"})
-    assert r.status_code == 204
-    assert client.get("/sparql", params={"query": "ASK { GRAPH <urn:test:extra> { <urn:a> <urn:b> <urn:c> } }"}).json()["boolean"]
-    client.post("/sparql", data={"update": "DROP GRAPH <urn:test:extra>"})
+    assert r.status_code == 403 and "--allow-updates" in r.json()["error"]     # the token alone is not enough
+    assert not client.get("/sparql", params={"query": "ASK { GRAPH <urn:test:extra> { ?s ?p ?o } }"}).json()["boolean"]
 
 
 def test_train_and_reload(server):
@@ -233,7 +232,7 @@ def test_sparql_update_without_a_configured_token_is_refused():
     kb.observe(make_observations())
     with TestClient(create_app(kb, reasoner="cooccur")) as c:
         r = c.post("/sparql", data={"update": "DROP ALL"})
-        assert r.status_code == 403 and "write token" in r.json()["error"]
+        assert r.status_code == 403 and "--allow-updates" in r.json()["error"]
         assert len(kb) == 8
         assert c.post("/observations", json={"observations": [{"properties": {"class": "cup"}}]}).status_code == 201
         assert len(kb) == 9

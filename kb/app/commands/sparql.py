@@ -1,8 +1,11 @@
-"""``linkkb sparql QUERY``: run a read-only SPARQL query over a knowledge base and print a table.
+"""``linkkb sparql QUERY``: run a read-only SPARQL query over a knowledge base and print a table, or
+write the answer in a standard format (``--format json|xml|csv|tsv`` for SELECT / ASK,
+``ttl|nt|nq|trig|rdfxml|jsonld`` for CONSTRUCT / DESCRIBE; written by pyoxigraph).
 
-Updates are refused by name, ``SERVICE`` calls to other endpoints only with ``--allow-service``,
-and a query that runs longer than ``--timeout`` (default 30 s) or is stopped with Ctrl-C ends the
-command at once (see ``linkkb.sparql_guard``).
+Updates are refused by name unless ``--update`` (then ``KnowledgeBase.update``: checked against the
+schema on a staged copy, no network unless ``--allow-network``). ``SERVICE`` calls to other
+endpoints only with ``--allow-service``, and a query that runs longer than ``--timeout`` (default
+30 s) or is stopped with Ctrl-C ends the command at once (see ``linkkb.sparql_guard``).
 """
 
 from __future__ import annotations
@@ -10,10 +13,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from linkkb.sparql_results import GRAPH_FORMATS, RESULT_FORMATS
+
 from .common import add_data_arguments, add_store_arguments, note, seconds, store_from_args, table
 
 NAME = "sparql"
-HELP = "run a read-only SPARQL query (text or file) over observed and predicted facts; prints a table"
+HELP = ("run a SPARQL query (text or file) over observed and predicted facts: a table, or --format FORMAT; "
+        "--update for a checked SPARQL update")
+TABLE = "table"
 
 _SHORT = {"https://w3id.org/linkkb/ontology#": "lk:", "https://w3id.org/linkkb/value/": "val:",
           "http://www.w3.org/ns/prov#": "prov:", "http://www.w3.org/1999/02/22-rdf-syntax-ns#": "rdf:"}
@@ -27,6 +34,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="abandon the query after this many seconds (default 30; 0: no limit)")
     p.add_argument("--allow-service", action="store_true",
                    help="let SERVICE clauses call other SPARQL endpoints over the network")
+    p.add_argument("--format", default=TABLE, metavar="FORMAT",
+                   choices=[TABLE, *RESULT_FORMATS, *GRAPH_FORMATS],
+                   help="table (default), or for SELECT/ASK json|xml|csv|tsv, for CONSTRUCT/DESCRIBE "
+                   "ttl|nt|nq|trig|rdfxml|jsonld")
+    p.add_argument("--update", action="store_true",
+                   help="run a SPARQL update on the KB (--kb DIR); refused if it leaves an observation "
+                   "invalid under the schema")
+    p.add_argument("--allow-network", action="store_true", help="with --update: let LOAD and SERVICE reach the network")
     add_data_arguments(p)
     add_store_arguments(p)
 
@@ -55,18 +70,48 @@ def read_query(text: str) -> str:
     return text
 
 
+def run_update(args: argparse.Namespace, text: str) -> int:
+    """``--update``: the update through ``KnowledgeBase.update`` on the KB folder, opened for writing."""
+    from linkkb.knowledge_base import KnowledgeBase
+    from linkkb.ontology import DataFormatError
+    from linkkb.sparql_guard import check_update
+
+    if args.kb is None:
+        raise DataFormatError("--update changes a KB folder: give --kb DIR")
+    check_update(text, allow_network=args.allow_network)    # before the KB is even opened
+    kb = KnowledgeBase.open(args.kb, store_from_args(args), report=note, read_only=False,
+                            lock_timeout=args.lock_timeout)
+    try:
+        changed = kb.update(text, allow_network=args.allow_network)
+    finally:
+        kb.close()
+    note(f"updated; {changed} observed facts added or removed")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    import sys
+
     from linkkb.knowledge_base import KnowledgeBase
     from linkkb.sparql_guard import check
 
     text = read_query(args.query)
+    if args.update:
+        return run_update(args, text)
     check(text, allow_service=args.allow_service)          # before the KB is even opened
     kb = KnowledgeBase.open(args.kb, store_from_args(args), args.data, args.schema, report=note,
                             lock_timeout=args.lock_timeout)
     try:
-        answer = kb.sparql(text, timeout=args.timeout or None, allow_service=args.allow_service)
+        answer = kb.sparql(text, timeout=args.timeout or None, allow_service=args.allow_service,
+                           terms=args.format != TABLE)
     finally:
         kb.close()
+    if args.format != TABLE:
+        from linkkb.sparql_results import serialize
+
+        sys.stdout.buffer.write(serialize(answer, args.format))
+        sys.stdout.flush()
+        return 0
     if isinstance(answer, bool):
         print("true" if answer else "false")
     elif hasattr(answer, "variables"):
