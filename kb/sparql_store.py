@@ -201,9 +201,9 @@ class SparqlStore(Store):
         dataset travels as ``default-graph-uri`` / ``named-graph-uri``."""
         import pyoxigraph as ox
 
-        data: list[tuple[str, str]] = [("query", with_prefixes(_with_base(sparql, base_iri)))]
-        data += [("default-graph-uri", g) for g in default_graph or ()]
-        data += [("named-graph-uri", g) for g in named_graphs or ()]
+        data: dict[str, object] = {"query": with_prefixes(_with_base(sparql, base_iri))}
+        if default_graph is not None or named_graphs is not None:
+            data.update({"default-graph-uri": list(default_graph or ()), "named-graph-uri": list(named_graphs or ())})
         r = self._send("POST", self.query_url, "query", data=data,
                        headers={"Accept": f"{RESULTS_JSON}, {N_TRIPLES};q=0.9"})
         ctype = r.headers.get("content-type", "").split(";")[0].strip()
