@@ -23,7 +23,7 @@ from typing import Any, Iterable, Mapping, Sequence, Union
 
 import numpy as np
 
-from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation, Query,
+from linkkb.ontology import (Dataset, DataFormatError, LinkKBError, Distribution, Observation, Query,
                              QueryBatch, QueryError, ReasonerError, Schema, SchemaError, UnknownRoleError,
                              UnknownValueError, load_schema, write_text)
 from linkkb.ontology import namespaces as ns
@@ -543,7 +543,9 @@ class KnowledgeBase:
         try:
             try:
                 staged.update(text, base_iri=base_iri)
-            except OSError as e:
+            except LinkKBError:
+                raise
+            except Exception as e:  # noqa: BLE001 - on the staged copy: a store's own error (LOAD, rdflib) is the user's
                 raise QueryError(f"the update failed: {e}") from None
             before, after = set(self.store.triples(ns.OBSERVED_GRAPH)), set(staged.triples(ns.OBSERVED_GRAPH))
         finally:

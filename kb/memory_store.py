@@ -97,7 +97,8 @@ class MemoryStore(Store):
         with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
             warnings.simplefilter("ignore", DeprecationWarning)
             try:
-                self._ds.update(with_prefixes(sparql_update), base=base_iri)
+                text = f"BASE <{base_iri}>\n{sparql_update}" if base_iri else sparql_update
+                self._ds.update(with_prefixes(text))
             except Exception as e:  # pyparsing raises its own exception types
                 if type(e).__name__ in ("ParseException", "ParseSyntaxException"):
                     raise QueryError(f"SPARQL update syntax error: {e}") from None
