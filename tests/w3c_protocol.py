@@ -226,7 +226,7 @@ def summary(results: list[dict]) -> dict:
 
 
 @contextlib.contextmanager
-def linkkb_endpoint(folder: Path, updates: bool = True) -> Iterator[Endpoint]:
+def linkkb_endpoint(folder: Path, updates: bool = True, cors: tuple[str, ...] = ()) -> Iterator[Endpoint]:
     """``linkkb serve --kb FOLDER --token T --allow-updates`` on a free loopback port (``updates``
     False: no token, no updates)."""
     from linkkb import KnowledgeBase
@@ -236,7 +236,7 @@ def linkkb_endpoint(folder: Path, updates: bool = True) -> Iterator[Endpoint]:
     port = free_port()
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     env.pop("LINKKB_SERVE_TOKEN", None)
-    extra = ["--token", TOKEN, "--allow-updates"] if updates else []
+    extra = (["--token", TOKEN, "--allow-updates"] if updates else []) + (["--cors", *cors] if cors else [])
     proc = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--kb", str(folder), "--port",
                              str(port), *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
