@@ -30,7 +30,9 @@ def test_rdf_model_exactly_as_architecture(kb):
     assert (ns.role_iri("color"), ns.value_iri("color", "blue")) in got
     assert (ns.role_iri("dampness"), ns.value_iri("dampness", "wet")) in got
     assert (ns.PROV_GENERATED_BY, ns.RUN_PREFIX + "perception-3") in got
-    assert (ns.PROV_GENERATED_AT, "2026-12-12T10:00:00Z") in got
+    import datetime as dt
+
+    assert (ns.PROV_GENERATED_AT, dt.datetime(2026, 12, 12, 10, tzinfo=dt.timezone.utc)) in got   # typed, as stored
     typed = kb.sparql(f"ASK {{ <{node}> prov:generatedAtTime ?t FILTER(datatype(?t) = xsd:dateTime) }}")
     assert typed is True
     assert kb.sparql("ASK { ?s ?p ?o FILTER(isBlank(?s) || isBlank(?o)) }") is False

@@ -253,7 +253,7 @@ def test_record_stores_observation_with_prov_o_per_reading():
         ?run prov:used ?r . ?r prov:wasAttributedTo ?s ; lk:confidence ?conf ; prov:generatedAtTime ?t ; lk:role ?role .
         ?s rdfs:label ?sensor }}""")
     assert {r["sensor"] for r in rows} == {"probe", "scale", "ir-camera"}
-    assert any(str(r["t"]).startswith("2026-12-12T10:00:00") for r in rows)
+    assert any(r["t"].isoformat().startswith("2026-12-12T10:00:00") for r in rows)    # an xsd:dateTime
     assert len(kb.dataset()) == 1                       # provenance nodes are not observations
 
 
