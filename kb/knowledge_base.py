@@ -23,7 +23,7 @@ from typing import Any, Iterable, Mapping, Sequence, Union
 
 import numpy as np
 
-from linkkb.ontology import (Dataset, DataFormatError, LinkKBError, Distribution, Observation, Query,
+from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation, Query,
                              QueryBatch, QueryError, ReasonerError, Schema, SchemaError, UnknownRoleError,
                              UnknownValueError, load_schema, write_text)
 from linkkb.ontology import namespaces as ns
@@ -534,30 +534,14 @@ class KnowledgeBase:
         protocol's update dataset (:func:`linkkb.sparql_update.with_using`); ``base_iri`` resolves
         relative IRIs. Inside an update the default graph is the store's own (no union)."""
         from .sparql_guard import check_update
-        from .sparql_update import schema_problems, with_using
+        from .sparql_update import staged_changes, with_using
 
         self._check_writable()
         check_update(sparql, allow_network=allow_network)
         text = with_using(sparql, using_graphs, using_named_graphs)
-        staged = self.store.staged_copy()
-        try:
-            try:
-                staged.update(text, base_iri=base_iri)
-            except LinkKBError:
-                raise
-            except Exception as e:  # noqa: BLE001 - on the staged copy: a store's own error (LOAD, rdflib) is the user's
-                raise QueryError(f"the update failed: {e}") from None
-            before, after = set(self.store.triples(ns.OBSERVED_GRAPH)), set(staged.triples(ns.OBSERVED_GRAPH))
-        finally:
-            staged.close()
         single = {iri: self._single[i] for i, iri in enumerate(self._encoder.role_iris)}
         owner = {iri: self._encoder.role_iris[self._role_of[g]] for g, iri in enumerate(self._encoder.value_iris)}
-        problems = schema_problems(before, after, single, owner)
-        if problems:
-            more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
-            raise QueryError("the update was refused, nothing changed: it would leave observations invalid "
-                             "under the schema: " + "; ".join(problems[:3]) + more)
-        changed = len(before ^ after)
+        changed = staged_changes(self.store, text, base_iri, single, owner)
         if changed:
             self._data_changed()
         self.store.update(text, base_iri=base_iri)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import re
 from typing import Iterable, Mapping, Sequence
 
-from linkkb.ontology import QueryError
+from linkkb.ontology import LinkKBError, QueryError
 from linkkb.ontology import namespaces as ns
 
 from .sparql_guard import blanked
@@ -96,3 +96,27 @@ def schema_problems(before: Iterable[tuple], after: Iterable[tuple], roles: Mapp
                 problems.append(f"<{s}> has {len(values)} values of the single-valued role <{p}>: "
                                 + ", ".join(values))
     return problems
+
+
+def staged_changes(store, update: str, base_iri: str | None, roles: Mapping[str, bool],
+                   value_roles: Mapping[str, str]) -> int:
+    """Run ``update`` on a staged copy of ``store`` and return how many observed facts it would add
+    or remove; raise :class:`QueryError` naming the problems when it would leave an observation
+    invalid (see :func:`schema_problems`). ``store`` itself is not touched."""
+    staged = store.staged_copy()
+    try:
+        try:
+            staged.update(update, base_iri=base_iri)
+        except LinkKBError:
+            raise
+        except Exception as e:  # noqa: BLE001 - on the staged copy: a store's own error (LOAD, rdflib) is the user's
+            raise QueryError(f"the update failed: {e}") from None
+        before, after = set(store.triples(ns.OBSERVED_GRAPH)), set(staged.triples(ns.OBSERVED_GRAPH))
+    finally:
+        staged.close()
+    problems = schema_problems(before, after, roles, value_roles)
+    if problems:
+        more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
+        raise QueryError("the update was refused, nothing changed: it would leave observations invalid "
+                         "under the schema: " + "; ".join(problems[:3]) + more)
+    return len(before ^ after)
