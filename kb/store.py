@@ -1,9 +1,12 @@
-"""RDF stores behind one small interface: rdflib in memory, or Oxigraph (pyoxigraph) in memory or on disk.
+"""RDF stores behind one small interface: rdflib in memory (``memory_store``), or Oxigraph (pyoxigraph)
+in memory or on disk.
 
-The knowledge base writes N-Quads lines that it builds itself (terms in N-Triples syntax, see
-:func:`nt_iri` and :func:`nt_literal`) and reads back python values: an IRI comes back as :class:`IRI`
-(a ``str``), a literal as ``int``, ``float``, ``bool`` or ``str``. Every write is all or nothing:
-Oxigraph loads a batch in one transaction; the rdflib store undoes a batch that failed half-way.
+The knowledge base writes N-Quads lines that it builds itself from validated IRIs (terms in
+N-Triples syntax, see :func:`nt_iri` and :func:`nt_literal`) and its own algorithms read back python
+values (:meth:`Store.query`): an IRI comes back as :class:`IRI` (a ``str``), a literal as ``int``,
+``float``, ``bool`` or ``str``. What users query (``kb.sparql``) comes from :meth:`Store.query_terms`:
+the RDF terms themselves, as pyoxigraph objects. Every write is all or nothing: Oxigraph loads a
+batch in one transaction; the rdflib store undoes a batch that failed half-way.
 
 Choose a backend with one argument: ``open_store("oxigraph")`` (the default: measured faster and
 smaller, see ``benchmarks/kb_ingest.py``), ``open_store("oxigraph", path)`` on disk, or
@@ -47,7 +50,7 @@ class IRI(str):
 
 
 class SelectResult(list):
-    """The rows of a SELECT answer (dicts of python values, None where unbound) and its variables."""
+    """The rows of a SELECT answer (dicts variable -> value or term, None where unbound) and its variables."""
 
     def __init__(self, variables: Sequence[str], rows: Iterable[dict]) -> None:
         super().__init__(rows)
