@@ -27,8 +27,8 @@ def main(argv: list[str] | None = None) -> int:
     servers = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, serve in served_pair(Path(tmp)).items():
-            with serve() as url:
-                servers[name] = run_matrix(url)
+            with serve() as endpoint:
+                servers[name] = run_matrix(endpoint)
     names = list(next(iter(servers.values())))
     width = max(map(len, names))
     print(f"{'check':<{width}}  " + "  ".join(f"{s:<16}" for s in servers))

@@ -1,5 +1,6 @@
-"""Real SPARQL clients (SPARQLWrapper, rdflib's ``SPARQLStore``, curl) against an endpoint, as a matrix
-of named checks: what each client gets back, in the type it promises, with the terms kept.
+"""Real SPARQL clients (SPARQLWrapper, rdflib's ``SPARQLStore`` / ``SPARQLUpdateStore``, curl) against
+an endpoint, as a matrix of named checks: what each client gets back, in the type it promises, with
+the terms kept, and whether its updates are made.
 
 Both servers hold the same data (:func:`terms_update`): one node with a language-tagged string, an
 xsd:decimal, an xsd:date, an xsd:dateTime and an IRI, in the named graph :data:`GRAPH`.
@@ -29,10 +30,12 @@ def terms_update() -> str:
             f'<{EX}at> "2020-01-01T10:00:00Z"^^<{XSD}dateTime> ; <{EX}link> <{EX}thing> }} }}')
 
 
-def _wrapper(url: str, fmt: str, query: str):
+def _wrapper(ep, fmt: str, query: str):
     from SPARQLWrapper import SPARQLWrapper
 
-    client = SPARQLWrapper(url)
+    client = SPARQLWrapper(ep.query_url)
+    for k, v in ep.headers.items():
+        client.addCustomHttpHeader(k, v)
     client.setQuery(query)
     client.setReturnFormat(fmt)
     with warnings.catch_warnings():
@@ -56,60 +59,60 @@ def _graph_terms(graph) -> bool:
             and str(price.datatype) == XSD + "decimal" and len(graph) == 5)
 
 
-def sw_select_json(url: str) -> bool:
-    return _json_terms(_wrapper(url, "json", SELECT))
+def sw_select_json(ep) -> bool:
+    return _json_terms(_wrapper(ep, "json", SELECT))
 
 
-def sw_select_xml(url: str) -> bool:
-    doc = _wrapper(url, "xml", SELECT)
+def sw_select_xml(ep) -> bool:
+    doc = _wrapper(ep, "xml", SELECT)
     return 'xml:lang="fr"' in doc.toxml() and f'datatype="{XSD}decimal"' in doc.toxml()
 
 
-def sw_select_csv(url: str) -> bool:
-    text = _wrapper(url, "csv", SELECT).decode()
+def sw_select_csv(ep) -> bool:
+    text = _wrapper(ep, "csv", SELECT).decode()
     return text.splitlines()[0].strip() == "label,price,day,at,link" and "chat" in text
 
 
-def sw_select_tsv(url: str) -> bool:
-    text = _wrapper(url, "tsv", SELECT).decode()
+def sw_select_tsv(ep) -> bool:
+    text = _wrapper(ep, "tsv", SELECT).decode()
     return text.splitlines()[0].strip() == "?label\t?price\t?day\t?at\t?link" and '"chat"@fr' in text
 
 
-def sw_ask_json(url: str) -> bool:
-    return _wrapper(url, "json", ASK)["boolean"] is True
+def sw_ask_json(ep) -> bool:
+    return _wrapper(ep, "json", ASK)["boolean"] is True
 
 
-def sw_ask_xml(url: str) -> bool:
-    return "<boolean>true</boolean>" in _wrapper(url, "xml", ASK).toxml()
+def sw_ask_xml(ep) -> bool:
+    return "<boolean>true</boolean>" in _wrapper(ep, "xml", ASK).toxml()
 
 
-def sw_ask_csv(url: str) -> bool:
-    return _wrapper(url, "csv", ASK).decode().strip().lower().endswith("true")
+def sw_ask_csv(ep) -> bool:
+    return _wrapper(ep, "csv", ASK).decode().strip().lower().endswith("true")
 
 
-def sw_ask_tsv(url: str) -> bool:
-    return _wrapper(url, "tsv", ASK).decode().strip().lower().endswith("true")
+def sw_ask_tsv(ep) -> bool:
+    return _wrapper(ep, "tsv", ASK).decode().strip().lower().endswith("true")
 
 
-def sw_construct_graph(url: str) -> bool:
-    return _graph_terms(_wrapper(url, "xml", CONSTRUCT))           # RDF/XML, converted to an rdflib Graph
+def sw_construct_graph(ep) -> bool:
+    return _graph_terms(_wrapper(ep, "xml", CONSTRUCT))           # RDF/XML, converted to an rdflib Graph
 
 
-def sw_construct_jsonld(url: str) -> bool:
-    return _graph_terms(_wrapper(url, "json-ld", CONSTRUCT))
+def sw_construct_jsonld(ep) -> bool:
+    return _graph_terms(_wrapper(ep, "json-ld", CONSTRUCT))
 
 
-def sw_construct_turtle(url: str) -> bool:
+def sw_construct_turtle(ep) -> bool:
     import rdflib
 
-    return _graph_terms(rdflib.Graph().parse(data=_wrapper(url, "turtle", CONSTRUCT), format="turtle"))
+    return _graph_terms(rdflib.Graph().parse(data=_wrapper(ep, "turtle", CONSTRUCT), format="turtle"))
 
 
-def _sparqlstore(url: str, fmt: str):
+def _sparqlstore(ep, fmt: str):
     import rdflib
     from rdflib.plugins.stores.sparqlstore import SPARQLStore
 
-    return rdflib.Graph(SPARQLStore(query_endpoint=url, returnFormat=fmt))
+    return rdflib.Graph(SPARQLStore(query_endpoint=ep.query_url, returnFormat=fmt, headers=dict(ep.headers)))
 
 
 def _rows_terms(rows) -> bool:
@@ -120,48 +123,72 @@ def _rows_terms(rows) -> bool:
             and str(row[3].datatype) == XSD + "dateTime" and isinstance(row[4], rdflib.URIRef))
 
 
-def rdflib_select_xml(url: str) -> bool:
-    return _rows_terms(_sparqlstore(url, "xml").query(SELECT))
+def rdflib_select_xml(ep) -> bool:
+    return _rows_terms(_sparqlstore(ep, "xml").query(SELECT))
 
 
-def rdflib_select_json(url: str) -> bool:
-    return _rows_terms(_sparqlstore(url, "json").query(SELECT))
+def rdflib_select_json(ep) -> bool:
+    return _rows_terms(_sparqlstore(ep, "json").query(SELECT))
 
 
-def rdflib_ask(url: str) -> bool:
-    return _sparqlstore(url, "xml").query(ASK).askAnswer is True
+def rdflib_ask(ep) -> bool:
+    return _sparqlstore(ep, "xml").query(ASK).askAnswer is True
 
 
-def rdflib_construct(url: str) -> bool:
-    return _graph_terms(_sparqlstore(url, "xml").query(CONSTRUCT).graph)
+def rdflib_construct(ep) -> bool:
+    return _graph_terms(_sparqlstore(ep, "xml").query(CONSTRUCT).graph)
 
 
-def _curl(url: str, accept: str, query: str) -> tuple[int, str, bytes]:
+def _curl(ep, accept: str, query: str) -> tuple[int, str, bytes]:
+    auth = [a for k, v in ep.headers.items() for a in ("-H", f"{k}: {v}")]
     out = subprocess.run(["curl", "-s", "-o", "-", "-w", "\n%{http_code} %{content_type}", "-H", f"Accept: {accept}",
-                          "--data-urlencode", f"query={query}", url], capture_output=True, timeout=30)
+                          *auth, "--data-urlencode", f"query={query}", ep.query_url], capture_output=True, timeout=30)
     body, _, tail = out.stdout.rpartition(b"\n")
     code, _, ctype = tail.decode().partition(" ")
     return int(code or 0), ctype, body
 
 
-def curl_select_each_format(url: str) -> bool:
+def curl_select_each_format(ep) -> bool:
     wanted = {"application/sparql-results+json": b'"xml:lang":"fr"', "application/sparql-results+xml": b'xml:lang="fr"',
               "text/csv": b"chat", "text/tab-separated-values": b'"chat"@fr'}
     return all(code == 200 and ctype.startswith(accept) and marker in body
-               for accept, marker in wanted.items() for code, ctype, body in [_curl(url, accept, SELECT)])
+               for accept, marker in wanted.items() for code, ctype, body in [_curl(ep, accept, SELECT)])
 
 
-def curl_construct_each_format(url: str) -> bool:
+def curl_construct_each_format(ep) -> bool:
     types = ("text/turtle", "application/n-triples", "application/n-quads", "application/trig",
              "application/rdf+xml", "application/ld+json")
-    return all(code == 200 and ctype.startswith(t) for t in types for code, ctype, _ in [_curl(url, t, CONSTRUCT)])
+    return all(code == 200 and ctype.startswith(t) for t in types for code, ctype, _ in [_curl(ep, t, CONSTRUCT)])
 
 
-def curl_unacceptable_is_406(url: str) -> bool:
-    return _curl(url, "image/png", SELECT)[0] == 406
+def curl_unacceptable_is_406(ep) -> bool:
+    return _curl(ep, "image/png", SELECT)[0] == 406
 
 
-CHECKS: dict[str, Callable[[str], bool]] = {
+def sw_update(ep) -> bool:
+    from SPARQLWrapper import POST, SPARQLWrapper
+
+    client = SPARQLWrapper(ep.query_url, updateEndpoint=ep.update_url)
+    for k, v in ep.headers.items():
+        client.addCustomHttpHeader(k, v)
+    client.setMethod(POST)
+    client.setQuery('INSERT DATA { GRAPH <urn:linkkb:test:sw> { <urn:a> <urn:b> "sw"@en } }')
+    code = client.query().response.status
+    return 200 <= code < 300 and _wrapper(ep, "json", 'ASK { GRAPH <urn:linkkb:test:sw> { <urn:a> <urn:b> "sw"@en } }')[
+        "boolean"] is True
+
+
+def rdflib_update(ep) -> bool:
+    import rdflib
+    from rdflib.plugins.stores.sparqlstore import SPARQLUpdateStore
+
+    store = SPARQLUpdateStore(query_endpoint=ep.query_url, update_endpoint=ep.update_url, headers=dict(ep.headers))
+    store.update('INSERT DATA { GRAPH <urn:linkkb:test:rdflib> { <urn:a> <urn:b> "rdflib"@en } }')
+    graph = rdflib.Graph(store)
+    return graph.query('ASK { GRAPH <urn:linkkb:test:rdflib> { <urn:a> <urn:b> "rdflib"@en } }').askAnswer is True
+
+
+CHECKS: dict[str, Callable[..., bool]] = {
     "SPARQLWrapper SELECT json": sw_select_json, "SPARQLWrapper SELECT xml": sw_select_xml,
     "SPARQLWrapper SELECT csv": sw_select_csv, "SPARQLWrapper SELECT tsv": sw_select_tsv,
     "SPARQLWrapper ASK json": sw_ask_json, "SPARQLWrapper ASK xml": sw_ask_xml,
@@ -171,29 +198,30 @@ CHECKS: dict[str, Callable[[str], bool]] = {
     "SPARQLWrapper CONSTRUCT turtle": sw_construct_turtle,
     "rdflib SPARQLStore SELECT xml": rdflib_select_xml, "rdflib SPARQLStore SELECT json": rdflib_select_json,
     "rdflib SPARQLStore ASK": rdflib_ask, "rdflib SPARQLStore CONSTRUCT": rdflib_construct,
+    "SPARQLWrapper UPDATE (POST)": sw_update, "rdflib SPARQLUpdateStore UPDATE": rdflib_update,
     "curl SELECT json/xml/csv/tsv": curl_select_each_format,
     "curl CONSTRUCT ttl/nt/nq/trig/rdfxml/jsonld": curl_construct_each_format,
     "curl unacceptable Accept -> 406": curl_unacceptable_is_406,
 }
 
 
-def run_matrix(url: str) -> dict[str, str]:
-    """Each check on the query URL: "ok", or what went wrong."""
+def run_matrix(ep) -> dict[str, str]:
+    """Each check on an endpoint (``w3c_protocol.Endpoint``): "ok", or what went wrong."""
     out = {}
     for name, check in CHECKS.items():
         if name.startswith("curl") and shutil.which("curl") is None:
             out[name] = "skipped: no curl"
             continue
         try:
-            out[name] = "ok" if check(url) else "wrong answer"
+            out[name] = "ok" if check(ep) else "wrong answer"
         except Exception as e:  # noqa: BLE001 - the matrix records what each client does
             out[name] = f"{type(e).__name__}: {str(e)[:200]}"
     return out
 
 
 def served_pair(tmp):
-    """Context managers for ``linkkb serve`` and ``oxigraph serve`` holding the test data (no token,
-    no updates on linkkb); each yields the query URL."""
+    """Context managers for ``linkkb serve`` (token, --allow-updates) and ``oxigraph serve`` holding
+    the test data; each yields its ``w3c_protocol.Endpoint``."""
     import contextlib
 
     import httpx
@@ -206,13 +234,13 @@ def served_pair(tmp):
 
         with KnowledgeBase("link", path=tmp / "kb") as kb:
             kb.update(terms_update())
-        with linkkb_endpoint(tmp / "kb", updates=False) as endpoint:
-            yield endpoint.query_url
+        with linkkb_endpoint(tmp / "kb") as endpoint:
+            yield endpoint
 
     @contextlib.contextmanager
     def oxigraph():
         with oxigraph_endpoint(tmp / "oxigraph") as endpoint:
             httpx.post(endpoint.update_url, data={"update": terms_update()}, timeout=30).raise_for_status()
-            yield endpoint.query_url
+            yield endpoint
 
     return {"linkkb serve": linkkb, "oxigraph serve": oxigraph}

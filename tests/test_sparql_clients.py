@@ -1,6 +1,6 @@
 """Real SPARQL clients against a real ``linkkb serve`` and, in the same run, a real ``oxigraph serve``
-holding the same data: SPARQLWrapper (SELECT and ASK in JSON, XML, CSV, TSV; CONSTRUCT as a Graph),
-rdflib's ``SPARQLStore`` and curl. Every check passes on both, so linkkb answers as the reference does."""
+holding the same data: SPARQLWrapper (SELECT and ASK in JSON, XML, CSV, TSV; CONSTRUCT as a Graph; UPDATE),
+rdflib's ``SPARQLStore`` and ``SPARQLUpdateStore``, and curl. Every check passes on both, so linkkb answers as the reference does."""
 
 from __future__ import annotations
 
@@ -19,8 +19,8 @@ def matrix(tmp_path_factory):
         pytest.skip("the oxigraph server binary is not installed (pip install oxigraph)")
     out = {}
     for name, serve in served_pair(tmp_path_factory.mktemp("clients")).items():
-        with serve() as url:
-            out[name] = run_matrix(url)
+        with serve() as endpoint:
+            out[name] = run_matrix(endpoint)
     return out
 
 
