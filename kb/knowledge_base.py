@@ -475,7 +475,8 @@ class KnowledgeBase:
     # ---- SPARQL ----------------------------------------------------------------------------------
     def sparql(self, query: str, timeout: float | None = 30.0, allow_service: bool = False,
                reasoner: "str | Any | None" = None, terms: bool = False, default_graph: Sequence[str] | None = None,
-               named_graphs: Sequence[str] | None = None, base_iri: str | None = None) -> "SelectResult | bool | list[tuple]":
+               named_graphs: Sequence[str] | None = None,
+               base_iri: str | None = None) -> "SelectResult | bool | list[tuple]":
         """Run a read-only SPARQL query over observed and predicted facts (the default graph is their
         union; the prefixes lk, val, prov, rdf, rdfs, skos, xsd are predeclared). SELECT -> rows
         (dicts variable -> value, None where unbound, with ``.variables``), ASK -> bool,

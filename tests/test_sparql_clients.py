@@ -1,6 +1,7 @@
 """Real SPARQL clients against a real ``linkkb serve`` and, in the same run, a real ``oxigraph serve``
-holding the same data: SPARQLWrapper (SELECT and ASK in JSON, XML, CSV, TSV; CONSTRUCT as a Graph; UPDATE),
-rdflib's ``SPARQLStore`` and ``SPARQLUpdateStore``, and curl. Every check passes on both, so linkkb answers as the reference does."""
+holding the same data: SPARQLWrapper (SELECT and ASK in JSON, XML, CSV, TSV; CONSTRUCT as a Graph;
+UPDATE), rdflib's ``SPARQLStore`` and ``SPARQLUpdateStore``, and curl. Every check passes on both, so
+linkkb answers as the reference does."""
 
 from __future__ import annotations
 
