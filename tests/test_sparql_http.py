@@ -59,6 +59,14 @@ def test_requests_are_read_strictly(served):
     r = httpx.post(s, content=b"update=CLEAR%20ALL&update=CLEAR%20ALL", headers={**AUTH, "Content-Type":
                                                                                  "application/x-www-form-urlencoded"})
     assert r.status_code == 400 and "2 update values" in r.json()["error"]
+    r = httpx.head(s, params={"update": "CLEAR ALL"}, headers=AUTH)
+    assert r.status_code in (400, 405)                                     # an update only by POST
+    r = httpx.post(s, content="query=ASK%20%7B%20FILTER(%22%C3%A9%22%20%3D%20%22é%22)%20%7D".encode(),
+                   headers={**AUTH, "Content-Type": "application/x-www-form-urlencoded"})
+    assert r.json()["boolean"] is True                                     # raw UTF-8 in a form body is fine
+    r = httpx.post(s, content=b"query=ASK%20%7B%7D\xff", headers={**AUTH, "Content-Type":
+                                                                  "application/x-www-form-urlencoded"})
+    assert r.status_code == 400 and "not UTF-8" in r.json()["error"]
     r = httpx.get(s, params={"query": "ASK {}", "using-graph-uri": "urn:g"}, headers=AUTH)
     assert r.status_code == 400 and r.json()["field"] == "using-graph-uri"
     r = httpx.get(s, params={"query": "ASK {}", "default-graph-uri": "not an iri"}, headers=AUTH)
@@ -92,9 +100,9 @@ def test_allow_updates_needs_a_token(tmp_path):
     assert r.returncode != 0 and "--allow-updates needs a token" in r.stderr
 
 
-@pytest.mark.parametrize("path, allow", [("/sparql", "GET, HEAD, POST, OPTIONS"),
-                                         ("/observations", "GET, HEAD, POST, OPTIONS"),
-                                         ("/ask", "POST, OPTIONS"), ("/health", "GET, HEAD, OPTIONS")])
+@pytest.mark.parametrize("path, allow", [("/sparql", "GET, POST, OPTIONS"),
+                                         ("/observations", "GET, POST, OPTIONS"),
+                                         ("/ask", "POST, OPTIONS"), ("/health", "GET, OPTIONS")])
 def test_options_and_allow_on_every_route(served, path, allow):
     base, plain = served
     for server in (base, plain):

@@ -1,7 +1,7 @@
 """``OPTIONS``, ``Allow`` and CORS for every route of the service (pure ASGI middleware).
 
 - ``OPTIONS PATH`` answers 204 with ``Allow`` listing every method some route serves at PATH
-  (GET, POST, ...; HEAD with GET; OPTIONS itself), 404 for a path no route serves. It needs no token,
+  (GET, POST, ...; OPTIONS itself), 404 for a path no route serves. It needs no token,
   so browsers can ask before they send one.
 - A 405 answer gets the same complete ``Allow`` (Starlette names only the first route that matched
   the path, so ``GET`` and ``POST`` routes of one path hid each other).
@@ -19,8 +19,8 @@ ALLOW_HEADERS = "Accept, Authorization, Content-Type, Idempotency-Key"
 
 
 def allowed_methods(routes: Iterable[Any], path: str) -> list[str]:
-    """Every method that a route serving ``path`` takes (with HEAD beside GET, and OPTIONS), or []
-    when no route serves the path."""
+    """Every method that a route serving ``path`` takes (and OPTIONS), or [] when no route serves
+    the path."""
     methods: set[str] = set()
     for route in routes:
         regex = getattr(route, "path_regex", None)
@@ -28,8 +28,6 @@ def allowed_methods(routes: Iterable[Any], path: str) -> list[str]:
             methods |= set(route.methods)
     if not methods:
         return []
-    if "GET" in methods:
-        methods.add("HEAD")
     methods.add("OPTIONS")
     order = ["GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"]
     return sorted(methods, key=lambda m: order.index(m) if m in order else len(order))

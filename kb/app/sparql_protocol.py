@@ -53,9 +53,9 @@ class ProtocolError(Exception):
 def _params(raw: bytes, where: str) -> list[tuple[str, str]]:
     """Name/value pairs of a URL query string or a form body, decoded as UTF-8 (strictly)."""
     try:
-        return parse_qsl(raw.decode("ascii"), keep_blank_values=True, encoding="utf-8", errors="strict")
+        return parse_qsl(raw.decode("utf-8"), keep_blank_values=True, encoding="utf-8", errors="strict")
     except UnicodeDecodeError:
-        raise ProtocolError(400, f"the {where} is not UTF-8 (percent-encoded UTF-8 is required)", where) from None
+        raise ProtocolError(400, f"the {where} is not UTF-8 (raw or percent-encoded)", where) from None
 
 
 def _text(raw: bytes, ctype_header: str) -> str:
@@ -91,8 +91,8 @@ async def read_request(request: Request) -> tuple[str, str, dict[str, list[str]]
     for k, v in params:
         by_name.setdefault(k, []).append(v)
     queries, updates = by_name.get("query", []), by_name.get("update", [])
-    if request.method == "GET" and updates:
-        raise ProtocolError(400, "an update must be sent by POST, never GET", "update")
+    if request.method != "POST" and updates:
+        raise ProtocolError(400, f"an update must be sent by POST, never {request.method}", "update")
     if len(queries) + len(updates) != 1:
         if queries and updates:
             raise ProtocolError(400, "the request holds both a query and an update; send one", "query")
