@@ -6,6 +6,7 @@ linkkb answers as the reference does."""
 from __future__ import annotations
 
 import pytest
+import SPARQLWrapper  # noqa: F401 - a test dependency: imported, never skipped
 
 from servers import oxigraph_binary
 from sparql_clients import CHECKS, run_matrix, served_pair
@@ -15,7 +16,6 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")    # rdfli
 
 @pytest.fixture(scope="module")
 def matrix(tmp_path_factory):
-    pytest.importorskip("SPARQLWrapper")
     if oxigraph_binary() is None:
         pytest.skip("the oxigraph server binary is not installed (pip install oxigraph)")
     out = {}
