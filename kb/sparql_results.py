@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import datetime as _dt
 from decimal import Decimal, InvalidOperation
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 from linkkb.ontology import DataFormatError
 from linkkb.ontology import namespaces as ns

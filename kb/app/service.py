@@ -44,7 +44,7 @@ from typing import Any, Optional
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse, PlainTextResponse, Response
+from fastapi.responses import JSONResponse, PlainTextResponse
 
 from linkkb.ontology import LinkKBError, Query, QueryError
 from linkkb.store import StoreError
