@@ -256,28 +256,25 @@ class SparqlStore(Store):
         """Read the graphs into a local Oxigraph store and write them from there."""
         if fmt not in FORMATS:
             raise DataFormatError(f"unknown RDF export format {fmt!r}; use one of {', '.join(FORMATS)}")
-        from .store import OxigraphStore, nt_iri
+        import pyoxigraph as ox
+
+        from .store import OxigraphStore
 
         local = OxigraphStore()
-
-        def lines():
-            for g in graphs:
-                gt = nt_iri(g)
-                for s, p, o in self._raw_triples(g):
-                    yield f"{s} {p} {o} {gt} .\n"
-
-        local.add_nquads(lines())
+        for g in graphs:
+            graph = ox.NamedNode(g)
+            local.add_quads(ox.Quad(t.subject, t.predicate, t.object, graph) for t in self._graph_terms(g))
         local.dump(path, fmt, graphs)
 
-    def _raw_triples(self, graph: str) -> Iterator[tuple[str, str, str]]:
+    def _graph_terms(self, graph: str) -> Iterator:
+        """The triples of a named graph as pyoxigraph terms, parsed as they stream in."""
         import pyoxigraph as ox
 
         r = self._send("POST", self.query_url, "query", stream=True,
                        data={"query": f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ GRAPH <{graph}> {{ ?s ?p ?o }} }}"},
                        headers={"Accept": N_TRIPLES})
         try:
-            for t in ox.parse(_ResponseReader(r), format=ox.RdfFormat.N_TRIPLES):
-                yield str(t.subject), str(t.predicate), str(t.object)
+            yield from ox.parse(_ResponseReader(r), format=ox.RdfFormat.N_TRIPLES)
         finally:
             r.close()
 

@@ -263,6 +263,11 @@ class OxigraphStore(Store):
         except SyntaxError as e:
             raise QueryError(f"SPARQL update syntax error: {e}") from None
 
+    def add_quads(self, quads: Iterable) -> None:
+        """Add pyoxigraph ``Quad`` objects in one transaction (terms as they are, nothing re-parsed)."""
+        self._writable()
+        self._store.extend(quads)
+
     def staged_copy(self) -> "OxigraphStore":
         copy = OxigraphStore()
         copy._store.extend(self._store)
