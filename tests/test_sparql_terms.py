@@ -103,6 +103,9 @@ def test_a_format_of_the_other_kind_is_refused_by_name():
 
 def test_linkkb_sparql_format(tmp_path):
     from linkkb import KnowledgeBase
+    from linkkb.app.commands.sparql import FORMATS
+
+    assert FORMATS == (*RESULT_FORMATS, *GRAPH_FORMATS)
     from conftest import make_observations
 
     with KnowledgeBase("link", path=tmp_path / "kb") as kb:

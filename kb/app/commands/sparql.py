@@ -13,14 +13,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from linkkb.sparql_results import GRAPH_FORMATS, RESULT_FORMATS
-
 from .common import add_data_arguments, add_store_arguments, note, seconds, store_from_args, table
 
 NAME = "sparql"
 HELP = ("run a SPARQL query (text or file) over observed and predicted facts: a table, or --format FORMAT; "
         "--update for a checked SPARQL update")
 TABLE = "table"
+#: linkkb.sparql_results' RESULT_FORMATS and GRAPH_FORMATS, named here so ``--help`` imports no store code.
+FORMATS = ("json", "xml", "csv", "tsv", "ttl", "nt", "nq", "trig", "rdfxml", "jsonld")
 
 _SHORT = {"https://w3id.org/linkkb/ontology#": "lk:", "https://w3id.org/linkkb/value/": "val:",
           "http://www.w3.org/ns/prov#": "prov:", "http://www.w3.org/1999/02/22-rdf-syntax-ns#": "rdf:"}
@@ -35,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allow-service", action="store_true",
                    help="let SERVICE clauses call other SPARQL endpoints over the network")
     p.add_argument("--format", default=TABLE, metavar="FORMAT",
-                   choices=[TABLE, *RESULT_FORMATS, *GRAPH_FORMATS],
+                   choices=[TABLE, *FORMATS],
                    help="table (default), or for SELECT/ASK json|xml|csv|tsv, for CONSTRUCT/DESCRIBE "
                    "ttl|nt|nq|trig|rdfxml|jsonld")
     p.add_argument("--update", action="store_true",
