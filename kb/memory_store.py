@@ -157,8 +157,8 @@ class MemoryStore(Store):
             return body
         return [(self._value(s), self._value(p), self._value(o)) for s, p, o in body]
 
-    def query_terms(self, sparql: str, functions: "dict | None" = None, default_graph=None, named_graphs=None,
-                    base_iri: str | None = None):
+    def query_terms(self, sparql: str, functions: "dict | None" = None, default_graph: Sequence[str] | None = None,
+                    named_graphs: Sequence[str] | None = None, base_iri: str | None = None):
         if default_graph is not None or named_graphs is not None:
             raise QueryError("the rdflib 'memory' store does not take a protocol dataset (default-graph-uri, "
                              "named-graph-uri); use FROM / FROM NAMED in the query, or the oxigraph store")

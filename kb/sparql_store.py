@@ -195,7 +195,7 @@ class SparqlStore(Store):
                          "run updates on that store directly")
 
     # ---- reading ----------------------------------------------------------------------------------
-    def query_terms(self, sparql: str, functions=None, default_graph: Sequence[str] | None = None,
+    def query_terms(self, sparql: str, functions: "dict | None" = None, default_graph: Sequence[str] | None = None,
                     named_graphs: Sequence[str] | None = None, base_iri: str | None = None):
         """The store's answer parsed by pyoxigraph (SPARQL JSON results or N-Triples); the protocol
         dataset travels as ``default-graph-uri`` / ``named-graph-uri``."""
@@ -214,7 +214,7 @@ class SparqlStore(Store):
                 raise StoreError(f"the SPARQL store at {self.query_url} sent invalid SPARQL JSON: {e}") from None
         return list(ox.parse(r.content, format=ox.RdfFormat.N_TRIPLES))
 
-    def query(self, sparql: str, functions=None):
+    def query(self, sparql: str, functions: "dict | None" = None):
         answer = self.query_terms(sparql)
         if isinstance(answer, SelectResult):
             return SelectResult(answer.variables, ({n: None if row.get(n) is None else oxigraph_value(row[n])

@@ -24,6 +24,7 @@ from linkkb.ontology import LinkKBError, QueryError
 from linkkb.ontology import namespaces as ns
 
 from .sparql_guard import blanked
+from .store import Store
 
 _TOKEN = re.compile(r"[{}]|(?<![\w?$:.\-])[A-Za-z]+(?![\w:\-])")
 _IRI = re.compile(r"[A-Za-z][A-Za-z0-9+.\-]*:[^<>\"{}|^`\\\s]*")
@@ -98,7 +99,7 @@ def schema_problems(before: Iterable[tuple], after: Iterable[tuple], roles: Mapp
     return problems
 
 
-def staged_changes(store, update: str, base_iri: str | None, roles: Mapping[str, bool],
+def staged_changes(store: "Store", update: str, base_iri: str | None, roles: Mapping[str, bool],
                    value_roles: Mapping[str, str]) -> int:
     """Run ``update`` on a staged copy of ``store`` and return how many observed facts it would add
     or remove; raise :class:`QueryError` naming the problems when it would leave an observation

@@ -18,7 +18,7 @@ from __future__ import annotations
 import io
 import itertools
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Sequence
+from typing import Any, Callable, Iterable, Iterator, Sequence
 
 from linkkb.ontology import DataFormatError, LinkKBError, QueryError, atomic_write
 from linkkb.ontology import namespaces as ns
@@ -103,7 +103,7 @@ def python_value(lexical: str, datatype: str | None) -> object:
     return lexical
 
 
-def terms_of_answer(res) -> "SelectResult | bool | list":
+def terms_of_answer(res: Any) -> "SelectResult | bool | list":
     """A pyoxigraph answer (QuerySolutions, QueryBoolean, QueryTriples) read into a
     :class:`SelectResult` of terms (None where unbound), a bool, or a list of Triples."""
     import pyoxigraph as ox
@@ -319,8 +319,8 @@ class OxigraphStore(Store):
             return bool(res)
         return [(value(t.subject), value(t.predicate), value(t.object)) for t in res]
 
-    def query_terms(self, sparql: str, functions: "dict | None" = None, default_graph=None, named_graphs=None,
-                    base_iri: str | None = None):
+    def query_terms(self, sparql: str, functions: "dict | None" = None, default_graph: Sequence[str] | None = None,
+                    named_graphs: Sequence[str] | None = None, base_iri: str | None = None):
         res = self._run(sparql, functions, default_graph, named_graphs, base_iri)
         return terms_of_answer(res)
 
