@@ -20,6 +20,11 @@ from conftest import make_observations
 OBS = f"<{ns.OBSERVED_GRAPH}>"
 
 
+def _wet_cup(kb):
+    """An observation of a wet cup (whatever order the store lists them in)."""
+    return next(o for o in kb.observations() if dict(o.pairs)["class"] == "cup" and dict(o.pairs)["dampness"] == "wet")
+
+
 def _snapshot(kb):
     return sorted(map(str, kb.sparql("CONSTRUCT { ?s ?p ?o } WHERE { GRAPH ?g { ?s ?p ?o } }", terms=True)))
 
@@ -49,13 +54,13 @@ def test_an_update_leaving_an_observation_invalid_changes_nothing(local_kb, upda
 
 
 def test_a_valid_update_is_made_and_changes_the_data_version(local_kb):
-    first = local_kb.observations()[0]
+    first = _wet_cup(local_kb)
     version = local_kb.data_version
     added = local_kb.update(f"DELETE {{ GRAPH {OBS} {{ <{first.iri}> lk:location ?l }} }} "
                             f"INSERT {{ GRAPH {OBS} {{ <{first.iri}> lk:location <{ns.VAL}location/on_counter> }} }} "
                             f"WHERE {{ GRAPH {OBS} {{ <{first.iri}> lk:location ?l }} }}")
     assert added == 2 and local_kb.data_version != version
-    assert dict(local_kb.observations()[0].pairs)["location"] == "on_counter"
+    assert dict(next(o for o in local_kb.observations() if o.iri == first.iri).pairs)["location"] == "on_counter"
     version = local_kb.data_version
     assert local_kb.update("INSERT DATA { GRAPH <urn:test:other> { <urn:a> <urn:b> 'c' } }") == 0
     assert local_kb.data_version == version                # no observed fact changed
@@ -76,7 +81,7 @@ def test_stored_models_go_stale(tmp_path):
         kb.observe(make_observations())
         kb.train("cooccur")
         assert kb.model_status("cooccur")["stale"] is False
-        first = kb.observations()[0].iri
+        first = _wet_cup(kb).iri
         kb.update(f"DELETE DATA {{ GRAPH {OBS} {{ <{first}> lk:dampness <{ns.VAL}dampness/wet> }} }}")
         assert kb.model_status("cooccur")["stale"] is True
     with KnowledgeBase(path=tmp_path / "kb", read_only=True) as again:      # the new version is on disk
@@ -104,7 +109,7 @@ def test_a_remote_store_is_refused_by_name(sparql_server, monkeypatch):
 def test_linkkb_sparql_update(tmp_path):
     with KnowledgeBase("link", path=tmp_path / "kb") as kb:
         kb.observe(make_observations())
-        first = kb.observations()[0].iri
+        first = _wet_cup(kb).iri
 
     def cli(*args):
         return subprocess.run([sys.executable, "-m", "linkkb.app.cli", "sparql", *args, "--kb", str(tmp_path / "kb")],

@@ -78,8 +78,8 @@ def test_requests_are_read_strictly(served):
 def test_updates_go_through_the_kb(served):
     base, plain = served
     s = base + "/sparql"
-    first = httpx.get(s, params={"query": "SELECT ?s WHERE { ?s a lk:Observation } LIMIT 1"},
-                      headers=AUTH).json()["results"]["bindings"][0]["s"]["value"]
+    cup = {"query": f"SELECT ?s WHERE {{ ?s lk:class <{ns.VAL}class/cup> }} LIMIT 1"}
+    first = httpx.get(s, params=cup, headers=AUTH).json()["results"]["bindings"][0]["s"]["value"]
     bad = f"INSERT DATA {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ <{first}> lk:class <{ns.VAL}class/bowl> }} }}"
     r = httpx.post(s, data={"update": bad}, headers=AUTH)
     assert r.status_code == 400 and "single-valued" in r.json()["error"]
