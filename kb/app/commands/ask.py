@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
                 for w in caught:
                     note(f"warning: {w.message}")
             else:
-                where = (f"no stored {name} model in {kb.path or kb.store!r} (keep one with 'linkkb train "
+                where = (f"no stored {name} model in {kb.path or repr(kb.store)} (keep one with 'linkkb train "
                          f"{_kb_options(args)} --reasoner {name}'); " if stored else "")
                 note(f"{where}training {name} on {len(kb)} observations (seed {args.seed}) ...")
                 kb.train(name, seed=args.seed, save=False)

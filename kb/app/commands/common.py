@@ -54,7 +54,8 @@ def store_from_args(args: argparse.Namespace):
 
 def uses_kb(args: argparse.Namespace) -> bool:
     """Whether the command works on a stored KB (``--kb DIR`` or a remote store), not on data files."""
-    return bool(getattr(args, "kb", None) or getattr(args, "store", None) == "sparql" or getattr(args, "endpoint", None))
+    return bool(getattr(args, "kb", None) or getattr(args, "store", None) == "sparql"
+                or getattr(args, "endpoint", None))
 
 
 def kb_folder(args: argparse.Namespace, store=None) -> "Path | None":

@@ -71,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     data, schema = args.data or None, args.schema
     if uses_kb(args):
         if split_files or args.data:
-            raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files, not both")
+            raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data "
+                                  "files, not both")
         with open_kb(args, read_only=True) as kb:
             data, schema = kb.dataset(), kb.schema
     reasoners = [r.strip() for r in args.reasoners.split(",") if r.strip()]

@@ -88,7 +88,8 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
             raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files "
                                   "(--data), not both")
         with open_kb(args, read_only=True, keep_models=True) as kb:
-            say(f"training {args.reasoner} on the {len(kb)} observations of {args.kb or kb.store!r} (seed {args.seed}"
+            where_from = args.kb or repr(kb.store)
+            say(f"training {args.reasoner} on the {len(kb)} observations of {where_from} (seed {args.seed}"
                 f"{f', {ctx.world_size} processes' if ctx else ''}) ...")
             model = kb.train(args.reasoner, seed=args.seed, valid=args.valid, holdout=args.holdout, save=main,
                              progress=not args.no_progress, distributed=ctx is not None, **config)
