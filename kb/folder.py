@@ -19,10 +19,11 @@ A stored model records the version it was trained on; ``ask`` compares the two.
 
 **Models** are written to a fresh folder under ``models/`` and swapped in by renames, so a reader
 sees the old model or the new one, never half of one. Writers of models (``train`` runs, which hold
-the folder's lock only shared) take ``models/.save.lock`` alone for the swap and for clearing what a
-killed writer left, so two trains at once end one after the other (the last one wins) and neither
-removes the other's model in progress; each writes its model to its own ``.new-<name>-<uuid>`` folder
-and holds ``.new-<name>-<uuid>.lock`` while it does, so a cleanup removes only folders of dead writers.
+the folder's lock only shared) take an ``flock`` of ``models/`` alone for the swap and for clearing
+what a killed writer left, so two trains at once end one after the other (the last one wins) and
+neither removes the other's model in progress; each writes its model to its own
+``.new-<name>-<uuid>`` folder and holds that folder's ``flock`` while it does, so a cleanup removes
+only the folders of dead writers.
 """
 
 from __future__ import annotations
@@ -44,7 +45,6 @@ from linkkb.ontology.errors import LinkKBError
 
 LOCK_FILE = "kb.lock"
 MODELS_DIR = "models"
-SAVE_LOCK = ".save.lock"
 TRAINED_ON = "trained_on.json"
 DEFAULT_LOCK_TIMEOUT = 30.0
 
@@ -172,28 +172,32 @@ def _safe(name: str) -> str:
 
 def save_model(folder: Path, model: Any, trained_on: dict) -> Path:
     """Save ``model`` as ``DIR/models/<name>/`` atomically (see :func:`save_model_at`); model writers
-    of one folder take turns (``models/.save.lock``), and the first clears what killed ones left."""
+    of one folder take turns at the swap, and each clears what killed ones left."""
     return save_model_at(model_dir(folder, model.name), model, trained_on)
 
 
 def save_model_at(target: Path, model: Any, trained_on: dict) -> Path:
     """Save ``model`` as the folder ``target``, atomically: written to a fresh sibling folder (unique
-    to this writer), then swapped in by two renames (the old folder is removed after), while this
-    writer holds the sibling ``.save.lock`` alone. Returns the folder."""
+    to this writer, which holds an ``flock`` on it while it writes), then swapped in by two renames
+    (the old folder is removed after) while this writer holds the parent folder's ``flock`` alone.
+    No lock files: the locks are on the folders themselves. Returns the folder."""
     target = Path(target)
     if target.exists() and not target.is_dir():
         raise ModelError(f"cannot save a model as {target}: it is a file")
     target.parent.mkdir(parents=True, exist_ok=True)
     fresh = target.with_name(f".new-{target.name}-{uuid.uuid4().hex}")
-    with _writer(fresh):
-        try:
-            model.save(fresh)               # outside the save lock: writers write side by side
-            write_text(fresh / TRAINED_ON, json.dumps(trained_on, indent=1))
-            with _save_lock(target.parent):
-                _clear_leftovers(target.parent, keep=fresh)
-                _swap_in(fresh, target)
-        finally:
-            shutil.rmtree(fresh, ignore_errors=True)
+    with _locked(target.parent):            # made and claimed under the lock: no cleanup can take it
+        fresh.mkdir()
+        claim = _lock_fd(fresh, fcntl.LOCK_EX)
+    try:
+        model.save(fresh)                   # outside the parent's lock: writers write side by side
+        write_text(fresh / TRAINED_ON, json.dumps(trained_on, indent=1))
+        with _locked(target.parent):
+            _clear_leftovers(target.parent, keep=fresh)
+            _swap_in(fresh, target)
+    finally:
+        shutil.rmtree(fresh, ignore_errors=True)
+        os.close(claim)
     return target
 
 
@@ -212,37 +216,45 @@ def _swap_in(fresh: Path, target: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
-class _save_lock:
-    """``flock`` of ``<models>/.save.lock`` held alone (the kernel drops it if the process dies)."""
+def _lock_fd(folder: Path, mode: int) -> int:
+    """An open descriptor of ``folder`` holding ``flock`` ``mode`` (raises OSError if NB and taken)."""
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        fcntl.flock(fd, mode)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
 
-    def __init__(self, models: Path) -> None:
-        self.path = models / SAVE_LOCK
-        self._fd = -1
 
-    def __enter__(self) -> "_save_lock":
-        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        fcntl.flock(self._fd, fcntl.LOCK_EX)
+class _locked:
+    """The ``flock`` of a folder held alone (the kernel drops it if the process dies)."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder, self._fd = folder, -1
+
+    def __enter__(self) -> "_locked":
+        self._fd = _lock_fd(self.folder, fcntl.LOCK_EX)
         return self
 
     def __exit__(self, *exc) -> None:
-        fcntl.flock(self._fd, fcntl.LOCK_UN)
         os.close(self._fd)
 
 
 def recover(folder: Path) -> None:
-    """Finish what a killed :func:`save_model` left (under ``models/.save.lock``): put back an
+    """Finish what a killed :func:`save_model` left (holding ``models/``'s lock): put back an
     ``.old-`` folder whose model is missing, and remove superseded ``.old-`` folders and the
     ``.new-`` folders of writers that are gone."""
     models = folder / MODELS_DIR
     if not models.is_dir():
         return
-    with _save_lock(models):
+    with _locked(models):
         _clear_leftovers(models)
 
 
 def _clear_leftovers(models: Path, keep: Path | None = None) -> None:
-    """What killed writers left in ``models`` (the caller holds the save lock): ``.old-`` folders,
-    and ``.new-`` folders whose writer is gone (its ``.lock`` file is no longer locked)."""
+    """What killed writers left in ``models`` (the caller holds its lock): ``.old-`` folders, and
+    ``.new-`` folders whose writer is gone (nobody holds the folder's own lock)."""
     for p in sorted(models.glob(".old-*")):
         name = p.name[len(".old-"):].rsplit("-", 1)[0]
         if not (models / name).exists():
@@ -253,45 +265,16 @@ def _clear_leftovers(models: Path, keep: Path | None = None) -> None:
                 pass
         shutil.rmtree(p, ignore_errors=True)
     for p in models.glob(".new-*"):
-        if p == keep or p.suffix == ".lock":
+        if p == keep:
             continue
-        if _writer_gone(p.with_name(p.name + ".lock")):
+        try:
+            fd = _lock_fd(p, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:                     # a live writer's (or gone already)
+            continue
+        try:
             shutil.rmtree(p, ignore_errors=True)
-    for lock in models.glob(".new-*.lock"):
-        if not lock.with_suffix("").exists() and _writer_gone(lock):
-            lock.unlink(missing_ok=True)
-
-
-def _writer_gone(lock: Path) -> bool:
-    """Whether no live process holds ``lock`` (a writer holds its own for as long as it writes)."""
-    try:
-        fd = os.open(lock, os.O_RDWR)
-    except FileNotFoundError:
-        return True
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return True
-    except OSError:
-        return False
-    finally:
-        os.close(fd)
-
-
-class _writer:
-    """This writer's claim on its ``.new-`` folder: ``<fresh>.lock``, held while the model is written."""
-
-    def __init__(self, fresh: Path) -> None:
-        self.path = fresh.with_name(fresh.name + ".lock")
-        self._fd = -1
-
-    def __enter__(self) -> "_writer":
-        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        fcntl.flock(self._fd, fcntl.LOCK_EX)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.path.unlink(missing_ok=True)
-        os.close(self._fd)
+        finally:
+            os.close(fd)
 
 
 def stored_model(folder: Path, reasoner: str) -> StoredModel | None:

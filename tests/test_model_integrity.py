@@ -43,7 +43,7 @@ def _complete(folder: Path, reasoner: str) -> None:
     assert kbfolder.stored_models(folder) == [reasoner]
     assert sorted(p.name for p in (models / reasoner).iterdir()) == ["config.json", "trained_on.json",
                                                                      "weights.safetensors"]
-    assert [p.name for p in models.iterdir() if p.name not in (reasoner, kbfolder.SAVE_LOCK)] == []
+    assert [p.name for p in models.iterdir()] == [reasoner]            # no lock files, no leftovers
 
 
 def test_two_trains_at_once_both_succeed_and_leave_one_complete_model(kbdir):
@@ -86,11 +86,39 @@ def test_what_a_killed_writer_left_is_cleared_by_the_next_save(kbdir):
         trained_on = kb.training("cooccur")
     models = kbdir / "models"
     models.mkdir(exist_ok=True)
-    (models / ".new-cooccur-dead").mkdir()                  # its writer's .lock is gone: dead
+    (models / ".new-cooccur-dead").mkdir()                  # nobody holds its lock: its writer is gone
     (models / ".new-cooccur-dead" / "config.json").write_text("{")
-    (models / ".new-cooccur-gone.lock").write_text("")      # a lock nobody holds, without its folder
+    (models / ".old-cooccur-0123").mkdir()                  # a swap killed half way: the model moved aside
+    (models / ".old-cooccur-0123" / "config.json").write_text("{}")
+    kbfolder.recover(kbdir)
+    assert sorted(p.name for p in models.iterdir()) == ["cooccur"]       # put back, the dead one removed
     kbfolder.save_model(kbdir, model, trained_on)
     _complete(kbdir, "cooccur")
+
+
+def test_a_live_writers_folder_is_not_removed(kbdir, tmp_path):
+    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(kbdir / "models")], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline() == "holding\n"
+        kbfolder.recover(kbdir)
+        assert (kbdir / "models" / ".new-cooccur-live").is_dir()
+    finally:
+        holder.kill()
+        holder.wait(timeout=30)
+        holder.stdout.close()
+    kbfolder.recover(kbdir)                                  # now its writer is gone
+    assert not (kbdir / "models" / ".new-cooccur-live").exists()
+
+
+HOLDER = """
+import fcntl, os, sys, time
+path = os.path.join(sys.argv[1], ".new-cooccur-live")
+os.makedirs(path)
+fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+fcntl.flock(fd, fcntl.LOCK_EX)
+print("holding", flush=True)
+time.sleep(600)
+"""
 
 
 def test_a_model_folder_holding_another_reasoner_is_refused_by_ask_infer_and_the_api(kbdir, capsys):
