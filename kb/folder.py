@@ -121,11 +121,51 @@ class FolderLock:
 
 
 def _holder(fd: int) -> str:
+    """Who holds the lock: the writer's record in the lock file, else the readers' pids and commands
+    (from the kernel's lock table, ``/proc/locks``, where there is one)."""
     try:
         text = os.pread(fd, 200, 0).decode(errors="replace").strip()
     except OSError:
         text = ""
-    return text or "read by another process"
+    if text:
+        return text
+    readers = [p for p in _flock_holders(fd) if p != os.getpid()]
+    if len(readers) == 1:
+        return f"read by pid {readers[0]}: {_command_of(readers[0])}"
+    if readers:
+        shown = ", ".join(f"pid {p}: {_command_of(p)}" for p in readers[:3])
+        return f"read by {len(readers)} processes: {shown}{', ...' if len(readers) > 3 else ''}"
+    return "read by another process"
+
+
+def _flock_holders(fd: int) -> list[int]:
+    """Pids holding an ``flock`` on the file of ``fd`` (waiters not counted); [] where unknown."""
+    try:
+        st = os.fstat(fd)
+        with open("/proc/locks") as f:
+            table = f.read().splitlines()
+    except OSError:
+        return []
+    where = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    pids = []
+    for line in table:
+        parts = line.split()
+        if len(parts) >= 6 and parts[1] == "FLOCK" and parts[5] == where and parts[4].isdigit():
+            pids.append(int(parts[4]))
+    return sorted(set(pids))
+
+
+def _command_of(pid: int) -> str:
+    """A short name of a process's command: ``linkkb train`` for linkkb, else its program and script."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            argv = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
+    except OSError:
+        return "unknown command"
+    for i, a in enumerate(argv):
+        if Path(a).name == "linkkb" or (a in ("linkkb", "linkkb.app.cli") and i and argv[i - 1] == "-m"):
+            return " ".join(["linkkb"] + argv[i + 1:i + 2])
+    return " ".join(Path(a).name if j == 0 else a for j, a in enumerate(argv[:2])) or "unknown command"
 
 
 # ---- the folder of a remote store ------------------------------------------------------------------

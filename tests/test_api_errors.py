@@ -104,3 +104,26 @@ def test_an_rdf_file_without_observations_says_what_an_observation_looks_like(tm
     (tmp_path / "x.ttl").write_text("<urn:a> <urn:b> <urn:c> .\n")
     with pytest.raises(DataFormatError, match="a <https://w3id.org/linkkb/ontology#Observation>"):
         KnowledgeBase("link").import_file(tmp_path / "x.ttl")
+
+
+def test_a_waiting_writer_is_told_the_commands_of_the_readers(tmp_path):
+    folder = tmp_path / "kb"
+    with KnowledgeBase("link", path=folder) as kb:
+        kb.observe([{"class": "cup", "room": "kitchen", "material": "glass"}] * 40)
+    write_jsonl(tmp_path / "more.jsonl", [Observation.make({"class": "cup"}, object_id="b")])
+    slow = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i . ?j ?k ?l }"   # holds the folder
+    reader = subprocess.Popen(LINKKB + ["sparql", slow, "--kb", str(folder), "--timeout", "60"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        for _ in range(200):                 # until the reader holds the folder (or is gone)
+            out = subprocess.run(LINKKB + ["import", str(tmp_path / "more.jsonl"), "--kb", str(folder),
+                                           "--lock-timeout", "0.1"], capture_output=True, text=True, timeout=120)
+            if out.returncode == 2 or reader.poll() is not None:
+                break
+            with KnowledgeBase(path=folder) as kb:          # it got in first: undo, and try again
+                kb.retract(kb.observations("b")[0].iri)
+    finally:
+        reader.kill()
+        reader.wait(timeout=30)
+    assert out.returncode == 2, out.stderr
+    assert f"in use (read by pid {reader.pid}: linkkb sparql)" in out.stderr, out.stderr

@@ -12,6 +12,7 @@ from linkkb.knowledge_base import KnowledgeBase
 from linkkb.ontology import Observation, write_jsonl
 
 LINKKB = [sys.executable, "-m", "linkkb.app.cli"]
+PYTHON = Path(sys.executable).name
 
 READER = textwrap.dedent("""
     import sys
@@ -54,7 +55,8 @@ def test_two_readers_share_the_folder_and_a_writer_waits_for_them(tmp_path):
                                         "--lock-timeout", "30"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True)
     line = writer.stderr.readline()
-    assert line.startswith(f"waiting for the KB at {folder}: in use (read by another process)"), line
+    assert line.startswith(f"waiting for the KB at {folder}: in use (read by 2 processes: "), line
+    assert f"pid {first.pid}: {PYTHON} -c" in line and f"pid {second.pid}: {PYTHON} -c" in line, line
     assert writer.poll() is None                                        # it waits, it does not fail
     # the readers finish with the data they opened; the writer then imports
     assert first.communicate("release\n", timeout=30)[0].split() == ["still", "5"]
@@ -76,7 +78,8 @@ def test_a_writer_gives_up_after_its_timeout_with_one_line(tmp_path):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert lines[0].startswith("waiting for the KB at") and len(lines) == 2
-    assert lines[1].startswith(f"error: the KB at {folder} is still in use (read by another process) after 0.5 s")
+    assert lines[1].startswith(f"error: the KB at {folder} is still in use (read by pid {reader.pid}: {PYTHON} -c) "
+                               "after 0.5 s"), lines[1]
     with KnowledgeBase(path=folder, read_only=True) as kb:
         assert len(kb) == 2
 
