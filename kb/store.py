@@ -188,7 +188,7 @@ class Store:
         return self.count()
 
 
-def output(target: "str | Path | BinaryIO"):
+def output(target: "str | Path | BinaryIO") -> "contextlib.AbstractContextManager[BinaryIO]":
     """A context giving a binary file to write an export to: ``target`` itself when it is an open
     file (standard output), else a temporary file renamed over the path at the end (atomic)."""
     if hasattr(target, "write"):

@@ -5,9 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from linkkb.ontology import Dataset
 from linkkb.ontology.text import table  # noqa: F401  (re-exported for the commands)
+
+if TYPE_CHECKING:
+    from linkkb.knowledge_base import KnowledgeBase
 
 
 def add_data_arguments(p: argparse.ArgumentParser, required: bool = False) -> None:
@@ -58,7 +62,7 @@ def uses_kb(args: argparse.Namespace) -> bool:
                 or getattr(args, "endpoint", None))
 
 
-def kb_folder(args: argparse.Namespace, store=None) -> "Path | None":
+def kb_folder(args: argparse.Namespace, store: object = None) -> "Path | None":
     """The KB folder of a command: ``--kb DIR``, else for a remote store (``--store sparql``) its
     own folder under the data home (:func:`linkkb.folder.remote_folder`), else None (in memory)."""
     if getattr(args, "kb", None):
@@ -70,7 +74,7 @@ def kb_folder(args: argparse.Namespace, store=None) -> "Path | None":
     return None
 
 
-def open_kb(args: argparse.Namespace, read_only: bool = True, keep_models: bool = False):
+def open_kb(args: argparse.Namespace, read_only: bool = True, keep_models: bool = False) -> "KnowledgeBase":
     """The KB a command works on, opened once: ``--kb DIR``; a remote store (``--store sparql
     --endpoint URL``) with its folder from :func:`kb_folder` (made when ``keep_models`` or a writer
     needs it, else the store alone); or an in-memory KB of ``--data`` files / the built-in world."""
