@@ -1,0 +1,120 @@
+"""The KB as an HTTP service for planners in any language (FastAPI on uvicorn; ``linkkb serve``).
+
+Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``):
+
+==========================  =========================================================================
+``GET  /health``            liveness (never needs the token)
+``GET  /metrics``           Prometheus text: requests, latency, asks, ask batch sizes, observations
+``POST /observations``      add observations (one transaction per request)
+``GET  /observations``      stored observations (``object_id``, ``latest``, ``limit``, ``offset``)
+``POST /ask``               a query: ``known`` + ``target`` (or an English ``command``) -> distribution
+``POST /search``            object search: ranked (room, location) pairs for a description
+``GET|POST /sparql``        SPARQL 1.1 protocol; queries read-only, updates only with the token
+``GET  /reasoners``         registered reasoners
+``POST /train``             train a reasoner on the KB (stored in the KB folder when there is one)
+``POST /reload``            load a reasoner's model from a model folder / the KB folder
+==========================  =========================================================================
+
+The routers, one module each: ``routes_meta`` (health, metrics, reasoners), ``routes_observations``,
+``routes_ask`` (ask, search), ``routes_sparql``, ``routes_models`` (train, reload).
+
+Concurrency: uvicorn runs one event loop; KB calls run in worker threads. Writes (observe, train's
+swap, reload, SPARQL update) take one lock, so each request is one store transaction and no two
+interleave; reads run beside them (Oxigraph reads see a consistent snapshot; the rdflib store is not
+thread-safe, so there reads take the lock too). Concurrent asks are **micro-batched**: while one batch
+is being answered, new asks queue, and the next batch answers them all with one ``ask_many`` (one
+``predict`` per chain step), so a single client waits for nobody and many clients share the work.
+
+Security: with a token (``--token`` / ``LINKKB_SERVE_TOKEN``) every endpoint except ``/health`` needs
+``Authorization: Bearer TOKEN`` (401 otherwise); binding to anything but loopback requires one. A
+SPARQL update needs the token even on loopback. Bodies over ``max_body`` bytes get 413; malformed
+bodies 422 with JSON naming the field (``{"error": "...", "field": "observations.0.properties"}``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+
+from linkkb.ontology import LinkKBError
+from linkkb.store import StoreError
+
+from .batching import AskBatcher
+from .core import DEFAULT_MAX_BODY, LOOPBACK, TOKEN_ENV, Service, ServiceError
+from .guard import Guard
+
+__all__ = ["DEFAULT_MAX_BODY", "TOKEN_ENV", "Service", "ServiceError", "check_bind", "create_app", "serve"]
+
+
+def check_bind(host: str, token: str | None) -> None:
+    """Refuse to serve beyond loopback without a token."""
+    if host not in LOOPBACK and not token:
+        raise LinkKBError(f"binding to {host} (not loopback) needs a token: --token TOKEN or {TOKEN_ENV}=TOKEN")
+
+
+def _add_error_handlers(app: FastAPI) -> None:
+    """Every error is JSON ``{"error": message, "field": field}``."""
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
+        errors = exc.errors()
+        first = errors[0] if errors else {}
+        loc = [str(x) for x in first.get("loc", ()) if x != "body"]
+        field = ".".join(loc) or "body"
+        message = f"{field}: {first.get('msg', 'invalid')}"
+        return JSONResponse(status_code=422, content={"error": message, "field": field,
+                                                      "detail": json.loads(json.dumps(errors, default=str))})
+
+    @app.exception_handler(ServiceError)
+    async def _service_error(request: Request, exc: ServiceError) -> JSONResponse:
+        return JSONResponse(status_code=exc.status, content={"error": exc.message, "field": exc.field})
+
+    @app.exception_handler(StoreError)
+    async def _store_error(request: Request, exc: StoreError) -> JSONResponse:
+        return JSONResponse(status_code=503, content={"error": str(exc), "field": None})
+
+    @app.exception_handler(LinkKBError)
+    async def _kb_error(request: Request, exc: LinkKBError) -> JSONResponse:
+        return JSONResponse(status_code=422, content={"error": str(exc), "field": None})
+
+
+def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max_body: int = DEFAULT_MAX_BODY
+               ) -> FastAPI:
+    """The FastAPI app serving ``kb``. ``token``: required on every endpoint but /health when set."""
+    from linkkb import __version__
+
+    from . import routes_ask, routes_meta, routes_models, routes_observations, routes_sparql
+
+    service = Service(kb, reasoner, token)
+
+    async def lifespan(app: FastAPI):
+        service.batcher = AskBatcher(service)
+        service.batcher.start()
+        yield
+        await service.batcher.stop()
+
+    app = FastAPI(title="linkkb", version=__version__,
+                  description="A probabilistic knowledge base of instance-level n-ary knowledge for robots: "
+                              "observations in, ranked answers out.", lifespan=lifespan)
+    app.state.service = service
+    app.add_middleware(Guard, limit=max_body, token=token, metrics=service.metrics)
+    _add_error_handlers(app)
+    for module in (routes_meta, routes_observations, routes_ask, routes_sparql, routes_models):
+        app.include_router(module.router)
+    return app
+
+
+def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "link-ar", token: str | None = None,
+          max_body: int = DEFAULT_MAX_BODY, log_level: str = "warning") -> None:
+    """Run the service with uvicorn until interrupted (one process: the KB lives in it)."""
+    import uvicorn
+
+    token = token or os.environ.get(TOKEN_ENV) or None
+    check_bind(host, token)
+    app = create_app(kb, reasoner=reasoner, token=token, max_body=max_body)
+    uvicorn.run(app, host=host, port=port, log_level=log_level, access_log=False)

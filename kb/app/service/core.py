@@ -1,0 +1,119 @@
+"""What every router of the service shares: the :class:`Service` (one KB, its locks, the ask
+batcher, the metrics), :class:`ServiceError` and the mapping of the KB's errors to HTTP statuses."""
+
+from __future__ import annotations
+
+import threading
+from contextlib import contextmanager
+from typing import Any, Iterator
+
+from fastapi import Request
+
+from linkkb.ontology import LinkKBError, Query
+from linkkb.store import StoreError
+
+from .metrics import Metrics
+
+TOKEN_ENV = "LINKKB_SERVE_TOKEN"
+DEFAULT_MAX_BODY = 8 << 20
+DEFAULT_QUERY_TIMEOUT = 30.0
+DEFAULT_MAX_JOINT = 100_000
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+
+
+class ServiceError(Exception):
+    """An error answered as JSON ``{"error": message, "field": field}`` with an HTTP status."""
+
+    def __init__(self, status: int, message: str, field: str | None = None) -> None:
+        super().__init__(status, message, field)           # args re-create it (a worker process pickles it)
+        self.status, self.message, self.field = status, message, field
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class _NoLock:
+    """A lock that is not one: readers of a store that gives consistent snapshots take this."""
+
+    def __enter__(self) -> "_NoLock":
+        return self
+
+    def __exit__(self, *exc: object) -> bool:
+        return False
+
+
+class Service:
+    """One KB behind the endpoints; holds the write lock, the batcher, the metrics and the limits."""
+
+    def __init__(self, kb: Any, reasoner: str = "link-ar", token: str | None = None,
+                 query_timeout: float = DEFAULT_QUERY_TIMEOUT, max_joint: int = DEFAULT_MAX_JOINT) -> None:
+        self.kb, self.reasoner, self.token = kb, reasoner, token
+        self.query_timeout, self.max_joint = query_timeout, max_joint
+        self.write_lock = threading.RLock()
+        # Oxigraph gives readers a consistent snapshot; rdflib's store is not thread-safe
+        self.read_lock = self.write_lock if kb.store.kind == "memory" else _NoLock()
+        self.metrics = Metrics()
+        self.batcher: Any = None                      # an AskBatcher, started with the app
+        self.joint: Any = None                        # the pool that answers joint asks
+        self._parser: Any = None
+
+    def answer_batch(self, queries: list[Query], reasoner: str, top_k: int | None) -> list:
+        """Answers for a batch; if the batch fails, each query alone, so one bad query fails only itself."""
+        with self.read_lock:
+            try:
+                return self.kb.ask_many(queries, reasoner=reasoner, top_k=top_k)
+            except LinkKBError:
+                if len(queries) == 1:
+                    raise
+            out: list = []
+            for q in queries:
+                try:
+                    out.append(self.kb.ask_many([q], reasoner=reasoner, top_k=top_k)[0])
+                except LinkKBError as e:
+                    out.append(e)
+            return out
+
+    def parse_command(self, text: str) -> tuple[Query, dict]:
+        """An English command as a query and how it was read; 422 naming ``command`` if it is not understood."""
+        try:
+            from linkkb.adapters.language import CommandParser
+        except ImportError:
+            raise ServiceError(422, "natural-language commands need the language adapter "
+                                    "(linkkb.adapters.language), which this installation lacks; "
+                                    "send known and target instead", "command") from None
+        if self._parser is None:
+            self._parser = CommandParser(self.kb.schema)
+        parse = self._parser.parse(text)
+        try:
+            return parse.query(self.kb.schema), parse.as_dict()
+        except LinkKBError as e:
+            raise ServiceError(422, str(e), "command") from None
+
+
+def get_service(request: Request) -> Service:
+    """The app's :class:`Service` (a FastAPI dependency of every router)."""
+    return request.app.state.service
+
+
+def field_of(error: LinkKBError, default: str) -> str:
+    """The request field a KB error is about, where its type tells more than ``default``."""
+    name = type(error).__name__
+    if name == "UnknownRoleError":
+        return default if default != "known" else "known (role)"
+    if name == "ReasonerError" and "reasoner" in str(error).lower():
+        return "reasoner"
+    return default
+
+
+@contextmanager
+def refused(status: int, field: str, errors: tuple = (LinkKBError,), prefix: str = "") -> Iterator[None]:
+    """Inside the block, one of ``errors`` (the KB's own clear errors) becomes an HTTP ``status``
+    naming ``field`` (refined by :func:`field_of`); a StoreError passes to its own handler (the
+    store failed, not the request)."""
+    try:
+        yield
+    except StoreError:
+        raise
+    except errors as e:
+        raise ServiceError(status, prefix + str(e), field_of(e, field) if isinstance(e, LinkKBError) else field
+                           ) from None

@@ -1,0 +1,84 @@
+"""``POST /ask`` (a query or an English command -> a distribution) and ``POST /search`` (object search)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Depends
+from fastapi.responses import JSONResponse
+
+from linkkb.ontology import LinkKBError, Query
+
+from ..service_schemas import AskRequest, AskResponse, SearchRequest, SearchResponse
+from .core import Service, ServiceError, get_service, refused
+
+router = APIRouter(tags=["ask"])
+ServiceDep = Annotated[Service, Depends(get_service)]
+
+
+def query_of(known: Any, target: Any) -> Query:
+    """The query of a request's ``known`` and ``target``; 422 naming the field that is wrong."""
+    if target is None or target == [] or target == "":
+        raise ServiceError(422, "a query needs a target role (target: \"location\" or [\"room\", \"location\"])",
+                           "target")
+    try:
+        return Query.make(known if known is not None else {}, target)
+    except LinkKBError as e:
+        raise ServiceError(422, str(e), "known") from None
+
+
+def distribution_json(d: Any) -> dict:
+    """A :class:`Distribution` as the JSON body of an answer."""
+    values = [list(v) if isinstance(v, tuple) else v for v in d.values]
+    return {"roles": list(d.roles), "values": values, "probabilities": [float(p) for p in d.probs],
+            "reasoner": d.reasoner}
+
+
+async def _write_answer(service: Service, query: Query, name: str, body: AskRequest, parsed: dict | None
+                        ) -> JSONResponse:
+    """Answer and store the answer as predictions about ``body.about``; the IRIs written come back."""
+    from starlette.concurrency import run_in_threadpool
+
+    if not body.about:
+        raise ServiceError(422, "write=true needs about: the observation IRI the predictions are about", "about")
+    kb = service.kb
+
+    def write() -> tuple:
+        with service.write_lock:
+            before = {p["iri"] for p in kb.predictions(body.about)}
+            d = kb.ask(query, reasoner=name, top_k=body.top_k, write=True, about=body.about)
+            return d, [p["iri"] for p in kb.predictions(body.about) if p["iri"] not in before]
+    with refused(422, "about"):
+        d, written = await run_in_threadpool(write)
+    return JSONResponse({**distribution_json(d), "predictions": written, "parsed": parsed})
+
+
+@router.post("/ask", response_model=AskResponse)
+async def ask(body: AskRequest, service: ServiceDep) -> JSONResponse:
+    """Answer a query (``known`` + ``target``) or an English ``command`` with a ranked distribution."""
+    parsed = None
+    if body.command is not None:
+        if body.known is not None or body.target is not None:
+            raise ServiceError(422, "give either command or known/target, not both", "command")
+        query, parsed = service.parse_command(body.command)
+    else:
+        query = query_of(body.known, body.target)
+    name = body.reasoner or service.reasoner
+    if body.write:
+        return await _write_answer(service, query, name, body, parsed)
+    with refused(422, "command" if parsed is not None else "known"):
+        d = await service.batcher.ask(query, name, body.top_k)
+    out = distribution_json(d)
+    if parsed is not None:
+        out["parsed"] = parsed
+    return JSONResponse(out)
+
+
+@router.post("/search", response_model=SearchResponse)
+def search(body: SearchRequest, service: ServiceDep) -> JSONResponse:
+    """Ranked (room, location) pairs for a description of an object."""
+    name = body.reasoner or service.reasoner
+    with refused(422, "known"), service.read_lock:
+        r = service.kb.search(body.known, reasoner=name, top_k=body.top_k)
+    hits = [{"room": h.room, "location": h.location, "probability": float(h.probability)} for h in r.hits]
+    return JSONResponse({"hits": hits, "mode": r.mode, "reasoner": r.reasoner})

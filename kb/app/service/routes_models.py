@@ -1,0 +1,64 @@
+"""``POST /train`` (train a reasoner on the KB) and ``POST /reload`` (load a stored model)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Depends
+from fastapi.responses import JSONResponse
+
+from linkkb.ontology import LinkKBError
+
+from ..service_schemas import ReloadRequest, ReloadResponse, TrainRequest, TrainResponse
+from .core import Service, ServiceError, get_service, refused
+
+router = APIRouter(tags=["models"])
+ServiceDep = Annotated[Service, Depends(get_service)]
+
+
+def model_dir(kb: Any, name: str) -> Path:
+    """Where the KB folder keeps the current model of reasoner ``name``."""
+    return Path(kb.path) / "models" / name
+
+
+@router.post("/train", response_model=TrainResponse)
+def train(body: TrainRequest, service: ServiceDep) -> JSONResponse:
+    """Train a reasoner on the KB's observations; the model is stored in the KB folder when there is one."""
+    kb = service.kb
+    name = body.reasoner or service.reasoner
+    t0 = time.perf_counter()
+    try:
+        with refused(422, "config"):
+            model = kb.train(name, seed=body.seed, **body.config)      # trains on a snapshot; swaps at the end
+    except TypeError as e:
+        raise ServiceError(422, f"bad reasoner config: {e}", "config") from None
+    seconds = time.perf_counter() - t0
+    saved = None
+    if kb.path is not None:
+        target = model_dir(kb, name)
+        if not (target / "config.json").exists():       # the KB saves its own models where it can
+            with service.write_lock:
+                model.save(target)
+        saved = str(target)
+    n = int(model.fit_info.get("train_rows", 0)) if hasattr(model, "fit_info") else 0
+    return JSONResponse({"reasoner": name, "observations": n or len(kb), "seconds": round(seconds, 3),
+                         "saved": saved})
+
+
+@router.post("/reload", response_model=ReloadResponse)
+def reload(body: ReloadRequest, service: ServiceDep) -> JSONResponse:
+    """Load a reasoner's model from a model folder / the KB folder."""
+    kb = service.kb
+    name = body.reasoner or service.reasoner
+    folder = Path(body.model_dir) if body.model_dir else (model_dir(kb, name) if kb.path is not None else None)
+    if folder is None or not (folder / "config.json").exists():
+        raise ServiceError(404, f"no stored model of {name!r}" + (f" at {folder}" if folder else
+                           " (this KB has no folder; give model_dir)"), "model_dir")
+    try:
+        with service.write_lock:
+            model = kb.use(folder)
+    except LinkKBError as e:
+        raise ServiceError(422, str(e), "model_dir") from None
+    return JSONResponse({"reasoner": model.name, "model_dir": str(folder)})
