@@ -22,6 +22,9 @@ from .commands import COMMANDS
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="linkkb", description="A probabilistic knowledge base of "
                                      "instance-level n-ary knowledge for robots.")
+    from linkkb import __version__
+
+    parser.add_argument("--version", action="version", version=f"linkkb {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         mod = importlib.import_module(f"linkkb.app.commands.{name}")
