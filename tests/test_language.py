@@ -178,3 +178,20 @@ def test_nlp_extra_grounds_an_out_of_lexicon_word():
     p = parser.parse("find the teacup")
     assert p.known.get("class") == ["cup"] and p.understood
     assert not parser.parse("find the zorblax").understood
+
+
+def test_words_outside_the_alphabet_are_not_understood_never_dropped():
+    parser = CommandParser("link")
+    for text, word in [("find a сup", "сup"), ("find a cup 🥤", "🥤"), ("find the café mug", "café")]:
+        parse = parser.parse(text)
+        assert [u.word for u in parse.unknown] == [word]
+        with pytest.raises(LanguageError, match="outside the lexicon's alphabet"):
+            parse.query(parser.schema)
+    assert not parser.parse("“where is the cup?”").unknown          # punctuation of any script splits words
+
+
+def test_a_long_unknown_word_is_cut_in_the_message():
+    parser = CommandParser("link")
+    with pytest.raises(LanguageError) as e:
+        parser.parse("find the " + "x" * 100_000).query(parser.schema)
+    assert len(str(e.value)) < 600 and "100000 characters" in str(e.value)

@@ -9,6 +9,7 @@ Plurals are handled when looking a word up (``cups``, ``dishes``, ``brushes``, `
 from __future__ import annotations
 
 import re
+import unicodedata
 from dataclasses import dataclass, field
 
 from linkkb.ontology import Schema
@@ -121,13 +122,38 @@ class Lexicon:
 
 
 _TOKEN = re.compile(r"[a-z0-9]+(?:'[a-z]+)?")
+_ASCII_WORD = re.compile(r"[a-z0-9']+")
+
+
+def _chunks(text: str) -> list[str]:
+    """The text split at white space and punctuation (any script's), apostrophes kept inside words."""
+    out, cur = [], []
+    for ch in text:
+        if ch.isspace() or (ch != "'" and unicodedata.category(ch).startswith("P")):
+            if cur:
+                out.append("".join(cur))
+                cur = []
+        else:
+            cur.append(ch)
+    if cur:
+        out.append("".join(cur))
+    return out
 
 
 def tokens(text: str) -> list[str]:
-    """Lower-case word tokens; ``_`` and ``-`` split words; "don't" -> "do", "n't"; "child's" stays."""
+    """Lower-case word tokens; ``_`` and ``-`` split words; "don't" -> "do", "n't"; "child's" stays.
+
+    A word with a character outside the lexicon's alphabet (a Cyrillic ``с`` in ``сup``, an emoji, an
+    accent) stays whole, so the parser reports it as not understood instead of reading what is left."""
     text = str(text).lower().replace("_", " ").replace("-", " ").replace("’", "'")
     out = []
-    for t in _TOKEN.findall(text):
+    words = []
+    for chunk in _chunks(text):
+        if _ASCII_WORD.fullmatch(chunk):
+            words.extend(_TOKEN.findall(chunk))
+        elif chunk.strip("'"):
+            words.append(chunk.strip("'"))
+    for t in words:
         if t.endswith("n't") and len(t) > 3:
             out.extend([t[:-3] if t != "can't" else "can", "n't"])
         else:

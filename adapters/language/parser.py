@@ -23,6 +23,7 @@ How a command is read (left to right, longest phrase first):
 from __future__ import annotations
 
 import difflib
+import unicodedata
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,6 +44,11 @@ ROLE_PRIORITY = ("class", "material", "color", "cleanliness", "dampness", "tempe
 WEAK = {k for k in QUESTION_ROLES if len(k) == 1 and k[0] not in ("weigh", "cost")}
 
 
+def shorten(text: str, limit: int = 40) -> str:
+    """``text`` cut to ``limit`` characters for a message, saying how long it was."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
 class LanguageError(LinkKBError):
     """A command that cannot become a query: empty, or with words that could not be grounded."""
 
@@ -57,7 +63,7 @@ class Unknown:
 
     def __str__(self) -> str:
         hint = f" (did you mean {', '.join(repr(s) for s in self.suggestions)}?)" if self.suggestions else ""
-        return f"{self.word!r}: {self.reason}{hint}"
+        return f"{shorten(self.word)!r}: {self.reason}{hint}"
 
 
 @dataclass
@@ -99,7 +105,9 @@ class Parse:
         """The KB query. Raises :class:`LanguageError` when words were not understood (unless
         ``allow_unknown``) or nothing is left to ask."""
         if self.unknown and not allow_unknown:
-            raise LanguageError(f"not understood in {self.text!r}: " + "; ".join(str(u) for u in self.unknown))
+            raise LanguageError(f"not understood in {shorten(self.text, 200)!r}: "
+                                + "; ".join(str(u) for u in self.unknown[:20])
+                                + (f"; and {len(self.unknown) - 20} more" if len(self.unknown) > 20 else ""))
         if not self.targets:
             raise LanguageError(f"{self.text!r} asks for nothing the KB can answer (every role it names is given)")
         known: dict[str, Any] = {}
@@ -310,7 +318,13 @@ class CommandParser:
                 self._add(entry, p)
                 return
         cands = set(self.lexicon.words) - FILLER
-        sugg = difflib.get_close_matches(word, sorted(cands), n=3, cutoff=0.75)
+        sugg = difflib.get_close_matches(word, sorted(cands), n=3, cutoff=0.75) if len(word) <= 40 else []
+        foreign = list(dict.fromkeys(c for c in word if not c.isascii()))
+        if foreign:
+            named = ", ".join(f"{c!r} {unicodedata.name(c, f'U+{ord(c):04X}')}" for c in foreign[:3])
+            p.unknown.append(Unknown(word, tuple(sugg), reason=f"has characters outside the lexicon's alphabet "
+                                                               f"(a-z, 0-9): {named}"))
+            return
         p.unknown.append(Unknown(word, tuple(sugg)))
 
     def _targets(self, p: Parse, yes_no: bool, search: bool, question: bool, strong: list[str],

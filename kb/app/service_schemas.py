@@ -7,11 +7,26 @@ form ``"class=cup material=glass"``.
 
 from __future__ import annotations
 
-from typing import Dict, List, Optional, Tuple, Union
+from typing import Annotated, Any, Dict, List, Optional, Tuple, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt, StrictStr, StringConstraints
 
-Known = Union[Dict[str, Union[str, List[str], Dict[str, float]]], List[Tuple[str, str]], str]
+# Numbers and flags are strict: ``{"seed": false}`` or ``{"top_k": "3"}`` is a 422, never read as 0 or 3.
+Probability = Annotated[StrictFloat, Field(ge=0)]
+Known = Union[Dict[StrictStr, Union[StrictStr, List[StrictStr], Dict[StrictStr, Probability]]],
+              List[Tuple[StrictStr, StrictStr]], StrictStr]
+# An object or instance id is a non-blank string or an integer, as in a JSON Lines import (true is refused).
+Id = Union[Annotated[str, StringConstraints(strict=True, pattern=r"\S")], StrictInt]
+ConfigValue = Union[StrictBool, StrictInt, StrictFloat, StrictStr, None, List[StrictInt], List[StrictFloat]]
+
+
+class ErrorOut(BaseModel):
+    """Every error the service answers: what is wrong, naming the choice nearest to a valid one, and
+    the request field it is about (null when it is about no single field)."""
+
+    error: str = Field(..., description="what is wrong and how to put it right")
+    field: Optional[str] = Field(None, description="the request field, e.g. observations.0.properties")
+    detail: Optional[List[Dict[str, Any]]] = Field(None, description="every validation error (422 only)")
 
 
 class _Strict(BaseModel):
@@ -19,13 +34,13 @@ class _Strict(BaseModel):
 
 
 class ObservationIn(_Strict):
-    properties: Union[Dict[str, Union[str, List[str]]], List[Tuple[str, str]]] = Field(
+    properties: Union[Dict[StrictStr, Union[StrictStr, List[StrictStr]]], List[Tuple[StrictStr, StrictStr]]] = Field(
         ..., description="role -> value(s), or [role, value] pairs", examples=[{"class": "cup", "material": "glass"}])
-    object_id: Optional[Union[str, int]] = Field(None, description="the physical object (default: its own object)")
-    instance_id: Optional[Union[str, int]] = None
-    time: Optional[str] = Field(None, description="ISO 8601 time of the observation (default: now)")
-    source: Optional[str] = Field(None, description="provenance: the run or sensor that made it")
-    iri: Optional[str] = Field(None, description="the observation's node IRI (default: minted)")
+    object_id: Optional[Id] = Field(None, description="the physical object (default: its own object)")
+    instance_id: Optional[Id] = None
+    time: Optional[StrictStr] = Field(None, description="ISO 8601 time of the observation (default: now)")
+    source: Optional[StrictStr] = Field(None, description="provenance: the run or sensor that made it")
+    iri: Optional[StrictStr] = Field(None, description="the observation's node IRI (default: minted)")
 
 
 class ObserveRequest(_Strict):
@@ -53,14 +68,14 @@ class ObservationList(BaseModel):
 
 class AskRequest(_Strict):
     known: Optional[Known] = Field(None, description="known evidence", examples=[{"class": "cup", "material": "glass"}])
-    target: Optional[Union[str, List[str]]] = Field(None, description="target role(s); several give a joint answer",
+    target: Optional[Union[StrictStr, List[StrictStr]]] = Field(None, description="target role(s); several give a joint answer",
                                                     examples=["location"])
-    command: Optional[str] = Field(None, description="an English command or question instead of known/target "
+    command: Optional[StrictStr] = Field(None, description="an English command or question instead of known/target "
                                    "(needs the language adapter)", examples=["where is the wet glass cup?"])
-    reasoner: Optional[str] = Field(None, description="registered reasoner (default: the server's)")
-    top_k: Optional[int] = Field(10, ge=1, le=10000, description="how many values to return (null: all)")
-    write: bool = Field(False, description="store the answer as predictions about `about`")
-    about: Optional[str] = Field(None, description="observation IRI the written predictions are about")
+    reasoner: Optional[StrictStr] = Field(None, description="registered reasoner (default: the server's)")
+    top_k: Optional[StrictInt] = Field(10, ge=1, le=10000, description="how many values to return (null: all)")
+    write: StrictBool = Field(False, description="store the answer as predictions about `about`")
+    about: Optional[StrictStr] = Field(None, description="observation IRI the written predictions are about")
 
 
 class AskResponse(BaseModel):
@@ -74,8 +89,8 @@ class AskResponse(BaseModel):
 
 class SearchRequest(_Strict):
     known: Known = Field(..., examples=[{"class": "cup", "material": "glass"}])
-    reasoner: Optional[str] = None
-    top_k: int = Field(10, ge=1, le=10000)
+    reasoner: Optional[StrictStr] = None
+    top_k: StrictInt = Field(10, ge=1, le=10000)
 
 
 class SearchHit(BaseModel):
@@ -99,9 +114,9 @@ class ReasonerOut(BaseModel):
 
 
 class TrainRequest(_Strict):
-    reasoner: Optional[str] = None
-    seed: int = 0
-    config: Dict[str, Union[int, float, str, bool, None, List[int], List[float]]] = Field(default_factory=dict)
+    reasoner: Optional[StrictStr] = None
+    seed: StrictInt = Field(0, ge=0, lt=2**32)
+    config: Dict[StrictStr, ConfigValue] = Field(default_factory=dict, description="the reasoner's options")
 
 
 class TrainResponse(BaseModel):
@@ -112,8 +127,9 @@ class TrainResponse(BaseModel):
 
 
 class ReloadRequest(_Strict):
-    reasoner: Optional[str] = None
-    model_dir: Optional[str] = Field(None, description="a model folder (default: the KB folder's stored model)")
+    reasoner: Optional[StrictStr] = None
+    model_dir: Optional[StrictStr] = Field(None, description="a model folder inside the KB folder's models/ "
+                                           "(default: the KB folder's stored model of the reasoner)")
 
 
 class ReloadResponse(BaseModel):

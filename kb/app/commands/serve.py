@@ -22,6 +22,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reasoner", default="link-ar", help="default reasoner for ask and search (default link-ar)")
     p.add_argument("--max-body", type=int, default=8 << 20, metavar="BYTES",
                    help="largest request body in bytes; bigger ones get 413 (default 8 MiB)")
+    p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
+                   help="a name clients may give in the Host header besides the bound address (repeatable; "
+                   "on loopback only loopback names are accepted by default)")
+    p.add_argument("--query-timeout", type=float, default=30.0, metavar="SECONDS",
+                   help="a SPARQL query or joint ask running longer is stopped (its worker process ended) "
+                   "and answered 503 (default 30)")
+    p.add_argument("--max-joint", type=int, default=100_000, metavar="N",
+                   help="the most value combinations a joint ask may span; larger ones get 422 (default 100000)")
     p.add_argument("--log-level", default="warning", choices=["critical", "error", "warning", "info", "debug"])
 
 
@@ -41,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
     note(f"linkkb: serving {kb!r} on http://{args.host}:{args.port} (OpenAPI: /docs)")
     try:
         serve(kb, args.host, args.port, reasoner=args.reasoner, token=token, max_body=args.max_body,
-              log_level=args.log_level)
+              log_level=args.log_level, allow_hosts=tuple(args.allow_host), query_timeout=args.query_timeout,
+              max_joint=args.max_joint)
     finally:
         kb.close()
     return 0

@@ -45,7 +45,8 @@ from linkkb.ontology import LinkKBError
 from linkkb.store import StoreError
 
 from .batching import AskBatcher
-from .core import DEFAULT_MAX_BODY, LOOPBACK, TOKEN_ENV, Service, ServiceError
+from .core import (DEFAULT_MAX_BODY, DEFAULT_MAX_JOINT, DEFAULT_QUERY_TIMEOUT, LOOPBACK, TOKEN_ENV, Service,
+                   ServiceError, allowed_hosts)
 from .guard import Guard
 
 __all__ = ["DEFAULT_MAX_BODY", "TOKEN_ENV", "Service", "ServiceError", "check_bind", "create_app", "serve"]
@@ -64,7 +65,8 @@ def _add_error_handlers(app: FastAPI) -> None:
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
         errors = exc.errors()
         first = errors[0] if errors else {}
-        loc = [str(x) for x in first.get("loc", ()) if x != "body"]
+        loc = [str(x) for x in first.get("loc", ())]
+        loc = loc[1:] if loc and loc[0] in ("body", "query", "header", "path") else loc
         field = ".".join(loc) or "body"
         message = f"{field}: {first.get('msg', 'invalid')}"
         return JSONResponse(status_code=422, content={"error": message, "field": field,
@@ -83,14 +85,18 @@ def _add_error_handlers(app: FastAPI) -> None:
         return JSONResponse(status_code=422, content={"error": str(exc), "field": None})
 
 
-def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max_body: int = DEFAULT_MAX_BODY
-               ) -> FastAPI:
-    """The FastAPI app serving ``kb``. ``token``: required on every endpoint but /health when set."""
+def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max_body: int = DEFAULT_MAX_BODY,
+               hosts: frozenset[str] | None = None, query_timeout: float = DEFAULT_QUERY_TIMEOUT,
+               max_joint: int = DEFAULT_MAX_JOINT) -> FastAPI:
+    """The FastAPI app serving ``kb``. ``token``: required on every endpoint but /health when set;
+    ``hosts``: the names a request's Host header may give (None: any); ``query_timeout``: seconds a
+    SPARQL query or a joint ask may run before it is stopped; ``max_joint``: the most value
+    combinations a joint ask may enumerate (422 past it)."""
     from linkkb import __version__
 
     from . import routes_ask, routes_meta, routes_models, routes_observations, routes_sparql
 
-    service = Service(kb, reasoner, token)
+    service = Service(kb, reasoner, token, query_timeout=query_timeout, max_joint=max_joint)
 
     async def lifespan(app: FastAPI):
         service.batcher = AskBatcher(service)
@@ -102,7 +108,7 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
                   description="A probabilistic knowledge base of instance-level n-ary knowledge for robots: "
                               "observations in, ranked answers out.", lifespan=lifespan)
     app.state.service = service
-    app.add_middleware(Guard, limit=max_body, token=token, metrics=service.metrics)
+    app.add_middleware(Guard, limit=max_body, token=token, metrics=service.metrics, hosts=hosts)
     _add_error_handlers(app)
     for module in (routes_meta, routes_observations, routes_ask, routes_sparql, routes_models):
         app.include_router(module.router)
@@ -110,11 +116,14 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
 
 
 def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "link-ar", token: str | None = None,
-          max_body: int = DEFAULT_MAX_BODY, log_level: str = "warning") -> None:
-    """Run the service with uvicorn until interrupted (one process: the KB lives in it)."""
+          max_body: int = DEFAULT_MAX_BODY, log_level: str = "warning", allow_hosts: tuple[str, ...] = (),
+          query_timeout: float = DEFAULT_QUERY_TIMEOUT, max_joint: int = DEFAULT_MAX_JOINT) -> None:
+    """Run the service with uvicorn until interrupted (one process: the KB lives in it). Requests
+    must name ``host`` (on loopback: a loopback name) or one of ``allow_hosts`` in their Host header."""
     import uvicorn
 
     token = token or os.environ.get(TOKEN_ENV) or None
     check_bind(host, token)
-    app = create_app(kb, reasoner=reasoner, token=token, max_body=max_body)
+    app = create_app(kb, reasoner=reasoner, token=token, max_body=max_body, hosts=allowed_hosts(host, allow_hosts),
+                     query_timeout=query_timeout, max_joint=max_joint)
     uvicorn.run(app, host=host, port=port, log_level=log_level, access_log=False)

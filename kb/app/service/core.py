@@ -117,3 +117,32 @@ def refused(status: int, field: str, errors: tuple = (LinkKBError,), prefix: str
     except errors as e:
         raise ServiceError(status, prefix + str(e), field_of(e, field) if isinstance(e, LinkKBError) else field
                            ) from None
+
+
+_WHY = {400: "a malformed request: a bad parameter, a SPARQL syntax error, a Host this server does not serve",
+        401: "the token is missing or wrong (a server started with --token)",
+        403: "not allowed: a SPARQL update on a server without a token, a model outside the KB's models/ folder",
+        404: "no such model",
+        406: "none of the media types in Accept can be produced",
+        413: "the request body is over the server's --max-body",
+        415: "the request body's Content-Type is not one this endpoint reads",
+        422: "the request is well formed but wrong: a misspelt field or value (the error names the nearest "
+             "valid choice), a joint query over the budget of value combinations",
+        503: "the store failed, or the work ran past the server's time limit and was stopped"}
+
+
+def errors(*codes: int) -> dict:
+    """OpenAPI ``responses`` for the error statuses a route answers, each with the :class:`ErrorOut` body."""
+    from ..service_schemas import ErrorOut
+
+    return {code: {"model": ErrorOut, "description": _WHY[code]} for code in codes}
+
+
+def allowed_hosts(host: str, extra: tuple[str, ...] = ()) -> frozenset[str] | None:
+    """The names a request's ``Host`` may give for a server bound to ``host`` (None: any). On loopback
+    only loopback names, so a web page that rebinds its DNS name to 127.0.0.1 cannot reach the KB."""
+    if host in LOOPBACK or host.startswith("127."):
+        return frozenset(LOOPBACK) | {host} | set(extra)
+    if host in ("0.0.0.0", "::", "") and not extra:
+        return None
+    return frozenset({host, *extra})

@@ -14,8 +14,9 @@ class Guard:
     """413 over the payload limit (by Content-Length, or while streaming), 401 without the token,
     and request counts and latency for /metrics."""
 
-    def __init__(self, app: Any, limit: int, token: str | None, metrics: Metrics) -> None:
-        self.app, self.limit, self.token, self.metrics = app, limit, token, metrics
+    def __init__(self, app: Any, limit: int, token: str | None, metrics: Metrics,
+                 hosts: frozenset[str] | None = None) -> None:
+        self.app, self.limit, self.token, self.metrics, self.hosts = app, limit, token, metrics, hosts
 
     async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
         if scope["type"] != "http":
@@ -34,6 +35,9 @@ class Guard:
             await send({"type": "http.response.body", "body": body})
 
         try:
+            refusal = self._host_refusal(headers.get(b"host"))
+            if refusal:
+                return await reply(400, refusal)
             if self.token and path != "/health":
                 given = headers.get(b"authorization", b"").decode("latin-1")
                 if not (given.startswith("Bearer ") and hmac.compare_digest(given[7:].encode(), self.token.encode())):
@@ -44,6 +48,18 @@ class Guard:
             await self._limited(scope, receive, send, reply, status)
         finally:
             self.metrics.request(path, status[0], time.perf_counter() - t0)
+
+    def _host_refusal(self, given: bytes | None) -> str | None:
+        """Why the ``Host`` header is refused (None when the server serves that name)."""
+        if self.hosts is None:
+            return None
+        text = (given or b"").decode("latin-1").strip().lower()
+        name = text[1:text.index("]")] if text.startswith("[") and "]" in text else text.rsplit(":", 1)[0]
+        if name in self.hosts:
+            return None
+        shown = text[:60] + ("..." if len(text) > 60 else "")
+        return (f"Host {shown!r} is not a name this server serves; use one of {', '.join(sorted(self.hosts))} "
+                "(or start it with --allow-host NAME)")
 
     async def _limited(self, scope: dict, receive: Any, send: Any, reply: Any, status: list) -> None:
         """Run the app, counting the body as it streams; past the limit the app sees a disconnect and

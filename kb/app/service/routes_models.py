@@ -47,18 +47,34 @@ def train(body: TrainRequest, service: ServiceDep) -> JSONResponse:
                          "saved": saved})
 
 
+def _inside_models(kb: Any, given: str) -> Path:
+    """``given`` (relative to the KB's models/ folder, or absolute) if it lies inside that folder, links
+    resolved; 403 otherwise, so a request cannot make the service load files from elsewhere."""
+    root = (Path(kb.path) / "models").resolve()
+    try:
+        folder = (root / given).resolve()
+    except (OSError, ValueError):                   # a NUL byte, a loop of links
+        folder = root
+    if folder != root and root in folder.parents:
+        return folder
+    raise ServiceError(403, f"model_dir {given[:200]!r} is outside the KB's models folder {root}; give a "
+                            "reasoner's folder there, e.g. 'cooccur'", "model_dir")
+
+
 @router.post("/reload", response_model=ReloadResponse)
 def reload(body: ReloadRequest, service: ServiceDep) -> JSONResponse:
     """Load a reasoner's model from a model folder / the KB folder."""
     kb = service.kb
     name = body.reasoner or service.reasoner
-    folder = Path(body.model_dir) if body.model_dir else (model_dir(kb, name) if kb.path is not None else None)
-    if folder is None or not (folder / "config.json").exists():
-        raise ServiceError(404, f"no stored model of {name!r}" + (f" at {folder}" if folder else
-                           " (this KB has no folder; give model_dir)"), "model_dir")
+    if kb.path is None:
+        raise ServiceError(404, "this KB has no folder, so it stores no models to reload; start the server "
+                                "with --kb DIR", "model_dir")
+    folder = _inside_models(kb, body.model_dir) if body.model_dir else model_dir(kb, name)
+    if not (folder / "config.json").exists():
+        raise ServiceError(404, f"no stored model of {name!r} at {folder}; train one with POST /train", "model_dir")
     try:
         with service.write_lock:
             model = kb.use(folder)
-    except LinkKBError as e:
-        raise ServiceError(422, str(e), "model_dir") from None
+    except (LinkKBError, OSError, ValueError) as e:
+        raise ServiceError(422, f"the model at {folder} cannot be loaded: {e}", "model_dir") from None
     return JSONResponse({"reasoner": model.name, "model_dir": str(folder)})

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Optional
 
-from fastapi import APIRouter, Depends
+from fastapi import APIRouter, Depends, Query
 from fastapi.responses import JSONResponse
 
 from ..service_schemas import ObservationList, ObserveRequest, ObserveResponse
@@ -32,7 +32,8 @@ def observe(body: ObserveRequest, service: ServiceDep) -> JSONResponse:
 
 @router.get("/observations", response_model=ObservationList)
 def list_observations(service: ServiceDep, object_id: Optional[str] = None, latest: bool = False,
-                      limit: Optional[int] = None, offset: int = 0) -> JSONResponse:
+                      limit: Annotated[Optional[int], Query(ge=0)] = None,
+                      offset: Annotated[int, Query(ge=0)] = 0) -> JSONResponse:
     """Stored observations, optionally of one object (``latest``: its current state only)."""
     with service.read_lock:
         obs = service.kb.observations(object_id, latest=latest)
