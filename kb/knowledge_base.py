@@ -618,6 +618,11 @@ class KnowledgeBase:
         added = len(self.observe(new, source=run, progress=progress, report=report)) if new else 0
         return ImportResult(added, len(observations) - len(new))
 
+    def held(self, iris: Iterable[str]) -> set[str]:
+        """Which of ``iris`` are observations in the KB: a client that retries a write asks this to
+        store nothing twice (the HTTP service's ``Idempotency-Key``)."""
+        return self._held(iris)
+
     def _held(self, iris: Iterable[str]) -> set[str]:
         """Which of ``iris`` are observations in the KB."""
         iris = [check_iri(i) for i in iris]

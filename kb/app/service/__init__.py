@@ -58,17 +58,32 @@ def check_bind(host: str, token: str | None) -> None:
         raise LinkKBError(f"binding to {host} (not loopback) needs a token: --token TOKEN or {TOKEN_ENV}=TOKEN")
 
 
+_TYPE_TAGS = {"str", "int", "float", "bool", "list", "dict", "tuple", "none", "is-instance"}
+
+
+def _field(loc: Any) -> str:
+    """A validation error's field as the client wrote it: ``observations.0.object_id``, without the
+    request part (body, query, header) or the union member pydantic tried (``constrained-str``)."""
+    parts = [str(x) for x in loc]
+    if parts and parts[0] in ("body", "query", "header", "path"):
+        parts = parts[1:]
+    for i, part in enumerate(parts):
+        if "[" in part or part.lower() in _TYPE_TAGS or part.startswith(("constrained-", "function-")):
+            parts = parts[:i]
+            break
+    return ".".join(parts) or "body"
+
+
 def _add_error_handlers(app: FastAPI) -> None:
     """Every error is JSON ``{"error": message, "field": field}``."""
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
         errors = exc.errors()
-        first = errors[0] if errors else {}
-        loc = [str(x) for x in first.get("loc", ())]
-        loc = loc[1:] if loc and loc[0] in ("body", "query", "header", "path") else loc
-        field = ".".join(loc) or "body"
-        message = f"{field}: {first.get('msg', 'invalid')}"
+        fields = [_field(e.get("loc", ())) for e in errors]
+        field = fields[0] if fields else "body"
+        why = list(dict.fromkeys(e.get("msg", "invalid") for e, f in zip(errors, fields) if f == field))
+        message = f"{field}: {' or '.join(why[:4]) or 'invalid'}"
         return JSONResponse(status_code=422, content={"error": message, "field": field,
                                                       "detail": json.loads(json.dumps(errors, default=str))})
 

@@ -4,6 +4,7 @@ batcher, the metrics), :class:`ServiceError` and the mapping of the KB's errors 
 from __future__ import annotations
 
 import threading
+from collections import OrderedDict
 from contextlib import contextmanager
 from typing import Any, Iterator
 
@@ -54,7 +55,8 @@ class Service:
         self.read_lock = self.write_lock if kb.store.kind == "memory" else _NoLock()
         self.metrics = Metrics()
         self.batcher: Any = None                      # an AskBatcher, started with the app
-        self.joint: Any = None                        # the pool that answers joint asks
+        self.joint_slots = threading.BoundedSemaphore(2)     # joint asks answered in worker processes at once
+        self.idempotency_keys: OrderedDict[str, str] = OrderedDict()   # Idempotency-Key -> batch digest
         self._parser: Any = None
 
     def answer_batch(self, queries: list[Query], reasoner: str, top_k: int | None) -> list:

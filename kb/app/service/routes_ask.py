@@ -10,7 +10,8 @@ from fastapi.responses import JSONResponse
 from linkkb.ontology import LinkKBError, Query
 
 from ..service_schemas import AskRequest, AskResponse, SearchRequest, SearchResponse
-from .core import Service, ServiceError, get_service, refused
+from .core import Service, ServiceError, errors, get_service, refused
+from .workers import run_stoppable
 
 router = APIRouter(tags=["ask"])
 ServiceDep = Annotated[Service, Depends(get_service)]
@@ -25,6 +26,44 @@ def query_of(known: Any, target: Any) -> Query:
         return Query.make(known if known is not None else {}, target)
     except LinkKBError as e:
         raise ServiceError(422, str(e), "known") from None
+
+
+def joint_cost(schema: Any, query: Query) -> int:
+    """The value combinations a joint answer enumerates: the product of the target roles' value counts
+    (0 when a target is not a role of the schema: the ask then reports that)."""
+    cost = 1
+    for t in query.targets:
+        try:
+            sl = schema.role_slice(schema.role_id(t))
+        except LinkKBError:
+            return 0
+        cost *= sl.stop - sl.start
+    return cost
+
+
+def check_budget(service: Service, query: Query) -> None:
+    """422 when a joint query spans more value combinations than the server's ``--max-joint``."""
+    if len(query.targets) < 2:
+        return
+    cost = joint_cost(service.kb.schema, query)
+    if cost > service.max_joint:
+        raise ServiceError(422, f"a joint answer over {' x '.join(query.targets)} spans {cost:,} value combinations, "
+                                f"over this server's budget of {service.max_joint:,} (--max-joint); ask for fewer "
+                                f"target roles at once, e.g. {list(query.targets[:2])}", "target")
+
+
+def answer_apart(service: Service, query: Query, name: str, top_k: int | None) -> Any:
+    """A joint or soft-evidence ask, answered in a worker process (so it neither holds the batch of
+    simple asks nor outlives ``--query-timeout``); at most ``service.joint_slots`` at a time."""
+    with service.read_lock:
+        service.kb.reasoner(name)           # loaded (or trained) here, so every worker finds it ready
+    if not service.joint_slots.acquire(timeout=service.query_timeout):
+        raise ServiceError(503, "every worker for joint asks is busy; retry later", None)
+    try:
+        return run_stoppable(lambda: service.answer_batch([query], name, top_k)[0], service.query_timeout,
+                             service.write_lock, "the joint ask")
+    finally:
+        service.joint_slots.release()
 
 
 def distribution_json(d: Any) -> dict:
@@ -53,7 +92,7 @@ async def _write_answer(service: Service, query: Query, name: str, body: AskRequ
     return JSONResponse({**distribution_json(d), "predictions": written, "parsed": parsed})
 
 
-@router.post("/ask", response_model=AskResponse)
+@router.post("/ask", response_model=AskResponse, responses=errors(400, 401, 413, 422, 503))
 async def ask(body: AskRequest, service: ServiceDep) -> JSONResponse:
     """Answer a query (``known`` + ``target``) or an English ``command`` with a ranked distribution."""
     parsed = None
@@ -64,17 +103,23 @@ async def ask(body: AskRequest, service: ServiceDep) -> JSONResponse:
     else:
         query = query_of(body.known, body.target)
     name = body.reasoner or service.reasoner
+    check_budget(service, query)
     if body.write:
         return await _write_answer(service, query, name, body, parsed)
     with refused(422, "command" if parsed is not None else "known"):
-        d = await service.batcher.ask(query, name, body.top_k)
+        if len(query.targets) > 1 or any(not isinstance(v, str) for _, v in query.known):
+            from starlette.concurrency import run_in_threadpool
+
+            d = await run_in_threadpool(answer_apart, service, query, name, body.top_k)
+        else:
+            d = await service.batcher.ask(query, name, body.top_k)
     out = distribution_json(d)
     if parsed is not None:
         out["parsed"] = parsed
     return JSONResponse(out)
 
 
-@router.post("/search", response_model=SearchResponse)
+@router.post("/search", response_model=SearchResponse, responses=errors(400, 401, 413, 422, 503))
 def search(body: SearchRequest, service: ServiceDep) -> JSONResponse:
     """Ranked (room, location) pairs for a description of an object."""
     name = body.reasoner or service.reasoner

@@ -1,36 +1,90 @@
-"""``POST /observations`` (add, one transaction a request) and ``GET /observations`` (list, paged)."""
+"""``POST /observations`` (add, one transaction a request; ``Idempotency-Key`` makes a retry safe) and
+``GET /observations`` (list, paged).
+
+A client that sends ``Idempotency-Key: K`` gets observation IRIs made from K and the batch's content,
+so when it retries a batch whose response it lost, the service finds those IRIs already stored and
+answers as the first time (201, the same IRIs, ``Idempotent-Replayed: true``) without storing it
+again. The rule lives in the KB, so it holds across restarts of the service. K reused with another
+batch is refused (422) while the service runs."""
 
 from __future__ import annotations
 
+import hashlib
+import json
+import re
 from typing import Annotated, Optional
 
-from fastapi import APIRouter, Depends, Query
+from fastapi import APIRouter, Depends, Header, Query
 from fastapi.responses import JSONResponse
 
 from ..service_schemas import ObservationList, ObserveRequest, ObserveResponse
-from .core import Service, get_service, refused
+from .core import Service, ServiceError, errors, get_service, refused
 
 router = APIRouter(tags=["observations"])
 ServiceDep = Annotated[Service, Depends(get_service)]
+KEY_OK = re.compile(r"[\x21-\x7e]{1,255}")
+IRI_PREFIX = "urn:linkkb:obs:key-"
+MAX_KEYS = 10_000
 
 
-@router.post("/observations", response_model=ObserveResponse, status_code=201)
-def observe(body: ObserveRequest, service: ServiceDep) -> JSONResponse:
-    """Store a batch of observations: all of them or, on any error, none."""
+def _digest(body: ObserveRequest) -> str:
+    return hashlib.sha256(json.dumps(body.model_dump(mode="json"), sort_keys=True).encode()).hexdigest()
+
+
+def _check_key(service: Service, key: str, digest: str) -> None:
+    """422 if ``key`` was used with another batch; remembers the last MAX_KEYS keys."""
+    keys = service.idempotency_keys
+    with service.write_lock:
+        seen = keys.get(key)
+        if seen is not None and seen != digest:
+            raise ServiceError(422, f"Idempotency-Key {key[:40]!r} was already used with another batch; use a "
+                                    "new key for a new batch", "Idempotency-Key")
+        keys[key] = digest
+        keys.move_to_end(key)
+        while len(keys) > MAX_KEYS:
+            keys.popitem(last=False)
+
+
+def _observations(body: ObserveRequest, key: str | None, digest: str) -> list:
     from linkkb.ontology import Observation
 
     obs = []
-    for o in body.observations:
+    for i, o in enumerate(body.observations):
         props = o.properties
         pairs = ([(r, v) for r, vs in props.items() for v in ([vs] if isinstance(vs, str) else vs)]
                  if isinstance(props, dict) else [tuple(p) for p in props])
-        obs.append(Observation.make(pairs, o.object_id, o.instance_id, o.time, o.source, o.iri))
+        iri = o.iri
+        if iri is None and key is not None:
+            iri = IRI_PREFIX + hashlib.sha256(f"{key}\0{digest}\0{i}".encode()).hexdigest()[:32]
+        obs.append(Observation.make(pairs, o.object_id, o.instance_id, o.time, o.source, iri))
+    return obs
+
+
+@router.post("/observations", response_model=ObserveResponse, status_code=201,
+             responses=errors(400, 401, 413, 422, 503))
+def observe(body: ObserveRequest, service: ServiceDep,
+            idempotency_key: Annotated[Optional[str], Header(
+                description="any 1-255 visible ASCII characters; a retry with the same key and batch is "
+                            "stored once")] = None) -> JSONResponse:
+    """Store a batch of observations: all of them or, on any error, none."""
+    if idempotency_key is not None and not KEY_OK.fullmatch(idempotency_key):
+        raise ServiceError(400, "Idempotency-Key must be 1-255 visible ASCII characters (a UUID, say)",
+                           "Idempotency-Key")
+    digest = _digest(body)
+    if idempotency_key is not None:
+        _check_key(service, idempotency_key, digest)
+    obs = _observations(body, idempotency_key, digest)
     with refused(422, "observations"), service.write_lock:
+        if idempotency_key is not None:
+            iris = [o.iri for o in obs]
+            if service.kb.held(iris) == set(iris):
+                return JSONResponse(status_code=201, content={"added": len(iris), "iris": iris},
+                                    headers={"Idempotent-Replayed": "true"})
         iris = service.kb.observe(obs)
     return JSONResponse(status_code=201, content={"added": len(iris), "iris": iris})
 
 
-@router.get("/observations", response_model=ObservationList)
+@router.get("/observations", response_model=ObservationList, responses=errors(400, 401, 422, 503))
 def list_observations(service: ServiceDep, object_id: Optional[str] = None, latest: bool = False,
                       limit: Annotated[Optional[int], Query(ge=0)] = None,
                       offset: Annotated[int, Query(ge=0)] = 0) -> JSONResponse:

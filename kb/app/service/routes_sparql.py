@@ -11,6 +11,7 @@ from linkkb.ontology import LinkKBError
 from linkkb.store import IRI, nt_iri, nt_literal
 
 from .core import TOKEN_ENV, Service, ServiceError, get_service, refused
+from .workers import run_stoppable
 
 router = APIRouter(tags=["sparql"])
 ServiceDep = Annotated[Service, Depends(get_service)]
@@ -42,7 +43,7 @@ def _nt_term(v: Any) -> str:
 
 def _sparql_query(service: Service, text: str) -> Response:
     with refused(400, "query"), service.read_lock:
-        result = service.kb.sparql(text)
+        result = service.kb.sparql(text, timeout=None)      # the worker process is the time limit
     if isinstance(result, bool):
         return JSONResponse({"head": {}, "boolean": result}, media_type="application/sparql-results+json")
     if hasattr(result, "variables"):
@@ -61,12 +62,18 @@ def _sparql_update(service: Service, text: str) -> Response:
     return Response(status_code=204)
 
 
+def _stoppable_query(service: Service, text: str) -> Response:
+    """The query answered in a worker process that is killed past ``--query-timeout`` (503)."""
+    return run_stoppable(lambda: _sparql_query(service, text), service.query_timeout, service.write_lock,
+                         "the SPARQL query")
+
+
 @router.get("/sparql")
 def sparql_get(service: ServiceDep, query: Optional[str] = None) -> Response:
     """A SPARQL query by GET (``?query=``)."""
     if not query:
         raise ServiceError(400, "GET /sparql needs a query parameter (updates go by POST)", "query")
-    return _sparql_query(service, query)
+    return _stoppable_query(service, query)
 
 
 @router.post("/sparql")
@@ -97,4 +104,4 @@ async def sparql_post(request: Request, service: ServiceDep) -> Response:
         return await run_in_threadpool(_sparql_update, service, update)
     if not query:
         raise ServiceError(400, "POST /sparql needs a query or an update", "query")
-    return await run_in_threadpool(_sparql_query, service, query)
+    return await run_in_threadpool(_stoppable_query, service, query)
