@@ -34,7 +34,8 @@ class _Strict(BaseModel):
 
 
 class ObservationIn(_Strict):
-    properties: Union[Dict[StrictStr, Union[StrictStr, List[StrictStr]]], List[Tuple[StrictStr, StrictStr]]] = Field(
+    properties: Union[Annotated[Dict[StrictStr, Union[StrictStr, List[StrictStr]]], Field(min_length=1)],
+                      Annotated[List[Tuple[StrictStr, StrictStr]], Field(min_length=1)]] = Field(
         ..., description="role -> value(s), or [role, value] pairs", examples=[{"class": "cup", "material": "glass"}])
     object_id: Optional[Id] = Field(None, description="the physical object (default: its own object)")
     instance_id: Optional[Id] = None

@@ -40,6 +40,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from linkkb.ontology import LinkKBError
 from linkkb.store import StoreError
@@ -86,6 +87,18 @@ def _add_error_handlers(app: FastAPI) -> None:
         message = f"{field}: {' or '.join(why[:4]) or 'invalid'}"
         return JSONResponse(status_code=422, content={"error": message, "field": field,
                                                       "detail": json.loads(json.dumps(errors, default=str))})
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        headers = dict(exc.headers or {})
+        if exc.status_code == 405:              # every method of the path, not only one route's
+            methods = app.openapi()["paths"].get(request.url.path, {})
+            headers["Allow"] = ", ".join(sorted(m.upper() for m in methods))
+        message = {404: f"no endpoint {request.url.path[:200]!r}; see /openapi.json",
+                   405: f"{request.method} is not allowed on {request.url.path}; use {headers.get('Allow', '')}"
+                   }.get(exc.status_code, str(exc.detail))
+        return JSONResponse(status_code=exc.status_code, content={"error": message, "field": None},
+                            headers=headers)
 
     @app.exception_handler(ServiceError)
     async def _service_error(request: Request, exc: ServiceError) -> JSONResponse:

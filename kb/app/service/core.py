@@ -133,10 +133,15 @@ _WHY = {400: "a malformed request: a bad parameter, a SPARQL syntax error, a Hos
         503: "the store failed, or the work ran past the server's time limit and was stopped"}
 
 
-def errors(*codes: int) -> dict:
-    """OpenAPI ``responses`` for the error statuses a route answers, each with the :class:`ErrorOut` body."""
+def errors(*codes: int, by_reference: bool = False) -> dict:
+    """OpenAPI ``responses`` for the error statuses a route answers, each with the :class:`ErrorOut`
+    body as JSON. ``by_reference``: for a route whose own media type is not JSON (FastAPI would file
+    the error body under that type); some other route must name the model, so it is in the schemas."""
     from ..service_schemas import ErrorOut
 
+    if by_reference:
+        body = {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorOut"}}}
+        return {code: {"description": _WHY[code], "content": body} for code in codes}
     return {code: {"model": ErrorOut, "description": _WHY[code]} for code in codes}
 
 

@@ -8,20 +8,20 @@ from fastapi import APIRouter, Depends
 from fastapi.responses import PlainTextResponse
 
 from ..service_schemas import Health, ReasonerOut
-from .core import Service, get_service
+from .core import Service, errors, get_service
 
 router = APIRouter(tags=["meta"])
 ServiceDep = Annotated[Service, Depends(get_service)]
 
 
-@router.get("/health", response_model=Health)
+@router.get("/health", response_model=Health, responses=errors(400))
 def health(service: ServiceDep) -> dict:
     """Liveness; never needs the token."""
     kb = service.kb
     return {"status": "ok", "store": kb.store.kind, "schema": kb.schema.name, "reasoner": service.reasoner}
 
 
-@router.get("/metrics", response_class=PlainTextResponse)
+@router.get("/metrics", response_class=PlainTextResponse, responses=errors(400, 401, 503, by_reference=True))
 def metrics(service: ServiceDep) -> PlainTextResponse:
     """Prometheus text: requests, latency, asks, ask batch sizes, observations."""
     with service.read_lock:
@@ -29,7 +29,7 @@ def metrics(service: ServiceDep) -> PlainTextResponse:
     return PlainTextResponse(service.metrics.text(n), media_type="text/plain; version=0.0.4")
 
 
-@router.get("/reasoners", response_model=list[ReasonerOut])
+@router.get("/reasoners", response_model=list[ReasonerOut], responses=errors(400, 401))
 def reasoners(service: ServiceDep) -> list[dict]:
     """The registered reasoners, and whether the KB folder holds a trained model of each."""
     from linkkb.reasoners.registry import available

@@ -12,7 +12,7 @@ from fastapi.responses import JSONResponse
 from linkkb.ontology import LinkKBError
 
 from ..service_schemas import ReloadRequest, ReloadResponse, TrainRequest, TrainResponse
-from .core import Service, ServiceError, get_service, refused
+from .core import Service, ServiceError, errors, get_service, refused
 
 router = APIRouter(tags=["models"])
 ServiceDep = Annotated[Service, Depends(get_service)]
@@ -23,7 +23,7 @@ def model_dir(kb: Any, name: str) -> Path:
     return Path(kb.path) / "models" / name
 
 
-@router.post("/train", response_model=TrainResponse)
+@router.post("/train", response_model=TrainResponse, responses=errors(400, 401, 413, 422, 503))
 def train(body: TrainRequest, service: ServiceDep) -> JSONResponse:
     """Train a reasoner on the KB's observations; the model is stored in the KB folder when there is one."""
     kb = service.kb
@@ -61,7 +61,7 @@ def _inside_models(kb: Any, given: str) -> Path:
                             "reasoner's folder there, e.g. 'cooccur'", "model_dir")
 
 
-@router.post("/reload", response_model=ReloadResponse)
+@router.post("/reload", response_model=ReloadResponse, responses=errors(400, 401, 403, 404, 413, 422))
 def reload(body: ReloadRequest, service: ServiceDep) -> JSONResponse:
     """Load a reasoner's model from a model folder / the KB folder."""
     kb = service.kb

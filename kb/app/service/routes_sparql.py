@@ -10,12 +10,21 @@ from fastapi.responses import JSONResponse, Response
 from linkkb.ontology import LinkKBError
 from linkkb.store import IRI, nt_iri, nt_literal
 
-from .core import TOKEN_ENV, Service, ServiceError, get_service, refused
+from .core import TOKEN_ENV, Service, ServiceError, errors, get_service, refused
 from .workers import run_stoppable
 
 router = APIRouter(tags=["sparql"])
 ServiceDep = Annotated[Service, Depends(get_service)]
 XSD = "http://www.w3.org/2001/XMLSchema#"
+RESULTS = {200: {"description": "SELECT and ASK: SPARQL results; CONSTRUCT and DESCRIBE: a graph",
+                 "content": {"application/sparql-results+json": {"schema": {"type": "object"}},
+                             "application/n-triples": {"schema": {"type": "string"}}}}}
+TEXT = {"type": "string", "description": "a SPARQL 1.1 query or update"}
+BODY = {"requestBody": {"required": True, "content": {
+    "application/sparql-query": {"schema": {**TEXT, "description": "a SPARQL 1.1 query"}},
+    "application/sparql-update": {"schema": {**TEXT, "description": "a SPARQL 1.1 update (needs the token)"}},
+    "application/x-www-form-urlencoded": {"schema": {
+        "type": "object", "properties": {"query": TEXT, "update": TEXT}}}}}}
 
 
 def _sparql_term(v: Any) -> dict:
@@ -68,7 +77,7 @@ def _stoppable_query(service: Service, text: str) -> Response:
                          "the SPARQL query")
 
 
-@router.get("/sparql")
+@router.get("/sparql", response_class=Response, responses={**RESULTS, **errors(400, 401, 422, 503, by_reference=True)})
 def sparql_get(service: ServiceDep, query: Optional[str] = None) -> Response:
     """A SPARQL query by GET (``?query=``)."""
     if not query:
@@ -76,7 +85,9 @@ def sparql_get(service: ServiceDep, query: Optional[str] = None) -> Response:
     return _stoppable_query(service, query)
 
 
-@router.post("/sparql")
+@router.post("/sparql", response_class=Response, openapi_extra=BODY,
+             responses={**RESULTS, 204: {"description": "the update was applied"},
+                        **errors(400, 401, 403, 413, 415, 503, by_reference=True)})
 async def sparql_post(request: Request, service: ServiceDep) -> Response:
     """A SPARQL query or update by POST (directly, or URL-encoded)."""
     ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()

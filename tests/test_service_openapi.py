@@ -1,0 +1,76 @@
+"""The OpenAPI document says what the service does: schemathesis drives a real ``linkkb serve`` from
+it (a fixed seed, a short budget) and every response must match it, with no server error.
+
+``positive_data_acceptance`` is left out: it expects a 2xx for every request the schema allows, but
+no JSON schema can list the lexicon (role and value names), a reasoner's options or SPARQL's
+grammar, so a well-formed request naming an unknown value gets its 422 by design."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import httpx
+import pytest
+
+from linkkb import KnowledgeBase
+from conftest import make_observations
+from servers import free_port, stop
+from test_service import AUTH, TOKEN, start_server, wait_healthy
+
+SEED, EXAMPLES = 1, 15
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fuzzed") / "kb"
+    with KnowledgeBase("link", path=folder) as kb:
+        kb.observe(make_observations())
+    port = free_port()
+    proc = start_server(["--kb", str(folder), "--token", TOKEN, "--reasoner", "cooccur", "--query-timeout", "5"],
+                        port)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        wait_healthy(url, proc)
+        yield url
+    finally:
+        stop(proc)
+
+
+def test_every_operation_documents_its_bodies_statuses_and_error_schema(base):
+    spec = httpx.get(base + "/openapi.json", headers=AUTH).json()
+    assert "HTTPValidationError" not in spec["components"]["schemas"]
+    for path, ops in spec["paths"].items():
+        for method, op in ops.items():
+            codes = set(op["responses"])
+            assert "400" in codes, (method, path)               # a Host this server does not serve
+            if path != "/health":
+                assert "401" in codes, (method, path)
+            for code, r in op["responses"].items():
+                if code.startswith(("4", "5")):
+                    ref = r["content"]["application/json"]["schema"]["$ref"]
+                    assert ref.endswith("/ErrorOut"), (method, path, code)
+            if method == "post":
+                assert {"413", "requestBody"} <= codes | set(op), (method, path)
+    sparql = spec["paths"]["/sparql"]["post"]
+    assert {"application/sparql-query", "application/sparql-update", "application/x-www-form-urlencoded"} <= \
+        set(sparql["requestBody"]["content"])
+    assert {"200", "204", "403", "415"} <= set(sparql["responses"])
+    assert "application/sparql-results+json" in spec["paths"]["/sparql"]["get"]["responses"]["200"]["content"]
+
+
+def test_schemathesis_finds_no_failure(base):
+    binary = Path(sys.executable).with_name("schemathesis")
+    command = str(binary) if binary.exists() else shutil.which("schemathesis")
+    assert command, "schemathesis is not installed: pip install -e '.[test]'"
+    r = subprocess.run([command, "run", base + "/openapi.json", "-H", f"Authorization: Bearer {TOKEN}",
+                        "--seed", str(SEED), "--max-examples", str(EXAMPLES), "--workers", "1",
+                        "--request-timeout", "30", "--exclude-checks", "positive_data_acceptance"],
+                       capture_output=True, text=True, timeout=600)
+    out = r.stdout + r.stderr
+    cases = re.search(r"(\d+) generated, (\d+) passed", out)
+    assert r.returncode == 0 and cases and cases.group(1) == cases.group(2), out[-4000:]
+    assert int(cases.group(1)) >= 200                          # the budget really ran
