@@ -5,14 +5,14 @@ Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``)
 ==========================  =========================================================================
 ``GET  /health``            liveness (never needs the token)
 ``GET  /metrics``           Prometheus text: requests, latency, asks, ask batch sizes, observations
-``POST /observations``      add observations (one transaction per request)
+``POST /observations``      add observations (one transaction per request; ``Idempotency-Key``)
 ``GET  /observations``      stored observations (``object_id``, ``latest``, ``limit``, ``offset``)
 ``POST /ask``               a query: ``known`` + ``target`` (or an English ``command``) -> distribution
 ``POST /search``            object search: ranked (room, location) pairs for a description
 ``GET|POST /sparql``        SPARQL 1.1 protocol; queries read-only, updates only with the token
 ``GET  /reasoners``         registered reasoners
 ``POST /train``             train a reasoner on the KB (stored in the KB folder when there is one)
-``POST /reload``            load a reasoner's model from a model folder / the KB folder
+``POST /reload``            load a reasoner's model from the KB folder's ``models/``
 ==========================  =========================================================================
 
 The routers, one module each: ``routes_meta`` (health, metrics, reasoners), ``routes_observations``,
@@ -25,10 +25,22 @@ thread-safe, so there reads take the lock too). Concurrent asks are **micro-batc
 is being answered, new asks queue, and the next batch answers them all with one ``ask_many`` (one
 ``predict`` per chain step), so a single client waits for nobody and many clients share the work.
 
+No request stalls the others (:mod:`.workers`): a SPARQL query, and an ask with several targets or
+soft evidence, runs in a forked worker process (at most two joint asks at a time), which is killed
+at ``--query-timeout`` (503), so it stops using CPU at once and the batch of simple asks never waits
+for it. A joint ask enumerates every combination of its targets' values, so one over more than
+``--max-joint`` combinations (default 100,000: room x location x material x shape fits, five roles
+do not) is refused with 422 naming the budget and a smaller query.
+
 Security: with a token (``--token`` / ``LINKKB_SERVE_TOKEN``) every endpoint except ``/health`` needs
 ``Authorization: Bearer TOKEN`` (401 otherwise); binding to anything but loopback requires one. A
-SPARQL update needs the token even on loopback. Bodies over ``max_body`` bytes get 413; malformed
-bodies 422 with JSON naming the field (``{"error": "...", "field": "observations.0.properties"}``).
+SPARQL update needs the token even on loopback. The ``Host`` header must name the served address
+(on loopback only ``127.0.0.1``, ``localhost``, ``::1``, so a web page that rebinds its DNS name to
+loopback gets 400), or a name given with ``--allow-host``. ``/reload`` loads only folders inside the
+KB's ``models/`` (403 otherwise). Bodies over ``max_body`` bytes get 413; malformed bodies 422 with
+JSON naming the field (``{"error": "...", "field": "observations.0.properties"}``); numbers and flags
+are strict (``{"seed": false}`` is a 422). Every error, 404 and 405 included, has that body, and the
+OpenAPI document lists each status an endpoint answers.
 """
 
 from __future__ import annotations
