@@ -27,11 +27,17 @@ from .core import ServiceError
 
 T = TypeVar("T")
 _READ = 1 << 16
+WORKER_NICE = 10
 
 
 def _child(fn: Callable[[], Any], w: int) -> None:
-    """Run in the forked child: fn's result or exception, pickled, to ``w``; then exit at once."""
+    """Run in the forked child: fn's result or exception, pickled, to ``w``; then exit at once. The
+    child runs at a lower priority (nice 10), so the service's own requests get the CPU first."""
     try:
+        try:
+            os.nice(WORKER_NICE)
+        except OSError:
+            pass
         try:
             out: tuple = (True, fn())
         except BaseException as e:  # noqa: BLE001 - the parent re-raises it
