@@ -62,14 +62,14 @@ def test_every_operation_documents_its_bodies_statuses_and_error_schema(base):
     assert "application/sparql-results+json" in spec["paths"]["/sparql"]["get"]["responses"]["200"]["content"]
 
 
-def test_schemathesis_finds_no_failure(base):
+def test_schemathesis_finds_no_failure(base, tmp_path):
     binary = Path(sys.executable).with_name("schemathesis")
     command = str(binary) if binary.exists() else shutil.which("schemathesis")
     assert command, "schemathesis is not installed: pip install -e '.[test]'"
     r = subprocess.run([command, "run", base + "/openapi.json", "-H", f"Authorization: Bearer {TOKEN}",
                         "--seed", str(SEED), "--max-examples", str(EXAMPLES), "--workers", "1",
                         "--request-timeout", "30", "--exclude-checks", "positive_data_acceptance"],
-                       capture_output=True, text=True, timeout=600)
+                       capture_output=True, text=True, timeout=600, cwd=tmp_path)   # its cache goes there
     out = r.stdout + r.stderr
     cases = re.search(r"(\d+) generated, (\d+) passed", out)
     assert r.returncode == 0 and cases and cases.group(1) == cases.group(2), out[-4000:]

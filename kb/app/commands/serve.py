@@ -11,6 +11,19 @@ NAME = "serve"
 HELP = "serve a knowledge base over HTTP (observe, ask, search, SPARQL, train; OpenAPI at /docs)"
 
 
+def _positive(kind: type):
+    """An argparse type: a number of ``kind`` above zero."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"must be above 0, not {text}")
+        return value
+    return parse
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_store_arguments(p)
     add_data_arguments(p)
@@ -25,10 +38,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
                    help="a name clients may give in the Host header besides the bound address (repeatable; "
                    "on loopback only loopback names are accepted by default)")
-    p.add_argument("--query-timeout", type=float, default=30.0, metavar="SECONDS",
+    p.add_argument("--query-timeout", type=_positive(float), default=30.0, metavar="SECONDS",
                    help="a SPARQL query or joint ask running longer is stopped (its worker process ended) "
                    "and answered 503 (default 30)")
-    p.add_argument("--max-joint", type=int, default=100_000, metavar="N",
+    p.add_argument("--max-joint", type=_positive(int), default=100_000, metavar="N",
                    help="the most value combinations a joint ask may span; larger ones get 422 (default 100000)")
     p.add_argument("--log-level", default="warning", choices=["critical", "error", "warning", "info", "debug"])
 
