@@ -74,3 +74,4 @@ def test_schemathesis_finds_no_failure(base, tmp_path):
     cases = re.search(r"(\d+) generated, (\d+) passed", out)
     assert r.returncode == 0 and cases and cases.group(1) == cases.group(2), out[-4000:]
     assert int(cases.group(1)) >= 200                          # the budget really ran
+    print(f"schemathesis: {cases.group(0)}, seed {SEED}, {EXAMPLES} examples an operation")
