@@ -56,6 +56,9 @@ class Service:
         self.metrics = Metrics()
         self.batcher: Any = None                      # an AskBatcher, started with the app
         self.joint_slots = threading.BoundedSemaphore(2)     # joint asks answered in worker processes at once
+        # a store whose engine runs here can be queried in a forked worker; a remote endpoint's client
+        # holds sockets a child must not share, and killing a child would not stop the remote query
+        self.forks = kb.store.kind in ("oxigraph", "memory")
         self.idempotency_keys: OrderedDict[str, str] = OrderedDict()   # Idempotency-Key -> batch digest
         self._parser: Any = None
 

@@ -61,7 +61,7 @@ def answer_apart(service: Service, query: Query, name: str, top_k: int | None) -
         raise ServiceError(503, "every worker for joint asks is busy; retry later", None)
     try:
         return run_stoppable(lambda: service.answer_batch([query], name, top_k)[0], service.query_timeout,
-                             service.write_lock, "the joint ask")
+                             service.write_lock, "the joint ask")       # answers touch no store: any kind forks
     finally:
         service.joint_slots.release()
 

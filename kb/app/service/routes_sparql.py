@@ -52,7 +52,8 @@ def _nt_term(v: Any) -> str:
 
 def _sparql_query(service: Service, text: str) -> Response:
     with refused(400, "query"), service.read_lock:
-        result = service.kb.sparql(text, timeout=None)      # the worker process is the time limit
+        # a worker process is the time limit; a remote store's query keeps the KB's own
+        result = service.kb.sparql(text, timeout=None if service.forks else service.query_timeout)
     if isinstance(result, bool):
         return JSONResponse({"head": {}, "boolean": result}, media_type="application/sparql-results+json")
     if hasattr(result, "variables"):
@@ -74,7 +75,7 @@ def _sparql_update(service: Service, text: str) -> Response:
 def _stoppable_query(service: Service, text: str) -> Response:
     """The query answered in a worker process that is killed past ``--query-timeout`` (503)."""
     return run_stoppable(lambda: _sparql_query(service, text), service.query_timeout, service.write_lock,
-                         "the SPARQL query")
+                         "the SPARQL query", fork=service.forks)
 
 
 @router.get("/sparql", response_class=Response, responses={**RESULTS, **errors(400, 401, 422, 503, by_reference=True)})

@@ -57,11 +57,15 @@ def _child(fn: Callable[[], Any], w: int) -> None:
         os._exit(0)
 
 
-def run_stoppable(fn: Callable[[], T], timeout: float | None, lock: Any, what: str = "the request") -> T:
+def run_stoppable(fn: Callable[[], T], timeout: float | None, lock: Any, what: str = "the request",
+                  fork: bool = True) -> T:
     """``fn()`` in a forked worker process; its return value (which must pickle) or its exception.
 
     ``lock`` (the service's write lock) is held while forking. Past ``timeout`` seconds (None: no
-    limit) the worker is killed and :class:`ServiceError` 503 names ``what`` and the limit."""
+    limit) the worker is killed and :class:`ServiceError` 503 names ``what`` and the limit.
+    ``fork=False`` (a remote store: its server does the work) calls ``fn()`` here, with no limit."""
+    if not fork:
+        return fn()
     r, w = os.pipe()
     with lock, warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)      # fork with threads: the child runs fn only
