@@ -18,11 +18,22 @@ from typing import Any, Callable, Iterable, Sequence
 ALLOW_HEADERS = "Accept, Authorization, Content-Type, Idempotency-Key"
 
 
+def flat_routes(routes: Iterable[Any]) -> Iterable[Any]:
+    """Every route, with the routes of included routers (FastAPI keeps an included router as one
+    entry whose ``original_router`` holds its routes)."""
+    for route in routes:
+        inner = getattr(route, "original_router", None)
+        if inner is not None:
+            yield from flat_routes(inner.routes)
+        else:
+            yield route
+
+
 def allowed_methods(routes: Iterable[Any], path: str) -> list[str]:
     """Every method that a route serving ``path`` takes (and OPTIONS), or [] when no route serves
     the path."""
     methods: set[str] = set()
-    for route in routes:
+    for route in flat_routes(routes):
         regex = getattr(route, "path_regex", None)
         if regex is not None and regex.match(path) and getattr(route, "methods", None):
             methods |= set(route.methods)

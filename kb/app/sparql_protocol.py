@@ -46,8 +46,11 @@ class ProtocolError(Exception):
     """A request the protocol refuses: answered as ``{"error", "field"}`` with ``status``."""
 
     def __init__(self, status: int, message: str, field: str | None = None) -> None:
-        super().__init__(message)
+        super().__init__(status, message, field)     # args re-create it (a worker process pickles it)
         self.status, self.message, self.field = status, message, field
+
+    def __str__(self) -> str:
+        return self.message
 
 
 def _params(raw: bytes, where: str) -> list[tuple[str, str]]:
@@ -179,10 +182,18 @@ async def handle(request: Request, service: Any) -> Response:
                                          "and --token TOKEN, and send 'Authorization: Bearer TOKEN'", "update")
             await run_in_threadpool(_update, service, text, params, endpoint_iri(request))
             return Response(status_code=204)
-        return await run_in_threadpool(_query, service, text, params, endpoint_iri(request),
-                                       request.headers.get("accept", ""))
+        base, accept = endpoint_iri(request), request.headers.get("accept", "")
+        return await run_in_threadpool(_stoppable_query, service, text, params, base, accept)
     except ProtocolError as e:
         return _error(e)
+
+
+def _stoppable_query(service: Any, text: str, params: dict[str, list[str]], base: str, accept: str) -> Response:
+    """The query answered in a worker process that is killed past ``--query-timeout`` (503)."""
+    from linkkb.app.service.workers import run_stoppable
+
+    return run_stoppable(lambda: _query(service, text, params, base, accept), service.query_timeout,
+                         service.write_lock, "the SPARQL query", fork=service.forks)
 
 
 def _query(service: Any, text: str, params: dict[str, list[str]], base: str, accept: str) -> Response:
@@ -197,7 +208,9 @@ def _query(service: Any, text: str, params: dict[str, list[str]], base: str, acc
             raise ProtocolError(400, str(e), "default-graph-uri") from None
     try:
         with service.read_lock:
-            result = service.kb.sparql(text, terms=True, base_iri=base, **dataset)
+            # a worker process is the time limit; a remote store's query keeps the store's own
+            timeout = None if service.forks else service.query_timeout
+            result = service.kb.sparql(text, terms=True, base_iri=base, timeout=timeout, **dataset)
     except StoreError as e:
         raise ProtocolError(503, str(e)) from None
     except LinkKBError as e:
