@@ -52,7 +52,7 @@ def next_best_observation(kb, known: "Mapping | Query", target: str, actions: Ma
                           reasoner: "str | Any" = "link-ar") -> ObservationPlan:
     """Rank ``actions`` (role -> cost > 0) by expected information gain about ``target`` per cost.
     Roles already known or equal to the target are not candidates."""
-    model = kb._resolve(reasoner)
+    model = kb.resolve_reasoner(reasoner)
     base = list(known.known) if isinstance(known, Query) else list(Query.make(known, target).known)
     t = kb.schema.role(target).name
     have = {kb.schema.role(r).name for r, _ in base}
@@ -67,14 +67,14 @@ def next_best_observation(kb, known: "Mapping | Query", target: str, actions: Ma
     if not costs:
         raise QueryError("no action left: every action's role is known or is the target")
     roles = list(costs)
-    first = kb._answer(model, [Query(tuple(base), (t,))] + [Query(tuple(base), (r,)) for r in roles], None)
+    first = kb.answer_with(model, [Query(tuple(base), (t,))] + [Query(tuple(base), (r,)) for r in roles], None)
     h0 = entropy(first[0].probs)
     branches: list[tuple[int, float, Query]] = []
     for i, (role, d) in enumerate(zip(roles, first[1:])):
         for v, p in d:
             if p > 0:
                 branches.append((i, p, Query(tuple(base) + ((role, v),), (t,))))
-    answers = kb._answer(model, [b[2] for b in branches], None) if branches else []
+    answers = kb.answer_with(model, [b[2] for b in branches], None) if branches else []
     expected = np.zeros(len(roles))
     for (i, p, _), d in zip(branches, answers):
         expected[i] += p * entropy(d.probs)

@@ -16,7 +16,7 @@ harness. The KB calls :func:`answer_queries`; reasoners see only hard ``QueryBat
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -171,3 +171,12 @@ def evidence_pairs(schema: Schema, q: Query) -> list[tuple[str, str]]:
         else:
             out.extend(schema.canonical(r, x) for x, p in v if p > 0)
     return list(dict.fromkeys(out))
+
+
+def as_query(q: "Query | Mapping | tuple") -> Query:
+    """A :class:`Query`, a ``(known, target)`` tuple or ``{"known": ..., "target": ...}`` as a Query."""
+    if isinstance(q, Query):
+        return q
+    if isinstance(q, Mapping):
+        return Query.make(q.get("known", {}), q.get("target", ()))
+    return Query.make(*q)

@@ -29,6 +29,7 @@ from linkkb.ontology import Dataset, DataFormatError, Observation
 from linkkb.ontology import namespaces as ns
 
 from .rdf_io import Run, check_iri, new_iri, now, observation_placement, run_iri
+from .reading import natural_key
 
 CHECK_EVERY = 5000
 
@@ -59,8 +60,8 @@ def import_observations(kb, observations: Iterable[Observation], source: str | N
     text = nquads(kb, observations, source, progress, total, count)
     if prefetch and kb.store.kind == "oxigraph":
         text = prefetched(text)
-    kb._check_writable()
-    kb._data_changed()          # a new data version BEFORE the facts change (a stored model may look stale, never fresh)
+    kb.check_writable()
+    kb.mark_data_changed()          # a new data version BEFORE the facts change (a stored model may look stale, never fresh)
     try:
         kb.store.add_nquads(text)
     finally:
@@ -76,7 +77,7 @@ def nquads(kb, observations: Iterable[Observation], source: str | None = None, p
     stamp = now()
     batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "import-"), label=source or "import")
     runs: dict[str, Run] = {}
-    encode = kb._encoder.observation
+    encode = kb.encoder.observation
     count = [0] if count is None else count
     used_batch = [False]
     it = iter(observations)
@@ -93,7 +94,7 @@ def nquads(kb, observations: Iterable[Observation], source: str | None = None, p
         for o in it:
             count[0] += 1
             where = f"observation {count[0]}" + (f" (object {o.object_id})" if o.object_id is not None else "")
-            ids = kb._encode(o, where)
+            ids = kb.encode(o, where)
             if o.iri:
                 check_iri(o.iri)
                 if o.iri in seen:
@@ -101,13 +102,13 @@ def nquads(kb, observations: Iterable[Observation], source: str | None = None, p
                 seen.add(o.iri)
                 given.append(o.iri)
                 if len(given) >= CHECK_EVERY:
-                    kb._check_new(given)           # queries see the store as it was before this import
+                    kb.check_new(given)           # queries see the store as it was before this import
                     given = []
             node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
             used_batch[0] = used_batch[0] or run is batch_run
             yield encode(node, ids, obj, o.instance_id, at, run.iri)
         if given:
-            kb._check_new(given)
+            kb.check_new(given)
         if count[0]:
             for run in ([batch_run] if used_batch[0] else []) + list(runs.values()):
                 yield from run.lines(ns.OBSERVED_GRAPH)
@@ -168,12 +169,6 @@ def prefetched(pieces: Iterable[str], chunk: int = 1000, depth: int = 8) -> Iter
         helper.join()
 
 
-def _natural(text: str | None) -> tuple:
-    if text is None:
-        return (0, 0, "")
-    return (1, int(text), "") if text.isdigit() else (2, 0, text)
-
-
 def read_dataset(kb) -> Dataset:
     """The KB's observed facts as a training Dataset, streamed from the store (see the module doc).
     Same rows, ids and order as :meth:`KnowledgeBase.dataset`."""
@@ -182,11 +177,9 @@ def read_dataset(kb) -> Dataset:
     store = kb.store
     if not isinstance(store, OxigraphStore):
         return kb.dataset()
-    import pyoxigraph as ox
-
-    quads = store._store.quads_for_pattern(None, None, None, ox.NamedNode(ns.OBSERVED_GRAPH))
-    iri_to_id = kb._encoder.iri_to_id
-    roles = set(kb._encoder.iri_to_role)
+    quads = store.quads(ns.OBSERVED_GRAPH)
+    iri_to_id = kb.encoder.iri_to_id
+    roles = set(kb.encoder.iri_to_role)
     of_object, instance, at, rdf_type = ns.OF_OBJECT, ns.INSTANCE_ID, ns.PROV_GENERATED_AT, ns.RDF_TYPE
     obj_prefix = len(ns.OBJECT_PREFIX)
     nodes: list[str] = []
@@ -235,7 +228,7 @@ def read_dataset(kb) -> Dataset:
         elif p == rdf_type and q.object.value == ns.OBSERVATION:
             typed = True
     flush()
-    order = sorted(range(len(nodes)), key=lambda i: (times[i], _natural(instances[i]), nodes[i]))
+    order = sorted(range(len(nodes)), key=lambda i: (times[i], natural_key(instances[i]), nodes[i]))
     return Dataset(kb.schema, [rows[i] for i in order], np.array([objects[i] for i in order], dtype=object),
                    np.array([instances[i] if instances[i] is not None else nodes[i] for i in order], dtype=object),
                    kb.name)

@@ -34,13 +34,46 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from linkkb.ontology import ModelError, write_text
+from linkkb.ontology import DataFormatError, ModelError, write_text
 from linkkb.ontology.errors import LinkKBError
 
+META_FILE = "kb.json"
 LOCK_FILE = "kb.lock"
 MODELS_DIR = "models"
 TRAINED_ON = "trained_on.json"
 DEFAULT_LOCK_TIMEOUT = 30.0
+
+
+def read_meta(folder: Path) -> dict | None:
+    """The folder's ``kb.json`` (schema, store, name, data version), or None when it has none."""
+    path = folder / META_FILE
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise DataFormatError(f"{path} is corrupt: {e}") from None
+
+
+def write_meta(folder: Path, name: str, store: Any, data_version: str, schema: Any) -> None:
+    """Write ``kb.json`` (temp file + rename); a remote store's URLs go with it, never its credentials."""
+    meta = {"format": 1, "name": name, "store": store.kind, "data_version": data_version,
+            "schema": schema.to_dict()}
+    if hasattr(store, "options"):
+        meta["store_options"] = store.options()
+    write_text(folder / META_FILE, json.dumps(meta, indent=1))
+
+
+def lock_folder(folder: Path, read_only: bool, timeout: float, report: Callable[[str], None] | None) -> "FolderLock":
+    """Check that ``folder`` can hold a KB (and holds one when reading), create it, and take its lock:
+    shared for a reader, alone for a writer (which tells ``report`` once while it waits)."""
+    if folder.exists() and not folder.is_dir():
+        raise DataFormatError(f"{folder} is a file, not a KB folder")
+    if read_only and not (folder / META_FILE).exists():
+        raise DataFormatError(f"no knowledge base at {folder}; create one with 'linkkb import FILE --kb {folder}'")
+    folder.mkdir(parents=True, exist_ok=True)
+    return FolderLock(folder, exclusive=not read_only, timeout=timeout, report=report,
+                      what="a write (import)").acquire()
 
 
 class LockTimeout(LinkKBError, TimeoutError):

@@ -62,8 +62,8 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
     if not roles:
         raise QueryError("infer needs at least one role to predict")
     role_names = [kb.schema.role(r).name for r in roles]
-    model = kb._resolve(reasoner)
-    mhash = kb._hash(model)
+    model = kb.resolve_reasoner(reasoner)
+    mhash = kb.model_hash(model)
     current = kb.observations(latest=True)
     if objects is not None:
         wanted = [str(o) for o in objects]
@@ -89,15 +89,15 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
         from tqdm import tqdm
 
         batches = tqdm(batches, desc=f"infer {model.name}", unit="batch", file=sys.stderr, leave=False)
-    encoder = kb._encoder
+    encoder = kb.encoder
     for start in batches:
         chunk = jobs[start:start + batch_size]
         queries = [Query.make(list(o.pairs), r) for o, r in chunk]
-        answers: list[Distribution] = kb._answer(model, queries, top_k)
+        answers: list[Distribution] = kb.answer_with(model, queries, top_k)
         for (o, _), dist in zip(chunk, answers):
             run = runs.get(o.iri)
             if run is None:
-                evidence = tuple(encoder.value_iris[kb._value_id(r, v)] for r, v in o.pairs)
+                evidence = tuple(encoder.value_iris[kb.value_id(r, v)] for r, v in o.pairs)
                 run = runs[o.iri] = Run(new_iri(ns.RUN_PREFIX + model.name + "-"), label=f"{model.name} infer",
                                         reasoner=model.name, version=model.version, model_hash=mhash,
                                         evidence=evidence)
@@ -186,5 +186,5 @@ def current(kb, object_id: object, role: str, reasoner: str | None = None) -> Cu
         return Current(str(object_id), role, "unknown", ())
     latest = max(str(r["t"]) for r in rows)
     rows = sorted((r for r in rows if str(r["t"]) == latest), key=lambda r: r["rank"])
-    values = tuple((kb.schema.value_name(kb._encoder.iri_to_id[str(r["value"])])[1], float(r["prob"])) for r in rows)
+    values = tuple((kb.schema.value_name(kb.encoder.iri_to_id[str(r["value"])])[1], float(r["prob"])) for r in rows)
     return Current(str(object_id), role, "predicted", values, str(rows[0]["r"]))

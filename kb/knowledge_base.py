@@ -12,93 +12,33 @@ The KB talks to reasoners only through the registry and the :class:`Reasoner` in
 
 from __future__ import annotations
 
-import hashlib
-import json
-import sys
 import uuid
-import warnings
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence, Union
 
-import numpy as np
-
-from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation, Query,
-                             QueryBatch, QueryError, ReasonerError, Schema, SchemaError, UnknownRoleError,
-                             UnknownValueError, load_schema, write_text)
+from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation, Query, QueryError,
+                             ReasonerError, Schema, SchemaError, load_schema)
 from linkkb.ontology import namespaces as ns
 
 from . import folder as kbfolder
-from .interrupts import Cancelled, deferred
-
-from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, now, object_iri,
-                     observation_placement, run_iri)
+from . import predictions as kbpredictions
+from . import reading, writing
+from .writing import ImportResult
+from .encoding import ObservationCodec, ObservationLike, as_observations
+from .model_cache import ModelCache, StaleModelWarning
+from .rdf_io import Encoder, Run, check_iri, new_iri, now, observation_placement, run_iri
+from .reading import KBStats, RoleStats
 from .store import SelectResult, Store, StoreError
 from .stores import open_store
 
+__all__ = ["DEFAULT_REASONER", "ImportResult", "KBStats", "KnowledgeBase", "ObservationLike", "QueryLike",
+           "RoleStats", "StaleModelWarning"]
+
 DEFAULT_REASONER = "link-ar"
-META_FILE = "kb.json"
+META_FILE = kbfolder.META_FILE
 STORE_DIR = "oxigraph"
 
-ObservationLike = Union[Observation, Mapping[str, Any]]
 QueryLike = Union[Query, Mapping[str, Any], tuple]
-
-
-class StaleModelWarning(UserWarning):
-    """A stored model was trained on other data than the KB now holds."""
-
-
-class ImportResult(int):
-    """How many observations an import added (an ``int``), and how many it skipped because the KB
-    already held them (``.skipped``)."""
-
-    skipped: int = 0
-
-    def __new__(cls, added: int, skipped: int = 0) -> "ImportResult":
-        obj = super().__new__(cls, added)
-        obj.skipped = skipped
-        return obj
-
-
-@dataclass
-class RoleStats:
-    """Use of one role: observations holding it, distinct values used, values in the schema."""
-
-    role: str
-    observations: int
-    values_used: int
-    values: int
-
-
-@dataclass
-class KBStats:
-    """Counts of a knowledge base (``linkkb stats``)."""
-
-    observations: int
-    objects: int
-    triples: int
-    observed_triples: int
-    predicted_triples: int
-    predictions: int
-    store: str
-    schema: str
-    roles: list[RoleStats] = field(default_factory=list)
-
-
-@dataclass
-class _Record:
-    node: str
-    ids: list[int]
-    object_id: str
-    instance_id: str | None
-    time: str
-    source: str | None
-
-
-def _natural(text: str | None) -> tuple:
-    if text is None:
-        return (0, 0, "")
-    return (1, int(text), "") if text.isdigit() else (2, 0, text)
 
 
 class KnowledgeBase:
@@ -120,30 +60,20 @@ class KnowledgeBase:
         self.path = Path(path) if path is not None else None
         self.read_only = bool(read_only and self.path is not None)
         self._lock: kbfolder.FolderLock | None = None
-        self._models: dict[str, Any] = {}
-        self._model_hash: dict[str, str] = {}
-        self._trained_on: dict[str, dict] = {}
+        self.model_cache = ModelCache(self)
         self.data_version = ""
         self.writes = 0                 # committed observation writes through this object
         if self.path is not None:
-            if self.path.exists() and not self.path.is_dir():
-                raise DataFormatError(f"{self.path} is a file, not a KB folder")
-            if self.read_only and not (self.path / META_FILE).exists():
-                raise DataFormatError(f"no knowledge base at {self.path}; create one with "
-                                      f"'linkkb import FILE --kb {self.path}'")
-            self.path.mkdir(parents=True, exist_ok=True)
-            self._lock = kbfolder.FolderLock(self.path, exclusive=not self.read_only, timeout=lock_timeout,
-                                             report=report, what="a write (import)").acquire()
+            self._lock = kbfolder.lock_folder(self.path, self.read_only, lock_timeout, report)
         try:
             self._open(schema, store, name, endpoint)
         except BaseException:
             self._release()
             raise
-        self._lookup: dict[tuple[str, str], int] = {}
-        self._set_encoding()
+        self.codec = ObservationCodec(self.schema)
 
     def _open(self, schema, store, name, endpoint) -> None:
-        meta = self._read_meta()
+        meta = kbfolder.read_meta(self.path) if self.path is not None else None
         if meta is not None:
             stored = Schema.from_dict(meta["schema"])
             if schema is not None and load_schema(schema) != stored:
@@ -174,28 +104,17 @@ class KnowledgeBase:
             self._lock = None
 
     # ---- persistence ----------------------------------------------------------------------------
-    def _read_meta(self) -> dict | None:
-        if self.path is None or not (self.path / META_FILE).exists():
-            return None
-        try:
-            return json.loads((self.path / META_FILE).read_text())
-        except json.JSONDecodeError as e:
-            raise DataFormatError(f"{self.path / META_FILE} is corrupt: {e}") from None
-
     def _write_meta(self) -> None:
         assert self.path is not None
-        self._check_writable()
-        meta = {"format": 1, "name": self.name, "store": self.store.kind, "data_version": self.data_version,
-                "schema": self.schema.to_dict()}
-        if hasattr(self.store, "options"):            # a remote store's URLs (never its credentials)
-            meta["store_options"] = self.store.options()
-        write_text(self.path / META_FILE, json.dumps(meta, indent=1))     # temp file + rename
+        self.check_writable()
+        kbfolder.write_meta(self.path, self.name, self.store, self.data_version, self.schema)
 
-    def _check_writable(self) -> None:
+    def check_writable(self) -> None:
+        """Raise :class:`StoreError` when the KB is open read-only."""
         if self.read_only:
             raise StoreError(f"the KB at {self.path} is open read-only; open it without read_only to change it")
 
-    def _data_changed(self) -> None:
+    def mark_data_changed(self) -> None:
         """A new data version, written BEFORE the observed facts change: a crash in between can make
         a stored model look stale, never fresh."""
         self.data_version = uuid.uuid4().hex
@@ -250,56 +169,46 @@ class KnowledgeBase:
             return cls(None if str(schema) in ("link", "infer") else schema, store=store)
         return cls.from_sources(data, schema, store=store, report=report, progress=True)
 
+    # ---- the interface of the KB's helpers (kb/bulk.py, kb/infer.py, kb/search.py, ...) ------------
+    @property
+    def encoder(self) -> Encoder:
+        """The schema's RDF encoder: value ids <-> value IRIs, observation and prediction N-Quads."""
+        return self.codec.encoder
+
+    def value_id(self, role: str, value: str) -> int:
+        """The value id of ``value`` of ``role`` (labels and synonyms resolved, cached)."""
+        return self.codec.value_id(role, value)
+
+    def encode(self, observation: Observation, where: str) -> list[int]:
+        """Sorted unique value ids of an observation, validated; an error names it by ``where``."""
+        return self.codec.encode(observation, where)
+
+    def check_new(self, iris: Sequence[str]) -> None:
+        """Raise :class:`DataFormatError` when an observation IRI repeats or is in the KB already."""
+        writing.check_new(self.store, iris)
+
+    def resolve_reasoner(self, reasoner: "str | Any") -> Any:
+        """The model for a reasoner name (see :meth:`reasoner`) or a reasoner object made for this schema."""
+        if isinstance(reasoner, str):
+            return self.reasoner(reasoner)
+        if hasattr(reasoner, "predict") and hasattr(reasoner, "schema"):
+            if reasoner.schema != self.schema:
+                raise ReasonerError(f"reasoner {reasoner!r} was made for another schema")
+            return reasoner
+        raise ReasonerError(f"not a reasoner: {reasoner!r}")
+
+    def answer_with(self, model: Any, queries: Sequence[Query], top_k: int | None = None) -> list[Distribution]:
+        """Answer checked queries with a resolved model: soft evidence and the chain rule over the
+        targets (:mod:`linkkb.answer`), one batched predict call per chain step."""
+        from .answer import answer_queries
+
+        return answer_queries(model, self.schema, queries, top_k, self.codec.value_id)
+
+    def model_hash(self, model: Any) -> str:
+        """The model's hash (sha256 of its saved weights), the provenance of the answers it writes."""
+        return self.model_cache.hash(model)
+
     # ---- writing observations ------------------------------------------------------------------
-    def _value_id(self, role: str, value: str) -> int:
-        key = (role, value)
-        gid = self._lookup.get(key)
-        if gid is None:
-            gid = self._lookup[key] = self.schema.value_id(role, value)
-        return gid
-
-    def _encode(self, o: Observation, where: str) -> list[int]:
-        """Sorted unique value ids of an observation; raises naming the observation on bad input."""
-        if not o.pairs:
-            raise DataFormatError(f"{where} has no (role, value) pairs")
-        lookup = self._lookup
-        try:
-            ids = sorted({lookup.get(p) or self._value_id(*p) for p in o.pairs})
-        except (UnknownRoleError, UnknownValueError) as e:
-            e.args = (f"{where}: {e.args[0]}",)
-            raise
-        role_of, single = self._role_of, self._single
-        prev = -1
-        for g in ids:
-            r = role_of[g]
-            if r == prev and single[r]:
-                values = [self.schema.value_name(x)[1] for x in ids if role_of[x] == r]
-                raise DataFormatError(f"{where}: role {self.schema.roles[r].name!r} is single-valued but has {values}")
-            prev = r
-        return ids
-
-    def _as_observations(self, items: "ObservationLike | Iterable[ObservationLike]", object_id: object,
-                         time: str | None) -> list[Observation]:
-        single = isinstance(items, (Observation, Mapping, str))
-        out = []
-        for x in ([items] if single else items):
-            if isinstance(x, Observation):
-                o = x
-            elif isinstance(x, Mapping) and "properties" in x:
-                o = Observation.make([tuple(p) for p in x["properties"]], x.get("object_id"), x.get("instance_id"),
-                                     x.get("time"), x.get("source"))
-            elif isinstance(x, (Mapping, str)):
-                o = Observation.make(x)
-            else:
-                raise DataFormatError(f"cannot observe {type(x).__name__}: give an Observation, a dict of "
-                                      "role -> value(s), or a list of them")
-            if object_id is not None and o.object_id is None:
-                o = Observation(o.pairs, str(object_id), o.instance_id, o.time, o.source, o.iri)
-            if time is not None and o.time is None:
-                o = Observation(o.pairs, o.object_id, o.instance_id, time, o.source, o.iri)
-            out.append(o)
-        return out
-
     def observe(self, observations: "ObservationLike | Iterable[ObservationLike]", object_id: object = None,
                 time: str | None = None, source: str | None = None, progress: bool = False,
                 extra_lines: Sequence[str] = (), report=None) -> list[str]:
@@ -313,8 +222,8 @@ class KnowledgeBase:
         nearest choices) leaves the KB exactly as it was. An observation without a time gets the
         current time; without an object id it is its own object.
         """
-        self._check_writable()
-        items = self._as_observations(observations, object_id, time)
+        self.check_writable()
+        items = as_observations(observations, object_id, time)
         stamp = now()
         batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"),
                         label=source or "observe")
@@ -322,18 +231,18 @@ class KnowledgeBase:
         records: list[tuple] = []
         given = [check_iri(o.iri) for o in items if o.iri]
         if given:
-            self._check_new(given)
+            self.check_new(given)
         used_batch_run = False
-        for i, o in enumerate(_progress(items, progress, "validating")):
+        for i, o in enumerate(writing.with_progress(items, progress, "validating")):
             where = f"observation {i + 1}" + (f" (object {o.object_id})" if o.object_id is not None else "")
-            ids = self._encode(o, where)
+            ids = self.encode(o, where)
             node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
             used_batch_run = used_batch_run or run is batch_run
             records.append((node, ids, obj, o.instance_id, at, run.iri))
         if not records:
             return []
         run_nodes = ([batch_run] if used_batch_run else []) + list(runs.values())
-        encode = self._encoder.observation
+        encode = self.encoder.observation
 
         def text():                 # built lazily while the store reads it: one transaction
             for r in records:
@@ -347,95 +256,23 @@ class KnowledgeBase:
             report(f"writing {len(nodes)} observations in one transaction ...")
         minted = [batch_run.iri] if used_batch_run and not source else []     # fresh: surely new
         named = [r.iri for r in run_nodes if r.iri not in minted]
-        self._write(text, nodes, minted + [r for r in named if not self._exists_any(r)])
+        writing.write_stream(self, text, nodes, minted + [r for r in named if not writing.exists_any(self.store, r)])
         return nodes
-
-    def _write(self, text, nodes: list[str], new_runs: Sequence[str] = ()) -> None:
-        """Stream ``text()`` into the store in one transaction, undone under SIGINT / SIGTERM.
-
-        A signal while the store reads aborts the transaction; one that arrives after the last
-        read (while it commits) is undone by deleting exactly the nodes written (and ``new_runs``,
-        the run nodes that did not exist before). Then :class:`linkkb.interrupts.Cancelled` is raised."""
-        self._data_changed()
-        with deferred() as window:
-            self.store.add_nquads(text(), check=window.check)
-            if window.arrived() is not None:
-                self._delete_nodes(list(nodes) + new_runs)
-                raise Cancelled(window.signum)
-            self.writes += 1            # still inside the window: a signal after this is after the commit
-
-    def _exists_any(self, iri: str) -> bool:
-        return bool(self.store.query(f"ASK {{ GRAPH ?g {{ <{iri}> ?p ?o }} }}"))
-
-    def _delete_nodes(self, iris: Sequence[str]) -> None:
-        for start in range(0, len(iris), 2000):
-            chunk = " ".join(f"<{i}>" for i in iris[start:start + 2000])
-            self.store.update(f"DELETE {{ GRAPH ?g {{ ?s ?p ?o }} }} WHERE {{ VALUES ?s {{ {chunk} }} "
-                              f"GRAPH ?g {{ ?s ?p ?o }} }}")
-
-    def _check_new(self, iris: Sequence[str]) -> None:
-        if len(set(iris)) != len(iris):
-            raise DataFormatError("the same observation IRI appears twice in one batch")
-        for start in range(0, len(iris), 5000):
-            chunk = " ".join(f"<{i}>" for i in iris[start:start + 5000])
-            rows = self.store.query(f"SELECT ?s WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ ?s a lk:Observation }} "
-                                    f"VALUES ?s {{ {chunk} }} }} LIMIT 3")
-            if rows:
-                raise DataFormatError(f"observations already in the KB: {', '.join(str(r['s']) for r in rows)}")
 
     def observe_readings(self, observation: ObservationLike, readings: Sequence, run: str | None = None) -> str:
         """Store an observation merged from sensor readings, with each reading's sensor, confidence
         and time as PROV-O (see :mod:`linkkb.sensors`); one write. Returns the observation IRI."""
         from .sensors import observe_readings
 
-        return observe_readings(self, self._as_observations(observation, None, None)[0], readings, run)
+        return observe_readings(self, as_observations(observation)[0], readings, run)
 
     def observe_change(self, object_id: object, changes: Mapping[str, Any], time: str | None = None,
                        source: str | None = None) -> str:
         """A new time-stamped observation of an object: its current state with some mutable roles
         changed (``kb.observe_change(17, {"location": "in cabinet"})``). Returns the node IRI."""
-        current = self.observations(object_id, latest=True)
-        if not current:
-            raise QueryError(f"no observation of object {object_id!r} to change")
-        changed = {}
-        for role, value in changes.items():
-            r = self.schema.role(role)
-            if not r.mutable:
-                mutable = [x.name for x in self.schema.roles if x.mutable]
-                raise QueryError(f"role {r.name!r} is not mutable (mutable roles: {', '.join(mutable)})")
-            changed[r.name] = [value] if isinstance(value, str) else list(value)
-        pairs = [(r, v) for r, v in current[0].pairs if r not in changed]
-        pairs += [(r, v) for r, vs in changed.items() for v in vs]
-        return self.observe(Observation.make(pairs, object_id, time=time, source=source))[0]
+        return self.observe(writing.changed_observation(self, object_id, changes, time, source))[0]
 
-    # ---- reading observations ------------------------------------------------------------------
-    def _records(self, object_id: object = None) -> list[_Record]:
-        props: dict[str, list] = {}
-        typed: set[str] = set()
-        if object_id is None:
-            triples = self.store.triples(ns.OBSERVED_GRAPH)
-        else:
-            rows = self.store.query(f"SELECT ?s ?p ?o WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ "
-                                    f"?s <{ns.OF_OBJECT}> <{object_iri(object_id)}> ; ?p ?o }} }}")
-            triples = ((r["s"], r["p"], r["o"]) for r in rows)
-        for s, p, o in triples:
-            if p == ns.RDF_TYPE:
-                if o == ns.OBSERVATION:
-                    typed.add(s)
-                continue
-            props.setdefault(s, []).append((p, o))
-        out = []
-        decode = self._encoder.decode_parts
-        for node in typed:
-            ids, object_id, instance_id, time, source = decode(node, props.get(node, []))
-            out.append(_Record(node, ids, object_id or node, instance_id, time or "", source))
-        out.sort(key=lambda r: (r.time, _natural(r.instance_id), r.node))
-        return out
-
-    def _observation(self, r: _Record) -> Observation:
-        return Observation(tuple(self.schema.value_name(g) for g in r.ids), r.object_id, r.instance_id,
-                           r.time, r.source, r.node)
-
+    # ---- reading observations (kb/reading.py) ----------------------------------------------------
     def observations(self, object_id: object = None, latest: bool = False) -> list[Observation]:
         """Stored observations, oldest first (of one object when ``object_id`` is given).
 
@@ -443,13 +280,7 @@ class KnowledgeBase:
         is a newer observation of the same object; the older ones stay in :meth:`history`).
         Observations with the same time are ordered by instance id, then node IRI.
         """
-        records = self._records(object_id)
-        if latest:
-            last: dict[str, _Record] = {}
-            for r in records:
-                last[r.object_id] = r
-            records = sorted(last.values(), key=lambda r: (r.time, _natural(r.instance_id), r.node))
-        return [self._observation(r) for r in records]
+        return reading.observations(self, object_id, latest)
 
     def history(self, object_id: object) -> list[Observation]:
         """Every observation of one object, oldest first."""
@@ -459,18 +290,14 @@ class KnowledgeBase:
         """The observed facts (never predictions) as a training :class:`Dataset`. Its name is the
         KB's name, else the one source every observation came from (the built-in world's
         observations come from ``household``), so reasoners made for one data set know it."""
-        records = self._records()
-        rows = [np.asarray(r.ids, dtype=np.int64) for r in records]
-        sources = {r.source for r in records}
-        name = self.name or (next(iter(sources)) or "" if len(sources) == 1 else "")
-        return Dataset(self.schema, rows, np.array([r.object_id for r in records], dtype=object),
-                       np.array([r.instance_id if r.instance_id is not None else r.node for r in records],
-                                dtype=object), name)
+        return reading.dataset(self)
 
     def __len__(self) -> int:
-        rows = self.store.query(f"SELECT (COUNT(?s) AS ?n) WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> "
-                                f"{{ ?s a lk:Observation }} }}")
-        return int(rows[0]["n"])
+        return reading.count_observations(self)
+
+    def stats(self) -> KBStats:
+        """Counts of observations, objects, triples, predictions, and per role."""
+        return reading.stats(self)
 
     # ---- SPARQL ----------------------------------------------------------------------------------
     def sparql(self, query: str, timeout: float | None = 30.0, allow_service: bool = False,
@@ -487,96 +314,26 @@ class KnowledgeBase:
         With ``reasoner``, the query may call it inline: ``lk:predict(?obs, lk:location)``,
         ``lk:probability(?obs, lk:location, ?value)`` (:mod:`linkkb.sparql_functions`; in-process
         stores only)."""
-        from .sparql_guard import check, run_with_timeout
+        from .sparql_guard import guarded_query
 
-        check(query, allow_service=allow_service)
-        functions = None
-        if reasoner is not None:
-            from .sparql_functions import IN_PROCESS, reasoner_functions
+        return guarded_query(self, query, timeout, allow_service, reasoner)
 
-            if self.store.kind not in IN_PROCESS:
-                raise QueryError(f"a {self.store.kind!r} store runs SPARQL in another process and cannot call a "
-                                 "reasoner inline; write the answers with kb.infer(...) and query lk:Prediction facts")
-            functions = reasoner_functions(self, reasoner)
-
-        def run():
-            try:
-                return self.store.query(query, functions=functions) if functions else self.store.query(query)
-            except OSError as e:           # e.g. a SERVICE endpoint that cannot be reached
-                why = str(e)               # (raised outside the handler: the store's result objects
-            raise QueryError(f"the query failed: {why}")   # must not travel to another thread)
-
-        return run_with_timeout(run, timeout)
-
-    # ---- predictions ------------------------------------------------------------------------------
-    def _exists(self, iri: str) -> str | None:
-        check_iri(iri)
-        rows = self.store.query(f"SELECT ?t WHERE {{ GRAPH ?g {{ <{iri}> a ?t }} }}")
-        types = {str(r["t"]) for r in rows}
-        for t in (ns.OBSERVATION, ns.PREDICTION):
-            if t in types:
-                return t
-        return None
-
+    # ---- predictions (kb/predictions.py) -----------------------------------------------------------
     def write_predictions(self, about: str, distribution: Distribution, run: "Run | str | None" = None,
                           top_k: int | None = None) -> list[str]:
         """Write a distribution as lk:Prediction nodes about an observation (one per value, ranked
         1..n, ``top_k`` limits how many); returns their IRIs. ``run`` names the provenance: a
         :class:`linkkb.rdf_io.Run`, a run name, or None for a fresh run named after the reasoner."""
-        self._check_writable()
-        if self._exists(about) != ns.OBSERVATION:
-            raise QueryError(f"<{about}> is not an observation of this KB; predictions must be about one")
-        if run is None:
-            run = Run(new_iri(ns.RUN_PREFIX + (distribution.reasoner or "prediction") + "-"),
-                      label=f"{distribution.reasoner or 'unknown'} answer", reasoner=distribution.reasoner)
-        elif isinstance(run, str):
-            run = Run(run_iri(run), label=run, reasoner=distribution.reasoner)
-        stamp = now()
-        lines = list(run.lines(ns.PREDICTED_GRAPH))
-        nodes = []
-        items = distribution.top(top_k if top_k is not None else len(distribution))
-        for rank, (value, prob) in enumerate(items, 1):
-            values = value if isinstance(value, tuple) else (value,)
-            ids = [self.schema.value_id(r, v) for r, v in zip(distribution.roles, values)]
-            node = new_iri(ns.PRED_PREFIX)
-            lines.extend(self._encoder.prediction(node, about, ids, prob, rank, run.iri, stamp))
-            nodes.append(node)
-        self.store.add_nquads(lines)
-        return nodes
+        return kbpredictions.write_predictions(self, about, distribution, run, top_k)
 
     def predictions(self, about: str | None = None) -> list[dict]:
         """Stored predictions (about one observation when given): about, values, probability, rank, run."""
-        where = f"VALUES ?about {{ <{about}> }}" if about else ""
-        rows = self.store.query(f"""
-            SELECT ?p ?about ?value ?prob ?rank ?run WHERE {{ GRAPH <{ns.PREDICTED_GRAPH}> {{
-              ?p a lk:Prediction ; lk:about ?about ; lk:value ?value ; lk:probability ?prob ;
-                 lk:rank ?rank ; prov:wasGeneratedBy ?run }} {where} }}""")
-        out: dict[str, dict] = {}
-        for r in rows:
-            d = out.setdefault(str(r["p"]), {"iri": str(r["p"]), "about": str(r["about"]), "values": [],
-                                             "probability": r["prob"], "rank": r["rank"], "run": str(r["run"])})
-            gid = self._encoder.iri_to_id.get(str(r["value"]))
-            if gid is not None:
-                d["values"].append(self.schema.value_name(gid))
-        for d in out.values():
-            d["values"].sort(key=lambda rv: self.schema.role_id(rv[0]))
-        return sorted(out.values(), key=lambda d: (d["about"], d["run"], d["rank"]))
+        return kbpredictions.predictions(self, about)
 
     def retract(self, iri: str) -> int:
         """Remove an observation (with the predictions about it) or a prediction; returns how many
         triples went. Raises :class:`QueryError` when the IRI is neither."""
-        self._check_writable()
-        kind = self._exists(iri)
-        if kind is None:
-            raise QueryError(f"nothing to retract: <{iri}> is neither an observation nor a prediction of this KB")
-        if kind == ns.OBSERVATION:
-            self._data_changed()
-        before = self.store.count()
-        self.store.update(f"""
-            DELETE {{ GRAPH ?g {{ ?s ?p ?o }} }} WHERE {{
-              {{ VALUES ?s {{ <{iri}> }} }} UNION {{ GRAPH <{ns.PREDICTED_GRAPH}> {{ ?s lk:about <{iri}> }} }}
-              GRAPH ?g {{ ?s ?p ?o }} }}""")
-        return before - self.store.count()
+        return kbpredictions.retract(self, iri)
 
     # ---- import / export ----------------------------------------------------------------------------
     def import_file(self, paths: "str | Path | Sequence[str | Path]", schema: "str | Path | Schema | None" = None,
@@ -592,7 +349,7 @@ class KnowledgeBase:
         are skipped and counted (``result.skipped``). Returns how many were added."""
         from .sources import load_observations
 
-        self._check_writable()
+        self.check_writable()
         paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
         if not paths:
             raise DataFormatError("no files to import")
@@ -605,8 +362,8 @@ class KnowledgeBase:
             if schema is not None and load_schema(schema) != self.schema:
                 raise SchemaError(f"this KB uses schema {self.schema.name!r}, not {load_schema(schema).name!r}")
             sch, observations = self.schema, load_observations(paths, self.schema, report)[1]
-        observations = _with_content_iris(observations)
-        have = self._held(o.iri for o in observations)
+        observations = writing.with_content_iris(observations)
+        have = writing.held(self.store, (o.iri for o in observations))
         new = [o for o in observations if o.iri not in have]
         if sch is not self.schema:
             self._set_schema(sch)
@@ -618,59 +375,19 @@ class KnowledgeBase:
         added = len(self.observe(new, source=run, progress=progress, report=report)) if new else 0
         return ImportResult(added, len(observations) - len(new))
 
-    def _held(self, iris: Iterable[str]) -> set[str]:
-        """Which of ``iris`` are observations in the KB."""
-        iris = [check_iri(i) for i in iris]
-        held: set[str] = set()
-        for start in range(0, len(iris), 5000):
-            chunk = " ".join(f"<{i}>" for i in iris[start:start + 5000])
-            rows = self.store.query(f"SELECT ?s WHERE {{ VALUES ?s {{ {chunk} }} GRAPH <{ns.OBSERVED_GRAPH}> "
-                                    f"{{ ?s a lk:Observation }} }}")
-            held.update(str(r["s"]) for r in rows)
-        return held
-
-    def _set_encoding(self) -> None:
-        self._encoder = Encoder(self.schema)
-        self._lookup.clear()
-        self._role_of = self.schema.value_role.tolist()
-        self._single = [not r.multi_valued for r in self.schema.roles]
-
     def _set_schema(self, schema: Schema) -> None:
         self.schema = schema
-        self._set_encoding()
-        self._models.clear()
+        self.codec = ObservationCodec(schema)
+        self.model_cache.clear()
         if self.path is not None:
             self._write_meta()
 
     def export(self, path: str | Path, format: str | None = None, predictions: bool = True) -> Path:
         """Write the KB to a file: ``nq`` (N-Quads, both graphs), ``trig``, ``ttl`` / ``nt`` (graphs
         merged) or ``jsonl`` (observations only). The format defaults to the file's suffix."""
-        path = Path(path)
-        fmt = export_format(path, format)
-        if fmt == "jsonl":
-            export_jsonl(self.observations(), path)
-            return path
-        graphs = [ns.OBSERVED_GRAPH] + ([ns.PREDICTED_GRAPH] if predictions else [])
-        self.store.dump(path, fmt, graphs)
-        return path
+        return reading.export(self, Path(path), format, predictions)
 
-    # ---- statistics ----------------------------------------------------------------------------------
-    def stats(self) -> KBStats:
-        """Counts of observations, objects, triples, predictions, and per role."""
-        g = f"<{ns.OBSERVED_GRAPH}>"
-        head = self.store.query(f"""SELECT (COUNT(DISTINCT ?s) AS ?n) (COUNT(DISTINCT ?obj) AS ?objects)
-            WHERE {{ GRAPH {g} {{ ?s a lk:Observation ; lk:ofObject ?obj }} }}""")[0]
-        per_role = self.store.query(f"""SELECT ?p (COUNT(DISTINCT ?s) AS ?n) (COUNT(DISTINCT ?v) AS ?nv)
-            WHERE {{ GRAPH {g} {{ ?s a lk:Observation ; ?p ?v }} }} GROUP BY ?p""")
-        npred = self.store.query(f"SELECT (COUNT(?p) AS ?n) WHERE {{ GRAPH <{ns.PREDICTED_GRAPH}> "
-                                 f"{{ ?p a lk:Prediction }} }}")[0]["n"]
-        used = {str(r["p"]): (int(r["n"]), int(r["nv"])) for r in per_role}
-        roles = [RoleStats(r.name, *used.get(ns.role_iri(r.name), (0, 0)), len(r.values)) for r in self.schema.roles]
-        return KBStats(int(head["n"] or 0), int(head["objects"] or 0), self.store.count(),
-                       self.store.count(ns.OBSERVED_GRAPH), self.store.count(ns.PREDICTED_GRAPH), int(npred or 0),
-                       self.store.kind, self.schema.name, roles)
-
-    # ---- reasoners ------------------------------------------------------------------------------------
+    # ---- reasoners (kb/model_cache.py) ----------------------------------------------------------------
     def train(self, name: str, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
               save: bool | None = None, progress: bool = False, distributed: bool = False, **config: Any):
         """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask.
@@ -682,37 +399,17 @@ class KnowledgeBase:
         ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw.
         ``distributed``: data-parallel over the processes torchrun started (see :func:`linkkb.fitting.fit`);
         pass ``save`` True on rank 0 only."""
-        from .fitting import fit
-
-        data = self.dataset()
-        if len(data) == 0:
-            raise ReasonerError(f"cannot train {name!r}: the KB holds no observations")
-        model, info = fit(name, data, seed=seed, valid=valid, holdout=holdout, progress=progress,
-                          distributed=distributed, **config)
-        self._trained_on[name] = {"reasoner": name, "data_version": self.data_version, "observations": len(data),
-                                  "trained_at": now(), "info": info}
-        self._models[name] = model
-        self._model_hash.pop(name, None)
-        if save if save is not None else self.path is not None:
-            if self.path is None:
-                raise ReasonerError("save=True needs an on-disk KB (path=...)")
-            kbfolder.save_model(self.path, model, self._trained_on[name])
-        return model
+        return self.model_cache.train(name, save, seed=seed, valid=valid, holdout=holdout, progress=progress,
+                                      distributed=distributed, **config)
 
     def training(self, name: str) -> dict:
         """What the current model of ``name`` was trained on: data version, observations, time, and
         ``info`` (split sizes; ``holdout_mrr`` when a holdout was kept). Empty if unknown."""
-        return dict(self._trained_on.get(name, {}))
+        return dict(self.model_cache.trained_on.get(name, {}))
 
     def use(self, model_dir: str | Path):
         """Answer with a saved model folder (refused if trained on another schema); returns it."""
-        from linkkb.reasoners.base import WEIGHTS_FILE
-        from linkkb.reasoners.loading import load_model
-
-        model = load_model(model_dir, schema=self.schema, answer_only=True)   # no torch to answer
-        self._models[model.name] = model
-        self._model_hash[model.name] = hashlib.sha256((Path(model_dir) / WEIGHTS_FILE).read_bytes()).hexdigest()
-        return model
+        return self.model_cache.use(model_dir)
 
     def stored_models(self) -> list[str]:
         """Reasoners with a model stored in the KB folder."""
@@ -721,52 +418,12 @@ class KnowledgeBase:
     def model_status(self, name: str) -> dict | None:
         """The stored model of ``name`` in the KB folder: ``path``, ``observations``, ``trained_at``,
         ``stale`` (the observations changed since it was trained); None when there is none."""
-        if self.path is None:
-            return None
-        sm = kbfolder.stored_model(self.path, name)
-        if sm is None:
-            return None
-        return {"path": sm.path, "observations": sm.observations, "trained_at": sm.trained_at,
-                "stale": sm.data_version != self.data_version, "info": sm.info}
-
-    def _load_stored(self, name: str):
-        from linkkb.reasoners.base import WEIGHTS_FILE
-        from linkkb.reasoners.loading import load_model
-
-        status = self.model_status(name)
-        if status is None:
-            return None
-        model = load_model(status["path"], schema=self.schema, answer_only=True)
-        if status["stale"]:
-            warnings.warn(StaleModelWarning(
-                f"the stored {name} model was trained on {status['observations']} observations at "
-                f"{status['trained_at']}; the KB's observations have changed since (now {len(self)}). "
-                f"Retrain it: linkkb train --kb {self.path} --reasoner {name}"), stacklevel=3)
-        self._models[name] = model
-        self._trained_on[name] = {"data_version": "" if status["stale"] else self.data_version,
-                                  "observations": status["observations"], "trained_at": status["trained_at"],
-                                  "info": status["info"]}
-        self._model_hash[name] = hashlib.sha256((status["path"] / WEIGHTS_FILE).read_bytes()).hexdigest()
-        return model
+        return self.model_cache.status(name)
 
     def reasoner(self, name: str):
         """The reasoner ``name``: cached, else the model stored in the KB folder (with a
         :class:`StaleModelWarning` when the data changed since), else trained now (not stored)."""
-        model = self._models.get(name)
-        if model is None and self.path is not None:
-            model = self._load_stored(name)
-        return model if model is not None else self.train(name, save=False)
-
-    def _hash(self, model) -> str:
-        """The model hash (:func:`linkkb.reasoners.base.model_hash`: sha256 of the saved weights file)."""
-        from linkkb.reasoners.base import model_hash
-
-        h = self._model_hash.get(model.name) if self._models.get(model.name) is model else None
-        if h is None:
-            h = model_hash(model)
-            if self._models.get(model.name) is model:
-                self._model_hash[model.name] = h
-        return h
+        return self.model_cache.get(name)
 
     # ---- asking ----------------------------------------------------------------------------------------
     def ask(self, known: "Mapping | Sequence | str | Query", target: "str | Sequence[str] | None" = None,
@@ -779,33 +436,22 @@ class KnowledgeBase:
         if write and not about:
             raise QueryError("write=True needs about=IRI: the observation the predictions are about")
         self.check_query(query)                 # before a reasoner is trained for it
-        model = self._resolve(reasoner)
-        dist = self._answer(model, [query], top_k)[0]
+        model = self.resolve_reasoner(reasoner)
+        dist = self.answer_with(model, [query], top_k)[0]
         if write:
-            from .answer import evidence_pairs
-
-            evidence = tuple(self._encoder.value_iris[self._value_id(r, v)]
-                             for r, v in evidence_pairs(self.schema, query))
-            run = Run(new_iri(ns.RUN_PREFIX + model.name + "-"), label=f"{model.name} answer",
-                      reasoner=model.name, version=model.version, model_hash=self._hash(model), evidence=evidence)
-            self.write_predictions(about, dist, run)
+            kbpredictions.write_answer(self, about, query, dist, model)
         return dist
 
     def ask_many(self, queries: Sequence[QueryLike], reasoner: "str | Any" = DEFAULT_REASONER,
                  top_k: int | None = None) -> list[Distribution]:
         """Answer many queries with batched predict calls (one per target of the longest chain).
         A query is a :class:`Query`, a ``(known, target)`` tuple or ``{"known": ..., "target": ...}``."""
-        qs = []
-        for q in queries:
-            if isinstance(q, Query):
-                qs.append(q)
-            elif isinstance(q, Mapping):
-                qs.append(Query.make(q.get("known", {}), q.get("target", ())))
-            else:
-                qs.append(Query.make(*q))
+        from .answer import as_query
+
+        qs = [as_query(q) for q in queries]
         for q in qs:
             self.check_query(q)
-        return self._answer(self._resolve(reasoner), qs, top_k)
+        return self.answer_with(self.resolve_reasoner(reasoner), qs, top_k)
 
     # ---- write-back, object search, active perception (kb/infer.py, kb/search.py, kb/active.py) ----
     def infer(self, objects: Sequence[object] | None = None, roles: "str | Sequence[str]" = ("room", "location"),
@@ -847,43 +493,4 @@ class KnowledgeBase:
 
         if not isinstance(query, Query):
             raise QueryError(f"not a query: {query!r}")
-        plan_query(self.schema, query, self._value_id)
-
-    def _resolve(self, reasoner):
-        if isinstance(reasoner, str):
-            return self.reasoner(reasoner)
-        if hasattr(reasoner, "predict") and hasattr(reasoner, "schema"):
-            if reasoner.schema != self.schema:
-                raise ReasonerError(f"reasoner {reasoner!r} was made for another schema")
-            return reasoner
-        raise ReasonerError(f"not a reasoner: {reasoner!r}")
-
-    def _answer(self, model, queries: Sequence[Query], top_k: int | None) -> list[Distribution]:
-        """Soft evidence (beliefs and likelihoods) and the chain rule over the targets: see
-        :mod:`linkkb.answer`; one batched predict call per chain step."""
-        from .answer import answer_queries
-
-        return answer_queries(model, self.schema, queries, top_k, self._value_id)
-
-
-def _with_content_iris(observations: Sequence[Observation]) -> list[Observation]:
-    """Observations with their own IRI, or one made from their content (see ``import_file``)."""
-    seen: dict[str, int] = {}
-    out = []
-    for o in observations:
-        if o.iri:
-            out.append(o)
-            continue
-        key = json.dumps([o.object_id, o.instance_id, o.time, sorted(o.pairs)])
-        k = seen[key] = seen.get(key, 0) + 1
-        digest = hashlib.sha256(f"{key}#{k}".encode()).hexdigest()[:32]
-        out.append(Observation(o.pairs, o.object_id, o.instance_id, o.time, o.source, ns.OBS_PREFIX + digest))
-    return out
-
-
-def _progress(items: Sequence, enabled: bool, desc: str):
-    if not enabled or len(items) < 2000:
-        return items
-    from tqdm import tqdm
-
-    return tqdm(items, desc=desc, unit="obs", file=sys.stderr, leave=False)
+        plan_query(self.schema, query, self.codec.value_id)

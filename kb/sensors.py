@@ -49,7 +49,7 @@ def observe_readings(kb, observation: Observation, readings: Sequence, run: str 
         lines.append(f"{node} {nt_iri(ns.PRED_ROLE)} {nt_iri(ns.role_iri(role))} {g} .\n")
         for v in getattr(r, "values", ()) or ():
             gid = kb.schema.value_id(role, v)
-            lines.append(f"{node} {nt_iri(REPORTED)} {nt_iri(kb._encoder.value_iris[gid])} {g} .\n")
+            lines.append(f"{node} {nt_iri(REPORTED)} {nt_iri(kb.encoder.value_iris[gid])} {g} .\n")
         lines.append(f"{node} {nt_iri(CONFIDENCE)} {nt_literal(repr(float(r.confidence)), XSD_DOUBLE)} {g} .\n")
         lines.append(f"{node} {nt_iri(ATTRIBUTED)} {sensor} {g} .\n")
         lines.append(f"{node} {nt_iri(ns.PROV_GENERATED_AT)} "

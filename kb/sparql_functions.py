@@ -29,14 +29,14 @@ PROBABILITY = ns.LK + "probability"
 
 def reasoner_functions(kb, reasoner: "str | Any") -> dict[str, Callable]:
     """The functions for one reasoner: IRI -> python callable over python values (IRIs as str)."""
-    model = kb._resolve(reasoner)
+    model = kb.resolve_reasoner(reasoner)
     pairs_cache: dict[str, list] = {}
     answers: dict[tuple[str, str], Any] = {}
 
     def pairs_of(obs: str) -> list:
         if obs not in pairs_cache:
             rows = kb.store.query(f"SELECT ?p ?o WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ <{obs}> ?p ?o }} }}")
-            ids, *_ = kb._encoder.decode_parts(obs, [(str(r["p"]), r["o"]) for r in rows])
+            ids, *_ = kb.encoder.decode_parts(obs, [(str(r["p"]), r["o"]) for r in rows])
             pairs_cache[obs] = [kb.schema.value_name(g) for g in ids]
         return pairs_cache[obs]
 
@@ -47,7 +47,7 @@ def reasoner_functions(kb, reasoner: "str | Any") -> dict[str, Callable]:
         key = (obs, role)
         if key not in answers:
             pairs = [(r, v) for r, v in pairs_of(obs) if r != role]
-            answers[key] = kb._answer(model, [Query.make(pairs, role)], None)[0] if pairs else None
+            answers[key] = kb.answer_with(model, [Query.make(pairs, role)], None)[0] if pairs else None
         return answers[key], role
 
     def predict(obs, role_iri):
@@ -55,14 +55,14 @@ def reasoner_functions(kb, reasoner: "str | Any") -> dict[str, Callable]:
         if not got or got[0] is None or not len(got[0]):
             return None
         dist, role = got
-        return IRI(kb._encoder.value_iris[kb.schema.value_id(role, dist.values[0])])
+        return IRI(kb.encoder.value_iris[kb.schema.value_id(role, dist.values[0])])
 
     def probability(obs, role_iri, value_iri):
         got = answer(obs, role_iri)
         if not got or got[0] is None or not isinstance(value_iri, str):
             return None
         dist, role = got
-        gid = kb._encoder.iri_to_id.get(str(value_iri))
+        gid = kb.encoder.iri_to_id.get(str(value_iri))
         if gid is None:
             return None
         r, v = kb.schema.value_name(gid)

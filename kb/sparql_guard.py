@@ -83,3 +83,27 @@ ABANDONED: list[threading.Thread] = []
 def running_since(mark: int) -> bool:
     """Whether a query abandoned after ``len(ABANDONED)`` was ``mark`` is still running."""
     return any(t.is_alive() for t in ABANDONED[mark:])
+
+
+def guarded_query(kb: Any, query: str, timeout: float | None = DEFAULT_TIMEOUT, allow_service: bool = False,
+                  reasoner: Any = None) -> Any:
+    """What :meth:`KnowledgeBase.sparql` runs: the checks above, the reasoner's inline functions when
+    asked (in-process stores only), then the query under the time limit."""
+    from .sparql_functions import IN_PROCESS, reasoner_functions
+
+    check(query, allow_service=allow_service)
+    functions = None
+    if reasoner is not None:
+        if kb.store.kind not in IN_PROCESS:
+            raise QueryError(f"a {kb.store.kind!r} store runs SPARQL in another process and cannot call a "
+                             "reasoner inline; write the answers with kb.infer(...) and query lk:Prediction facts")
+        functions = reasoner_functions(kb, reasoner)
+
+    def run():
+        try:
+            return kb.store.query(query, functions=functions) if functions else kb.store.query(query)
+        except OSError as e:           # e.g. a SERVICE endpoint that cannot be reached
+            why = str(e)               # (raised outside the handler: the store's result objects
+        raise QueryError(f"the query failed: {why}")   # must not travel to another thread)
+
+    return run_with_timeout(run, timeout)

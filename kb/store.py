@@ -16,7 +16,7 @@ import io
 import itertools
 import warnings
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Sequence
+from typing import Any, Callable, Iterable, Iterator, Sequence
 
 from linkkb.ontology import DataFormatError, LinkKBError, QueryError, atomic_write
 from linkkb.ontology import namespaces as ns
@@ -296,6 +296,10 @@ class OxigraphStore(Store):
         if isinstance(res, ox.QueryBoolean):
             return bool(res)
         return [(self._value(t.subject), self._value(t.predicate), self._value(t.object)) for t in res]
+
+    def quads(self, graph: str) -> Iterator[Any]:
+        """pyoxigraph's own quads of one graph, unconverted (the fast path of :func:`linkkb.bulk.read_dataset`)."""
+        return self._store.quads_for_pattern(None, None, None, self._ox.NamedNode(graph))
 
     def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
         value = self._value

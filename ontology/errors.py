@@ -18,7 +18,8 @@ def suggest(name: str, choices: Iterable[str], n: int = 3) -> list[str]:
     return [lowered[h] for h in hits]
 
 
-def _did_you_mean(name: str, choices: Iterable[str]) -> str:
+def did_you_mean(name: str, choices: Iterable[str]) -> str:
+    """``"; did you mean 'x' or 'y'?"`` for the choices nearest ``name``, or "" when none is near."""
     near = suggest(name, choices)
     return f"; did you mean {' or '.join(repr(c) for c in near)}?" if near else ""
 
@@ -29,7 +30,7 @@ class UnknownRoleError(LinkKBError, KeyError):
     def __init__(self, role: str, choices: Iterable[str], schema: str = "") -> None:
         self.role, self.choices = role, list(choices)
         where = f" in schema {schema!r}" if schema else ""
-        super().__init__(f"unknown role {role!r}{where}{_did_you_mean(role, self.choices)}")
+        super().__init__(f"unknown role {role!r}{where}{did_you_mean(role, self.choices)}")
 
     def __str__(self) -> str:  # KeyError would quote the message
         return self.args[0]
@@ -40,7 +41,7 @@ class UnknownValueError(LinkKBError, KeyError):
 
     def __init__(self, role: str, value: str, choices: Iterable[str]) -> None:
         self.role, self.value, self.choices = role, value, list(choices)
-        super().__init__(f"unknown value {value!r} for role {role!r}{_did_you_mean(value, self.choices)}")
+        super().__init__(f"unknown value {value!r} for role {role!r}{did_you_mean(value, self.choices)}")
 
     def __str__(self) -> str:
         return self.args[0]

@@ -157,13 +157,13 @@ class DistributedLoop:
 
     def _wrapped(self, run: Run, loss_fn: Callable[[nn.Module, Any], Tensor]) -> DistributedDataParallel:
         """The run's DDP module, made once per run (successive halving resumes runs)."""
-        ddp = getattr(run, "_ddp", None)
+        ddp = run.ddp
         if ddp is None:
             # DDP broadcasts rank 0's weights to all ranks here; the EMA must start from them too
             ddp = DistributedDataParallel(_LossOf(run.model, loss_fn), **_NO_BUFFER_SYNC)
             if run.ema is not None and run.result.steps == 0:
                 run.ema.shadow = [p.detach().clone() for p in run.ema.params]
-            run._ddp = ddp  # type: ignore[attr-defined]
+            run.ddp = ddp
         return ddp
 
     def _rank0_epochs(self, batches: Callable[[np.random.Generator], Iterable[Any]]

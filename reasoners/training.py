@@ -142,6 +142,7 @@ class Run:
     since_best: int = 0
     t_train: float = 0.0
     done: bool = False
+    ddp: Any = None                 # the DistributedDataParallel wrapper, when training data-parallel
 
 
 def new_run(model: nn.Module, *, lr: float, weight_decay: float, ema: float) -> Run:

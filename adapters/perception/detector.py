@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 from linkkb.ontology import Schema, UnknownValueError, load_schema
-from linkkb.ontology.errors import _did_you_mean
+from linkkb.ontology.errors import did_you_mean
 from linkkb.ontology.evidence import likelihood
 
 from .evidence import PerceptionError, Reading
@@ -65,7 +65,7 @@ class DetectorLabels:
         table = self._table(label_set)
         key = label.lower()
         if key not in table:
-            raise PerceptionError(f"label {label!r} is not in label set {label_set!r}{_did_you_mean(key, list(table))}")
+            raise PerceptionError(f"label {label!r} is not in label set {label_set!r}{did_you_mean(key, list(table))}")
         return table[key]
 
     def _table(self, label_set: str) -> dict:

@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
         mod = importlib.import_module(f"linkkb.app.commands.{name}")
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
-        p.set_defaults(_run=mod.run)
+        p.set_defaults(command_run=mod.run)
     return parser
 
 
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if not getattr(args, "_run", None):
+    if not getattr(args, "command_run", None):
         parser.print_help()
         return 0
     warnings.simplefilter("default")
@@ -57,7 +57,7 @@ def _main(argv: list[str] | None) -> int:
     from linkkb.interrupts import Cancelled
 
     try:
-        code = int(args._run(args) or 0)
+        code = int(args.command_run(args) or 0)
         sys.stdout.flush()                  # a closed pipe shows here, not in the interpreter's exit
         return code
     except LinkKBError as e:

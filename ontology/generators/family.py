@@ -82,6 +82,8 @@ import numpy as np
 from ..dataset import Dataset
 from ..schema import Role, Schema
 from ..types import Observation
+from .family_shape import Shape, draw_shape
+from .sampling import nonempty_bernoulli, sigmoid, softmax, sparse_logits
 
 GENERATOR_VERSION = "1.0"
 DEV_SEEDS = tuple(range(0, 10))
@@ -99,61 +101,6 @@ RAW_NAMES = {"cleanliness": "purity", "fullness": "spatial_distribution", "locat
 
 MAX_PARENT_VALUES = 6        # values of an interaction parent (keeps the exact sum at <= 36 terms)
 SPURIOUS = -5.0              # logit of a multi-valued value nothing favours
-
-
-# ==== shapes ==========================================================================================
-
-@dataclass(frozen=True)
-class Shape:
-    """The few numbers a world is drawn from; ``draw_shape(seed)`` draws all of them from the seed."""
-
-    n_classes: int = 8                 # 4-40
-    n_object_roles: int = 6            # object-level roles besides class
-    n_situation_roles: int = 5         # situation-level roles (object + situation + class: 6-24)
-    n_subtypes: int = 2                # object subtypes per class (latent Z); 1 = none
-    n_states: int = 4                  # situation states (latent S); 1 = none
-    objects_per_class: int = 8         # 2-20
-    instances_per_object: float = 12   # mean situated instances per object (each 3-30)
-    max_values: int = 40               # values of the largest role (2-120)
-    n_multi: int = 1                   # multi-valued roles
-    n_interactions: int = 2            # interaction groups (n-ary roles)
-    noise: float = 0.03                # mean label-noise rate of a role
-    missing: float = 0.08              # mean missing rate of a role
-
-    def __post_init__(self) -> None:
-        checks = [("n_classes", 2, 60), ("n_object_roles", 1, 30), ("n_situation_roles", 1, 30),
-                  ("n_subtypes", 1, 4), ("n_states", 1, 6), ("objects_per_class", 1, 500),
-                  ("instances_per_object", 1, 30), ("max_values", 2, 200), ("n_multi", 0, 6),
-                  ("n_interactions", 0, 8), ("noise", 0.0, 0.5), ("missing", 0.0, 0.6)]
-        for name, lo, hi in checks:
-            v = getattr(self, name)
-            if not lo <= v <= hi:
-                raise ValueError(f"world shape: {name} = {v} is outside {lo}..{hi}")
-
-    @property
-    def n_objects(self) -> int:
-        return self.n_classes * self.objects_per_class
-
-
-def draw_shape(seed: int) -> Shape:
-    """A varied shape drawn from ``seed``, sized so that most worlds hold about 1,000 situated
-    instances (300-3,000) of 30-300 objects, and a reasoner trains on one in well under a minute."""
-    rng = np.random.default_rng([seed, 0x5EED])
-    n_classes = int(round(math.exp(rng.uniform(math.log(4), math.log(40)))))
-    n_roles = int(rng.integers(6, 25))                           # class included
-    n_obj = max(2, int(round((n_roles - 1) * rng.uniform(0.4, 0.65))))
-    n_sit = max(2, n_roles - 1 - n_obj)
-    lo, hi = max(2, math.ceil(30 / n_classes)), min(20, 300 // n_classes)
-    opc = int(rng.integers(lo, max(lo, hi) + 1))
-    n_target = float(np.clip(math.exp(rng.normal(math.log(1000), 0.45)), 300, 3000))
-    ipo = float(np.clip(n_target / (n_classes * opc), 3, 30))
-    return Shape(
-        n_classes=n_classes, n_object_roles=n_obj, n_situation_roles=n_sit,
-        n_subtypes=int(rng.integers(1, 5)), n_states=int(rng.integers(2, 7)),
-        objects_per_class=opc, instances_per_object=round(ipo, 2),
-        max_values=int(round(math.exp(rng.uniform(math.log(8), math.log(120))))),
-        n_multi=int(rng.integers(0, 4)), n_interactions=int(rng.integers(1, 4)),
-        noise=round(float(rng.uniform(0.0, 0.08)), 3), missing=round(float(rng.uniform(0.0, 0.2)), 3))
 
 
 # ==== the network =====================================================================================
@@ -306,8 +253,8 @@ class World:
         s = self.shape
         nc, nz, ns = s.n_classes, s.n_subtypes, s.n_states
         self.p_c = np.full(nc, 1.0 / nc)
-        self.p_z = _softmax(rng.normal(0, 0.7, (nc, nz)))
-        self.p_s = _softmax(_sparse(rng, (nc, nz), ns, n_fav=(1, 3), strength=(1.0, 3.0), sd=0.4))
+        self.p_z = softmax(rng.normal(0, 0.7, (nc, nz)))
+        self.p_s = softmax(sparse_logits(rng, (nc, nz), ns, n_fav=(1, 3), strength=(1.0, 3.0), sd=0.4))
         self.table: dict[int, np.ndarray] = {}
         for g in self.groups:
             hub = (nc, nz) if g.level == "object" else (nc, ns)
@@ -317,15 +264,15 @@ class World:
                 (r,) = g.roles
                 k = self.roles[r].n_values
                 n_fav = (1, 3) if k <= 12 else (2, max(3, k // 8))
-                z = (_sparse(rng, hub[:1], k, n_fav, (2.0, 5.0), 0.3)[:, None, :]
+                z = (sparse_logits(rng, hub[:1], k, n_fav, (2.0, 5.0), 0.3)[:, None, :]
                      + self._second(rng, g.level, hub, k, n_fav, (1.0, 3.0)))
-                self.table[r] = _softmax(z)
+                self.table[r] = softmax(z)
             elif g.kind == "multi":
                 (r,) = g.roles
                 k = self.roles[r].n_values
-                z = (np.full(hub + (k,), SPURIOUS) + _sparse(rng, hub[:1], k, (1, 3), (5.0, 8.0), 0.3)[:, None, :]
+                z = (np.full(hub + (k,), SPURIOUS) + sparse_logits(rng, hub[:1], k, (1, 3), (5.0, 8.0), 0.3)[:, None, :]
                      + self._second(rng, g.level, hub, k, (0, 2), (2.0, 4.0)))
-                self.table[r] = _sigmoid(z)
+                self.table[r] = sigmoid(z)
             else:
                 self._interaction(rng, g, hub)
 
@@ -335,8 +282,8 @@ class World:
         """The hub's second effect: a subtype effect within each class (object level; ``[c, z, v]``)
         or a state effect shared by all classes (situation level; ``[1, s, v]``)."""
         if level == "object":
-            return _sparse(rng, hub, k, (0, 2), strength, 0.3)
-        return _sparse(rng, hub[1:], k, n_fav, strength, 0.2)[None]
+            return sparse_logits(rng, hub, k, (0, 2), strength, 0.3)
+        return sparse_logits(rng, hub[1:], k, n_fav, strength, 0.2)[None]
 
     def _interaction(self, rng: np.random.Generator, g: Group, hub: tuple[int, int]) -> None:
         *parents, child = g.roles
@@ -345,9 +292,9 @@ class World:
         n_h = hub[0] if g.level == "object" else hub[1]             # class or state drives three-way
         for p, k in zip(parents, kp):
             if g.kind == "xor":    # near-uniform parents: the xor is invisible to pairwise statistics
-                self.table[p] = _softmax(rng.normal(0, 0.25, hub + (k,)))
+                self.table[p] = softmax(rng.normal(0, 0.25, hub + (k,)))
             else:
-                self.table[p] = _softmax(_sparse(rng, hub[:1], k, (1, 2), (1.0, 3.0), 0.4)[:, None, :]
+                self.table[p] = softmax(sparse_logits(rng, hub[:1], k, (1, 2), (1.0, 3.0), 0.4)[:, None, :]
                                          + rng.normal(0, 0.3, hub + (k,)))
         k1, k2 = kp[0], (kp[1] if len(kp) > 1 else 1)
         if g.kind == "xor":
@@ -357,12 +304,12 @@ class World:
             z = rng.normal(0, 0.2, (n_h, k1, k2, kc))
             z += float(rng.uniform(3.0, 5.0)) * np.eye(kc)[target]
         else:
-            z = (_sparse(rng, (k1,), kc, (1, 2), (1.0, 2.5), 0.3)[None, :, None, :]
-                 + _sparse(rng, (k2,), kc, (0, 2), (1.0, 2.5), 0.3)[None, None, :, :])
+            z = (sparse_logits(rng, (k1,), kc, (1, 2), (1.0, 2.5), 0.3)[None, :, None, :]
+                 + sparse_logits(rng, (k2,), kc, (0, 2), (1.0, 2.5), 0.3)[None, None, :, :])
             cells = (n_h, k1, k2) if g.three_way else (1, k1, k2)
-            joint = _sparse(rng, cells, kc, (0, 1), (2.5, 4.5), 0.2)
+            joint = sparse_logits(rng, cells, kc, (0, 1), (2.5, 4.5), 0.2)
             z = z + np.broadcast_to(joint, (n_h, k1, k2, kc))
-        self.table[child] = _softmax(z)
+        self.table[child] = softmax(z)
 
     def noise_matrix(self, r: int) -> np.ndarray:
         """``[true, reported]``: the label-noise channel of role ``r`` (identity for multi-valued)."""
@@ -410,7 +357,7 @@ class World:
                 continue
             if g.kind == "multi":
                 (r,) = g.roles
-                out[r] = _nonempty_bernoulli(rng, self.table[r][hub])
+                out[r] = nonempty_bernoulli(rng, self.table[r][hub])
                 continue
             *parents, child = g.roles if g.kind in ("sparse", "xor") else (*g.roles, None)
             for p in parents:
@@ -501,39 +448,6 @@ def iter_family(name: str) -> Iterator[World]:
     """Like :func:`family`, one world at a time (worlds are built lazily)."""
     for s in family_seeds(name):
         yield generate_world(s)
-
-
-# ==== helpers ==========================================================================================
-
-def _sparse(rng: np.random.Generator, cells: Sequence[int], k: int, n_fav: tuple[int, int],
-            strength: tuple[float, float], sd: float) -> np.ndarray:
-    """Logits ``cells + (k,)``: each cell favours between n_fav[0] and n_fav[1] random values by
-    U(strength), plus N(0, sd) on every logit."""
-    cells = tuple(cells)
-    z = rng.normal(0.0, sd, cells + (k,))
-    flat = z.reshape(-1, k)
-    for row in flat:
-        m = int(rng.integers(n_fav[0], min(n_fav[1], k) + 1))
-        if m:
-            row[rng.choice(k, m, replace=False)] += rng.uniform(*strength, m)
-    return z
-
-
-def _softmax(z: np.ndarray) -> np.ndarray:
-    e = np.exp(z - z.max(-1, keepdims=True))
-    return e / e.sum(-1, keepdims=True)
-
-
-def _sigmoid(z: np.ndarray) -> np.ndarray:
-    return 1.0 / (1.0 + np.exp(-z))
-
-
-def _nonempty_bernoulli(rng: np.random.Generator, p: np.ndarray) -> list[int]:
-    """Indices present under independent Bernoullis ``p``, conditioned on at least one (rejection)."""
-    while True:
-        hit = np.flatnonzero(rng.random(len(p)) < p)
-        if len(hit):
-            return hit.tolist()
 
 
 def shape_dict(shape: Shape) -> dict[str, Any]:
