@@ -16,4 +16,8 @@ def __getattr__(name: str):
         from .harness import evaluate
 
         return evaluate
+    if name == "EvalConfig":        # evaluate's options as one object
+        from linkkb.reasoners.evaluation import EvalConfig
+
+        return EvalConfig
     raise AttributeError(f"module 'linkkb' has no attribute {name!r}")

@@ -11,33 +11,31 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 from linkkb.ontology import DataFormatError, Dataset, Observation, Schema, load_schema
 from linkkb.ontology.canonical import canonicalise_all, schema_for
-from linkkb.reasoners.evaluation import EvaluationResults
-from linkkb.reasoners.evaluation import evaluate as _evaluate
+from linkkb.reasoners.evaluation import EvalConfig, EvaluationResults
+from linkkb.reasoners.evaluation import evaluate as evaluate_datasets
 
 from .sources import read_file
 
 Report = Callable[[str], None]
 
 
-def evaluate(reasoners: Any = ("prior", "cooccur"), task: Any = "missing-one", seeds: Any = (0,),
-             data: Any = None, schema: "str | Path | Schema" = "link", queries: "str | Path | None" = None,
-             train: Any = None, valid: Any = None, test: Any = None, report: Report | None = None,
-             **options: Any) -> EvaluationResults:
-    """Train every reasoner on every seed and score it; see ``linkkb.reasoners.evaluation.evaluate``
-    for the options. ``data`` and ``train`` / ``valid`` / ``test`` may be data files (a path or a
-    list of paths) or Datasets; files are read here."""
-    if train is not None or test is not None:
-        if data is not None:
+def evaluate(config: "EvalConfig | Any" = None, /, **options: Any) -> EvaluationResults:
+    """Train every reasoner on every seed and score it; the options are those of
+    :class:`linkkb.reasoners.evaluation.EvalConfig` (``config`` and/or keywords, as
+    ``linkkb.reasoners.evaluation.evaluate``). Here ``data`` and ``train`` / ``valid`` / ``test`` may
+    also be data files (a path or a list of paths), which are read before the run."""
+    cfg = EvalConfig.make(config, options)
+    if cfg.fixed_split:
+        if cfg.data is not None:
             raise DataFormatError("give either data (split by seed) or train/valid/test splits, not both")
-        train, valid, test = load_split_files(train, valid, test, schema, report)
-    elif data is not None and not isinstance(data, Dataset):
-        data = load_data(data, schema, report)
-    return _evaluate(reasoners, task, seeds, data=data, schema=schema, queries=queries, train=train,
-                     valid=valid, test=test, report=report, **options)
+        cfg = cfg.with_data(None, *load_split_files(cfg.train, cfg.valid, cfg.test, cfg.schema, cfg.report))
+    elif cfg.data is not None and not isinstance(cfg.data, Dataset):
+        cfg = cfg.with_data(load_data(cfg.data, cfg.schema, cfg.report), None, None, None)
+    return evaluate_datasets(cfg)
 
 
 def _paths(spec: Any) -> list[str | Path]:

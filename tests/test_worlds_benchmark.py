@@ -1,29 +1,32 @@
 """``benchmarks/worlds.py --quick``: the family benchmark runs end to end (CI-sized) and its tables
-and JSON hold what they claim (ratios to bayes, NLL, ECE, known-k, the learning curve)."""
+and JSON hold what they claim (ratios to bayes, NLL, ECE, known-k, the learning curve). The tables'
+logic is the product's (``linkkb.reasoners.evaluation.families``); the scripts run as commands."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "worlds.py"
+from linkkb.reasoners.evaluation import families as bench
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
-@pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location("worlds_benchmark", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def run_script(name: str, *args: str) -> subprocess.CompletedProcess:
+    """``python benchmarks/NAME args...``, as a user runs it."""
+    return subprocess.run([sys.executable, str(BENCHMARKS / name), *args], capture_output=True, text=True,
+                          timeout=900)
 
 
-def test_quick_run_prints_every_table_and_json(bench, tmp_path, capsys):
+def test_quick_run_prints_every_table_and_json(tmp_path):
     out = tmp_path / "r.json"
-    assert bench.main(["--quick", "--known-k", "--curve", "--json", str(out), "--out", str(tmp_path / "r.txt")]) == 0
-    text = capsys.readouterr().out
+    proc = run_script("worlds.py", "--quick", "--known-k", "--curve", "--json", str(out), "--out", str(tmp_path / "r.txt"))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    text = proc.stdout
     for piece in ("MRR / bayes MRR per world", "median MRR/bayes", "median NLL", "median ECE %",
                   "known-k: MRR (%) per k", "learning curve", "N=10", "N=20", "world-0", "world-1"):
         assert piece in text, piece
@@ -35,7 +38,7 @@ def test_quick_run_prints_every_table_and_json(bench, tmp_path, capsys):
     assert (tmp_path / "r.txt").read_text().startswith("worlds benchmark: family dev")
 
 
-def test_summary_uses_ratio_to_bayes_and_reports_failures(bench):
+def test_summary_uses_ratio_to_bayes_and_reports_failures():
     results = {"world-1": {"_info": {}, "bayes": {"status": "ok", "mrr": 0.8, "nll": 0.5, "ece": 0.02, "train_s": 0},
                            "a": {"status": "ok", "mrr": 0.6, "nll": 1.0, "ece": 0.05, "train_s": 2.0},
                            "b": {"status": "failed", "error": "boom"}},
@@ -49,7 +52,7 @@ def test_summary_uses_ratio_to_bayes_and_reports_failures(bench):
     assert "failed" in text and "1/2" in text
 
 
-def test_merge_joins_chunks_and_refuses_runs_of_other_data(bench, tmp_path, capsys):
+def test_merge_joins_chunks_and_refuses_runs_of_other_data(tmp_path):
     """Chunks of a long family run (other worlds, or other reasoners on the same worlds) print as one table."""
     def run(ok_bayes: float, reasoner: str, worlds: dict) -> dict:
         return {"seed": 0, "reasoners": [reasoner], "worlds": {
@@ -59,8 +62,9 @@ def test_merge_joins_chunks_and_refuses_runs_of_other_data(bench, tmp_path, caps
     a, b, c, d = (tmp_path / f"{n}.json" for n in "abcd")
     a.write_text(json.dumps(run(0.8, "link-ae", {"world-100": 0.4, "world-101": 0.6})))
     b.write_text(json.dumps(run(0.8, "link-ar", {"world-100": 0.8, "world-101": 0.4})))
-    assert bench.main(["--merge", str(a), str(b), "--out", str(tmp_path / "m.txt")]) == 0
-    text = capsys.readouterr().out
+    proc = run_script("worlds.py", "--merge", str(a), str(b), "--out", str(tmp_path / "m.txt"))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    text = proc.stdout
     assert "2 worlds" in text and "link-ae" in text and "link-ar" in text
     row = next(line for line in text.splitlines() if line.startswith("world-100 "))
     assert "0.500" in row and "1.000" in row             # 0.4 / 0.8 and 0.8 / 0.8, side by side
@@ -69,17 +73,16 @@ def test_merge_joins_chunks_and_refuses_runs_of_other_data(bench, tmp_path, caps
     band = next(line for line in text.splitlines() if line.startswith("9-20"))
     assert band.split()[1:4] == ["2", "0.625", "0.750"]   # worlds 100 and 101: 11 and 9 objects a class
     merged = tmp_path / "ab.json"                         # a merged file merges again (one more chunk)
-    assert bench.main(["--merge", str(a), str(b), "--json", str(merged)]) == 0
+    assert run_script("worlds.py", "--merge", str(a), str(b), "--json", str(merged)).returncode == 0
     d.write_text(json.dumps(run(0.8, "lca", {"world-101": 0.7})))
-    assert bench.main(["--merge", str(merged), str(d)]) == 0
-    again = capsys.readouterr().out
-    assert "lca" in again and "link-ar" in again
+    again = run_script("worlds.py", "--merge", str(merged), str(d))
+    assert again.returncode == 0 and "lca" in again.stdout and "link-ar" in again.stdout
     c.write_text(json.dumps(run(0.7, "logreg", {"world-100": 0.5})))
     with pytest.raises(SystemExit, match="bayes differs on world-100"):
-        bench.main(["--merge", str(a), str(c)])
+        bench.merge([str(a), str(c)])
 
 
-def test_known_k_paired_differences_are_per_world(bench):
+def test_known_k_paired_differences_are_per_world():
     # two worlds where link-ar is 2 points above at k=3 and one below at k=4, and a world with no k=1 sample
     ae = [{1: float("nan"), 3: 0.70, 4: 0.70}, {1: 0.50, 3: 0.60, 4: 0.80}]
     ar = [{1: float("nan"), 3: 0.72, 4: 0.69}, {1: 0.55, 3: 0.62, 4: 0.79}]
@@ -91,12 +94,10 @@ def test_known_k_paired_differences_are_per_world(bench):
     assert rows["k=1"][1] == "+5.0" and rows["k=1"][-3:] == ["1", "of", "1"]     # the NaN world is left out
 
 
-def test_ece_floor_measures_the_exact_posterior_on_fresh_test_sets(capsys):
-    spec = importlib.util.spec_from_file_location("ece_floor", SCRIPT.parent / "ece_floor.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    mod.main(["--family", "dev", "--worlds", "0", "--draws", "3"])
-    text = capsys.readouterr().out
+def test_ece_floor_measures_the_exact_posterior_on_fresh_test_sets():
+    proc = run_script("ece_floor.py", "--family", "dev", "--worlds", "0", "--draws", "3")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    text = proc.stdout
     row = next(line.split() for line in text.splitlines() if line.startswith("world-0"))
     values = [float(v) for v in row[2:]]
     assert len(values) == 10 and all(0 < v < 100 for v in values)

@@ -23,17 +23,20 @@ whose fit/predict raises is reported with its reason, and the others are still s
 The package, along its seams (each module needs only those before it):
 
 - ``protocol``: task names, the protocol's words, seeds and tasks parsing;
+- ``config``: ``EvalConfig``, every option of one evaluation;
 - ``results``: results as data (``EvaluationResults`` and below) and their JSON;
 - ``queries``: the splits of a seed and the queries every reasoner of that seed answers (missing-one,
   known-k, object search, query files);
 - ``scoring``: a reasoner's answers -> ranks, NLL, calibration (and object-search ranks);
 - ``run``: ``evaluate``, training and scoring every reasoner on every seed, isolated;
-- ``tables``: the text tables.
+- ``tables``: the text tables;
+- ``families``: running and summarising a family of generated worlds (``benchmarks/worlds.py``).
 
 It sees only ``Dataset`` objects: reading data files (JSONL, LINK pickles, RDF) is the KB layer's
 (``linkkb.evaluate`` in ``kb/harness.py``).
 """
 
+from .config import EvalConfig
 from .protocol import KS, PROTOCOL_TEXT, QUERY_TASK, TASKS, parse_seeds, parse_tasks
 from .queries import (RankQueries, SearchQueries, Splits, known_k_queries, make_splits, missing_one_queries,
                       object_search_queries, read_query_file, write_query_file)
@@ -41,7 +44,7 @@ from .results import FORMAT_VERSION, EvaluationResults, ReasonerResult, SeedRun,
 from .run import evaluate
 from .scoring import attention_matrix, predict_checked, score_ranking, score_search
 
-__all__ = ["FORMAT_VERSION", "KS", "PROTOCOL_TEXT", "QUERY_TASK", "TASKS", "EvaluationResults", "RankQueries",
+__all__ = ["FORMAT_VERSION", "KS", "PROTOCOL_TEXT", "QUERY_TASK", "TASKS", "EvalConfig", "EvaluationResults", "RankQueries",
            "ReasonerResult", "SearchQueries", "SeedRun", "Splits", "TaskScore", "attention_matrix", "evaluate",
            "known_k_queries", "make_splits", "mean_std", "missing_one_queries", "object_search_queries",
            "parse_seeds", "parse_tasks", "predict_checked", "read_query_file", "score_ranking", "score_search",

@@ -12,103 +12,99 @@ import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from linkkb.ontology import DataFormatError, Dataset, LinkKBError, ReasonerError, Schema, load_schema
 
 from ..base import Reasoner, applies
+from .config import EvalConfig, Report
 from .protocol import PROTOCOL_TEXT, QUERY_TASK, parse_seeds, parse_tasks
 from .queries import (RankQueries, SearchQueries, Splits, known_k_queries, make_splits, missing_one_queries,
                       object_search_queries, read_query_file, write_query_file)
 from .results import EvaluationResults, ReasonerResult, SeedRun
 from .scoring import attention_matrix, predict_checked, score_ranking, score_search
 
-Report = Callable[[str], None]
 
 
-def evaluate(reasoners: "str | Sequence[str | type[Reasoner]]" = ("prior", "cooccur"),
-             task: str | Sequence[str] = "missing-one", seeds: "str | int | Sequence[int]" = (0,),
-             data: Dataset | None = None, schema: "str | Path | Schema" = "link",
-             queries: "str | Path | None" = None,
-             train: Dataset | None = None, valid: Dataset | None = None, test: Dataset | None = None,
-             k_max: int = 17, samples_per_k: int = 500,
-             search_roles: tuple[str, str] = ("room", "location"),
-             configs: dict[str, dict[str, Any]] | None = None,
-             fractions: tuple[float, float, float] = (0.7, 0.15, 0.15),
-             attention: bool = False, batch_size: int = 8192, progress: bool = False,
-             fit_progress: bool = False, save_queries: "str | Path | None" = None,
-             threads: int | None = None, report: Report | None = None,
-             on_run: Callable[[str, int], None] | None = None) -> EvaluationResults:
+def evaluate(config: "EvalConfig | str | Sequence[str | type[Reasoner]] | None" = None, /,
+             **options: Any) -> EvaluationResults:
     """Train every reasoner on every seed and score it on the task(s); see the package docstring.
 
-    reasoners: registered names (a list or "a,b,c") and/or ``Reasoner`` classes.
-    data: None (the built-in household world, under ``schema``) or a ``Dataset``; it is split by
-    object with each seed. Or give ``train``/``test`` (and ``valid``) Datasets: the split is then
-    fixed and the seed only seeds training and sampling. Data FILES are read by ``linkkb.evaluate``
-    (the KB layer), which then calls this. ``queries``: a query file evaluated instead of generated
-    queries (task "queries"). ``configs``: reasoner name -> config overrides. ``attention``: also
-    aggregate ``attention()`` of reasoners that offer it (LINK-AE, Fig. 5). ``save_queries``: write the
-    generated ranking queries of each seed as query files (``PATH.seed<N>.<task>.jsonl``).
-    ``threads``: torch intra-op threads for every reasoner (1 is often fastest on a shared machine).
-    ``on_run(name, seed)`` is called after each reasoner's run of a seed (for a caller's progress bar).
+    ``config``: an :class:`EvalConfig` (every option, documented there); keyword ``options`` replace
+    its fields. A first argument that is not an EvalConfig names the reasoners, so
+    ``evaluate(["prior", "bayes"], seeds=[0, 1])`` reads as before.
     """
+    cfg = EvalConfig.make(config, options)
     t_start = time.perf_counter()
-    seeds = parse_seeds(seeds)
-    tasks = [QUERY_TASK] if queries is not None else parse_tasks(task)
-    if queries is not None and task not in ("missing-one", QUERY_TASK) and report is not None:
-        report(f"a query file is given: evaluating exactly its queries (task {task!r} is not run)")
-    configs = configs or {}
-    full, fixed = _data(data, schema, train, valid, test)
+    seeds = parse_seeds(cfg.seeds)
+    tasks = [QUERY_TASK] if cfg.queries is not None else parse_tasks(cfg.task)
+    if cfg.queries is not None and cfg.task not in ("missing-one", QUERY_TASK) and cfg.report is not None:
+        cfg.report(f"a query file is given: evaluating exactly its queries (task {cfg.task!r} is not run)")
+    configs = cfg.configs or {}
+    full, fixed = _data(cfg.data, cfg.schema, cfg.train, cfg.valid, cfg.test)
     base = fixed.train if fixed is not None else full
     assert base is not None
-    sch = base.schema
-    q_fixed = read_query_file(queries, sch) if queries is not None else None
+    q_fixed = read_query_file(cfg.queries, base.schema) if cfg.queries is not None else None
 
     t_load = time.perf_counter()
-    results, classes = _reasoners(reasoners, configs, base.name, report)   # imports plugins (torch)
+    results, classes = _reasoners(cfg.reasoners, configs, base.name, cfg.report)   # imports plugins (torch)
     load_seconds = time.perf_counter() - t_load
-    if threads:
-        _set_torch_threads(threads)
+    if cfg.threads:
+        _set_torch_threads(cfg.threads)
+    split_info, fit_predict = _run_seeds(cfg, seeds, tasks, full, fixed, q_fixed, results, classes)
+    total = time.perf_counter() - t_start
+    protocol = _protocol(tasks, seeds, fixed, cfg.fractions, cfg.k_max, cfg.samples_per_k, cfg.search_roles,
+                         cfg.queries)
+    return EvaluationResults(tasks, seeds, protocol, _dataset_info(base, full, fixed), list(results.values()),
+                             split_info, max(total - fit_predict - load_seconds, 0.0), total, load_seconds)
+
+
+def _run_seeds(cfg: EvalConfig, seeds: list[int], tasks: list[str], full: Dataset | None, fixed: Splits | None,
+               q_fixed: RankQueries | None, results: dict[str, ReasonerResult],
+               classes: dict[str, type[Reasoner]]) -> tuple[list[dict[str, Any]], float]:
+    """Every reasoner on every seed; returns each seed's split info and the seconds spent in reasoners."""
+    from tqdm import tqdm
 
     split_info: list[dict[str, Any]] = []
     fit_predict = 0.0
-    from tqdm import tqdm
-
-    bar = tqdm(total=len(seeds) * len(classes), file=sys.stderr, disable=not progress, unit="run",
+    configs = cfg.configs or {}
+    bar = tqdm(total=len(seeds) * len(classes), file=sys.stderr, disable=not cfg.progress, unit="run",
                dynamic_ncols=True)
     try:
         for seed in seeds:
-            splits = fixed if fixed is not None else Splits(*full.split(seed, fractions), _split_text(fractions))  # type: ignore[union-attr]
-            seed_q = _seed_queries(splits, tasks, seed, q_fixed, k_max, samples_per_k, search_roles)
-            if save_queries is not None:
+            splits = fixed if fixed is not None else Splits(*full.split(seed, cfg.fractions),  # type: ignore[union-attr]
+                                                            _split_text(cfg.fractions))
+            seed_q = _seed_queries(splits, tasks, seed, q_fixed, cfg.k_max, cfg.samples_per_k, cfg.search_roles)
+            if cfg.save_queries is not None:
                 for t, q in seed_q.rank.items():
                     if t != QUERY_TASK:
-                        write_query_file(f"{save_queries}.seed{seed}.{t}.jsonl", q, sch)
+                        write_query_file(f"{cfg.save_queries}.seed{seed}.{t}.jsonl", q, splits.schema)
             split_info.append(seed_q.info(seed, splits))
             for name, cls in classes.items():
                 r = results[name]
                 if r.status != "ok":
                     continue
                 bar.set_description(f"{name} seed {seed}")
-                fit_predict += _run_one(r, cls, configs.get(name, {}), splits, seed, seed_q, batch_size,
-                                        fit_progress, attention, report)
+                fit_predict += _run_one(r, cls, configs.get(name, {}), splits, seed, seed_q, cfg.batch_size,
+                                        cfg.fit_progress, cfg.attention, cfg.report)
                 bar.update(1)
-                if on_run is not None:
-                    on_run(name, seed)
+                if cfg.on_run is not None:
+                    cfg.on_run(name, seed)
     finally:
         bar.close()
+    return split_info, fit_predict
 
-    total = time.perf_counter() - t_start
-    protocol = _protocol(tasks, seeds, fixed, fractions, k_max, samples_per_k, search_roles, queries)
-    dataset = {"name": base.name, "observations": len(full) if full is not None else
-               sum(len(p) for p in (fixed.train, fixed.valid, fixed.test)),               # type: ignore[union-attr]
-               "objects": len(set(full.object_ids.tolist())) if full is not None else None,
-               "schema": sch.name, "schema_fingerprint": sch.fingerprint,
-               "roles": sch.n_roles, "values": sch.n_values, "role_names": list(sch.role_names)}
-    return EvaluationResults(tasks, seeds, protocol, dataset, list(results.values()), split_info,
-                             max(total - fit_predict - load_seconds, 0.0), total, load_seconds)
+
+def _dataset_info(base: Dataset, full: Dataset | None, fixed: Splits | None) -> dict[str, Any]:
+    """What the results say about the data: name, size, schema."""
+    sch = base.schema
+    return {"name": base.name, "observations": len(full) if full is not None else
+            sum(len(p) for p in (fixed.train, fixed.valid, fixed.test)),               # type: ignore[union-attr]
+            "objects": len(set(full.object_ids.tolist())) if full is not None else None,
+            "schema": sch.name, "schema_fingerprint": sch.fingerprint,
+            "roles": sch.n_roles, "values": sch.n_values, "role_names": list(sch.role_names)}
 
 
 # ---- the steps ----------------------------------------------------------------------------------------

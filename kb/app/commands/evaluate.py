@@ -63,6 +63,7 @@ def parse_sets(items: list[str]) -> dict[str, dict]:
 
 def run(args: argparse.Namespace) -> int:
     from linkkb.harness import evaluate
+    from linkkb.reasoners.evaluation import EvalConfig
 
     split_files = args.train or args.test or args.valid
     if split_files and args.data:
@@ -71,13 +72,14 @@ def run(args: argparse.Namespace) -> int:
     search_roles = tuple(r.strip() for r in args.search_roles.split(","))
     if len(search_roles) != 2:
         raise DataFormatError(f"--search-roles takes two role names, e.g. room,location; got {args.search_roles!r}")
-    res = evaluate(reasoners=reasoners, task=args.task, seeds=args.seeds,
-                   data=args.data or None, schema=args.schema, queries=args.queries,
-                   train=args.train, valid=args.valid, test=args.test,
-                   k_max=args.k_max, samples_per_k=args.samples, search_roles=search_roles,  # type: ignore[arg-type]
-                   configs=parse_sets(args.set),
-                   attention=bool(args.plots), progress=not args.quiet, fit_progress=args.verbose,
-                   save_queries=args.save_queries, threads=args.threads, report=note)
+    config = EvalConfig(reasoners=reasoners, task=args.task, seeds=args.seeds,
+                        data=args.data or None, schema=args.schema, queries=args.queries,
+                        train=args.train, valid=args.valid, test=args.test,
+                        k_max=args.k_max, samples_per_k=args.samples, search_roles=search_roles,  # type: ignore[arg-type]
+                        configs=parse_sets(args.set),
+                        attention=bool(args.plots), progress=not args.quiet, fit_progress=args.verbose,
+                        save_queries=args.save_queries, threads=args.threads, report=note)
+    res = evaluate(config)
     print(res.report())
     if args.json:
         note(f"wrote {res.write_json(args.json)}")
