@@ -20,12 +20,11 @@ import time
 import numpy as np
 
 
-def ece(probs: np.ndarray, true: np.ndarray, bins: int = 10) -> float:
-    conf = probs.max(1)
-    hit = probs.argmax(1) == true
-    idx = np.minimum((conf * bins).astype(int), bins - 1)
-    return float(sum(abs(hit[idx == b].mean() - conf[idx == b].mean()) * (idx == b).mean()
-                     for b in range(bins) if (idx == b).any()))
+def ece(probs: np.ndarray, true: np.ndarray) -> float:
+    """ECE of the top-1 answers of (n, V) probabilities (``linkkb.reasoners.metrics.ece``)."""
+    from linkkb.reasoners.metrics import ece as top1_ece
+
+    return top1_ece(probs.max(1), probs.argmax(1) == true)
 
 
 def main() -> None:

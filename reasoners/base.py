@@ -136,12 +136,9 @@ def normalise_rows(scores: np.ndarray, queries: QueryBatch, schema: Schema) -> n
 def softmax_rows(logits: np.ndarray, queries: QueryBatch, schema: Schema) -> np.ndarray:
     """Softmax of logits over each query's candidates (zero elsewhere)."""
     from .metrics import candidate_mask
+    from .numpy_ops import candidate_softmax
 
-    mask = candidate_mask(schema, queries)
-    z = np.where(mask, logits, -np.inf)
-    z = z - z.max(1, keepdims=True)
-    e = np.where(mask, np.exp(z), 0.0)
-    return e / e.sum(1, keepdims=True)
+    return candidate_softmax(logits, candidate_mask(schema, queries))
 
 
 def read_model_config(path: str | Path) -> dict:

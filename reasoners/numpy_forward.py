@@ -34,7 +34,8 @@ from linkkb.ontology import ModelError, QueryBatch, Schema
 from .base import Reasoner
 from .experts import load_experts, mix
 from .metrics import candidate_mask
-from .numpy_ops import Weights, batch_norm, blas_threads, block, known_columns, known_mask, linear, log_sigmoid
+from .numpy_ops import (Weights, batch_norm, blas_threads, block, candidate_softmax, known_columns, known_mask,
+                        linear, log_sigmoid)
 from .simple import class_role_id
 
 # ---- the networks ------------------------------------------------------------------------------
@@ -147,12 +148,7 @@ class AnswerOnly(Reasoner):
                 q = queries.slice(s, s + batch)
                 known = known_mask(q.known, self.schema.n_values)
                 z = self.logits(known, q.target).astype(np.float64) / self.temperature[q.target, None]
-                cand = candidate_mask(self.schema, q)
-                z = np.where(cand, z, -np.inf)
-                top = np.where(cand.any(1), z.max(1, initial=-np.inf), 0.0)[:, None]
-                e = np.where(cand, np.exp(z - top), 0.0)
-                total = e.sum(1, keepdims=True)
-                out.append(e / np.where(total > 0, total, 1.0))
+                out.append(candidate_softmax(z, candidate_mask(self.schema, q)))
         return mix(np.concatenate(out), queries, self.experts)
 
     def fit(self, *args: Any, **kwargs: Any) -> "AnswerOnly":

@@ -49,8 +49,29 @@ def batch_norm(W: Weights, name: str, x: np.ndarray, eps: float = 1e-5) -> np.nd
 
 
 def softmax(z: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Softmax along ``axis``, shifted by the maximum for stability."""
     e = np.exp(z - z.max(axis, keepdims=True))
     return e / e.sum(axis, keepdims=True)
+
+
+def _shifted_candidates(z: np.ndarray, cand: np.ndarray) -> np.ndarray:
+    """(n, V) logits less each row's largest candidate logit, -inf outside the candidates."""
+    z = np.where(cand, z, -np.inf)
+    return z - np.where(cand.any(1), z.max(1, initial=-np.inf), 0.0)[:, None]
+
+
+def candidate_softmax(z: np.ndarray, cand: np.ndarray) -> np.ndarray:
+    """(n, V) softmax of each row's logits over its candidates (``cand``, bool): zero elsewhere, and
+    a zero row where a query has no candidate. What a reasoner's ``predict`` returns."""
+    e = np.where(cand, np.exp(_shifted_candidates(z, cand)), 0.0)
+    total = e.sum(1, keepdims=True)
+    return e / np.where(total > 0, total, 1.0)
+
+
+def candidate_log_softmax(z: np.ndarray, cand: np.ndarray) -> np.ndarray:
+    """(n, V) log of :func:`candidate_softmax`, computed without underflow (-inf outside the candidates)."""
+    z = _shifted_candidates(z, cand)
+    return z - np.log(np.exp(z).sum(1, keepdims=True))
 
 
 def log_sigmoid(z: np.ndarray) -> np.ndarray:

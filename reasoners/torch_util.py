@@ -242,10 +242,8 @@ class MissingOneEval:
 
     def nll(self, logits: np.ndarray) -> float:
         """Mean -log softmax(logits)[true] over each query's candidates."""
-        z = np.where(self.mask, logits.astype(np.float64), -np.inf)
-        z = z - z.max(1, keepdims=True)
-        lse = np.log(np.exp(z).sum(1))
-        return float(np.mean(lse - z[np.arange(len(self.true)), self.true])) if len(self.true) else 0.0
+        logp = numpy_ops.candidate_log_softmax(logits.astype(np.float64), self.mask)
+        return float(-np.mean(logp[np.arange(len(self.true)), self.true])) if len(self.true) else 0.0
 
     def score(self, logits: np.ndarray, nll_weight: float = 0.01) -> float:
         """What training maximises on validation: MRR, with the NLL as a tie-breaker (an NLL lower

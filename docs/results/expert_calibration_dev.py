@@ -19,11 +19,11 @@ import statistics
 
 import numpy as np
 
-def ece(p: np.ndarray, true: np.ndarray, bins: int = 10) -> float:
-    conf, hit = p.max(1), p.argmax(1) == true
-    idx = np.minimum((conf * bins).astype(int), bins - 1)
-    return float(sum(abs(hit[idx == b].mean() - conf[idx == b].mean()) * (idx == b).mean()
-                     for b in range(bins) if (idx == b).any()))
+def ece(p: np.ndarray, true: np.ndarray) -> float:
+    """ECE of the top-1 answers (``linkkb.reasoners.metrics.ece``, the one implementation)."""
+    from linkkb.reasoners.metrics import ece as top1_ece
+
+    return top1_ece(p.max(1), p.argmax(1) == true)
 
 
 def main() -> None:
