@@ -14,9 +14,15 @@ from typing import Iterator
 import pytest
 
 
-def oxigraph_binary() -> str | None:
+def oxigraph_binary() -> str:
+    """The oxigraph server binary, a test dependency (``make setup`` installs it): its absence fails
+    the run, so that the server tests never pass by not running."""
     here = Path(sys.executable).with_name("oxigraph")
-    return str(here) if here.exists() else shutil.which("oxigraph")
+    found = str(here) if here.exists() else shutil.which("oxigraph")
+    if found is None:
+        pytest.fail("the oxigraph server binary is missing: install the test dependencies (make setup, "
+                    "or pip install -e '.[test]')")
+    return found
 
 
 def free_port() -> int:
@@ -58,8 +64,6 @@ def stop(proc: subprocess.Popen) -> None:
 def oxigraph_serve(location: Path, union_default_graph: bool = True) -> Iterator[str]:
     """A real Oxigraph SPARQL server on a free loopback port; yields its base URL."""
     binary = oxigraph_binary()
-    if binary is None:
-        pytest.skip("the oxigraph server binary is not installed (pip install oxigraph)")
     port = free_port()
     cmd = [binary, "serve", "--location", str(location), "--bind", f"127.0.0.1:{port}"]
     if union_default_graph:

@@ -80,8 +80,9 @@ def test_a_signal_during_the_write_rolls_back_and_says_so(tmp_path, files, sig, 
 
 
 def test_a_signal_at_any_moment_is_all_or_nothing_and_the_message_tells_which(tmp_path, files):
+    """Each signal leaves the KB as it was and says "cancelled", or (when it came after the commit)
+    holds the whole file and says it was imported; never a part, never a wrong message."""
     folder = _kb_with_base(tmp_path, files[0])
-    seen = set()
     for delay in (0.2, 0.5, 0.9):
         before = _count(folder)
         rc, err = _import_and_signal(folder, files[1], signal.SIGINT, delay)
@@ -89,37 +90,31 @@ def test_a_signal_at_any_moment_is_all_or_nothing_and_the_message_tells_which(tm
         assert "Traceback" not in err
         if "cancelled, nothing imported" in err:
             assert rc == 130 and after == before, (rc, err)
-            seen.add("cancelled")
-        else:                      # the signal came after the commit: the whole file is in. 130 with
-            # "interrupted after the import was committed", 0 if it came after the report, -SIGINT if
-            # it came while the interpreter exited (finalisation restores the default handler)
-            assert after == before + NEW and "cancelled" not in err, (rc, err)
-            if rc == 130:
-                assert f"interrupted after the import was committed: {NEW} observations imported" in err, err
-            else:
-                assert rc in (0, -signal.SIGINT), (rc, err)
-            seen.add("imported")
-            break                  # a second try would only skip the file (already imported)
-    assert seen
+            continue
+        # the signal came after the commit: the whole file is in. 130 with "interrupted after the
+        # import was committed", 0 if it came after the report, -SIGINT if it came while the
+        # interpreter exited (finalisation restores the default handler)
+        assert after == before + NEW and "cancelled" not in err, (rc, err)
+        if rc == 130:
+            assert f"interrupted after the import was committed: {NEW} observations imported" in err, err
+        else:
+            assert rc in (0, -signal.SIGINT), (rc, err)
+        break                      # a second try would only skip the file (already imported)
 
 
 def test_sigkill_during_the_write_leaves_all_or_nothing_and_a_folder_that_reopens(tmp_path, files):
     folder = _kb_with_base(tmp_path, files[0])
-    codes = []
-    for delay in (0.0, 0.4):
-        rc, _ = _import_and_signal(folder, files[1], signal.SIGKILL, delay)
-        codes.append(rc)
-        n = _count(folder)                               # reopens as a writer: no stale lock, no damage
-        if rc == 0:                                      # a fast machine finished before the kill
-            assert n == BASE + NEW
-            break
-        assert rc == -signal.SIGKILL and n in (BASE, BASE + NEW)
-        if n == BASE + NEW:
-            break
-    assert codes[0] == -signal.SIGKILL                   # the kill right after "writing" hits the write
+    rc, _ = _import_and_signal(folder, files[1], signal.SIGKILL, 0.0)
+    assert rc == -signal.SIGKILL                         # the kill right after "writing" hits the write
+    n = _count(folder)                                   # reopens as a writer: no stale lock, no damage
+    assert n in (BASE, BASE + NEW)
+    if n == BASE:                                        # killed before the commit: a later kill (or a
+        rc, _ = _import_and_signal(folder, files[1], signal.SIGKILL, 0.4)   # finished import) is all or
+        n = _count(folder)                                                   # nothing as well
+        assert (rc, n) in {(-signal.SIGKILL, BASE), (-signal.SIGKILL, BASE + NEW), (0, BASE + NEW)}
     with KnowledgeBase(path=folder, read_only=True) as kb:
         new = [o for o in kb.observations() if o.object_id.startswith("new-")]
-    assert len(new) in (0, NEW)                          # never a part of the file
+    assert len(new) == n - BASE                          # never a part of the file
 
 
 def test_a_cancelled_first_import_leaves_no_folder(tmp_path, files):

@@ -23,8 +23,9 @@ def _runs(kb):
 def test_infer_writes_predictions_with_provenance(kb, count_reasoner):
     model = kb.train("test-count")
     report = kb.infer(roles=["cleanliness"], reasoner="test-count", top_k=3, batch_size=2)
-    assert report.written == 5 and 5 <= report.predictions <= 15      # 5 objects, latest state each
-    assert report.skipped_observed == 0 or report.written + report.skipped_observed == 5
+    # 5 objects, latest state each; no observation holds cleanliness, so the counts are uniform over
+    # its 3 values and top_k=3 writes all three for each object
+    assert (report.written, report.predictions, report.skipped_observed) == (5, 15, 0)
     runs = _runs(kb)
     assert len(runs) == 5 and {r["r"] for r in runs} == {"test-count"}
     assert {r["h"] for r in runs} == {model_hash(model)}

@@ -157,12 +157,13 @@ def test_parse_command_uses_a_cached_parser():
     assert parse_command("find a cup").known == {"class": ["cup"]}
 
 
-def test_dev_command_set_has_80_commands_and_is_parsed():
+def test_every_command_of_the_dev_set_is_parsed_exactly():
+    """The parser was developed on this set: every command parses to its expected query, and one
+    that stops doing so is a regression (the held-out set below is the generalisation figure)."""
     commands = read_commands(DATA / "commands.jsonl")
     assert len(commands) >= 80
     s = score(CommandParser(), commands)
-    # The parser was developed on this set (see README): a regression guard, not a generalisation figure.
-    assert s.exact / s.n >= 0.95, s.failures
+    assert s.failures == [] and s.exact == s.n == len(commands)
 
 
 def test_held_out_command_set_is_mostly_parsed():

@@ -31,8 +31,6 @@ def http(url: str, data: bytes | None = None, headers: dict | None = None, metho
 @pytest.fixture
 def server(tmp_path):
     binary = oxigraph_binary()
-    if binary is None:
-        pytest.skip("the oxigraph server binary is not installed (pip install oxigraph)")
     port = free_port()
     proc = subprocess.Popen([binary, "serve", "--location", str(tmp_path / "db"), "--bind", f"127.0.0.1:{port}"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
