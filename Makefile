@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test bench report report-check clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -25,6 +25,12 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/import_time.py
 	$(BIN)/python benchmarks/kb_ingest.py
 	$(BIN)/python benchmarks/reasoners.py
+
+report: $(STAMP)
+	$(BIN)/python benchmarks/report.py
+
+report-check: $(STAMP)
+	$(BIN)/python benchmarks/report.py --check
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -3,7 +3,7 @@
 Why: on worlds with few objects per class the networks are not the best model of every role. A
 latent-class mixture (``lca``) learns more from scarce data, and per-role logistic regression
 (``logreg``) is the bar the networks must clear; where the validation split says one of them
-answers some queries better, a little of it in the mix helps (DEV: docs/results/latent-class-dev.md).
+answers some queries better, a little of it in the mix helps (DEV: experiments/latent-class-dev.md).
 
 ``expert`` in a torch reasoner's config names them: ``"lca"``, ``"lca+logreg"`` or false. After the
 network is trained and calibrated, each expert is fitted on the same training and validation data,
@@ -42,7 +42,7 @@ EXPERT_MAX_ROWS = 20_000
 #: flat validations: on DEV 0-9 and household its validation MRR peaks at the first or second
 #: validation whatever the L2, so the L2 search and the longer patience gave the same test MRR (mean
 #: 0.7414 against 0.7408 with the search) in a third of the time (household: 2.4 s against 6.8 s;
-#: docs/results/expert-logreg-config-dev.txt). ``logreg`` on its own keeps its L2 search.
+#: experiments/expert-logreg-config-dev.txt). ``logreg`` on its own keeps its L2 search.
 EXPERT_CONFIG: dict[str, dict[str, Any]] = {"logreg": {"search": {}, "l2": 1e-5, "patience": 3}}
 
 Experts = list[tuple[Reasoner, float]]

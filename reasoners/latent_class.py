@@ -22,7 +22,7 @@ averaged into one (``combine="average"``; ``"best"`` keeps the best training lik
 It needs no torch and trains in seconds. It is blind to what a mixture of its size cannot hold
 (fine-grained interactions need many components, and few data choose few), so it is strongest
 where the data are scarce; ``link-ae`` / ``link-ar`` mix it in as an expert (``reasoners/experts.py``).
-On the DEV worlds: docs/results/latent-class-dev.md.
+On the DEV worlds: experiments/latent-class-dev.md.
 """
 
 from __future__ import annotations

@@ -330,7 +330,7 @@ def fit_role_temperatures(logits: Tensor, cand: Tensor, true: Tensor, role: Tens
     with ``n_objects`` given, ``log T_role`` is shrunk toward the global ``log T`` by
     ``n_objects / (n_objects + prior_objects)``, the weight a role's estimate earns with more objects
     (DEV worlds 0-9: test ECE median 5.1% -> 4.2% for link-ae, 5.3% -> 4.2% link-ar, NLL unchanged;
-    docs/results/calibration-dev.md)."""
+    experiments/calibration-dev.md)."""
     t_all, _, _ = fit_temperature(logits, cand, true) if len(true) else (1.0, 0.0, 0.0)
     temps = np.ones(n_roles)
     for r in range(n_roles):

@@ -1,0 +1,362 @@
+"""``make report``: write every figure of the README and docs/ from the recorded runs in docs/results/.
+
+Each figure stands between markers in a Markdown file::
+
+    <!-- report:NAME -->
+    ...written by this script...
+    <!-- /report:NAME -->
+
+and NAME is a section below: a function of the results folder that returns the Markdown (a table,
+usually) from the files the benchmarks wrote there (their JSON, or the text tables they printed). The
+plots beside a table are drawn from the same files. ``--check`` writes nothing and exits 1 when a
+marked block differs from what this script would write (``tests/test_report.py`` runs it).
+
+Adding a result: record the run into docs/results/, add a function decorated with ``@section("name")``
+that reads it, and put the markers where the figure belongs.
+
+    .venv/bin/python benchmarks/report.py            # rewrite the marked blocks and the plots
+    .venv/bin/python benchmarks/report.py --check    # exit 1 if README/docs are out of date
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Callable
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+IMG = ROOT / "docs" / "img"
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+MARKER = re.compile(r"(<!-- report:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(<!-- /report:(?P=name) -->)", re.S)
+
+SECTIONS: dict[str, Callable[[Path], str]] = {}
+
+
+def section(name: str) -> Callable[[Callable[[Path], str]], Callable[[Path], str]]:
+    """Register a function of the results folder as the writer of the block ``name``."""
+    def register(fn: Callable[[Path], str]) -> Callable[[Path], str]:
+        SECTIONS[name] = fn
+        return fn
+    return register
+
+
+# ---- reading what the benchmarks wrote -------------------------------------------------------------
+
+def text_tables(path: Path) -> dict[str, list[dict[str, str]]]:
+    """The tables a command printed (``linkkb.ontology.text.table``: a header, a line of dashes, rows),
+    by the line above each table (its title; "" for none), each row a dict by column name."""
+    lines = path.read_text().splitlines()
+    out: dict[str, list[dict[str, str]]] = {}
+    for i, line in enumerate(lines):
+        if i == 0 or not re.fullmatch(r"-+( +-+)*", line):
+            continue
+        starts = [m.start() for m in re.finditer(r"-+", line)]
+        def cells(text: str) -> list[str]:
+            return [text[a:b].strip() for a, b in zip(starts, starts[1:] + [len(text) + 1])]
+        header = cells(lines[i - 1])
+        top = i - 1                                 # the title: the first line of the paragraph above
+        while top > 0 and lines[top - 1].strip():
+            top -= 1
+        title = lines[top].strip() if top < i - 1 else ""
+        rows = []
+        for row in lines[i + 1:]:
+            if not row.strip():
+                break
+            rows.append(dict(zip(header, cells(row))))
+        out.setdefault(title, rows)
+    return out
+
+
+def table_starting(path: Path, prefix: str) -> list[dict[str, str]]:
+    """The first table of ``path`` whose title starts with ``prefix``."""
+    for title, rows in text_tables(path).items():
+        if title.startswith(prefix):
+            return rows
+    raise KeyError(f"{path.name}: no table titled {prefix!r}...")
+
+
+def first_table(path: Path) -> list[dict[str, str]]:
+    """The first table of ``path``."""
+    return next(iter(text_tables(path).values()))
+
+
+def row(rows: list[dict[str, str]], **match: str) -> dict[str, str]:
+    """The row whose cells equal ``match``."""
+    for r in rows:
+        if all(r.get(k) == v for k, v in match.items()):
+            return r
+    raise KeyError(f"no row {match}")
+
+
+def mean(cell: str) -> float:
+    """The mean of a ``mean ± std`` cell."""
+    return float(cell.split("±")[0])
+
+
+def markdown(header: list[str], rows: list[list[object]]) -> str:
+    """A Markdown table."""
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(out) + "\n"
+
+
+def secs(cell: str) -> str:
+    """A training time as the tables print it, rounded for reading."""
+    x = float(cell)
+    return "0" if x < 0.05 else f"{x:.0f}" if x >= 10 else f"{x:.1f}" if x >= 1 else f"{x:.2f}"
+
+
+# ---- the household world --------------------------------------------------------------------------
+
+HOUSEHOLD_ROWS = [("link-ae", "household-missing-one.txt"), ("link-ar", "household-missing-one.txt"),
+                  ("lca", "household-missing-one-lca.txt"), ("tucker-plus", "household-all-tasks.txt"),
+                  ("tucker", "household-all-tasks.txt"), ("cooccur", "household-all-tasks.txt"),
+                  ("prior", "household-all-tasks.txt"), ("bayes", "household-all-tasks.txt")]
+
+
+def household(results: Path, name: str, table: str) -> dict[str, str]:
+    """A reasoner's row of a household table, from the run that holds its current version."""
+    source = dict(HOUSEHOLD_ROWS)[name]
+    return row(table_starting(results / source, table), model=name)
+
+
+@section("household-missing-one")
+def household_missing_one(results: Path) -> str:
+    bayes = mean(household(results, "bayes", "missing-one: MRR")["MRR"])
+    rows = []
+    for name, _ in HOUSEHOLD_ROWS:
+        r = household(results, name, "missing-one: MRR")
+        rows.append([name if name != "bayes" else "bayes (ceiling)", r["MRR"], r["H@1"].split(" ±")[0],
+                     r["H@2"].split(" ±")[0], r["H@3"].split(" ±")[0], secs(r["train s"]),
+                     f"{mean(r['MRR']) / bayes:.3f}" if name != "bayes" else "1"])
+    return markdown(["model", "MRR", "H@1", "H@2", "H@3", "train s", "MRR / bayes"], rows)
+
+
+PER_ROLE = ["class", "material", "color", "room", "location", "cleanliness", "dampness", "fullness"]
+PER_ROLE_REASONERS = ["link-ae", "link-ar", "tucker-plus", "cooccur", "bayes"]
+
+
+def per_role(results: Path) -> dict[str, dict[str, float]]:
+    """role -> reasoner -> missing-one MRR % for every role, from the runs of the missing-one table."""
+    out: dict[str, dict[str, float]] = {}
+    for name in PER_ROLE_REASONERS:
+        for r in table_starting(results / dict(HOUSEHOLD_ROWS)[name], "missing-one: MRR per target role"):
+            out.setdefault(r["role"], {})[name] = float(r[name].split()[0])
+    return out
+
+
+@section("household-per-role")
+def household_per_role(results: Path) -> str:
+    table = per_role(results)
+    rows = [[role] + [f"{table[role][n]:.1f} ({table[role][n] / table[role]['bayes']:.2f})"
+                      for n in PER_ROLE_REASONERS[:-1]] + [f"{table[role]['bayes']:.1f}"] for role in PER_ROLE]
+    return markdown(["role"] + PER_ROLE_REASONERS, rows)
+
+
+@section("household-object-search")
+def household_object_search(results: Path) -> str:
+    rows = table_starting(results / "household-all-tasks.txt", "object search")
+    keep = [("bayes", "product"), ("bayes", "joint"), ("link-ar", "product"), ("link-ar", "joint"),
+            ("link-ae", "product"), ("cooccur", "product")]
+    cols = ["H@1", "H@3", "Any@1", "Any@3"]
+    return markdown(["reasoner", "scoring", "Hits@1", "Hits@3", "Hits_Any@1", "Hits_Any@3"],
+                    [[m, s] + [row(rows, model=m, scores=s)[c] for c in cols] for m, s in keep])
+
+
+def plot_household(results: Path) -> None:
+    """docs/img/per_role_mrr.png and known_k.png from the runs of the household tables."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    table = per_role(results)
+    roles = list(table)
+    grid = np.array([[table[r][n] for n in PER_ROLE_REASONERS] for r in roles])
+    fig, ax = plt.subplots(figsize=(6, 7))
+    im = ax.imshow(grid, cmap="viridis", vmin=0, vmax=100, aspect="auto")
+    ax.set_xticks(range(len(PER_ROLE_REASONERS)), PER_ROLE_REASONERS, rotation=30)
+    ax.set_yticks(range(len(roles)), roles)
+    for (i, j), v in np.ndenumerate(grid):
+        ax.text(j, i, f"{v:.0f}", ha="center", va="center", color="w" if v < 60 else "k", fontsize=8)
+    fig.colorbar(im, label="missing-one MRR %")
+    ax.set_title("household world: MRR per target role (seeds 0-4)")
+    fig.tight_layout()
+    fig.savefig(IMG / "per_role_mrr.png", dpi=110)
+    plt.close(fig)
+    rows = table_starting(results / "household-all-tasks.txt", "known-k: MRR (%) per number")
+    ks = [c for c in rows[0] if c.startswith("k=")]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for r in rows:
+        if r["model"] != "n (per seed)":
+            ax.plot([int(k[2:]) for k in ks], [float(r[k]) for k in ks], marker="o", ms=3, label=r["model"])
+    ax.set_xlabel("known pairs k")
+    ax.set_ylabel("MRR %")
+    ax.set_title("household world: known-k (seeds 0-4)")
+    ax.legend(fontsize=8, ncol=2)
+    fig.tight_layout()
+    fig.savefig(IMG / "known_k.png", dpi=110)
+    plt.close(fig)
+
+
+# ---- generated worlds -----------------------------------------------------------------------------
+
+WORLD_REASONERS = ["link-ar", "link-ae", "lca", "logreg", "tucker-plus", "tucker", "cooccur"]
+
+
+@section("worlds-test")
+def worlds_test(results: Path) -> str:
+    from linkkb.reasoners.evaluation.families import fmt, median, ratio
+
+    data = json.loads((results / "worlds-test.json").read_text())["worlds"]
+    worlds = [w for w in data if w != "household"]
+    hh = data.get("household", {})
+    out = []
+    for n in WORLD_REASONERS:
+        ok = [w for w in worlds if data[w].get(n, {}).get("status") == "ok"]
+        mrr = [ratio(data[w][n], data[w]["bayes"]) for w in ok]
+        below = [w for w in ok if n != "logreg" and data[w][n]["mrr"] < data[w]["logreg"]["mrr"]]
+        train = [data[w][n]["train_s"] for w in ok]
+        out.append([n, fmt(median(mrr)), fmt(min(mrr)), fmt(median([ratio(data[w][n], data[w]["bayes"], "nll")
+                                                                    for w in ok]), ".2f"),
+                    fmt(100 * median([data[w][n]["ece"] for w in ok]), ".1f"),
+                    f"{median(train):.0f} / {max(train):.0f}",
+                    "-" if n == "logreg" else f"{len(below)} of {len(worlds)}",
+                    fmt(ratio(hh[n], hh["bayes"])) if n in hh else "-"])
+    bayes_ece = fmt(100 * median([data[w]["bayes"]["ece"] for w in worlds]), ".1f")
+    out.append(["bayes", "1", "1", "1", bayes_ece, "0", "-", "1"])
+    return markdown(["reasoner", "median MRR/bayes", "min", "median NLL/bayes", "median ECE %",
+                     "median / max train s", "worlds below logreg", "household MRR/bayes"], out)
+
+
+@section("worlds-curve")
+def worlds_curve(results: Path) -> str:
+    rows = table_starting(results / "worlds-test-curve.txt", "learning curve: missing-one MRR")
+    sizes = [c for c in rows[0] if c.startswith("N=")]
+    return markdown(["reasoner"] + [f"{s[2:]} training objects" for s in sizes],
+                    [[r["reasoner"]] + [r[s] for s in sizes] for r in rows])
+
+
+# ---- speed --------------------------------------------------------------------------------------------
+
+def speed_row(path: Path, name: str) -> dict[str, str]:
+    """One reasoner's row of ``benchmarks/reasoners.py``'s summary table (whitespace-separated)."""
+    head, *body = [line for line in path.read_text().splitlines() if line and not line.startswith("#")]
+    keys = ["reasoner", "train s", "train cpu s", "to best s", "epochs/best", "p50 ms", "p90 ms", "q/s", "MRR",
+            "ratio"]
+    for line in body:
+        if line.split()[0] == name:
+            return dict(zip(keys, line.split()))
+    raise KeyError(f"{path.name}: no row {name}")
+
+
+@section("reasoners")
+def reasoners_table(results: Path) -> str:
+    ae, ar = (speed_row(results / "reasoners-speed.txt", n) for n in ("link-ae", "link-ar"))
+    ar2 = speed_row(results / "reasoners-speed-2threads.txt", "link-ar")
+    trained = {n: secs(household(results, n, "missing-one: MRR")["train s"])
+               for n in ("lca", "tucker", "tucker-plus", "cooccur")}
+    rows = [["`link-ae`", "LINK-AE: a transformer over the known role:value set, 1-N scoring; mixes in the "
+             "`lca` and `logreg` experts where validation says they help", f"{ae['train s']} s (1 thread)"],
+            ["`link-ar`", "LINK-AR: autoregressive two-stream transformer (chain-rule joints); the same experts",
+             f"{ar['train s']} s (1 thread), {ar2['train s']} s (2)"],
+            ["`lca`", "latent-class model: a mixture of independent role distributions, EM; numpy only",
+             f"{trained['lca']} s"],
+            ["`logreg`", "per-role multinomial logistic regression on the multi-hot knowns: the bar every "
+             "learned reasoner must clear", "see `docs/results/worlds-test.txt`"],
+            ["`tucker`, `tucker-plus`", "TuckER on class -> property triples; TuckER+ on every role pair",
+             f"{trained['tucker']} s, {trained['tucker-plus']} s"],
+            ["`cooccur`, `prior`, `random`", "counting baselines (no torch)", f"{trained['cooccur']} s"],
+            ["`bayes`", "the exact posterior of the built-in and every generated world: the ceiling", "0 s"]]
+    return markdown(["name", "what it is", "trains on household (2-core VM)"], rows)
+
+
+@section("performance")
+def performance(results: Path) -> str:
+    ae, ar = (speed_row(results / "reasoners-speed.txt", n) for n in ("link-ae", "link-ar"))
+    scale = text_tables(results / "scale-1m-import-query.txt")
+    ratio_row = next(rows for title, rows in scale.items() if rows and "import obs/s" in rows[0])[0]
+    steps = next(rows for title, rows in scale.items() if rows and "step" in rows[0])
+    rss = max(float(r["peak RSS GiB"]) for r in steps if r["step"] in ("import", "read back", "answer 10k"))
+    service = first_table(results / "service-http.txt")
+    s8 = row(service, reasoner="link-ar", clients="8")
+    s1 = row(service, reasoner="link-ar", clients="1")
+    cli = text_tables(results / "cli-latency.txt")
+    ask = [row(rows, command="ask --kb DIR --reasoner link-ar")["median s"] for rows in cli.values()
+           if any(r.get("command") == "ask --kb DIR --reasoner link-ar" for r in rows)]
+    imp = next(line.split() for line in (results / "import-time.txt").read_text().splitlines()
+               if line.startswith("import linkkb "))
+    load = re.search(r"load average: ([\d.]+)", (results / "import-time.txt").read_text()).group(1)
+    read_back = row(steps, step="read back")["wall s"]
+    rows = [["`import linkkb` (`import-time.txt`)", f"{imp[2]} s at load {load}, no torch, no rdflib", "< 0.5 s"],
+            ["train link-ae / link-ar, median of seeds 0-2 (`reasoners-speed.txt`)",
+             f"{ae['train s']} s / {ar['train s']} s", "60 s / 30 s"],
+            ["one query p50, same run", f"{ae['p50 ms']} ms / {ar['p50 ms']} ms", "1 ms"],
+            ["batched queries, same run", f"{ae['q/s']} / {ar['q/s']} per s", "2,000 per s"],
+            ["`linkkb ask --kb DIR --reasoner link-ar`, whole process (`cli-latency.txt`, 3 runs)",
+             " / ".join(f"{float(a):.2f} s" for a in ask), "1.5 s"],
+            ["HTTP asks, link-ar, 8 clients / p99 of one client (`service-http.txt`)",
+             f"{s8['asks/s']} per s / {s1['p99 ms']} ms", "500 per s / 20 ms"],
+            ["import 1M observations (`scale-1m-import-query.txt`)",
+             f"{ratio_row['import obs/s']} obs/s, {ratio_row['import/bulk_load (wall)']}x raw `bulk_load`",
+             "20k obs/s; 0.8x raw"],
+            ["wet objects per room at 1M, same run", f"{ratio_row['wet-room query s']} s, "
+             f"{ratio_row['ratio to raw call on the KB' + chr(39) + 's store (wall)']}x the raw call", "1.1x raw"],
+            ["read back the training data at 1M, same run", f"{float(read_back):.1f} s", "60 s"],
+            ["peak memory at 1M, same run", f"{rss:.2f} GiB", "8 GiB"]]
+    return markdown(["what", "measured", "target"], rows)
+
+
+@section("language")
+def language(results: Path) -> str:
+    rows = first_table(results / "language.txt")
+    cols = ["exact %", "targets %", "known %", "unknown %"]
+    return markdown(["set", "n"] + cols, [[r["set"], r["n"]] + [r[c] for c in cols] for r in rows])
+
+
+# ---- writing ------------------------------------------------------------------------------------------
+
+def render(text: str, results: Path, where: str) -> str:
+    """``text`` with every marked block rewritten by its section."""
+    def body(m: re.Match) -> str:
+        name = m.group("name")
+        if name not in SECTIONS:
+            raise SystemExit(f"{where}: no report section {name!r} (known: {', '.join(sorted(SECTIONS))})")
+        return m.group(1) + SECTIONS[name](results) + m.group(4)
+    return MARKER.sub(body, text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="write nothing; exit 1 if a marked block is out of date")
+    ap.add_argument("--results", type=Path, default=RESULTS)
+    args = ap.parse_args(argv)
+    stale = []
+    for path in DOCS:
+        text = path.read_text()
+        new = render(text, args.results, path.name)
+        if new == text:
+            continue
+        stale.append(path)
+        if args.check:
+            sys.stdout.writelines(difflib.unified_diff(text.splitlines(True), new.splitlines(True),
+                                                       str(path.relative_to(ROOT)), "report"))
+        else:
+            path.write_text(new)
+            print(f"wrote {path.relative_to(ROOT)}")
+    if args.check:
+        if stale:
+            print(f"out of date: {', '.join(str(p.relative_to(ROOT)) for p in stale)}; run make report")
+        return 1 if stale else 0
+    plot_household(args.results)
+    print(f"wrote {IMG.relative_to(ROOT)}/per_role_mrr.png, known_k.png")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
