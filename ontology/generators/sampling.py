@@ -40,20 +40,3 @@ def sparse_logits(rng: np.random.Generator, cells: Sequence[int], k: int, n_fav:
         if m:
             row[rng.choice(k, m, replace=False)] += rng.uniform(*strength, m)
     return z
-
-
-def _softmax(z: np.ndarray) -> np.ndarray:
-    e = np.exp(z - z.max(-1, keepdims=True))
-    return e / e.sum(-1, keepdims=True)
-
-
-def _sigmoid(z: np.ndarray) -> np.ndarray:
-    return 1.0 / (1.0 + np.exp(-z))
-
-
-def _nonempty_bernoulli(rng: np.random.Generator, p: np.ndarray) -> list[int]:
-    """Indices present under independent Bernoullis ``p``, conditioned on at least one (rejection)."""
-    while True:
-        hit = np.flatnonzero(rng.random(len(p)) < p)
-        if len(hit):
-            return hit.tolist()
