@@ -9,10 +9,10 @@ a fresh process and the median wall time is reported, side by side in one run:
   torch reasoner);
 - ``ask --kb DIR --reasoner R``: the stored model, no training (a torch reasoner answers in numpy,
   ``reasoners/numpy_forward.py``), and for the torch reasoners the same with
-  ``LINKKB_TORCH_ANSWERS=1`` (the stored model answered by torch, as before issue 8's numpy path);
+  ``LINKKB_TORCH_ANSWERS=1`` (the stored model answered by torch instead of the numpy path);
 - ``ask --reasoner R`` (no ``--kb``): the old way, loading the world and training again each time.
 
-Targets (issue 8): cooccur <= 0.6 s, link-ar <= 1.5 s for ``ask --kb``.
+Targets: cooccur <= 0.6 s, link-ar <= 1.5 s for ``ask --kb``.
 
     python benchmarks/cli_latency.py [--runs 5] [--reasoners cooccur,link-ar] [--keep DIR]
 """

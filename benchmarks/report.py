@@ -242,6 +242,19 @@ def worlds_curve(results: Path) -> str:
                     [[r["reasoner"]] + [r[s] for s in sizes] for r in rows])
 
 
+@section("ece-floor")
+def ece_floor(results: Path) -> str:
+    path = results / "ece-floor.txt"
+    med = row(first_table(path), world="median")
+    text = path.read_text()
+    draws = {kind: re.search(kind + r" targets, fresh test sets: .*? is ([\d.]+)%.*?<= 3% in (\d+) of (\d+) draws",
+                             text) for kind in ("all", "single-valued")}
+    a, sv = draws["all"], draws["single-valued"]
+    return (f"On the TEST family (`docs/results/ece-floor.txt`): {med['all split %']}% on the splits; on fresh "
+            f"test sets the family median is {a.group(1)}% ({sv.group(1)}% single-valued), <= 3% in "
+            f"{a.group(2)} of {a.group(3)} draws; independent queries would give {med['all independent %']}%.\n")
+
+
 # ---- speed --------------------------------------------------------------------------------------------
 
 def speed_row(path: Path, name: str) -> dict[str, str]:

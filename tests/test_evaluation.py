@@ -403,3 +403,15 @@ def test_linkkb_evaluate_is_a_lazy_export():
     code = "import sys, linkkb; f = linkkb.evaluate; print(f.__module__, 'torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["linkkb.harness", "False"]
+
+
+def test_evaluate_takes_one_config_object_and_keywords_replace_its_fields():
+    from linkkb.reasoners.evaluation import EvalConfig
+
+    config = EvalConfig(reasoners=["prior"], seeds=[0])
+    assert EvalConfig.make(config, {"seeds": [1]}) == EvalConfig(reasoners=["prior"], seeds=[1])
+    assert EvalConfig.make(["prior"], {"seeds": [0]}) == config        # a first argument names the reasoners
+    with pytest.raises(TypeError, match="no option 'sead'"):
+        EvalConfig.make(config, {"sead": 1})
+    with pytest.raises(TypeError, match="reasoners twice"):
+        EvalConfig.make(["prior"], {"reasoners": ["cooccur"]})
