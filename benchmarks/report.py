@@ -286,7 +286,8 @@ def reasoners_table(results: Path) -> str:
              f"{trained['tucker']} s, {trained['tucker-plus']} s"],
             ["`cooccur`, `prior`, `random`", "counting baselines (no torch)", f"{trained['cooccur']} s"],
             ["`bayes`", "the exact posterior of the built-in and every generated world: the ceiling", "0 s"]]
-    return markdown(["name", "what it is", "trains on household (2-core VM)"], rows)
+    return markdown(["name", "what it is", "trains on household (2-core VM; `reasoners-speed.txt`, "
+                     "`reasoners-speed-2threads.txt`, `household-all-tasks.txt`)"], rows)
 
 
 @section("performance")
@@ -321,8 +322,24 @@ def performance(results: Path) -> str:
             ["wet objects per room at 1M, same run", f"{ratio_row['wet-room query s']} s, "
              f"{ratio_row['ratio to raw call on the KB' + chr(39) + 's store (wall)']}x the raw call", "1.1x raw"],
             ["read back the training data at 1M, same run", f"{float(read_back):.1f} s", "60 s"],
-            ["peak memory at 1M, same run", f"{rss:.2f} GiB", "8 GiB"]]
+            ["peak memory at 1M, same run", f"{rss:.2f} GiB", "8 GiB"]] + epoch_rows(results)
     return markdown(["what", "measured", "target"], rows)
+
+
+def epoch_rows(results: Path) -> list[list[str]]:
+    """The link-ar training rows: one epoch at 1M (three ways) and the training step."""
+    out = []
+    for name, what in (("scale-1m-epoch-one-pass.txt", "one pass, 1 process x 1 thread"),
+                       ("scale-1m-epoch-ddp2-two-orders.txt", "two passes, 2 DDP processes"),
+                       ("scale-1m-epoch-two-orders-2threads.txt", "two passes, 1 process x 2 threads")):
+        r = first_table(results / name)[0]
+        out.append([f"one link-ar epoch at 1M, {what} (`{name}`)",
+                    f"{float(r['epoch wall s']) / 60:.1f} min, {r['ms/step']} ms a step", "10 min"])
+    step = first_table(results / "train-step.txt")
+    one = row(step, reasoner="link-ar", **{"torch threads": "1"})
+    out.append(["link-ar training step, 1 thread: the reference layer / linkkb's (`train-step.txt`)",
+                f"{one['reference ms/step']} / {one['current ms/step']} ms", ""])
+    return out
 
 
 @section("language")
