@@ -10,9 +10,12 @@ import json
 import math
 import statistics
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from linkkb.ontology.generators.family import World
 
 def median(xs: list[float]) -> float:
     """The median of the numbers that are not NaN (NaN when none is)."""
@@ -25,7 +28,7 @@ def fmt(x: float, spec: str = ".3f") -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
 
 
-def metrics_of(res, task: str = "missing-one") -> dict[str, dict[str, Any]]:
+def metrics_of(res: Any, task: str = "missing-one") -> dict[str, dict[str, Any]]:
     """reasoner -> {mrr, nll, ece, train_s, status, per_k} for one evaluate() result (one seed)."""
     out: dict[str, dict[str, Any]] = {}
     for r in res.reasoners:
@@ -43,8 +46,8 @@ def metrics_of(res, task: str = "missing-one") -> dict[str, dict[str, Any]]:
     return out
 
 
-def run_family(worlds, reasoners: list[str], seed: int, configs: dict, threads: int, known_k: bool,
-               household: bool, bar) -> dict[str, dict[str, dict[str, Any]]]:
+def run_family(worlds: Sequence[World], reasoners: list[str], seed: int, configs: dict, threads: int, known_k: bool,
+               household: bool, bar: Any) -> dict[str, dict[str, dict[str, Any]]]:
     """world name -> reasoner -> metrics; the household world under ``household``."""
     from linkkb.reasoners.evaluation import evaluate
 
@@ -69,8 +72,8 @@ def run_family(worlds, reasoners: list[str], seed: int, configs: dict, threads: 
     return out
 
 
-def run_curve(worlds, reasoners: list[str], sizes: list[int], seed: int, configs: dict, threads: int,
-              bar) -> dict[str, dict[int, dict[str, dict[str, Any]]]]:
+def run_curve(worlds: Sequence[World], reasoners: list[str], sizes: list[int], seed: int, configs: dict, threads: int,
+              bar: Any) -> dict[str, dict[int, dict[str, dict[str, Any]]]]:
     """world -> N training objects -> reasoner -> metrics, on one fixed test split per world; the
     N training objects are nested subsets (seeded), the validation objects scale with N (15/70)."""
     from linkkb.reasoners.evaluation import evaluate
@@ -99,7 +102,7 @@ def run_curve(worlds, reasoners: list[str], sizes: list[int], seed: int, configs
     return out
 
 
-def curve_worlds(family: str, count: int, quick: bool):
+def curve_worlds(family: str, count: int, quick: bool) -> list[World]:
     """The first ``count`` worlds of the family, redrawn with enough objects for 300 training
     objects (about 460 in all, 4 situated instances each; the network is the seed's own)."""
     from linkkb.ontology.generators.family import draw_shape, family_seeds, generate_world
