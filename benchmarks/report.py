@@ -290,6 +290,9 @@ def reasoners_table(results: Path) -> str:
                      "`reasoners-speed-2threads.txt`, `household-all-tasks.txt`)"], rows)
 
 
+RAW_CALL_RATIO = "ratio to raw call on the KB's store (wall)"
+
+
 @section("performance")
 def performance(results: Path) -> str:
     ae, ar = (speed_row(results / "reasoners-speed.txt", n) for n in ("link-ae", "link-ar"))
@@ -320,7 +323,7 @@ def performance(results: Path) -> str:
              f"{ratio_row['import obs/s']} obs/s, {ratio_row['import/bulk_load (wall)']}x raw `bulk_load`",
              "20k obs/s; 0.8x raw"],
             ["wet objects per room at 1M, same run", f"{ratio_row['wet-room query s']} s, "
-             f"{ratio_row['ratio to raw call on the KB' + chr(39) + 's store (wall)']}x the raw call", "1.1x raw"],
+             f"{ratio_row[RAW_CALL_RATIO]}x the raw call", "1.1x raw"],
             ["read back the training data at 1M, same run", f"{float(read_back):.1f} s", "60 s"],
             ["peak memory at 1M, same run", f"{rss:.2f} GiB", "8 GiB"]] + epoch_rows(results)
     return markdown(["what", "measured", "target"], rows)
@@ -340,6 +343,21 @@ def epoch_rows(results: Path) -> list[list[str]]:
     out.append(["link-ar training step, 1 thread: the reference layer / linkkb's (`train-step.txt`)",
                 f"{one['reference ms/step']} / {one['current ms/step']} ms", ""])
     return out
+
+
+TORCH_IMPORT = "python -c 'import torch'"
+
+
+@section("cli-latency")
+def cli_latency(results: Path) -> str:
+    runs = [rows for rows in text_tables(results / "cli-latency.txt").values()
+            if any(r.get("command") == "ask --kb DIR --reasoner link-ar" for r in rows)]
+    def cells(command: str) -> str:
+        return ", ".join(f"{float(row(rows, command=command)['median s']):.3f} s" for rows in runs)
+    return (f"Whole-process `linkkb ask --kb DIR --reasoner link-ar` (`benchmarks/cli_latency.py --runs 5`, "
+            f"median of 5, {len(runs)} runs, `docs/results/cli-latency.txt`): {cells('ask --kb DIR --reasoner link-ar')}, "
+            f"against {cells('same, LINKKB_TORCH_ANSWERS=1')} for the same stored model answered by torch and "
+            f"{cells(TORCH_IMPORT)} for `import torch` alone.\n")
 
 
 @section("language")
