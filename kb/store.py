@@ -270,7 +270,7 @@ class OxigraphStore(Store):
 
     def staged_copy(self) -> "OxigraphStore":
         copy = OxigraphStore()
-        copy._store.extend(self._store)
+        copy.add_quads(self._store)
         return copy
 
     def _value(self, term) -> object:
@@ -323,6 +323,10 @@ class OxigraphStore(Store):
                     named_graphs: Sequence[str] | None = None, base_iri: str | None = None):
         res = self._run(sparql, functions, default_graph, named_graphs, base_iri)
         return terms_of_answer(res)
+
+    def quads(self, graph: str) -> Iterator[Any]:
+        """pyoxigraph's own quads of one graph, unconverted (the fast path of :func:`linkkb.bulk.read_dataset`)."""
+        return self._store.quads_for_pattern(None, None, None, self._ox.NamedNode(graph))
 
     def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
         value = self._value
