@@ -43,12 +43,15 @@ class MemoryStore(Store):
 
     kind = "memory"
 
-    def __init__(self) -> None:
+    def __init__(self, quads: "Iterable[tuple] | None" = None) -> None:
+        """An empty store, or one holding ``quads`` (rdflib terms: s, p, o, graph)."""
         import rdflib
 
         self._rdflib = rdflib
         self._ds = rdflib.Dataset(default_union=True)
         self._iris: dict[str, object] = {}
+        for quad in quads or ():
+            self._ds.add(quad)
 
     def _term(self, text: str):
         rdflib = self._rdflib
@@ -188,12 +191,10 @@ class MemoryStore(Store):
         return ox.Literal(str(term), datatype=ox.NamedNode(str(term.datatype)) if term.datatype else None)
 
     def staged_copy(self) -> "MemoryStore":
-        copy = MemoryStore()
+        """A copy in memory to try an update on (:mod:`linkkb.sparql_update`)."""
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
-            for s, p, o, g in self._ds.quads((None, None, None, None)):
-                copy._ds.add((s, p, o, g))
-        return copy
+            return MemoryStore(list(self._ds.quads((None, None, None, None))))
 
     def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
         value = self._value

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import re
 import threading
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 from linkkb.ontology import QueryError
 
@@ -111,3 +111,32 @@ ABANDONED: list[threading.Thread] = []
 def running_since(mark: int) -> bool:
     """Whether a query abandoned after ``len(ABANDONED)`` was ``mark`` is still running."""
     return any(t.is_alive() for t in ABANDONED[mark:])
+
+
+def guarded_query(kb: Any, query: str, timeout: float | None = DEFAULT_TIMEOUT, allow_service: bool = False,
+                  reasoner: Any = None, terms: bool = False, default_graph: Sequence[str] | None = None,
+                  named_graphs: Sequence[str] | None = None, base_iri: str | None = None) -> Any:
+    """What :meth:`KnowledgeBase.sparql` runs: the checks above, the reasoner's inline functions when
+    asked (in-process stores only), then the query under the time limit; the answer as terms or as
+    lossless Python values (:func:`linkkb.sparql_results.as_python`)."""
+    from .sparql_functions import IN_PROCESS, reasoner_functions
+    from .sparql_results import as_python
+
+    check(query, allow_service=allow_service)
+    functions = None
+    if reasoner is not None:
+        if kb.store.kind not in IN_PROCESS:
+            raise QueryError(f"a {kb.store.kind!r} store runs SPARQL in another process and cannot call a "
+                             "reasoner inline; write the answers with kb.infer(...) and query lk:Prediction facts")
+        functions = reasoner_functions(kb, reasoner)
+
+    def run():
+        try:
+            answer = kb.store.query_terms(query, functions=functions, default_graph=default_graph,
+                                          named_graphs=named_graphs, base_iri=base_iri)
+            return answer if terms else as_python(answer)
+        except OSError as e:           # e.g. a SERVICE endpoint that cannot be reached
+            why = str(e)               # (raised outside the handler: the store's result objects
+        raise QueryError(f"the query failed: {why}")   # must not travel to another thread)
+
+    return run_with_timeout(run, timeout)

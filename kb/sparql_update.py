@@ -18,7 +18,7 @@ makes it only when this finds nothing, so a refused update changes nothing.
 from __future__ import annotations
 
 import re
-from typing import Iterable, Mapping, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 from linkkb.ontology import LinkKBError, QueryError
 from linkkb.ontology import namespaces as ns
@@ -121,3 +121,22 @@ def staged_changes(store: "Store", update: str, base_iri: str | None, roles: Map
         raise QueryError("the update was refused, nothing changed: it would leave observations invalid "
                          "under the schema: " + "; ".join(problems[:3]) + more)
     return len(before ^ after)
+
+
+def apply_update(kb: Any, sparql: str, allow_network: bool = False, using_graphs: Sequence[str] = (),
+                 using_named_graphs: Sequence[str] = (), base_iri: str | None = None) -> int:
+    """What :meth:`KnowledgeBase.update` runs: the network check, the protocol's update dataset, the
+    staged try against the schema, then the update itself; returns how many observed facts changed."""
+    from .sparql_guard import check_update
+
+    kb.check_writable()
+    check_update(sparql, allow_network=allow_network)
+    text = with_using(sparql, using_graphs, using_named_graphs)
+    roles, values = kb.encoder.role_iris, kb.encoder.value_iris
+    single = {iri: not role.multi_valued for iri, role in zip(roles, kb.schema.roles)}
+    owner = {iri: roles[int(kb.schema.value_role[g])] for g, iri in enumerate(values)}
+    changed = staged_changes(kb.store, text, base_iri, single, owner)
+    if changed:
+        kb.mark_data_changed()
+    kb.store.update(text, base_iri=base_iri)
+    return changed

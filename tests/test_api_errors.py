@@ -119,9 +119,7 @@ def test_a_waiting_writer_is_told_the_commands_of_the_readers(tmp_path):
             out = subprocess.run(LINKKB + ["import", str(tmp_path / "more.jsonl"), "--kb", str(folder),
                                            "--lock-timeout", "0.1"], capture_output=True, text=True, timeout=120)
             if out.returncode == 2 or reader.poll() is not None:
-                break
-            with KnowledgeBase(path=folder) as kb:          # it got in first: undo, and try again
-                kb.retract(kb.observations("b")[0].iri)
+                break                        # (an import that got in first changes nothing the next time)
     finally:
         reader.kill()
         reader.wait(timeout=30)

@@ -11,6 +11,19 @@ NAME = "serve"
 HELP = "serve a knowledge base over HTTP (observe, ask, search, SPARQL, train; OpenAPI at /docs)"
 
 
+def _positive(kind: type):
+    """An argparse type: a number of ``kind`` above zero."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"must be above 0, not {text}")
+        return value
+    return parse
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_store_arguments(p)
     add_data_arguments(p)
@@ -27,6 +40,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cors", nargs="+", default=[], metavar="ORIGIN",
                    help="let browser clients of these origins call the service (e.g. https://yasgui.org; "
                    "'*' for any); off by default")
+    p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
+                   help="a name clients may give in the Host header besides the bound address (repeatable; "
+                   "on loopback only loopback names are accepted by default)")
+    p.add_argument("--query-timeout", type=_positive(float), default=30.0, metavar="SECONDS",
+                   help="a SPARQL query or joint ask running longer is stopped (its worker process ended) "
+                   "and answered 503 (default 30)")
+    p.add_argument("--max-joint", type=_positive(int), default=100_000, metavar="N",
+                   help="the most value combinations a joint ask may span; larger ones get 422 (default 100000)")
     p.add_argument("--log-level", default="warning", choices=["critical", "error", "warning", "info", "debug"])
 
 
@@ -49,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     note(f"linkkb: serving {kb!r} on http://{args.host}:{args.port} (OpenAPI: /docs)")
     try:
         serve(kb, args.host, args.port, reasoner=args.reasoner, token=token, max_body=args.max_body,
-              log_level=args.log_level, allow_updates=args.allow_updates, cors=tuple(args.cors))
+              log_level=args.log_level, allow_hosts=tuple(args.allow_host), query_timeout=args.query_timeout,
+              max_joint=args.max_joint, allow_updates=args.allow_updates, cors=tuple(args.cors))
     finally:
         kb.close()
     return 0
