@@ -300,9 +300,9 @@ def performance(results: Path) -> str:
     ratio_row = next(rows for title, rows in scale.items() if rows and "import obs/s" in rows[0])[0]
     steps = next(rows for title, rows in scale.items() if rows and "step" in rows[0])
     rss = max(float(r["peak RSS GiB"]) for r in steps if r["step"] in ("import", "read back", "answer 10k"))
-    service = first_table(results / "service-http.txt")
-    s8 = row(service, reasoner="link-ar", clients="8")
-    s1 = row(service, reasoner="link-ar", clients="1")
+    service = json.loads((results / "service.json").read_text())["rows"]
+    s8 = next(r for r in service if r["reasoner"] == "link-ar" and r["clients"] == "8")
+    s1 = next(r for r in service if r["reasoner"] == "link-ar" and r["clients"] == "1")
     cli = text_tables(results / "cli-latency.txt")
     ask = [row(rows, command="ask --kb DIR --reasoner link-ar")["median s"] for rows in cli.values()
            if any(r.get("command") == "ask --kb DIR --reasoner link-ar" for r in rows)]
@@ -317,8 +317,8 @@ def performance(results: Path) -> str:
             ["batched queries, same run", f"{ae['q/s']} / {ar['q/s']} per s", "2,000 per s"],
             ["`linkkb ask --kb DIR --reasoner link-ar`, whole process (`cli-latency.txt`, 3 runs)",
              " / ".join(f"{float(a):.2f} s" for a in ask), "1.5 s"],
-            ["HTTP asks, link-ar, 8 clients / p99 of one client (`service-http.txt`)",
-             f"{s8['asks/s']} per s / {s1['p99 ms']} ms", "500 per s / 20 ms"],
+            ["HTTP asks, link-ar, 8 clients / p99 of one client (`service.json`)",
+             f"{s8['rate']:.0f} per s / {s1['p99']:.1f} ms", "500 per s / 20 ms"],
             ["import 1M observations (`scale-1m-import-query.txt`)",
              f"{ratio_row['import obs/s']} obs/s, {ratio_row['import/bulk_load (wall)']}x raw `bulk_load`",
              "20k obs/s; 0.8x raw"],
@@ -346,6 +346,40 @@ def epoch_rows(results: Path) -> list[list[str]]:
 
 
 TORCH_IMPORT = "python -c 'import torch'"
+
+
+@section("sparql-standards")
+def sparql_standards(results: Path) -> str:
+    protocol = json.loads((results / "sparql-protocol.json").read_text())
+    clients = json.loads((results / "sparql-clients.json").read_text())
+    rows = []
+    for server, run in protocol["servers"].items():
+        got = run["summary"]
+        matrix = clients["matrix"].get(server, {})
+        ok = sum(v == "ok" for v in matrix.values())
+        rows.append([f"`{server}`", f"{got['query']['passed']}/{got['query']['total']}",
+                     f"{got['update']['passed']}/{got['update']['total']}",
+                     f"{got['all']['passed']}/{got['all']['total']}", f"{ok}/{len(matrix)}"])
+    return markdown(["server (same run, loopback)", "W3C protocol: query", "update", "all",
+                     "client checks (SPARQLWrapper, rdflib, curl)"], rows) + \
+        "\n(`sparql-protocol.json`: `python benchmarks/sparql_protocol.py`; `sparql-clients.json`: " \
+        "`python benchmarks/sparql_clients.py`)\n"
+
+
+@section("service")
+def service_table(results: Path) -> str:
+    run = json.loads((results / "service.json").read_text())
+    rows = [[f"`{r['reasoner']}`", r["clients"].replace("+joint", " + a slow joint ask"), f"{r['rate']:.0f}",
+             f"{r['p50']:.1f}", f"{r['p99']:.1f}"] for r in run["rows"]]
+    gone = run.get("abandoned_query", {})
+    note = ""
+    if gone:
+        note = (f"\nA query past `--query-timeout`: answered {gone.get('status', '?')} after "
+                f"{gone.get('answered_s', 0):.1f} s; the server's CPU 2 s later: "
+                f"{gone.get('cpu_percent_2s_after', 0):.1f} % of a core.\n")
+    return markdown(["reasoner", "clients", "asks/s", "p50 ms", "p99 ms"], rows) + \
+        f"\n({run['machine']}, load average {run['load_average_before']:.1f} before the run; " \
+        f"`{run['command']}`)\n" + note
 
 
 @section("cli-latency")
