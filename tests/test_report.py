@@ -22,11 +22,15 @@ def test_every_marker_names_a_section_and_every_file_cited_exists():
         import report
     finally:
         sys.path.pop(0)
+    used = set()
     for path in report.DOCS:
         for m in report.MARKER.finditer(path.read_text()):
             assert m.group("name") in report.SECTIONS, (path.name, m.group("name"))
+            used.add(m.group("name"))
+    assert set(report.SECTIONS) - used == set(), "a section that no document shows"
     readme = (ROOT / "README.md").read_text()
-    assert readme.count("<!-- report:") >= 8
+    assert {"performance", "worlds-test", "household-missing-one"} <= set(report.MARKER.findall(readme) and
+                                                                          [m.group("name") for m in report.MARKER.finditer(readme)])
     for name in {w.strip("`(),.:") for w in readme.split() if "docs/results/" in w}:
         assert (ROOT / name[name.index("docs/results/"):]).exists(), name
 
