@@ -29,9 +29,9 @@ def test_every_marker_names_a_section_and_every_file_cited_exists():
             used.add(m.group("name"))
     assert set(report.SECTIONS) - used == set(), "a section that no document shows"
     readme = (ROOT / "README.md").read_text()
-    assert {"performance", "worlds-test", "household-missing-one"} <= set(report.MARKER.findall(readme) and
-                                                                          [m.group("name") for m in report.MARKER.finditer(readme)])
-    for name in {w.strip("`(),.:") for w in readme.split() if "docs/results/" in w}:
+    assert {"performance", "worlds-test", "household-missing-one"} <= {m.group("name")
+                                                                        for m in report.MARKER.finditer(readme)}
+    for name in {w.strip("`(),.:;") for w in readme.split() if "docs/results/" in w}:
         assert (ROOT / name[name.index("docs/results/"):]).exists(), name
 
 
