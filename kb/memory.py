@@ -21,6 +21,7 @@ The KB hands the reasoners encoded histories (:class:`linkkb.ontology.histories.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
 
@@ -29,6 +30,7 @@ import numpy as np
 from linkkb.ontology import Distribution, Query, QueryError, suggest
 from linkkb.ontology.histories import History, encode_history, format_time, group_by_object, parse_time
 
+_MEMORIES: "weakref.WeakKeyDictionary[Any, ObjectMemory]" = weakref.WeakKeyDictionary()
 MAX_FIT = 10000          # transitions the temporal reasoner is fitted on (a seeded sample beyond)
 PLACE_ROLES = ("room", "location")
 
@@ -314,3 +316,10 @@ def _object_dist(role: str, values: list, probs: np.ndarray, models: dict, stati
     temporal = next((m.name for st, m in models.values() if st is static), "")
     who = f"{temporal}+{name}" if temporal else "observed"
     return ObjectDistribution(base.roles, base.values, base.probs, who, oid, at, last, conflicts)
+
+
+def memory_of(kb: Any) -> ObjectMemory:
+    """The object memory of a KB (one per KB object, made on first use, gone with the KB)."""
+    if kb not in _MEMORIES:
+        _MEMORIES[kb] = ObjectMemory(kb)
+    return _MEMORIES[kb]

@@ -7,9 +7,10 @@ https://www.w3.org/TR/sparql11-http-rdf-update/):
   ``application/sparql-results+json``, CONSTRUCT/DESCRIBE answers as N-Triples.
 - ``update``: SPARQL 1.1 Update (POST, form-encoded). Defaults to the query URL with a trailing
   ``/query`` replaced by ``/update`` (Oxigraph, Fuseki), else to the query URL itself (Virtuoso, QLever).
-- ``gsp`` (optional): the Graph Store Protocol URL. Bulk writes then POST N-Triples to
-  ``gsp?graph=IRI`` and graph reads GET it; without it, writes are chunked ``INSERT DATA`` updates and
-  reads are streamed ``CONSTRUCT`` queries.
+- ``gsp`` (optional): the Graph Store Protocol URL. A bulk write is then one streamed POST of
+  N-Quads to it (one request, so one transaction in the store), and
+  graph reads GET ``gsp?graph=IRI``; without it (or if the URL refuses N-Quads), writes are chunked
+  through staging graphs and reads are streamed ``CONSTRUCT`` queries.
 
 Credentials: ``auth=("user", "password")`` (HTTP basic; any ``httpx.Auth`` also works) or
 ``token="..."`` (``Authorization: Bearer``), else the environment variables ``LINKKB_SPARQL_USER`` /
@@ -17,7 +18,9 @@ Credentials: ``auth=("user", "password")`` (HTTP basic; any ``httpx.Auth`` also 
 ``LINKKB_SPARQL_UPDATE`` and ``LINKKB_SPARQL_GSP`` supply the URLs when none are given.
 
 All or nothing. A write that fits in one request (``chunk_bytes``, default 4 MB) is one ``INSERT
-DATA`` update, atomic by itself. A bigger one is written in chunks to fresh *staging graphs*
+DATA`` update, atomic by itself. With a GSP URL, a bigger one is one streamed N-Quads POST, which the
+store loads in one transaction (an aborted body changes nothing). Without one, a bigger write goes
+in chunks to fresh *staging graphs*
 (``urn:linkkb:staging:<uuid>:<n>``, one per target graph), then moved into place by a single update
 request (``ADD SILENT <staging> TO <target> ; DROP SILENT GRAPH <staging>``), which the store runs as one
 transaction. If anything fails before that last request (a bad row, a rejected chunk, a store that
@@ -33,8 +36,9 @@ and QLever do this already); the KB's own queries name their graphs. See ``docs/
 from __future__ import annotations
 
 import io
-import json
+import itertools
 import os
+import tempfile
 import time
 import uuid
 from pathlib import Path
@@ -42,11 +46,12 @@ from typing import Iterable, Iterator, Sequence
 
 from linkkb.ontology import DataFormatError, QueryError
 
-from .store import IRI, FORMATS, SelectResult, Store, StoreError, oxigraph_value, python_value, with_prefixes
+from .store import FORMATS, SelectResult, Store, StoreError, oxigraph_value, terms_of_answer, with_prefixes
 
 STAGING_PREFIX = "urn:linkkb:staging:"
 RESULTS_JSON = "application/sparql-results+json"
 N_TRIPLES = "application/n-triples"
+N_QUADS = "application/n-quads"
 
 
 class SparqlStore(Store):
@@ -82,6 +87,7 @@ class SparqlStore(Store):
         if token:
             headers["Authorization"] = f"Bearer {token}"
         self.retries, self.chunk_bytes = max(1, retries), chunk_bytes
+        self._quads_ok = True                 # the GSP URL takes N-Quads POSTs (until it refuses one)
         self._client = httpx.Client(auth=auth, headers=headers, timeout=timeout)
 
     def options(self) -> dict:
@@ -131,8 +137,22 @@ class SparqlStore(Store):
 
     # ---- writing ----------------------------------------------------------------------------------
     def add_nquads(self, lines: Iterable[str], check=None) -> int:
-        """Write N-Quads blocks all or nothing (one INSERT DATA, or staging graphs then one move).
-        ``check`` (if given) is called before each request; an exception from it aborts the write."""
+        """Write N-Quads blocks all or nothing: a write that fits in ``chunk_bytes`` is one INSERT
+        DATA; a bigger one is one streamed Graph Store Protocol POST of N-Quads when there is a GSP
+        URL (:meth:`_post_nquads`), else staging graphs then one move. ``check`` (if given)
+        is called before each request or streamed chunk; an exception from it aborts the write."""
+        if self.gsp_url and self._quads_ok:
+            head, rest, size = [], iter(lines), 0
+            for block in rest:
+                head.append(block)
+                size += len(block)
+                if size >= self.chunk_bytes:
+                    return self._post_nquads(head, rest, check)
+            lines = head
+        return self._add_staged(lines, check)
+
+    def _add_staged(self, lines: Iterable[str], check=None) -> int:
+        """One INSERT DATA, or chunks into staging graphs then one move (the module docstring)."""
         run = uuid.uuid4().hex[:16]
         staging: dict[str, str] = {}          # target graph -> its staging graph
         chunk: dict[str, list[str]] = {}      # target graph -> N-Triples lines of the pending chunk
@@ -166,6 +186,53 @@ class SparqlStore(Store):
             if staging:                       # failed before the move: the targets were never touched
                 self._drop_staging(staging)
 
+    def _post_nquads(self, head: list[str], rest: Iterator[str], check=None) -> int:
+        """One streamed POST of N-Quads to the GSP URL: the body is made while it is sent, and a copy
+        goes to a local spool file. The store loads one request in one transaction, so an aborted
+        body (``check`` raising, Ctrl-C, a bad line) leaves it unchanged. A connection failure or
+        5xx answer is retried from the spool; a URL that refuses N-Quads (400, 405, 415) gets the
+        same lines through staging graphs, and later writes go there at once."""
+        with tempfile.TemporaryFile() as spool:
+            body = _SpooledBody(itertools.chain(head, rest), spool, check)
+            answer = self._try_post(body)
+            if answer is None or answer.startswith("HTTP 5"):
+                answer = self._retry_post(body, spool, answer or "")
+            if answer == "":
+                return body.count
+            if answer.split()[1].rstrip(":") not in ("400", "405", "415"):
+                raise StoreError(f"the SPARQL store at {self.gsp_url} rejected the graph store write ({answer})")
+            self._quads_ok = False
+            body.finish()
+            spool.seek(0)
+            self._add_staged(_spooled_lines(spool), check)
+            return body.count
+
+    def _try_post(self, content) -> "str | None":
+        """POST ``content`` (bytes or an iterator of them) as N-Quads: "" when stored, "HTTP <code>:
+        <body>" when the store answered otherwise, None when the connection failed."""
+        try:
+            r = self._client.post(self.gsp_url, content=content, headers={"Content-Type": N_QUADS})
+        except self._httpx.TransportError:
+            return None
+        if r.status_code < 300:
+            return ""
+        if r.status_code in (401, 403):
+            raise StoreError(f"the SPARQL store at {self.gsp_url} refused the credentials (HTTP {r.status_code}): "
+                             f"{_body(r)}; set auth/token or LINKKB_SPARQL_USER/PASSWORD/TOKEN")
+        return f"HTTP {r.status_code}: {_body(r)}"
+
+    def _retry_post(self, body: "_SpooledBody", spool, last: str) -> str:
+        body.finish()
+        for attempt in range(1, self.retries):
+            time.sleep(0.2 * 2 ** (attempt - 1))
+            spool.seek(0)
+            answer = self._try_post(iter(lambda: spool.read(1 << 20), b""))
+            if answer is not None and not answer.startswith("HTTP 5"):
+                return answer
+            last = answer or last
+        raise StoreError(f"the SPARQL store at {self.gsp_url} does not answer ({self.retries} tries): "
+                         f"{last or 'the connection failed'}")
+
     def _write_chunk(self, chunk: dict[str, list[str]], staging: dict[str, str], run: str) -> None:
         for graph in chunk:
             if graph not in staging:
@@ -188,22 +255,41 @@ class SparqlStore(Store):
                           f"store at {self.update_url} ({e}); they hold no observed facts of the KB but "
                           "can be removed with DROP GRAPH")
 
-    def update(self, sparql_update: str) -> None:
-        self._update(with_prefixes(sparql_update))
+    def update(self, sparql_update: str, base_iri: str | None = None) -> None:
+        self._update(with_prefixes(_with_base(sparql_update, base_iri)))
+
+    def staged_copy(self) -> Store:
+        raise StoreError(f"the SPARQL store at {self.query_url} cannot be copied to try an update first; "
+                         "run updates on that store directly")
 
     # ---- reading ----------------------------------------------------------------------------------
-    def query(self, sparql: str):
-        r = self._send("POST", self.query_url, "query", data={"query": with_prefixes(sparql)},
+    def query_terms(self, sparql: str, functions: "dict | None" = None, default_graph: Sequence[str] | None = None,
+                    named_graphs: Sequence[str] | None = None, base_iri: str | None = None):
+        """The store's answer parsed by pyoxigraph (SPARQL JSON results or N-Triples); the protocol
+        dataset travels as ``default-graph-uri`` / ``named-graph-uri``."""
+        import pyoxigraph as ox
+
+        data: dict[str, object] = {"query": with_prefixes(_with_base(sparql, base_iri))}
+        if default_graph is not None or named_graphs is not None:
+            data.update({"default-graph-uri": list(default_graph or ()), "named-graph-uri": list(named_graphs or ())})
+        r = self._send("POST", self.query_url, "query", data=data,
                        headers={"Accept": f"{RESULTS_JSON}, {N_TRIPLES};q=0.9"})
         ctype = r.headers.get("content-type", "").split(";")[0].strip()
         if ctype in (RESULTS_JSON, "application/json"):
-            data = json.loads(r.content)
-            if "boolean" in data:
-                return bool(data["boolean"])
-            names = data["head"]["vars"]
-            rows = [{n: _json_value(b.get(n)) for n in names} for b in data["results"]["bindings"]]
-            return SelectResult(names, rows)
-        return [(s, p, o) for s, p, o, _ in self._parse(io.BytesIO(r.content))]
+            try:
+                return terms_of_answer(ox.parse_query_results(r.content, format=ox.QueryResultsFormat.JSON))
+            except SyntaxError as e:
+                raise StoreError(f"the SPARQL store at {self.query_url} sent invalid SPARQL JSON: {e}") from None
+        return list(ox.parse(r.content, format=ox.RdfFormat.N_TRIPLES))
+
+    def query(self, sparql: str, functions: "dict | None" = None):
+        answer = self.query_terms(sparql)
+        if isinstance(answer, SelectResult):
+            return SelectResult(answer.variables, ({n: None if row.get(n) is None else oxigraph_value(row[n])
+                                                    for n in answer.variables} for row in answer))
+        if isinstance(answer, bool):
+            return answer
+        return [(oxigraph_value(t.subject), oxigraph_value(t.predicate), oxigraph_value(t.object)) for t in answer]
 
     def _parse(self, stream) -> Iterator[tuple]:
         import pyoxigraph as ox
@@ -238,28 +324,25 @@ class SparqlStore(Store):
         """Read the graphs into a local Oxigraph store and write them from there."""
         if fmt not in FORMATS:
             raise DataFormatError(f"unknown RDF export format {fmt!r}; use one of {', '.join(FORMATS)}")
-        from .store import OxigraphStore, nt_iri
+        import pyoxigraph as ox
+
+        from .store import OxigraphStore
 
         local = OxigraphStore()
-
-        def lines():
-            for g in graphs:
-                gt = nt_iri(g)
-                for s, p, o in self._raw_triples(g):
-                    yield f"{s} {p} {o} {gt} .\n"
-
-        local.add_nquads(lines())
+        for g in graphs:
+            graph = ox.NamedNode(g)
+            local.add_quads(ox.Quad(t.subject, t.predicate, t.object, graph) for t in self._graph_terms(g))
         local.dump(path, fmt, graphs)
 
-    def _raw_triples(self, graph: str) -> Iterator[tuple[str, str, str]]:
+    def _graph_terms(self, graph: str) -> Iterator:
+        """The triples of a named graph as pyoxigraph terms, parsed as they stream in."""
         import pyoxigraph as ox
 
         r = self._send("POST", self.query_url, "query", stream=True,
                        data={"query": f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ GRAPH <{graph}> {{ ?s ?p ?o }} }}"},
                        headers={"Accept": N_TRIPLES})
         try:
-            for t in ox.parse(_ResponseReader(r), format=ox.RdfFormat.N_TRIPLES):
-                yield str(t.subject), str(t.predicate), str(t.object)
+            yield from ox.parse(_ResponseReader(r), format=ox.RdfFormat.N_TRIPLES)
         finally:
             r.close()
 
@@ -286,6 +369,45 @@ def _body(r) -> str:
     return text[:500] + ("..." if len(text) > 500 else "") if text else "(empty body)"
 
 
+class _SpooledBody:
+    """The bytes of N-Quads blocks in pieces of about 1 MB, each also written to ``spool``;
+    ``check`` runs before each piece, and :meth:`finish` spools what was not sent yet."""
+
+    def __init__(self, blocks: Iterator[str], spool, check=None) -> None:
+        self._blocks, self._spool, self._check = blocks, spool, check
+        self.count = 0
+
+    def __iter__(self) -> Iterator[bytes]:
+        piece: list[str] = []
+        size = 0
+        for block in self._blocks:
+            self.count += 1
+            piece.append(block)
+            size += len(block)
+            if size >= 1 << 20:
+                yield self._spooled(piece)
+                piece, size = [], 0
+        data = self._spooled(piece)
+        if data:                        # an empty piece would end a chunked body early
+            yield data
+
+    def _spooled(self, piece: list[str]) -> bytes:
+        if self._check is not None:
+            self._check()
+        data = "".join(piece).encode()
+        self._spool.write(data)
+        return data
+
+    def finish(self) -> None:
+        for _ in self:
+            pass
+
+
+def _spooled_lines(spool) -> Iterator[str]:
+    for line in spool:
+        yield line.decode()
+
+
 def _split_graph(line: str) -> tuple[str, str]:
     """(N-Triples body without the final dot, graph IRI) of an N-Quads line written by the KB."""
     body = line.rstrip()
@@ -303,17 +425,9 @@ def _insert_data(chunk: dict[str, list[str]]) -> str:
     return "INSERT DATA {\n" + "\n".join(parts) + "\n}"
 
 
-def _json_value(b: dict | None) -> object:
-    if b is None:
-        return None
-    t = b.get("type")
-    if t == "uri":
-        return IRI(b["value"])
-    if t == "bnode":
-        return f"_:{b['value']}"
-    return python_value(b["value"], b.get("datatype"))
-
-
+def _with_base(text: str, base_iri: str | None) -> str:
+    """The query or update with a BASE declaration first, when a base IRI is given."""
+    return f"BASE <{base_iri}>\n{text}" if base_iri else text
 
 
 class _ResponseReader(io.RawIOBase):

@@ -8,7 +8,8 @@ from pathlib import Path
 from linkkb.ontology import suggest
 
 from .sparql_store import SparqlStore
-from .store import DEFAULT_STORE, STORE_KINDS, MemoryStore, OxigraphStore, Store, StoreError
+from .memory_store import MemoryStore
+from .store import DEFAULT_STORE, STORE_KINDS, OxigraphStore, Store, StoreError
 
 
 def open_store(kind: str | None = None, path: str | Path | None = None, read_only: bool = False,
@@ -18,6 +19,8 @@ def open_store(kind: str | None = None, path: str | Path | None = None, read_onl
     go to the remote store (``endpoint=URL``, ``update``, ``gsp``, ``auth``, ``token``: see
     :mod:`linkkb.sparql_store`)."""
     kind = kind or DEFAULT_STORE
+    if not isinstance(kind, str):
+        raise StoreError(f"a store is a kind ({', '.join(STORE_KINDS)}) or a Store object, not {kind!r}")
     options = {k: v for k, v in options.items() if v is not None}
     if kind not in STORE_KINDS:
         near = suggest(kind, STORE_KINDS)

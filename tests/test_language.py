@@ -157,12 +157,13 @@ def test_parse_command_uses_a_cached_parser():
     assert parse_command("find a cup").known == {"class": ["cup"]}
 
 
-def test_dev_command_set_has_80_commands_and_is_parsed():
+def test_every_command_of_the_dev_set_is_parsed_exactly():
+    """The parser was developed on this set: every command parses to its expected query, and one
+    that stops doing so is a regression (the held-out set below is the generalisation figure)."""
     commands = read_commands(DATA / "commands.jsonl")
     assert len(commands) >= 80
     s = score(CommandParser(), commands)
-    # The parser was developed on this set (see README): a regression guard, not a generalisation figure.
-    assert s.exact / s.n >= 0.95, s.failures
+    assert s.failures == [] and s.exact == s.n == len(commands)
 
 
 def test_held_out_command_set_is_mostly_parsed():
@@ -178,3 +179,20 @@ def test_nlp_extra_grounds_an_out_of_lexicon_word():
     p = parser.parse("find the teacup")
     assert p.known.get("class") == ["cup"] and p.understood
     assert not parser.parse("find the zorblax").understood
+
+
+def test_words_outside_the_alphabet_are_not_understood_never_dropped():
+    parser = CommandParser("link")
+    for text, word in [("find a сup", "сup"), ("find a cup 🥤", "🥤"), ("find the café mug", "café")]:
+        parse = parser.parse(text)
+        assert [u.word for u in parse.unknown] == [word]
+        with pytest.raises(LanguageError, match="outside the lexicon's alphabet"):
+            parse.query(parser.schema)
+    assert not parser.parse("“where is the cup?”").unknown          # punctuation of any script splits words
+
+
+def test_a_long_unknown_word_is_cut_in_the_message():
+    parser = CommandParser("link")
+    with pytest.raises(LanguageError) as e:
+        parser.parse("find the " + "x" * 100_000).query(parser.schema)
+    assert len(str(e.value)) < 600 and "100000 characters" in str(e.value)

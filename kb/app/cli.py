@@ -22,12 +22,15 @@ from .commands import COMMANDS
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="linkkb", description="A probabilistic knowledge base of "
                                      "instance-level n-ary knowledge for robots.")
+    from linkkb import __version__
+
+    parser.add_argument("--version", action="version", version=f"linkkb {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         mod = importlib.import_module(f"linkkb.app.commands.{name}")
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
-        p.set_defaults(_run=mod.run)
+        p.set_defaults(command_run=mod.run)
     return parser
 
 
@@ -49,15 +52,18 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if not getattr(args, "_run", None):
+    if not getattr(args, "command_run", None):
         parser.print_help()
         return 0
+    from linkkb.folder import set_command
+
+    set_command(f"linkkb {args.command}")        # named in the lock file, for those who wait
     warnings.simplefilter("default")
     warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
     from linkkb.interrupts import Cancelled
 
     try:
-        code = int(args._run(args) or 0)
+        code = int(args.command_run(args) or 0)
         sys.stdout.flush()                  # a closed pipe shows here, not in the interpreter's exit
         return code
     except LinkKBError as e:
