@@ -29,6 +29,8 @@ REASONERS = {
                 "LINK-AE: autoencoding transformer over role:value sets (Liu et al.), tied output, 1-N scoring"),
     "link-ar": ("linkkb.reasoners.link_ar:LinkAR",
                 "LINK-AR: autoregressive two-stream transformer over role:value sets (Liu et al.)"),
+    "link-ae-paper": ("linkkb.reasoners.recipes:LinkAEPaper", "LINK-AE trained with the LINK paper's tuned recipe"),
+    "link-ar-paper": ("linkkb.reasoners.recipes:LinkARPaper", "LINK-AR trained with the LINK paper's tuned recipe"),
 }
 
 

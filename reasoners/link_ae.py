@@ -44,7 +44,9 @@ from torch.nn import functional as F
 from linkkb.ontology import Dataset, ModelError, Schema
 
 from .torch_base import LOOP_DEFAULTS, TorchReasoner
-from .torch_util import Block, candidate_softmax_loss, index_batches, known_mask, masked_examples, masked_tensors
+from .simple import class_role_id
+from .torch_util import (Block, candidate_softmax_loss, class_level_examples, index_batches, known_mask,
+                         masked_examples, masked_tensors, object_weights)
 
 __all__ = ["LinkAE", "LinkAENet", "masked_examples"]
 
@@ -100,6 +102,8 @@ class LinkAE(TorchReasoner):
                 "pair_drop": 0.3,           # drop other knowns in training: breaks the object fingerprint
                 "loss": "softmax",          # CE over the target role's candidates: the ranking asked for
                 "linear": False,            # add a log-linear path (b + x A) to the logits
+                "class_level": 0.0,         # weight of each class-level example (LINK's augment_class_level; 0: none)
+                "object_weight": 0.0,       # rows weigh (1 / rows of their object) ** this (1: every object alike)
                 "expert": "lca+logreg"}     # experts mixed in, weights on valid NLL (experts.py; DEV: +0.005 median)
 
     def __init__(self, schema: Schema, **config: Any) -> None:
@@ -113,7 +117,13 @@ class LinkAE(TorchReasoner):
 
     # ---- training ---------------------------------------------------------------------------------
     def prepare(self, train: Dataset) -> None:
-        self._known, self._target, self._multi_hot = masked_tensors(train)     # (N, V), (N,), (N, V)
+        c = self.config
+        weights = object_weights(train, float(c["object_weight"])) if c["object_weight"] else None
+        known, target, multi_hot = masked_tensors(train, weights)                # (N, V), (N,), (N, V)
+        if c["class_level"]:                                                     # + {class: c} -> role r
+            extra = class_level_examples(train, class_role_id(self.schema, "class"), float(c["class_level"]))
+            known, target, multi_hot = (torch.cat([a, b]) for a, b in zip((known, target, multi_hot), extra))
+        self._known, self._target, self._multi_hot = known, target, multi_hot
 
     def batches(self, cfg: dict[str, Any]):
         known, target, multi_hot, V = self._known, self._target, self._multi_hot, self.schema.n_values

@@ -40,6 +40,7 @@ from torch import Tensor, nn
 
 from linkkb.ontology import Dataset, Schema
 
+from .simple import class_role_id
 from .torch_base import LOOP_DEFAULTS, TorchReasoner
 from .torch_util import Block, known_mask, minibatches, pad_rows
 
@@ -90,6 +91,19 @@ class LinkARNet(nn.Module):
         return logits
 
 
+def class_level_rows(data: Dataset, class_role: int) -> list[np.ndarray]:
+    """One two-pair row {class: c, r: v} for every class value c and other value v that occur together
+    in a training row, in sorted order: the class-level statements (cups are ceramic, cups are in the
+    kitchen) as observations of their own, pooled over all of a class's objects and instances."""
+    sl = data.schema.role_slice(class_role)
+    pairs: set[tuple[int, int]] = set()
+    for row in data.rows:
+        cls = [int(v) for v in row if sl.start <= v < sl.stop]
+        if len(cls) == 1:
+            pairs.update((cls[0], int(v)) for v in row if not sl.start <= v < sl.stop)
+    return [np.array(sorted(p), dtype=np.int64) for p in sorted(pairs)]
+
+
 class LinkAR(TorchReasoner):
     """LINK-AR: two-stream autoregressive transformer; expected log-likelihood over sampled orders."""
 
@@ -110,6 +124,8 @@ class LinkAR(TorchReasoner):
                 "max_steps": 1000, "eval_steps": 16, "patience": 8,
                 "orders_per_epoch": 2,      # each observation is seen under that many random orders an epoch
                 "linear": False,            # add a log-linear path (b + x A) to the logits
+                "class_level": 0.0,         # > 0: add one {class, value} row per pair seen in training (LINK's
+                                            # augment_class_level, in the autoregressive form)
                 "expert": "lca+logreg",     # experts mixed in, weights on valid NLL (experts.py; DEV: +0.008 median)
                 "predict_tail": 1.0}        # train the factors of the last this fraction of each order;
                 # 0.5 (XLNet's partial prediction) reached 0.964 on dev world 4 in 570 steps, but
@@ -151,8 +167,11 @@ class LinkAR(TorchReasoner):
         return (nll * scored).sum() / scored.sum().clamp(min=1)
 
     def prepare(self, train: Dataset) -> None:
-        self._rows = torch.from_numpy(pad_rows(list(train.rows), -1))
-        self._lengths = torch.tensor([len(r) for r in train.rows])
+        rows = list(train.rows)
+        if self.config["class_level"]:
+            rows += class_level_rows(train, class_role_id(self.schema, "class"))
+        self._rows = torch.from_numpy(pad_rows(rows, -1))
+        self._lengths = torch.tensor([len(r) for r in rows])
 
     def batches(self, cfg: dict[str, Any]):
         self._tail = float(cfg["predict_tail"])

@@ -52,6 +52,7 @@ LOOP_DEFAULTS: dict[str, Any] = {
     "max_steps": 4000,         # cap on optimiser steps
     "epochs": 1000,            # cap on epochs (the schedule is in steps; see training.Schedule)
     "eval_steps": 100,         # validate every max(1 epoch, this many steps)
+    "eval_epochs": 0,          # if > 0: validate every this many epochs instead (the recipes' epoch-based cadence)
     "patience": 6,             # validations without improvement before stopping
     "budget_s": 0.0,           # wall-clock cap of one fit in seconds (0: none)
     "search": {},              # config key -> candidate values, chosen on validation
@@ -59,6 +60,7 @@ LOOP_DEFAULTS: dict[str, Any] = {
     "calibrate": "role",       # temperature on validation where it lowers the NLL: "role", "global", false
     "threads": 1,              # torch intra-op threads while fitting and answering (0: torch's setting)
     "expert": False,           # "lca", "logreg", "lca+logreg": experts mixed in, weights chosen on validation
+    "grad_clip": 0.0,          # clip the gradient norm to this each step (0: never; the LINK code: 1.0)
 }
 
 
@@ -119,10 +121,12 @@ class TorchReasoner(Reasoner):
             def start(cand: dict[str, Any]) -> tuple[Run, Schedule]:
                 cfg = {**c, **cand}
                 batches, loss, spe = self.batches(cfg)
-                run = new_run(self.build(cfg), lr=cfg["lr"], weight_decay=cfg["weight_decay"], ema=float(cfg["ema"]))
+                run = new_run(self.build(cfg), lr=cfg["lr"], weight_decay=cfg["weight_decay"], ema=float(cfg["ema"]),
+                              grad_clip=float(cfg["grad_clip"]))
                 run.batches, run.loss = batches, loss
                 budget = float(cfg["budget_s"]) or math.inf
-                return run, Schedule.for_data(spe, max_steps=int(cfg["max_steps"]), eval_steps=int(cfg["eval_steps"]),
+                eval_steps = int(cfg["eval_epochs"]) * spe if cfg["eval_epochs"] else int(cfg["eval_steps"])
+                return run, Schedule.for_data(spe, max_steps=int(cfg["max_steps"]), eval_steps=eval_steps,
                                               patience=int(cfg["patience"]), max_epochs=int(cfg["epochs"]),
                                               budget_s=budget)
 

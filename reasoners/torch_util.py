@@ -164,29 +164,32 @@ def known_mask(known: np.ndarray, n_values: int) -> Tensor:
 
 
 # ---- 1-N missing-one examples and their loss --------------------------------------------------------
-def masked_examples(data: Dataset) -> tuple[list[np.ndarray], np.ndarray, list[list[int]], list[list[int]]]:
+def masked_examples(data: Dataset, row_weight: np.ndarray | None = None
+                    ) -> tuple[list[np.ndarray], np.ndarray, list[list[int]], list[list[float]]]:
     """Every (observation minus one value, masked role) grouped order-free, with all true values.
 
     Returns the remaining values (sorted), the masked role, the true values of each group and how
-    often each was seen, in first-seen order (deterministic). The grouping key is the order-free
-    input, not the mask position (the LINK public code's pitfall: it splits identical inputs of
-    multi-valued roles). The counts matter: where a context repeats (small vocabularies, noisy
-    labels), the set of values seen with it is not its distribution.
+    often each was seen (the sum of ``row_weight`` of the rows that gave it; 1 a row without it), in
+    first-seen order (deterministic). The grouping key is the order-free input, not the mask position
+    (the LINK public code's pitfall: it splits identical inputs of multi-valued roles). The counts
+    matter: where a context repeats (small vocabularies, noisy labels), the set of values seen with it
+    is not its distribution.
     """
     role = data.schema.value_role
-    groups: dict[tuple[tuple[int, ...], int], dict[int, int]] = {}
-    for row in data.rows:
+    groups: dict[tuple[tuple[int, ...], int], dict[int, float]] = {}
+    for i, row in enumerate(data.rows):
         values = row.tolist()
+        w = 1 if row_weight is None else float(row_weight[i])
         for j, v in enumerate(values):
             key = (tuple(values[:j] + values[j + 1:]), int(role[v]))
             hits = groups.setdefault(key, {})
-            hits[v] = hits.get(v, 0) + 1
+            hits[v] = hits.get(v, 0) + w
     known = [np.array(k, dtype=np.int64) for k, _ in groups]
     target = np.array([r for _, r in groups], dtype=np.int64)
     return known, target, [list(h) for h in groups.values()], [list(h.values()) for h in groups.values()]
 
 
-def example_targets(truth: list[list[int]], counts: list[list[int]], n_values: int) -> Tensor:
+def example_targets(truth: list[list[int]], counts: list[list[float]], n_values: int) -> Tensor:
     """(N, V) float rows of the counts of each group's true values (``masked_examples``)."""
     y = torch.zeros(len(truth), n_values)
     for i, (vs, cs) in enumerate(zip(truth, counts)):
@@ -194,12 +197,55 @@ def example_targets(truth: list[list[int]], counts: list[list[int]], n_values: i
     return y
 
 
-def masked_tensors(data: Dataset) -> tuple[Tensor, Tensor, Tensor]:
+def masked_tensors(data: Dataset, row_weight: np.ndarray | None = None) -> tuple[Tensor, Tensor, Tensor]:
     """The 1-N training examples of ``masked_examples`` as tensors: the known set (N, V) bool, the
-    masked role (N,) and the counts of each example's true values (N, V) (LINK-AE and logreg)."""
+    masked role (N,) and the (weighted) counts of each example's true values (N, V) (LINK-AE and logreg)."""
     V = data.schema.n_values
-    known_l, target, truth, counts = masked_examples(data)
+    known_l, target, truth, counts = masked_examples(data, row_weight)
     return known_mask(pad_rows(known_l, -1), V), torch.from_numpy(target), example_targets(truth, counts, V)
+
+
+def object_weights(data: Dataset, power: float) -> np.ndarray:
+    """(N,) row weights ``(mean rows per object / rows of this object) ** power``: with ``power`` 1
+    every physical object weighs the same in training however many situated instances it has (an
+    object seen 30 times otherwise counts 10x one seen 3 times, though its object-level pairs say the
+    same thing each time); 0 gives every row weight 1. The mean weight stays near 1, so learning rates
+    and label smoothing keep their meaning."""
+    objects, inverse, per_object = np.unique(data.object_ids.astype(str), return_inverse=True, return_counts=True)
+    if power == 0 or not len(objects):
+        return np.ones(len(data))
+    return (len(data) / len(objects) / per_object[inverse]) ** power
+
+
+def class_level_examples(data: Dataset, class_role: int, weight: float) -> tuple[Tensor, Tensor, Tensor]:
+    """Class-level 1-N examples, as the LINK code's ``augment_class_level``: for every class value c
+    and every other role r, the known set {class: c} and target r, with the counts of r's values over
+    the training rows of class c, scaled so that each example weighs ``weight`` rows in the loss.
+
+    Why: a query that knows only the class asks class-level knowledge (what material are cups?), and
+    exhaustive masking never shows the network such a short context; these examples state it
+    directly, pooled over all of a class's objects and instances. Returns (known (M, V) bool,
+    target (M,), counts (M, V)) to append to ``masked_tensors``' examples."""
+    schema = data.schema
+    V, role = schema.n_values, schema.value_role
+    sl = schema.role_slice(class_role)
+    table: dict[tuple[int, int], np.ndarray] = {}
+    for row in data.rows:
+        cls = [int(v) for v in row if sl.start <= v < sl.stop]
+        if len(cls) != 1:
+            continue
+        for v in row:
+            r = int(role[v])
+            if r != class_role:
+                table.setdefault((cls[0], r), np.zeros(V, dtype=np.float32))[v] += 1.0
+    keys = sorted(table)
+    known = torch.zeros(len(keys), V, dtype=torch.bool)
+    target = torch.tensor([r for _, r in keys], dtype=torch.int64)
+    counts = torch.zeros(len(keys), V)
+    for i, (c, r) in enumerate(keys):
+        known[i, c] = True
+        counts[i] = torch.from_numpy(table[(c, r)] * (weight / table[(c, r)].sum()))
+    return known, target, counts
 
 
 def index_batches(n: int, batch_size: int) -> Callable[[np.random.Generator], Iterator[Tensor]]:

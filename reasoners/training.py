@@ -142,11 +142,12 @@ class Run:
     since_best: int = 0
     t_train: float = 0.0
     done: bool = False
+    grad_clip: float = 0.0      # clip the gradient's global norm to this before each step (0: never)
 
 
-def new_run(model: nn.Module, *, lr: float, weight_decay: float, ema: float) -> Run:
+def new_run(model: nn.Module, *, lr: float, weight_decay: float, ema: float, grad_clip: float = 0.0) -> Run:
     opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=weight_decay, foreach=True)
-    return Run(model, opt, EMA(model, ema) if ema > 0 else None)
+    return Run(model, opt, EMA(model, ema) if ema > 0 else None, grad_clip=grad_clip)
 
 
 def train(run: Run, batches: Callable[[np.random.Generator], Iterable[Any]], loss_fn: Callable[[nn.Module, Any], Tensor],
@@ -174,6 +175,8 @@ def train(run: Run, batches: Callable[[np.random.Generator], Iterable[Any]], los
             loss = loss_fn(model, batch)
             opt.zero_grad(set_to_none=True)
             loss.backward()
+            if run.grad_clip > 0:
+                torch.nn.utils.clip_grad_norm_(model.parameters(), run.grad_clip, foreach=True)
             opt.step()
             if run.ema is not None:
                 run.ema.update()

@@ -1,0 +1,85 @@
+"""Shared runner of the DEV experiments: named variants of registered reasoners on DEV worlds.
+
+A variant is (name, registered reasoner, config overrides); it runs as a subclass of the reasoner
+whose defaults include the overrides, so one ``evaluate`` call scores every variant on the same
+object-level split (filtered missing-one, realistic rank) beside ``bayes``. Results are written
+after every world (JSON) and printed as a table of medians of MRR / bayes and NLL / bayes.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+Variant = tuple[str, str, dict[str, Any]]
+
+
+def variant_class(name: str, base: str, overrides: dict[str, Any]) -> type:
+    """A subclass of registered reasoner ``base`` named ``name`` whose defaults carry ``overrides``."""
+    from linkkb.reasoners.registry import get_reasoner
+
+    parent = get_reasoner(base)
+    defaults = {**parent.default_config(), **overrides}
+    return type(name.replace("-", "_"), (parent,), {"name": name, "default_config": classmethod(lambda cls: dict(defaults))})
+
+
+def targets(worlds: list[int], household: bool) -> list[tuple[str, Any]]:
+    """(name, dataset or None for the built-in household world) for each DEV world seed."""
+    from linkkb.ontology.worlds import generate_world
+
+    out = [(f"world-{s}", generate_world(s).dataset()) for s in worlds]
+    return out + ([("household", None)] if household else [])
+
+
+def run(variants: list[Variant], worlds: list[int], seeds: list[int], household: bool, out: Path) -> dict:
+    """world -> variant -> {seed: {mrr, nll, train_s}}; bayes included. Writes ``out`` (JSON) as it goes."""
+    from linkkb.reasoners.evaluation import evaluate
+
+    classes = [variant_class(*v) for v in variants]
+    results: dict[str, Any] = {"variants": [[n, b, o] for n, b, o in variants], "seeds": seeds, "worlds": {}}
+    for wname, data in targets(worlds, household):
+        t0 = time.perf_counter()
+        res = evaluate(classes + ["bayes"], seeds=seeds, data=data, threads=1)
+        per: dict[str, Any] = {}
+        for r in res.reasoners:
+            if not r.ok:
+                per[r.name] = {"status": r.status, "error": r.error}
+                continue
+            per[r.name] = {str(run.seed): {"mrr": run.tasks["missing-one"].overall["mrr"],
+                                           "nll": run.tasks["missing-one"].overall["nll"],
+                                           "train_s": run.train_seconds} for run in r.runs}
+        results["worlds"][wname] = per
+        out.write_text(json.dumps(results, indent=1))
+        print(f"{wname}: {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+    return results
+
+
+def table(results: dict) -> str:
+    """Per variant: median over worlds (seed-averaged) of MRR / bayes and NLL / bayes, the household
+    ratios apart, and the mean training seconds."""
+    names = [v[0] for v in results["variants"]]
+    worlds = [w for w in results["worlds"] if w != "household"]
+
+    def ratio(w: str, n: str, key: str) -> float:
+        m, b = results["worlds"][w].get(n, {}), results["worlds"][w]["bayes"]
+        seeds = [s for s in m if s in b]
+        return statistics.mean(m[s][key] / b[s][key] for s in seeds) if seeds else float("nan")
+
+    head = ["variant"] + [w.replace("world-", "w") for w in worlds] + ["median MRR/b", "median NLL/b", "hh MRR/b",
+                                                                     "hh NLL/b", "mean train s"]
+    rows = [head]
+    for n in names:
+        mrr = [ratio(w, n, "mrr") for w in worlds]
+        nll = [ratio(w, n, "nll") for w in worlds]
+        hh = "household" in results["worlds"]
+        secs = [v["train_s"] for w in results["worlds"] for v in results["worlds"][w].get(n, {}).values()
+                if isinstance(v, dict)]
+        rows.append([n] + [f"{x:.3f}" for x in mrr] + [f"{statistics.median(mrr):.3f}", f"{statistics.median(nll):.3f}",
+                     f"{ratio('household', n, 'mrr'):.3f}" if hh else "-", f"{ratio('household', n, 'nll'):.3f}" if hh else "-",
+                     f"{statistics.mean(secs):.0f}" if secs else "-"])
+    widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
+    return "\n".join("  ".join(c.ljust(wd) for c, wd in zip(r, widths)) for r in rows)
