@@ -219,6 +219,28 @@ def logreg_check(results: dict, reasoners: list[str]) -> str:
     return "\n".join(lines)
 
 
+RECIPES = {"link-ae": "link-ae-paper", "link-ar": "link-ar-paper"}
+
+
+def recipe_check(results: dict, reasoners: list[str]) -> str:
+    """Each network against its paper recipe (``--recipes``), world by world: on how many worlds its
+    MRR is at least the recipe's, and by how much it falls short where it does not."""
+    worlds = [w for w in results if w != "household"] + (["household"] if "household" in results else [])
+    lines = []
+    for net, recipe in RECIPES.items():
+        if net not in reasoners or recipe not in reasoners:
+            continue
+        both = [w for w in worlds if results[w].get(net, {}).get("status") == "ok"
+                and results[w].get(recipe, {}).get("status") == "ok"]
+        short = [(w, results[w][net]["mrr"] - results[w][recipe]["mrr"]) for w in both
+                 if results[w][net]["mrr"] < results[w][recipe]["mrr"]]
+        diffs = [results[w][net]["mrr"] - results[w][recipe]["mrr"] for w in both if w != "household"]
+        lines.append(f"  {net} >= {recipe}: {len(both) - len(short)} of {len(both)} worlds; median difference "
+                     f"{_f(_median(diffs), '+.3f')} MRR" + (" (short: " + ", ".join(f"{w} {d:+.3f}" for w, d in short)
+                                                            + ")" if short else ""))
+    return "against the paper recipe (missing-one MRR, household included):\n" + "\n".join(lines) if lines else ""
+
+
 def known_k_table(results: dict, reasoners: list[str]) -> str:
     from linkkb.ontology.text import table
 
@@ -337,6 +359,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--curve-sizes", default="20,50,100,300")
     ap.add_argument("--curve-worlds", type=int, default=3, help="how many of the family's worlds (default 3)")
     ap.add_argument("--no-household", action="store_true", help="leave the built-in world out")
+    ap.add_argument("--recipes", action="store_true",
+                    help=f"also the paper recipes ({', '.join(RECIPES.values())}) and each network against its recipe")
     ap.add_argument("--set", action="append", default=[], metavar="REASONER.KEY=VALUE")
     ap.add_argument("--quick", action="store_true",
                     help=f"smoke run: 2 shrunk worlds, {QUICK_REASONERS}, curve sizes 10,20")
@@ -351,7 +375,7 @@ def main(argv: list[str] | None = None) -> int:
                  f"{sum(w != 'household' for w in results)} worlds",
                  family_tables(results, reasoners)]
         parts += [t for t in (data_table(results, reasoners), logreg_check(results, reasoners),
-                              known_k_table(results, reasoners)) if t]
+                              recipe_check(results, reasoners), known_k_table(results, reasoners)) if t]
         print("\n\n".join(parts))
         if args.out:
             Path(args.out).write_text("\n\n".join(parts) + "\n")
@@ -368,6 +392,8 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     reasoners = [r for r in (args.reasoners or (QUICK_REASONERS if args.quick else DEFAULT_REASONERS)).split(",")
                  if r and r != "bayes"]
+    if args.recipes:
+        reasoners += [r for r in RECIPES.values() if r not in reasoners]
     seeds = _seeds(args.worlds) if args.worlds else list(family_seeds(args.family))
     sizes = [int(s) for s in ("10,20" if args.quick and args.curve_sizes == "20,50,100,300"
                               else args.curve_sizes).split(",")]
@@ -396,7 +422,7 @@ def main(argv: list[str] | None = None) -> int:
             out["worlds"] = results
             parts.append(family_tables(results, reasoners))
             for extra in (data_table(results, reasoners), logreg_check(results, reasoners),
-                          known_k_table(results, reasoners) if args.known_k else ""):
+                          recipe_check(results, reasoners), known_k_table(results, reasoners) if args.known_k else ""):
                 if extra:
                     parts.append(extra)
             print("\n\n".join(parts[1:]), flush=True)

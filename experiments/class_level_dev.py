@@ -32,10 +32,13 @@ if __name__ == "__main__":
     ap.add_argument("--worlds", default="0,3,6,8")
     ap.add_argument("--seeds", default="0")
     ap.add_argument("--no-household", action="store_true")
+    ap.add_argument("--variants", default=None, help="comma-separated subset of the variants")
     ap.add_argument("--out", default="experiments/class-level-dev")
     a = ap.parse_args()
-    res = run(VARIANTS, [int(s) for s in a.worlds.split(",")], [int(s) for s in a.seeds.split(",")],
+    chosen = [v for v in VARIANTS if a.variants is None or v[0] in a.variants.split(",")]
+    res = run(chosen, [int(s) for s in a.worlds.split(",")], [int(s) for s in a.seeds.split(",")],
               not a.no_household, Path(a.out + ".json"))
-    text = f"command: experiments/class_level_dev.py --worlds {a.worlds} --seeds {a.seeds}\n" + table(res)
+    text = (f"last command: experiments/class_level_dev.py --worlds {a.worlds} --seeds {a.seeds} --variants {a.variants}\n"
+            + table(res))
     print(text)
     Path(a.out + ".txt").write_text(text + "\n")

@@ -36,14 +36,24 @@ def targets(worlds: list[int], household: bool) -> list[tuple[str, Any]]:
 
 
 def run(variants: list[Variant], worlds: list[int], seeds: list[int], household: bool, out: Path) -> dict:
-    """world -> variant -> {seed: {mrr, nll, train_s}}; bayes included. Writes ``out`` (JSON) as it goes."""
+    """world -> variant -> {seed: {mrr, nll, train_s}}; bayes included. Writes ``out`` (JSON) as it goes;
+    an ``out`` that exists is extended (worlds and variants it lacks), so a long question runs in parts."""
     from linkkb.reasoners.evaluation import evaluate
 
-    classes = [variant_class(*v) for v in variants]
-    results: dict[str, Any] = {"variants": [[n, b, o] for n, b, o in variants], "seeds": seeds, "worlds": {}}
+    results: dict[str, Any] = {"variants": [], "seeds": seeds, "worlds": {}}
+    if out.exists():                                  # a later run adds worlds, or variants on earlier worlds
+        results = json.loads(out.read_text())
+        if results["seeds"] != seeds:
+            raise SystemExit(f"{out} has seeds {results['seeds']}, not {seeds}")
+    results["variants"] += [[n, b, o] for n, b, o in variants if n not in [v[0] for v in results["variants"]]]
     for wname, data in targets(worlds, household):
+        have = results["worlds"].get(wname, {})
+        todo = [v for v in variants if v[0] not in have]
+        if not todo:
+            continue
         t0 = time.perf_counter()
-        res = evaluate(classes + ["bayes"], seeds=seeds, data=data, threads=1)
+        res = evaluate([variant_class(*v) for v in todo] + ([] if "bayes" in have else ["bayes"]), seeds=seeds,
+                       data=data, threads=1)
         per: dict[str, Any] = {}
         for r in res.reasoners:
             if not r.ok:
@@ -52,7 +62,7 @@ def run(variants: list[Variant], worlds: list[int], seeds: list[int], household:
             per[r.name] = {str(run.seed): {"mrr": run.tasks["missing-one"].overall["mrr"],
                                            "nll": run.tasks["missing-one"].overall["nll"],
                                            "train_s": run.train_seconds} for run in r.runs}
-        results["worlds"][wname] = per
+        results["worlds"][wname] = {**have, **per}
         out.write_text(json.dumps(results, indent=1))
         print(f"{wname}: {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     return results
@@ -66,8 +76,12 @@ def table(results: dict) -> str:
 
     def ratio(w: str, n: str, key: str) -> float:
         m, b = results["worlds"][w].get(n, {}), results["worlds"][w]["bayes"]
-        seeds = [s for s in m if s in b]
+        seeds = [s for s in m if s in b and isinstance(m[s], dict)]
         return statistics.mean(m[s][key] / b[s][key] for s in seeds) if seeds else float("nan")
+
+    def med(xs: list[float]) -> str:
+        xs = [x for x in xs if x == x]
+        return f"{statistics.median(xs):.3f}" if xs else "-"
 
     head = ["variant"] + [w.replace("world-", "w") for w in worlds] + ["median MRR/b", "median NLL/b", "hh MRR/b",
                                                                      "hh NLL/b", "mean train s"]
@@ -78,7 +92,7 @@ def table(results: dict) -> str:
         hh = "household" in results["worlds"]
         secs = [v["train_s"] for w in results["worlds"] for v in results["worlds"][w].get(n, {}).values()
                 if isinstance(v, dict)]
-        rows.append([n] + [f"{x:.3f}" for x in mrr] + [f"{statistics.median(mrr):.3f}", f"{statistics.median(nll):.3f}",
+        rows.append([n] + [f"{x:.3f}" if x == x else "-" for x in mrr] + [med(mrr), med(nll),
                      f"{ratio('household', n, 'mrr'):.3f}" if hh else "-", f"{ratio('household', n, 'nll'):.3f}" if hh else "-",
                      f"{statistics.mean(secs):.0f}" if secs else "-"])
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]

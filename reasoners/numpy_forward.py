@@ -282,6 +282,16 @@ class LinkARAnswers(LinkAEAnswers):
     start_slot = True
 
 
+class LinkAEPaperAnswers(LinkAEAnswers):
+    name, description, torch_class = "link-ae-paper", "LINK-AE (paper recipe), answering in numpy", \
+        "linkkb.reasoners.recipes:LinkAEPaper"
+
+
+class LinkARPaperAnswers(LinkARAnswers):
+    name, description, torch_class = "link-ar-paper", "LINK-AR (paper recipe), answering in numpy", \
+        "linkkb.reasoners.recipes:LinkARPaper"
+
+
 class LogRegAnswers(AnswerOnly):
     name, version, exact_joint = "logreg", "0.1.0", False
     description = "logreg, answering in numpy"
@@ -324,5 +334,5 @@ class TuckERPlusAnswers(TuckERAnswers):
 
 #: reasoner name -> its answer-only class
 ANSWERERS: dict[str, type[AnswerOnly]] = {c.name: c for c in
-                                          (LinkAEAnswers, LinkARAnswers, LogRegAnswers, TuckERAnswers,
-                                           TuckERPlusAnswers)}
+                                          (LinkAEAnswers, LinkARAnswers, LinkAEPaperAnswers, LinkARPaperAnswers,
+                                           LogRegAnswers, TuckERAnswers, TuckERPlusAnswers)}

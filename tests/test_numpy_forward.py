@@ -33,6 +33,8 @@ CASES = {
     "link-ae-bce-linear": ("link-ae", {**LINK, "loss": "bce", "linear": True}),
     "link-ar": ("link-ar", LINK),
     "link-ar-linear": ("link-ar", {**LINK, "linear": True, "calibrate": "global"}),
+    "link-ae-paper": ("link-ae-paper", {**LINK, "epochs": 20}),
+    "link-ar-paper": ("link-ar-paper", {**LINK, "epochs": 20}),
     "logreg": ("logreg", {**LOOP, "search": {}}),
     "tucker": ("tucker", TUCK),
     "tucker-plus": ("tucker-plus", {**TUCK, "combine_steps": 30}),
@@ -115,7 +117,7 @@ def test_answer_only_model_keeps_the_model_identity(saved, case, tmp_path):
 
 
 def test_every_torch_reasoner_has_an_answerer():
-    assert set(ANSWERERS) == {"link-ae", "link-ar", "logreg", "tucker", "tucker-plus"}
+    assert set(ANSWERERS) == {"link-ae", "link-ar", "link-ae-paper", "link-ar-paper", "logreg", "tucker", "tucker-plus"}
     for name, cls in ANSWERERS.items():
         torch_cls = get_reasoner(name)
         assert (cls.name, cls.version, cls.exact_joint) == (torch_cls.name, torch_cls.version, torch_cls.exact_joint)

@@ -101,3 +101,17 @@ def test_ece_floor_measures_the_exact_posterior_on_fresh_test_sets(capsys):
     values = [float(v) for v in row[2:]]
     assert len(values) == 10 and all(0 < v < 100 for v in values)
     assert "fresh test sets: the exact posterior's family-median ECE is" in text and "of 3 draws" in text
+
+
+def test_recipe_check_counts_worlds_and_names_the_shortfall(bench):
+    def m(mrr: float) -> dict:
+        return {"status": "ok", "mrr": mrr, "nll": 1.0, "ece": 0.0, "train_s": 1.0}
+
+    results = {"world-1": {"bayes": m(0.9), "link-ae": m(0.80), "link-ae-paper": m(0.75)},
+               "world-2": {"bayes": m(0.9), "link-ae": m(0.70), "link-ae-paper": m(0.72)},
+               "household": {"bayes": m(0.9), "link-ae": m(0.85), "link-ae-paper": m(0.85)}}
+    text = bench.recipe_check(results, ["link-ae", "link-ae-paper"])
+    assert "link-ae >= link-ae-paper: 2 of 3 worlds" in text
+    assert "world-2 -0.020" in text and "world-1" not in text.split("short:")[1]
+    assert "+0.015" in text                            # median of +0.05 and -0.02 over the generated worlds
+    assert bench.recipe_check(results, ["link-ae"]) == ""  # no recipe row, no check
