@@ -87,6 +87,7 @@ class LinkAE(TorchReasoner):
     name = "link-ae"
     description = "LINK-AE: autoencoding transformer over role:value sets (Liu et al.), tied output, 1-N scoring"
     exact_joint = False
+    ensembles = True
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:

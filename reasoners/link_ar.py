@@ -110,6 +110,7 @@ class LinkAR(TorchReasoner):
     name = "link-ar"
     description = "LINK-AR: autoregressive two-stream transformer over role:value sets (Liu et al.)"
     exact_joint = True
+    ensembles = True
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:

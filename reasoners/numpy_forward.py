@@ -204,6 +204,9 @@ class AnswerOnly(Reasoner):
         self.schema, self.config, self.fit_info = schema, dict(config), {}
         self.tensors = dict(tensors)          # as read from weights.safetensors: state() gives them back
         self.W = {k[4:]: v for k, v in tensors.items() if k.startswith("net.")}
+        # an ensemble's other networks (``member<i>.``), answered one after the other through self.W
+        self.member_W = [self.W] + [{k[len(f"member{i}."):]: v for k, v in tensors.items() if k.startswith(f"member{i}.")}
+                                    for i in range(1, int(config.get("ensemble", 1)))]
         t = np.asarray(tensors["temperature"], dtype=np.float64)
         if t.shape != (schema.n_roles,):
             raise ValueError(f"temperature has shape {t.shape}, the schema needs ({schema.n_roles},)")
@@ -228,14 +231,30 @@ class AnswerOnly(Reasoner):
             for s in range(0, len(queries), batch):
                 q = queries.slice(s, s + batch)
                 known = known_mask(q.known, self.schema.n_values)
-                z = self.logits(known, q.target).astype(np.float64) / self.temperature[q.target, None]
                 cand = candidate_mask(self.schema, q)
+                z = self.answer_logits(known, q.target, cand) / self.temperature[q.target, None]
                 z = np.where(cand, z, -np.inf)
                 top = np.where(cand.any(1), z.max(1, initial=-np.inf), 0.0)[:, None]
                 e = np.where(cand, np.exp(z - top), 0.0)
                 total = e.sum(1, keepdims=True)
                 out.append(e / np.where(total > 0, total, 1.0))
         return mix(np.concatenate(out), queries, self.experts)
+
+    def answer_logits(self, known: np.ndarray, target: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        """float64 logits; for an ensemble the mean of its networks' log-probabilities over ``cand``
+        (as ``TorchReasoner.answer_logits``)."""
+        if len(self.member_W) == 1:
+            return self.logits(known, target).astype(np.float64)
+        first, out = self.W, []
+        try:
+            for W in self.member_W:
+                self.W = W
+                z = np.where(cand, self.logits(known, target).astype(np.float64), -np.inf)
+                top = np.where(cand.any(1), z.max(1, initial=-np.inf), 0.0)[:, None]
+                out.append(z - top - np.log(np.where(cand, np.exp(z - top), 0.0).sum(1, keepdims=True).clip(1e-300)))
+        finally:
+            self.W = first
+        return np.mean(out, axis=0)
 
     def fit(self, *args: Any, **kwargs: Any) -> "AnswerOnly":
         raise ModelError(f"{self.name}: this model was loaded to answer only (numpy, no torch); "

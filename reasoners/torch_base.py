@@ -29,7 +29,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from typing import Any, Callable, Iterable
+from typing import Any, Callable, ClassVar, Iterable
 
 import numpy as np
 import torch
@@ -61,14 +61,22 @@ LOOP_DEFAULTS: dict[str, Any] = {
     "threads": 1,              # torch intra-op threads while fitting and answering (0: torch's setting)
     "expert": False,           # "lca", "logreg", "lca+logreg": experts mixed in, weights chosen on validation
     "grad_clip": 0.0,          # clip the gradient norm to this each step (0: never; the LINK code: 1.0)
+    "ensemble": 1,             # networks of different training seeds, their log-probabilities averaged
 }
 
 
 class TorchReasoner(Reasoner):
     """Base of the torch reasoners: one fit (search, train, calibrate), one predict, one save format."""
 
+    #: whether ``config["ensemble"] > 1`` is meaningful (the networks whose answers are their logits alone;
+    #: TuckER+'s combination and TuckER's class table are fitted for one network)
+    ensembles: ClassVar[bool] = False
+
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
+        if int(self.config["ensemble"]) < 1 or (int(self.config["ensemble"]) > 1 and not self.ensembles):
+            raise ModelError(f"{self.name}: ensemble must be 1" + ("" if not self.ensembles else " or more")
+                             + f", not {self.config['ensemble']!r}")
         bad = set(self.config["search"]) - set(self.default_config()) - {"search"}
         if bad:
             raise ModelError(f"{self.name}: search over unknown config keys {sorted(bad)}")
@@ -79,6 +87,7 @@ class TorchReasoner(Reasoner):
         except ModelError as e:
             raise ModelError(f"{self.name}: {e}") from None
         self.net: nn.Module | None = None     # built by fit or load_state (building draws random weights)
+        self.members: list[nn.Module] = []    # the ensemble (``config["ensemble"]``), self.net first
         self.experts: Experts = []            # (expert, weight) mixed into the answers (experts.py)
         self.fitted = False
         # the loop ``fit`` trains with (``training.train``'s signature); ``distributed.fit`` swaps in a DDP one
@@ -138,6 +147,13 @@ class TorchReasoner(Reasoner):
             win, run, log = successive_halving(cands, start, step, int(c["first_rung"]))
             self.config = {**c, **cands[win]}
             self.net = run.model
+            self.members = [self.net]
+            for i in range(1, int(c["ensemble"])):          # the chosen config again, other seeds
+                torch.manual_seed(seed * 7919 + i)
+                extra, sched = start(cands[win])
+                self.train_loop(extra, extra.batches, extra.loss, evaluate, np.random.default_rng([seed, i]), sched,
+                                progress=progress, desc=f"{self.name} member {i}")
+                self.members.append(extra.model.eval())
             self.net.eval()
             self.after_fit(train, valid, ev, rng)
             self.net.eval()
@@ -167,7 +183,7 @@ class TorchReasoner(Reasoner):
         test ECE 0.041 / NLL 0.890 global, 0.057 / 0.896 per role, 0.091 / 0.938 uncalibrated)."""
         R, true = self.schema.n_roles, torch.from_numpy(ev.true)
         with torch.inference_mode():
-            logits = self._batched_logits(self.net, known, target)
+            logits = self._batched_logits(None, known, target)
         cand = self._role_values[target] & ~known
         if how == "role":
             return fit_role_temperatures(logits, cand, true, target, R, n_objects=n_objects)
@@ -180,17 +196,30 @@ class TorchReasoner(Reasoner):
         """Hook for a second stage after the network is chosen (TuckER+ fits its combination)."""
 
     # ---- answering ------------------------------------------------------------------------------------
-    def _batched_logits(self, net: nn.Module, known: Tensor, target: Tensor, batch: int = 8192) -> Tensor:
+    def _batched_logits(self, net: nn.Module | None, known: Tensor, target: Tensor, batch: int = 8192) -> Tensor:
+        """Logits (n, V) of ``net``, or of the fitted ensemble when ``net`` is None (``answer_logits``)."""
         out = [torch.zeros(0, self.schema.n_values)]
         for s in range(0, len(target), batch):
-            out.append(self.query_logits(net, known[s:s + batch], target[s:s + batch]).float())
+            k, t = known[s:s + batch], target[s:s + batch]
+            out.append((self.query_logits(net, k, t) if net is not None else self.answer_logits(k, t)).float())
         return torch.cat(out)
+
+    def answer_logits(self, known: Tensor, target: Tensor) -> Tensor:
+        """The answering logits: the network's, or with several ``members`` the mean of their
+        log-probabilities over each query's candidates (a geometric mean of their answers, which one
+        temperature then calibrates; -inf outside the candidates)."""
+        members = self.members or [self.net]
+        if len(members) == 1:
+            return self.query_logits(members[0], known, target)
+        off = ~(self._role_values[target] & ~known)
+        return torch.stack([torch.log_softmax(self.query_logits(m, known, target).double().masked_fill(off, float("-inf")), 1)
+                            for m in members]).mean(0)
 
     def _logits(self, queries: QueryBatch, batch: int = 8192) -> np.ndarray:
         """Raw logits (n, V) (before the temperature), batched."""
         with num_threads(self.config["threads"]), torch.inference_mode():
             known = known_mask(queries.known, self.schema.n_values)
-            return self._batched_logits(self.net, known, torch.from_numpy(queries.target), batch).numpy()
+            return self._batched_logits(None, known, torch.from_numpy(queries.target), batch).numpy()
 
     def predict(self, queries: QueryBatch, batch: int = 8192) -> np.ndarray:
         """(n, V): softmax(logits / T[target role]) over each query's candidates (target role values not already
@@ -202,7 +231,7 @@ class TorchReasoner(Reasoner):
             for s in range(0, len(queries), batch):
                 q = queries.slice(s, s + batch)
                 known, target = known_mask(q.known, self.schema.n_values), torch.from_numpy(q.target)
-                z = self.query_logits(self.net, known, target).double() / torch.from_numpy(self.temperature)[target, None]
+                z = self.answer_logits(known, target).double() / torch.from_numpy(self.temperature)[target, None]
                 z = z.masked_fill(~(self._role_values[target] & ~known), float("-inf"))
                 out.append(torch.softmax(z, dim=1).nan_to_num(0.0).numpy())
         return mix(np.concatenate(out), queries, self.experts)
@@ -213,7 +242,9 @@ class TorchReasoner(Reasoner):
     def state(self) -> dict[str, np.ndarray]:
         if not self.fitted:
             raise ModelError(f"{self.name}: nothing to save before fit()")
+        members = self.members or [self.net]
         return {**{f"net.{k}": v for k, v in module_state(self.net).items()},
+                **{f"member{i}.{k}": v for i, m in enumerate(members[1:], 1) for k, v in module_state(m).items()},
                 "temperature": np.asarray(self.temperature, dtype=np.float64),
                 **experts_state(self.experts)}
 
@@ -227,4 +258,9 @@ class TorchReasoner(Reasoner):
         self.experts = load_experts(self.schema, tensors)
         self.net = self.build(self.config)
         load_module_state(self.net, {k[4:]: v for k, v in tensors.items() if k.startswith("net.")})
+        self.members = [self.net]
+        for i in range(1, int(self.config.get("ensemble", 1))):
+            m, pre = self.build(self.config), f"member{i}."
+            load_module_state(m, {k[len(pre):]: v for k, v in tensors.items() if k.startswith(pre)})
+            self.members.append(m)
         self.fitted = True

@@ -118,3 +118,41 @@ def test_gradient_clipping_bounds_each_step():
           Schedule(max_steps=1, eval_steps=1, patience=1))
     moved = torch.sqrt(sum(((p.detach() - b) ** 2).sum() for p, b in zip(net.parameters(), before)))
     assert 0.0 < float(moved) <= 0.5 + 1e-6                     # lr 1 x a gradient clipped to norm 0.5
+
+
+@pytest.mark.parametrize("name", ["link-ae", "link-ar"])
+def test_ensemble_averages_members_in_torch_and_in_numpy(name, tmp_path):
+    d = data()
+    small = {"d_model": 16, "n_heads": 2, "d_ff": 16, "max_steps": 60, "eval_steps": 20, "expert": False}
+    one = create(name, SCHEMA, **small).fit(d, d, seed=0)
+    two = create(name, SCHEMA, **small, ensemble=2).fit(d, d, seed=0)
+    assert len(two.members) == 2 and two.members[0] is two.net
+    from linkkb.reasoners.metrics import missing_one
+
+    q, _, _ = missing_one(d)
+    with torch.inference_mode():                   # the first member is the single network, bit for bit
+        k = torch.from_numpy(np.zeros((len(q), SCHEMA.n_values), dtype=bool))
+        for i, row in enumerate(q.known):
+            k[i, row[row >= 0]] = True
+        t = torch.from_numpy(q.target)
+        assert torch.equal(two.query_logits(two.members[0], k, t), one.query_logits(one.net, k, t))
+        # the ensemble's logits are the mean of its members' log-probabilities over the candidates
+        cand = two._role_values[t] & ~k
+        lp = [torch.log_softmax(two.query_logits(m, k, t).double().masked_fill(~cand, float("-inf")), 1)
+              for m in two.members]
+        torch.testing.assert_close(two.answer_logits(k, t)[cand], ((lp[0] + lp[1]) / 2)[cand])
+    p = two.predict(q)
+    np.testing.assert_allclose(p.sum(1), 1.0, atol=1e-9)
+    assert not np.allclose(p, one.predict(q))
+    folder = two.save(tmp_path / "two")
+    np.testing.assert_array_equal(load_model(folder).predict(q), p)
+    answers = load_model(folder, answer_only=True)                # numpy: the same ensemble
+    assert len(answers.member_W) == 2
+    np.testing.assert_allclose(answers.predict(q), p, rtol=1e-5, atol=1e-6)
+
+
+def test_ensemble_is_refused_where_it_is_not_implemented():
+    with pytest.raises(ModelError, match="ensemble must be 1"):
+        create("logreg", SCHEMA, ensemble=2)
+    with pytest.raises(ModelError, match="or more"):
+        create("link-ae", SCHEMA, ensemble=0)
