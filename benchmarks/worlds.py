@@ -222,13 +222,23 @@ def logreg_check(results: dict, reasoners: list[str]) -> str:
 RECIPES = {"link-ae": "link-ae-paper", "link-ar": "link-ar-paper"}
 
 
+def _recipe_of(net: str, reasoners: list[str]) -> str | None:
+    """The recipe a network is held to: its own, else the public code's (link-ae-paper), else none."""
+    for r in (RECIPES[net], "link-ae-paper"):
+        if r in reasoners:
+            return r
+    return None
+
+
 def recipe_check(results: dict, reasoners: list[str]) -> str:
-    """Each network against its paper recipe (``--recipes``), world by world: on how many worlds its
-    MRR is at least the recipe's, and by how much it falls short where it does not."""
+    """Each network against its paper recipe (``--recipes``; link-ar against link-ae-paper when its own
+    recipe did not run), world by world: on how many worlds its MRR is at least the recipe's, and by
+    how much it falls short where it does not."""
     worlds = [w for w in results if w != "household"] + (["household"] if "household" in results else [])
     lines = []
-    for net, recipe in RECIPES.items():
-        if net not in reasoners or recipe not in reasoners:
+    for net in RECIPES:
+        recipe = _recipe_of(net, reasoners)
+        if net not in reasoners or recipe is None:
             continue
         both = [w for w in worlds if results[w].get(net, {}).get("status") == "ok"
                 and results[w].get(recipe, {}).get("status") == "ok"]

@@ -115,3 +115,7 @@ def test_recipe_check_counts_worlds_and_names_the_shortfall(bench):
     assert "world-2 -0.020" in text and "world-1" not in text.split("short:")[1]
     assert "+0.015" in text                            # median of +0.05 and -0.02 over the generated worlds
     assert bench.recipe_check(results, ["link-ae"]) == ""  # no recipe row, no check
+    for w, mrr in (("world-1", 0.76), ("world-2", 0.73), ("household", 0.80)):
+        results[w]["link-ar"] = m(mrr)
+    text = bench.recipe_check(results, ["link-ae", "link-ar", "link-ae-paper"])
+    assert "link-ar >= link-ae-paper: 2 of 3 worlds" in text and "household -0.050" in text
