@@ -16,7 +16,13 @@ code's pitfall: it splits identical inputs of multi-valued roles). Each epoch al
 known pair of an example with probability ``pair_drop``: the instances of one object share its
 object-level pairs, which would otherwise act as an object id (the model then memorises the ~70
 training objects instead of the relations), and the smaller contexts are those of known-k queries.
-Loss (``loss``): "softmax" (default) is cross-entropy over the target role's candidates (values of
+Two optional signals use what is known of an object beyond its instances: ``class_level`` adds,
+for every class c and other role r, one example {class: c} -> r whose target is the distribution of
+r's values over all training rows of class c (the LINK code's ``augment_class_level``; each such
+example weighs ``class_level`` rows), and ``object_weight`` p weighs each row by
+(1 / rows of its object) ** p, so an object seen 30 times does not count ten times one seen 3 times.
+Both are off by default: on DEV worlds with 2-3 objects per class neither helped
+(``experiments/class-level-dev.txt``). Loss (``loss``): "softmax" (default) is cross-entropy over the target role's candidates (values of
 that role not known) against the normalised multi-hot target, label-smoothed over the candidates;
 "bce" is the paper's binary cross-entropy against ``(1 - ls) * y + 1/|V|`` over all values. Training,
 selection, calibration and saving are the shared ones of ``torch_base.TorchReasoner``.

@@ -9,8 +9,12 @@ logit per value id. Everything else is shared and lives here:
               -> with ``expert="lca"`` (or ``"lca+logreg"``), fit the experts and their mixing weights on
               validation (``experts.fit_experts``; kept only where they lower the validation NLL by >= 0.5%)
     predict   p = softmax(logits / T_role) over the target role's values that are not already known,
-              mixed (1 - sum w) p + sum w_i p_i with the experts
-    save      the network's weights, the temperature and the experts (safetensors), the chosen config (JSON)
+              mixed (1 - sum w) p + sum w_i p_i with the experts; with ``ensemble`` K > 1 (link-ae,
+              link-ar) K - 1 more networks are trained with the chosen config (member i: torch seed
+              7919 seed + i, batch order seed (seed, i)) and the logits are the mean of their
+              log-probabilities over the candidates (calibrated and mixed as one network's)
+    save      the network's weights (the other members' as ``member<i>.``), the temperature and the
+              experts (safetensors), the chosen config (JSON)
 
 A subclass says only what is its own (see ``LinkAE`` for the shortest complete example):
 
