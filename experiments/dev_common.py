@@ -93,7 +93,7 @@ def table(results: dict) -> str:
         secs = [v["train_s"] for w in results["worlds"] for v in results["worlds"][w].get(n, {}).values()
                 if isinstance(v, dict)]
         rows.append([n] + [f"{x:.3f}" if x == x else "-" for x in mrr] + [med(mrr), med(nll),
-                     f"{ratio('household', n, 'mrr'):.3f}" if hh else "-", f"{ratio('household', n, 'nll'):.3f}" if hh else "-",
+                     med([ratio('household', n, 'mrr')]) if hh else "-", med([ratio('household', n, 'nll')]) if hh else "-",
                      f"{statistics.mean(secs):.0f}" if secs else "-"])
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
     return "\n".join("  ".join(c.ljust(wd) for c, wd in zip(r, widths)) for r in rows)
