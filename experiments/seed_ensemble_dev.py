@@ -4,7 +4,7 @@ pay in MRR and NLL for their K-fold training time?
 The ensemble answers with the mean of its members' log-probabilities over the candidates, then one
 temperature per role and the experts, as shipped (``TorchReasoner.answer_logits``).
 
-    .venv/bin/python experiments/ensemble_dev.py --worlds 0,6,3 --seeds 0
+    .venv/bin/python experiments/seed_ensemble_dev.py --worlds 0,6,3 --seeds 0
 """
 
 from __future__ import annotations
@@ -28,12 +28,12 @@ if __name__ == "__main__":
     ap.add_argument("--seeds", default="0")
     ap.add_argument("--no-household", action="store_true")
     ap.add_argument("--variants", default=None, help="comma-separated subset of the variants")
-    ap.add_argument("--out", default="experiments/ensemble-dev")
+    ap.add_argument("--out", default="experiments/seed-ensemble-dev")
     a = ap.parse_args()
     chosen = [v for v in VARIANTS if a.variants is None or v[0] in a.variants.split(",")]
     res = run(chosen, [int(s) for s in a.worlds.split(",")], [int(s) for s in a.seeds.split(",")],
               not a.no_household, Path(a.out + ".json"))
-    text = (f"last command: experiments/ensemble_dev.py --worlds {a.worlds} --seeds {a.seeds} --variants {a.variants}\n"
+    text = (f"last command: experiments/seed_ensemble_dev.py --worlds {a.worlds} --seeds {a.seeds} --variants {a.variants}\n"
             + table(res))
     print(text)
     Path(a.out + ".txt").write_text(text + "\n")
