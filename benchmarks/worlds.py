@@ -27,8 +27,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from linkkb.reasoners.evaluation.families import (curve_table, curve_worlds, data_table, family_tables,
-                                                  known_k_table, logreg_check, merge, run_curve, run_family)
+from linkkb.reasoners.evaluation.families import (RECIPES, curve_table, curve_worlds, data_table, family_tables,
+                                                  known_k_table, logreg_check, merge, recipe_check, run_curve,
+                                                  run_family)
 
 DEFAULT_REASONERS = "link-ae,link-ar,lca,logreg,tucker-plus,tucker,cooccur"
 QUICK_REASONERS = "prior,cooccur,random"
@@ -49,6 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="split, training and sampling seed (default 0)")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     ap.add_argument("--known-k", action="store_true", help="also known-k (k <= 10, 200 samples per k)")
+    ap.add_argument("--recipes", action="store_true",
+                    help=f"also the paper recipes ({', '.join(RECIPES.values())}) and each network against its recipe")
     ap.add_argument("--curve", action="store_true", help="also a learning curve over training objects")
     ap.add_argument("--curve-only", action="store_true", help="only the learning curve")
     ap.add_argument("--curve-sizes", default="20,50,100,300")
@@ -68,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
                  f"{sum(w != 'household' for w in results)} worlds",
                  family_tables(results, reasoners)]
         parts += [t for t in (data_table(results, reasoners), logreg_check(results, reasoners),
-                              known_k_table(results, reasoners)) if t]
+                              recipe_check(results, reasoners), known_k_table(results, reasoners)) if t]
         print("\n\n".join(parts))
         if args.out:
             Path(args.out).write_text("\n\n".join(parts) + "\n")
@@ -88,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     seeds = _seeds(args.worlds) if args.worlds else list(family_seeds(args.family))
     sizes = [int(s) for s in ("10,20" if args.quick and args.curve_sizes == "20,50,100,300"
                               else args.curve_sizes).split(",")]
+    if args.recipes:
+        reasoners += [r for r in RECIPES.values() if r not in reasoners]
     if args.quick:
         seeds = seeds[:2]
     worlds = [generate_world(s, **(QUICK_SHAPE if args.quick else {})) for s in seeds]
@@ -113,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
             out["worlds"] = results
             parts.append(family_tables(results, reasoners))
             for extra in (data_table(results, reasoners), logreg_check(results, reasoners),
-                          known_k_table(results, reasoners) if args.known_k else ""):
+                          recipe_check(results, reasoners), known_k_table(results, reasoners) if args.known_k else ""):
                 if extra:
                     parts.append(extra)
             print("\n\n".join(parts[1:]), flush=True)

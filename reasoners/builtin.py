@@ -29,6 +29,8 @@ REASONERS = {
                 "LINK-AE: autoencoding transformer over role:value sets (Liu et al.), tied output, 1-N scoring"),
     "link-ar": ("linkkb.reasoners.link_ar:LinkAR",
                 "LINK-AR: autoregressive two-stream transformer over role:value sets (Liu et al.)"),
+    "link-ae-paper": ("linkkb.reasoners.recipes:LinkAEPaper", "LINK-AE trained with the LINK paper's tuned recipe"),
+    "link-ar-paper": ("linkkb.reasoners.recipes:LinkARPaper", "LINK-AR trained with the LINK paper's tuned recipe"),
     "persistence": ("linkkb.reasoners.temporal:Persistence",
                     "temporal: how each role of each class persists between sightings, over a static reasoner"),
 }
@@ -41,6 +43,8 @@ ANSWERERS = {
     "logreg": "linkkb.reasoners.numpy_forward:LogRegAnswers",
     "tucker": "linkkb.reasoners.numpy_forward:TuckERAnswers",
     "tucker-plus": "linkkb.reasoners.numpy_forward:TuckERPlusAnswers",
+    "link-ae-paper": "linkkb.reasoners.numpy_forward:LinkAEPaperAnswers",
+    "link-ar-paper": "linkkb.reasoners.numpy_forward:LinkARPaperAnswers",
 }
 
 

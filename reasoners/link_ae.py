@@ -16,7 +16,13 @@ code's pitfall: it splits identical inputs of multi-valued roles). Each epoch al
 known pair of an example with probability ``pair_drop``: the instances of one object share its
 object-level pairs, which would otherwise act as an object id (the model then memorises the ~70
 training objects instead of the relations), and the smaller contexts are those of known-k queries.
-Loss (``loss``): "softmax" (default) is cross-entropy over the target role's candidates (values of
+Two optional signals use what is known of an object beyond its instances: ``class_level`` adds,
+for every class c and other role r, one example {class: c} -> r whose target is the distribution of
+r's values over all training rows of class c (the LINK code's ``augment_class_level``; each such
+example weighs ``class_level`` rows), and ``object_weight`` p weighs each row by
+(1 / rows of its object) ** p, so an object seen 30 times does not count ten times one seen 3 times.
+Both are off by default: on DEV worlds with 2-3 objects per class neither helped
+(``experiments/class-level-dev.txt``). Loss (``loss``): "softmax" (default) is cross-entropy over the target role's candidates (values of
 that role not known) against the normalised multi-hot target, label-smoothed over the candidates;
 "bce" is the paper's binary cross-entropy against ``(1 - ls) * y + 1/|V|`` over all values. Training,
 selection, calibration and saving are the shared ones of ``torch_base.TorchReasoner``.
@@ -44,7 +50,9 @@ from torch.nn import functional as F
 from linkkb.ontology import Dataset, ModelError, Schema
 
 from .torch_base import LOOP_DEFAULTS, TorchReasoner
-from .torch_util import Block, candidate_softmax_loss, index_batches, known_mask, masked_examples, masked_tensors
+from .simple import class_role_id
+from .torch_util import (Block, candidate_softmax_loss, class_level_examples, index_batches, known_mask,
+                         masked_examples, masked_tensors, object_weights)
 
 __all__ = ["LinkAE", "LinkAENet", "masked_examples"]
 
@@ -85,6 +93,7 @@ class LinkAE(TorchReasoner):
     name = "link-ae"
     description = "LINK-AE: autoencoding transformer over role:value sets (Liu et al.), tied output, 1-N scoring"
     exact_joint = False
+    ensembles = True
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
@@ -100,6 +109,8 @@ class LinkAE(TorchReasoner):
                 "pair_drop": 0.3,           # drop other knowns in training: breaks the object fingerprint
                 "loss": "softmax",          # CE over the target role's candidates: the ranking asked for
                 "linear": False,            # add a log-linear path (b + x A) to the logits
+                "class_level": 0.0,         # weight of each class-level example (LINK's augment_class_level; 0: none)
+                "object_weight": 0.0,       # rows weigh (1 / rows of their object) ** this (1: every object alike)
                 "expert": "lca+logreg"}     # experts mixed in, weights on valid NLL (experts.py; DEV: +0.005 median)
 
     def __init__(self, schema: Schema, **config: Any) -> None:
@@ -113,7 +124,13 @@ class LinkAE(TorchReasoner):
 
     # ---- training ---------------------------------------------------------------------------------
     def prepare(self, train: Dataset) -> None:
-        self._known, self._target, self._multi_hot = masked_tensors(train)     # (N, V), (N,), (N, V)
+        c = self.config
+        weights = object_weights(train, float(c["object_weight"])) if c["object_weight"] else None
+        known, target, multi_hot = masked_tensors(train, weights)                # (N, V), (N,), (N, V)
+        if c["class_level"]:                                                     # + {class: c} -> role r
+            extra = class_level_examples(train, class_role_id(self.schema, "class"), float(c["class_level"]))
+            known, target, multi_hot = (torch.cat([a, b]) for a, b in zip((known, target, multi_hot), extra))
+        self._known, self._target, self._multi_hot = known, target, multi_hot
 
     def batches(self, cfg: dict[str, Any]):
         known, target, multi_hot, V = self._known, self._target, self._multi_hot, self.schema.n_values

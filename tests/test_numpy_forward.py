@@ -23,7 +23,7 @@ from linkkb.reasoners.loading import load_model
 from linkkb.reasoners.numpy_forward import AnswerOnly
 from linkkb.reasoners.registry import create, get_answerer, get_reasoner, registry
 
-TORCH_REASONERS = ("link-ae", "link-ar", "logreg", "tucker", "tucker-plus")
+TORCH_REASONERS = ("link-ae", "link-ar", "link-ae-paper", "link-ar-paper", "logreg", "tucker", "tucker-plus")
 ANSWERERS = {name: get_answerer(name) for name in TORCH_REASONERS}
 
 SCHEMA = Schema([Role("class", ("cup", "bowl", "plate")), Role("material", ("glass", "metal", "wood")),
@@ -37,6 +37,8 @@ CASES = {
     "link-ae-bce-linear": ("link-ae", {**LINK, "loss": "bce", "linear": True}),
     "link-ar": ("link-ar", LINK),
     "link-ar-linear": ("link-ar", {**LINK, "linear": True, "calibrate": "global"}),
+    "link-ae-paper": ("link-ae-paper", {**LINK, "epochs": 20}),
+    "link-ar-paper": ("link-ar-paper", {**LINK, "epochs": 20}),
     "logreg": ("logreg", {**LOOP, "search": {}}),
     "tucker": ("tucker", TUCK),
     "tucker-plus": ("tucker-plus", {**TUCK, "combine_steps": 30}),

@@ -198,6 +198,38 @@ def logreg_check(results: dict, reasoners: list[str]) -> str:
     return "\n".join(lines)
 
 
+RECIPES = {"link-ae": "link-ae-paper", "link-ar": "link-ar-paper"}
+
+
+def recipe_of(net: str, reasoners: list[str]) -> str | None:
+    """The recipe a network is held to: its own, else the public code's (link-ae-paper), else none."""
+    for r in (RECIPES[net], "link-ae-paper"):
+        if r in reasoners:
+            return r
+    return None
+
+
+def recipe_check(results: dict, reasoners: list[str]) -> str:
+    """Each network against its paper recipe (link-ar against link-ae-paper when its own recipe did not
+    run), world by world: on how many worlds its MRR is at least the recipe's, and by how much it
+    falls short where it does not."""
+    worlds = [w for w in results if w != "household"] + (["household"] if "household" in results else [])
+    lines = []
+    for net in RECIPES:
+        recipe = recipe_of(net, reasoners)
+        if net not in reasoners or recipe is None:
+            continue
+        both = [w for w in worlds if results[w].get(net, {}).get("status") == "ok"
+                and results[w].get(recipe, {}).get("status") == "ok"]
+        gaps = {w: results[w][net]["mrr"] - results[w][recipe]["mrr"] for w in both}
+        short = [(w, d) for w, d in gaps.items() if d < 0]
+        diffs = [d for w, d in gaps.items() if w != "household"]
+        lines.append(f"  {net} >= {recipe}: {len(both) - len(short)} of {len(both)} worlds; median difference "
+                     f"{fmt(median(diffs), '+.3f')} MRR"
+                     + (" (short: " + ", ".join(f"{w} {d:+.3f}" for w, d in short) + ")" if short else ""))
+    return "against the paper recipe (missing-one MRR, household included):\n" + "\n".join(lines) if lines else ""
+
+
 def known_k_table(results: dict, reasoners: list[str]) -> str:
     """Known-k MRR per k (median over worlds), and link-ar against link-ae paired by world."""
     from linkkb.ontology.text import table
