@@ -29,7 +29,7 @@ def variant_class(name: str, base: str, overrides: dict[str, Any]) -> type:
 
 def targets(worlds: list[int], household: bool) -> list[tuple[str, Any]]:
     """(name, dataset or None for the built-in household world) for each DEV world seed."""
-    from linkkb.ontology.worlds import generate_world
+    from linkkb.ontology.generators.family import generate_world
 
     out = [(f"world-{s}", generate_world(s).dataset()) for s in worlds]
     return out + ([("household", None)] if household else [])

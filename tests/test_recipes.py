@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from linkkb.ontology import Dataset, ModelError, Observation, Role, Schema
-from linkkb.reasoners.base import load_model
+from linkkb.reasoners.loading import load_model
 from linkkb.reasoners.link_ar import class_level_rows
 from linkkb.reasoners.recipes import RECIPES, recipe_config
 from linkkb.reasoners.registry import create, get_reasoner

@@ -104,7 +104,7 @@ def test_ece_floor_measures_the_exact_posterior_on_fresh_test_sets():
     assert "fresh test sets: the exact posterior's family-median ECE is" in text and "of 3 draws" in text
 
 
-def test_recipe_check_counts_worlds_and_names_the_shortfall(bench):
+def test_recipe_check_counts_worlds_and_names_the_shortfall():
     def m(mrr: float) -> dict:
         return {"status": "ok", "mrr": mrr, "nll": 1.0, "ece": 0.0, "train_s": 1.0}
 
