@@ -382,6 +382,60 @@ def service_table(results: Path) -> str:
         f"`{run['command']}`)\n" + note
 
 
+def tracking_table(results: Path, worlds: tuple[tuple[str, str], ...]) -> str:
+    rows = []
+    for world, name in worlds:
+        run = json.loads((results / f"object-tracking-{world}-test.json").read_text())
+        for b in run["pooled"]:
+            t, f = b["temporal"]["mrr"], b["filter"]["mrr"]
+            rows.append([name, b["bin"], b["n"], f"{t:.3f}", f"{b['last-seen']['mrr']:.3f}", f"{b['habit']['mrr']:.3f}",
+                         f"{f:.3f}", f"{t / f:.3f}"])
+    speed = json.loads((results / "object-memory-speed.json").read_text())
+    return markdown(["worlds", "since last seen", "queries", "persistence MRR", "last-seen", "habit only",
+                     "exact filter", "ratio to filter"], rows) + \
+        (f"\n`kb.find` over {speed['objects']:,} known objects ({speed['observations']:,} observations): "
+         f"{speed['find_ms']:.1f} ms median; an object-anchored ask {speed['ask_ms']:.2f} ms "
+         f"(`object-tracking-*-test.json`, `object-memory-speed.json`)\n")
+
+
+@section("object-tracking")
+def object_tracking(results: Path) -> str:
+    return tracking_table(results, (("family", "TEST family"),))
+
+
+@section("object-tracking-all")
+def object_tracking_all(results: Path) -> str:
+    return tracking_table(results, (("family", "TEST family"), ("household", "household (TEST seeds)")))
+
+
+@section("remote-import")
+def remote_import(results: Path) -> str:
+    run = json.loads((results / "remote-import.json").read_text())
+    rows = []
+    for r in run["results"]:
+        by = {x["path"]: x for x in r["rows"]}
+        rows.append([f"{r['observations']:,}", f"{r['triples']:,}"] +
+                    [f"{by[p]['median_s']:.2f} s ({by[p]['ratio_to_post']:.2f}x)" for p in by])
+    names = [x["path"] for x in run["results"][0]["rows"]]
+    return markdown(["observations", "triples"] + names, rows) + \
+        f"\n(median of {run['results'][0]['repeats']}, `{run['command']}`, {run['oxigraph']})\n"
+
+
+@section("few-objects")
+def few_objects(results: Path) -> str:
+    run = json.loads((results / "few-objects-test.json").read_text())
+    worlds = [w for w in run["worlds"] if w != "household" and "link-ae-paper" in run["worlds"][w]]
+    names = ["link-ae-paper", "link-ae", "link-ar", "logreg"]
+    rows = []
+    for n in names:
+        cells = []
+        for w in worlds:
+            m, b = run["worlds"][w].get(n, {}), run["worlds"][w]["bayes"]
+            cells.append(f"{m['mrr'] / b['mrr']:.3f}" if m.get("status") == "ok" else "-")
+        rows.append([f"`{n}`"] + cells)
+    return markdown(["MRR / bayes"] + [w.replace("world-", "") for w in worlds], rows)
+
+
 @section("cli-latency")
 def cli_latency(results: Path) -> str:
     runs = [rows for rows in text_tables(results / "cli-latency.txt").values()
