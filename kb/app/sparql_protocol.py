@@ -26,6 +26,7 @@ from urllib.parse import parse_qsl
 from starlette.requests import Request
 from starlette.responses import JSONResponse, Response
 
+from linkkb.app.service.core import ServiceError
 from linkkb.ontology import LinkKBError
 from linkkb.sparql_results import format_names, serialize
 from linkkb.store import StoreError
@@ -42,15 +43,8 @@ ALIASES = {"application/json": "json", "application/xml": "xml", "text/xml": "xm
 DEFAULTS = ("json", "nt")
 
 
-class ProtocolError(Exception):
+class ProtocolError(ServiceError):
     """A request the protocol refuses: answered as ``{"error", "field"}`` with ``status``."""
-
-    def __init__(self, status: int, message: str, field: str | None = None) -> None:
-        super().__init__(status, message, field)     # args re-create it (a worker process pickles it)
-        self.status, self.message, self.field = status, message, field
-
-    def __str__(self) -> str:
-        return self.message
 
 
 def _params(raw: bytes, where: str) -> list[tuple[str, str]]:
