@@ -1,10 +1,5 @@
-"""Streaming import and streaming read-back, for KBs of millions of observations.
-
-``import_observations(kb, iterable)`` writes observations as they come: each is validated, encoded
-and turned into N-Quads while the store reads them, in ONE store transaction (Oxigraph ``load`` from
-a lazy reader; the remote store stages and moves; rdflib undoes), so memory stays flat however many
-there are and a bad row anywhere (an unknown value, a duplicate IRI, Ctrl-C) leaves the KB as it
-was. ``iter_jsonl(path)`` reads a JSON Lines file one observation at a time to feed it.
+"""Streaming helpers for KBs of millions of observations: the N-Quads helper thread of the import
+(:func:`prefetched`, used by :mod:`linkkb.ingest`) and the streaming read-back (:func:`read_dataset`).
 
 ``read_dataset(kb)`` is the training :class:`Dataset` read back from the store without first
 collecting every triple: on Oxigraph it walks the observed graph's quads in the store's own index
@@ -19,101 +14,12 @@ triples (measured in ``benchmarks/scale.py``).
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
 from typing import Iterable, Iterator
 
 import numpy as np
 
-from linkkb.ontology import Dataset, DataFormatError, Observation
+from linkkb.ontology import Dataset, DataFormatError
 from linkkb.ontology import namespaces as ns
-
-from .rdf_io import Run, check_iri, new_iri, now, observation_placement, run_iri
-
-CHECK_EVERY = 5000
-
-
-def iter_jsonl(path: str | Path) -> Iterator[Observation]:
-    """Observations of a JSON Lines file (``{"object_id", "instance_id", "properties": [[role, value]]}``
-    per line), one at a time."""
-    with open(path, encoding="utf-8") as f:
-        for n, line in enumerate(f, 1):
-            if not line.strip():
-                continue
-            try:
-                d = json.loads(line)
-                yield Observation.make([tuple(p) for p in d["properties"]], d.get("object_id"), d.get("instance_id"),
-                                       d.get("time"), d.get("source"), d.get("iri"))
-            except (ValueError, KeyError, TypeError) as e:
-                raise DataFormatError(f"{path}:{n}: not an observation line ({type(e).__name__}: {e})") from None
-
-
-def import_observations(kb, observations: Iterable[Observation], source: str | None = None,
-                        progress: bool = False, total: int | None = None, prefetch: bool = True) -> int:
-    """Stream observations into the KB in one transaction; returns how many were added.
-
-    ``prefetch`` (Oxigraph only): read, validate and encode the observations in a helper thread
-    (``prefetched``), so that Python's share overlaps the store's parsing and inserting, which runs
-    without the GIL. (rdflib's store is not thread-safe, and a remote store waits on the network.)"""
-    count = [0]
-    text = nquads(kb, observations, source, progress, total, count)
-    if prefetch and kb.store.kind == "oxigraph":
-        text = prefetched(text)
-    kb._check_writable()
-    kb._data_changed()          # a new data version BEFORE the facts change (a stored model may look stale, never fresh)
-    try:
-        kb.store.add_nquads(text)
-    finally:
-        getattr(text, "close", lambda: None)()   # a failed or cancelled load stops the helper thread now
-    kb.writes += 1
-    return count[0]
-
-
-def nquads(kb, observations: Iterable[Observation], source: str | None = None, progress: bool = False,
-           total: int | None = None, count: list | None = None) -> Iterator[str]:
-    """The N-Quads text of observations as the KB would store them (validated; fresh node IRIs),
-    one block per observation, then the run nodes. ``count[0]`` counts the observations read."""
-    stamp = now()
-    batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "import-"), label=source or "import")
-    runs: dict[str, Run] = {}
-    encode = kb._encoder.observation
-    count = [0] if count is None else count
-    used_batch = [False]
-    it = iter(observations)
-    if progress:
-        import sys
-
-        from tqdm import tqdm
-
-        it = iter(tqdm(it, total=total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1))
-
-    def text() -> Iterator[str]:
-        given: list[str] = []
-        seen: set[str] = set()
-        for o in it:
-            count[0] += 1
-            where = f"observation {count[0]}" + (f" (object {o.object_id})" if o.object_id is not None else "")
-            ids = kb._encode(o, where)
-            if o.iri:
-                check_iri(o.iri)
-                if o.iri in seen:
-                    raise DataFormatError(f"{where}: the observation IRI <{o.iri}> appears twice in one import")
-                seen.add(o.iri)
-                given.append(o.iri)
-                if len(given) >= CHECK_EVERY:
-                    kb._check_new(given)           # queries see the store as it was before this import
-                    given = []
-            node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
-            used_batch[0] = used_batch[0] or run is batch_run
-            yield encode(node, ids, obj, o.instance_id, at, run.iri)
-        if given:
-            kb._check_new(given)
-        if count[0]:
-            for run in ([batch_run] if used_batch[0] else []) + list(runs.values()):
-                yield from run.lines(ns.OBSERVED_GRAPH)
-
-    return text()
-
 
 _DONE = object()
 
@@ -185,8 +91,8 @@ def read_dataset(kb) -> Dataset:
     import pyoxigraph as ox
 
     quads = store._store.quads_for_pattern(None, None, None, ox.NamedNode(ns.OBSERVED_GRAPH))
-    iri_to_id = kb._encoder.iri_to_id
-    roles = set(kb._encoder.iri_to_role)
+    iri_to_id = kb.encoder.iri_to_id
+    roles = set(kb.encoder.iri_to_role)
     of_object, instance, at, rdf_type = ns.OF_OBJECT, ns.INSTANCE_ID, ns.PROV_GENERATED_AT, ns.RDF_TYPE
     obj_prefix = len(ns.OBJECT_PREFIX)
     nodes: list[str] = []

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import sys
 import uuid
 import warnings
 from dataclasses import dataclass, field
@@ -29,10 +28,9 @@ from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation
 from linkkb.ontology import namespaces as ns
 
 from . import folder as kbfolder
-from .interrupts import Cancelled, deferred
+from .staging import recover
 
-from .rdf_io import (Encoder, Run, check_iri, export_format, export_jsonl, new_iri, now, object_iri,
-                     observation_placement, run_iri)
+from .rdf_io import Encoder, Run, check_iri, export_format, export_jsonl, new_iri, now, object_iri, run_iri
 from .store import SelectResult, Store, StoreError
 from .stores import open_store
 
@@ -135,6 +133,8 @@ class KnowledgeBase:
             self._lock = kbfolder.FolderLock(self.path, exclusive=not self.read_only, timeout=lock_timeout,
                                              report=report, what="a write (import)").acquire()
         try:
+            if self.path is not None:
+                recover(self.path)          # finish or drop what a killed write left (kb/staging.py)
             self._open(schema, store, name, endpoint)
         except BaseException:
             self._release()
@@ -185,11 +185,7 @@ class KnowledgeBase:
     def _write_meta(self) -> None:
         assert self.path is not None
         self._check_writable()
-        meta = {"format": 1, "name": self.name, "store": self.store.kind, "data_version": self.data_version,
-                "schema": self.schema.to_dict()}
-        if hasattr(self.store, "options"):            # a remote store's URLs (never its credentials)
-            meta["store_options"] = self.store.options()
-        write_text(self.path / META_FILE, json.dumps(meta, indent=1))     # temp file + rename
+        write_text(self.path / META_FILE, json.dumps(self.meta(), indent=1))     # temp file + rename
 
     def _check_writable(self) -> None:
         if self.read_only:
@@ -313,75 +309,59 @@ class KnowledgeBase:
         nearest choices) leaves the KB exactly as it was. An observation without a time gets the
         current time; without an object id it is its own object.
         """
+        from .ingest import ingest, numbered
+
         self._check_writable()
         items = self._as_observations(observations, object_id, time)
-        stamp = now()
-        batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"),
-                        label=source or "observe")
-        runs: dict[str, Run] = {}
-        records: list[tuple] = []
-        given = [check_iri(o.iri) for o in items if o.iri]
-        if given:
-            self._check_new(given)
-        used_batch_run = False
-        for i, o in enumerate(_progress(items, progress, "validating")):
-            where = f"observation {i + 1}" + (f" (object {o.object_id})" if o.object_id is not None else "")
-            ids = self._encode(o, where)
-            node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
-            used_batch_run = used_batch_run or run is batch_run
-            records.append((node, ids, obj, o.instance_id, at, run.iri))
-        if not records:
+        if not items:
             return []
-        run_nodes = ([batch_run] if used_batch_run else []) + list(runs.values())
-        encode = self._encoder.observation
+        done = ingest(self, numbered(items), source, extra_lines=extra_lines, keep_nodes=True, total=len(items),
+                      progress=progress and len(items) >= 2000, report=report)
+        return done.nodes
 
-        def text():                 # built lazily while the store reads it: one transaction
-            for r in records:
-                yield encode(*r)
-            for run in run_nodes:
-                yield from run.lines(ns.OBSERVED_GRAPH)
-            yield from extra_lines          # provenance that belongs with these observations (kb/sensors.py)
+    # ---- what the one import path (linkkb.ingest) needs ------------------------------------------
+    def check_writable(self) -> None:
+        """Raise :class:`StoreError` when the KB is open read-only."""
+        self._check_writable()
 
-        nodes = [r[0] for r in records]
-        if report is not None:
-            report(f"writing {len(nodes)} observations in one transaction ...")
-        minted = [batch_run.iri] if used_batch_run and not source else []     # fresh: surely new
-        named = [r.iri for r in run_nodes if r.iri not in minted]
-        self._write(text, nodes, minted + [r for r in named if not self._exists_any(r)])
-        return nodes
+    @property
+    def encoder(self) -> Encoder:
+        """The N-Quads encoder of this KB's schema."""
+        return self._encoder
 
-    def _write(self, text, nodes: list[str], new_runs: Sequence[str] = ()) -> None:
-        """Stream ``text()`` into the store in one transaction, undone under SIGINT / SIGTERM.
+    def validate(self, o: Observation, where: str) -> list[int]:
+        """Sorted unique value ids of an observation (synonyms resolved); raises an error naming
+        ``where`` and the nearest valid names when a role or value is unknown or repeated."""
+        return self._encode(o, where)
 
-        A signal while the store reads aborts the transaction; one that arrives after the last
-        read (while it commits) is undone by deleting exactly the nodes written (and ``new_runs``,
-        the run nodes that did not exist before). Then :class:`linkkb.interrupts.Cancelled` is raised."""
-        self._data_changed()
-        with deferred() as window:
-            self.store.add_nquads(text(), check=window.check)
-            if window.arrived() is not None:
-                self._delete_nodes(list(nodes) + new_runs)
-                raise Cancelled(window.signum)
-            self.writes += 1            # still inside the window: a signal after this is after the commit
+    def held(self, iris: Sequence[str]) -> set[str]:
+        """Which of ``iris`` are observations in the KB."""
+        return self._held(iris) if iris else set()
 
-    def _exists_any(self, iri: str) -> bool:
-        return bool(self.store.query(f"ASK {{ GRAPH ?g {{ <{iri}> ?p ?o }} }}"))
+    def holds_node(self, iri: str) -> bool:
+        """Whether the store holds any triple about ``iri``."""
+        return bool(self.store.query(f"ASK {{ GRAPH ?g {{ <{check_iri(iri)}> ?p ?o }} }}"))
 
-    def _delete_nodes(self, iris: Sequence[str]) -> None:
+    def delete_nodes(self, iris: Sequence[str]) -> None:
+        """Delete every triple about each of ``iris`` (undoing a write)."""
         for start in range(0, len(iris), 2000):
             chunk = " ".join(f"<{i}>" for i in iris[start:start + 2000])
             self.store.update(f"DELETE {{ GRAPH ?g {{ ?s ?p ?o }} }} WHERE {{ VALUES ?s {{ {chunk} }} "
                               f"GRAPH ?g {{ ?s ?p ?o }} }}")
 
-    def _check_new(self, iris: Sequence[str]) -> None:
-        if len(set(iris)) != len(iris):
-            raise DataFormatError("the same observation IRI appears twice in one batch")
-        for start in range(0, len(iris), 5000):
-            chunk = " ".join(f"<{i}>" for i in iris[start:start + 5000])
-            rows = self.store.query(f"SELECT ?s WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ ?s a lk:Observation }} "
-                                    f"VALUES ?s {{ {chunk} }} }} LIMIT 3")
-            if rows:
-                raise DataFormatError(f"observations already in the KB: {', '.join(str(r['s']) for r in rows)}")
+    def meta(self, new_data_version: bool = False) -> dict:
+        """The content of kb.json for the KB as it is (with a fresh data version when asked)."""
+        meta = {"format": 1, "name": self.name, "store": self.store.kind,
+                "data_version": uuid.uuid4().hex if new_data_version else self.data_version,
+                "schema": self.schema.to_dict()}
+        if hasattr(self.store, "options"):            # a remote store's URLs (never its credentials)
+            meta["store_options"] = self.store.options()
+        return meta
+
+    def new_data_version(self) -> None:
+        """A new data version, written BEFORE the observed facts change in place: a crash in between
+        can make a stored model look stale, never fresh."""
+        self._data_changed()
 
     def observe_readings(self, observation: ObservationLike, readings: Sequence, run: str | None = None) -> str:
         """Store an observation merged from sensor readings, with each reading's sensor, confidence
@@ -590,6 +570,7 @@ class KnowledgeBase:
         IRI made from its content (object id, instance id, time as given, canonical pairs, and how
         many identical ones came before it in the same import). Observations the KB already holds
         are skipped and counted (``result.skipped``). Returns how many were added."""
+        from .ingest import ingest, located, numbered
         from .sources import load_observations
 
         self._check_writable()
@@ -601,22 +582,23 @@ class KnowledgeBase:
                 raise SchemaError(f"this KB already holds observations under schema {self.schema.name!r}; "
                                   "--schema infer only applies to a new KB")
             sch, observations = load_observations(paths, "infer", report)
+            items = numbered(observations)
         else:
             if schema is not None and load_schema(schema) != self.schema:
                 raise SchemaError(f"this KB uses schema {self.schema.name!r}, not {load_schema(schema).name!r}")
-            sch, observations = self.schema, load_observations(paths, self.schema, report)[1]
-        observations = _with_content_iris(observations)
-        have = self._held(o.iri for o in observations)
-        new = [o for o in observations if o.iri not in have]
+            sch, items, observations = self.schema, located(paths, self.schema), None
         if sch is not self.schema:
-            self._set_schema(sch)
+            self.schema = sch               # kb.json follows with the data (staged: in one commit)
+            self._set_encoding()
+            self._models.clear()
         if not self.name:
             self.name = ",".join(Path(p).stem for p in paths)
-            if self.path is not None:
-                self._write_meta()
-        run = f"import-{uuid.uuid4().hex[:12]}"
-        added = len(self.observe(new, source=run, progress=progress, report=report)) if new else 0
-        return ImportResult(added, len(observations) - len(new))
+        done = ingest(self, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True,
+                      total=len(observations) if observations is not None else None, progress=progress,
+                      report=report)
+        if self.path is not None:
+            self._write_meta()
+        return ImportResult(done.added, done.skipped)
 
     def _held(self, iris: Iterable[str]) -> set[str]:
         """Which of ``iris`` are observations in the KB."""
@@ -864,26 +846,3 @@ class KnowledgeBase:
         from .answer import answer_queries
 
         return answer_queries(model, self.schema, queries, top_k, self._value_id)
-
-
-def _with_content_iris(observations: Sequence[Observation]) -> list[Observation]:
-    """Observations with their own IRI, or one made from their content (see ``import_file``)."""
-    seen: dict[str, int] = {}
-    out = []
-    for o in observations:
-        if o.iri:
-            out.append(o)
-            continue
-        key = json.dumps([o.object_id, o.instance_id, o.time, sorted(o.pairs)])
-        k = seen[key] = seen.get(key, 0) + 1
-        digest = hashlib.sha256(f"{key}#{k}".encode()).hexdigest()[:32]
-        out.append(Observation(o.pairs, o.object_id, o.instance_id, o.time, o.source, ns.OBS_PREFIX + digest))
-    return out
-
-
-def _progress(items: Sequence, enabled: bool, desc: str):
-    if not enabled or len(items) < 2000:
-        return items
-    from tqdm import tqdm
-
-    return tqdm(items, desc=desc, unit="obs", file=sys.stderr, leave=False)

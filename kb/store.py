@@ -245,6 +245,7 @@ class OxigraphStore(Store):
             self._store.load(reader, format=self._ox.RdfFormat.N_QUADS, lenient=True)
         except SyntaxError as e:
             raise DataFormatError(f"invalid RDF built for the store: {e}") from None
+        self.flush()                # kill -9 from now on leaves no log for the next open to replay
         return source.count
 
     def _writable(self) -> None:
@@ -254,6 +255,7 @@ class OxigraphStore(Store):
     def update(self, sparql_update: str) -> None:
         self._writable()
         self._store.update(sparql_update, prefixes=PREFIXES)
+        self.flush()
 
     def _value(self, term) -> object:
         return oxigraph_value(term)
@@ -325,8 +327,42 @@ class OxigraphStore(Store):
                     kw = {"prefixes": prefixes} if fmt == "ttl" else {}
                     self._store.dump(f, format=rdf_format, from_graph=ox.NamedNode(g), **kw)
 
+    def bulk_load(self, pieces: Iterable[str], check: Callable[[], None] | None = None) -> int:
+        """Add N-Quads text with Oxigraph's bulk loader: fast and in bounded memory, but NOT one
+        transaction (a failure leaves part of it), so callers load into a store nobody reads yet (see
+        :mod:`linkkb.ingest`). ``pieces`` and ``check`` as for :meth:`add_nquads`; returns how many
+        pieces."""
+        self._writable()
+        source = _LineReader(pieces, check=check)
+        try:
+            self._store.bulk_load(io.BufferedReader(source, 1 << 20), format=self._ox.RdfFormat.N_QUADS, lenient=True)
+        except SyntaxError as e:
+            raise DataFormatError(f"invalid RDF built for the store: {e}") from None
+        return source.count
+
+    def fresh(self) -> "OxigraphStore":
+        """A new empty in-memory store of the same kind (to load and then :meth:`take` from)."""
+        return OxigraphStore()
+
+    def take(self, other: "OxigraphStore") -> None:
+        """Hold ``other``'s contents from now on (an in-memory swap; ``other`` is emptied)."""
+        self._store, other._store = other._store, None
+
+    def backup(self, target: str | Path) -> None:
+        """A consistent copy of this on-disk store at ``target`` (hard links where the file system
+        allows: cheap however big the store)."""
+        self._store.backup(str(target))
+
+    def reopen(self) -> None:
+        """Close the store and open whatever is at its path now (after a swap of folders)."""
+        self.close()
+        ox = self._ox
+        self._store = ox.Store.read_only(str(self.path)) if self.read_only else ox.Store(str(self.path))
+
     def flush(self) -> None:
-        if self.path is not None and not self.read_only:
+        """Write the store's memory buffers to its files, so that the next open need not replay
+        its log (a reader cannot, and would replay it at every open)."""
+        if self.path is not None and not self.read_only and self._store is not None:
             self._store.flush()
 
     def close(self) -> None:

@@ -1,0 +1,257 @@
+"""The one way observations get into a KB: ``linkkb import``, ``KnowledgeBase.import_file`` and
+``observe``, ``POST /observations`` and ``benchmarks/scale.py`` all call :func:`ingest`.
+
+It streams: each observation is read (JSON Lines files one line at a time, :func:`located`), validated
+against the schema (synonyms resolved; a bad one raises naming ``file:line`` and the nearest valid
+names), given its node IRI, checked against the KB in chunks, encoded as N-Quads and handed to the
+store while the store reads, so memory stays flat however many there are. Nothing is visible before
+the last observation is validated and written, by one of two writers:
+
+- **staged** (an Oxigraph store on disk, the KB folder): Oxigraph's bulk loader fills a hard-linked
+  copy of the store, which then replaces it by one journaled swap (:mod:`linkkb.staging`). A bad row,
+  Ctrl-C, SIGTERM or kill -9 before the swap leave the store untouched; the next open removes the copy.
+- **transaction** (everything else: small writes, in-memory and remote stores): one store transaction
+  (``Store.add_nquads``). An empty in-memory Oxigraph store is bulk-loaded into a fresh store and
+  swapped in, for the same speed.
+
+Idempotence, by one rule: an observation is known by its node IRI. With ``skip_held`` (imports)
+observations the KB already holds are skipped and counted; without it (``observe``) they are refused.
+With ``content_iris`` an observation without an IRI gets one made from its content (object id,
+instance id, time as given, canonical pairs, and how many identical ones came before it in the same
+import), so importing a file twice adds it once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Iterator, Sequence
+
+from linkkb.ontology import DataFormatError, Observation, UnknownRoleError, UnknownValueError
+from linkkb.ontology import namespaces as ns
+
+from .interrupts import Cancelled, deferred
+from .rdf_io import Run, check_iri, new_iri, now, observation_placement, run_iri
+
+#: Observations validated, then checked against the KB together (one query per chunk).
+CHUNK = 5000
+#: Writes of at least this many observations to an on-disk Oxigraph store are staged.
+STAGE_MIN = 5000
+
+Located = tuple[str, Observation]
+
+
+@dataclass
+class Ingested:
+    """What :func:`ingest` did: observations ``added`` and ``skipped`` (already in the KB), the node
+    IRIs written when asked for (``nodes``), and which writer wrote them."""
+
+    added: int = 0
+    skipped: int = 0
+    nodes: list[str] = field(default_factory=list)
+    writer: str = ""
+
+
+def located(paths: Sequence[str | Path], schema=None) -> Iterator[Located]:
+    """(where, observation) for every observation of data files, in order. JSON Lines files are
+    streamed (``where`` is ``file:line``); other formats are read whole (``file: observation N``)."""
+    from linkkb.ontology.jsonl import parse_line
+
+    from .sources import read_file
+
+    for path in map(Path, paths):
+        if path.suffix.lower() != ".jsonl":
+            for i, o in enumerate(read_file(path, schema), 1):
+                yield f"{path}: observation {i}", o
+            continue
+        if not path.exists() or path.is_dir():
+            read_file(path)                     # its clear error (no such file, a directory)
+        with path.open(encoding="utf-8") as f:
+            n = 0
+            try:
+                for n, line in enumerate(f, 1):
+                    if line.strip():
+                        try:
+                            o = parse_line(line)
+                        except ValueError as e:
+                            raise DataFormatError(f"{path}:{n}: malformed observation: {e}") from None
+                        yield f"{path}:{n}", o
+            except UnicodeDecodeError:
+                raise DataFormatError(f"{path}:{n + 1}: not UTF-8 text (is it a JSON Lines file?)") from None
+
+
+def numbered(observations: Iterable[Observation]) -> Iterator[Located]:
+    """(where, observation) for observations given in Python: ``observation N (object X)``."""
+    for i, o in enumerate(observations, 1):
+        yield f"observation {i}" + (f" (object {o.object_id})" if o.object_id is not None else ""), o
+
+
+class ContentIRIs:
+    """Node IRIs made from observations' content (see the module doc); holds one short digest and a
+    count per distinct content, not the content."""
+
+    def __init__(self) -> None:
+        self._seen: dict[bytes, int] = {}
+
+    def iri(self, o: Observation, pairs: list[tuple[str, str]]) -> str:
+        key = json.dumps([o.object_id, o.instance_id, o.time, sorted(pairs)])
+        short = hashlib.blake2b(key.encode(), digest_size=16).digest()
+        k = self._seen[short] = self._seen.get(short, 0) + 1
+        return ns.OBS_PREFIX + hashlib.sha256(f"{key}#{k}".encode()).hexdigest()[:32]
+
+
+def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held: bool = False,
+           content_iris: bool = False, extra_lines: Sequence[str] = (), keep_nodes: bool = False,
+           total: int | None = None, progress: bool = False, report=None) -> Ingested:
+    """Validate, encode and write observations (see the module doc); all or nothing. ``source``
+    names the run of those without their own; ``total`` (when known) picks the writer and sizes
+    the progress bar; ``report`` (a callable taking a string) is told when writing starts."""
+    kb.check_writable()
+    result = Ingested()
+    it = iter(items)
+    if progress:
+        from tqdm import tqdm
+
+        it = iter(tqdm(it, total=total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1))
+    staged = kb.store.kind == "oxigraph" and kb.store.path is not None and (total is None or total >= STAGE_MIN)
+    fresh = kb.store.kind == "oxigraph" and kb.store.path is None and len(kb.store) == 0
+    result.writer = "staged" if staged else "fresh" if fresh else "transaction"
+    nodes: list[str] | None = [] if keep_nodes or result.writer == "transaction" else None
+    new_runs: list[str] = []
+    text = _blocks(kb, it, source, skip_held, content_iris, extra_lines, result, nodes, new_runs)
+    if kb.store.kind == "oxigraph":
+        from .bulk import prefetched
+
+        text = prefetched(text)     # Python makes the next N-Quads while the store parses (no GIL)
+    if report is not None:
+        report("writing " + (f"{total} observations" if total is not None else "the observations")
+               + (" (staged, swapped in at the end) ..." if staged else " in one transaction ..."))
+    try:
+        if staged:
+            _write_staged(kb, text, result)
+        elif fresh:
+            _write_fresh(kb, text)
+        else:
+            _write_transaction(kb, text, nodes or [], new_runs)
+    finally:
+        getattr(text, "close", lambda: None)()      # a failed or cancelled write stops the helper now
+    if nodes is not None and keep_nodes:
+        result.nodes = nodes
+    return result
+
+
+def _chunks(it: Iterator[Located], size: int) -> Iterator[list[Located]]:
+    while True:
+        block = list(itertools.islice(it, size))
+        if not block:
+            return
+        yield block
+
+
+def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | None
+               ) -> list[tuple[Observation, list[int]]]:
+    """(observation with its IRI, value ids) of a chunk; raises naming the first bad one."""
+    out = []
+    names = kb.schema.value_name
+    for where, o in chunk:
+        try:
+            ids = kb.validate(o, where)
+        except (UnknownRoleError, UnknownValueError):
+            raise
+        if o.iri:
+            try:
+                check_iri(o.iri)
+            except DataFormatError as e:
+                raise DataFormatError(f"{where}: {e}") from None
+            if o.iri in seen:
+                raise DataFormatError(f"{where}: the observation IRI <{o.iri}> appears twice in one import")
+            seen.add(o.iri)
+        elif content is not None:
+            o = Observation(o.pairs, o.object_id, o.instance_id, o.time, o.source,
+                            content.iri(o, [names(g) for g in ids]))
+        out.append((o, ids))
+    return out
+
+
+def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, content_iris: bool,
+            extra_lines: Sequence[str], result: Ingested, nodes: list[str] | None,
+            new_runs: list[str]) -> Iterator[str]:
+    """The N-Quads text of the observations, one block per observation, then their run nodes."""
+    stamp = now()
+    batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"), label=source or "observe")
+    runs: dict[str, Run] = {}
+    encode = kb.encoder.observation
+    seen: set[str] = set()
+    content = ContentIRIs() if content_iris else None
+    used_batch = False
+    for chunk in _chunks(it, CHUNK):
+        placed = _validated(kb, chunk, seen, content)
+        held = kb.held([o.iri for o, _ in placed if o.iri])
+        if held and not skip_held:
+            raise DataFormatError(f"observations already in the KB: {', '.join(sorted(held)[:3])}")
+        for o, ids in placed:
+            if o.iri in held:
+                result.skipped += 1
+                continue
+            node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
+            used_batch = used_batch or run is batch_run
+            if nodes is not None:
+                nodes.append(node)
+            result.added += 1
+            yield encode(node, ids, obj, o.instance_id, at, run.iri)
+    if not result.added:
+        return
+    for run in ([batch_run] if used_batch else []) + list(runs.values()):
+        if (run is batch_run and not source) or not kb.holds_node(run.iri):
+            new_runs.append(run.iri)
+        yield from run.lines(ns.OBSERVED_GRAPH)
+    yield from extra_lines
+
+
+def _write_staged(kb, text: Iterator[str], result: Ingested) -> None:
+    """Bulk-load a copy of the on-disk store, then swap it in (:class:`linkkb.staging.Staging`)."""
+    from .staging import Staging
+
+    staging = Staging(kb.path, kb.store.path.name)
+    staged = None
+    with deferred() as window:
+        try:
+            staged = staging.open(kb.store)
+            staged.bulk_load(text, check=window.check)
+            window.check()
+            if not result.added:            # every observation was skipped: nothing to swap in
+                staging.abort(staged)
+                return
+            meta = kb.meta(new_data_version=True)
+            staging.commit(staged, kb.store, meta)
+        except BaseException:
+            staging.abort(staged)
+            raise
+        kb.data_version = meta["data_version"]
+        kb.writes += 1              # inside the window: a signal after this is after the commit
+
+
+def _write_fresh(kb, text: Iterator[str]) -> None:
+    """An empty in-memory store: bulk-load a fresh one and take its contents at the end."""
+    fresh = kb.store.fresh()
+    with deferred() as window:
+        fresh.bulk_load(text, check=window.check)
+        window.check()
+        kb.new_data_version()
+        kb.store.take(fresh)
+        kb.writes += 1
+
+
+def _write_transaction(kb, text: Iterator[str], nodes: list[str], new_runs: list[str]) -> None:
+    """One store transaction, undone under SIGINT / SIGTERM that arrive while it commits."""
+    kb.new_data_version()
+    with deferred() as window:
+        kb.store.add_nquads(text, check=window.check)
+        if window.arrived() is not None:
+            kb.delete_nodes(nodes + new_runs)
+            raise Cancelled(window.signum)
+        kb.writes += 1
