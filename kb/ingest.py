@@ -41,6 +41,9 @@ from .rdf_io import Run, check_iri, new_iri, now, observation_placement, run_iri
 CHUNK = 5000
 #: Writes of at least this many observations to an on-disk Oxigraph store are staged.
 STAGE_MIN = 5000
+#: Observations per bulk_load call of a staged write (~1.2M quads of the household world): Oxigraph's
+#: bulk loader holds a whole call's batches in memory (measured in benchmarks/scale.py).
+BULK_PIECES = 50_000
 
 Located = tuple[str, Observation]
 
@@ -221,7 +224,8 @@ def _write_staged(kb, text: Iterator[str], result: Ingested) -> None:
     with deferred() as window:
         try:
             staged = staging.open(kb.store)
-            staged.bulk_load(text, check=window.check)
+            while staged.bulk_load(itertools.islice(text, BULK_PIECES), check=window.check) == BULK_PIECES:
+                pass                        # one bulk_load per block: its memory is that of one block
             window.check()
             if not result.added:            # every observation was skipped: nothing to swap in
                 staging.abort(staged)

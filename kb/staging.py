@@ -59,11 +59,15 @@ class Staging:
         """Make the staged store the KB's store and ``meta`` its kb.json, all or nothing: closes
         ``staged``, writes the journal, swaps the folders, reopens ``live`` on the new store."""
         staged.close()
-        write_text(self.folder / JOURNAL, json.dumps({"staging": self.path.name, "store": self.store_dir,
-                                                      "old": f"{OLD_PREFIX}{self.id}", "meta": meta}))
+        self.write_journal(meta)
         live.close()
         finish(self.folder)
         live.reopen()
+
+    def write_journal(self, meta: dict) -> None:
+        """The commit point: from now on every open finishes the swap (one atomic rename)."""
+        write_text(self.folder / JOURNAL, json.dumps({"staging": self.path.name, "store": self.store_dir,
+                                                      "old": f"{OLD_PREFIX}{self.id}", "meta": meta}))
 
     def abort(self, staged=None) -> None:
         """Drop the staged copy (nothing of it was ever visible)."""
