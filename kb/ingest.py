@@ -115,12 +115,15 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
     the progress bar; ``report`` (a callable taking a string) is told when writing starts."""
     kb.check_writable()
     result = Ingested()
+    staged = kb.store.kind == "oxigraph" and kb.store.path is not None and (total is None or total >= STAGE_MIN)
+    if report is not None:              # before the progress bar, which then takes the line
+        report("writing " + (f"{total} observations" if total is not None else "the observations")
+               + (" (staged, swapped in at the end) ..." if staged else " in one transaction ..."))
     it = iter(items)
     if progress:
         from tqdm import tqdm
 
         it = iter(tqdm(it, total=total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1))
-    staged = kb.store.kind == "oxigraph" and kb.store.path is not None and (total is None or total >= STAGE_MIN)
     fresh = kb.store.kind == "oxigraph" and kb.store.path is None and len(kb.store) == 0
     result.writer = "staged" if staged else "fresh" if fresh else "transaction"
     nodes: list[str] | None = [] if keep_nodes or result.writer == "transaction" else None
@@ -130,9 +133,6 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
         from .bulk import prefetched
 
         text = prefetched(text)     # Python makes the next N-Quads while the store parses (no GIL)
-    if report is not None:
-        report("writing " + (f"{total} observations" if total is not None else "the observations")
-               + (" (staged, swapped in at the end) ..." if staged else " in one transaction ..."))
     try:
         if staged:
             _write_staged(kb, text, result)
