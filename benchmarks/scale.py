@@ -6,8 +6,8 @@ proportionally more objects, about 15 situated instances each) a fresh subproces
 1. **generate**: draw the world and stream it to a JSON Lines file, one observation at a time
    (the per-object draws are held; the instances are drawn and written lazily, in the generator's
    own order, so the file equals ``HouseholdWorld().sample(seed, n_objects, n)``).
-2. **import**: stream that file into a KB (in-memory Oxigraph) with ``linkkb.bulk.import_observations``:
-   parse, validate, encode, N-Quads, all in one store transaction, never holding all observations.
+2. **import**: stream that file into a KB (in-memory Oxigraph) with ``KnowledgeBase.import_file`` (the
+   one import path, ``linkkb.ingest``): parse, validate, encode, N-Quads, never holding all observations.
 3. **query**: the wet-objects-per-room SPARQL query through the KB and, interleaved with it, pyoxigraph's
    own ``query`` call on the same store (median of 5 each, wall and CPU): the KB's overhead side by side.
 4. **read back**: the training Dataset streamed from the store (``linkkb.bulk.read_dataset``).
@@ -22,6 +22,8 @@ Time is wall clock and process CPU; memory is the step's peak resident set size 
 (Linux VmHWM, reset before each step), so it includes what earlier steps keep (the store).
 
     .venv/bin/python benchmarks/scale.py --sizes 1000,10000          # quick
+    .venv/bin/python benchmarks/scale.py --import --sizes 100000,1000000 --out docs/results/scale-import
+                                # `linkkb import` as a process, on disk and in memory, beside raw bulk_load
     nice -n 10 .venv/bin/python benchmarks/scale.py                  # 1k .. 1M (long)
 """
 
@@ -169,7 +171,8 @@ def run_size(n: int, tmp: Path, train_max: int) -> dict:
     import numpy as np
 
     from linkkb import KnowledgeBase
-    from linkkb.bulk import import_observations, iter_jsonl, read_dataset
+    from linkkb.bulk import read_dataset
+    from linkkb.ingest import located, nquads
     from linkkb.ontology import Query
     from linkkb.ontology.jsonl import observation_to_json
 
@@ -180,12 +183,10 @@ def run_size(n: int, tmp: Path, train_max: int) -> dict:
             for o in stream_world(n):
                 f.write(json.dumps(observation_to_json(o)) + "\n")
     kb = KnowledgeBase("link")
-    from linkkb.bulk import nquads
-
     with open(tmp / f"world-{n}.nq", "w") as f:      # the raw store's input: the text the import writes
-        f.writelines(nquads(kb, iter_jsonl(path), source="scale"))
+        f.writelines(nquads(kb, located([path]), source="scale"))
     with Step(out, "import"):
-        added = import_observations(kb, iter_jsonl(path), source="scale", progress=n >= 100_000, total=n)
+        added = kb.import_file(path, progress=n >= 100_000)
     assert added == n
     out["triples"] = kb.store.count()
     # the KB's query and pyoxigraph's own call on the same store, interleaved (side by side, one process)
@@ -274,12 +275,22 @@ def main() -> None:
     ap.add_argument("--nproc", type=int, default=1,
                     help="--train-only: train data-parallel in this many processes (torchrun, gloo), each "
                          "with --threads threads, as `torchrun -m linkkb train --distributed`")
+    ap.add_argument("--import", dest="import_only", action="store_true",
+                    help="only `linkkb import` (CLI processes, on disk and in memory) beside raw bulk_load "
+                         "(benchmarks/scale_import.py)")
+    ap.add_argument("--out", type=Path, default=None, help="--import: write OUT.txt and OUT.json")
     ap.add_argument("--case", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.import_only:
+        from scale_import import main as import_main
+
+        import_main([int(x) for x in args.sizes.split(",")], args.out)
+        return
     if args.case:
         mode, n, tmp = args.case
         # import everything now, so a long run is not changed by edits to the checkout meanwhile
         import linkkb.bulk  # noqa: F401
+        import linkkb.ingest  # noqa: F401
         import linkkb.knowledge_base  # noqa: F401
         import linkkb.reasoners.link_ar  # noqa: F401
         from linkkb.ontology import load_schema

@@ -147,6 +147,12 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
     return result
 
 
+def nquads(kb, items: Iterable[Located], source: str | None = None, content_iris: bool = True) -> Iterator[str]:
+    """The N-Quads text that importing ``items`` into ``kb`` would write (validated; nothing is
+    written): the input of the raw-store comparisons in ``benchmarks/``."""
+    return _blocks(kb, iter(items), source, True, content_iris, (), Ingested(), None, [])
+
+
 def _chunks(it: Iterator[Located], size: int) -> Iterator[list[Located]]:
     while True:
         block = list(itertools.islice(it, size))

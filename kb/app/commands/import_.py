@@ -1,7 +1,8 @@
 """``linkkb import FILE...``: load data files into a knowledge base, all or nothing.
 
-One transaction: a bad row anywhere, Ctrl-C (SIGINT) or SIGTERM leave the KB as it was ("cancelled,
-nothing imported"), and a failed first import into a new folder leaves no folder. Importing is
+All or nothing (``linkkb.ingest``): a bad row anywhere, Ctrl-C (SIGINT) or SIGTERM leave the KB as it
+was ("cancelled, nothing imported"), kill -9 too (the next open drops the unfinished copy), and a failed
+first import into a new folder leaves no folder. Importing is
 idempotent: observations the KB already holds are skipped and counted (the rule, the same for every
 format, is in ``KnowledgeBase.import_file``).
 """
@@ -63,15 +64,15 @@ def run(args: argparse.Namespace) -> int:
             raise Cancelled(getattr(e, "signum", 2)) from None
         raise
     with deferred():                        # committed: a signal now must not look like a failure
-        s = kb.stats()
+        total, kind = len(kb), kb.store.kind     # not kb.stats(): its scans take longer than a big import
         kb.close()
     seconds = time.perf_counter() - start
-    print(table([[int(n), n.skipped, s.observations, s.objects, s.triples, f"{seconds:.2f}"]],
-                ["imported", "already in the KB (skipped)", "observations", "objects", "triples", "seconds"]))
+    print(table([[int(n), n.skipped, total, f"{seconds:.2f}"]],
+                ["imported", "already in the KB (skipped)", "observations in the KB", "seconds"]))
     if n.skipped and not n:
         note(f"nothing imported: all {n.skipped} observations are already in the KB")
     elif n.skipped:
         note(f"skipped {n.skipped} observations the KB already holds")
-    if args.kb is None and s.store != "sparql":
+    if args.kb is None and kind != "sparql":
         note("note: imported into an in-memory KB that is now discarded; use --kb DIR to keep it")
     return 0
