@@ -112,9 +112,12 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
             report.written += 1
     if not jobs:
         return report
-    kb.store.add_nquads(lines)
-    report.runs = [r.iri for r in runs.values()]
-    report.replaced = _drop_older(kb, model.name, {(o.object_id, r) for o, r in jobs}, set(report.runs))
+    from .ingest import staged_write
+
+    with staged_write(kb):          # the new predictions and the removal of those they replace: one commit
+        kb.store.add_nquads(lines)
+        report.runs = [r.iri for r in runs.values()]
+        report.replaced = _drop_older(kb, model.name, {(o.object_id, r) for o, r in jobs}, set(report.runs))
     return report
 
 

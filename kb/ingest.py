@@ -27,6 +27,7 @@ import hashlib
 import itertools
 import json
 import sys
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Iterator, Sequence
@@ -243,6 +244,33 @@ def _write_staged(kb, text: Iterator[str], result: Ingested) -> None:
             raise
         kb.data_version = meta["data_version"]
         kb.writes += 1              # inside the window: a signal after this is after the commit
+
+
+@contextmanager
+def staged_write(kb) -> Iterator[None]:
+    """Inside, ``kb.store`` is a hard-linked copy of the KB folder's store; on leaving, the copy is
+    swapped in as one commit (kill -9, an error, Ctrl-C or SIGTERM before it: the store is as it
+    was). For writes of several transactions (``infer``: its predictions, then the removal of those
+    they replace). Stores other than an on-disk Oxigraph write in place."""
+    if kb.store.kind != "oxigraph" or kb.store.path is None or kb.path is None:
+        yield
+        return
+    from .staging import Staging
+
+    live = kb.store
+    staging = Staging(kb.path, live.path.name)
+    staged = None
+    with deferred() as window:
+        try:
+            staged = kb.store = staging.open(live)
+            yield
+            window.check()
+            kb.store = live
+            staging.commit(staged, live, kb.meta())
+        except BaseException:
+            kb.store = live
+            staging.abort(staged)
+            raise
 
 
 def _write_fresh(kb, text: Iterator[str]) -> None:
