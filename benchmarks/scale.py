@@ -260,7 +260,7 @@ def gib(b: int) -> str:
     return f"{b / 2**30:.2f}"
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", default="1000,10000,100000,1000000")
     ap.add_argument("--train-max", type=int, default=10**9,
@@ -280,7 +280,11 @@ def main() -> None:
                          "(benchmarks/scale_import.py)")
     ap.add_argument("--out", type=Path, default=None, help="--import: write OUT.txt and OUT.json")
     ap.add_argument("--case", nargs=3, help=argparse.SUPPRESS)
-    args = ap.parse_args()
+    return ap.parse_args()
+
+
+def main() -> None:
+    args = parse_args()
     if args.import_only:
         from scale_import import main as import_main
 

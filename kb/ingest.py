@@ -275,7 +275,9 @@ def staged_write(kb) -> Iterator[None]:
 
 def _write_fresh(kb, text: Iterator[str]) -> None:
     """An empty in-memory store: bulk-load a fresh one and take its contents at the end."""
-    fresh = kb.store.fresh()
+    from .store import OxigraphStore
+
+    fresh = OxigraphStore()
     with deferred() as window:
         fresh.bulk_load(text, check=window.check)
         window.check()

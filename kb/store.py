@@ -1,13 +1,10 @@
 """RDF stores behind one small interface: rdflib in memory, or Oxigraph (pyoxigraph) in memory or on disk.
 
-The knowledge base writes N-Quads lines that it builds itself (terms in N-Triples syntax, see
-:func:`nt_iri` and :func:`nt_literal`) and reads back python values: an IRI comes back as :class:`IRI`
-(a ``str``), a literal as ``int``, ``float``, ``bool`` or ``str``. Every write is all or nothing:
-Oxigraph loads a batch in one transaction; the rdflib store undoes a batch that failed half-way.
-
-Choose a backend with one argument: ``open_store("oxigraph")`` (the default: measured faster and
-smaller, see ``benchmarks/kb_ingest.py``), ``open_store("oxigraph", path)`` on disk, or
-``open_store("memory")`` for rdflib's pure-python memory store.
+The knowledge base writes N-Quads lines it builds itself (:func:`nt_iri`, :func:`nt_literal`) and reads
+back python values (an IRI as :class:`IRI`, a ``str``; literals as int, float, bool or str). ``add_nquads``
+is all or nothing (one Oxigraph transaction; rdflib undoes); Oxigraph's ``bulk_load`` is not (see
+:mod:`linkkb.ingest`). Choose a backend with ``open_store`` (:mod:`linkkb.stores`): ``"oxigraph"`` (the
+default, measured faster and smaller in ``benchmarks/kb_ingest.py``), with a path on disk, or ``"memory"``.
 """
 
 from __future__ import annotations
@@ -328,10 +325,8 @@ class OxigraphStore(Store):
                     self._store.dump(f, format=rdf_format, from_graph=ox.NamedNode(g), **kw)
 
     def bulk_load(self, pieces: Iterable[str], check: Callable[[], None] | None = None) -> int:
-        """Add N-Quads text with Oxigraph's bulk loader: fast and in bounded memory, but NOT one
-        transaction (a failure leaves part of it), so callers load into a store nobody reads yet (see
-        :mod:`linkkb.ingest`). ``pieces`` and ``check`` as for :meth:`add_nquads`; returns how many
-        pieces."""
+        """Add N-Quads with Oxigraph's bulk loader (as :meth:`add_nquads`): fast, bounded memory, NOT
+        one transaction, so :mod:`linkkb.ingest` loads only stores nobody reads yet."""
         self._writable()
         source = _LineReader(pieces, check=check)
         try:
@@ -340,28 +335,21 @@ class OxigraphStore(Store):
             raise DataFormatError(f"invalid RDF built for the store: {e}") from None
         return source.count
 
-    def fresh(self) -> "OxigraphStore":
-        """A new empty in-memory store of the same kind (to load and then :meth:`take` from)."""
-        return OxigraphStore()
-
     def take(self, other: "OxigraphStore") -> None:
         """Hold ``other``'s contents from now on (an in-memory swap; ``other`` is emptied)."""
         self._store, other._store = other._store, None
 
     def backup(self, target: str | Path) -> None:
-        """A consistent copy of this on-disk store at ``target`` (hard links where the file system
-        allows: cheap however big the store)."""
+        """A consistent copy of this on-disk store at ``target`` (hard links: cheap at any size)."""
         self._store.backup(str(target))
 
     def reopen(self) -> None:
         """Close the store and open whatever is at its path now (after a swap of folders)."""
         self.close()
-        ox = self._ox
-        self._store = ox.Store.read_only(str(self.path)) if self.read_only else ox.Store(str(self.path))
+        self._store = (self._ox.Store.read_only if self.read_only else self._ox.Store)(str(self.path))
 
     def flush(self) -> None:
-        """Write the store's memory buffers to its files, so that the next open need not replay
-        its log (a reader cannot, and would replay it at every open)."""
+        """Write memory buffers to files: the next open (a reader cannot flush) replays no log."""
         if self.path is not None and not self.read_only and self._store is not None:
             self._store.flush()
 
