@@ -79,8 +79,8 @@ def prepare(n: int, tmp: Path) -> tuple[Path, Path]:
     return jsonl, nq
 
 
-def run_size(n: int, tmp: Path) -> dict:
-    """The four cases at one size (fresh targets each)."""
+def run_size(n: int, tmp: Path, save=lambda partial: None) -> dict:
+    """The four cases at one size (fresh targets each); ``save`` gets the results so far after each."""
     jsonl, nq = prepare(n, tmp)
     cli = [sys.executable, "-m", "linkkb.app.cli", "import", str(jsonl)]
     cases = {"linkkb import --kb DIR (on disk)": cli + ["--kb", str(tmp / "kb")],
@@ -94,6 +94,7 @@ def run_size(n: int, tmp: Path) -> dict:
         print(f"    {out[name]['s']:.1f} s, {out[name]['peak'] / 2**30:.2f} GiB", file=sys.stderr, flush=True)
         for target in ("kb", "raw"):
             shutil.rmtree(tmp / target, ignore_errors=True)
+        save(out)
     return out
 
 
@@ -112,11 +113,17 @@ def main(sizes: list[int], out: Path | None) -> None:
     from linkkb.ontology.text import table
 
     head = f"benchmarks/scale.py --import: {machine()} (at start; a shared machine)"
-    results = []
+    results: list[dict] = []
+
+    def save(partial: dict) -> None:            # after every case: a long run that stops keeps its rows
+        if out is not None:
+            out.with_suffix(".json").write_text(json.dumps({"machine": head, "partial": True,
+                                                            "results": results + [partial]}, indent=1) + "\n")
+
     for n in sizes:
         with tempfile.TemporaryDirectory(prefix="linkkb-scale-import-") as tmp:
             print(f"{n:,} observations", file=sys.stderr, flush=True)
-            results.append(run_size(n, Path(tmp)))
+            results.append(run_size(n, Path(tmp), save))
             print(json.dumps(results[-1]), file=sys.stderr, flush=True)
     text = "\n".join([head, f"load average at the end {os.getloadavg()[0]:.1f}", "",
                       table(table_rows(results), ["observations", "path", "wall s", "cpu s", "peak RSS GiB",
