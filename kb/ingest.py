@@ -30,7 +30,7 @@ import sys
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator, Sequence
+from typing import Callable, Iterable, Iterator, Sequence
 
 from linkkb.ontology import DataFormatError, Observation, UnknownRoleError, UnknownValueError
 from linkkb.ontology import namespaces as ns
@@ -58,6 +58,7 @@ class Ingested:
     skipped: int = 0
     nodes: list[str] = field(default_factory=list)
     writer: str = ""
+    announce: Callable[[], None] | None = None
 
 
 def located(paths: Sequence[str | Path], schema=None) -> Iterator[Located]:
@@ -117,14 +118,16 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
     kb.check_writable()
     result = Ingested()
     staged = kb.store.kind == "oxigraph" and kb.store.path is not None and (total is None or total >= STAGE_MIN)
-    if report is not None:              # before the progress bar, which then takes the line
-        report("writing " + (f"{total} observations" if total is not None else "the observations")
-               + (" (staged, swapped in at the end) ..." if staged else " in one transaction ..."))
     it = iter(items)
-    if progress:
+    if progress:        # shown after 2 s: a quick error stays the only line
         from tqdm import tqdm
 
-        it = iter(tqdm(it, total=total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1))
+        it = iter(tqdm(it, total=total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1,
+                       delay=2))
+    if report is not None:              # once the first chunk is valid, as the store starts to read
+        what = (f"{total} observations" if total is not None else "the observations")
+        result.announce = lambda: report(f"writing {what} " + ("(staged, swapped in at the end) ..." if staged
+                                                                 else "in one transaction ..."))
     fresh = kb.store.kind == "oxigraph" and kb.store.path is None and len(kb.store) == 0
     result.writer = "staged" if staged else "fresh" if fresh else "transaction"
     nodes: list[str] | None = [] if keep_nodes or result.writer == "transaction" else None
@@ -140,7 +143,7 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
         elif fresh:
             _write_fresh(kb, text)
         else:
-            _write_transaction(kb, text, nodes or [], new_runs)
+            _write_transaction(kb, text, nodes if nodes is not None else [], new_runs)
     finally:
         getattr(text, "close", lambda: None)()      # a failed or cancelled write stops the helper now
     if nodes is not None and keep_nodes:
@@ -201,6 +204,9 @@ def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, cont
     for chunk in _chunks(it, CHUNK):
         placed = _validated(kb, chunk, seen, content)
         held = kb.held([o.iri for o, _ in placed if o.iri])
+        if result.announce is not None:
+            result.announce()
+            result.announce = None
         if held and not skip_held:
             raise DataFormatError(f"observations already in the KB: {', '.join(sorted(held)[:3])}")
         for o, ids in placed:
