@@ -36,6 +36,8 @@ JOURNAL = "commit.json"
 STAGING_PREFIX = ".staging-"
 OLD_PREFIX = ".old-"
 RECOVERY_LOCK = "recovery.lock"
+#: What a killed write can leave in the folder: copies, replaced stores, temp files of kb.json and the journal.
+LEFTOVERS = (STAGING_PREFIX, OLD_PREFIX, ".kb.json.", f".{JOURNAL}.")
 
 
 class Staging:
@@ -60,7 +62,7 @@ class Staging:
         ``staged``, writes the journal, swaps the folders, reopens ``live`` on the new store."""
         staged.close()
         self.write_journal(meta)
-        live.close()
+        live.close()                # before the rename: RocksDB writes to the path it was opened at
         finish(self.folder)
         live.reopen()
 
@@ -102,8 +104,7 @@ def recover(folder: Path) -> None:
     while holding the folder's lock (shared or exclusive), so no live writer is staging: any
     staging folder found then is an orphan."""
     folder = Path(folder)
-    if not folder.is_dir() or not any(p.name == JOURNAL or p.name.startswith((STAGING_PREFIX, OLD_PREFIX))
-                                      for p in folder.iterdir()):
+    if not folder.is_dir() or not any(p.name == JOURNAL or p.name.startswith(LEFTOVERS) for p in folder.iterdir()):
         return
     fd = os.open(folder / RECOVERY_LOCK, os.O_RDWR | os.O_CREAT, 0o644)
     try:
@@ -112,6 +113,8 @@ def recover(folder: Path) -> None:
         for p in folder.iterdir():
             if p.name.startswith((STAGING_PREFIX, OLD_PREFIX)):
                 shutil.rmtree(p, ignore_errors=True)
+            elif p.name.startswith(LEFTOVERS):      # a temp file of kb.json or the journal, never renamed
+                p.unlink(missing_ok=True)
     finally:
         fcntl.flock(fd, fcntl.LOCK_UN)
         os.close(fd)

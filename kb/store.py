@@ -343,10 +343,20 @@ class OxigraphStore(Store):
         """A consistent copy of this on-disk store at ``target`` (hard links: cheap at any size)."""
         self._store.backup(str(target))
 
-    def reopen(self) -> None:
-        """Close the store and open whatever is at its path now (after a swap of folders)."""
-        self.close()
-        self._store = (self._ox.Store.read_only if self.read_only else self._ox.Store)(str(self.path))
+    def reopen(self, wait: float = 30.0) -> None:
+        """Open what is at the path now (after a swap of folders; closed before it); waits up to
+        ``wait`` s for queries of other threads that still hold the old store."""
+        import time
+
+        deadline = time.monotonic() + wait
+        while True:
+            try:
+                self._store = (self._ox.Store.read_only if self.read_only else self._ox.Store)(str(self.path))
+                return
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.05)
 
     def flush(self) -> None:
         """Write memory buffers to files: the next open (a reader cannot flush) replays no log."""
