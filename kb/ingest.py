@@ -169,7 +169,7 @@ def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | 
                ) -> list[tuple[Observation, list[int]]]:
     """(observation with its IRI, value ids) of a chunk; raises naming the first bad one."""
     out = []
-    names = kb.schema.value_name
+    names = kb.schema.value_names.__getitem__
     for where, o in chunk:
         try:
             ids = kb.validate(o, where)

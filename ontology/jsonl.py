@@ -67,8 +67,9 @@ def parse_line(line: str) -> Observation:
     for key in ("time", "source", "iri"):
         if d.get(key) is not None and not isinstance(d[key], str):
             raise ValueError(f"'{key}' must be a string, not {_kind(d[key])}")
-    return Observation.make(pairs, _id(d, "object_id"), _id(d, "instance_id"), d.get("time"), d.get("source"),
-                            d.get("iri"))
+    oid, iid = _id(d, "object_id"), _id(d, "instance_id")
+    return Observation(tuple(pairs), None if oid is None else str(oid), None if iid is None else str(iid),  # checked
+                       d.get("time"), d.get("source"), d.get("iri"))                                  # above
 
 
 def _value(role: str, v: object) -> str:
