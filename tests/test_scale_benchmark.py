@@ -30,3 +30,16 @@ def test_one_epoch_is_the_passes_asked_for(flags, passes, processes):
     assert result.get("processes") == processes
     assert info["train_rows"] + info["valid_rows"] == 1500
     assert f"{passes} order(s) per observation" in table and "1,500" in table
+
+
+def test_the_import_benchmark_runs_linkkb_import_beside_raw_bulk_load(tmp_path):
+    r = subprocess.run([sys.executable, str(SCRIPT), "--import", "--sizes", "300", "--out", str(tmp_path / "x")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    data = json.loads((tmp_path / "x.json").read_text())
+    [result] = data["results"]
+    cases = [k for k, v in result.items() if isinstance(v, dict)]
+    assert cases == ["linkkb import --kb DIR (on disk)", "linkkb import (in memory)",
+                     "raw Store(path).bulk_load (on disk)", "raw Store().bulk_load (in memory)"]
+    assert all(result[c]["s"] > 0 and result[c]["cpu"] > 0 and result[c]["peak"] > 0 for c in cases)
+    assert "cores" in data["machine"] and "cores" in r.stdout and (tmp_path / "x.txt").read_text().strip()
