@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Sequence
 
-from linkkb.ontology import DataFormatError, Observation, UnknownRoleError, UnknownValueError
+from linkkb.ontology import DataFormatError, Observation
 from linkkb.ontology import namespaces as ns
 
 from .interrupts import Cancelled, deferred
@@ -171,10 +171,7 @@ def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | 
     out = []
     names = kb.schema.value_names.__getitem__
     for where, o in chunk:
-        try:
-            ids = kb.validate(o, where)
-        except (UnknownRoleError, UnknownValueError):
-            raise
+        ids = kb.validate(o, where)         # unknown names raise, naming ``where`` and the nearest ones
         if o.iri:
             try:
                 check_iri(o.iri)
