@@ -55,12 +55,19 @@ def parse_line(line: str) -> Observation:
     if "properties" not in d:
         raise ValueError("missing key 'properties'")
     props = d["properties"]
-    if not isinstance(props, list) or not all(isinstance(p, list) and len(p) == 2 for p in props):
+    if not isinstance(props, list):
         raise ValueError("'properties' must be a list of [role, value] pairs")
     if not props:
         raise ValueError("'properties' is empty: an observation needs at least one [role, value] pair")
     pairs = []
-    for role, value in props:
+    for p in props:
+        if type(p) is list and len(p) == 2:
+            role, value = p
+            if type(role) is str and type(value) is str and role.strip() and value.strip():
+                pairs.append((role, value))         # the common case, checked in one step
+                continue
+        else:
+            raise ValueError("'properties' must be a list of [role, value] pairs")
         if not isinstance(role, str) or not role.strip():
             raise ValueError(f"a role must be a non-empty string, not {_kind(role)}")
         pairs.append((role, _value(role, value)))
