@@ -279,6 +279,8 @@ def parse_args() -> argparse.Namespace:
                     help="only `linkkb import` (CLI processes, on disk and in memory) beside raw bulk_load "
                          "(benchmarks/scale_import.py)")
     ap.add_argument("--out", type=Path, default=None, help="--import: write OUT.txt and OUT.json")
+    ap.add_argument("--cases", default="disk,raw-disk,memory,raw-memory",
+                    help="--import: which cases, of disk, raw-disk, memory, raw-memory")
     ap.add_argument("--case", nargs=3, help=argparse.SUPPRESS)
     return ap.parse_args()
 
@@ -288,7 +290,7 @@ def main() -> None:
     if args.import_only:
         from scale_import import main as import_main
 
-        import_main([int(x) for x in args.sizes.split(",")], args.out)
+        import_main([int(x) for x in args.sizes.split(",")], args.out, tuple(args.cases.split(",")))
         return
     if args.case:
         mode, n, tmp = args.case

@@ -11,6 +11,7 @@ seconds (user + system, its threads included) and peak resident set size (``wait
   in memory, each in a bare ``python -c`` process (so both sides pay an interpreter start).
 
 The ratio is the import's rate over raw on-disk ``bulk_load``'s, per wall second and per CPU second.
+The on-disk pair runs first, one right after the other (``--cases`` picks cases).
 Prints a table; ``--out`` writes it as .txt and the numbers as .json. Run through ``scale.py --import``.
 """
 
@@ -79,14 +80,19 @@ def prepare(n: int, tmp: Path) -> tuple[Path, Path]:
     return jsonl, nq
 
 
-def run_size(n: int, tmp: Path, save=lambda partial: None) -> dict:
-    """The four cases at one size (fresh targets each); ``save`` gets the results so far after each."""
+#: The cases by short name (``--cases``), in the order they run.
+CASES = {"disk": "linkkb import --kb DIR (on disk)", "raw-disk": "raw Store(path).bulk_load (on disk)",
+         "memory": "linkkb import (in memory)", "raw-memory": "raw Store().bulk_load (in memory)"}
+
+
+def run_size(n: int, tmp: Path, save=lambda partial: None, only: tuple[str, ...] = tuple(CASES)) -> dict:
+    """The cases at one size (fresh targets each); ``save`` gets the results so far after each."""
     jsonl, nq = prepare(n, tmp)
     cli = [sys.executable, "-m", "linkkb.app.cli", "import", str(jsonl)]
-    cases = {"linkkb import --kb DIR (on disk)": cli + ["--kb", str(tmp / "kb")],
-             "linkkb import (in memory)": cli,
-             "raw Store(path).bulk_load (on disk)": [sys.executable, "-c", RAW, str(tmp / "raw"), str(nq)],
-             "raw Store().bulk_load (in memory)": [sys.executable, "-c", RAW, "-", str(nq)]}
+    commands = {"disk": cli + ["--kb", str(tmp / "kb")], "memory": cli,
+                "raw-disk": [sys.executable, "-c", RAW, str(tmp / "raw"), str(nq)],
+                "raw-memory": [sys.executable, "-c", RAW, "-", str(nq)]}
+    cases = {CASES[k]: commands[k] for k in CASES if k in only}
     out: dict = {"n": n, "nquads_bytes": nq.stat().st_size}
     for name, cmd in cases.items():
         print(f"  {n:,}: {name} ...", file=sys.stderr, flush=True)
@@ -101,15 +107,16 @@ def run_size(n: int, tmp: Path, save=lambda partial: None) -> dict:
 def table_rows(results: list[dict]) -> list[list[str]]:
     rows = []
     for r in results:
-        base = r["raw Store(path).bulk_load (on disk)"]
+        base = r.get(CASES["raw-disk"])
         for name in [k for k in r if isinstance(r[k], dict)]:
             m = r[name]
             rows.append([f"{r['n']:,}", name, f"{m['s']:.1f}", f"{m['cpu']:.1f}", f"{m['peak'] / 2**30:.2f}",
-                         f"{r['n'] / m['s']:,.0f}", f"{base['s'] / m['s']:.2f}", f"{base['cpu'] / m['cpu']:.2f}"])
+                         f"{r['n'] / m['s']:,.0f}", f"{base['s'] / m['s']:.2f}" if base else "-",
+                         f"{base['cpu'] / m['cpu']:.2f}" if base else "-"])
     return rows
 
 
-def main(sizes: list[int], out: Path | None) -> None:
+def main(sizes: list[int], out: Path | None, only: tuple[str, ...] = tuple(CASES)) -> None:
     from linkkb.ontology.text import table
 
     head = f"benchmarks/scale.py --import: {machine()} (at start; a shared machine)"
@@ -123,7 +130,7 @@ def main(sizes: list[int], out: Path | None) -> None:
     for n in sizes:
         with tempfile.TemporaryDirectory(prefix="linkkb-scale-import-") as tmp:
             print(f"{n:,} observations", file=sys.stderr, flush=True)
-            results.append(run_size(n, Path(tmp), save))
+            results.append(run_size(n, Path(tmp), save, only))
             print(json.dumps(results[-1]), file=sys.stderr, flush=True)
     text = "\n".join([head, f"load average at the end {os.getloadavg()[0]:.1f}", "",
                       table(table_rows(results), ["observations", "path", "wall s", "cpu s", "peak RSS GiB",

@@ -39,7 +39,7 @@ def test_the_import_benchmark_runs_linkkb_import_beside_raw_bulk_load(tmp_path):
     data = json.loads((tmp_path / "x.json").read_text())
     [result] = data["results"]
     cases = [k for k, v in result.items() if isinstance(v, dict)]
-    assert cases == ["linkkb import --kb DIR (on disk)", "linkkb import (in memory)",
-                     "raw Store(path).bulk_load (on disk)", "raw Store().bulk_load (in memory)"]
+    assert cases == ["linkkb import --kb DIR (on disk)", "raw Store(path).bulk_load (on disk)",
+                     "linkkb import (in memory)", "raw Store().bulk_load (in memory)"]
     assert all(result[c]["s"] > 0 and result[c]["cpu"] > 0 and result[c]["peak"] > 0 for c in cases)
     assert "cores" in data["machine"] and "cores" in r.stdout and (tmp_path / "x.txt").read_text().strip()
