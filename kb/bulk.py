@@ -21,6 +21,8 @@ import numpy as np
 from linkkb.ontology import Dataset, DataFormatError
 from linkkb.ontology import namespaces as ns
 
+from .reading import natural_key
+
 _DONE = object()
 
 
@@ -74,12 +76,6 @@ def prefetched(pieces: Iterable[str], chunk: int = 1000, depth: int = 8) -> Iter
         helper.join()
 
 
-def _natural(text: str | None) -> tuple:
-    if text is None:
-        return (0, 0, "")
-    return (1, int(text), "") if text.isdigit() else (2, 0, text)
-
-
 def read_dataset(kb) -> Dataset:
     """The KB's observed facts as a training Dataset, streamed from the store (see the module doc).
     Same rows, ids and order as :meth:`KnowledgeBase.dataset`."""
@@ -88,9 +84,7 @@ def read_dataset(kb) -> Dataset:
     store = kb.store
     if not isinstance(store, OxigraphStore):
         return kb.dataset()
-    import pyoxigraph as ox
-
-    quads = store._store.quads_for_pattern(None, None, None, ox.NamedNode(ns.OBSERVED_GRAPH))
+    quads = store.quads(ns.OBSERVED_GRAPH)
     iri_to_id = kb.encoder.iri_to_id
     roles = set(kb.encoder.iri_to_role)
     of_object, instance, at, rdf_type = ns.OF_OBJECT, ns.INSTANCE_ID, ns.PROV_GENERATED_AT, ns.RDF_TYPE
@@ -141,7 +135,7 @@ def read_dataset(kb) -> Dataset:
         elif p == rdf_type and q.object.value == ns.OBSERVATION:
             typed = True
     flush()
-    order = sorted(range(len(nodes)), key=lambda i: (times[i], _natural(instances[i]), nodes[i]))
+    order = sorted(range(len(nodes)), key=lambda i: (times[i], natural_key(instances[i]), nodes[i]))
     return Dataset(kb.schema, [rows[i] for i in order], np.array([objects[i] for i in order], dtype=object),
                    np.array([instances[i] if instances[i] is not None else nodes[i] for i in order], dtype=object),
                    kb.name)

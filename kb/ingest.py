@@ -27,6 +27,7 @@ import hashlib
 import itertools
 import json
 import sys
+import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,8 +36,10 @@ from typing import Callable, Iterable, Iterator, Sequence
 from linkkb.ontology import DataFormatError, Observation
 from linkkb.ontology import namespaces as ns
 
+from .folder import meta_of
 from .interrupts import Cancelled, deferred
 from .rdf_io import Run, check_iri, new_iri, now, observation_placement, run_iri
+from .writing import ImportResult, delete_nodes, exists_any
 
 #: Observations validated, then checked against the KB together (one query per chunk).
 CHUNK = 5000
@@ -151,6 +154,38 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
     return result
 
 
+def import_files(kb, paths, schema=None, progress: bool = False, report=None) -> ImportResult:
+    """:meth:`KnowledgeBase.import_file`: the files' observations through :func:`ingest`, skipping
+    those the KB holds (content IRIs). ``schema="infer"`` reads the files whole to infer it."""
+    from linkkb.ontology import SchemaError, load_schema
+
+    from .sources import load_observations
+
+    kb.check_writable()
+    paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
+    if not paths:
+        raise DataFormatError("no files to import")
+    observations = None
+    if schema is not None and str(schema) == "infer":
+        if len(kb) > 0:
+            raise SchemaError(f"this KB already holds observations under schema {kb.schema.name!r}; "
+                              "--schema infer only applies to a new KB")
+        sch, observations = load_observations(paths, "infer", report)
+        kb.adopt_schema(sch)
+        items = numbered(observations)
+    else:
+        if schema is not None and load_schema(schema) != kb.schema:
+            raise SchemaError(f"this KB uses schema {kb.schema.name!r}, not {load_schema(schema).name!r}")
+        items = located(paths, kb.schema)
+    if not kb.name:
+        kb.name = ",".join(Path(p).stem for p in paths)
+    done = ingest(kb, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True,
+                  total=len(observations) if observations is not None else None, progress=progress, report=report)
+    if kb.path is not None:
+        kb.write_meta()
+    return ImportResult(done.added, done.skipped)
+
+
 def nquads(kb, items: Iterable[Located], source: str | None = None, content_iris: bool = True) -> Iterator[str]:
     """The N-Quads text that importing ``items`` into ``kb`` would write (validated; nothing is
     written): the input of the raw-store comparisons in ``benchmarks/``."""
@@ -171,7 +206,7 @@ def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | 
     out = []
     names = kb.schema.value_names.__getitem__
     for where, o in chunk:
-        ids = kb.validate(o, where)         # unknown names raise, naming ``where`` and the nearest ones
+        ids = kb.encode(o, where)         # unknown names raise, naming ``where`` and the nearest ones
         if o.iri:
             try:
                 check_iri(o.iri)
@@ -219,7 +254,7 @@ def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, cont
     if not result.added:
         return
     for run in ([batch_run] if used_batch else []) + list(runs.values()):
-        if (run is batch_run and not source) or not kb.holds_node(run.iri):
+        if (run is batch_run and not source) or not exists_any(kb.store, run.iri):
             new_runs.append(run.iri)
         yield from run.lines(ns.OBSERVED_GRAPH)
     yield from extra_lines
@@ -240,7 +275,7 @@ def _write_staged(kb, text: Iterator[str], result: Ingested) -> None:
             if not result.added:            # every observation was skipped: nothing to swap in
                 staging.abort(staged)
                 return
-            meta = kb.meta(new_data_version=True)
+            meta = meta_of(kb.name, kb.store, uuid.uuid4().hex, kb.schema)
             staging.commit(staged, kb.store, meta)
         except BaseException:
             staging.abort(staged)
@@ -269,7 +304,7 @@ def staged_write(kb) -> Iterator[None]:
             yield
             window.check()
             kb.store = live
-            staging.commit(staged, live, kb.meta())
+            staging.commit(staged, live, meta_of(kb.name, live, kb.data_version, kb.schema))
         except BaseException:
             kb.store = live
             staging.abort(staged)
@@ -277,24 +312,24 @@ def staged_write(kb) -> Iterator[None]:
 
 
 def _write_fresh(kb, text: Iterator[str]) -> None:
-    """An empty in-memory store: bulk-load a fresh one and take its contents at the end."""
+    """An empty in-memory store: bulk-load a fresh one, which replaces it at the end."""
     from .store import OxigraphStore
 
     fresh = OxigraphStore()
     with deferred() as window:
         fresh.bulk_load(text, check=window.check)
         window.check()
-        kb.new_data_version()
-        kb.store.take(fresh)
+        kb.mark_data_changed()
+        kb.store = fresh            # the empty store it replaces held nothing
         kb.writes += 1
 
 
 def _write_transaction(kb, text: Iterator[str], nodes: list[str], new_runs: list[str]) -> None:
     """One store transaction, undone under SIGINT / SIGTERM that arrive while it commits."""
-    kb.new_data_version()
+    kb.mark_data_changed()
     with deferred() as window:
         kb.store.add_nquads(text, check=window.check)
         if window.arrived() is not None:
-            kb.delete_nodes(nodes + new_runs)
+            delete_nodes(kb.store, nodes + new_runs)
             raise Cancelled(window.signum)
         kb.writes += 1

@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+import uuid
 from pathlib import Path
 
 import pytest
@@ -18,6 +19,7 @@ import pytest
 from linkkb import KnowledgeBase
 from linkkb.ontology import write_jsonl
 from linkkb.sources import builtin_observations
+from linkkb.folder import meta_of
 from linkkb.staging import JOURNAL, Staging
 
 LINKKB = [sys.executable, "-m", "linkkb.app.cli"]
@@ -120,7 +122,7 @@ def _staged(folder: Path, more: Path) -> tuple[Staging, dict, frozenset]:
     from linkkb.ingest import located, nquads
 
     staged.bulk_load(nquads(kb, located([more]), "s"))
-    meta = kb.meta(new_data_version=True)
+    meta = meta_of(kb.name, kb.store, uuid.uuid4().hex, kb.schema)
     staged.close()
     kb.close()
     with KnowledgeBase("link") as mem:

@@ -9,7 +9,8 @@ import pytest
 from linkkb import KnowledgeBase
 from linkkb.ontology import Observation, SchemaError, UnknownValueError, write_jsonl
 from linkkb.ontology import namespaces as ns
-from linkkb.store import IRI, MemoryStore, StoreError, nt_iri, nt_literal
+from linkkb.memory_store import MemoryStore
+from linkkb.store import IRI, StoreError, nt_iri, nt_literal
 from linkkb.stores import open_store
 
 G = nt_iri(ns.OBSERVED_GRAPH)
@@ -125,7 +126,7 @@ def test_oxigraph_rolls_back_a_write_that_fails_mid_stream(tmp_path, observation
 
     rdf_io.Encoder.observation = fails_late
     try:
-        kb._encoder = rdf_io.Encoder(kb.schema)
+        kb.codec.encoder = rdf_io.Encoder(kb.schema)
         with pytest.raises(OSError, match="the disk went away"):
             kb.observe(batch)
     finally:
