@@ -78,13 +78,18 @@ def read_meta(folder: Path) -> dict | None:
         raise DataFormatError(f"{path} is corrupt: {e}") from None
 
 
-def write_meta(folder: Path, name: str, store: Any, data_version: str, schema: Any) -> None:
-    """Write ``kb.json`` (temp file + rename); a remote store's URLs go with it, never its credentials."""
+def meta_of(name: str, store: Any, data_version: str, schema: Any) -> dict:
+    """The content of ``kb.json``; a remote store's URLs go with it, never its credentials."""
     meta = {"format": 1, "name": name, "store": store.kind, "data_version": data_version,
             "schema": schema.to_dict()}
     if hasattr(store, "options"):
         meta["store_options"] = store.options()
-    write_text(folder / META_FILE, json.dumps(meta, indent=1))
+    return meta
+
+
+def write_meta(folder: Path, name: str, store: Any, data_version: str, schema: Any) -> None:
+    """Write ``kb.json`` (temp file + rename)."""
+    write_text(folder / META_FILE, json.dumps(meta_of(name, store, data_version, schema), indent=1))
 
 
 def lock_folder(folder: Path, read_only: bool, timeout: float, report: Callable[[str], None] | None) -> "FolderLock":

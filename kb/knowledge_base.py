@@ -18,17 +18,17 @@ from typing import Any, Iterable, Mapping, Sequence, Union
 
 from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation, Query, QueryError,
                              ReasonerError, Schema, SchemaError, load_schema)
-from linkkb.ontology import namespaces as ns
 
 from . import folder as kbfolder
 from .arguments import iterable_arg, path_arg
+from .staging import recover
 from . import predictions as kbpredictions
 from . import reading, writing
 from .writing import ImportResult
 from .encoding import ObservationCodec, ObservationLike, as_observations
 from .memory import memory_of
 from .model_cache import ModelCache, StaleModelWarning
-from .rdf_io import Encoder, Run, check_iri, new_iri, now, observation_placement, run_iri
+from .rdf_io import Encoder, Run
 from .reading import KBStats, RoleStats
 from .store import SelectResult, Store, StoreError
 from .stores import open_store
@@ -68,6 +68,8 @@ class KnowledgeBase:
         if self.path is not None:
             self._lock = kbfolder.lock_folder(self.path, self.read_only, lock_timeout, report)
         try:
+            if self.path is not None:
+                recover(self.path)          # finish or drop what a killed write left (kb/staging.py)
             self._open(schema, store, name, endpoint)
         except BaseException:
             self._release()
@@ -98,7 +100,7 @@ class KnowledgeBase:
             local = self.path / STORE_DIR if self.path is not None and store != "sparql" else None
             self.store = open_store(store, local, read_only=self.read_only, **options)
         if self.path is not None and meta is None:
-            self._write_meta()
+            self.write_meta()
 
     def _release(self) -> None:
         if self._lock is not None:
@@ -106,7 +108,8 @@ class KnowledgeBase:
             self._lock = None
 
     # ---- persistence ----------------------------------------------------------------------------
-    def _write_meta(self) -> None:
+    def write_meta(self) -> None:
+        """Write kb.json as the KB is now (temp file + rename)."""
         assert self.path is not None
         self.check_writable()
         kbfolder.write_meta(self.path, self.name, self.store, self.data_version, self.schema)
@@ -121,7 +124,7 @@ class KnowledgeBase:
         a stored model look stale, never fresh."""
         self.data_version = uuid.uuid4().hex
         if self.path is not None:
-            self._write_meta()
+            self.write_meta()
 
     def close(self) -> None:
         """Flush and release the store and the folder's lock (an on-disk KB can then be reopened)."""
@@ -224,42 +227,15 @@ class KnowledgeBase:
         nearest choices) leaves the KB exactly as it was. An observation without a time gets the
         current time; without an object id it is its own object.
         """
+        from .ingest import ingest, numbered
+
         self.check_writable()
         items = as_observations(observations, object_id, time)
-        stamp = now()
-        batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"),
-                        label=source or "observe")
-        runs: dict[str, Run] = {}
-        records: list[tuple] = []
-        given = [check_iri(o.iri) for o in items if o.iri]
-        if given:
-            self.check_new(given)
-        used_batch_run = False
-        for i, o in enumerate(writing.with_progress(items, progress, "validating")):
-            where = f"observation {i + 1}" + (f" (object {o.object_id})" if o.object_id is not None else "")
-            ids = self.encode(o, where)
-            node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
-            used_batch_run = used_batch_run or run is batch_run
-            records.append((node, ids, obj, o.instance_id, at, run.iri))
-        if not records:
+        if not items:
             return []
-        run_nodes = ([batch_run] if used_batch_run else []) + list(runs.values())
-        encode = self.encoder.observation
-
-        def text():                 # built lazily while the store reads it: one transaction
-            for r in records:
-                yield encode(*r)
-            for run in run_nodes:
-                yield from run.lines(ns.OBSERVED_GRAPH)
-            yield from extra_lines          # provenance that belongs with these observations (kb/sensors.py)
-
-        nodes = [r[0] for r in records]
-        if report is not None:
-            report(f"writing {len(nodes)} observations in one transaction ...")
-        minted = [batch_run.iri] if used_batch_run and not source else []     # fresh: surely new
-        named = [r.iri for r in run_nodes if r.iri not in minted]
-        writing.write_stream(self, text, nodes, minted + [r for r in named if not writing.exists_any(self.store, r)])
-        return nodes
+        done = ingest(self, numbered(items), source, extra_lines=extra_lines, keep_nodes=True, total=len(items),
+                      progress=progress and len(items) >= 2000, report=report)
+        return done.nodes
 
     def observe_readings(self, observation: ObservationLike, readings: Sequence, run: str | None = None) -> str:
         """Store an observation merged from sensor readings, with each reading's sensor, confidence
@@ -375,47 +351,23 @@ class KnowledgeBase:
         IRI made from its content (object id, instance id, time as given, canonical pairs, and how
         many identical ones came before it in the same import). Observations the KB already holds
         are skipped and counted (``result.skipped``). Returns how many were added."""
-        from .sources import load_observations
+        from .ingest import import_files
 
-        self.check_writable()
         paths = ([paths] if isinstance(paths, (str, Path)) else
                  list(iterable_arg(paths, "import_file", "a path or a list of paths")))
-        paths = [path_arg(p, "a file to import") for p in paths]
-        if not paths:
-            raise DataFormatError("no files to import")
-        if schema is not None and str(schema) == "infer":
-            if len(self) > 0:
-                raise SchemaError(f"this KB already holds observations under schema {self.schema.name!r}; "
-                                  "--schema infer only applies to a new KB")
-            sch, observations = load_observations(paths, "infer", report)
-        else:
-            if schema is not None and load_schema(schema) != self.schema:
-                raise SchemaError(f"this KB uses schema {self.schema.name!r}, not {load_schema(schema).name!r}")
-            sch, observations = self.schema, load_observations(paths, self.schema, report)[1]
-        observations = writing.with_content_iris(observations)
-        have = writing.held(self.store, (o.iri for o in observations))
-        new = [o for o in observations if o.iri not in have]
-        if sch is not self.schema:
-            self._set_schema(sch)
-        if not self.name:
-            self.name = ",".join(Path(p).stem for p in paths)
-            if self.path is not None:
-                self._write_meta()
-        run = f"import-{uuid.uuid4().hex[:12]}"
-        added = len(self.observe(new, source=run, progress=progress, report=report)) if new else 0
-        return ImportResult(added, len(observations) - len(new))
+        return import_files(self, [path_arg(p, "a file to import") for p in paths], schema, progress, report)
 
     def held(self, iris: Iterable[str]) -> set[str]:
         """Which of ``iris`` are observations in the KB: a client that retries a write asks this to
         store nothing twice (the HTTP service's ``Idempotency-Key``)."""
         return writing.held(self.store, iris)
 
-    def _set_schema(self, schema: Schema) -> None:
+    def adopt_schema(self, schema: Schema) -> None:
+        """Use ``schema`` from now on (an import into an empty KB with ``schema="infer"``); kb.json
+        follows with the data the import writes."""
         self.schema = schema
         self.codec = ObservationCodec(schema)
         self.model_cache.clear()
-        if self.path is not None:
-            self._write_meta()
 
     def export(self, path: str | Path, format: str | None = None, predictions: bool = True) -> "Path | str":
         """Write the KB to a file (``"-"``: standard output): ``nq`` (N-Quads, both graphs), ``trig``,

@@ -6,7 +6,8 @@ N-Triples syntax, see :func:`nt_iri` and :func:`nt_literal`) and its own algorit
 values (:meth:`Store.query`): an IRI comes back as :class:`IRI` (a ``str``), a literal as ``int``,
 ``float``, ``bool`` or ``str``. What users query (``kb.sparql``) comes from :meth:`Store.query_terms`:
 the RDF terms themselves, as pyoxigraph objects. Every write is all or nothing: Oxigraph loads a
-batch in one transaction; the rdflib store undoes a batch that failed half-way.
+batch in one transaction; the rdflib store undoes a batch that failed half-way. ``bulk_load`` is not
+one transaction (:mod:`linkkb.ingest` loads only a copy nobody reads).
 
 Choose a backend with one argument: ``open_store("oxigraph")`` (the default: measured faster and
 smaller, see ``benchmarks/kb_ingest.py``), ``open_store("oxigraph", path)`` on disk, or
@@ -260,6 +261,7 @@ class OxigraphStore(Store):
             self._store.load(reader, format=self._ox.RdfFormat.N_QUADS, lenient=True)
         except SyntaxError as e:
             raise DataFormatError(f"invalid RDF built for the store: {e}") from None
+        self.flush()                # kill -9 from now on leaves no log for the next open to replay
         return source.count
 
     def _writable(self) -> None:
@@ -272,6 +274,7 @@ class OxigraphStore(Store):
             self._store.update(sparql_update, prefixes=PREFIXES, base_iri=base_iri)
         except SyntaxError as e:
             raise QueryError(f"SPARQL update syntax error: {e}") from None
+        self.flush()
 
     def add_quads(self, quads: Iterable) -> None:
         """Add pyoxigraph ``Quad`` objects in one transaction (terms as they are, nothing re-parsed)."""
@@ -366,8 +369,39 @@ class OxigraphStore(Store):
                     kw = {"prefixes": prefixes} if fmt == "ttl" else {}
                     self._store.dump(f, format=rdf_format, from_graph=ox.NamedNode(g), **kw)
 
+    def bulk_load(self, pieces: Iterable[str], check: Callable[[], None] | None = None) -> int:
+        """Add N-Quads with Oxigraph's bulk loader (as :meth:`add_nquads`): fast, bounded memory, NOT
+        one transaction, so :mod:`linkkb.ingest` loads only stores nobody reads yet."""
+        self._writable()
+        source = _LineReader(pieces, check=check)
+        try:
+            self._store.bulk_load(io.BufferedReader(source, 1 << 20), format=self._ox.RdfFormat.N_QUADS, lenient=True)
+        except SyntaxError as e:
+            raise DataFormatError(f"invalid RDF built for the store: {e}") from None
+        return source.count
+
+    def backup(self, target: str | Path) -> None:
+        """A consistent copy of this on-disk store at ``target`` (hard links: cheap at any size)."""
+        self._store.backup(str(target))
+
+    def reopen(self, wait: float = 30.0) -> None:
+        """Open what is at the path now (after a swap of folders; closed before it); waits up to
+        ``wait`` s for queries of other threads that still hold the old store."""
+        import time
+
+        deadline = time.monotonic() + wait
+        while True:
+            try:
+                self._store = (self._ox.Store.read_only if self.read_only else self._ox.Store)(str(self.path))
+                return
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.05)
+
     def flush(self) -> None:
-        if self.path is not None and not self.read_only:
+        """Write memory buffers to files: the next open (a reader cannot flush) replays no log."""
+        if self.path is not None and not self.read_only and self._store is not None:
             self._store.flush()
 
     def close(self) -> None:

@@ -1,19 +1,15 @@
-"""The store side of writing observations: one transaction that a signal undoes, the checks that an
-import's node IRIs are new, and content-derived IRIs that make importing the same file twice a no-op.
+"""The store side of writing observations: the checks that node IRIs are new or held, the undo of
+written nodes, and the observation that an object's change makes. (Writing itself: :mod:`linkkb.ingest`.)
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import sys
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 
 from linkkb.ontology import DataFormatError, Observation, QueryError
 from linkkb.ontology import namespaces as ns
 
 from .arguments import mapping_arg
-from .interrupts import Cancelled, deferred
 from .rdf_io import check_iri
 from .store import Store
 
@@ -33,22 +29,6 @@ class ImportResult(int):
         obj = super().__new__(cls, added)
         obj.skipped = skipped
         return obj
-
-
-def write_stream(kb: "KnowledgeBase", text: Callable[[], Iterator[str]], nodes: Sequence[str],
-                 new_runs: Sequence[str] = ()) -> None:
-    """Stream ``text()`` into the store in one transaction, undone under SIGINT / SIGTERM.
-
-    A signal while the store reads aborts the transaction; one that arrives after the last read
-    (while it commits) is undone by deleting exactly the nodes written (and ``new_runs``, the run
-    nodes that did not exist before). Then :class:`linkkb.interrupts.Cancelled` is raised."""
-    kb.mark_data_changed()
-    with deferred() as window:
-        kb.store.add_nquads(text(), check=window.check)
-        if window.arrived() is not None:
-            delete_nodes(kb.store, list(nodes) + list(new_runs))
-            raise Cancelled(window.signum)
-        kb.writes += 1            # still inside the window: a signal after this is after the commit
 
 
 def exists_any(store: Store, iri: str) -> bool:
@@ -86,30 +66,6 @@ def held(store: Store, iris: Iterable[str]) -> set[str]:
                            f"{{ ?s a lk:Observation }} }}")
         found.update(str(r["s"]) for r in rows)
     return found
-
-
-def with_content_iris(observations: Sequence[Observation]) -> list[Observation]:
-    """Observations with their own IRI, or one made from their content (see ``import_file``)."""
-    seen: dict[str, int] = {}
-    out = []
-    for o in observations:
-        if o.iri:
-            out.append(o)
-            continue
-        key = json.dumps([o.object_id, o.instance_id, o.time, sorted(o.pairs)])
-        k = seen[key] = seen.get(key, 0) + 1
-        digest = hashlib.sha256(f"{key}#{k}".encode()).hexdigest()[:32]
-        out.append(Observation(o.pairs, o.object_id, o.instance_id, o.time, o.source, ns.OBS_PREFIX + digest))
-    return out
-
-
-def with_progress(items: Sequence, enabled: bool, desc: str):
-    """``items``, under a progress bar on stderr when enabled and long enough to be worth one."""
-    if not enabled or len(items) < 2000:
-        return items
-    from tqdm import tqdm
-
-    return tqdm(items, desc=desc, unit="obs", file=sys.stderr, leave=False)
 
 
 def changed_observation(kb: "KnowledgeBase", object_id: object, changes: Mapping[str, Any],

@@ -1,0 +1,335 @@
+"""The one way observations get into a KB: ``linkkb import``, ``KnowledgeBase.import_file`` and
+``observe``, ``POST /observations`` and ``benchmarks/scale.py`` all call :func:`ingest`.
+
+It streams: each observation is read (JSON Lines files one line at a time, :func:`located`), validated
+against the schema (synonyms resolved; a bad one raises naming ``file:line`` and the nearest valid
+names), given its node IRI, checked against the KB in chunks, encoded as N-Quads and handed to the
+store while the store reads, so memory stays flat however many there are. Nothing is visible before
+the last observation is validated and written, by one of two writers:
+
+- **staged** (an Oxigraph store on disk, the KB folder): Oxigraph's bulk loader fills a hard-linked
+  copy of the store, which then replaces it by one journaled swap (:mod:`linkkb.staging`). A bad row,
+  Ctrl-C, SIGTERM or kill -9 before the swap leave the store untouched; the next open removes the copy.
+- **transaction** (everything else: small writes, in-memory and remote stores): one store transaction
+  (``Store.add_nquads``). An empty in-memory Oxigraph store is bulk-loaded into a fresh store and
+  swapped in, for the same speed.
+
+Idempotence, by one rule: an observation is known by its node IRI. With ``skip_held`` (imports)
+observations the KB already holds are skipped and counted; without it (``observe``) they are refused.
+With ``content_iris`` an observation without an IRI gets one made from its content (object id,
+instance id, time as given, canonical pairs, and how many identical ones came before it in the same
+import), so importing a file twice adds it once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import sys
+import uuid
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable, Iterator, Sequence
+
+from linkkb.ontology import DataFormatError, Observation
+from linkkb.ontology import namespaces as ns
+
+from .folder import meta_of
+from .interrupts import Cancelled, deferred
+from .rdf_io import Run, check_iri, new_iri, now, observation_placement, run_iri
+from .writing import ImportResult, delete_nodes, exists_any
+
+#: Observations validated, then checked against the KB together (one query per chunk).
+CHUNK = 5000
+#: Writes of at least this many observations to an on-disk Oxigraph store are staged.
+STAGE_MIN = 5000
+#: Observations per bulk_load call of a staged write (~1.2M quads of the household world): Oxigraph's
+#: bulk loader holds a whole call's batches in memory (measured in benchmarks/scale.py).
+BULK_PIECES = 50_000
+
+Located = tuple[str, Observation]
+
+
+@dataclass
+class Ingested:
+    """What :func:`ingest` did: observations ``added`` and ``skipped`` (already in the KB), the node
+    IRIs written when asked for (``nodes``), and which writer wrote them."""
+
+    added: int = 0
+    skipped: int = 0
+    nodes: list[str] = field(default_factory=list)
+    writer: str = ""
+    announce: Callable[[], None] | None = None
+
+
+def located(paths: Sequence[str | Path], schema=None) -> Iterator[Located]:
+    """(where, observation) for every observation of data files, in order. JSON Lines files are
+    streamed (``where`` is ``file:line``); other formats are read whole (``file: observation N``)."""
+    from linkkb.ontology.jsonl import parse_line
+
+    from .sources import read_file
+
+    for path in map(Path, paths):
+        if path.suffix.lower() != ".jsonl":
+            for i, o in enumerate(read_file(path, schema), 1):
+                yield f"{path}: observation {i}", o
+            continue
+        if not path.exists() or path.is_dir():
+            read_file(path)                     # its clear error (no such file, a directory)
+        with path.open(encoding="utf-8") as f:
+            n = 0
+            try:
+                for n, line in enumerate(f, 1):
+                    if line.strip():
+                        try:
+                            o = parse_line(line)
+                        except ValueError as e:
+                            raise DataFormatError(f"{path}:{n}: malformed observation: {e}") from None
+                        yield f"{path}:{n}", o
+            except UnicodeDecodeError:
+                raise DataFormatError(f"{path}:{n + 1}: not UTF-8 text (is it a JSON Lines file?)") from None
+
+
+def numbered(observations: Iterable[Observation]) -> Iterator[Located]:
+    """(where, observation) for observations given in Python: ``observation N (object X)``."""
+    for i, o in enumerate(observations, 1):
+        yield f"observation {i}" + (f" (object {o.object_id})" if o.object_id is not None else ""), o
+
+
+class ContentIRIs:
+    """Node IRIs made from observations' content (see the module doc); holds one short digest and a
+    count per distinct content, not the content."""
+
+    def __init__(self) -> None:
+        self._seen: dict[bytes, int] = {}
+
+    def iri(self, o: Observation, pairs: list[tuple[str, str]]) -> str:
+        key = json.dumps([o.object_id, o.instance_id, o.time, sorted(pairs)])
+        short = hashlib.blake2b(key.encode(), digest_size=16).digest()
+        k = self._seen[short] = self._seen.get(short, 0) + 1
+        return ns.OBS_PREFIX + hashlib.sha256(f"{key}#{k}".encode()).hexdigest()[:32]
+
+
+def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held: bool = False,
+           content_iris: bool = False, extra_lines: Sequence[str] = (), keep_nodes: bool = False,
+           total: int | None = None, progress: bool = False, report=None) -> Ingested:
+    """Validate, encode and write observations (see the module doc); all or nothing. ``source``
+    names the run of those without their own; ``total`` (when known) picks the writer and sizes
+    the progress bar; ``report`` (a callable taking a string) is told when writing starts."""
+    kb.check_writable()
+    result = Ingested()
+    staged = kb.store.kind == "oxigraph" and kb.store.path is not None and (total is None or total >= STAGE_MIN)
+    it = iter(items)
+    if progress:        # shown after 2 s: a quick error stays the only line
+        from tqdm import tqdm
+
+        it = iter(tqdm(it, total=total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1,
+                       delay=2))
+    if report is not None:              # once the first chunk is valid, as the store starts to read
+        what = (f"{total} observations" if total is not None else "the observations")
+        result.announce = lambda: report(f"writing {what} " + ("(staged, swapped in at the end) ..." if staged
+                                                                 else "in one transaction ..."))
+    fresh = kb.store.kind == "oxigraph" and kb.store.path is None and len(kb.store) == 0
+    result.writer = "staged" if staged else "fresh" if fresh else "transaction"
+    nodes: list[str] | None = [] if keep_nodes or result.writer == "transaction" else None
+    new_runs: list[str] = []
+    text = _blocks(kb, it, source, skip_held, content_iris, extra_lines, result, nodes, new_runs)
+    if kb.store.kind == "oxigraph":
+        from .bulk import prefetched
+
+        text = prefetched(text)     # Python makes the next N-Quads while the store parses (no GIL)
+    try:
+        if staged:
+            _write_staged(kb, text, result)
+        elif fresh:
+            _write_fresh(kb, text)
+        else:
+            _write_transaction(kb, text, nodes if nodes is not None else [], new_runs)
+    finally:
+        getattr(text, "close", lambda: None)()      # a failed or cancelled write stops the helper now
+    if nodes is not None and keep_nodes:
+        result.nodes = nodes
+    return result
+
+
+def import_files(kb, paths, schema=None, progress: bool = False, report=None) -> ImportResult:
+    """:meth:`KnowledgeBase.import_file`: the files' observations through :func:`ingest`, skipping
+    those the KB holds (content IRIs). ``schema="infer"`` reads the files whole to infer it."""
+    from linkkb.ontology import SchemaError, load_schema
+
+    from .sources import load_observations
+
+    kb.check_writable()
+    paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
+    if not paths:
+        raise DataFormatError("no files to import")
+    observations = None
+    if schema is not None and str(schema) == "infer":
+        if len(kb) > 0:
+            raise SchemaError(f"this KB already holds observations under schema {kb.schema.name!r}; "
+                              "--schema infer only applies to a new KB")
+        sch, observations = load_observations(paths, "infer", report)
+        kb.adopt_schema(sch)
+        items = numbered(observations)
+    else:
+        if schema is not None and load_schema(schema) != kb.schema:
+            raise SchemaError(f"this KB uses schema {kb.schema.name!r}, not {load_schema(schema).name!r}")
+        items = located(paths, kb.schema)
+    if not kb.name:
+        kb.name = ",".join(Path(p).stem for p in paths)
+    done = ingest(kb, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True,
+                  total=len(observations) if observations is not None else None, progress=progress, report=report)
+    if kb.path is not None:
+        kb.write_meta()
+    return ImportResult(done.added, done.skipped)
+
+
+def nquads(kb, items: Iterable[Located], source: str | None = None, content_iris: bool = True) -> Iterator[str]:
+    """The N-Quads text that importing ``items`` into ``kb`` would write (validated; nothing is
+    written): the input of the raw-store comparisons in ``benchmarks/``."""
+    return _blocks(kb, iter(items), source, True, content_iris, (), Ingested(), None, [])
+
+
+def _chunks(it: Iterator[Located], size: int) -> Iterator[list[Located]]:
+    while True:
+        block = list(itertools.islice(it, size))
+        if not block:
+            return
+        yield block
+
+
+def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | None
+               ) -> list[tuple[Observation, list[int]]]:
+    """(observation with its IRI, value ids) of a chunk; raises naming the first bad one."""
+    out = []
+    names = kb.schema.value_names.__getitem__
+    for where, o in chunk:
+        ids = kb.encode(o, where)         # unknown names raise, naming ``where`` and the nearest ones
+        if o.iri:
+            try:
+                check_iri(o.iri)
+            except DataFormatError as e:
+                raise DataFormatError(f"{where}: {e}") from None
+            if o.iri in seen:
+                raise DataFormatError(f"{where}: the observation IRI <{o.iri}> appears twice in one import")
+            seen.add(o.iri)
+        elif content is not None:
+            o = Observation(o.pairs, o.object_id, o.instance_id, o.time, o.source,
+                            content.iri(o, [names(g) for g in ids]))
+        out.append((o, ids))
+    return out
+
+
+def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, content_iris: bool,
+            extra_lines: Sequence[str], result: Ingested, nodes: list[str] | None,
+            new_runs: list[str]) -> Iterator[str]:
+    """The N-Quads text of the observations, one block per observation, then their run nodes."""
+    stamp = now()
+    batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"), label=source or "observe")
+    runs: dict[str, Run] = {}
+    encode = kb.encoder.observation
+    seen: set[str] = set()
+    content = ContentIRIs() if content_iris else None
+    used_batch = False
+    for chunk in _chunks(it, CHUNK):
+        placed = _validated(kb, chunk, seen, content)
+        held = kb.held([o.iri for o, _ in placed if o.iri])
+        if result.announce is not None:
+            result.announce()
+            result.announce = None
+        if held and not skip_held:
+            raise DataFormatError(f"observations already in the KB: {', '.join(sorted(held)[:3])}")
+        for o, ids in placed:
+            if o.iri in held:
+                result.skipped += 1
+                continue
+            node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
+            used_batch = used_batch or run is batch_run
+            if nodes is not None:
+                nodes.append(node)
+            result.added += 1
+            yield encode(node, ids, obj, o.instance_id, at, run.iri)
+    if not result.added:
+        return
+    for run in ([batch_run] if used_batch else []) + list(runs.values()):
+        if (run is batch_run and not source) or not exists_any(kb.store, run.iri):
+            new_runs.append(run.iri)
+        yield from run.lines(ns.OBSERVED_GRAPH)
+    yield from extra_lines
+
+
+def _write_staged(kb, text: Iterator[str], result: Ingested) -> None:
+    """Bulk-load a copy of the on-disk store, then swap it in (:class:`linkkb.staging.Staging`)."""
+    from .staging import Staging
+
+    staging = Staging(kb.path, kb.store.path.name)
+    staged = None
+    with deferred() as window:
+        try:
+            staged = staging.open(kb.store)
+            while staged.bulk_load(itertools.islice(text, BULK_PIECES), check=window.check) == BULK_PIECES:
+                pass                        # one bulk_load per block: its memory is that of one block
+            window.check()
+            if not result.added:            # every observation was skipped: nothing to swap in
+                staging.abort(staged)
+                return
+            meta = meta_of(kb.name, kb.store, uuid.uuid4().hex, kb.schema)
+            staging.commit(staged, kb.store, meta)
+        except BaseException:
+            staging.abort(staged)
+            raise
+        kb.data_version = meta["data_version"]
+        kb.writes += 1              # inside the window: a signal after this is after the commit
+
+
+@contextmanager
+def staged_write(kb) -> Iterator[None]:
+    """Inside, ``kb.store`` is a hard-linked copy of the KB folder's store; on leaving, the copy is
+    swapped in as one commit (kill -9, an error, Ctrl-C or SIGTERM before it: the store is as it
+    was). For writes of several transactions (``infer``: its predictions, then the removal of those
+    they replace). Stores other than an on-disk Oxigraph write in place."""
+    if kb.store.kind != "oxigraph" or kb.store.path is None or kb.path is None:
+        yield
+        return
+    from .staging import Staging
+
+    live = kb.store
+    staging = Staging(kb.path, live.path.name)
+    staged = None
+    with deferred() as window:
+        try:
+            staged = kb.store = staging.open(live)
+            yield
+            window.check()
+            kb.store = live
+            staging.commit(staged, live, meta_of(kb.name, live, kb.data_version, kb.schema))
+        except BaseException:
+            kb.store = live
+            staging.abort(staged)
+            raise
+
+
+def _write_fresh(kb, text: Iterator[str]) -> None:
+    """An empty in-memory store: bulk-load a fresh one, which replaces it at the end."""
+    from .store import OxigraphStore
+
+    fresh = OxigraphStore()
+    with deferred() as window:
+        fresh.bulk_load(text, check=window.check)
+        window.check()
+        kb.mark_data_changed()
+        kb.store = fresh            # the empty store it replaces held nothing
+        kb.writes += 1
+
+
+def _write_transaction(kb, text: Iterator[str], nodes: list[str], new_runs: list[str]) -> None:
+    """One store transaction, undone under SIGINT / SIGTERM that arrive while it commits."""
+    kb.mark_data_changed()
+    with deferred() as window:
+        kb.store.add_nquads(text, check=window.check)
+        if window.arrived() is not None:
+            delete_nodes(kb.store, nodes + new_runs)
+            raise Cancelled(window.signum)
+        kb.writes += 1
