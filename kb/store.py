@@ -231,6 +231,10 @@ class _LineReader(io.RawIOBase):
         return n
 
 
+#: N-Quads lines after which a write is flushed to the store's files (see ``OxigraphStore.flush``)
+FLUSH_LINES = 50_000
+
+
 class OxigraphStore(Store):
     """pyoxigraph.Store in memory, or on disk (RocksDB) when a path is given."""
 
@@ -261,7 +265,8 @@ class OxigraphStore(Store):
             self._store.load(reader, format=self._ox.RdfFormat.N_QUADS, lenient=True)
         except SyntaxError as e:
             raise DataFormatError(f"invalid RDF built for the store: {e}") from None
-        self.flush()                # kill -9 from now on leaves no log for the next open to replay
+        if source.count >= FLUSH_LINES:   # kill -9 from now on leaves no large log for the next open to replay
+            self.flush()
         return source.count
 
     def _writable(self) -> None:
@@ -274,7 +279,6 @@ class OxigraphStore(Store):
             self._store.update(sparql_update, prefixes=PREFIXES, base_iri=base_iri)
         except SyntaxError as e:
             raise QueryError(f"SPARQL update syntax error: {e}") from None
-        self.flush()
 
     def add_quads(self, quads: Iterable) -> None:
         """Add pyoxigraph ``Quad`` objects in one transaction (terms as they are, nothing re-parsed)."""
@@ -400,7 +404,12 @@ class OxigraphStore(Store):
                 time.sleep(0.05)
 
     def flush(self) -> None:
-        """Write memory buffers to files: the next open (a reader cannot flush) replays no log."""
+        """Write memory buffers to files: the next open (a reader cannot flush) replays no log.
+
+        Called after large writes only (``FLUSH_LINES``) and at close: a flush starts the store
+        engine's background work, and a worker process forked while that work holds its locks (the
+        service's stoppable queries) would wait for it forever. A small write leaves a small log,
+        cheap to replay."""
         if self.path is not None and not self.read_only and self._store is not None:
             self._store.flush()
 

@@ -130,7 +130,9 @@ def test_cli_import_pickle_infer_and_refusal(tmp_path):
     cli = [sys.executable, "-m", "linkkb.app.cli", "import", path]
     refused = subprocess.run(cli + ["--kb", str(tmp_path / "a")], capture_output=True, text=True, timeout=120)
     assert refused.returncode == 2
-    assert all(n in refused.stderr for n in ("teapot", "vase", "attic", "cellar")) and "mood" in refused.stderr
+    # the first bad observation is named (the import stops there, nothing written), and the keys the
+    # LINK loader does not know are reported
+    assert "observation 1: unknown value 'teapot' for role 'class'" in refused.stderr and "mood" in refused.stderr
     ok = subprocess.run(cli + ["--schema", "infer", "--kb", str(tmp_path / "b")], capture_output=True, text=True,
                         timeout=120)
     assert ok.returncode == 0, ok.stderr
