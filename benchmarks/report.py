@@ -290,16 +290,50 @@ def reasoners_table(results: Path) -> str:
                      "`reasoners-speed-2threads.txt`, `household-all-tasks.txt`)"], rows)
 
 
-RAW_CALL_RATIO = "ratio to raw call on the KB's store (wall)"
+
+
+DISK, RAW_DISK = "linkkb import --kb DIR (on disk)", "raw Store(path).bulk_load (on disk)"
+
+
+def import_runs(results: Path) -> list[dict]:
+    """The import runs by size: a 100k rerun (``scale-import-100k.json``) replaces the 100k entry of
+    ``scale-import.json`` when it is there."""
+    runs = {r["n"]: r for r in json.loads((results / "scale-import.json").read_text())["results"]}
+    rerun = results / "scale-import-100k.json"
+    if rerun.exists():
+        runs.update({r["n"]: r for r in json.loads(rerun.read_text())["results"]})
+    return [runs[n] for n in sorted(runs)]
+
+
+def import_rows(results: Path) -> list[list[str]]:
+    """The performance table's rows for `linkkb import` into a KB folder against raw bulk_load."""
+    rows = []
+    for r in import_runs(results):
+        disk, raw = r[DISK], r[RAW_DISK]
+        rows.append([f"`linkkb import --kb DIR`, {r['n']:,} observations (`scale-import*.txt`)",
+                     f"{r['n'] / disk['s']:,.0f} obs/s, {raw['s'] / disk['s']:.2f}x raw on-disk `bulk_load` (wall), "
+                     f"{raw['cpu'] / disk['cpu']:.2f}x (CPU); peak {disk['peak'] / 2**30:.2f} GiB",
+                     "0.8x raw; 1.5 GB"])
+    return rows
+
+
+@section("scale-import")
+def scale_import(results: Path) -> str:
+    rows = []
+    for r in import_runs(results):
+        raw = r[RAW_DISK]
+        for path, m in r.items():
+            if not isinstance(m, dict):
+                continue
+            rows.append([f"{r['n']:,}", path, f"{m['s']:.1f}", f"{m['cpu']:.1f}", f"{m['peak'] / 2**30:.2f}",
+                         f"{raw['s'] / m['s']:.2f}", f"{raw['cpu'] / m['cpu']:.2f}"])
+    return markdown(["observations", "path", "wall s", "CPU s", "peak RSS GiB", "rate / raw on-disk (wall)",
+                     "(CPU)"], rows) + "\n(`benchmarks/scale.py --import`; the machine and its load are in each file)\n"
 
 
 @section("performance")
 def performance(results: Path) -> str:
     ae, ar = (speed_row(results / "reasoners-speed.txt", n) for n in ("link-ae", "link-ar"))
-    scale = text_tables(results / "scale-1m-import-query.txt")
-    ratio_row = next(rows for title, rows in scale.items() if rows and "import obs/s" in rows[0])[0]
-    steps = next(rows for title, rows in scale.items() if rows and "step" in rows[0])
-    rss = max(float(r["peak RSS GiB"]) for r in steps if r["step"] in ("import", "read back", "answer 10k"))
     service = json.loads((results / "service.json").read_text())["rows"]
     s8 = next(r for r in service if r["reasoner"] == "link-ar" and r["clients"] == "8")
     s1 = next(r for r in service if r["reasoner"] == "link-ar" and r["clients"] == "1")
@@ -309,7 +343,6 @@ def performance(results: Path) -> str:
     imp = next(line.split() for line in (results / "import-time.txt").read_text().splitlines()
                if line.startswith("import linkkb "))
     load = re.search(r"load average: ([\d.]+)", (results / "import-time.txt").read_text()).group(1)
-    read_back = row(steps, step="read back")["wall s"]
     rows = [["`import linkkb` (`import-time.txt`)", f"{imp[2]} s at load {load}, no torch, no rdflib", "< 0.5 s"],
             ["train link-ae / link-ar, median of seeds 0-2 (`reasoners-speed.txt`)",
              f"{ae['train s']} s / {ar['train s']} s", "60 s / 30 s"],
@@ -319,13 +352,7 @@ def performance(results: Path) -> str:
              " / ".join(f"{float(a):.2f} s" for a in ask), "1.5 s"],
             ["HTTP asks, link-ar, 8 clients / p99 of one client (`service.json`)",
              f"{s8['rate']:.0f} per s / {s1['p99']:.1f} ms", "500 per s / 20 ms"],
-            ["import 1M observations (`scale-1m-import-query.txt`)",
-             f"{ratio_row['import obs/s']} obs/s, {ratio_row['import/bulk_load (wall)']}x raw `bulk_load`",
-             "20k obs/s; 0.8x raw"],
-            ["wet objects per room at 1M, same run", f"{ratio_row['wet-room query s']} s, "
-             f"{ratio_row[RAW_CALL_RATIO]}x the raw call", "1.1x raw"],
-            ["read back the training data at 1M, same run", f"{float(read_back):.1f} s", "60 s"],
-            ["peak memory at 1M, same run", f"{rss:.2f} GiB", "8 GiB"]] + epoch_rows(results)
+            *import_rows(results)] + epoch_rows(results)
     return markdown(["what", "measured", "target"], rows)
 
 
