@@ -336,7 +336,7 @@ class World:
             true_obj = self._draw_object(rng, int(c))
             for j in range(int(n)):
                 true = {**true_obj, **self._draw_situation(rng, int(c), true_obj["_z"])}
-                out.append(Observation(tuple(self._report(rng, true)), str(oid), f"{oid}-{j}"))
+                out.append(Observation(tuple(self.report_pairs(rng, true)), str(oid), f"{oid}-{j}"))
         return out
 
     def draw_object(self, rng: np.random.Generator, c: int) -> dict:
@@ -372,8 +372,9 @@ class World:
                 p = self.table[child][h, out[parents[0]], x2]
                 out[child] = int(rng.choice(len(p), p=p))
 
-    def _report(self, rng: np.random.Generator, true: dict) -> list[tuple[str, str]]:
-        """The observed pairs: label noise on single-valued roles, roles missing at random."""
+    def report_pairs(self, rng: np.random.Generator, true: dict) -> list[tuple[str, str]]:
+        """The observed pairs of the true values ``true`` (role index -> value id, or ids for a
+        multi-valued role): label noise on single-valued roles, roles missing at random."""
         pairs: list[tuple[str, str]] = []
         for r, spec in enumerate(self.roles):
             if rng.random() < spec.missing:

@@ -30,7 +30,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..types import Observation
-from .family import World, value_names
+from .family import World
 from .temporal import (ACTIVITY_RATE, CYCLE, GAP_MAX, GAP_MIN, HOUR, START, ExactFilter, Group, HubModel,
                        iso_time, stationary_distribution, parse_seconds, reports_of)
 
@@ -94,7 +94,7 @@ class TemporalFamily:
             cls[str(oid)] = int(c)
             n = int(np.clip(rng.poisson(1.5 * sh.instances_per_object), 4, 40))
             for k, (t, state) in enumerate(self._trajectory(rng, int(c), obj["_z"], n)):
-                pairs = self._report(rng, {**obj, **state})
+                pairs = self.world.report_pairs(rng, {**obj, **state})
                 out.append(Observation(tuple(pairs), str(oid), f"{oid}-{k}", iso_time(t), self.name))
                 truth.append(state)
         return out, cls, truth
@@ -131,21 +131,6 @@ class TemporalFamily:
                 state[r] = _nonempty(rng, self.world.table[r][c, s])
             out.append((float(tk), state))
         return out
-
-    def _report(self, rng: np.random.Generator, true: dict) -> list[tuple[str, str]]:
-        pairs: list[tuple[str, str]] = []
-        for r, spec in enumerate(self.world.roles):
-            if rng.random() < spec.missing:
-                continue
-            names = value_names(spec)
-            if spec.kind == "multi":
-                pairs.extend((spec.name, names[v]) for v in true[r])
-                continue
-            v = true[r]
-            if rng.random() < spec.noise:
-                v = int(rng.integers(spec.n_values))
-            pairs.append((spec.name, names[v]))
-        return pairs
 
     # ---- the exact filter -------------------------------------------------------------------------
     def hub(self, c: int, z: int) -> HubModel:
