@@ -33,6 +33,7 @@ import fcntl
 import json
 import os
 import shutil
+import stat
 import sys
 import time
 import uuid
@@ -259,7 +260,7 @@ def save_model_at(target: Path, model: Any, trained_on: dict) -> Path:
     (the old folder is removed after) while this writer holds the parent folder's ``flock`` alone.
     No lock files: the locks are on the folders themselves. Returns the folder."""
     target = Path(target)
-    if target.exists() and not target.is_dir():
+    if _is_non_folder(target):
         raise ModelError(f"cannot save a model as {target}: it is a file")
     target.parent.mkdir(parents=True, exist_ok=True)
     fresh = target.with_name(f".new-{target.name}-{uuid.uuid4().hex}")
@@ -276,6 +277,15 @@ def save_model_at(target: Path, model: Any, trained_on: dict) -> Path:
         shutil.rmtree(fresh, ignore_errors=True)
         os.close(claim)
     return target
+
+
+def _is_non_folder(path: Path) -> bool:
+    """Whether something other than a folder is at ``path``: one ``stat``, so a folder that another
+    writer is swapping (gone for an instant) never reads as a file."""
+    try:
+        return not stat.S_ISDIR(os.stat(path).st_mode)
+    except FileNotFoundError:
+        return False
 
 
 def _swap_in(fresh: Path, target: Path) -> None:

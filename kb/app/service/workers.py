@@ -8,6 +8,13 @@ pipe, pickled. Past the deadline the parent kills the child with SIGKILL, so its
 and answers 503. Only reads go there: whatever the child changes stays in the child.
 
 The fork happens while the service's write lock is held, so no write is half-done in the copy.
+
+The store engine (RocksDB) is not fork-safe: a child forked while one of the engine's background
+threads holds a lock (a flush or compaction scheduling step) waits for that lock forever, since the
+thread that would release it does not exist in the child. Such a child is recognised by making no
+progress: it neither uses CPU nor sends anything for ``STUCK_AFTER`` seconds while none of its
+threads is runnable. It is killed and forked again (at most ``FORKS`` times); a query that works
+always uses CPU, so it is never taken for a stuck one (on systems without ``/proc`` the check is off).
 """
 
 from __future__ import annotations
@@ -62,10 +69,34 @@ def run_stoppable(fn: Callable[[], T], timeout: float | None, lock: Any, what: s
     """``fn()`` in a forked worker process; its return value (which must pickle) or its exception.
 
     ``lock`` (the service's write lock) is held while forking. Past ``timeout`` seconds (None: no
-    limit) the worker is killed and :class:`ServiceError` 503 names ``what`` and the limit.
+    limit) the worker is killed and :class:`ServiceError` 503 names ``what`` and the limit; a worker
+    stuck on a lock it inherited is forked again (see the module doc).
     ``fork=False`` (a remote store: its server does the work) calls ``fn()`` here, with no limit."""
     if not fork:
         return fn()
+    deadline = None if timeout is None else time.monotonic() + timeout
+    for attempt in range(FORKS):
+        chunks = _answer(fn, lock, deadline, what, timeout, last=attempt == FORKS - 1)
+        if chunks is not None:
+            break
+        time.sleep(0.05 * (attempt + 1))        # the parent's engine thread releases its lock
+    if not chunks:
+        raise ServiceError(500, f"the worker answering {what} ended without an answer")
+    ok, value = pickle.loads(b"".join(chunks))
+    if ok:
+        return value
+    raise value
+
+
+#: Forks of one request at most, when a worker is stuck on an inherited lock.
+FORKS = 4
+#: Seconds without CPU use, output or a runnable thread after which a worker counts as stuck.
+STUCK_AFTER = 1.0
+
+
+def _answer(fn: Callable[[], Any], lock: Any, deadline: float | None, what: str, timeout: float | None,
+            last: bool) -> list[bytes] | None:
+    """The pickled answer of one forked worker, or None when it got stuck (never on the ``last`` try)."""
     r, w = os.pipe()
     with lock, warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)      # fork with threads: the child runs fn only
@@ -74,30 +105,68 @@ def run_stoppable(fn: Callable[[], T], timeout: float | None, lock: Any, what: s
         os.close(r)
         _child(fn, w)
     os.close(w)
-    deadline = None if timeout is None else time.monotonic() + timeout
     chunks: list[bytes] = []
+    progress = Progress(pid)
     try:
         while True:
             left = None if deadline is None else deadline - time.monotonic()
             if left is not None and left <= 0:
                 raise ServiceError(503, f"{what} ran longer than this server's limit of {timeout:g} s and was "
                                         "stopped; narrow it, or start the server with a larger --query-timeout")
-            ready, _, _ = select.select([r], [], [], left)
+            ready, _, _ = select.select([r], [], [], min(left, CHECK_EVERY) if left is not None else CHECK_EVERY)
             if not ready:
+                if not last and progress.stuck():
+                    return None
                 continue
             chunk = os.read(r, _READ)
             if not chunk:
-                break
+                return chunks
             chunks.append(chunk)
+            progress.saw_output()
     finally:
         os.close(r)
         _end(pid)
-    if not chunks:
-        raise ServiceError(500, f"the worker answering {what} ended without an answer")
-    ok, value = pickle.loads(b"".join(chunks))
-    if ok:
-        return value
-    raise value
+
+
+#: Seconds between two looks at a waiting worker.
+CHECK_EVERY = 0.25
+
+
+class Progress:
+    """Whether a worker process makes progress: CPU time (from ``/proc``), output, runnable threads."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid, self.cpu, self.since = pid, -1, time.monotonic()
+
+    def saw_output(self) -> None:
+        self.since = time.monotonic()
+
+    def stuck(self) -> bool:
+        """True once the worker has used no CPU, sent nothing and had no runnable thread for
+        ``STUCK_AFTER`` s; False where ``/proc`` cannot tell."""
+        state = _threads_state(self.pid)
+        if state is None:
+            return False
+        cpu, runnable = state
+        if cpu != self.cpu or runnable:
+            self.cpu, self.since = cpu, time.monotonic()
+            return False
+        return time.monotonic() - self.since >= STUCK_AFTER
+
+
+def _threads_state(pid: int) -> tuple[int, bool] | None:
+    """(CPU ticks of all threads, whether one is running or in disk wait) of a process, from /proc."""
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+        total, runnable = 0, False
+        for tid in tasks:
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            total += int(fields[11]) + int(fields[12])          # utime, stime
+            runnable = runnable or fields[0] in ("R", "D")
+        return total, runnable
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def _end(pid: int) -> None:
