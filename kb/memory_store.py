@@ -119,11 +119,7 @@ class MemoryStore(Store):
 
     def _rdf_term(self, value):
         rdflib = self._rdflib
-        if value is None:
-            return None
-        if isinstance(value, IRI):
-            return rdflib.URIRef(value)
-        return rdflib.Literal(value)
+        return None if value is None else rdflib.URIRef(value) if isinstance(value, IRI) else rdflib.Literal(value)
 
     def _answer(self, sparql: str, functions, base_iri: str | None = None):
         """rdflib's answer object, with ``functions`` registered while the query runs."""

@@ -58,32 +58,35 @@ class BNode(str):
         return f"BNode({str.__repr__(self)})"
 
 
-class LangString(str):
+class Annotated(str):
+    """A string with one annotation, the attribute named by ``annotation`` (pickles with it)."""
+
+    annotation = ""
+
+    def __new__(cls, text: str, value: str) -> "Annotated":
+        obj = super().__new__(cls, text)
+        setattr(obj, cls.annotation, value)
+        return obj
+
+    def __getnewargs__(self) -> tuple[str, str]:
+        return str(self), getattr(self, self.annotation)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({str.__repr__(self)}, {self.annotation}={getattr(self, self.annotation)!r})"
+
+
+class LangString(Annotated):
     """A language-tagged string: the text, and its tag in ``.lang``."""
 
+    annotation = "lang"
     lang: str
 
-    def __new__(cls, text: str, lang: str) -> "LangString":
-        obj = super().__new__(cls, text)
-        obj.lang = lang
-        return obj
 
-    def __repr__(self) -> str:
-        return f"LangString({str.__repr__(self)}, lang={self.lang!r})"
-
-
-class TypedLiteral(str):
+class TypedLiteral(Annotated):
     """A literal kept as its lexical form with its datatype IRI in ``.datatype``."""
 
+    annotation = "datatype"
     datatype: str
-
-    def __new__(cls, lexical: str, datatype: str) -> "TypedLiteral":
-        obj = super().__new__(cls, lexical)
-        obj.datatype = datatype
-        return obj
-
-    def __repr__(self) -> str:
-        return f"TypedLiteral({str.__repr__(self)}, datatype={self.datatype!r})"
 
 
 def _datetime(text: str) -> _dt.datetime:

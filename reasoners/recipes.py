@@ -53,23 +53,25 @@ def recipe_config(reasoner: str, recipe: str) -> dict[str, Any]:
     return dict(known[recipe])
 
 
-class LinkAEPaper(LinkAE):
-    """LINK-AE trained with the public LINK code's tuned configuration (``RECIPES``)."""
+class PaperRecipe:
+    """Mixed into a reasoner class (``base``): its defaults with its ``paper`` recipe (``RECIPES``)."""
 
-    name = "link-ae-paper"
+    base: Any
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        return {**cls.base.default_config(), **recipe_config(cls.base.name, "paper")}
+
+
+class LinkAEPaper(PaperRecipe, LinkAE):
+    """LINK-AE trained with the public LINK code's tuned configuration."""
+
+    name, base = "link-ae-paper", LinkAE
     description = "LINK-AE with the LINK paper's tuned recipe (d 240, bce, class-level examples, 110 epochs)"
 
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {**LinkAE.default_config(), **recipe_config("link-ae", "paper")}
 
-
-class LinkARPaper(LinkAR):
+class LinkARPaper(PaperRecipe, LinkAR):
     """LINK-AR trained with the LINK-AE paper recipe's width, regularisation and optimiser."""
 
-    name = "link-ar-paper"
+    name, base = "link-ar-paper", LinkAR
     description = "LINK-AR with the LINK paper's tuned LINK-AE recipe (d 240, class-level rows, 110 epochs)"
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {**LinkAR.default_config(), **recipe_config("link-ar", "paper")}
