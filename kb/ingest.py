@@ -45,9 +45,13 @@ from .writing import ImportResult, delete_nodes, exists_any
 CHUNK = 5000
 #: Writes of at least this many observations to an on-disk Oxigraph store are staged.
 STAGE_MIN = 5000
-#: Observations per bulk_load call of a staged write (~1.2M quads of the household world): Oxigraph's
-#: bulk loader holds a whole call's batches in memory (measured in benchmarks/scale.py).
-BULK_PIECES = 50_000
+#: Observations of the first bulk_load call of a staged write, and of each later one (~2.5M and
+#: ~1.2M quads of the household world). Oxigraph's bulk loader is fastest in one call (it builds
+#: batches side by side) but holds a call's batches in memory, and each further call's files are
+#: compacted with the earlier ones: so an import of up to 100k observations is one call (0.78x raw
+#: bulk_load, peak 1.5 GiB) and a larger one goes on in calls of 50k, which bound the peak (1M:
+#: 1.4 GiB, where calls of 100k peaked at 1.8). Measured in experiments/import_pieces_dev.py.
+FIRST_PIECES, BULK_PIECES = 100_000, 50_000
 
 Located = tuple[str, Observation]
 
@@ -269,8 +273,9 @@ def _write_staged(kb, text: Iterator[str], result: Ingested) -> None:
     with deferred() as window:
         try:
             staged = staging.open(kb.store)
-            while staged.bulk_load(itertools.islice(text, BULK_PIECES), check=window.check) == BULK_PIECES:
-                pass                        # one bulk_load per block: its memory is that of one block
+            size = FIRST_PIECES
+            while staged.bulk_load(itertools.islice(text, size), check=window.check) == size:
+                size = BULK_PIECES          # one bulk_load per block: its memory is that of one block
             window.check()
             if not result.added:            # every observation was skipped: nothing to swap in
                 staging.abort(staged)
