@@ -16,8 +16,7 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")    # rdfli
 
 @pytest.fixture(scope="module")
 def matrix(tmp_path_factory):
-    if oxigraph_binary() is None:
-        pytest.skip("the oxigraph server binary is not installed (pip install oxigraph)")
+    oxigraph_binary()                   # fails the run when the server binary is missing
     out = {}
     for name, serve in served_pair(tmp_path_factory.mktemp("clients")).items():
         with serve() as endpoint:

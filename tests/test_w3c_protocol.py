@@ -48,8 +48,7 @@ def test_the_controls_catch_an_endpoint_that_ignores_the_dataset(linkkb):
 
 
 def test_oxigraph_serve_beside_it(tmp_path):
-    if oxigraph_binary() is None:
-        pytest.skip("the oxigraph server binary is not installed (pip install oxigraph)")
+    oxigraph_binary()                   # fails the run when the server binary is missing
     with oxigraph_endpoint(tmp_path / "ox") as endpoint:
         results = run_suite(endpoint, CASES)
     assert {r["name"] for r in results if not r["passed"]} <= {"bad_update_get"}   # its GET /update: a description

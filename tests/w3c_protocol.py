@@ -251,9 +251,7 @@ def linkkb_endpoint(folder: Path, updates: bool = True, cors: tuple[str, ...] = 
 @contextlib.contextmanager
 def oxigraph_endpoint(location: Path) -> Iterator[Endpoint]:
     """``oxigraph serve --location DIR`` on a free loopback port (its default graph is its own)."""
-    binary = oxigraph_binary()
-    if binary is None:
-        raise RuntimeError("the oxigraph server binary is not installed (pip install oxigraph)")
+    binary = oxigraph_binary()          # fails the run when it is missing
     port = free_port()
     proc = subprocess.Popen([binary, "serve", "--location", str(location), "--bind", f"127.0.0.1:{port}"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
