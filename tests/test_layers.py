@@ -9,9 +9,6 @@ that copy.
 
 from __future__ import annotations
 
-import os
-import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -25,6 +22,9 @@ except ModuleNotFoundError:             # Python 3.10
     import tomli as tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+from lint_layers import layout, lint  # noqa: E402  (tools/: `make lint` runs the same)
+
 PACKAGE_DIRS = {"linkkb": "kb", "linkkb/reasoners": "reasoners", "linkkb/adapters": "adapters",
                 "linkkb/ontology": "ontology"}
 
@@ -32,11 +32,7 @@ PACKAGE_DIRS = {"linkkb": "kb", "linkkb/reasoners": "reasoners", "linkkb/adapter
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> Path:
     """The package as installed: one ``linkkb`` tree of the project's Python files."""
-    out = tmp_path_factory.mktemp("layout")
-    for target, source in PACKAGE_DIRS.items():
-        shutil.copytree(ROOT / source, out / target, dirs_exist_ok=True,
-                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "data"))
-    return out
+    return layout(tmp_path_factory.mktemp("layout"))
 
 
 def test_package_dirs_match_pyproject():
@@ -47,10 +43,7 @@ def test_package_dirs_match_pyproject():
 
 def test_import_linter_contract_passes(installed):
     """``lint-imports`` exits 0: no import goes up a layer (the contract is in pyproject.toml)."""
-    env = {**os.environ, "PYTHONPATH": str(installed)}
-    lint = Path(sys.executable).with_name("lint-imports")
-    proc = subprocess.run([str(lint), "--config", str(ROOT / "pyproject.toml"), "--no-cache"],
-                          cwd=installed, env=env, capture_output=True, text=True, timeout=300)
+    proc = lint(installed)
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
     assert "1 kept, 0 broken" in proc.stdout, proc.stdout[-2000:]
 
