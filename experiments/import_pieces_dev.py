@@ -22,27 +22,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def prepare(n: int, folder: Path) -> tuple[Path, Path]:
-    """The JSONL file of n observations and the N-Quads an import of it writes (made once)."""
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    import scale
-
-    from linkkb import KnowledgeBase
-    from linkkb.ingest import located, nquads
-    from linkkb.ontology.jsonl import observation_to_json
-
-    src, nq = folder / f"obs-{n}.jsonl", folder / f"obs-{n}.nq"
-    if not src.exists():
-        with src.open("w") as f:
-            for o in scale.stream_world(n):
-                f.write(json.dumps(observation_to_json(o)) + "\n")
-    if not nq.exists():
-        kb = KnowledgeBase()
-        with nq.open("w") as f:
-            f.writelines(nquads(kb, located([src], kb.schema), "raw"))
-    return src, nq
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
 def one(mode: str, src: Path, nq: Path, folder: Path) -> dict:
@@ -83,6 +63,8 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR")) as tmp:
         for n in map(int, a.sizes.split(",")):
+            from scale_import import prepare        # the JSONL and the N-Quads, as benchmarks/scale.py
+
             src, nq = prepare(n, Path(tmp))
             for _ in range(a.repeats):
                 for mode in ["raw"] + a.pieces.split(","):
