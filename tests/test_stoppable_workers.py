@@ -18,10 +18,13 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fo
 
 
 def test_the_answer_and_the_error_come_back_from_the_worker():
+    def bad_row() -> None:
+        raise DataFormatError("bad row")
+
     lock = threading.RLock()
     assert run_stoppable(lambda: os.getpid(), 10, lock) != os.getpid()
     with pytest.raises(DataFormatError, match="bad row"):
-        run_stoppable(lambda: (_ for _ in ()).throw(DataFormatError("bad row")), 10, lock)
+        run_stoppable(bad_row, 10, lock)
 
 
 def test_a_worker_past_the_limit_is_stopped_with_503():
