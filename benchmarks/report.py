@@ -255,6 +255,30 @@ def ece_floor(results: Path) -> str:
             f"{a.group(2)} of {a.group(3)} draws; independent queries would give {med['all independent %']}%.\n")
 
 
+@section("nll-floor")
+def nll_floor(results: Path) -> str:
+    path = results / "nll-floor.txt"
+    med = row(first_table(path), world="median")
+    worlds = json.loads((results / "nll-floor.json").read_text())["worlds"]
+    under = sum(w["best_on_test"]["nll"] / w["bayes"]["nll"] <= 1.15 for w in worlds)
+    text = (f"On the TEST family (`docs/results/nll-floor.txt`, split seed 0): the told-everything learner's median "
+            f"NLL / bayes is {med['NLL/b valid-chosen']} with its smoothing chosen on validation and "
+            f"{med['NLL/b test-best']} with the best smoothing on the test queries ({under} of {len(worlds)} worlds "
+            f"at or below 1.15); on the same splits link-ae is at {med['link-ae NLL/b']}, link-ar at "
+            f"{med['link-ar NLL/b']} and logreg at {med['logreg NLL/b']}.")
+    table = first_table(path)
+    ahead = [r["world"] for r in table if r["world"] != "median" and r["link-ae NLL/b"] != "-"
+             and float(r["link-ae NLL/b"]) < float(r["NLL/b test-best"])]
+    text += (f" link-ae is below the learner's test-best NLL on {len(ahead)} of {len(worlds)} worlds"
+             + (f" ({', '.join(ahead)})" if ahead else "") + ".\n")
+    curve = [r for title, r in text_tables(path).items() if title.startswith("learning curve")]
+    if curve:
+        sizes = [c for c in curve[0][0] if c.startswith("N=")]
+        text += "\n" + markdown(["learner (NLL / bayes)"] + [f"{s[2:]} training objects" for s in sizes],
+                                [[r["learner"]] + [r[s] for s in sizes] for r in curve[0]])
+    return text
+
+
 # ---- speed --------------------------------------------------------------------------------------------
 
 def speed_row(path: Path, name: str) -> dict[str, str]:

@@ -120,3 +120,31 @@ def test_recipe_check_counts_worlds_and_names_the_shortfall():
         results[w]["link-ar"] = m(mrr)
     text = bench.recipe_check(results, ["link-ae", "link-ar", "link-ae-paper"])
     assert "link-ar >= link-ae-paper: 2 of 3 worlds" in text and "household -0.050" in text
+
+
+def test_nll_floor_learner_is_consistent_and_pays_for_few_objects():
+    """The told-everything learner of ``benchmarks/nll_floor.py`` draws the world's own observations,
+    tends to the exact posterior as training objects grow, and pays for few of them."""
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        import nll_floor
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    from linkkb.ontology.generators.family import generate_world
+    from linkkb.reasoners.evaluation.queries import make_splits, missing_one_queries
+    from linkkb.reasoners.registry import create
+
+    def ratio(world) -> float:
+        rec = nll_floor.recorded_world(world)
+        assert rec.observations == world.observations and len(rec.records) == world.shape.n_objects
+        train, valid, test = rec.split(0)
+        objects = {int(o) for o in set(train.object_ids.tolist())}
+        model = nll_floor.EstimatedPosterior(nll_floor.fit_tables(rec, objects, 1.0, 2.0), train.schema)
+        q = missing_one_queries(make_splits(train, test, valid))
+        bayes = nll_floor.score(create("bayes", train.schema, world=world.spec), q, train.schema)
+        return nll_floor.score(model, q, train.schema)["nll"] / bayes["nll"]
+
+    many = ratio(generate_world(3, objects_per_class=120, instances_per_object=3))
+    few = ratio(generate_world(3))
+    assert 1.0 < many < 1.12, many
+    assert few > many + 0.15, (few, many)

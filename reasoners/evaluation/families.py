@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 
 if TYPE_CHECKING:
+    from linkkb.ontology import Dataset
     from linkkb.ontology.generators.family import World
 
 def median(xs: list[float]) -> float:
@@ -81,24 +82,37 @@ def run_curve(worlds: Sequence[World], reasoners: list[str], sizes: list[int], s
     names = reasoners + ["bayes"]
     out: dict = {}
     for w in worlds:
-        tr, va, te = w.split(seed)
-        rng = np.random.default_rng([seed, 0xC0])
-        t_obj = rng.permutation(sorted(set(tr.object_ids.tolist())))
-        v_obj = rng.permutation(sorted(set(va.object_ids.tolist())))
         out[w.name] = {}
-        for n in sizes:
-            if n > len(t_obj):
+        for n, splits in curve_splits(w, sizes, seed).items():
+            if splits is None:
                 bar.update(len(names))
                 continue
             bar.set_description(f"{w.name} N={n}")
-            keep_t = set(t_obj[:n].tolist())
-            keep_v = set(v_obj[:max(3, round(n * 15 / 70))].tolist())
-            train = tr.subset(np.flatnonzero([o in keep_t for o in tr.object_ids]), "train")
-            valid = va.subset(np.flatnonzero([o in keep_v for o in va.object_ids]), "valid")
+            train, valid, te = splits
             res = evaluate(names, seeds=[seed], train=train, valid=valid, test=te, configs=configs,
                            threads=threads, on_run=lambda n_, s: bar.update(1))
             bar.update(sum(1 for r in res.reasoners if not r.ok))
             out[w.name][n] = metrics_of(res)
+    return out
+
+
+def curve_splits(world: World, sizes: list[int], seed: int) -> dict[int, tuple[Dataset, Dataset, Dataset] | None]:
+    """N -> the learning curve's (train, valid, test) with N training objects (None where the world
+    has fewer): nested seeded subsets of the world's split, validation objects scaled with N (15/70),
+    the test split fixed."""
+    tr, va, te = world.split(seed)
+    rng = np.random.default_rng([seed, 0xC0])
+    t_obj = rng.permutation(sorted(set(tr.object_ids.tolist())))
+    v_obj = rng.permutation(sorted(set(va.object_ids.tolist())))
+    out: dict = {}
+    for n in sizes:
+        if n > len(t_obj):
+            out[n] = None
+            continue
+        keep_t = set(t_obj[:n].tolist())
+        keep_v = set(v_obj[:max(3, round(n * 15 / 70))].tolist())
+        out[n] = (tr.subset(np.flatnonzero([o in keep_t for o in tr.object_ids]), "train"),
+                  va.subset(np.flatnonzero([o in keep_v for o in va.object_ids]), "valid"), te)
     return out
 
 
