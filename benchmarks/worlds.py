@@ -10,6 +10,7 @@ learning curve over the number of training objects on a few worlds.
     .venv/bin/python benchmarks/worlds.py --family test --known-k --curve --threads 1
     .venv/bin/python benchmarks/worlds.py --quick                                    # CI-sized smoke run
     .venv/bin/python benchmarks/worlds.py --merge a.json b.json --out family.txt      # chunks -> one table
+    .venv/bin/python benchmarks/worlds.py --merge s0.json s1.json s2.json              # other seeds: their mean
 
 DEV (seeds 0-9) is for choosing defaults and trying ideas; TEST (seeds 100-119, shapes drawn the same
 way) is for quoting figures, and nothing may be chosen on it. Protocol: one object-level 70/15/15
@@ -28,8 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from linkkb.reasoners.evaluation.families import (RECIPES, curve_table, curve_worlds, data_table, family_tables,
-                                                  known_k_table, logreg_check, merge, recipe_check, run_curve,
-                                                  run_family)
+                                                  known_k_table, logreg_check, merge, merge_over_seeds, recipe_check,
+                                                  run_curve, run_family)
 
 DEFAULT_REASONERS = "link-ae,link-ar,lca,logreg,tucker-plus,tucker,cooccur"
 QUICK_REASONERS = "prior,cooccur,random"
@@ -66,9 +67,16 @@ def main(argv: list[str] | None = None) -> int:
                     help="print the family tables of earlier --json runs (chunks of worlds) as one; trains nothing")
     args = ap.parse_args(argv)
     if args.merge:
-        results, reasoners, seed = merge(args.merge)
+        seeds = sorted({json.loads(Path(f).read_text())["seed"] for f in args.merge})
+        if len(seeds) > 1:
+            results, reasoners, seeds = merge_over_seeds(args.merge)
+            seed: Any = seeds
+        else:
+            results, reasoners, seed = merge(args.merge)
         parts = [f"worlds benchmark, merged from {', '.join(Path(f).name for f in args.merge)}: "
-                 f"{sum(w != 'household' for w in results)} worlds",
+                 f"{sum(w != 'household' for w in results)} worlds"
+                 + (f"; every metric the mean over split and training seeds {', '.join(map(str, seeds))}"
+                    if len(seeds) > 1 else ""),
                  family_tables(results, reasoners)]
         parts += [t for t in (data_table(results, reasoners), logreg_check(results, reasoners),
                               recipe_check(results, reasoners), known_k_table(results, reasoners)) if t]

@@ -148,3 +148,27 @@ def test_nll_floor_learner_is_consistent_and_pays_for_few_objects():
     few = ratio(generate_world(3))
     assert 1.0 < many < 1.12, many
     assert few > many + 0.15, (few, many)
+
+
+def test_merge_over_seeds_averages_what_every_seed_scored(tmp_path):
+    def m(mrr: float, nll: float = 1.0) -> dict:
+        return {"status": "ok", "mrr": mrr, "nll": nll, "ece": 0.05, "train_s": 2.0}
+
+    runs = {0: {"world-1": {"bayes": m(0.9, 0.5), "link-ae": m(0.80, 1.0), "logreg": m(0.70)},
+                "world-2": {"bayes": m(0.8), "link-ae": m(0.60)}},
+            1: {"world-1": {"bayes": m(0.7, 0.7), "link-ae": m(0.60, 2.0), "logreg": m(0.75)}}}
+    files = []
+    for seed, worlds in runs.items():
+        f = tmp_path / f"s{seed}.json"
+        f.write_text(json.dumps({"seed": seed, "reasoners": ["link-ae", "logreg"], "worlds": worlds}))
+        files.append(str(f))
+    results, reasoners, seeds = bench.merge_over_seeds(files)
+    assert seeds == [0, 1] and reasoners == ["link-ae", "logreg"]
+    assert list(results) == ["world-1"]                       # world-2 has no seed-1 run
+    w1 = results["world-1"]
+    assert w1["link-ae"]["mrr"] == pytest.approx(0.70) and w1["link-ae"]["nll"] == pytest.approx(1.5)
+    assert w1["bayes"]["mrr"] == pytest.approx(0.80) and w1["logreg"]["seeds"] == 2
+    assert "link-ae: 1 of 1 worlds (world-1)" in bench.logreg_check(results, reasoners)   # 0.70 < 0.725
+    proc = run_script("worlds.py", "--merge", *files)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "mean over split and training seeds 0, 1" in proc.stdout

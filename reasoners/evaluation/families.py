@@ -348,3 +348,29 @@ def merge(files: list[str]) -> tuple[dict[str, Any], list[str], int]:
     order = sorted((w for w in worlds if w != "household"), key=lambda w: int(w.split("-")[1])) + \
         (["household"] if "household" in worlds else [])
     return {w: worlds[w] for w in order}, reasoners, seed
+
+
+def merge_over_seeds(files: list[str]) -> tuple[dict[str, Any], list[str], list[int]]:
+    """Family results of ``--json`` runs with different split seeds, averaged per world and reasoner:
+    each seed's files are merged (:func:`merge`), then MRR, NLL, ECE and training seconds are averaged
+    over the seeds, keeping only the worlds and reasoners that every seed scored. Returns (results,
+    reasoners, seeds)."""
+    by_seed: dict[int, list[str]] = {}
+    for f in files:
+        by_seed.setdefault(int(json.loads(Path(f).read_text())["seed"]), []).append(f)
+    runs = {seed: merge(group) for seed, group in sorted(by_seed.items())}
+    seeds = list(runs)
+    first = runs[seeds[0]][0]
+    reasoners = [r for r in runs[seeds[0]][1] if all(r in rs for _, rs, _ in runs.values())]
+    out: dict[str, Any] = {}
+    for w in first:
+        if not all(w in res for res, _, _ in runs.values()):
+            continue
+        row: dict[str, Any] = {"_info": first[w].get("_info", {})}
+        for n in reasoners + ["bayes"]:
+            ms = [res[w].get(n, {}) for res, _, _ in runs.values()]
+            if all(m.get("status") == "ok" for m in ms):
+                row[n] = {"status": "ok", "seeds": len(ms),
+                          **{k: statistics.fmean(m[k] for m in ms) for k in ("mrr", "nll", "ece", "train_s")}}
+        out[w] = row
+    return out, reasoners, seeds
