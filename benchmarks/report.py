@@ -487,6 +487,25 @@ def few_objects(results: Path) -> str:
     return markdown(["MRR / bayes"] + [w.replace("world-", "") for w in worlds], rows)
 
 
+@section("few-objects-seeds")
+def few_objects_seeds(results: Path) -> str:
+    from linkkb.reasoners.evaluation.families import logreg_check, recipe_check
+
+    run = json.loads((results / "few-objects-test-seeds.json").read_text())
+    data, seeds = run["worlds"], run["seed"]
+    worlds = [w for w in data if w != "household"]
+    names = ["link-ae-paper", "link-ae", "link-ar", "logreg"]
+    rows = [[f"`{n}`"] + [f"{data[w][n]['mrr'] / data[w]['bayes']['mrr']:.3f}" if n in data[w] else "-"
+                          for w in worlds] for n in names]
+    checks = [line.strip() for line in recipe_check(data, names).splitlines()[1:]]
+    checks += ["below logreg: " + line.strip() for line in logreg_check(data, names).splitlines()[1:]
+               if not line.strip().startswith("link-ae-paper")]
+    return (f"Mean over split and training seeds {', '.join(map(str, seeds))} ({len(worlds)} worlds, "
+            f"`docs/results/few-objects-test-seeds.txt`):\n\n"
+            + markdown(["MRR / bayes"] + [w.replace("world-", "") for w in worlds], rows)
+            + "\n" + "\n".join(f"- {c}" for c in checks) + "\n")
+
+
 @section("cli-latency")
 def cli_latency(results: Path) -> str:
     runs = [rows for rows in text_tables(results / "cli-latency.txt").values()
