@@ -24,6 +24,7 @@ import argparse
 import difflib
 import json
 import re
+import statistics
 import sys
 from pathlib import Path
 from typing import Callable
@@ -497,7 +498,10 @@ def few_objects_seeds(results: Path) -> str:
     names = ["link-ae-paper", "link-ae", "link-ar", "logreg"]
     rows = [[f"`{n}`"] + [f"{data[w][n]['mrr'] / data[w]['bayes']['mrr']:.3f}" if n in data[w] else "-"
                           for w in worlds] for n in names]
-    checks = [line.strip() for line in recipe_check(data, names).splitlines()[1:]]
+    checks = ["median MRR / bayes over worlds: " + ", ".join(
+        f"{n} {statistics.median(data[w][n]['mrr'] / data[w]['bayes']['mrr'] for w in worlds if n in data[w]):.3f}"
+        for n in names)]
+    checks += [line.strip() for line in recipe_check(data, names).splitlines()[1:]]
     checks += ["below logreg: " + line.strip() for line in logreg_check(data, names).splitlines()[1:]
                if not line.strip().startswith("link-ae-paper")]
     return (f"Mean over split and training seeds {', '.join(map(str, seeds))} ({len(worlds)} worlds, "
