@@ -6,7 +6,7 @@ Each figure stands between markers in a Markdown file::
     ...written by this script...
     <!-- /report:NAME -->
 
-and NAME is a section below: a function of the results folder that returns the Markdown (a table,
+and NAME is a section below or in ``report_worlds.py`` (the generated worlds): a function of the results folder that returns the Markdown (a table,
 usually) from the files the benchmarks wrote there (their JSON, or the text tables they printed). The
 plots beside a table are drawn from the same files. ``--check`` writes nothing and exits 1 when a
 marked block differs from what this script would write (``tests/test_report.py`` runs it).
@@ -24,93 +24,12 @@ import argparse
 import difflib
 import json
 import re
-import statistics
 import sys
 from pathlib import Path
-from typing import Callable
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "docs" / "results"
-IMG = ROOT / "docs" / "img"
-DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-MARKER = re.compile(r"(<!-- report:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(<!-- /report:(?P=name) -->)", re.S)
-
-SECTIONS: dict[str, Callable[[Path], str]] = {}
-
-
-def section(name: str) -> Callable[[Callable[[Path], str]], Callable[[Path], str]]:
-    """Register a function of the results folder as the writer of the block ``name``."""
-    def register(fn: Callable[[Path], str]) -> Callable[[Path], str]:
-        SECTIONS[name] = fn
-        return fn
-    return register
-
-
-# ---- reading what the benchmarks wrote -------------------------------------------------------------
-
-def text_tables(path: Path) -> dict[str, list[dict[str, str]]]:
-    """The tables a command printed (``linkkb.ontology.text.table``: a header, a line of dashes, rows),
-    by the line above each table (its title; "" for none), each row a dict by column name."""
-    lines = path.read_text().splitlines()
-    out: dict[str, list[dict[str, str]]] = {}
-    for i, line in enumerate(lines):
-        if i == 0 or not re.fullmatch(r"-+( +-+)*", line):
-            continue
-        starts = [m.start() for m in re.finditer(r"-+", line)]
-        def cells(text: str) -> list[str]:
-            return [text[a:b].strip() for a, b in zip(starts, starts[1:] + [len(text) + 1])]
-        header = cells(lines[i - 1])
-        top = i - 1                                 # the title: the first line of the paragraph above
-        while top > 0 and lines[top - 1].strip():
-            top -= 1
-        title = lines[top].strip() if top < i - 1 else ""
-        rows = []
-        for row in lines[i + 1:]:
-            if not row.strip():
-                break
-            rows.append(dict(zip(header, cells(row))))
-        out.setdefault(title, rows)
-    return out
-
-
-def table_starting(path: Path, prefix: str) -> list[dict[str, str]]:
-    """The first table of ``path`` whose title starts with ``prefix``."""
-    for title, rows in text_tables(path).items():
-        if title.startswith(prefix):
-            return rows
-    raise KeyError(f"{path.name}: no table titled {prefix!r}...")
-
-
-def first_table(path: Path) -> list[dict[str, str]]:
-    """The first table of ``path``."""
-    return next(iter(text_tables(path).values()))
-
-
-def row(rows: list[dict[str, str]], **match: str) -> dict[str, str]:
-    """The row whose cells equal ``match``."""
-    for r in rows:
-        if all(r.get(k) == v for k, v in match.items()):
-            return r
-    raise KeyError(f"no row {match}")
-
-
-def mean(cell: str) -> float:
-    """The mean of a ``mean ± std`` cell."""
-    return float(cell.split("±")[0])
-
-
-def markdown(header: list[str], rows: list[list[object]]) -> str:
-    """A Markdown table."""
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return "\n".join(out) + "\n"
-
-
-def secs(cell: str) -> str:
-    """A training time as the tables print it, rounded for reading."""
-    x = float(cell)
-    return "0" if x < 0.05 else f"{x:.0f}" if x >= 10 else f"{x:.1f}" if x >= 1 else f"{x:.2f}"
-
+import report_worlds  # noqa: F401  (registers the sections on the generated worlds)
+from report_common import (DOCS, IMG, MARKER, RESULTS, ROOT, SECTIONS, first_table, markdown, mean, row, secs,
+                           section, table_starting, text_tables)
 
 # ---- the household world --------------------------------------------------------------------------
 
@@ -203,81 +122,6 @@ def plot_household(results: Path) -> None:
     fig.tight_layout()
     fig.savefig(IMG / "known_k.png", dpi=110)
     plt.close(fig)
-
-
-# ---- generated worlds -----------------------------------------------------------------------------
-
-WORLD_REASONERS = ["link-ar", "link-ae", "lca", "logreg", "tucker-plus", "tucker", "cooccur"]
-
-
-@section("worlds-test")
-def worlds_test(results: Path) -> str:
-    from linkkb.reasoners.evaluation.families import fmt, median, ratio
-
-    data = json.loads((results / "worlds-test.json").read_text())["worlds"]
-    worlds = [w for w in data if w != "household"]
-    hh = data.get("household", {})
-    out = []
-    for n in WORLD_REASONERS:
-        ok = [w for w in worlds if data[w].get(n, {}).get("status") == "ok"]
-        mrr = [ratio(data[w][n], data[w]["bayes"]) for w in ok]
-        below = [w for w in ok if n != "logreg" and data[w][n]["mrr"] < data[w]["logreg"]["mrr"]]
-        train = [data[w][n]["train_s"] for w in ok]
-        out.append([n, fmt(median(mrr)), fmt(min(mrr)), fmt(median([ratio(data[w][n], data[w]["bayes"], "nll")
-                                                                    for w in ok]), ".2f"),
-                    fmt(100 * median([data[w][n]["ece"] for w in ok]), ".1f"),
-                    f"{median(train):.0f} / {max(train):.0f}",
-                    "-" if n == "logreg" else f"{len(below)} of {len(worlds)}",
-                    fmt(ratio(hh[n], hh["bayes"])) if n in hh else "-"])
-    bayes_ece = fmt(100 * median([data[w]["bayes"]["ece"] for w in worlds]), ".1f")
-    out.append(["bayes", "1", "1", "1", bayes_ece, "0", "-", "1"])
-    return markdown(["reasoner", "median MRR/bayes", "min", "median NLL/bayes", "median ECE %",
-                     "median / max train s", "worlds below logreg", "household MRR/bayes"], out)
-
-
-@section("worlds-curve")
-def worlds_curve(results: Path) -> str:
-    rows = table_starting(results / "worlds-test-curve.txt", "learning curve: missing-one MRR")
-    sizes = [c for c in rows[0] if c.startswith("N=")]
-    return markdown(["reasoner"] + [f"{s[2:]} training objects" for s in sizes],
-                    [[r["reasoner"]] + [r[s] for s in sizes] for r in rows])
-
-
-@section("ece-floor")
-def ece_floor(results: Path) -> str:
-    path = results / "ece-floor.txt"
-    med = row(first_table(path), world="median")
-    text = path.read_text()
-    draws = {kind: re.search(kind + r" targets, fresh test sets: .*? is ([\d.]+)%.*?<= 3% in (\d+) of (\d+) draws",
-                             text) for kind in ("all", "single-valued")}
-    a, sv = draws["all"], draws["single-valued"]
-    return (f"On the TEST family (`docs/results/ece-floor.txt`): {med['all split %']}% on the splits; on fresh "
-            f"test sets the family median is {a.group(1)}% ({sv.group(1)}% single-valued), <= 3% in "
-            f"{a.group(2)} of {a.group(3)} draws; independent queries would give {med['all independent %']}%.\n")
-
-
-@section("nll-floor")
-def nll_floor(results: Path) -> str:
-    path = results / "nll-floor.txt"
-    med = row(first_table(path), world="median")
-    worlds = json.loads((results / "nll-floor.json").read_text())["worlds"]
-    under = sum(w["best_on_test"]["nll"] / w["bayes"]["nll"] <= 1.15 for w in worlds)
-    text = (f"On the TEST family (`docs/results/nll-floor.txt`, split seed 0): the told-everything learner's median "
-            f"NLL / bayes is {med['NLL/b valid-chosen']} with its smoothing chosen on validation and "
-            f"{med['NLL/b test-best']} with the best smoothing on the test queries ({under} of {len(worlds)} worlds "
-            f"at or below 1.15); on the same splits link-ae is at {med['link-ae NLL/b']}, link-ar at "
-            f"{med['link-ar NLL/b']} and logreg at {med['logreg NLL/b']}.")
-    table = first_table(path)
-    ahead = [r["world"] for r in table if r["world"] != "median" and r["link-ae NLL/b"] != "-"
-             and float(r["link-ae NLL/b"]) < float(r["NLL/b test-best"])]
-    text += (f" link-ae is below the learner's test-best NLL on {len(ahead)} of {len(worlds)} worlds"
-             + (f" ({', '.join(ahead)})" if ahead else "") + ".\n")
-    curve = [r for title, r in text_tables(path).items() if title.startswith("learning curve")]
-    if curve:
-        sizes = [c for c in curve[0][0] if c.startswith("N=")]
-        text += "\n" + markdown(["learner (NLL / bayes)"] + [f"{s[2:]} training objects" for s in sizes],
-                                [[r["learner"]] + [r[s] for s in sizes] for r in curve[0]])
-    return text
 
 
 # ---- speed --------------------------------------------------------------------------------------------
@@ -471,43 +315,6 @@ def remote_import(results: Path) -> str:
     names = [x["path"] for x in run["results"][0]["rows"]]
     return markdown(["observations", "triples"] + names, rows) + \
         f"\n(median of {run['results'][0]['repeats']}, `{run['command']}`, {run['oxigraph']})\n"
-
-
-@section("few-objects")
-def few_objects(results: Path) -> str:
-    run = json.loads((results / "few-objects-test.json").read_text())
-    worlds = [w for w in run["worlds"] if w != "household" and "link-ae-paper" in run["worlds"][w]]
-    names = ["link-ae-paper", "link-ae", "link-ar", "logreg"]
-    rows = []
-    for n in names:
-        cells = []
-        for w in worlds:
-            m, b = run["worlds"][w].get(n, {}), run["worlds"][w]["bayes"]
-            cells.append(f"{m['mrr'] / b['mrr']:.3f}" if m.get("status") == "ok" else "-")
-        rows.append([f"`{n}`"] + cells)
-    return markdown(["MRR / bayes"] + [w.replace("world-", "") for w in worlds], rows)
-
-
-@section("few-objects-seeds")
-def few_objects_seeds(results: Path) -> str:
-    from linkkb.reasoners.evaluation.families import logreg_check, recipe_check
-
-    run = json.loads((results / "few-objects-test-seeds.json").read_text())
-    data, seeds = run["worlds"], run["seed"]
-    worlds = [w for w in data if w != "household"]
-    names = ["link-ae-paper", "link-ae", "link-ar", "logreg"]
-    rows = [[f"`{n}`"] + [f"{data[w][n]['mrr'] / data[w]['bayes']['mrr']:.3f}" if n in data[w] else "-"
-                          for w in worlds] for n in names]
-    checks = ["median MRR / bayes over worlds: " + ", ".join(
-        f"{n} {statistics.median(data[w][n]['mrr'] / data[w]['bayes']['mrr'] for w in worlds if n in data[w]):.3f}"
-        for n in names)]
-    checks += [line.strip() for line in recipe_check(data, names).splitlines()[1:]]
-    checks += ["below logreg: " + line.strip() for line in logreg_check(data, names).splitlines()[1:]
-               if not line.strip().startswith("link-ae-paper")]
-    return (f"Mean over split and training seeds {', '.join(map(str, seeds))} ({len(worlds)} worlds, "
-            f"`docs/results/few-objects-test-seeds.txt`):\n\n"
-            + markdown(["MRR / bayes"] + [w.replace("world-", "") for w in worlds], rows)
-            + "\n" + "\n".join(f"- {c}" for c in checks) + "\n")
 
 
 @section("cli-latency")

@@ -43,7 +43,33 @@ def _seeds(text: str) -> list[int]:
     return parse_seeds(text)
 
 
-def main(argv: list[str] | None = None) -> int:
+def print_merged(args: argparse.Namespace) -> int:
+    """``--merge``: the family tables of earlier ``--json`` runs as one (runs of several split seeds
+    averaged per world and reasoner); trains nothing."""
+    seeds = sorted({json.loads(Path(f).read_text())["seed"] for f in args.merge})
+    if len(seeds) > 1:
+        results, reasoners, seeds = merge_over_seeds(args.merge)
+        seed: Any = seeds
+    else:
+        results, reasoners, seed = merge(args.merge)
+    parts = [f"worlds benchmark, merged from {', '.join(Path(f).name for f in args.merge)}: "
+             f"{sum(w != 'household' for w in results)} worlds"
+             + (f"; every metric the mean over split and training seeds {', '.join(map(str, seeds))}"
+                if len(seeds) > 1 else ""),
+             family_tables(results, reasoners)]
+    parts += [t for t in (data_table(results, reasoners), logreg_check(results, reasoners),
+                          recipe_check(results, reasoners), known_k_table(results, reasoners)) if t]
+    print("\n\n".join(parts))
+    if args.out:
+        Path(args.out).write_text("\n\n".join(parts) + "\n")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"merged": args.merge, "seed": seed, "reasoners": reasoners,
+                                               "worlds": results}, indent=1, default=float))
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--family", default="dev", choices=["dev", "test"])
     ap.add_argument("--worlds", default=None, metavar="SEEDS", help="world seeds instead of the family's, e.g. 100-104")
@@ -64,29 +90,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None, metavar="FILE", help="write every number as JSON")
     ap.add_argument("--out", default=None, metavar="FILE", help="also write the report to FILE")
     ap.add_argument("--merge", nargs="+", default=None, metavar="JSON",
-                    help="print the family tables of earlier --json runs (chunks of worlds) as one; trains nothing")
-    args = ap.parse_args(argv)
+                    help="print the family tables of earlier --json runs (chunks of worlds; several split seeds: their mean) as one; trains nothing")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     if args.merge:
-        seeds = sorted({json.loads(Path(f).read_text())["seed"] for f in args.merge})
-        if len(seeds) > 1:
-            results, reasoners, seeds = merge_over_seeds(args.merge)
-            seed: Any = seeds
-        else:
-            results, reasoners, seed = merge(args.merge)
-        parts = [f"worlds benchmark, merged from {', '.join(Path(f).name for f in args.merge)}: "
-                 f"{sum(w != 'household' for w in results)} worlds"
-                 + (f"; every metric the mean over split and training seeds {', '.join(map(str, seeds))}"
-                    if len(seeds) > 1 else ""),
-                 family_tables(results, reasoners)]
-        parts += [t for t in (data_table(results, reasoners), logreg_check(results, reasoners),
-                              recipe_check(results, reasoners), known_k_table(results, reasoners)) if t]
-        print("\n\n".join(parts))
-        if args.out:
-            Path(args.out).write_text("\n\n".join(parts) + "\n")
-        if args.json:
-            Path(args.json).write_text(json.dumps({"merged": args.merge, "seed": seed, "reasoners": reasoners,
-                                                   "worlds": results}, indent=1, default=float))
-        return 0
+        return print_merged(args)
 
     from tqdm import tqdm
 
