@@ -185,10 +185,15 @@ def test_jsonl_export_that_fails_leaves_no_tmp(kbdir, monkeypatch):
 
 
 def test_kb_json_is_replaced_not_rewritten_in_place(kbdir, tmp_path):
-    inode = os.stat(kbdir / "kb.json").st_ino
     write_jsonl(tmp_path / "more.jsonl", tools(2, prefix="x"))
-    assert main(["import", str(tmp_path / "more.jsonl"), "--kb", str(kbdir)]) == 0
+    # the old kb.json held open: its inode cannot be reused, and a write in place would show through it
+    with open(kbdir / "kb.json", "rb") as old:
+        before, inode = old.read(), os.fstat(old.fileno()).st_ino
+        assert main(["import", str(tmp_path / "more.jsonl"), "--kb", str(kbdir)]) == 0
+        old.seek(0)
+        assert old.read() == before                                   # the old file was never written to
     assert os.stat(kbdir / "kb.json").st_ino != inode                # a new file renamed over the old
+    assert (kbdir / "kb.json").read_bytes() != before
     assert json.loads((kbdir / "kb.json").read_text())["data_version"]
     assert [p.name for p in kbdir.iterdir() if p.name.endswith(".tmp")] == []
 
