@@ -27,15 +27,17 @@ def variant_class(name: str, base: str, overrides: dict[str, Any]) -> type:
     return type(name.replace("-", "_"), (parent,), {"name": name, "default_config": classmethod(lambda cls: dict(defaults))})
 
 
-def targets(worlds: list[int], household: bool) -> list[tuple[str, Any]]:
-    """(name, dataset or None for the built-in household world) for each DEV world seed."""
+def targets(worlds: list[int], household: bool, shape: dict[str, Any] | None = None) -> list[tuple[str, Any]]:
+    """(name, dataset or None for the built-in household world) for each DEV world seed; ``shape``
+    fixes shape parameters of every world (``generate_world(seed, **shape)``)."""
     from linkkb.ontology.generators.family import generate_world
 
-    out = [(f"world-{s}", generate_world(s).dataset()) for s in worlds]
+    out = [(f"world-{s}", generate_world(s, **(shape or {})).dataset()) for s in worlds]
     return out + ([("household", None)] if household else [])
 
 
-def run(variants: list[Variant], worlds: list[int], seeds: list[int], household: bool, out: Path) -> dict:
+def run(variants: list[Variant], worlds: list[int], seeds: list[int], household: bool, out: Path,
+        shape: dict[str, Any] | None = None) -> dict:
     """world -> variant -> {seed: {mrr, nll, train_s}}; bayes included. Writes ``out`` (JSON) as it goes;
     an ``out`` that exists is extended (worlds and variants it lacks), so a long question runs in parts."""
     from linkkb.reasoners.evaluation import evaluate
@@ -46,7 +48,7 @@ def run(variants: list[Variant], worlds: list[int], seeds: list[int], household:
         if results["seeds"] != seeds:
             raise SystemExit(f"{out} has seeds {results['seeds']}, not {seeds}")
     results["variants"] += [[n, b, o] for n, b, o in variants if n not in [v[0] for v in results["variants"]]]
-    for wname, data in targets(worlds, household):
+    for wname, data in targets(worlds, household, shape):
         have = results["worlds"].get(wname, {})
         todo = [v for v in variants if v[0] not in have]
         if not todo:
