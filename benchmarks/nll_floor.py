@@ -56,10 +56,8 @@ class RecordingWorld(World):
         return out
 
     def _draw_situation(self, rng: np.random.Generator, c: int, z: int) -> dict:
-        s = int(rng.choice(self.shape.n_states, p=self.p_s[c, z]))     # the parent's draws, in its order
-        out: dict = {}
-        self._draw_level(rng, "situation", (c, s), s, out)
-        self.records[-1][1].append((s, out))
+        out = super()._draw_situation(rng, c, z)
+        self.records[-1][1].append((out["_s"], out))
         return out
 
 
@@ -87,13 +85,15 @@ def _presence(hits: np.ndarray, n: np.ndarray, alpha: float, beta: float) -> np.
     return (hits + beta * pooled[:, None, :]) / (n[:, :, None] + beta)
 
 
-def fit_tables(world: RecordingWorld, train_objects: set[int], alpha: float, beta: float) -> World:
-    """A copy of ``world`` whose tables are estimated from the training objects' hidden values."""
+def count_tables(world: RecordingWorld, train_objects: set[int]) -> dict[str, Any]:
+    """The counts every table is estimated from, over the training objects' hidden values (they do not
+    depend on the smoothing, so a smoothing grid counts once): subtypes per class, states per
+    (class, subtype), and per role its values per hub cell (an interaction child: per hub class or
+    state and parents' values; a multi-valued role: hits and cell sizes)."""
     s = world.shape
     nc, nz, ns = s.n_classes, s.n_subtypes, s.n_states
-    units = {"object": [], "situation": []}          # (hub a, hub b, h, values) per object / instance
-    n_cz = np.zeros((nc, nz))
-    n_czs = np.zeros((nc, nz, ns))
+    units: dict[str, list] = {"object": [], "situation": []}     # (hub a, hub b, h, values)
+    n_cz, n_czs = np.zeros((nc, nz)), np.zeros((nc, nz, ns))
     for oid in sorted(train_objects):
         obj, insts = world.records[oid]
         c, z = obj[0], obj["_z"]
@@ -102,48 +102,72 @@ def fit_tables(world: RecordingWorld, train_objects: set[int], alpha: float, bet
         for st, vals in insts:
             n_czs[c, z, st] += 1
             units["situation"].append((c, st, st, vals))
-    est = copy.copy(world)
-    est.p_z = _shrink(n_cz[:, None, :], alpha, beta)[:, 0, :]
-    est.p_s = _shrink(n_czs, alpha, beta)
-    est.table = {}
+    roles: dict[int, Any] = {}
     for g in world.groups:
         if g.kind == "class":
             continue
-        hub_b = nz if g.level == "object" else ns
-        rows = units[g.level]
+        hub_b, rows = (nz if g.level == "object" else ns), units[g.level]
         if g.kind == "multi":
             (r,) = g.roles
-            k = world.roles[r].n_values
-            hits, n = np.zeros((nc, hub_b, k)), np.zeros((nc, hub_b))
+            hits, n = np.zeros((nc, hub_b, world.roles[r].n_values)), np.zeros((nc, hub_b))
             for a, b, _, vals in rows:
                 hits[a, b, vals[r]] += 1
                 n[a, b] += 1
-            est.table[r] = _presence(hits, n, alpha, beta)
+            roles[r] = (hits, n)
             continue
         *parents, child = g.roles if g.kind in ("sparse", "xor") else (*g.roles, None)
         for p in parents:
             cnt = np.zeros((nc, hub_b, world.roles[p].n_values))
             for a, b, _, vals in rows:
                 cnt[a, b, vals[p]] += 1
-            est.table[p] = _shrink(cnt, alpha, beta)
+            roles[p] = cnt
         if child is not None:
-            est.table[child] = _child_table(world, g, parents, child, rows, alpha, beta)
-    return est
+            roles[child] = _child_counts(world, parents, child, rows)
+    return {"n_cz": n_cz, "n_czs": n_czs, "roles": roles}
 
 
-def _child_table(world: World, g: Any, parents: list[int], child: int, rows: list, alpha: float,
-                 beta: float) -> np.ndarray:
-    """``[h, x1, x2, v]``: counts per (hub class or state, parents); pooled over ``h`` unless the group
-    is three-way (the structure the learner is told), else each (h, parents) cell shrunk toward the
-    parents' pooled table."""
-    n_h = world.table[child].shape[0]
-    k1 = world.roles[parents[0]].n_values
+def _child_counts(world: World, parents: list[int], child: int, rows: list) -> np.ndarray:
+    """``[h, x1 * x2, v]``: an interaction child's values per hub class or state and parents' values."""
     k2 = world.roles[parents[1]].n_values if len(parents) > 1 else 1
-    kc = world.roles[child].n_values
-    cnt = np.zeros((n_h, k1 * k2, kc))
+    cnt = np.zeros((world.table[child].shape[0], world.roles[parents[0]].n_values * k2, world.roles[child].n_values))
     for _, _, h, vals in rows:
         x2 = vals[parents[1]] if len(parents) > 1 else 0
         cnt[h, vals[parents[0]] * k2 + x2, vals[child]] += 1
+    return cnt
+
+
+def estimate(world: World, counts: dict[str, Any], alpha: float, beta: float) -> World:
+    """A copy of ``world`` whose tables are the smoothed ``counts`` (:func:`count_tables`)."""
+    est = copy.copy(world)
+    est.p_z = _shrink(counts["n_cz"][:, None, :], alpha, beta)[:, 0, :]
+    est.p_s = _shrink(counts["n_czs"], alpha, beta)
+    est.table = {}
+    for g in world.groups:
+        if g.kind == "class":
+            continue
+        for r in g.roles:
+            c = counts["roles"][r]
+            if g.kind == "multi":
+                est.table[r] = _presence(*c, alpha, beta)
+            elif g.kind in ("sparse", "xor") and r == g.roles[-1]:
+                est.table[r] = _child_table(world, g, c, alpha, beta)
+            else:
+                est.table[r] = _shrink(c, alpha, beta)
+    return est
+
+
+def fit_tables(world: RecordingWorld, train_objects: set[int], alpha: float, beta: float) -> World:
+    """A copy of ``world`` whose tables are estimated from the training objects' hidden values."""
+    return estimate(world, count_tables(world, train_objects), alpha, beta)
+
+
+def _child_table(world: World, g: Any, cnt: np.ndarray, alpha: float, beta: float) -> np.ndarray:
+    """``[h, x1, x2, v]`` from the child's counts; pooled over ``h`` unless the group is three-way (the
+    structure the learner is told), else each (h, parents) cell shrunk toward the parents' pooled table."""
+    *parents, child = g.roles
+    k1 = world.roles[parents[0]].n_values
+    k2 = world.roles[parents[1]].n_values if len(parents) > 1 else 1
+    kc = world.roles[child].n_values
     glob = (cnt.sum((0, 1)) + 1.0) / (cnt.sum() + kc)
     cx = cnt.sum(0)
     pooled = (cx + alpha * glob) / (cx.sum(1, keepdims=True) + alpha)            # [x, v]
@@ -151,7 +175,7 @@ def _child_table(world: World, g: Any, parents: list[int], child: int, rows: lis
         p = (cnt + beta * pooled[None]) / (cnt.sum(2, keepdims=True) + beta)
     else:
         p = np.broadcast_to(pooled[None], cnt.shape)
-    return np.ascontiguousarray(p).reshape(n_h, k1, k2, kc)
+    return np.ascontiguousarray(p).reshape(cnt.shape[0], k1, k2, kc)
 
 
 class EstimatedPosterior:
@@ -187,10 +211,11 @@ def floor_of_splits(world: RecordingWorld, train: Any, valid: Any, test: Any) ->
     q_valid = missing_one_queries(make_splits(train, valid))
     bayes = score(create("bayes", schema, world=world.spec), q_test, schema)
     objects = {int(o) for o in set(train.object_ids.tolist())}
+    counts = count_tables(world, objects)
     grid = []
     for alpha in ALPHAS:
         for beta in BETAS:
-            model = EstimatedPosterior(fit_tables(world, objects, alpha, beta), schema)
+            model = EstimatedPosterior(estimate(world, counts, alpha, beta), schema)
             grid.append({"alpha": alpha, "beta": beta, "valid_nll": score(model, q_valid, schema)["nll"],
                          **score(model, q_test, schema)})
     on_valid = min(grid, key=lambda g: g["valid_nll"])

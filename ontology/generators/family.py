@@ -352,7 +352,7 @@ class World:
 
     def _draw_situation(self, rng: np.random.Generator, c: int, z: int) -> dict:
         s = int(rng.choice(self.shape.n_states, p=self.p_s[c, z]))
-        out: dict = {}
+        out: dict = {"_s": s}                # the state, like the object's "_z" (not a role: never reported)
         self._draw_level(rng, "situation", (c, s), s, out)
         return out
 
