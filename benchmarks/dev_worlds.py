@@ -58,7 +58,7 @@ def main() -> None:
     names = args.reasoners.split(",")
     datasets = [(f"world-{s}", generate_world(s).split(seed=args.seed)) for s in seeds]
     if args.household:
-        from linkkb.sources import load_dataset
+        from linkkb.io.sources import load_dataset
 
         datasets.append(("household", load_dataset().split(args.seed)))
     ratios: dict[str, list[float]] = {n: [] for n in names}

@@ -54,7 +54,7 @@ def main() -> None:
     from linkkb.reasoners.evaluation import parse_seeds
     from linkkb.reasoners.metrics import missing_one
     from linkkb.reasoners.registry import get_reasoner
-    from linkkb.sources import load_dataset
+    from linkkb.io.sources import load_dataset
 
     ds = load_dataset()
     schema = ds.schema

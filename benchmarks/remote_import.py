@@ -36,8 +36,8 @@ import httpx
 from linkkb.knowledge_base import KnowledgeBase
 from linkkb.ontology import Observation, write_jsonl
 from linkkb.ontology.text import table
-from linkkb.sources import builtin_observations
-from linkkb.sparql_store import SparqlStore
+from linkkb.io.sources import builtin_observations
+from linkkb.store.remote import SparqlStore
 
 TARGET = 1.5
 

@@ -7,10 +7,10 @@ proportionally more objects, about 15 situated instances each) a fresh subproces
    (the per-object draws are held; the instances are drawn and written lazily, in the generator's
    own order, so the file equals ``HouseholdWorld().sample(seed, n_objects, n)``).
 2. **import**: stream that file into a KB (in-memory Oxigraph) with ``KnowledgeBase.import_file`` (the
-   one import path, ``linkkb.ingest``): parse, validate, encode, N-Quads, never holding all observations.
+   one import path, ``linkkb.io.ingest``): parse, validate, encode, N-Quads, never holding all observations.
 3. **query**: the wet-objects-per-room SPARQL query through the KB and, interleaved with it, pyoxigraph's
    own ``query`` call on the same store (median of 5 each, wall and CPU): the KB's overhead side by side.
-4. **read back**: the training Dataset streamed from the store (``linkkb.bulk.read_dataset``).
+4. **read back**: the training Dataset streamed from the store (``linkkb.facts.dataset.read_dataset``).
 5. **train**: link-ar, one epoch (its validation split included), 1 torch thread.
 6. **answer**: 10,000 missing-one queries through ``kb.ask_many`` (link-ar).
 
@@ -171,8 +171,8 @@ def run_size(n: int, tmp: Path, train_max: int) -> dict:
     import numpy as np
 
     from linkkb import KnowledgeBase
-    from linkkb.bulk import read_dataset
-    from linkkb.ingest import located, nquads
+    from linkkb.facts.dataset import read_dataset
+    from linkkb.io.ingest import located, nquads
     from linkkb.ontology import Query
     from linkkb.ontology.jsonl import observation_to_json
 
@@ -295,8 +295,8 @@ def main() -> None:
     if args.case:
         mode, n, tmp = args.case
         # import everything now, so a long run is not changed by edits to the checkout meanwhile
-        import linkkb.bulk  # noqa: F401
-        import linkkb.ingest  # noqa: F401
+        import linkkb.facts.dataset  # noqa: F401
+        import linkkb.io.ingest  # noqa: F401
         import linkkb.knowledge_base  # noqa: F401
         import linkkb.reasoners.link_ar  # noqa: F401
         from linkkb.ontology import load_schema

@@ -1,7 +1,7 @@
 """`linkkb import` at scale, as a user runs it, beside raw pyoxigraph ``bulk_load`` of the same N-Quads.
 
 For each size (observations of the household world's generator, ``scale.stream_world``) it writes the
-JSON Lines file and the N-Quads that the import writes (``linkkb.ingest.nquads``; untimed), then runs
+JSON Lines file and the N-Quads that the import writes (``linkkb.io.ingest.nquads``; untimed), then runs
 each case as its own process, one after the other, and measures that process: wall seconds, CPU
 seconds (user + system, its threads included) and peak resident set size (``wait4``'s ru_maxrss):
 
@@ -67,7 +67,7 @@ def measure(cmd: list[str]) -> dict:
 def prepare(n: int, tmp: Path) -> tuple[Path, Path]:
     """The JSONL file of n observations and the N-Quads the import writes of it."""
     from linkkb import KnowledgeBase
-    from linkkb.ingest import located, nquads
+    from linkkb.io.ingest import located, nquads
     from linkkb.ontology.jsonl import observation_to_json
     from scale import stream_world
 

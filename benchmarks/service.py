@@ -67,7 +67,7 @@ def machine() -> str:
 
 def queries(n: int, seed: int = 0) -> list[dict]:
     """Missing-one queries from the built-in world's observations."""
-    from linkkb.sources import builtin_observations
+    from linkkb.io.sources import builtin_observations
 
     rng = random.Random(seed)
     obs = builtin_observations()

@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     from linkkb.adapters.language import CommandParser
     from linkkb.adapters.planner import example_home, home_from_dict, plan_search
     from linkkb.knowledge_base import KnowledgeBase
-    from linkkb.sources import builtin_observations
+    from linkkb.io.sources import builtin_observations
 
     kb = KnowledgeBase("link", name="household")
     parse = CommandParser(kb.schema).parse(args.command)

@@ -7,7 +7,7 @@ seed 0, torch 1 thread. Output: experiments/expert-logreg-config-dev.txt.
 import time, sys, numpy as np, torch, statistics as st
 torch.set_num_threads(1)
 from linkkb.ontology.generators.family import generate_world
-from linkkb.sources import load_dataset
+from linkkb.io.sources import load_dataset
 from linkkb.reasoners.registry import create
 from linkkb.reasoners.metrics import missing_one, candidate_mask, realistic_rank
 cfgs = {"default": {}, "fixed1e-5": {"search": {}, "l2": 1e-5}, "fixed1e-5-p3": {"search": {}, "l2": 1e-5, "patience": 3},

@@ -31,7 +31,7 @@ def dev_data(worlds: str, household: bool) -> list[tuple[str, tuple]]:
 
     data = [(f"world-{s}", generate_world(int(s)).split(seed=0)) for s in worlds.split(",") if s]
     if household:
-        from linkkb.sources import load_dataset
+        from linkkb.io.sources import load_dataset
 
         data.append(("household", load_dataset().split(0)))
     return data

@@ -1,5 +1,5 @@
 """DEV question: how many observations should one Oxigraph ``bulk_load`` call of a staged import take
-(``linkkb.ingest.FIRST_PIECES`` / ``BULK_PIECES``)? Fewer, larger calls let the bulk loader build more batches at once
+(``linkkb.io.ingest.FIRST_PIECES`` / ``BULK_PIECES``)? Fewer, larger calls let the bulk loader build more batches at once
 (faster on two cores) and hold them all in memory (a larger peak).
 
 Each row is a fresh process: ``KnowledgeBase.import_file`` of the household world's generator into a
@@ -37,7 +37,7 @@ def one(mode: str, src: Path, nq: Path, folder: Path) -> dict:
 
         ox.Store(str(target)).bulk_load(path=str(nq), format=ox.RdfFormat.N_QUADS)
     else:
-        import linkkb.ingest as ingest
+        import linkkb.io.ingest as ingest
         from linkkb import KnowledgeBase
 
         if mode != "default":               # every call of the given size; "default": as shipped

@@ -10,7 +10,7 @@ import numpy as np
 from linkkb.ontology.generators.family import generate_world
 from linkkb.reasoners.experts import EXPERT_MARGIN, weight_grid
 from linkkb.reasoners.metrics import missing_one, nll as mean_nll, realistic_rank, true_probability
-from linkkb.sources import load_dataset
+from linkkb.io.sources import load_dataset
 
 CACHE = os.environ.get("MIX_CACHE", "/tmp/linkkb-mix-cache")
 

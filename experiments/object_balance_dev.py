@@ -11,7 +11,7 @@ from collections import Counter
 import numpy as np, torch
 torch.set_num_threads(1)
 from linkkb.ontology.generators.family import generate_world
-from linkkb.sources import load_dataset
+from linkkb.io.sources import load_dataset
 from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank
 from linkkb.reasoners.link_ae import LinkAE
 from linkkb.reasoners import torch_util as tu

@@ -9,11 +9,11 @@ __all__ = ["Distribution", "KnowledgeBase", "Observation", "Query", "Schema", "l
 def __getattr__(name: str):
     """Lazy exports: ``linkkb.KnowledgeBase`` imports the KB (and its store) only when first used."""
     if name == "KnowledgeBase":
-        from .knowledge_base import KnowledgeBase
+        from linkkb.knowledge_base import KnowledgeBase
 
         return KnowledgeBase
     if name == "evaluate":          # the evaluation harness, with the KB's file readers
-        from .harness import evaluate
+        from linkkb.harness import evaluate
 
         return evaluate
     if name == "EvalConfig":        # evaluate's options as one object

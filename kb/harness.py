@@ -2,9 +2,9 @@
 
 The harness itself (``linkkb.reasoners.evaluation``) lives in the reasoner layer and sees only
 ``Dataset`` objects. This module reads data files of every format the KB reads (JSONL, LINK pickles,
-Turtle, N-Quads, ... via ``linkkb.sources.read_file``) under a schema choice, makes them Datasets
+Turtle, N-Quads, ... via ``linkkb.io.sources.read_file``) under a schema choice, makes them Datasets
 (or fixed train / valid / test splits) and hands them on. A LINK pickle's keys that the schema names
-are read as roles too (``kb/link_pickle.py``).
+are read as roles too (``kb/io/link_pickle.py``).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from linkkb.ontology.canonical import canonicalise_all, schema_for
 from linkkb.reasoners.evaluation import EvalConfig, EvaluationResults
 from linkkb.reasoners.evaluation import evaluate as evaluate_datasets
 
-from .sources import read_file
+from linkkb.io.sources import read_file
 
 Report = Callable[[str], None]
 

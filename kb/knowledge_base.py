@@ -19,19 +19,19 @@ from typing import Any, Iterable, Mapping, Sequence, Union
 from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation, Query, QueryError,
                              ReasonerError, Schema, SchemaError, load_schema)
 
-from . import folder as kbfolder
-from .arguments import iterable_arg, path_arg
-from .staging import recover
-from . import predictions as kbpredictions
-from . import reading, writing
-from .writing import ImportResult
-from .encoding import ObservationCodec, ObservationLike, as_observations
-from .memory import memory_of
-from .model_cache import ModelCache, StaleModelWarning
-from .rdf_io import Encoder, Run
-from .reading import KBStats, RoleStats
-from .store import SelectResult, Store, StoreError
-from .stores import open_store
+from linkkb.store import folder as kbfolder
+from linkkb.arguments import iterable_arg, path_arg
+from linkkb.store.staging import recover
+from linkkb.facts import predictions as kbpredictions
+from linkkb.facts import reading, writing
+from linkkb.facts.writing import ImportResult
+from linkkb.facts.encoding import ObservationCodec, ObservationLike, as_observations
+from linkkb.memory.objects import memory_of
+from linkkb.models.cache import ModelCache, StaleModelWarning
+from linkkb.facts.rdf import Encoder, Run
+from linkkb.facts.reading import KBStats, RoleStats
+from linkkb.store.base import SelectResult, Store, StoreError
+from linkkb.store.factory import open_store
 
 __all__ = ["DEFAULT_REASONER", "ImportResult", "KBStats", "KnowledgeBase", "ObservationLike", "QueryLike",
            "RoleStats", "StaleModelWarning"]
@@ -48,7 +48,7 @@ class KnowledgeBase:
 
     ``schema``: ``"link"`` (default for a new KB), a Schema, or a schema file. ``store``: ``"oxigraph"``
     (default), ``"memory"`` (rdflib), ``"sparql"`` (a remote SPARQL 1.1 store at ``endpoint``; see
-    :mod:`linkkb.sparql_store`) or a :class:`Store` object. ``path``: a folder for an on-disk KB
+    :mod:`linkkb.store.remote`) or a :class:`Store` object. ``path``: a folder for an on-disk KB
     (Oxigraph, or kb.json and models beside a remote store); reopening it restores its schema and facts.
     """
 
@@ -69,7 +69,7 @@ class KnowledgeBase:
             self._lock = kbfolder.lock_folder(self.path, self.read_only, lock_timeout, report)
         try:
             if self.path is not None:
-                recover(self.path)          # finish or drop what a killed write left (kb/staging.py)
+                recover(self.path)          # finish or drop what a killed write left (kb/store/staging.py)
             self._open(schema, store, name, endpoint)
         except BaseException:
             self._release()
@@ -148,7 +148,7 @@ class KnowledgeBase:
                      store: str | None = None, path: str | Path | None = None, report=None,
                      progress: bool = False) -> "KnowledgeBase":
         """A KB holding data files (or the built-in household world when none are given)."""
-        from .sources import load_observations
+        from linkkb.io.sources import load_observations
 
         sch, observations = load_observations(paths, schema, report)
         name = "household" if not paths else ",".join(Path(p).stem for p in paths)
@@ -174,7 +174,7 @@ class KnowledgeBase:
             return cls(None if str(schema) in ("link", "infer") else schema, store=store)
         return cls.from_sources(data, schema, store=store, report=report, progress=True)
 
-    # ---- the interface of the KB's helpers (kb/bulk.py, kb/infer.py, kb/search.py, ...) ------------
+    # ---- the interface of the KB's helpers (kb/facts/dataset.py, kb/models/infer.py, kb/models/search.py, ...) ------------
     @property
     def encoder(self) -> Encoder:
         """The schema's RDF encoder: value ids <-> value IRIs, observation and prediction N-Quads."""
@@ -204,8 +204,8 @@ class KnowledgeBase:
 
     def answer_with(self, model: Any, queries: Sequence[Query], top_k: int | None = None) -> list[Distribution]:
         """Answer checked queries with a resolved model: soft evidence and the chain rule over the
-        targets (:mod:`linkkb.answer`), one batched predict call per chain step."""
-        from .answer import answer_queries
+        targets (:mod:`linkkb.models.answer`), one batched predict call per chain step."""
+        from linkkb.models.answer import answer_queries
 
         return answer_queries(model, self.schema, queries, top_k, self.codec.value_id)
 
@@ -227,7 +227,7 @@ class KnowledgeBase:
         nearest choices) leaves the KB exactly as it was. An observation without a time gets the
         current time; without an object id it is its own object.
         """
-        from .ingest import ingest, numbered
+        from linkkb.io.ingest import ingest, numbered
 
         self.check_writable()
         items = as_observations(observations, object_id, time)
@@ -239,8 +239,8 @@ class KnowledgeBase:
 
     def observe_readings(self, observation: ObservationLike, readings: Sequence, run: str | None = None) -> str:
         """Store an observation merged from sensor readings, with each reading's sensor, confidence
-        and time as PROV-O (see :mod:`linkkb.sensors`); one write. Returns the observation IRI."""
-        from .sensors import observe_readings
+        and time as PROV-O (see :mod:`linkkb.io.sensors`); one write. Returns the observation IRI."""
+        from linkkb.io.sensors import observe_readings
 
         return observe_readings(self, as_observations(observation)[0], readings, run)
 
@@ -250,7 +250,7 @@ class KnowledgeBase:
         changed (``kb.observe_change(17, {"location": "in cabinet"})``). Returns the node IRI."""
         return self.observe(writing.changed_observation(self, object_id, changes, time, source))[0]
 
-    # ---- reading observations (kb/reading.py) ----------------------------------------------------
+    # ---- reading observations (kb/facts/reading.py) ----------------------------------------------------
     def observations(self, object_id: object = None, latest: bool = False) -> list[Observation]:
         """Stored observations, oldest first (of one object when ``object_id`` is given).
 
@@ -268,7 +268,9 @@ class KnowledgeBase:
         """The observed facts (never predictions) as a training :class:`Dataset`. Its name is the
         KB's name, else the one source every observation came from (the built-in world's
         observations come from ``household``), so reasoners made for one data set know it."""
-        return reading.dataset(self)
+        from linkkb.facts.dataset import read_dataset
+
+        return read_dataset(self)
 
     def __len__(self) -> int:
         return reading.count_observations(self)
@@ -287,23 +289,23 @@ class KnowledgeBase:
         (dicts variable -> value, None where unbound, with ``.variables``), ASK -> bool,
         CONSTRUCT/DESCRIBE -> list of (s, p, o).
 
-        Values are lossless Python values by default (IRIs as :class:`linkkb.store.IRI`, language
-        tags and datatypes kept: see :mod:`linkkb.sparql_results`), because planners use them as
+        Values are lossless Python values by default (IRIs as :class:`linkkb.store.base.IRI`, language
+        tags and datatypes kept: see :mod:`linkkb.sparql.results`), because planners use them as
         numbers, dates and strings at once; ``terms=True`` gives the pyoxigraph terms themselves
         (``NamedNode``, ``Literal``, ``BlankNode``; graphs as ``Triple``), which
-        :func:`linkkb.sparql_results.serialize` writes in any standard format.
+        :func:`linkkb.sparql.results.serialize` writes in any standard format.
         ``default_graph`` / ``named_graphs``: the protocol dataset (graph IRIs; it replaces the
         query's FROM / FROM NAMED); ``base_iri`` resolves relative IRIs.
 
         Updates are refused by name (use :meth:`update`); ``SERVICE`` (a call to another endpoint
         over the network) only with ``allow_service=True``; after ``timeout`` seconds (None: no
         limit) the query is abandoned with a :class:`QueryError`, and Ctrl-C returns at once (see
-        :mod:`linkkb.sparql_guard`).
+        :mod:`linkkb.sparql.guard`).
 
         With ``reasoner``, the query may call it inline: ``lk:predict(?obs, lk:location)``,
-        ``lk:probability(?obs, lk:location, ?value)`` (:mod:`linkkb.sparql_functions`; in-process
+        ``lk:probability(?obs, lk:location, ?value)`` (:mod:`linkkb.sparql.functions`; in-process
         stores only)."""
-        from .sparql_guard import guarded_query
+        from linkkb.sparql.guard import guarded_query
 
         return guarded_query(self, query, timeout, allow_service, reasoner, terms=terms,
                              default_graph=default_graph, named_graphs=named_graphs, base_iri=base_iri)
@@ -317,17 +319,17 @@ class KnowledgeBase:
         ``LOAD`` and ``SERVICE`` are refused unless ``allow_network``. A change of the observed
         facts gives a new ``data_version`` (stored models become stale). ``using_graphs`` /
         ``using_named_graphs``: the protocol's update dataset; ``base_iri`` resolves relative IRIs
-        (see :mod:`linkkb.sparql_update`)."""
-        from .sparql_update import apply_update
+        (see :mod:`linkkb.sparql.update`)."""
+        from linkkb.sparql.update import apply_update
 
         return apply_update(self, sparql, allow_network, using_graphs, using_named_graphs, base_iri)
 
-    # ---- predictions (kb/predictions.py) -----------------------------------------------------------
+    # ---- predictions (kb/facts/predictions.py) -----------------------------------------------------------
     def write_predictions(self, about: str, distribution: Distribution, run: "Run | str | None" = None,
                           top_k: int | None = None) -> list[str]:
         """Write a distribution as lk:Prediction nodes about an observation (one per value, ranked
         1..n, ``top_k`` limits how many); returns their IRIs. ``run`` names the provenance: a
-        :class:`linkkb.rdf_io.Run`, a run name, or None for a fresh run named after the reasoner."""
+        :class:`linkkb.facts.rdf.Run`, a run name, or None for a fresh run named after the reasoner."""
         return kbpredictions.write_predictions(self, about, distribution, run, top_k)
 
     def predictions(self, about: str | None = None) -> list[dict]:
@@ -351,7 +353,7 @@ class KnowledgeBase:
         IRI made from its content (object id, instance id, time as given, canonical pairs, and how
         many identical ones came before it in the same import). Observations the KB already holds
         are skipped and counted (``result.skipped``). Returns how many were added."""
-        from .ingest import import_files
+        from linkkb.io.ingest import import_files
 
         paths = ([paths] if isinstance(paths, (str, Path)) else
                  list(iterable_arg(paths, "import_file", "a path or a list of paths")))
@@ -372,22 +374,22 @@ class KnowledgeBase:
     def export(self, path: str | Path, format: str | None = None, predictions: bool = True) -> "Path | str":
         """Write the KB to a file (``"-"``: standard output): ``nq`` (N-Quads, both graphs), ``trig``,
         ``ttl`` / ``nt`` (graphs merged) or ``jsonl`` (observations only). The format defaults to the
-        file's suffix (N-Quads for ``"-"``); links, devices and FIFOs are refused (:mod:`linkkb.exporting`)."""
-        from .exporting import export
+        file's suffix (N-Quads for ``"-"``); links, devices and FIFOs are refused (:mod:`linkkb.io.export`)."""
+        from linkkb.io.export import export
 
         return export(self, path, format, predictions)
 
-    # ---- reasoners (kb/model_cache.py) ----------------------------------------------------------------
+    # ---- reasoners (kb/models/cache.py) ----------------------------------------------------------------
     def train(self, name: str, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
               save: bool | None = None, progress: bool = False, distributed: bool = False, **config: Any):
         """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask.
 
         The model learns from every observation except two object-level splits (see
-        :mod:`linkkb.fitting`): ``valid``, the fraction of objects kept for early stopping and model
+        :mod:`linkkb.models.fitting`): ``valid``, the fraction of objects kept for early stopping and model
         selection (default: 0.1 when the KB holds at least 20 objects, else none), and ``holdout``,
         a test fraction (default none) whose missing-one MRR is reported in :meth:`training`.
         ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw.
-        ``distributed``: data-parallel over the processes torchrun started (see :func:`linkkb.fitting.fit`);
+        ``distributed``: data-parallel over the processes torchrun started (see :func:`linkkb.models.fitting.fit`);
         pass ``save`` True on rank 0 only."""
         return self.model_cache.train(name, save, seed=seed, valid=valid, holdout=holdout, progress=progress,
                                       distributed=distributed, **config)
@@ -423,7 +425,7 @@ class KnowledgeBase:
         """Answer one query: the distribution over the target role's values (or, for several
         targets, over value tuples: p(a|k) p(b|a,k) ...). ``write=True`` stores the answer as
         predictions about the observation ``about``. ``object=ID`` (and ``at=TIME``): about that
-        known object at that time, from its history (:mod:`linkkb.memory`)."""
+        known object at that time, from its history (:mod:`linkkb.memory.objects`)."""
         if object is not None:
             return memory_of(self).ask_query(known, target, object, at, self.resolve_reasoner(reasoner))
         query = known if isinstance(known, Query) else Query.make(known, target if target is not None else ())
@@ -439,57 +441,57 @@ class KnowledgeBase:
     def find(self, description: "Mapping | Sequence | str | Query", at: object = None,
              reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = 10):
         """Known objects ranked by the probability that each matches ``description`` at ``at``,
-        with the place to look (:meth:`linkkb.memory.ObjectMemory.find`)."""
+        with the place to look (:meth:`linkkb.memory.objects.ObjectMemory.find`)."""
         return memory_of(self).find_query(description, self.resolve_reasoner(reasoner), at, top_k)
 
     def ask_many(self, queries: Sequence[QueryLike], reasoner: "str | Any" = DEFAULT_REASONER,
                  top_k: int | None = None) -> list[Distribution]:
         """Answer many queries with batched predict calls (one per target of the longest chain).
         A query is a :class:`Query`, a ``(known, target)`` tuple or ``{"known": ..., "target": ...}``."""
-        from .answer import as_query
+        from linkkb.models.answer import as_query
 
         qs = [as_query(q) for q in iterable_arg(queries, "ask_many", "a list of queries", QueryError)]
         for q in qs:
             self.check_query(q)
         return self.answer_with(self.resolve_reasoner(reasoner), qs, top_k)
 
-    # ---- write-back, object search, active perception (kb/infer.py, kb/search.py, kb/active.py) ----
+    # ---- write-back, object search, active perception (kb/models/infer.py, kb/models/search.py, kb/models/active.py) ----
     def infer(self, objects: Sequence[object] | None = None, roles: "str | Sequence[str]" = ("room", "location"),
               reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = 5, batch_size: int = 512,
               progress: bool = False):
         """Answer ``roles`` for each object's current state in batches and write the answers as
         predictions with PROV-O provenance, replacing this reasoner's earlier ones for the same
-        object and role; observed roles are never predicted. See :mod:`linkkb.infer`."""
-        from .infer import infer
+        object and role; observed roles are never predicted. See :mod:`linkkb.models.infer`."""
+        from linkkb.models.infer import infer
 
         return infer(self, objects, roles, reasoner, top_k, batch_size, progress)
 
     def search(self, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = DEFAULT_REASONER,
                top_k: int | None = 10, mode: str = "auto"):
         """Ranked (room, location) pairs for a description: the chain-rule joint where the reasoner's
-        joint is exact, else the product of marginals (:mod:`linkkb.search`)."""
-        from .search import search
+        joint is exact, else the product of marginals (:mod:`linkkb.models.search`)."""
+        from linkkb.models.search import search
 
         return search(self, query, reasoner, top_k, mode)
 
     def next_best_observation(self, known: "Mapping | Query", target: str, actions: Mapping[str, float],
                               reasoner: "str | Any" = DEFAULT_REASONER):
         """The sensing action (a role it reveals -> its cost) with the most expected information
-        gain about ``target`` per unit cost (:mod:`linkkb.active`)."""
-        from .active import next_best_observation
+        gain about ``target`` per unit cost (:mod:`linkkb.models.active`)."""
+        from linkkb.models.active import next_best_observation
 
         return next_best_observation(self, known, target, actions, reasoner)
 
     def current(self, object_id: object, role: str, reasoner: str | None = None):
-        """An object's role as a planner should read it: observed beats predicted (:func:`linkkb.infer.current`)."""
-        from .infer import current
+        """An object's role as a planner should read it: observed beats predicted (:func:`linkkb.models.infer.current`)."""
+        from linkkb.models.infer import current
 
         return current(self, object_id, role, reasoner)
 
     def check_query(self, query: Query) -> None:
         """Raise :class:`QueryError` (or an unknown-name error with suggestions) if the query cannot
         be answered under this schema; nothing is trained or asked."""
-        from .answer import plan_query
+        from linkkb.models.answer import plan_query
 
         if not isinstance(query, Query):
             raise QueryError(f"not a query: {query!r}")

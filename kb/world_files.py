@@ -13,7 +13,7 @@
   (``--schema world-7.schema.json``);
 - ``world-7.ttl`` and ``world-7.nq``: RDF, through a KB's export.
 
-Read any of them back with ``linkkb.sources.load_observations([path], schema=<schema.json>)``, or
+Read any of them back with ``linkkb.io.sources.load_observations([path], schema=<schema.json>)``, or
 ``linkkb evaluate --data world-7.pkl --schema world-7.schema.json --reasoners bayes,...``.
 """
 
@@ -94,7 +94,7 @@ def write_world_files(world: World, folder: str | Path, formats: Sequence[str] =
         out["pkl"] = write_link_pickle(world, folder / f"{world.name}.pkl")
     rdf = [f for f in formats if f in ("ttl", "nq")]
     if rdf:
-        from .knowledge_base import KnowledgeBase
+        from linkkb.knowledge_base import KnowledgeBase
 
         kb = KnowledgeBase(world.schema, name=world.name)
         kb.observe(world.observations, source=f"generator-{world.name}")

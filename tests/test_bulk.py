@@ -1,4 +1,5 @@
-"""Streaming read-back and the import's helper thread (kb/bulk.py): the same result as dataset()."""
+"""The streaming read-back (kb/facts/dataset.py) gives what the record path gives, and the import's
+helper thread (kb/io/prefetch.py) keeps order and errors."""
 
 from __future__ import annotations
 
@@ -6,9 +7,10 @@ import numpy as np
 import pytest
 
 from linkkb import KnowledgeBase
-from linkkb.bulk import read_dataset
+from linkkb.facts.dataset import read_dataset
+from linkkb.facts.reading import records_dataset
 from linkkb.ontology import UnknownValueError, write_jsonl
-from linkkb.sources import builtin_observations
+from linkkb.io.sources import builtin_observations
 
 
 def test_stream_import_and_read_back_match_observe_and_dataset(store_kind, tmp_path):
@@ -17,7 +19,8 @@ def test_stream_import_and_read_back_match_observe_and_dataset(store_kind, tmp_p
     streamed = KnowledgeBase("link", store=store_kind)
     assert streamed.import_file(tmp_path / "w.jsonl") == 300
     a = read_dataset(streamed)
-    b = streamed.dataset()
+    b = records_dataset(streamed)           # the reference path, triple by triple, on any store
+    assert a.name == b.name
     assert len(a) == len(b) == 300
     assert all(np.array_equal(x, y) for x, y in zip(a.rows, b.rows))
     assert list(a.object_ids) == list(b.object_ids) and list(a.instance_ids) == list(b.instance_ids)
@@ -31,7 +34,7 @@ def test_stream_import_and_read_back_match_observe_and_dataset(store_kind, tmp_p
 def test_prefetched_keeps_order_hands_errors_to_the_reader_and_stops_its_helper():
     import threading
 
-    from linkkb.bulk import prefetched
+    from linkkb.io.prefetch import prefetched
 
     assert list(prefetched((str(i) for i in range(2500)), chunk=100, depth=2)) == [str(i) for i in range(2500)]
 

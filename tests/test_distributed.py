@@ -114,7 +114,7 @@ def test_distributed_without_torchrun_is_a_clear_error(tmp_path, monkeypatch, ca
 
 
 def test_torchrun_cli_trains_from_a_kb_folder(tmp_path):
-    from linkkb.sources import builtin_observations
+    from linkkb.io.sources import builtin_observations
 
     observations = builtin_observations()
     objects = sorted({o.object_id for o in observations})[:60]

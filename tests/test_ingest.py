@@ -1,4 +1,4 @@
-"""The one import path (kb/ingest.py) from each entry point (Python API, ``linkkb import``, ``POST
+"""The one import path (kb/io/ingest.py) from each entry point (Python API, ``linkkb import``, ``POST
 /observations`` of a real ``linkkb serve``) and with each writer (staged swap on disk, fresh in-memory
 store, one transaction): the same validation, idempotence and all-or-nothing behaviour."""
 
@@ -13,10 +13,11 @@ import httpx
 import numpy as np
 import pytest
 
-from linkkb import KnowledgeBase, ingest
-from linkkb.bulk import read_dataset
+from linkkb import KnowledgeBase
+from linkkb.io import ingest
+from linkkb.facts.dataset import read_dataset
 from linkkb.ontology import DataFormatError, Observation, UnknownValueError, write_jsonl
-from linkkb.sources import builtin_observations
+from linkkb.io.sources import builtin_observations
 
 LINKKB = [sys.executable, "-m", "linkkb.app.cli"]
 

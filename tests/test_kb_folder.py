@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-import linkkb.fitting as training
+import linkkb.models.fitting as training
 from linkkb.app.cli import main
 from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
 from linkkb.ontology import DataFormatError, ModelError, Observation, QueryError, write_jsonl
-from linkkb.sources import builtin_observations
+from linkkb.io.sources import builtin_observations
 
 
 def tools(n_objects: int = 30, prefix: str = "") -> list[Observation]:

@@ -13,8 +13,8 @@ import pytest
 from linkkb import KnowledgeBase
 from linkkb.ontology import QueryError
 from linkkb.ontology import namespaces as ns
-from linkkb.sparql_update import with_using
-from linkkb.store import StoreError
+from linkkb.sparql.update import with_using
+from linkkb.store.base import StoreError
 from conftest import make_observations
 
 OBS = f"<{ns.OBSERVED_GRAPH}>"

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from linkkb import KnowledgeBase
-from linkkb.link_pickle import read_link_pickle
+from linkkb.io.link_pickle import read_link_pickle
 from linkkb.ontology import DataFormatError, UnknownValueError
-from linkkb.sources import load_observations
+from linkkb.io.sources import load_observations
 
 
 def link_data(classes=("cup", "bowl", "pan"), rooms=("kitchen", "dining_room", "garage")):

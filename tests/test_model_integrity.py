@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from linkkb import folder as kbfolder
+from linkkb.store import folder as kbfolder
 from linkkb.app.cli import main
 from linkkb.knowledge_base import KnowledgeBase
 from linkkb.ontology import Dataset, ModelError, Observation, Query, ReasonerError, Role, Schema, write_jsonl

@@ -18,9 +18,9 @@ import pytest
 
 from linkkb import KnowledgeBase
 from linkkb.ontology import write_jsonl
-from linkkb.sources import builtin_observations
-from linkkb.folder import meta_of
-from linkkb.staging import JOURNAL, Staging
+from linkkb.io.sources import builtin_observations
+from linkkb.store.folder import meta_of
+from linkkb.store.staging import JOURNAL, Staging
 
 LINKKB = [sys.executable, "-m", "linkkb.app.cli"]
 
@@ -119,7 +119,7 @@ def _staged(folder: Path, more: Path) -> tuple[Staging, dict, frozenset]:
     kb = KnowledgeBase(path=folder)
     staging = Staging(folder, kb.store.path.name)
     staged = staging.open(kb.store)
-    from linkkb.ingest import located, nquads
+    from linkkb.io.ingest import located, nquads
 
     staged.bulk_load(nquads(kb, located([more]), "s"))
     meta = meta_of(kb.name, kb.store, uuid.uuid4().hex, kb.schema)

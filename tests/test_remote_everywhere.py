@@ -17,7 +17,7 @@ import httpx
 import pytest
 
 from linkkb.app.cli import main
-from linkkb.folder import remote_folder
+from linkkb.store.folder import remote_folder
 from linkkb.ontology import Observation, write_jsonl
 
 from servers import free_port, oxigraph_serve, stop, wait_for_port
@@ -125,7 +125,7 @@ def test_a_remote_store_with_a_kb_folder_keeps_the_models_there(server, tmp_path
 
 STREAMER = """
 import sys, time
-from linkkb.sparql_store import SparqlStore
+from linkkb.store.remote import SparqlStore
 
 def blocks():
     for i in range(200000):

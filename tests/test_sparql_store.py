@@ -15,8 +15,8 @@ from linkkb import KnowledgeBase
 from linkkb.app.cli import main
 from linkkb.ontology import Observation, QueryError, write_jsonl
 from linkkb.ontology import namespaces as ns
-from linkkb.sparql_store import STAGING_PREFIX, SparqlStore
-from linkkb.store import StoreError, nt_iri, nt_literal
+from linkkb.store.remote import STAGING_PREFIX, SparqlStore
+from linkkb.store.base import StoreError, nt_iri, nt_literal
 from servers import free_port
 
 G = nt_iri(ns.OBSERVED_GRAPH)

@@ -14,9 +14,9 @@ import pytest
 
 from linkkb.ontology import DataFormatError
 from linkkb.ontology import namespaces as ns
-from linkkb.sparql_results import (GRAPH_FORMATS, RESULT_FORMATS, BNode, LangString, TypedLiteral, python_value,
+from linkkb.sparql.results import (GRAPH_FORMATS, RESULT_FORMATS, BNode, LangString, TypedLiteral, python_value,
                                    serialize, term_of)
-from linkkb.store import IRI
+from linkkb.store.base import IRI
 
 XSD = ns.XSD
 BINDS = ('SELECT ?lang ?dec ?date ?when ?iri ?int ?dbl ?yes ?year ?unbound WHERE { BIND("chat"@fr AS ?lang) '

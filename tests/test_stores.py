@@ -9,9 +9,9 @@ import pytest
 from linkkb import KnowledgeBase
 from linkkb.ontology import Observation, SchemaError, UnknownValueError, write_jsonl
 from linkkb.ontology import namespaces as ns
-from linkkb.memory_store import MemoryStore
-from linkkb.store import IRI, StoreError, nt_iri, nt_literal
-from linkkb.stores import open_store
+from linkkb.store.rdflib_store import MemoryStore
+from linkkb.store.base import IRI, StoreError, nt_iri, nt_literal
+from linkkb.store.factory import open_store
 
 G = nt_iri(ns.OBSERVED_GRAPH)
 
@@ -107,7 +107,7 @@ def _other_schema():
 def test_oxigraph_rolls_back_a_write_that_fails_mid_stream(tmp_path, observations):
     """Validation passes, Oxigraph has already parsed thousands of quads of the stream, then the
     stream fails: the on-disk store holds exactly what it held before, also after reopening."""
-    import linkkb.rdf_io as rdf_io
+    import linkkb.facts.rdf as rdf_io
     from linkkb.ontology import Observation
 
     path = tmp_path / "kb"

@@ -13,7 +13,7 @@ from linkkb.harness import evaluate
 from linkkb.ontology import QueryBatch
 from linkkb.ontology.generators.family import generate_world, value_names
 from linkkb.reasoners.bayes import Bayes
-from linkkb.sources import load_observations
+from linkkb.io.sources import load_observations
 from linkkb.world_files import write_world_files
 
 SHAPE = dict(n_classes=4, n_object_roles=7, n_situation_roles=5, objects_per_class=6, instances_per_object=5,

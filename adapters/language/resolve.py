@@ -27,5 +27,5 @@ def description_query(schema: Schema, text: str) -> Query:
 
 
 def resolve(kb: Any, text: str, at: object = None, reasoner: str = "cooccur", top_k: int | None = 5) -> list:
-    """The known objects ``text`` may refer to, most probable first (:class:`linkkb.memory.Found`)."""
+    """The known objects ``text`` may refer to, most probable first (:class:`linkkb.memory.objects.Found`)."""
     return kb.find(description_query(kb.schema, text), at=at, reasoner=reasoner, top_k=top_k)

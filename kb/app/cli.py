@@ -16,7 +16,7 @@ import warnings
 
 from linkkb.ontology import LinkKBError
 
-from .commands import COMMANDS
+from linkkb.app.commands import COMMANDS
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,8 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from linkkb import sparql_guard
-
+    from linkkb.sparql import guard as sparql_guard
     mark = len(sparql_guard.ABANDONED)
     code = _main(argv)
     if sparql_guard.running_since(mark):    # this command abandoned a query it cannot cancel: end the process
@@ -55,12 +54,12 @@ def _main(argv: list[str] | None) -> int:
     if not getattr(args, "command_run", None):
         parser.print_help()
         return 0
-    from linkkb.folder import set_command
+    from linkkb.store.folder import set_command
 
     set_command(f"linkkb {args.command}")        # named in the lock file, for those who wait
     warnings.simplefilter("default")
     warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
-    from linkkb.interrupts import Cancelled
+    from linkkb.store.interrupts import Cancelled
 
     try:
         code = int(args.command_run(args) or 0)

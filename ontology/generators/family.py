@@ -96,7 +96,7 @@ OBJECT_ROLE_NAMES = ("material", "color", "transparency", "dimension", "physical
 SITUATION_ROLE_NAMES = ("room", "location", "cleanliness", "dampness", "temperature", "fullness",
                         "lighting", "orientation", "owner", "cover", "wear", "smell", "stack", "motion",
                         "charge", "light_level", "noise", "reach", "visibility", "posture", "zone", "odor")
-#: the LINK pickle's raw names of some roles (``kb/link_pickle.py`` renames them back)
+#: the LINK pickle's raw names of some roles (``kb/io/link_pickle.py`` renames them back)
 RAW_NAMES = {"cleanliness": "purity", "fullness": "spatial_distribution", "location": "specific_place"}
 
 MAX_PARENT_VALUES = 6        # values of an interaction parent (keeps the exact sum at <= 36 terms)

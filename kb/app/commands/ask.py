@@ -11,7 +11,7 @@ import argparse
 import json
 import warnings
 
-from .common import add_data_arguments, add_store_arguments, note, open_kb, positive_int, uses_kb
+from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb, positive_int, uses_kb
 
 NAME = "ask"
 HELP = ('answer a partial query, e.g. linkkb ask "class=cup material=glass" --target location, '
@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
     from linkkb.ontology import DataFormatError, ModelError, Query, QueryError
 
-    from .ask_command import answer_command, check_command, is_command
+    from linkkb.app.commands.ask_command import answer_command, check_command, is_command
 
     command = args.target is None and is_command(args.known)
     if args.target is None and not command:

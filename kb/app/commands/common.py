@@ -45,7 +45,7 @@ def store_from_args(args: argparse.Namespace):
     endpoint = getattr(args, "endpoint", None)
     if endpoint is None and kind != "sparql":
         return kind
-    from linkkb.stores import open_store
+    from linkkb.store.factory import open_store
 
     if kind not in (None, "sparql"):
         from linkkb.ontology import LinkKBError
@@ -64,11 +64,11 @@ def uses_kb(args: argparse.Namespace) -> bool:
 
 def kb_folder(args: argparse.Namespace, store: object = None) -> "Path | None":
     """The KB folder of a command: ``--kb DIR``, else for a remote store (``--store sparql``) its
-    own folder under the data home (:func:`linkkb.folder.remote_folder`), else None (in memory)."""
+    own folder under the data home (:func:`linkkb.store.folder.remote_folder`), else None (in memory)."""
     if getattr(args, "kb", None):
         return Path(args.kb)
     if getattr(store, "kind", None) == "sparql" and hasattr(store, "query_url"):
-        from linkkb.folder import remote_folder
+        from linkkb.store.folder import remote_folder
 
         return remote_folder(store.query_url)
     return None
@@ -135,6 +135,6 @@ def note(msg: str) -> None:
 
 
 def dataset_from_args(args: argparse.Namespace) -> Dataset:
-    from linkkb.sources import load_dataset
+    from linkkb.io.sources import load_dataset
 
     return load_dataset(args.data, args.schema, report=note)

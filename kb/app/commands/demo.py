@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from .common import note, table
+from linkkb.app.commands.common import note, table
 
 NAME = "demo"
 HELP = "load the built-in world, train the best reasoner, answer example queries"
@@ -37,7 +37,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import KnowledgeBase
     from linkkb.reasoners import available
-    from linkkb.sources import builtin_observations
+    from linkkb.io.sources import builtin_observations
 
     names = {i.name for i in available()}
     reasoner = args.reasoner or next(n for n in PREFERENCE if n in names)

@@ -8,7 +8,7 @@ import json
 
 from linkkb.ontology import DataFormatError
 
-from .common import add_data_arguments, add_store_arguments, note, open_kb, uses_kb
+from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb, uses_kb
 
 NAME = "evaluate"
 HELP = "evaluate reasoners (missing-one, known-k, object search, or a query file) over seeds"

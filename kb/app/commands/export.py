@@ -1,14 +1,14 @@
 """``linkkb export OUT``: write a knowledge base as N-Quads, TriG, Turtle, N-Triples or JSONL.
 
 ``OUT`` ``-`` writes to standard output (N-Quads unless ``--format``); a file is written atomically;
-a symbolic link, device, FIFO or socket is refused with one line (see ``linkkb.exporting``)."""
+a symbolic link, device, FIFO or socket is refused with one line (see ``linkkb.io.export``)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from .common import add_data_arguments, add_store_arguments, note, open_kb
+from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb
 
 NAME = "export"
 HELP = "export a knowledge base (default: the built-in world) as RDF or JSONL"
@@ -25,9 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.rdf_io import export_format
+    from linkkb.facts.rdf import export_format
 
-    from linkkb.exporting import STDOUT, STDOUT_FORMAT, check_target
+    from linkkb.io.export import STDOUT, STDOUT_FORMAT, check_target
 
     if args.out != STDOUT:
         export_format(args.out, args.format)       # a bad format or target before the KB is opened

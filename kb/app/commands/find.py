@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import add_data_arguments, add_kb_argument, note, positive_int
+from linkkb.app.commands.common import add_data_arguments, add_kb_argument, note, positive_int
 
 NAME = "find"
 HELP = 'rank the known objects that match a description now, e.g. linkkb find "class=cup cleanliness=clean"'

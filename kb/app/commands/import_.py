@@ -1,6 +1,6 @@
 """``linkkb import FILE...``: load data files into a knowledge base, all or nothing.
 
-All or nothing (``linkkb.ingest``): a bad row anywhere, Ctrl-C (SIGINT) or SIGTERM leave the KB as it
+All or nothing (``linkkb.io.ingest``): a bad row anywhere, Ctrl-C (SIGINT) or SIGTERM leave the KB as it
 was ("cancelled, nothing imported"), kill -9 too (the next open drops the unfinished copy), and a failed
 first import into a new folder leaves no folder. Importing is
 idempotent: observations the KB already holds are skipped and counted (the rule, the same for every
@@ -13,7 +13,7 @@ import argparse
 import shutil
 import time
 
-from .common import add_store_arguments, kb_folder, note, store_from_args, table
+from linkkb.app.commands.common import add_store_arguments, kb_folder, note, store_from_args, table
 
 NAME = "import"
 HELP = "import data files (JSONL, LINK .pkl, Turtle, N-Quads, TriG, JSON-LD) into a knowledge base"
@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.interrupts import Cancelled, cancellable, deferred
+    from linkkb.store.interrupts import Cancelled, cancellable, deferred
     from linkkb.knowledge_base import META_FILE, KnowledgeBase
 
     start = time.perf_counter()

@@ -1,5 +1,5 @@
 """``linkkb infer --kb DIR``: answer roles for the KB's objects with the folder's stored model and
-write the answers back as predictions (uncertain facts with provenance; see ``linkkb.infer``).
+write the answers back as predictions (uncertain facts with provenance; see ``linkkb.models.infer``).
 
 The model is the one ``linkkb train --kb DIR --reasoner R`` stored (a warning says when the KB's
 observations changed since); without one, the reasoner is trained now (not stored). The KB is
@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import warnings
 
-from .common import add_store_arguments, note, open_kb, positive_int, uses_kb
+from linkkb.app.commands.common import add_store_arguments, note, open_kb, positive_int, uses_kb
 
 NAME = "infer"
 HELP = "predict roles for the KB's objects with the stored model and write them back as predictions"
@@ -26,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.interrupts import cancellable
+    from linkkb.store.interrupts import cancellable
     from linkkb.knowledge_base import StaleModelWarning
     from linkkb.ontology import DataFormatError
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import table
+from linkkb.app.commands.common import table
 
 NAME = "reasoners"
 HELP = "list the available reasoners (name, version, package, description) and any broken plugins"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from .common import add_data_arguments, add_store_arguments, note, open_kb
+from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb
 
 NAME = "serve"
 HELP = "serve a knowledge base over HTTP (observe, ask, search, SPARQL, train; OpenAPI at /docs)"

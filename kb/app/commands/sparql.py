@@ -5,7 +5,7 @@ write the answer in a standard format (``--format json|xml|csv|tsv`` for SELECT 
 Updates are refused by name unless ``--update`` (then ``KnowledgeBase.update``: checked against the
 schema on a staged copy, no network unless ``--allow-network``). ``SERVICE`` calls to other
 endpoints only with ``--allow-service``, and a query that runs longer than ``--timeout`` (default
-30 s) or is stopped with Ctrl-C ends the command at once (see ``linkkb.sparql_guard``).
+30 s) or is stopped with Ctrl-C ends the command at once (see ``linkkb.sparql.guard``).
 """
 
 from __future__ import annotations
@@ -13,13 +13,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import add_data_arguments, add_store_arguments, note, open_kb, seconds, store_from_args, table
+from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb, seconds, store_from_args, table
 
 NAME = "sparql"
 HELP = ("run a SPARQL query (text or file) over observed and predicted facts: a table, or --format FORMAT; "
         "--update for a checked SPARQL update")
 TABLE = "table"
-#: linkkb.sparql_results' RESULT_FORMATS and GRAPH_FORMATS, named here so ``--help`` imports no store code.
+#: linkkb.sparql.results' RESULT_FORMATS and GRAPH_FORMATS, named here so ``--help`` imports no store code.
 FORMATS = ("json", "xml", "csv", "tsv", "ttl", "nt", "nq", "trig", "rdfxml", "jsonld")
 
 _SHORT = {"https://w3id.org/linkkb/ontology#": "lk:", "https://w3id.org/linkkb/value/": "val:",
@@ -47,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def shorten(x: object, full: bool = False) -> object:
-    from linkkb.store import IRI
+    from linkkb.store.base import IRI
 
     if x is None:
         return ""
@@ -74,7 +74,7 @@ def run_update(args: argparse.Namespace, text: str) -> int:
     """``--update``: the update through ``KnowledgeBase.update`` on the KB folder, opened for writing."""
     from linkkb.knowledge_base import KnowledgeBase
     from linkkb.ontology import DataFormatError
-    from linkkb.sparql_guard import check_update
+    from linkkb.sparql.guard import check_update
 
     if args.kb is None:
         raise DataFormatError("--update changes a KB folder: give --kb DIR")
@@ -92,7 +92,7 @@ def run_update(args: argparse.Namespace, text: str) -> int:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from linkkb.sparql_guard import check
+    from linkkb.sparql.guard import check
 
     text = read_query(args.query)
     if args.update:
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         kb.close()
     if args.format != TABLE:
-        from linkkb.sparql_results import serialize
+        from linkkb.sparql.results import serialize
 
         sys.stdout.buffer.write(serialize(answer, args.format))
         sys.stdout.flush()

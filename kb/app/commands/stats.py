@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_data_arguments, add_store_arguments, open_kb, table
+from linkkb.app.commands.common import add_data_arguments, add_store_arguments, open_kb, table
 
 NAME = "stats"
 HELP = "print counts of a knowledge base (default: the built-in world): totals and per role"

@@ -3,7 +3,7 @@
 ``--kb DIR`` trains on the KB's observations and stores the model in ``DIR/models/<reasoner>/``,
 where ``linkkb ask --kb DIR`` finds it. ``--data FILE... --out MODEL_DIR`` trains on files. Either
 way the model learns from every observation except a validation split of objects for early
-stopping (see ``linkkb.fitting``); ``--holdout`` also keeps a test split and reports its MRR. ``--distributed`` (under torchrun)
+stopping (see ``linkkb.models.fitting``); ``--holdout`` also keeps a test split and reports its MRR. ``--distributed`` (under torchrun)
 trains data-parallel, each process on its shard; rank 0 writes the model
 (:mod:`linkkb.reasoners.distributed`).
 """
@@ -14,7 +14,7 @@ import argparse
 import json
 import time
 
-from .common import (add_data_arguments, add_store_arguments, dataset_from_args, fraction, note, open_kb, table,
+from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, dataset_from_args, fraction, note, open_kb, table,
                      uses_kb)
 
 NAME = "train"
@@ -75,10 +75,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace, config: dict, ctx) -> int:
-    from linkkb.folder import save_model_at
+    from linkkb.store.folder import save_model_at
     from linkkb.ontology import DataFormatError
-    from linkkb.rdf_io import now
-    from linkkb.fitting import fit
+    from linkkb.facts.rdf import now
+    from linkkb.models.fitting import fit
 
     main = ctx is None or ctx.is_main       # under torchrun only rank 0 reports and writes
     say = note if main else (lambda msg: None)

@@ -57,12 +57,12 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from linkkb.ontology import LinkKBError
-from linkkb.store import StoreError
+from linkkb.store.base import StoreError
 
-from .batching import AskBatcher
-from .core import (DEFAULT_MAX_BODY, DEFAULT_MAX_JOINT, DEFAULT_QUERY_TIMEOUT, LOOPBACK, TOKEN_ENV, Service,
+from linkkb.app.service.batching import AskBatcher
+from linkkb.app.service.core import (DEFAULT_MAX_BODY, DEFAULT_MAX_JOINT, DEFAULT_QUERY_TIMEOUT, LOOPBACK, TOKEN_ENV, Service,
                    ServiceError, allowed_hosts)
-from .guard import Guard
+from linkkb.app.service.guard import Guard
 
 __all__ = ["DEFAULT_MAX_BODY", "TOKEN_ENV", "Service", "ServiceError", "check_bind", "create_app", "serve"]
 
@@ -137,9 +137,9 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
     combinations a joint ask may enumerate (422 past it)."""
     from linkkb import __version__
 
-    from linkkb.app.http_options import OptionsAndCors
+    from linkkb.app.service.http_options import OptionsAndCors
 
-    from . import routes_ask, routes_find, routes_meta, routes_models, routes_observations, routes_sparql
+    from linkkb.app.service import routes_ask, routes_find, routes_meta, routes_models, routes_observations, routes_sparql
 
     service = Service(kb, reasoner, token, query_timeout=query_timeout, max_joint=max_joint)
     service.allow_updates = bool(allow_updates)

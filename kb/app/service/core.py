@@ -11,9 +11,9 @@ from typing import Any, Iterator
 from fastapi import Request
 
 from linkkb.ontology import LinkKBError, Query
-from linkkb.store import StoreError
+from linkkb.store.base import StoreError
 
-from .metrics import Metrics
+from linkkb.app.service.metrics import Metrics
 
 TOKEN_ENV = "LINKKB_SERVE_TOKEN"
 DEFAULT_MAX_BODY = 8 << 20
@@ -53,13 +53,13 @@ class Service:
         self.allow_updates = False                    # SPARQL updates (linkkb serve --allow-updates)
         self.write_lock = threading.RLock()
         # Oxigraph gives readers a consistent snapshot; rdflib's store is not thread-safe
-        self.read_lock = self.write_lock if kb.store.kind == "memory" else _NoLock()
+        self.read_lock = _NoLock() if kb.store.capabilities.snapshot_reads else self.write_lock
         self.metrics = Metrics()
         self.batcher: Any = None                      # an AskBatcher, started with the app
         self.joint_slots = threading.BoundedSemaphore(2)     # joint asks answered in worker processes at once
         # a store whose engine runs here can be queried in a forked worker; a remote endpoint's client
         # holds sockets a child must not share, and killing a child would not stop the remote query
-        self.forks = kb.store.kind in ("oxigraph", "memory")
+        self.forks = kb.store.capabilities.in_process
         self.idempotency_keys: OrderedDict[str, str] = OrderedDict()   # Idempotency-Key -> batch digest
         self._parser: Any = None
 
@@ -141,7 +141,7 @@ def errors(*codes: int, by_reference: bool = False) -> dict:
     """OpenAPI ``responses`` for the error statuses a route answers, each with the :class:`ErrorOut`
     body as JSON. ``by_reference``: for a route whose own media type is not JSON (FastAPI would file
     the error body under that type); some other route must name the model, so it is in the schemas."""
-    from ..service_schemas import ErrorOut
+    from linkkb.app.service.schemas import ErrorOut
 
     if by_reference:
         body = {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorOut"}}}

@@ -7,7 +7,7 @@ import json
 import time
 from typing import Any
 
-from .metrics import Metrics
+from linkkb.app.service.metrics import Metrics
 
 
 class Guard:

@@ -9,9 +9,9 @@ from fastapi.responses import JSONResponse
 
 from linkkb.ontology import LinkKBError, Query
 
-from ..service_schemas import AskRequest, AskResponse, SearchRequest, SearchResponse
-from .core import Service, ServiceError, errors, get_service, refused
-from .workers import run_stoppable
+from linkkb.app.service.schemas import AskRequest, AskResponse, SearchRequest, SearchResponse
+from linkkb.app.service.core import Service, ServiceError, errors, get_service, refused
+from linkkb.app.service.workers import run_stoppable
 
 router = APIRouter(tags=["ask"])
 ServiceDep = Annotated[Service, Depends(get_service)]

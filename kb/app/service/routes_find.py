@@ -13,7 +13,7 @@ from typing import Annotated, Any, Union
 from fastapi import APIRouter, Depends
 from pydantic import BaseModel, Field
 
-from .core import Service, errors, get_service, refused
+from linkkb.app.service.core import Service, errors, get_service, refused
 
 router = APIRouter(tags=["find"])
 ServiceDep = Annotated[Service, Depends(get_service)]
@@ -43,7 +43,7 @@ class FindResponse(BaseModel):
 def find(body: FindRequest, service: ServiceDep) -> dict:
     """The known objects ranked by the probability that each matches the description now."""
     from linkkb.adapters.language.resolve import description_query
-    from linkkb.memory import memory_of
+    from linkkb.memory.objects import memory_of
     from linkkb.ontology.histories import format_time
 
     kb = service.kb

@@ -7,8 +7,8 @@ from typing import Annotated
 from fastapi import APIRouter, Depends
 from fastapi.responses import PlainTextResponse
 
-from ..service_schemas import Health, ReasonerOut
-from .core import Service, errors, get_service
+from linkkb.app.service.schemas import Health, ReasonerOut
+from linkkb.app.service.core import Service, errors, get_service
 
 router = APIRouter(tags=["meta"])
 ServiceDep = Annotated[Service, Depends(get_service)]

@@ -11,8 +11,8 @@ from fastapi.responses import JSONResponse
 
 from linkkb.ontology import LinkKBError
 
-from ..service_schemas import ReloadRequest, ReloadResponse, TrainRequest, TrainResponse
-from .core import Service, ServiceError, errors, get_service, refused
+from linkkb.app.service.schemas import ReloadRequest, ReloadResponse, TrainRequest, TrainResponse
+from linkkb.app.service.core import Service, ServiceError, errors, get_service, refused
 
 router = APIRouter(tags=["models"])
 ServiceDep = Annotated[Service, Depends(get_service)]

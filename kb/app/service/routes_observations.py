@@ -17,8 +17,8 @@ from typing import Annotated, Optional
 from fastapi import APIRouter, Depends, Header, Query
 from fastapi.responses import JSONResponse
 
-from ..service_schemas import ObservationList, ObserveRequest, ObserveResponse
-from .core import Service, ServiceError, errors, get_service, refused
+from linkkb.app.service.schemas import ObservationList, ObserveRequest, ObserveResponse
+from linkkb.app.service.core import Service, ServiceError, errors, get_service, refused
 
 router = APIRouter(tags=["observations"])
 ServiceDep = Annotated[Service, Depends(get_service)]

@@ -1,4 +1,4 @@
-"""``GET|POST /sparql``: the SPARQL 1.1 protocol (:mod:`linkkb.app.sparql_protocol`); queries run in a
+"""``GET|POST /sparql``: the SPARQL 1.1 protocol (:mod:`linkkb.app.service.sparql_protocol`); queries run in a
 worker process stopped at ``--query-timeout``, updates only with ``--allow-updates`` and the token."""
 
 from __future__ import annotations
@@ -8,9 +8,9 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Request
 from fastapi.responses import Response
 
-from linkkb.app.sparql_protocol import handle
+from linkkb.app.service.sparql_protocol import handle
 
-from .core import Service, errors, get_service
+from linkkb.app.service.core import Service, errors, get_service
 
 router = APIRouter(tags=["sparql"])
 ServiceDep = Annotated[Service, Depends(get_service)]

@@ -30,7 +30,7 @@ from typing import Any, Callable, TypeVar
 
 from linkkb.ontology import LinkKBError
 
-from .core import ServiceError
+from linkkb.app.service.core import ServiceError
 
 T = TypeVar("T")
 _READ = 1 << 16

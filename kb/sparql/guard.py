@@ -118,14 +118,14 @@ def guarded_query(kb: Any, query: str, timeout: float | None = DEFAULT_TIMEOUT, 
                   named_graphs: Sequence[str] | None = None, base_iri: str | None = None) -> Any:
     """What :meth:`KnowledgeBase.sparql` runs: the checks above, the reasoner's inline functions when
     asked (in-process stores only), then the query under the time limit; the answer as terms or as
-    lossless Python values (:func:`linkkb.sparql_results.as_python`)."""
-    from .sparql_functions import IN_PROCESS, reasoner_functions
-    from .sparql_results import as_python
+    lossless Python values (:func:`linkkb.sparql.results.as_python`)."""
+    from linkkb.sparql.functions import reasoner_functions
+    from linkkb.sparql.results import as_python
 
     check(query, allow_service=allow_service)
     functions = None
     if reasoner is not None:
-        if kb.store.kind not in IN_PROCESS:
+        if not kb.store.capabilities.in_process:
             raise QueryError(f"a {kb.store.kind!r} store runs SPARQL in another process and cannot call a "
                              "reasoner inline; write the answers with kb.infer(...) and query lk:Prediction facts")
         functions = reasoner_functions(kb, reasoner)

@@ -7,7 +7,7 @@ values (:meth:`Store.query`): an IRI comes back as :class:`IRI` (a ``str``), a l
 ``float``, ``bool`` or ``str``. What users query (``kb.sparql``) comes from :meth:`Store.query_terms`:
 the RDF terms themselves, as pyoxigraph objects. Every write is all or nothing: Oxigraph loads a
 batch in one transaction; the rdflib store undoes a batch that failed half-way. ``bulk_load`` is not
-one transaction (:mod:`linkkb.ingest` loads only a copy nobody reads).
+one transaction (:mod:`linkkb.io.ingest` loads only a copy nobody reads).
 
 Choose a backend with one argument: ``open_store("oxigraph")`` (the default: measured faster and
 smaller, see ``benchmarks/kb_ingest.py``), ``open_store("oxigraph", path)`` on disk, or
@@ -15,6 +15,8 @@ smaller, see ``benchmarks/kb_ingest.py``), ``open_store("oxigraph", path)`` on d
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import contextlib
 import io
@@ -130,10 +132,30 @@ class StoreError(LinkKBError, RuntimeError):
 
 
 # ---- the interface -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Capabilities:
+    """What a store can do beyond the interface; the KB asks these instead of the kind of store.
+
+    - ``in_process``: SPARQL runs in this process (extension functions calling a reasoner inline).
+    - ``snapshot_reads``: a reader sees one consistent version while a writer writes, so reads need
+      no lock against writes.
+    - ``bulk_load``: N-Quads can be bulk loaded into a fresh store or a staged copy of an on-disk one
+      (the import's fast writers and the folder's staged swap).
+    - ``grouped_quads``: :meth:`Store.quads` streams one graph with each subject's quads adjacent
+      (the fast read-back of :func:`linkkb.facts.dataset.read_dataset`).
+    """
+
+    in_process: bool = False
+    snapshot_reads: bool = False
+    bulk_load: bool = False
+    grouped_quads: bool = False
+
+
 class Store:
     """What the knowledge base needs from an RDF store."""
 
     kind: str = ""
+    capabilities: Capabilities = Capabilities()
     path: Path | None = None
 
     read_only: bool = False
@@ -166,7 +188,7 @@ class Store:
         """SELECT -> :class:`SelectResult`, ASK -> bool, CONSTRUCT/DESCRIBE -> list of (s, p, o).
         The default graph is the union of all graphs; standard prefixes are predeclared.
         ``functions``: extension functions (IRI -> callable over python values), for stores that run
-        SPARQL in this process (see ``linkkb.sparql_functions``)."""
+        SPARQL in this process (see ``linkkb.sparql.functions``)."""
         raise NotImplementedError
 
     def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
@@ -239,6 +261,7 @@ class OxigraphStore(Store):
     """pyoxigraph.Store in memory, or on disk (RocksDB) when a path is given."""
 
     kind = "oxigraph"
+    capabilities = Capabilities(in_process=True, snapshot_reads=True, bulk_load=True, grouped_quads=True)
 
     def __init__(self, path: str | Path | None = None, read_only: bool = False) -> None:
         import pyoxigraph as ox
@@ -342,7 +365,7 @@ class OxigraphStore(Store):
         return terms_of_answer(res)
 
     def quads(self, graph: str) -> Iterator[Any]:
-        """pyoxigraph's own quads of one graph, unconverted (the fast path of :func:`linkkb.bulk.read_dataset`)."""
+        """pyoxigraph's own quads of one graph, unconverted (the fast path of :func:`linkkb.facts.dataset.read_dataset`)."""
         return self._store.quads_for_pattern(None, None, None, self._ox.NamedNode(graph))
 
     def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
@@ -375,7 +398,7 @@ class OxigraphStore(Store):
 
     def bulk_load(self, pieces: Iterable[str], check: Callable[[], None] | None = None) -> int:
         """Add N-Quads with Oxigraph's bulk loader (as :meth:`add_nquads`): fast, bounded memory, NOT
-        one transaction, so :mod:`linkkb.ingest` loads only stores nobody reads yet."""
+        one transaction, so :mod:`linkkb.io.ingest` loads only stores nobody reads yet."""
         self._writable()
         source = _LineReader(pieces, check=check)
         try:

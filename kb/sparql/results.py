@@ -8,7 +8,7 @@ value into the same term again (numbers and dates up to their canonical lexical 
 =====================================  ==============================================================
 term                                   Python value
 =====================================  ==============================================================
-IRI                                    :class:`linkkb.store.IRI` (a ``str``)
+IRI                                    :class:`linkkb.store.base.IRI` (a ``str``)
 blank node                             :class:`BNode` (a ``str``: the label, without ``_:``)
 ``"chat"@fr``                          :class:`LangString` (a ``str`` with ``.lang``)
 xsd:string                             ``str``
@@ -35,7 +35,7 @@ from typing import Any
 from linkkb.ontology import DataFormatError
 from linkkb.ontology import namespaces as ns
 
-from .store import IRI, SelectResult
+from linkkb.store.base import IRI, SelectResult
 
 XSD = ns.XSD
 _ROW = "urn:linkkb:scratch:row"

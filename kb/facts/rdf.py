@@ -20,7 +20,7 @@ from urllib.parse import quote, unquote
 from linkkb.ontology import DataFormatError, Observation, Schema, write_jsonl
 from linkkb.ontology import namespaces as ns
 
-from .store import nt_iri, nt_literal
+from linkkb.store.base import nt_iri, nt_literal
 
 # Properties of a run node (a prov:Activity) that the namespaces module does not list.
 LABEL = ns.RDFS + "label"
@@ -240,7 +240,7 @@ def read_rdf_observations(path: str | Path, format: str | None = None) -> list[O
                               f"among its {triples} triples, so nothing would be imported; linkkb imports "
                               f"observation nodes such as <urn:linkkb:obs:1> a <{ns.OBSERVATION}> ; "
                               f"<{ns.role_iri('class')}> <{ns.VAL}class/cup> (the model: "
-                              "python -c 'import linkkb.rdf_io; help(linkkb.rdf_io)'; or use JSONL)")
+                              "python -c 'import linkkb.facts.rdf; help(linkkb.facts.rdf)'; or use JSONL)")
     return out
 
 

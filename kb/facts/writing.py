@@ -1,5 +1,5 @@
 """The store side of writing observations: the checks that node IRIs are new or held, the undo of
-written nodes, and the observation that an object's change makes. (Writing itself: :mod:`linkkb.ingest`.)
+written nodes, and the observation that an object's change makes. (Writing itself: :mod:`linkkb.io.ingest`.)
 """
 
 from __future__ import annotations
@@ -9,12 +9,12 @@ from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 from linkkb.ontology import DataFormatError, Observation, QueryError
 from linkkb.ontology import namespaces as ns
 
-from .arguments import mapping_arg
-from .rdf_io import check_iri
-from .store import Store
+from linkkb.arguments import mapping_arg
+from linkkb.facts.rdf import check_iri
+from linkkb.store.base import Store
 
 if TYPE_CHECKING:
-    from .knowledge_base import KnowledgeBase
+    from linkkb.knowledge_base import KnowledgeBase
 
 CHUNK = 5000        # IRIs per VALUES block in one query
 

@@ -29,7 +29,7 @@ def read_file(path: str | Path, schema: Schema | None = None) -> list[Observatio
     if suffix == ".jsonl":
         return read_jsonl(path)
     if suffix in PICKLE_SUFFIXES:
-        from .link_pickle import read_link_pickle
+        from linkkb.io.link_pickle import read_link_pickle
 
         roles = [n for r in schema.roles for n in (r.name, *r.aliases)] if schema is not None else ()
         observations, unknown = read_link_pickle(path, roles)
@@ -38,7 +38,7 @@ def read_file(path: str | Path, schema: Schema | None = None) -> list[Observatio
                           stacklevel=2)
         return observations
     if suffix in RDF_SUFFIXES:
-        from .rdf_io import read_rdf_observations
+        from linkkb.facts.rdf import read_rdf_observations
 
         return read_rdf_observations(path, RDF_SUFFIXES[suffix])
     raise DataFormatError(f"{path}: unknown data format {suffix!r}; use .jsonl, .pkl or one of "

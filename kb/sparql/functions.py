@@ -20,10 +20,9 @@ from typing import Any, Callable
 from linkkb.ontology import Query
 from linkkb.ontology import namespaces as ns
 
-from .store import IRI
+from linkkb.store.base import IRI
 
 PREDICT = ns.LK + "predict"
-IN_PROCESS = ("oxigraph", "memory")       # store kinds whose SPARQL engine runs in this process
 PROBABILITY = ns.LK + "probability"
 
 

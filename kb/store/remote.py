@@ -46,7 +46,7 @@ from typing import Iterable, Iterator, Sequence
 
 from linkkb.ontology import DataFormatError, QueryError
 
-from .store import FORMATS, SelectResult, Store, StoreError, oxigraph_value, terms_of_answer, with_prefixes
+from linkkb.store.base import FORMATS, Capabilities, SelectResult, Store, StoreError, oxigraph_value, terms_of_answer, with_prefixes
 
 STAGING_PREFIX = "urn:linkkb:staging:"
 RESULTS_JSON = "application/sparql-results+json"
@@ -58,6 +58,7 @@ class SparqlStore(Store):
     """The KB's store on a remote SPARQL 1.1 endpoint (see the module docstring)."""
 
     kind = "sparql"
+    capabilities = Capabilities(snapshot_reads=True)     # the server isolates its own requests
 
     def __init__(self, endpoint: str | None = None, update: str | None = None, gsp: str | None = None,
                  auth: tuple[str, str] | None = None, token: str | None = None, timeout: float = 30.0,
@@ -326,7 +327,7 @@ class SparqlStore(Store):
             raise DataFormatError(f"unknown RDF export format {fmt!r}; use one of {', '.join(FORMATS)}")
         import pyoxigraph as ox
 
-        from .store import OxigraphStore
+        from linkkb.store.base import OxigraphStore
 
         local = OxigraphStore()
         for g in graphs:

@@ -28,8 +28,8 @@ from starlette.responses import JSONResponse, Response
 
 from linkkb.app.service.core import ServiceError
 from linkkb.ontology import LinkKBError
-from linkkb.sparql_results import format_names, serialize
-from linkkb.store import StoreError
+from linkkb.sparql.results import format_names, serialize
+from linkkb.store.base import StoreError
 
 FORM = "application/x-www-form-urlencoded"
 QUERY_TYPE = "application/sparql-query"
@@ -191,7 +191,7 @@ def _stoppable_query(service: Any, text: str, params: dict[str, list[str]], base
 
 
 def _query(service: Any, text: str, params: dict[str, list[str]], base: str, accept: str) -> Response:
-    from linkkb.sparql_update import check_graph_iris
+    from linkkb.sparql.update import check_graph_iris
 
     dataset: dict[str, Any] = {}
     if any(name in params for name in QUERY_DATASET):

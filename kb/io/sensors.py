@@ -19,8 +19,8 @@ from typing import Sequence
 from linkkb.ontology import DataFormatError, Observation
 from linkkb.ontology import namespaces as ns
 
-from .rdf_io import LABEL, XSD_DATETIME, XSD_DOUBLE, new_iri, normalise_time, now, segment
-from .store import nt_iri, nt_literal
+from linkkb.facts.rdf import LABEL, XSD_DATETIME, XSD_DOUBLE, new_iri, normalise_time, now, segment
+from linkkb.store.base import nt_iri, nt_literal
 
 READING = ns.LK + "SensorReading"
 REPORTED = ns.LK + "reportedValue"

@@ -162,17 +162,6 @@ def answer_queries(model, schema: Schema, queries: Sequence[Query], top_k: int |
     return out
 
 
-def evidence_pairs(schema: Schema, q: Query) -> list[tuple[str, str]]:
-    """Every (role, value) a query conditions on, hard or soft with positive weight (provenance)."""
-    out = []
-    for r, v in q.known:
-        if isinstance(v, str):
-            out.append(schema.canonical(r, v))
-        else:
-            out.extend(schema.canonical(r, x) for x, p in v if p > 0)
-    return list(dict.fromkeys(out))
-
-
 def as_query(q: "Query | Mapping | tuple") -> Query:
     """A :class:`Query`, a ``(known, target)`` tuple or ``{"known": ..., "target": ...}`` as a Query."""
     if isinstance(q, Query):

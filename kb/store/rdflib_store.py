@@ -1,4 +1,4 @@
-"""rdflib's pure-python in-memory ``Dataset`` behind the :class:`linkkb.store.Store` interface
+"""rdflib's pure-python in-memory ``Dataset`` behind the :class:`linkkb.store.base.Store` interface
 (``open_store("memory")``): about 1 KB per triple, for small KBs and for checking the Oxigraph store."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from typing import Callable, Iterable, Iterator, Sequence
 
 from linkkb.ontology import DataFormatError, QueryError
 
-from .store import IRI, PREFIXES, SelectResult, Store, check_format, output, python_value, with_prefixes
+from linkkb.store.base import IRI, PREFIXES, Capabilities, SelectResult, Store, check_format, output, python_value, with_prefixes
 
 
 def _unescape(text: str) -> str:
@@ -42,6 +42,7 @@ class MemoryStore(Store):
     """rdflib's in-memory ``Dataset`` (pure python; about 1 KB per triple)."""
 
     kind = "memory"
+    capabilities = Capabilities(in_process=True)
 
     def __init__(self, quads: "Iterable[tuple] | None" = None) -> None:
         """An empty store, or one holding ``quads`` (rdflib terms: s, p, o, graph)."""
@@ -187,7 +188,7 @@ class MemoryStore(Store):
         return ox.Literal(str(term), datatype=ox.NamedNode(str(term.datatype)) if term.datatype else None)
 
     def staged_copy(self) -> "MemoryStore":
-        """A copy in memory to try an update on (:mod:`linkkb.sparql_update`)."""
+        """A copy in memory to try an update on (:mod:`linkkb.sparql.update`)."""
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
             return MemoryStore(list(self._ds.quads((None, None, None, None))))

@@ -20,7 +20,7 @@ import numpy as np
 
 from linkkb.ontology import Query, QueryError
 
-from .arguments import mapping_arg
+from linkkb.arguments import mapping_arg
 
 
 @dataclass(frozen=True)

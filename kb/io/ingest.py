@@ -8,7 +8,7 @@ store while the store reads, so memory stays flat however many there are. Nothin
 the last observation is validated and written, by one of two writers:
 
 - **staged** (an Oxigraph store on disk, the KB folder): Oxigraph's bulk loader fills a hard-linked
-  copy of the store, which then replaces it by one journaled swap (:mod:`linkkb.staging`). A bad row,
+  copy of the store, which then replaces it by one journaled swap (:mod:`linkkb.store.staging`). A bad row,
   Ctrl-C, SIGTERM or kill -9 before the swap leave the store untouched; the next open removes the copy.
 - **transaction** (everything else: small writes, in-memory and remote stores): one store transaction
   (``Store.add_nquads``). An empty in-memory Oxigraph store is bulk-loaded into a fresh store and
@@ -36,10 +36,10 @@ from typing import Callable, Iterable, Iterator, Sequence
 from linkkb.ontology import DataFormatError, Observation
 from linkkb.ontology import namespaces as ns
 
-from .folder import meta_of
-from .interrupts import Cancelled, deferred
-from .rdf_io import Run, check_iri, new_iri, now, observation_placement, run_iri
-from .writing import ImportResult, delete_nodes, exists_any
+from linkkb.store.folder import meta_of
+from linkkb.store.interrupts import Cancelled, deferred
+from linkkb.facts.rdf import Run, check_iri, new_iri, now, observation_placement, run_iri
+from linkkb.facts.writing import ImportResult, delete_nodes, exists_any
 
 #: Observations validated, then checked against the KB together (one query per chunk).
 CHUNK = 5000
@@ -73,7 +73,7 @@ def located(paths: Sequence[str | Path], schema=None) -> Iterator[Located]:
     streamed (``where`` is ``file:line``); other formats are read whole (``file: observation N``)."""
     from linkkb.ontology.jsonl import parse_line
 
-    from .sources import read_file
+    from linkkb.io.sources import read_file
 
     for path in map(Path, paths):
         if path.suffix.lower() != ".jsonl":
@@ -124,7 +124,7 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
     the progress bar; ``report`` (a callable taking a string) is told when writing starts."""
     kb.check_writable()
     result = Ingested()
-    staged = kb.store.kind == "oxigraph" and kb.store.path is not None and (total is None or total >= STAGE_MIN)
+    staged = kb.store.capabilities.bulk_load and kb.store.path is not None and (total is None or total >= STAGE_MIN)
     it = iter(items)
     if progress:        # shown after 2 s: a quick error stays the only line
         from tqdm import tqdm
@@ -135,13 +135,13 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
         what = (f"{total} observations" if total is not None else "the observations")
         result.announce = lambda: report(f"writing {what} " + ("(staged, swapped in at the end) ..." if staged
                                                                  else "in one transaction ..."))
-    fresh = kb.store.kind == "oxigraph" and kb.store.path is None and len(kb.store) == 0
+    fresh = kb.store.capabilities.bulk_load and kb.store.path is None and len(kb.store) == 0
     result.writer = "staged" if staged else "fresh" if fresh else "transaction"
     nodes: list[str] | None = [] if keep_nodes or result.writer == "transaction" else None
     new_runs: list[str] = []
     text = _blocks(kb, it, source, skip_held, content_iris, extra_lines, result, nodes, new_runs)
-    if kb.store.kind == "oxigraph":
-        from .bulk import prefetched
+    if kb.store.capabilities.bulk_load:     # the store parses with the GIL released
+        from linkkb.io.prefetch import prefetched
 
         text = prefetched(text)     # Python makes the next N-Quads while the store parses (no GIL)
     try:
@@ -163,7 +163,7 @@ def import_files(kb, paths, schema=None, progress: bool = False, report=None) ->
     those the KB holds (content IRIs). ``schema="infer"`` reads the files whole to infer it."""
     from linkkb.ontology import SchemaError, load_schema
 
-    from .sources import load_observations
+    from linkkb.io.sources import load_observations
 
     kb.check_writable()
     paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
@@ -265,8 +265,8 @@ def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, cont
 
 
 def _write_staged(kb, text: Iterator[str], result: Ingested) -> None:
-    """Bulk-load a copy of the on-disk store, then swap it in (:class:`linkkb.staging.Staging`)."""
-    from .staging import Staging
+    """Bulk-load a copy of the on-disk store, then swap it in (:class:`linkkb.store.staging.Staging`)."""
+    from linkkb.store.staging import Staging
 
     staging = Staging(kb.path, kb.store.path.name)
     staged = None
@@ -295,10 +295,10 @@ def staged_write(kb) -> Iterator[None]:
     swapped in as one commit (kill -9, an error, Ctrl-C or SIGTERM before it: the store is as it
     was). For writes of several transactions (``infer``: its predictions, then the removal of those
     they replace). Stores other than an on-disk Oxigraph write in place."""
-    if kb.store.kind != "oxigraph" or kb.store.path is None or kb.path is None:
+    if not kb.store.capabilities.bulk_load or kb.store.path is None or kb.path is None:
         yield
         return
-    from .staging import Staging
+    from linkkb.store.staging import Staging
 
     live = kb.store
     staging = Staging(kb.path, live.path.name)
@@ -318,7 +318,7 @@ def staged_write(kb) -> Iterator[None]:
 
 def _write_fresh(kb, text: Iterator[str]) -> None:
     """An empty in-memory store: bulk-load a fresh one, which replaces it at the end."""
-    from .store import OxigraphStore
+    from linkkb.store.base import OxigraphStore
 
     fresh = OxigraphStore()
     with deferred() as window:

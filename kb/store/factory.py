@@ -7,9 +7,9 @@ from pathlib import Path
 
 from linkkb.ontology import suggest
 
-from .sparql_store import SparqlStore
-from .memory_store import MemoryStore
-from .store import DEFAULT_STORE, STORE_KINDS, OxigraphStore, Store, StoreError
+from linkkb.store.remote import SparqlStore
+from linkkb.store.rdflib_store import MemoryStore
+from linkkb.store.base import DEFAULT_STORE, STORE_KINDS, OxigraphStore, Store, StoreError
 
 
 def open_store(kind: str | None = None, path: str | Path | None = None, read_only: bool = False,
@@ -17,7 +17,7 @@ def open_store(kind: str | None = None, path: str | Path | None = None, read_onl
     """A store by kind (``"oxigraph"``, the default, ``"memory"`` or ``"sparql"``); ``path`` makes
     Oxigraph's on disk (``read_only`` opens it for reading, shared with other readers); ``options``
     go to the remote store (``endpoint=URL``, ``update``, ``gsp``, ``auth``, ``token``: see
-    :mod:`linkkb.sparql_store`)."""
+    :mod:`linkkb.store.remote`)."""
     kind = kind or DEFAULT_STORE
     if not isinstance(kind, str):
         raise StoreError(f"a store is a kind ({', '.join(STORE_KINDS)}) or a Store object, not {kind!r}")

@@ -23,8 +23,8 @@ from typing import Any, Iterable, Mapping, Sequence
 from linkkb.ontology import LinkKBError, QueryError
 from linkkb.ontology import namespaces as ns
 
-from .sparql_guard import blanked
-from .store import Store
+from linkkb.sparql.guard import blanked
+from linkkb.store.base import Store
 
 _TOKEN = re.compile(r"[{}]|(?<![\w?$:.\-])[A-Za-z]+(?![\w:\-])")
 _IRI = re.compile(r"[A-Za-z][A-Za-z0-9+.\-]*:[^<>\"{}|^`\\\s]*")
@@ -127,7 +127,7 @@ def apply_update(kb: Any, sparql: str, allow_network: bool = False, using_graphs
                  using_named_graphs: Sequence[str] = (), base_iri: str | None = None) -> int:
     """What :meth:`KnowledgeBase.update` runs: the network check, the protocol's update dataset, the
     staged try against the schema, then the update itself; returns how many observed facts changed."""
-    from .sparql_guard import check_update
+    from linkkb.sparql.guard import check_update
 
     kb.check_writable()
     check_update(sparql, allow_network=allow_network)

@@ -16,10 +16,10 @@ import numpy as np
 from linkkb.ontology import Dataset, Observation
 from linkkb.ontology import namespaces as ns
 
-from .rdf_io import export_format, export_jsonl, object_iri
+from linkkb.facts.rdf import export_format, export_jsonl, object_iri
 
 if TYPE_CHECKING:
-    from .knowledge_base import KnowledgeBase
+    from linkkb.knowledge_base import KnowledgeBase
 
 
 @dataclass
@@ -104,8 +104,10 @@ def observations(kb: "KnowledgeBase", object_id: object = None, latest: bool = F
                         r.source, r.node) for r in found]
 
 
-def dataset(kb: "KnowledgeBase") -> Dataset:
-    """The observed facts as a training :class:`Dataset`, named after the KB or its one source."""
+def records_dataset(kb: "KnowledgeBase") -> Dataset:
+    """The observed facts as a training :class:`Dataset` through :func:`records` (any store), named after
+    the KB or its one source. The KB reads with :func:`linkkb.facts.dataset.read_dataset`, which streams
+    where the store can and otherwise calls this."""
     found = records(kb)
     rows = [np.asarray(r.ids, dtype=np.int64) for r in found]
     sources = {r.source for r in found}

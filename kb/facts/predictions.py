@@ -8,13 +8,13 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from linkkb.ontology import Distribution, Query, QueryError
+from linkkb.ontology import Distribution, Query, QueryError, Schema
 from linkkb.ontology import namespaces as ns
 
-from .rdf_io import Run, check_iri, new_iri, now, run_iri
+from linkkb.facts.rdf import Run, check_iri, new_iri, now, run_iri
 
 if TYPE_CHECKING:
-    from .knowledge_base import KnowledgeBase
+    from linkkb.knowledge_base import KnowledgeBase
 
 
 def node_kind(kb: "KnowledgeBase", iri: str) -> str | None:
@@ -92,9 +92,19 @@ def retract(kb: "KnowledgeBase", iri: str) -> int:
 def write_answer(kb: "KnowledgeBase", about: str, query: Query, distribution: Distribution, model: Any) -> list[str]:
     """Write a reasoner's answer as predictions about ``about``, with the run's reasoner, version,
     model hash and the evidence the query conditioned on as provenance."""
-    from .answer import evidence_pairs
 
     evidence = tuple(kb.encoder.value_iris[kb.value_id(r, v)] for r, v in evidence_pairs(kb.schema, query))
     run = Run(new_iri(ns.RUN_PREFIX + model.name + "-"), label=f"{model.name} answer",
               reasoner=model.name, version=model.version, model_hash=kb.model_hash(model), evidence=evidence)
     return write_predictions(kb, about, distribution, run)
+
+
+def evidence_pairs(schema: Schema, q: Query) -> list[tuple[str, str]]:
+    """Every (role, value) a query conditions on, hard or soft with positive weight (provenance)."""
+    out = []
+    for r, v in q.known:
+        if isinstance(v, str):
+            out.append(schema.canonical(r, v))
+        else:
+            out.extend(schema.canonical(r, x) for x, p in v if p > 0)
+    return list(dict.fromkeys(out))

@@ -22,8 +22,8 @@ from linkkb.ontology import DataFormatError
 from linkkb.ontology import namespaces as ns
 from linkkb.ontology.jsonl import observation_to_json
 
-from .arguments import path_arg
-from .rdf_io import export_format, export_jsonl
+from linkkb.arguments import path_arg
+from linkkb.facts.rdf import export_format, export_jsonl
 
 STDOUT = "-"
 STDOUT_FORMAT = "nq"

@@ -15,12 +15,12 @@ from typing import TYPE_CHECKING, Any
 
 from linkkb.ontology import ModelError, ReasonerError
 
-from . import folder as kbfolder
-from .arguments import path_arg
-from .rdf_io import now
+from linkkb.store import folder as kbfolder
+from linkkb.arguments import path_arg
+from linkkb.facts.rdf import now
 
 if TYPE_CHECKING:
-    from .knowledge_base import KnowledgeBase
+    from linkkb.knowledge_base import KnowledgeBase
 
 
 class StaleModelWarning(UserWarning):
@@ -49,7 +49,7 @@ class ModelCache:
 
     def train(self, name: str, save: bool | None, **options: Any):
         """Fit ``name`` on the KB's dataset (see :meth:`KnowledgeBase.train`); cached, stored when asked."""
-        from .fitting import fit
+        from linkkb.models.fitting import fit
 
         kb = self.kb
         data = kb.dataset()

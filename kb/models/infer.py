@@ -31,9 +31,9 @@ from typing import Any, Sequence
 from linkkb.ontology import Distribution, Query, QueryError
 from linkkb.ontology import namespaces as ns
 
-from .arguments import iterable_arg
-from .rdf_io import XSD_DATETIME, Run, new_iri, now, object_iri
-from .store import nt_iri, nt_literal
+from linkkb.arguments import iterable_arg
+from linkkb.facts.rdf import XSD_DATETIME, Run, new_iri, now, object_iri
+from linkkb.store.base import nt_iri, nt_literal
 
 PROV_STARTED = ns.PROV + "startedAtTime"
 
@@ -113,7 +113,7 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
             report.written += 1
     if not jobs:
         return report
-    from .ingest import staged_write
+    from linkkb.io.ingest import staged_write
 
     with staged_write(kb):          # the new predictions and the removal of those they replace: one commit
         kb.store.add_nquads(lines)

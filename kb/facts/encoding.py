@@ -11,8 +11,8 @@ from typing import Any, Iterable, Mapping, Union
 
 from linkkb.ontology import DataFormatError, Observation, Schema, UnknownRoleError, UnknownValueError
 
-from .arguments import iterable_arg
-from .rdf_io import Encoder
+from linkkb.arguments import iterable_arg
+from linkkb.facts.rdf import Encoder
 
 ObservationLike = Union[Observation, Mapping[str, Any]]
 

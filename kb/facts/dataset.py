@@ -1,0 +1,91 @@
+"""The one reader from the KB to a training :class:`Dataset`.
+
+``read_dataset(kb)`` reads the training Dataset back from the store without first collecting every
+triple: on a store that can stream one graph's quads grouped by subject (the in-process Oxigraph
+store: ``store.capabilities.grouped_quads``) it walks the observed graph in the store's own index
+order, in which all triples of one subject are adjacent, and turns each subject into one encoded row
+as soon as its run ends. Other stores (rdflib in memory, a remote SPARQL store) go through
+:func:`linkkb.facts.reading.records`. Both give the same rows, ids and order.
+
+Why read from the store rather than keep an encoded table beside it: the store stays the one source
+of truth. SPARQL updates, retractions and other programs writing the same (possibly remote) store
+change what the next training run sees, with nothing to keep in step; the price is one pass over the
+triples (measured in ``benchmarks/scale.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from linkkb.ontology import Dataset, DataFormatError
+from linkkb.ontology import namespaces as ns
+
+from linkkb.facts.reading import natural_key, records_dataset
+
+
+def read_dataset(kb) -> Dataset:
+    """The KB's observed facts as a training Dataset, streamed from the store where it can be (see the
+    module doc); the same rows, ids, order and name as :func:`linkkb.facts.reading.records_dataset`."""
+    store = kb.store
+    if not store.capabilities.grouped_quads:
+        return records_dataset(kb)
+    quads = store.quads(ns.OBSERVED_GRAPH)
+    iri_to_id = kb.encoder.iri_to_id
+    roles = set(kb.encoder.iri_to_role)
+    of_object, instance, at, rdf_type = ns.OF_OBJECT, ns.INSTANCE_ID, ns.PROV_GENERATED_AT, ns.RDF_TYPE
+    obj_prefix, run_prefix, generated_by = len(ns.OBJECT_PREFIX), len(ns.RUN_PREFIX), ns.PROV_GENERATED_BY
+    nodes: list[str] = []
+    rows: list[np.ndarray] = []
+    objects: list[str] = []
+    instances: list[str | None] = []
+    times: list[str] = []
+    sources: set[str | None] = set()
+    done: set[str] = set()
+
+    last = None
+    ids: list[int] = []
+    obj = iid = when = source = None
+    typed = False
+
+    def flush() -> None:
+        if last is None or not typed:
+            return
+        if last in done:
+            raise DataFormatError("the store did not return an observation's triples together; "
+                                  "use KnowledgeBase.dataset() for this store")
+        done.add(last)
+        nodes.append(last)
+        rows.append(np.unique(np.asarray(ids, dtype=np.int64)))
+        objects.append(obj if obj is not None else last)
+        instances.append(iid)
+        times.append(when or "")
+        sources.add(source)
+
+    for q in quads:
+        s = q.subject.value
+        if s != last:
+            flush()
+            last, ids, obj, iid, when, source, typed = s, [], None, None, None, None, False
+        p = q.predicate.value
+        if p in roles:
+            gid = iri_to_id.get(q.object.value)
+            if gid is None:
+                raise DataFormatError(f"observation <{s}> has {q.object} for {p}: not a value of the KB's schema")
+            ids.append(gid)
+        elif p == of_object:
+            v = q.object.value
+            obj = v[obj_prefix:] if v.startswith(ns.OBJECT_PREFIX) else v
+        elif p == instance:
+            iid = q.object.value
+        elif p == at:
+            when = q.object.value
+        elif p == generated_by:
+            v = q.object.value
+            source = v[run_prefix:] if v.startswith(ns.RUN_PREFIX) else v
+        elif p == rdf_type and q.object.value == ns.OBSERVATION:
+            typed = True
+    flush()
+    order = sorted(range(len(nodes)), key=lambda i: (times[i], natural_key(instances[i]), nodes[i]))
+    return Dataset(kb.schema, [rows[i] for i in order], np.array([objects[i] for i in order], dtype=object),
+                   np.array([instances[i] if instances[i] is not None else nodes[i] for i in order], dtype=object),
+                   kb.name or (next(iter(sources)) or "" if len(sources) == 1 else ""))

@@ -1,0 +1,1 @@
+"""The KB's reasoners at work: the model cache, fitting, answering queries, write-back, object search, active perception."""
