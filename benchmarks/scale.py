@@ -184,7 +184,7 @@ def run_size(n: int, tmp: Path, train_max: int) -> dict:
                 f.write(json.dumps(observation_to_json(o)) + "\n")
     kb = KnowledgeBase("link")
     with open(tmp / f"world-{n}.nq", "w") as f:      # the raw store's input: the text the import writes
-        f.writelines(nquads(kb, located([path]), source="scale"))
+        f.writelines(nquads(kb.facts, located([path]), source="scale"))
     with Step(out, "import"):
         added = kb.import_file(path, progress=n >= 100_000)
     assert added == n
@@ -202,7 +202,7 @@ def run_size(n: int, tmp: Path, train_max: int) -> dict:
         out[name] = {"s": statistics.median(w for w, _ in tc), "cpu": statistics.median(c for _, c in tc),
                      "rows": len(rows)}
     with Step(out, "read back"):
-        data = read_dataset(kb)
+        data = read_dataset(kb.facts)
     assert len(data) == n
     if n <= train_max:
         model = train_one_epoch(out, data, progress=n >= 100_000)

@@ -12,12 +12,10 @@ The KB talks to reasoners only through the registry and the :class:`Reasoner` in
 
 from __future__ import annotations
 
-import uuid
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence, Union
 
-from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation, Query, QueryError,
-                             ReasonerError, Schema, SchemaError, load_schema)
+from linkkb.ontology import Dataset, DataFormatError, Distribution, Observation, Query, QueryError, Schema
 
 from linkkb.store import folder as kbfolder
 from linkkb.arguments import iterable_arg, path_arg
@@ -25,20 +23,20 @@ from linkkb.store.staging import recover
 from linkkb.facts import predictions as kbpredictions
 from linkkb.facts import reading, writing
 from linkkb.facts.writing import ImportResult
-from linkkb.facts.encoding import ObservationCodec, ObservationLike, as_observations
+from linkkb.facts.core import STORE_DIR, Facts
+from linkkb.facts.dataset import read_dataset
+from linkkb.facts.encoding import ObservationLike, as_observations
 from linkkb.memory.objects import memory_of
 from linkkb.models.cache import ModelCache, StaleModelWarning
-from linkkb.facts.rdf import Encoder, Run
+from linkkb.facts.rdf import Run
 from linkkb.facts.reading import KBStats, RoleStats
-from linkkb.store.base import SelectResult, Store, StoreError
-from linkkb.store.factory import open_store
+from linkkb.store.base import SelectResult, Store
 
 __all__ = ["DEFAULT_REASONER", "ImportResult", "KBStats", "KnowledgeBase", "ObservationLike", "QueryLike",
            "RoleStats", "StaleModelWarning"]
 
 DEFAULT_REASONER = "link-ar"
 META_FILE = kbfolder.META_FILE
-STORE_DIR = "oxigraph"
 
 QueryLike = Union[Query, Mapping[str, Any], tuple]
 
@@ -59,72 +57,34 @@ class KnowledgeBase:
         """``read_only=True`` opens an existing on-disk KB for reading: any number of readers share
         it. A writer (the default) holds the folder alone; while others use it, it tells ``report``
         (a callable taking a string) once and waits up to ``lock_timeout`` seconds."""
-        self.path = path_arg(path, "path") if path is not None else None
-        self.read_only = bool(read_only and self.path is not None)
+        path = path_arg(path, "path") if path is not None else None
+        read_only = bool(read_only and path is not None)
         self._lock: kbfolder.FolderLock | None = None
-        self.model_cache = ModelCache(self)
-        self.data_version = ""
-        self.writes = 0                 # committed observation writes through this object
-        if self.path is not None:
-            self._lock = kbfolder.lock_folder(self.path, self.read_only, lock_timeout, report)
+        if path is not None:
+            self._lock = kbfolder.lock_folder(path, read_only, lock_timeout, report)
         try:
-            if self.path is not None:
-                recover(self.path)          # finish or drop what a killed write left (kb/store/staging.py)
-            self._open(schema, store, name, endpoint)
+            if path is not None:
+                recover(path)          # finish or drop what a killed write left (kb/store/staging.py)
+            self.facts = Facts.open(path, schema, store, name, endpoint, read_only)
         except BaseException:
             self._release()
             raise
-        self.codec = ObservationCodec(self.schema)
+        self.models = ModelCache(self.facts)
 
-    def _open(self, schema, store, name, endpoint) -> None:
-        meta = kbfolder.read_meta(self.path) if self.path is not None else None
-        if meta is not None:
-            stored = Schema.from_dict(meta["schema"])
-            if schema is not None and load_schema(schema) != stored:
-                raise SchemaError(f"the KB at {self.path} uses schema {stored.name!r}, not "
-                                  f"{load_schema(schema).name!r}; open it without a schema or use another folder")
-            self.schema = stored
-            self.name = name or meta.get("name", "")
-            self.data_version = str(meta.get("data_version", ""))
-            store = store or meta.get("store", "oxigraph")
-            options = meta.get("store_options", {}) if store == meta.get("store") else {}
-        else:
-            self.schema = load_schema("link" if schema is None else schema)
-            self.name = name
-            options = {}
-        if isinstance(store, Store):
-            self.store: Store = store
-        else:
-            if endpoint is not None:
-                options = {"endpoint": endpoint}
-            local = self.path / STORE_DIR if self.path is not None and store != "sparql" else None
-            self.store = open_store(store, local, read_only=self.read_only, **options)
-        if self.path is not None and meta is None:
-            self.write_meta()
+    # ---- the state: the facts (store, schema, data version) and the models ---------------------------
+    store = property(lambda self: self.facts.store, doc="The RDF store (:class:`linkkb.store.base.Store`).")
+    schema = property(lambda self: self.facts.schema, doc="The schema the KB's observations follow.")
+    path = property(lambda self: self.facts.path, doc="The KB folder, or None for an in-memory KB.")
+    name = property(lambda self: self.facts.name, doc="The KB's name (training data sets are named after it).")
+    read_only = property(lambda self: self.facts.read_only, doc="Whether the KB was opened read-only.")
+    data_version = property(lambda self: self.facts.data_version,
+                            doc="Changes whenever the observed facts change; stored models record the one they saw.")
+    writes = property(lambda self: self.facts.writes, doc="Committed observation writes through this object.")
 
     def _release(self) -> None:
         if self._lock is not None:
             self._lock.release()
             self._lock = None
-
-    # ---- persistence ----------------------------------------------------------------------------
-    def write_meta(self) -> None:
-        """Write kb.json as the KB is now (temp file + rename)."""
-        assert self.path is not None
-        self.check_writable()
-        kbfolder.write_meta(self.path, self.name, self.store, self.data_version, self.schema)
-
-    def check_writable(self) -> None:
-        """Raise :class:`StoreError` when the KB is open read-only."""
-        if self.read_only:
-            raise StoreError(f"the KB at {self.path} is open read-only; open it without read_only to change it")
-
-    def mark_data_changed(self) -> None:
-        """A new data version, written BEFORE the observed facts change: a crash in between can make
-        a stored model look stale, never fresh."""
-        self.data_version = uuid.uuid4().hex
-        if self.path is not None:
-            self.write_meta()
 
     def close(self) -> None:
         """Flush and release the store and the folder's lock (an on-disk KB can then be reopened)."""
@@ -174,45 +134,6 @@ class KnowledgeBase:
             return cls(None if str(schema) in ("link", "infer") else schema, store=store)
         return cls.from_sources(data, schema, store=store, report=report, progress=True)
 
-    # ---- the interface of the KB's helpers (kb/facts/dataset.py, kb/models/infer.py, kb/models/search.py, ...) ------------
-    @property
-    def encoder(self) -> Encoder:
-        """The schema's RDF encoder: value ids <-> value IRIs, observation and prediction N-Quads."""
-        return self.codec.encoder
-
-    def value_id(self, role: str, value: str) -> int:
-        """The value id of ``value`` of ``role`` (labels and synonyms resolved, cached)."""
-        return self.codec.value_id(role, value)
-
-    def encode(self, observation: Observation, where: str) -> list[int]:
-        """Sorted unique value ids of an observation, validated; an error names it by ``where``."""
-        return self.codec.encode(observation, where)
-
-    def check_new(self, iris: Sequence[str]) -> None:
-        """Raise :class:`DataFormatError` when an observation IRI repeats or is in the KB already."""
-        writing.check_new(self.store, iris)
-
-    def resolve_reasoner(self, reasoner: "str | Any") -> Any:
-        """The model for a reasoner name (see :meth:`reasoner`) or a reasoner object made for this schema."""
-        if isinstance(reasoner, str):
-            return self.reasoner(reasoner)
-        if hasattr(reasoner, "predict") and hasattr(reasoner, "schema"):
-            if reasoner.schema != self.schema:
-                raise ReasonerError(f"reasoner {reasoner!r} was made for another schema")
-            return reasoner
-        raise ReasonerError(f"not a reasoner: {reasoner!r}")
-
-    def answer_with(self, model: Any, queries: Sequence[Query], top_k: int | None = None) -> list[Distribution]:
-        """Answer checked queries with a resolved model: soft evidence and the chain rule over the
-        targets (:mod:`linkkb.models.answer`), one batched predict call per chain step."""
-        from linkkb.models.answer import answer_queries
-
-        return answer_queries(model, self.schema, queries, top_k, self.codec.value_id)
-
-    def model_hash(self, model: Any) -> str:
-        """The model's hash (sha256 of its saved weights), the provenance of the answers it writes."""
-        return self.model_cache.hash(model)
-
     # ---- writing observations ------------------------------------------------------------------
     def observe(self, observations: "ObservationLike | Iterable[ObservationLike]", object_id: object = None,
                 time: str | None = None, source: str | None = None, progress: bool = False,
@@ -229,11 +150,11 @@ class KnowledgeBase:
         """
         from linkkb.io.ingest import ingest, numbered
 
-        self.check_writable()
+        self.facts.check_writable()
         items = as_observations(observations, object_id, time)
         if not items:
             return []
-        done = ingest(self, numbered(items), source, extra_lines=extra_lines, keep_nodes=True, total=len(items),
+        done = ingest(self.facts, numbered(items), source, extra_lines=extra_lines, keep_nodes=True, total=len(items),
                       progress=progress and len(items) >= 2000, report=report)
         return done.nodes
 
@@ -242,13 +163,13 @@ class KnowledgeBase:
         and time as PROV-O (see :mod:`linkkb.io.sensors`); one write. Returns the observation IRI."""
         from linkkb.io.sensors import observe_readings
 
-        return observe_readings(self, as_observations(observation)[0], readings, run)
+        return observe_readings(self.facts, as_observations(observation)[0], readings, run)
 
     def observe_change(self, object_id: object, changes: Mapping[str, Any], time: str | None = None,
                        source: str | None = None) -> str:
         """A new time-stamped observation of an object: its current state with some mutable roles
         changed (``kb.observe_change(17, {"location": "in cabinet"})``). Returns the node IRI."""
-        return self.observe(writing.changed_observation(self, object_id, changes, time, source))[0]
+        return self.observe(writing.changed_observation(self.facts, object_id, changes, time, source))[0]
 
     # ---- reading observations (kb/facts/reading.py) ----------------------------------------------------
     def observations(self, object_id: object = None, latest: bool = False) -> list[Observation]:
@@ -258,7 +179,7 @@ class KnowledgeBase:
         is a newer observation of the same object; the older ones stay in :meth:`history`).
         Observations with the same time are ordered by instance id, then node IRI.
         """
-        return reading.observations(self, object_id, latest)
+        return reading.observations(self.facts, object_id, latest)
 
     def history(self, object_id: object) -> list[Observation]:
         """Every observation of one object, oldest first."""
@@ -268,16 +189,14 @@ class KnowledgeBase:
         """The observed facts (never predictions) as a training :class:`Dataset`. Its name is the
         KB's name, else the one source every observation came from (the built-in world's
         observations come from ``household``), so reasoners made for one data set know it."""
-        from linkkb.facts.dataset import read_dataset
-
-        return read_dataset(self)
+        return read_dataset(self.facts)
 
     def __len__(self) -> int:
-        return reading.count_observations(self)
+        return reading.count_observations(self.facts)
 
     def stats(self) -> KBStats:
         """Counts of observations, objects, triples, predictions, and per role."""
-        return reading.stats(self)
+        return reading.stats(self.facts)
 
     # ---- SPARQL ----------------------------------------------------------------------------------
     def sparql(self, query: str, timeout: float | None = 30.0, allow_service: bool = False,
@@ -307,7 +226,7 @@ class KnowledgeBase:
         stores only)."""
         from linkkb.sparql.guard import guarded_query
 
-        return guarded_query(self, query, timeout, allow_service, reasoner, terms=terms,
+        return guarded_query(self.facts, query, timeout, allow_service, reasoner, self.models, terms=terms,
                              default_graph=default_graph, named_graphs=named_graphs, base_iri=base_iri)
 
     def update(self, sparql: str, allow_network: bool = False, using_graphs: Sequence[str] = (),
@@ -322,7 +241,7 @@ class KnowledgeBase:
         (see :mod:`linkkb.sparql.update`)."""
         from linkkb.sparql.update import apply_update
 
-        return apply_update(self, sparql, allow_network, using_graphs, using_named_graphs, base_iri)
+        return apply_update(self.facts, sparql, allow_network, using_graphs, using_named_graphs, base_iri)
 
     # ---- predictions (kb/facts/predictions.py) -----------------------------------------------------------
     def write_predictions(self, about: str, distribution: Distribution, run: "Run | str | None" = None,
@@ -330,16 +249,16 @@ class KnowledgeBase:
         """Write a distribution as lk:Prediction nodes about an observation (one per value, ranked
         1..n, ``top_k`` limits how many); returns their IRIs. ``run`` names the provenance: a
         :class:`linkkb.facts.rdf.Run`, a run name, or None for a fresh run named after the reasoner."""
-        return kbpredictions.write_predictions(self, about, distribution, run, top_k)
+        return kbpredictions.write_predictions(self.facts, about, distribution, run, top_k)
 
     def predictions(self, about: str | None = None) -> list[dict]:
         """Stored predictions (about one observation when given): about, values, probability, rank, run."""
-        return kbpredictions.predictions(self, about)
+        return kbpredictions.predictions(self.facts, about)
 
     def retract(self, iri: str) -> int:
         """Remove an observation (with the predictions about it) or a prediction; returns how many
         triples went. Raises :class:`QueryError` when the IRI is neither."""
-        return kbpredictions.retract(self, iri)
+        return kbpredictions.retract(self.facts, iri)
 
     # ---- import / export ----------------------------------------------------------------------------
     def import_file(self, paths: "str | Path | Sequence[str | Path]", schema: "str | Path | Schema | None" = None,
@@ -357,19 +276,12 @@ class KnowledgeBase:
 
         paths = ([paths] if isinstance(paths, (str, Path)) else
                  list(iterable_arg(paths, "import_file", "a path or a list of paths")))
-        return import_files(self, [path_arg(p, "a file to import") for p in paths], schema, progress, report)
+        return import_files(self.facts, [path_arg(p, "a file to import") for p in paths], schema, progress, report)
 
     def held(self, iris: Iterable[str]) -> set[str]:
         """Which of ``iris`` are observations in the KB: a client that retries a write asks this to
         store nothing twice (the HTTP service's ``Idempotency-Key``)."""
         return writing.held(self.store, iris)
-
-    def adopt_schema(self, schema: Schema) -> None:
-        """Use ``schema`` from now on (an import into an empty KB with ``schema="infer"``); kb.json
-        follows with the data the import writes."""
-        self.schema = schema
-        self.codec = ObservationCodec(schema)
-        self.model_cache.clear()
 
     def export(self, path: str | Path, format: str | None = None, predictions: bool = True) -> "Path | str":
         """Write the KB to a file (``"-"``: standard output): ``nq`` (N-Quads, both graphs), ``trig``,
@@ -377,7 +289,7 @@ class KnowledgeBase:
         file's suffix (N-Quads for ``"-"``); links, devices and FIFOs are refused (:mod:`linkkb.io.export`)."""
         from linkkb.io.export import export
 
-        return export(self, path, format, predictions)
+        return export(self.facts, path, format, predictions)
 
     # ---- reasoners (kb/models/cache.py) ----------------------------------------------------------------
     def train(self, name: str, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
@@ -391,18 +303,18 @@ class KnowledgeBase:
         ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw.
         ``distributed``: data-parallel over the processes torchrun started (see :func:`linkkb.models.fitting.fit`);
         pass ``save`` True on rank 0 only."""
-        return self.model_cache.train(name, save, seed=seed, valid=valid, holdout=holdout, progress=progress,
+        return self.models.train(name, save, seed=seed, valid=valid, holdout=holdout, progress=progress,
                                       distributed=distributed, **config)
 
     def training(self, name: str) -> dict:
         """What the current model of ``name`` was trained on: data version, observations, time, and
         ``info`` (split sizes; ``holdout_mrr`` when a holdout was kept). Empty if unknown."""
-        return dict(self.model_cache.trained_on.get(name, {}))
+        return dict(self.models.trained_on.get(name, {}))
 
     def use(self, model_dir: str | Path, reasoner: str | None = None):
         """Answer with a saved model folder (refused if trained on another schema, or, with
         ``reasoner``, if it holds another reasoner's model); returns it."""
-        return self.model_cache.use(model_dir, reasoner)
+        return self.models.use(model_dir, reasoner)
 
     def stored_models(self) -> list[str]:
         """Reasoners with a model stored in the KB folder."""
@@ -411,12 +323,12 @@ class KnowledgeBase:
     def model_status(self, name: str) -> dict | None:
         """The stored model of ``name`` in the KB folder: ``path``, ``observations``, ``trained_at``,
         ``stale`` (the observations changed since it was trained); None when there is none."""
-        return self.model_cache.status(name)
+        return self.models.status(name)
 
     def reasoner(self, name: str):
         """The reasoner ``name``: cached, else the model stored in the KB folder (with a
         :class:`StaleModelWarning` when the data changed since), else trained now (not stored)."""
-        return self.model_cache.get(name)
+        return self.models.get(name)
 
     # ---- asking ----------------------------------------------------------------------------------------
     def ask(self, known: "Mapping | Sequence | str | Query", target: "str | Sequence[str] | None" = None,
@@ -427,22 +339,22 @@ class KnowledgeBase:
         predictions about the observation ``about``. ``object=ID`` (and ``at=TIME``): about that
         known object at that time, from its history (:mod:`linkkb.memory.objects`)."""
         if object is not None:
-            return memory_of(self).ask_query(known, target, object, at, self.resolve_reasoner(reasoner))
+            return memory_of(self.facts).ask_query(known, target, object, at, self.models.resolve(reasoner))
         query = known if isinstance(known, Query) else Query.make(known, target if target is not None else ())
         if write and not about:
             raise QueryError("write=True needs about=IRI: the observation the predictions are about")
         self.check_query(query)                 # before a reasoner is trained for it
-        model = self.resolve_reasoner(reasoner)
-        dist = self.answer_with(model, [query], top_k)[0]
+        model = self.models.resolve(reasoner)
+        dist = self.models.answer(model, [query], top_k)[0]
         if write:
-            kbpredictions.write_answer(self, about, query, dist, model)
+            kbpredictions.write_answer(self.facts, about, query, dist, model, self.models.hash(model))
         return dist
 
     def find(self, description: "Mapping | Sequence | str | Query", at: object = None,
              reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = 10):
         """Known objects ranked by the probability that each matches ``description`` at ``at``,
         with the place to look (:meth:`linkkb.memory.objects.ObjectMemory.find`)."""
-        return memory_of(self).find_query(description, self.resolve_reasoner(reasoner), at, top_k)
+        return memory_of(self.facts).find_query(description, self.models.resolve(reasoner), at, top_k)
 
     def ask_many(self, queries: Sequence[QueryLike], reasoner: "str | Any" = DEFAULT_REASONER,
                  top_k: int | None = None) -> list[Distribution]:
@@ -453,7 +365,7 @@ class KnowledgeBase:
         qs = [as_query(q) for q in iterable_arg(queries, "ask_many", "a list of queries", QueryError)]
         for q in qs:
             self.check_query(q)
-        return self.answer_with(self.resolve_reasoner(reasoner), qs, top_k)
+        return self.models.answer(self.models.resolve(reasoner), qs, top_k)
 
     # ---- write-back, object search, active perception (kb/models/infer.py, kb/models/search.py, kb/models/active.py) ----
     def infer(self, objects: Sequence[object] | None = None, roles: "str | Sequence[str]" = ("room", "location"),
@@ -464,7 +376,7 @@ class KnowledgeBase:
         object and role; observed roles are never predicted. See :mod:`linkkb.models.infer`."""
         from linkkb.models.infer import infer
 
-        return infer(self, objects, roles, reasoner, top_k, batch_size, progress)
+        return infer(self.facts, self.models, objects, roles, reasoner, top_k, batch_size, progress)
 
     def search(self, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = DEFAULT_REASONER,
                top_k: int | None = 10, mode: str = "auto"):
@@ -472,7 +384,7 @@ class KnowledgeBase:
         joint is exact, else the product of marginals (:mod:`linkkb.models.search`)."""
         from linkkb.models.search import search
 
-        return search(self, query, reasoner, top_k, mode)
+        return search(self.facts, self.models, query, reasoner, top_k, mode)
 
     def next_best_observation(self, known: "Mapping | Query", target: str, actions: Mapping[str, float],
                               reasoner: "str | Any" = DEFAULT_REASONER):
@@ -480,13 +392,13 @@ class KnowledgeBase:
         gain about ``target`` per unit cost (:mod:`linkkb.models.active`)."""
         from linkkb.models.active import next_best_observation
 
-        return next_best_observation(self, known, target, actions, reasoner)
+        return next_best_observation(self.facts, self.models, known, target, actions, reasoner)
 
     def current(self, object_id: object, role: str, reasoner: str | None = None):
         """An object's role as a planner should read it: observed beats predicted (:func:`linkkb.models.infer.current`)."""
         from linkkb.models.infer import current
 
-        return current(self, object_id, role, reasoner)
+        return current(self.facts, object_id, role, reasoner)
 
     def check_query(self, query: Query) -> None:
         """Raise :class:`QueryError` (or an unknown-name error with suggestions) if the query cannot
@@ -495,4 +407,4 @@ class KnowledgeBase:
 
         if not isinstance(query, Query):
             raise QueryError(f"not a query: {query!r}")
-        plan_query(self.schema, query, self.codec.value_id)
+        plan_query(self.schema, query, self.facts.value_id)

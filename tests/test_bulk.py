@@ -18,8 +18,8 @@ def test_stream_import_and_read_back_match_observe_and_dataset(store_kind, tmp_p
     write_jsonl(tmp_path / "w.jsonl", obs)
     streamed = KnowledgeBase("link", store=store_kind)
     assert streamed.import_file(tmp_path / "w.jsonl") == 300
-    a = read_dataset(streamed)
-    b = records_dataset(streamed)           # the reference path, triple by triple, on any store
+    a = read_dataset(streamed.facts)
+    b = records_dataset(streamed.facts)          # the reference path, triple by triple, on any store
     assert a.name == b.name
     assert len(a) == len(b) == 300
     assert all(np.array_equal(x, y) for x, y in zip(a.rows, b.rows))

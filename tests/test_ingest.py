@@ -85,7 +85,7 @@ def test_the_writers_store_the_same_facts(tmp_path, monkeypatch):
         monkeypatch.setattr(ingest, "STAGE_MIN", stage_min)
         kb = KnowledgeBase("link", path=path)
         kb.import_file(tmp_path / "w.jsonl")
-        rows = read_dataset(kb)
+        rows = read_dataset(kb.facts)
         assert len(rows) == 300 and rows.rows[0].dtype == np.int64
         facts[name] = (sorted(o.iri for o in kb.observations()), kb.stats().observed_triples)
         kb.close()
@@ -113,7 +113,7 @@ def test_an_interrupt_while_reading_rolls_the_import_back(tmp_path, writer):
         raise KeyboardInterrupt                      # as Ctrl-C would, inside the reading of the input
 
     with pytest.raises(KeyboardInterrupt):
-        ingest.ingest(kb, rows(), "s")
+        ingest.ingest(kb.facts, rows(), "s")
     assert len(kb) == 1
     kb.close()
     assert not [p for p in (tmp_path / "kb").iterdir() if p.name.startswith(".")]

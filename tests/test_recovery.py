@@ -121,7 +121,7 @@ def _staged(folder: Path, more: Path) -> tuple[Staging, dict, frozenset]:
     staged = staging.open(kb.store)
     from linkkb.io.ingest import located, nquads
 
-    staged.bulk_load(nquads(kb, located([more]), "s"))
+    staged.bulk_load(nquads(kb.facts, located([more]), "s"))
     meta = meta_of(kb.name, kb.store, uuid.uuid4().hex, kb.schema)
     staged.close()
     kb.close()

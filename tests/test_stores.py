@@ -126,7 +126,7 @@ def test_oxigraph_rolls_back_a_write_that_fails_mid_stream(tmp_path, observation
 
     rdf_io.Encoder.observation = fails_late
     try:
-        kb.codec.encoder = rdf_io.Encoder(kb.schema)
+        kb.facts.codec.encoder = rdf_io.Encoder(kb.schema)
         with pytest.raises(OSError, match="the disk went away"):
             kb.observe(batch)
     finally:

@@ -15,6 +15,8 @@ triples (measured in ``benchmarks/scale.py``).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from linkkb.ontology import Dataset, DataFormatError
@@ -22,16 +24,19 @@ from linkkb.ontology import namespaces as ns
 
 from linkkb.facts.reading import natural_key, records_dataset
 
+if TYPE_CHECKING:
+    from linkkb.facts.core import Facts
 
-def read_dataset(kb) -> Dataset:
+
+def read_dataset(facts: "Facts") -> Dataset:
     """The KB's observed facts as a training Dataset, streamed from the store where it can be (see the
     module doc); the same rows, ids, order and name as :func:`linkkb.facts.reading.records_dataset`."""
-    store = kb.store
+    store = facts.store
     if not store.capabilities.grouped_quads:
-        return records_dataset(kb)
+        return records_dataset(facts)
     quads = store.quads(ns.OBSERVED_GRAPH)
-    iri_to_id = kb.encoder.iri_to_id
-    roles = set(kb.encoder.iri_to_role)
+    iri_to_id = facts.encoder.iri_to_id
+    roles = set(facts.encoder.iri_to_role)
     of_object, instance, at, rdf_type = ns.OF_OBJECT, ns.INSTANCE_ID, ns.PROV_GENERATED_AT, ns.RDF_TYPE
     obj_prefix, run_prefix, generated_by = len(ns.OBJECT_PREFIX), len(ns.RUN_PREFIX), ns.PROV_GENERATED_BY
     nodes: list[str] = []
@@ -86,6 +91,6 @@ def read_dataset(kb) -> Dataset:
             typed = True
     flush()
     order = sorted(range(len(nodes)), key=lambda i: (times[i], natural_key(instances[i]), nodes[i]))
-    return Dataset(kb.schema, [rows[i] for i in order], np.array([objects[i] for i in order], dtype=object),
+    return Dataset(facts.schema, [rows[i] for i in order], np.array([objects[i] for i in order], dtype=object),
                    np.array([instances[i] if instances[i] is not None else nodes[i] for i in order], dtype=object),
-                   kb.name or (next(iter(sources)) or "" if len(sources) == 1 else ""))
+                   facts.name or (next(iter(sources)) or "" if len(sources) == 1 else ""))

@@ -19,7 +19,7 @@ from linkkb.ontology import namespaces as ns
 from linkkb.facts.rdf import export_format, export_jsonl, object_iri
 
 if TYPE_CHECKING:
-    from linkkb.knowledge_base import KnowledgeBase
+    from linkkb.facts.core import Facts
 
 
 @dataclass
@@ -66,14 +66,14 @@ def natural_key(text: str | None) -> tuple:
     return (1, int(text), "") if text.isdigit() else (2, 0, text)
 
 
-def records(kb: "KnowledgeBase", object_id: object = None) -> list[Record]:
+def records(facts: "Facts", object_id: object = None) -> list[Record]:
     """The stored observations (of one object when given) as records, oldest first."""
     props: dict[str, list] = {}
     typed: set[str] = set()
     if object_id is None:
-        triples = kb.store.triples(ns.OBSERVED_GRAPH)
+        triples = facts.store.triples(ns.OBSERVED_GRAPH)
     else:
-        rows = kb.store.query(f"SELECT ?s ?p ?o WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ "
+        rows = facts.store.query(f"SELECT ?s ?p ?o WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ "
                               f"?s <{ns.OF_OBJECT}> <{object_iri(object_id)}> ; ?p ?o }} }}")
         triples = ((r["s"], r["p"], r["o"]) for r in rows)
     for s, p, o in triples:
@@ -83,7 +83,7 @@ def records(kb: "KnowledgeBase", object_id: object = None) -> list[Record]:
             continue
         props.setdefault(s, []).append((p, o))
     out = []
-    decode = kb.encoder.decode_parts
+    decode = facts.encoder.decode_parts
     for node in typed:
         ids, obj, instance_id, time, source = decode(node, props.get(node, []))
         out.append(Record(node, ids, obj or node, instance_id, time or "", source))
@@ -91,42 +91,42 @@ def records(kb: "KnowledgeBase", object_id: object = None) -> list[Record]:
     return out
 
 
-def observations(kb: "KnowledgeBase", object_id: object = None, latest: bool = False) -> list[Observation]:
+def observations(facts: "Facts", object_id: object = None, latest: bool = False) -> list[Observation]:
     """Stored observations, oldest first; ``latest``: each object's most recent one only."""
-    found = records(kb, object_id)
+    found = records(facts, object_id)
     if latest:
         last: dict[str, Record] = {}
         for r in found:
             last[r.object_id] = r
         found = sorted(last.values(), key=lambda r: (r.time, natural_key(r.instance_id), r.node))
-    schema = kb.schema
+    schema = facts.schema
     return [Observation(tuple(schema.value_name(g) for g in r.ids), r.object_id, r.instance_id, r.time,
                         r.source, r.node) for r in found]
 
 
-def records_dataset(kb: "KnowledgeBase") -> Dataset:
+def records_dataset(facts: "Facts") -> Dataset:
     """The observed facts as a training :class:`Dataset` through :func:`records` (any store), named after
     the KB or its one source. The KB reads with :func:`linkkb.facts.dataset.read_dataset`, which streams
     where the store can and otherwise calls this."""
-    found = records(kb)
+    found = records(facts)
     rows = [np.asarray(r.ids, dtype=np.int64) for r in found]
     sources = {r.source for r in found}
-    name = kb.name or (next(iter(sources)) or "" if len(sources) == 1 else "")
-    return Dataset(kb.schema, rows, np.array([r.object_id for r in found], dtype=object),
+    name = facts.name or (next(iter(sources)) or "" if len(sources) == 1 else "")
+    return Dataset(facts.schema, rows, np.array([r.object_id for r in found], dtype=object),
                    np.array([r.instance_id if r.instance_id is not None else r.node for r in found],
                             dtype=object), name)
 
 
-def count_observations(kb: "KnowledgeBase") -> int:
+def count_observations(facts: "Facts") -> int:
     """How many observations the KB holds (one SPARQL count)."""
-    rows = kb.store.query(f"SELECT (COUNT(?s) AS ?n) WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> "
+    rows = facts.store.query(f"SELECT (COUNT(?s) AS ?n) WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> "
                           f"{{ ?s a lk:Observation }} }}")
     return int(rows[0]["n"])
 
 
-def stats(kb: "KnowledgeBase") -> KBStats:
+def stats(facts: "Facts") -> KBStats:
     """Counts of observations, objects, triples, predictions, and per role."""
-    store, g = kb.store, f"<{ns.OBSERVED_GRAPH}>"
+    store, g = facts.store, f"<{ns.OBSERVED_GRAPH}>"
     head = store.query(f"""SELECT (COUNT(DISTINCT ?s) AS ?n) (COUNT(DISTINCT ?obj) AS ?objects)
         WHERE {{ GRAPH {g} {{ ?s a lk:Observation ; lk:ofObject ?obj }} }}""")[0]
     per_role = store.query(f"""SELECT ?p (COUNT(DISTINCT ?s) AS ?n) (COUNT(DISTINCT ?v) AS ?nv)
@@ -134,18 +134,18 @@ def stats(kb: "KnowledgeBase") -> KBStats:
     npred = store.query(f"SELECT (COUNT(?p) AS ?n) WHERE {{ GRAPH <{ns.PREDICTED_GRAPH}> "
                         f"{{ ?p a lk:Prediction }} }}")[0]["n"]
     used = {str(r["p"]): (int(r["n"]), int(r["nv"])) for r in per_role}
-    roles = [RoleStats(r.name, *used.get(ns.role_iri(r.name), (0, 0)), len(r.values)) for r in kb.schema.roles]
+    roles = [RoleStats(r.name, *used.get(ns.role_iri(r.name), (0, 0)), len(r.values)) for r in facts.schema.roles]
     return KBStats(int(head["n"] or 0), int(head["objects"] or 0), store.count(),
                    store.count(ns.OBSERVED_GRAPH), store.count(ns.PREDICTED_GRAPH), int(npred or 0),
-                   store.kind, kb.schema.name, roles)
+                   store.kind, facts.schema.name, roles)
 
 
-def export(kb: "KnowledgeBase", path: Path, format: str | None = None, predictions: bool = True) -> Path:
+def export(facts: "Facts", path: Path, format: str | None = None, predictions: bool = True) -> Path:
     """Write the KB to a file (see :meth:`KnowledgeBase.export`); returns the path."""
     fmt = export_format(path, format)
     if fmt == "jsonl":
-        export_jsonl(observations(kb), path)
+        export_jsonl(observations(facts), path)
         return path
     graphs = [ns.OBSERVED_GRAPH] + ([ns.PREDICTED_GRAPH] if predictions else [])
-    kb.store.dump(path, fmt, graphs)
+    facts.store.dump(path, fmt, graphs)
     return path

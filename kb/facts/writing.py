@@ -11,10 +11,11 @@ from linkkb.ontology import namespaces as ns
 
 from linkkb.arguments import mapping_arg
 from linkkb.facts.rdf import check_iri
+from linkkb.facts.reading import observations
 from linkkb.store.base import Store
 
 if TYPE_CHECKING:
-    from linkkb.knowledge_base import KnowledgeBase
+    from linkkb.facts.core import Facts
 
 CHUNK = 5000        # IRIs per VALUES block in one query
 
@@ -68,17 +69,17 @@ def held(store: Store, iris: Iterable[str]) -> set[str]:
     return found
 
 
-def changed_observation(kb: "KnowledgeBase", object_id: object, changes: Mapping[str, Any],
+def changed_observation(facts: "Facts", object_id: object, changes: Mapping[str, Any],
                         time: str | None = None, source: str | None = None) -> Observation:
     """An object's current state with some mutable roles changed (see :meth:`KnowledgeBase.observe_change`)."""
-    current = kb.observations(object_id, latest=True)
+    current = observations(facts, object_id, latest=True)
     if not current:
         raise QueryError(f"no observation of object {object_id!r} to change")
     changed = {}
     for role, value in mapping_arg(changes, "observe_change", "a dict of role -> new value(s)", QueryError).items():
-        r = kb.schema.role(role)
+        r = facts.schema.role(role)
         if not r.mutable:
-            mutable = [x.name for x in kb.schema.roles if x.mutable]
+            mutable = [x.name for x in facts.schema.roles if x.mutable]
             raise QueryError(f"role {r.name!r} is not mutable (mutable roles: {', '.join(mutable)})")
         changed[r.name] = [value] if isinstance(value, str) else list(value)
     pairs = [(r, v) for r, v in current[0].pairs if r not in changed]

@@ -23,7 +23,9 @@ from linkkb.ontology import namespaces as ns
 from linkkb.ontology.jsonl import observation_to_json
 
 from linkkb.arguments import path_arg
+from linkkb.facts.core import Facts
 from linkkb.facts.rdf import export_format, export_jsonl
+from linkkb.facts.reading import observations
 
 STDOUT = "-"
 STDOUT_FORMAT = "nq"
@@ -51,7 +53,7 @@ def check_target(path: Path) -> None:
                               f"standard output and redirect: linkkb export - --format FMT > {path}")
 
 
-def export(kb: Any, path: "str | Path", format: str | None = None, predictions: bool = True) -> "Path | str":
+def export(facts: Facts, path: "str | Path", format: str | None = None, predictions: bool = True) -> "Path | str":
     """Write ``kb`` to ``path`` (``"-"``: standard output) as ``nq``, ``trig``, ``ttl``, ``nt`` or
     ``jsonl`` (observations only); the format defaults to the file's suffix. Returns the path."""
     to_stdout = isinstance(path, str) and path == STDOUT
@@ -64,16 +66,16 @@ def export(kb: Any, path: "str | Path", format: str | None = None, predictions: 
     graphs = [ns.OBSERVED_GRAPH] + ([ns.PREDICTED_GRAPH] if predictions else [])
     if not to_stdout:
         if fmt == "jsonl":
-            export_jsonl(kb.observations(), path)
+            export_jsonl(observations(facts), path)
         else:
-            kb.store.dump(path, fmt, graphs)
+            facts.store.dump(path, fmt, graphs)
         return path
     out = sys.stdout.buffer
     sys.stdout.flush()
     if fmt == "jsonl":
-        for o in kb.observations():
+        for o in observations(facts):
             out.write((json.dumps(observation_to_json(o)) + "\n").encode())
     else:
-        kb.store.dump(out, fmt, graphs)
+        facts.store.dump(out, fmt, graphs)
     out.flush()
     return STDOUT

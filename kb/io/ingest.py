@@ -39,7 +39,9 @@ from linkkb.ontology import namespaces as ns
 from linkkb.store.folder import meta_of
 from linkkb.store.interrupts import Cancelled, deferred
 from linkkb.facts.rdf import Run, check_iri, new_iri, now, observation_placement, run_iri
-from linkkb.facts.writing import ImportResult, delete_nodes, exists_any
+from linkkb.facts.core import Facts
+from linkkb.facts.reading import count_observations
+from linkkb.facts.writing import ImportResult, delete_nodes, exists_any, held as held_iris
 
 #: Observations validated, then checked against the KB together (one query per chunk).
 CHUNK = 5000
@@ -116,15 +118,15 @@ class ContentIRIs:
         return ns.OBS_PREFIX + hashlib.sha256(f"{key}#{k}".encode()).hexdigest()[:32]
 
 
-def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held: bool = False,
+def ingest(facts: Facts, items: Iterable[Located], source: str | None = None, *, skip_held: bool = False,
            content_iris: bool = False, extra_lines: Sequence[str] = (), keep_nodes: bool = False,
            total: int | None = None, progress: bool = False, report=None) -> Ingested:
     """Validate, encode and write observations (see the module doc); all or nothing. ``source``
     names the run of those without their own; ``total`` (when known) picks the writer and sizes
     the progress bar; ``report`` (a callable taking a string) is told when writing starts."""
-    kb.check_writable()
+    facts.check_writable()
     result = Ingested()
-    staged = kb.store.capabilities.bulk_load and kb.store.path is not None and (total is None or total >= STAGE_MIN)
+    staged = facts.store.capabilities.bulk_load and facts.store.path is not None and (total is None or total >= STAGE_MIN)
     it = iter(items)
     if progress:        # shown after 2 s: a quick error stays the only line
         from tqdm import tqdm
@@ -135,22 +137,22 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
         what = (f"{total} observations" if total is not None else "the observations")
         result.announce = lambda: report(f"writing {what} " + ("(staged, swapped in at the end) ..." if staged
                                                                  else "in one transaction ..."))
-    fresh = kb.store.capabilities.bulk_load and kb.store.path is None and len(kb.store) == 0
+    fresh = facts.store.capabilities.bulk_load and facts.store.path is None and len(facts.store) == 0
     result.writer = "staged" if staged else "fresh" if fresh else "transaction"
     nodes: list[str] | None = [] if keep_nodes or result.writer == "transaction" else None
     new_runs: list[str] = []
-    text = _blocks(kb, it, source, skip_held, content_iris, extra_lines, result, nodes, new_runs)
-    if kb.store.capabilities.bulk_load:     # the store parses with the GIL released
+    text = _blocks(facts, it, source, skip_held, content_iris, extra_lines, result, nodes, new_runs)
+    if facts.store.capabilities.bulk_load:     # the store parses with the GIL released
         from linkkb.io.prefetch import prefetched
 
         text = prefetched(text)     # Python makes the next N-Quads while the store parses (no GIL)
     try:
         if staged:
-            _write_staged(kb, text, result)
+            _write_staged(facts, text, result)
         elif fresh:
-            _write_fresh(kb, text)
+            _write_fresh(facts, text)
         else:
-            _write_transaction(kb, text, nodes if nodes is not None else [], new_runs)
+            _write_transaction(facts, text, nodes if nodes is not None else [], new_runs)
     finally:
         getattr(text, "close", lambda: None)()      # a failed or cancelled write stops the helper now
     if nodes is not None and keep_nodes:
@@ -158,42 +160,42 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
     return result
 
 
-def import_files(kb, paths, schema=None, progress: bool = False, report=None) -> ImportResult:
+def import_files(facts: Facts, paths, schema=None, progress: bool = False, report=None) -> ImportResult:
     """:meth:`KnowledgeBase.import_file`: the files' observations through :func:`ingest`, skipping
     those the KB holds (content IRIs). ``schema="infer"`` reads the files whole to infer it."""
     from linkkb.ontology import SchemaError, load_schema
 
     from linkkb.io.sources import load_observations
 
-    kb.check_writable()
+    facts.check_writable()
     paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
     if not paths:
         raise DataFormatError("no files to import")
     observations = None
     if schema is not None and str(schema) == "infer":
-        if len(kb) > 0:
-            raise SchemaError(f"this KB already holds observations under schema {kb.schema.name!r}; "
+        if count_observations(facts) > 0:
+            raise SchemaError(f"this KB already holds observations under schema {facts.schema.name!r}; "
                               "--schema infer only applies to a new KB")
         sch, observations = load_observations(paths, "infer", report)
-        kb.adopt_schema(sch)
+        facts.adopt_schema(sch)
         items = numbered(observations)
     else:
-        if schema is not None and load_schema(schema) != kb.schema:
-            raise SchemaError(f"this KB uses schema {kb.schema.name!r}, not {load_schema(schema).name!r}")
-        items = located(paths, kb.schema)
-    if not kb.name:
-        kb.name = ",".join(Path(p).stem for p in paths)
-    done = ingest(kb, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True,
+        if schema is not None and load_schema(schema) != facts.schema:
+            raise SchemaError(f"this KB uses schema {facts.schema.name!r}, not {load_schema(schema).name!r}")
+        items = located(paths, facts.schema)
+    if not facts.name:
+        facts.name = ",".join(Path(p).stem for p in paths)
+    done = ingest(facts, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True,
                   total=len(observations) if observations is not None else None, progress=progress, report=report)
-    if kb.path is not None:
-        kb.write_meta()
+    if facts.path is not None:
+        facts.write_meta()
     return ImportResult(done.added, done.skipped)
 
 
-def nquads(kb, items: Iterable[Located], source: str | None = None, content_iris: bool = True) -> Iterator[str]:
+def nquads(facts, items: Iterable[Located], source: str | None = None, content_iris: bool = True) -> Iterator[str]:
     """The N-Quads text that importing ``items`` into ``kb`` would write (validated; nothing is
     written): the input of the raw-store comparisons in ``benchmarks/``."""
-    return _blocks(kb, iter(items), source, True, content_iris, (), Ingested(), None, [])
+    return _blocks(facts, iter(items), source, True, content_iris, (), Ingested(), None, [])
 
 
 def _chunks(it: Iterator[Located], size: int) -> Iterator[list[Located]]:
@@ -204,13 +206,13 @@ def _chunks(it: Iterator[Located], size: int) -> Iterator[list[Located]]:
         yield block
 
 
-def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | None
+def _validated(facts, chunk: list[Located], seen: set[str], content: ContentIRIs | None
                ) -> list[tuple[Observation, list[int]]]:
     """(observation with its IRI, value ids) of a chunk; raises naming the first bad one."""
     out = []
-    names = kb.schema.value_names.__getitem__
+    names = facts.schema.value_names.__getitem__
     for where, o in chunk:
-        ids = kb.encode(o, where)         # unknown names raise, naming ``where`` and the nearest ones
+        ids = facts.encode(o, where)         # unknown names raise, naming ``where`` and the nearest ones
         if o.iri:
             try:
                 check_iri(o.iri)
@@ -226,20 +228,20 @@ def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | 
     return out
 
 
-def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, content_iris: bool,
+def _blocks(facts, it: Iterator[Located], source: str | None, skip_held: bool, content_iris: bool,
             extra_lines: Sequence[str], result: Ingested, nodes: list[str] | None,
             new_runs: list[str]) -> Iterator[str]:
     """The N-Quads text of the observations, one block per observation, then their run nodes."""
     stamp = now()
     batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"), label=source or "observe")
     runs: dict[str, Run] = {}
-    encode = kb.encoder.observation
+    encode = facts.encoder.observation
     seen: set[str] = set()
     content = ContentIRIs() if content_iris else None
     used_batch = False
     for chunk in _chunks(it, CHUNK):
-        placed = _validated(kb, chunk, seen, content)
-        held = kb.held([o.iri for o, _ in placed if o.iri])
+        placed = _validated(facts, chunk, seen, content)
+        held = held_iris(facts.store, [o.iri for o, _ in placed if o.iri])
         if result.announce is not None:
             result.announce()
             result.announce = None
@@ -258,21 +260,21 @@ def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, cont
     if not result.added:
         return
     for run in ([batch_run] if used_batch else []) + list(runs.values()):
-        if (run is batch_run and not source) or not exists_any(kb.store, run.iri):
+        if (run is batch_run and not source) or not exists_any(facts.store, run.iri):
             new_runs.append(run.iri)
         yield from run.lines(ns.OBSERVED_GRAPH)
     yield from extra_lines
 
 
-def _write_staged(kb, text: Iterator[str], result: Ingested) -> None:
+def _write_staged(facts, text: Iterator[str], result: Ingested) -> None:
     """Bulk-load a copy of the on-disk store, then swap it in (:class:`linkkb.store.staging.Staging`)."""
     from linkkb.store.staging import Staging
 
-    staging = Staging(kb.path, kb.store.path.name)
+    staging = Staging(facts.path, facts.store.path.name)
     staged = None
     with deferred() as window:
         try:
-            staged = staging.open(kb.store)
+            staged = staging.open(facts.store)
             size = FIRST_PIECES
             while staged.bulk_load(itertools.islice(text, size), check=window.check) == size:
                 size = BULK_PIECES          # one bulk_load per block: its memory is that of one block
@@ -280,43 +282,43 @@ def _write_staged(kb, text: Iterator[str], result: Ingested) -> None:
             if not result.added:            # every observation was skipped: nothing to swap in
                 staging.abort(staged)
                 return
-            meta = meta_of(kb.name, kb.store, uuid.uuid4().hex, kb.schema)
-            staging.commit(staged, kb.store, meta)
+            meta = meta_of(facts.name, facts.store, uuid.uuid4().hex, facts.schema)
+            staging.commit(staged, facts.store, meta)
         except BaseException:
             staging.abort(staged)
             raise
-        kb.data_version = meta["data_version"]
-        kb.writes += 1              # inside the window: a signal after this is after the commit
+        facts.data_version = meta["data_version"]
+        facts.writes += 1              # inside the window: a signal after this is after the commit
 
 
 @contextmanager
-def staged_write(kb) -> Iterator[None]:
+def staged_write(facts) -> Iterator[None]:
     """Inside, ``kb.store`` is a hard-linked copy of the KB folder's store; on leaving, the copy is
     swapped in as one commit (kill -9, an error, Ctrl-C or SIGTERM before it: the store is as it
     was). For writes of several transactions (``infer``: its predictions, then the removal of those
     they replace). Stores other than an on-disk Oxigraph write in place."""
-    if not kb.store.capabilities.bulk_load or kb.store.path is None or kb.path is None:
+    if not facts.store.capabilities.bulk_load or facts.store.path is None or facts.path is None:
         yield
         return
     from linkkb.store.staging import Staging
 
-    live = kb.store
-    staging = Staging(kb.path, live.path.name)
+    live = facts.store
+    staging = Staging(facts.path, live.path.name)
     staged = None
     with deferred() as window:
         try:
-            staged = kb.store = staging.open(live)
+            staged = facts.store = staging.open(live)
             yield
             window.check()
-            kb.store = live
-            staging.commit(staged, live, meta_of(kb.name, live, kb.data_version, kb.schema))
+            facts.store = live
+            staging.commit(staged, live, meta_of(facts.name, live, facts.data_version, facts.schema))
         except BaseException:
-            kb.store = live
+            facts.store = live
             staging.abort(staged)
             raise
 
 
-def _write_fresh(kb, text: Iterator[str]) -> None:
+def _write_fresh(facts, text: Iterator[str]) -> None:
     """An empty in-memory store: bulk-load a fresh one, which replaces it at the end."""
     from linkkb.store.base import OxigraphStore
 
@@ -324,17 +326,17 @@ def _write_fresh(kb, text: Iterator[str]) -> None:
     with deferred() as window:
         fresh.bulk_load(text, check=window.check)
         window.check()
-        kb.mark_data_changed()
-        kb.store = fresh            # the empty store it replaces held nothing
-        kb.writes += 1
+        facts.mark_data_changed()
+        facts.store = fresh            # the empty store it replaces held nothing
+        facts.writes += 1
 
 
-def _write_transaction(kb, text: Iterator[str], nodes: list[str], new_runs: list[str]) -> None:
+def _write_transaction(facts, text: Iterator[str], nodes: list[str], new_runs: list[str]) -> None:
     """One store transaction, undone under SIGINT / SIGTERM that arrive while it commits."""
-    kb.mark_data_changed()
+    facts.mark_data_changed()
     with deferred() as window:
-        kb.store.add_nquads(text, check=window.check)
+        facts.store.add_nquads(text, check=window.check)
         if window.arrived() is not None:
-            delete_nodes(kb.store, nodes + new_runs)
+            delete_nodes(facts.store, nodes + new_runs)
             raise Cancelled(window.signum)
-        kb.writes += 1
+        facts.writes += 1

@@ -14,13 +14,16 @@ before the store is touched; the observation and its provenance go in one write.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 from linkkb.ontology import DataFormatError, Observation
 from linkkb.ontology import namespaces as ns
 
 from linkkb.facts.rdf import LABEL, XSD_DATETIME, XSD_DOUBLE, new_iri, normalise_time, now, segment
 from linkkb.store.base import nt_iri, nt_literal
+
+if TYPE_CHECKING:
+    from linkkb.facts.core import Facts
 
 READING = ns.LK + "SensorReading"
 REPORTED = ns.LK + "reportedValue"
@@ -31,7 +34,7 @@ SENSOR_PREFIX = "urn:linkkb:sensor:"
 READING_PREFIX = "urn:linkkb:reading:"
 
 
-def observe_readings(kb, observation: Observation, readings: Sequence, run: str | None = None) -> str:
+def observe_readings(facts: "Facts", observation: Observation, readings: Sequence, run: str | None = None) -> str:
     """Store ``observation`` (already merged from ``readings``) with one PROV-O node per reading."""
     if not readings:
         raise DataFormatError("observe_readings needs the readings the observation came from")
@@ -43,13 +46,13 @@ def observe_readings(kb, observation: Observation, readings: Sequence, run: str 
     for r in readings:
         node = nt_iri(new_iri(READING_PREFIX))
         sensor = nt_iri(SENSOR_PREFIX + segment(str(r.sensor)))
-        role = kb.schema.role(r.role).name
+        role = facts.schema.role(r.role).name
         lines.append(f"{nt_iri(run_iri)} {nt_iri(ns.PROV_USED)} {node} {g} .\n")
         lines.append(f"{node} {nt_iri(ns.RDF_TYPE)} {nt_iri(READING)} {g} .\n")
         lines.append(f"{node} {nt_iri(ns.PRED_ROLE)} {nt_iri(ns.role_iri(role))} {g} .\n")
         for v in getattr(r, "values", ()) or ():
-            gid = kb.schema.value_id(role, v)
-            lines.append(f"{node} {nt_iri(REPORTED)} {nt_iri(kb.encoder.value_iris[gid])} {g} .\n")
+            gid = facts.schema.value_id(role, v)
+            lines.append(f"{node} {nt_iri(REPORTED)} {nt_iri(facts.encoder.value_iris[gid])} {g} .\n")
         lines.append(f"{node} {nt_iri(CONFIDENCE)} {nt_literal(repr(float(r.confidence)), XSD_DOUBLE)} {g} .\n")
         lines.append(f"{node} {nt_iri(ATTRIBUTED)} {sensor} {g} .\n")
         lines.append(f"{node} {nt_iri(ns.PROV_GENERATED_AT)} "
@@ -58,4 +61,6 @@ def observe_readings(kb, observation: Observation, readings: Sequence, run: str 
         lines.append(f"{sensor} {nt_iri(LABEL)} {nt_literal(str(r.sensor))} {g} .\n")
     obs = Observation(observation.pairs, observation.object_id, observation.instance_id,
                       observation.time or stamp, run_name, observation.iri)
-    return kb.observe(obs, extra_lines=lines)[0]
+    from linkkb.io.ingest import ingest, numbered
+
+    return ingest(facts, numbered([obs]), extra_lines=lines, keep_nodes=True, total=1).nodes[0]

@@ -30,6 +30,8 @@ import numpy as np
 from linkkb.ontology import Distribution, Query, QueryError, suggest
 from linkkb.ontology.histories import History, encode_history, format_time, group_by_object, parse_time
 
+from linkkb.facts.reading import observations
+
 _MEMORIES: "weakref.WeakKeyDictionary[Any, ObjectMemory]" = weakref.WeakKeyDictionary()
 MAX_FIT = 10000          # transitions the temporal reasoner is fitted on (a seeded sample beyond)
 PLACE_ROLES = ("room", "location")
@@ -64,9 +66,9 @@ class ObjectMemory:
     """The histories of a KB's objects and the temporal reasoner fitted on them (one per static
     reasoner). Built from ``kb.observations()``; rebuilt when the KB's data changes."""
 
-    def __init__(self, kb: Any, temporal: str = "persistence") -> None:
-        self.kb, self.temporal_name = kb, temporal
-        self.schema = kb.schema
+    def __init__(self, facts: Any, temporal: str = "persistence") -> None:
+        self.facts, self.temporal_name = facts, temporal
+        self.schema = facts.schema
         self._size: object = None
         self._models: dict[int, Any] = {}
         self._long: dict = {}
@@ -76,10 +78,10 @@ class ObjectMemory:
     # ---- histories ----------------------------------------------------------------------------
     def refresh(self) -> None:
         """Re-read the histories if the KB changed since they were read (its ``data_version``)."""
-        n = self.kb.data_version
+        n = self.facts.data_version
         if n == self._size:
             return
-        groups = group_by_object(self.kb.observations())
+        groups = group_by_object(observations(self.facts))
         names: dict = {}
         self.histories: dict[str, History] = {o: encode_history(self.schema, obs, o, names)
                                               for o, obs in groups.items()}
@@ -318,8 +320,8 @@ def _object_dist(role: str, values: list, probs: np.ndarray, models: dict, stati
     return ObjectDistribution(base.roles, base.values, base.probs, who, oid, at, last, conflicts)
 
 
-def memory_of(kb: Any) -> ObjectMemory:
+def memory_of(facts: Any) -> ObjectMemory:
     """The object memory of a KB (one per KB object, made on first use, gone with the KB)."""
-    if kb not in _MEMORIES:
-        _MEMORIES[kb] = ObjectMemory(kb)
-    return _MEMORIES[kb]
+    if facts not in _MEMORIES:
+        _MEMORIES[facts] = ObjectMemory(facts)
+    return _MEMORIES[facts]

@@ -21,6 +21,8 @@ import numpy as np
 from linkkb.ontology import Query, QueryError
 
 from linkkb.arguments import mapping_arg
+from linkkb.facts.core import Facts
+from linkkb.models.cache import ModelCache
 
 
 @dataclass(frozen=True)
@@ -50,17 +52,17 @@ def entropy(p: np.ndarray) -> float:
     return float(-(p * np.log2(p)).sum()) if len(p) else 0.0
 
 
-def next_best_observation(kb, known: "Mapping | Query", target: str, actions: Mapping[str, float],
+def next_best_observation(facts: Facts, models: ModelCache, known: "Mapping | Query", target: str, actions: Mapping[str, float],
                           reasoner: "str | Any" = "link-ar") -> ObservationPlan:
     """Rank ``actions`` (role -> cost > 0) by expected information gain about ``target`` per cost.
     Roles already known or equal to the target are not candidates."""
-    model = kb.resolve_reasoner(reasoner)
+    model = models.resolve(reasoner)
     base = list(known.known) if isinstance(known, Query) else list(Query.make(known, target).known)
-    t = kb.schema.role(target).name
-    have = {kb.schema.role(r).name for r, _ in base}
+    t = facts.schema.role(target).name
+    have = {facts.schema.role(r).name for r, _ in base}
     costs: dict[str, float] = {}
     for role, cost in mapping_arg(actions, "actions", "a mapping of role -> cost", QueryError).items():
-        name = kb.schema.role(role).name
+        name = facts.schema.role(role).name
         c = float(cost)
         if not np.isfinite(c) or c <= 0:
             raise QueryError(f"the cost of observing {name!r} is {cost!r}; costs must be positive numbers")
@@ -69,14 +71,14 @@ def next_best_observation(kb, known: "Mapping | Query", target: str, actions: Ma
     if not costs:
         raise QueryError("no action left: every action's role is known or is the target")
     roles = list(costs)
-    first = kb.answer_with(model, [Query(tuple(base), (t,))] + [Query(tuple(base), (r,)) for r in roles], None)
+    first = models.answer(model, [Query(tuple(base), (t,))] + [Query(tuple(base), (r,)) for r in roles], None)
     h0 = entropy(first[0].probs)
     branches: list[tuple[int, float, Query]] = []
     for i, (role, d) in enumerate(zip(roles, first[1:])):
         for v, p in d:
             if p > 0:
                 branches.append((i, p, Query(tuple(base) + ((role, v),), (t,))))
-    answers = kb.answer_with(model, [b[2] for b in branches], None) if branches else []
+    answers = models.answer(model, [b[2] for b in branches], None) if branches else []
     expected = np.zeros(len(roles))
     for (i, p, _), d in zip(branches, answers):
         expected[i] += p * entropy(d.probs)

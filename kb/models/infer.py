@@ -32,7 +32,10 @@ from linkkb.ontology import Distribution, Query, QueryError
 from linkkb.ontology import namespaces as ns
 
 from linkkb.arguments import iterable_arg
+from linkkb.facts.core import Facts
 from linkkb.facts.rdf import XSD_DATETIME, Run, new_iri, now, object_iri
+from linkkb.facts.reading import observations
+from linkkb.models.cache import ModelCache
 from linkkb.store.base import nt_iri, nt_literal
 
 PROV_STARTED = ns.PROV + "startedAtTime"
@@ -55,17 +58,17 @@ class InferReport:
                 f"written, {self.replaced} older ones replaced, {self.skipped_observed} observed roles kept")
 
 
-def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[str]" = ("room", "location"),
+def infer(facts: Facts, models: ModelCache, objects: Sequence[object] | None = None, roles: "str | Sequence[str]" = ("room", "location"),
           reasoner: "str | Any" = "link-ar", top_k: int | None = 5, batch_size: int = 512,
           progress: bool = False) -> InferReport:
     """Answer ``roles`` for ``objects`` (ids; None: every object) and write the answers back."""
     roles = [roles] if isinstance(roles, str) else list(iterable_arg(roles, "infer's roles", "role names", QueryError))
     if not roles:
         raise QueryError("infer needs at least one role to predict")
-    role_names = [kb.schema.role(r).name for r in roles]
-    model = kb.resolve_reasoner(reasoner)
-    mhash = kb.model_hash(model)
-    current = kb.observations(latest=True)
+    role_names = [facts.schema.role(r).name for r in roles]
+    model = models.resolve(reasoner)
+    mhash = models.hash(model)
+    current = observations(facts, latest=True)
     if objects is not None:
         wanted = [str(o) for o in iterable_arg(objects, "infer's objects", "object ids", QueryError)]
         have = {o.object_id: o for o in current}
@@ -90,15 +93,15 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
         from tqdm import tqdm
 
         batches = tqdm(batches, desc=f"infer {model.name}", unit="batch", file=sys.stderr, leave=False)
-    encoder = kb.encoder
+    encoder = facts.encoder
     for start in batches:
         chunk = jobs[start:start + batch_size]
         queries = [Query.make(list(o.pairs), r) for o, r in chunk]
-        answers: list[Distribution] = kb.answer_with(model, queries, top_k)
+        answers: list[Distribution] = models.answer(model, queries, top_k)
         for (o, _), dist in zip(chunk, answers):
             run = runs.get(o.iri)
             if run is None:
-                evidence = tuple(encoder.value_iris[kb.value_id(r, v)] for r, v in o.pairs)
+                evidence = tuple(encoder.value_iris[facts.value_id(r, v)] for r, v in o.pairs)
                 run = runs[o.iri] = Run(new_iri(ns.RUN_PREFIX + model.name + "-"), label=f"{model.name} infer",
                                         reasoner=model.name, version=model.version, model_hash=mhash,
                                         evidence=evidence)
@@ -107,7 +110,7 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
                 lines.append(f"{nt_iri(run.iri)} {nt_iri(ns.PROV_USED)} {nt_iri(o.iri)} {g} .\n")
                 lines.append(f"{nt_iri(run.iri)} {nt_iri(PROV_STARTED)} {nt_literal(stamp, XSD_DATETIME)} {g} .\n")
             for rank, (value, prob) in enumerate(dist.top(len(dist)), 1):
-                gid = kb.schema.value_id(dist.roles[0], value)
+                gid = facts.schema.value_id(dist.roles[0], value)
                 lines.extend(encoder.prediction(new_iri(ns.PRED_PREFIX), o.iri, [gid], prob, rank, run.iri, stamp))
                 report.predictions += 1
             report.written += 1
@@ -115,26 +118,26 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
         return report
     from linkkb.io.ingest import staged_write
 
-    with staged_write(kb):          # the new predictions and the removal of those they replace: one commit
-        kb.store.add_nquads(lines)
+    with staged_write(facts):          # the new predictions and the removal of those they replace: one commit
+        facts.store.add_nquads(lines)
         report.runs = [r.iri for r in runs.values()]
-        report.replaced = _drop_older(kb, model.name, {(o.object_id, r) for o, r in jobs}, set(report.runs))
+        report.replaced = _drop_older(facts, model.name, {(o.object_id, r) for o, r in jobs}, set(report.runs))
     return report
 
 
-def _drop_older(kb, reasoner: str, pairs: set[tuple[str, str]], keep_runs: set[str]) -> int:
+def _drop_older(facts: Facts, reasoner: str, pairs: set[tuple[str, str]], keep_runs: set[str]) -> int:
     """Delete this reasoner's predictions for (object, role) pairs that were not made by ``keep_runs``."""
     if not pairs:
         return 0
     g = ns.PREDICTED_GRAPH
-    before = _count_predictions(kb)
+    before = _count_predictions(facts)
     by_role: dict[str, list[str]] = {}
     for obj, role in pairs:
         by_role.setdefault(role, []).append(obj)
     for role, objs in by_role.items():
         for s in range(0, len(objs), 2000):
             values = " ".join(f"<{object_iri(o)}>" for o in objs[s:s + 2000])
-            kb.store.update(f"""
+            facts.store.update(f"""
                 DELETE {{ GRAPH <{g}> {{ ?p ?x ?y }} }}
                 WHERE {{
                   VALUES ?obj {{ {values} }}
@@ -146,15 +149,15 @@ def _drop_older(kb, reasoner: str, pairs: set[tuple[str, str]], keep_runs: set[s
                   FILTER (?run NOT IN ({", ".join(f"<{r}>" for r in keep_runs) or "<urn:none>"}))
                 }}""")
     # runs left without predictions go too
-    kb.store.update(f"""
+    facts.store.update(f"""
         DELETE {{ GRAPH <{g}> {{ ?run ?x ?y }} }}
         WHERE {{ GRAPH <{g}> {{ ?run a lk:Run ; lk:reasoner "{reasoner}" ; ?x ?y .
                  FILTER NOT EXISTS {{ ?p prov:wasGeneratedBy ?run }} }} }}""")
-    return before - _count_predictions(kb)
+    return before - _count_predictions(facts)
 
 
-def _count_predictions(kb) -> int:
-    rows = kb.store.query(f"SELECT (COUNT(?p) AS ?n) WHERE {{ GRAPH <{ns.PREDICTED_GRAPH}> {{ ?p a lk:Prediction }} }}")
+def _count_predictions(facts: Facts) -> int:
+    rows = facts.store.query(f"SELECT (COUNT(?p) AS ?n) WHERE {{ GRAPH <{ns.PREDICTED_GRAPH}> {{ ?p a lk:Prediction }} }}")
     return int(rows[0]["n"] or 0)
 
 
@@ -169,18 +172,18 @@ class Current:
     reasoner: str = ""
 
 
-def current(kb, object_id: object, role: str, reasoner: str | None = None) -> Current:
+def current(facts: Facts, object_id: object, role: str, reasoner: str | None = None) -> Current:
     """The observed value(s) of ``role`` in the object's latest observation, else the latest
     predictions for it (of ``reasoner`` when given), else ``source="unknown"``."""
-    role = kb.schema.role(role).name
-    obs = kb.observations(object_id, latest=True)
+    role = facts.schema.role(role).name
+    obs = observations(facts, object_id, latest=True)
     if not obs:
         raise QueryError(f"no observation of object {object_id!r}")
     held = obs[0].values(role)
     if held:
         return Current(str(object_id), role, "observed", tuple((v, 1.0) for v in held))
     where = f'?run lk:reasoner "{reasoner}" .' if reasoner else ""
-    rows = kb.store.query(f"""
+    rows = facts.store.query(f"""
         SELECT ?value ?prob ?rank ?t ?r WHERE {{
           GRAPH <{ns.OBSERVED_GRAPH}> {{ ?obs lk:ofObject <{object_iri(object_id)}> }}
           GRAPH <{ns.PREDICTED_GRAPH}> {{ ?p lk:about ?obs ; lk:role <{ns.role_iri(role)}> ; lk:value ?value ;
@@ -190,5 +193,5 @@ def current(kb, object_id: object, role: str, reasoner: str | None = None) -> Cu
         return Current(str(object_id), role, "unknown", ())
     latest = max(str(r["t"]) for r in rows)
     rows = sorted((r for r in rows if str(r["t"]) == latest), key=lambda r: r["rank"])
-    values = tuple((kb.schema.value_name(kb.encoder.iri_to_id[str(r["value"])])[1], float(r["prob"])) for r in rows)
+    values = tuple((facts.schema.value_name(facts.encoder.iri_to_id[str(r["value"])])[1], float(r["prob"])) for r in rows)
     return Current(str(object_id), role, "predicted", values, str(rows[0]["r"]))

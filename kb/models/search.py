@@ -20,6 +20,9 @@ import numpy as np
 
 from linkkb.ontology import Distribution, Query, QueryError
 
+from linkkb.facts.core import Facts
+from linkkb.models.cache import ModelCache
+
 MODES = ("auto", "joint", "product")
 
 
@@ -49,32 +52,32 @@ class SearchResult:
         return "\n".join(lines)
 
 
-def search(kb, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = "link-ar", top_k: int | None = 10,
+def search(facts: Facts, models: ModelCache, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = "link-ar", top_k: int | None = 10,
            mode: str = "auto", roles: tuple[str, str] = ("room", "location")) -> SearchResult:
     """Ranked (room, location) pairs for a query's known evidence (hard and soft)."""
     if mode not in MODES:
         raise QueryError(f"unknown search mode {mode!r}; use one of {', '.join(MODES)}")
     room_role, loc_role = roles
     known = list(query.known) if isinstance(query, Query) else list(Query.make(query, room_role).known)
-    given = {kb.schema.role(r).name: v for r, v in known if isinstance(v, str)}
-    model = kb.resolve_reasoner(reasoner)
+    given = {facts.schema.role(r).name: v for r, v in known if isinstance(v, str)}
+    model = models.resolve(reasoner)
     make = lambda targets: Query(tuple(known), tuple(targets))  # noqa: E731
     if room_role in given and loc_role in given:
         raise QueryError("the query already gives both the room and the location")
     if room_role in given:
-        d = kb.answer_with(model, [make([loc_role])], None)[0]
+        d = models.answer(model, [make([loc_role])], None)[0]
         hits = [SearchHit(given[room_role], v, p) for v, p in d]
         return SearchResult(tuple(hits[:top_k] if top_k else hits), "given-room", model.name)
     if loc_role in given:
-        d = kb.answer_with(model, [make([room_role])], None)[0]
+        d = models.answer(model, [make([room_role])], None)[0]
         hits = [SearchHit(v, given[loc_role], p) for v, p in d]
         return SearchResult(tuple(hits[:top_k] if top_k else hits), "given-location", model.name)
     use_joint = mode == "joint" or (mode == "auto" and bool(getattr(model, "exact_joint", False)))
     if use_joint:
-        d = kb.answer_with(model, [make([room_role, loc_role])], None)[0]
+        d = models.answer(model, [make([room_role, loc_role])], None)[0]
         pairs = [(v[0], v[1], p) for v, p in d]
     else:
-        room, loc = kb.answer_with(model, [make([room_role]), make([loc_role])], None)
+        room, loc = models.answer(model, [make([room_role]), make([loc_role])], None)
         pr, pl = np.asarray(room.probs), np.asarray(loc.probs)
         scores = pr[:, None] * pl[None, :]
         order = np.argsort(-scores, axis=None, kind="stable")

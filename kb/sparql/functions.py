@@ -15,38 +15,42 @@ into Python, so there the answers must be written first (``kb.infer``) and read 
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from linkkb.ontology import Query
 from linkkb.ontology import namespaces as ns
 
 from linkkb.store.base import IRI
 
+if TYPE_CHECKING:
+    from linkkb.facts.core import Facts
+    from linkkb.models.cache import ModelCache
+
 PREDICT = ns.LK + "predict"
 PROBABILITY = ns.LK + "probability"
 
 
-def reasoner_functions(kb, reasoner: "str | Any") -> dict[str, Callable]:
+def reasoner_functions(facts: "Facts", models: "ModelCache", reasoner: "str | Any") -> dict[str, Callable]:
     """The functions for one reasoner: IRI -> python callable over python values (IRIs as str)."""
-    model = kb.resolve_reasoner(reasoner)
+    model = models.resolve(reasoner)
     pairs_cache: dict[str, list] = {}
     answers: dict[tuple[str, str], Any] = {}
 
     def pairs_of(obs: str) -> list:
         if obs not in pairs_cache:
-            rows = kb.store.query(f"SELECT ?p ?o WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ <{obs}> ?p ?o }} }}")
-            ids, *_ = kb.encoder.decode_parts(obs, [(str(r["p"]), r["o"]) for r in rows])
-            pairs_cache[obs] = [kb.schema.value_name(g) for g in ids]
+            rows = facts.store.query(f"SELECT ?p ?o WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ <{obs}> ?p ?o }} }}")
+            ids, *_ = facts.encoder.decode_parts(obs, [(str(r["p"]), r["o"]) for r in rows])
+            pairs_cache[obs] = [facts.schema.value_name(g) for g in ids]
         return pairs_cache[obs]
 
     def answer(obs, role_iri):
         if not isinstance(obs, str) or not isinstance(role_iri, str) or not role_iri.startswith(ns.LK):
             return None
-        role = kb.schema.role(role_iri[len(ns.LK):]).name
+        role = facts.schema.role(role_iri[len(ns.LK):]).name
         key = (obs, role)
         if key not in answers:
             pairs = [(r, v) for r, v in pairs_of(obs) if r != role]
-            answers[key] = kb.answer_with(model, [Query.make(pairs, role)], None)[0] if pairs else None
+            answers[key] = models.answer(model, [Query.make(pairs, role)], None)[0] if pairs else None
         return answers[key], role
 
     def predict(obs, role_iri):
@@ -54,17 +58,17 @@ def reasoner_functions(kb, reasoner: "str | Any") -> dict[str, Callable]:
         if not got or got[0] is None or not len(got[0]):
             return None
         dist, role = got
-        return IRI(kb.encoder.value_iris[kb.schema.value_id(role, dist.values[0])])
+        return IRI(facts.encoder.value_iris[facts.schema.value_id(role, dist.values[0])])
 
     def probability(obs, role_iri, value_iri):
         got = answer(obs, role_iri)
         if not got or got[0] is None or not isinstance(value_iri, str):
             return None
         dist, role = got
-        gid = kb.encoder.iri_to_id.get(str(value_iri))
+        gid = facts.encoder.iri_to_id.get(str(value_iri))
         if gid is None:
             return None
-        r, v = kb.schema.value_name(gid)
+        r, v = facts.schema.value_name(gid)
         return float(dist[v]) if r == role and v in dist.values else 0.0
 
     return {PREDICT: predict, PROBABILITY: probability}

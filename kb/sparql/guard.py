@@ -113,8 +113,8 @@ def running_since(mark: int) -> bool:
     return any(t.is_alive() for t in ABANDONED[mark:])
 
 
-def guarded_query(kb: Any, query: str, timeout: float | None = DEFAULT_TIMEOUT, allow_service: bool = False,
-                  reasoner: Any = None, terms: bool = False, default_graph: Sequence[str] | None = None,
+def guarded_query(facts: Any, query: str, timeout: float | None = DEFAULT_TIMEOUT, allow_service: bool = False,
+                  reasoner: Any = None, models: Any = None, terms: bool = False, default_graph: Sequence[str] | None = None,
                   named_graphs: Sequence[str] | None = None, base_iri: str | None = None) -> Any:
     """What :meth:`KnowledgeBase.sparql` runs: the checks above, the reasoner's inline functions when
     asked (in-process stores only), then the query under the time limit; the answer as terms or as
@@ -125,14 +125,14 @@ def guarded_query(kb: Any, query: str, timeout: float | None = DEFAULT_TIMEOUT, 
     check(query, allow_service=allow_service)
     functions = None
     if reasoner is not None:
-        if not kb.store.capabilities.in_process:
-            raise QueryError(f"a {kb.store.kind!r} store runs SPARQL in another process and cannot call a "
+        if not facts.store.capabilities.in_process:
+            raise QueryError(f"a {facts.store.kind!r} store runs SPARQL in another process and cannot call a "
                              "reasoner inline; write the answers with kb.infer(...) and query lk:Prediction facts")
-        functions = reasoner_functions(kb, reasoner)
+        functions = reasoner_functions(facts, models, reasoner)
 
     def run():
         try:
-            answer = kb.store.query_terms(query, functions=functions, default_graph=default_graph,
+            answer = facts.store.query_terms(query, functions=functions, default_graph=default_graph,
                                           named_graphs=named_graphs, base_iri=base_iri)
             return answer if terms else as_python(answer)
         except OSError as e:           # e.g. a SERVICE endpoint that cannot be reached

@@ -123,20 +123,20 @@ def staged_changes(store: "Store", update: str, base_iri: str | None, roles: Map
     return len(before ^ after)
 
 
-def apply_update(kb: Any, sparql: str, allow_network: bool = False, using_graphs: Sequence[str] = (),
+def apply_update(facts: Any, sparql: str, allow_network: bool = False, using_graphs: Sequence[str] = (),
                  using_named_graphs: Sequence[str] = (), base_iri: str | None = None) -> int:
     """What :meth:`KnowledgeBase.update` runs: the network check, the protocol's update dataset, the
     staged try against the schema, then the update itself; returns how many observed facts changed."""
     from linkkb.sparql.guard import check_update
 
-    kb.check_writable()
+    facts.check_writable()
     check_update(sparql, allow_network=allow_network)
     text = with_using(sparql, using_graphs, using_named_graphs)
-    roles, values = kb.encoder.role_iris, kb.encoder.value_iris
-    single = {iri: not role.multi_valued for iri, role in zip(roles, kb.schema.roles)}
-    owner = {iri: roles[int(kb.schema.value_role[g])] for g, iri in enumerate(values)}
-    changed = staged_changes(kb.store, text, base_iri, single, owner)
+    roles, values = facts.encoder.role_iris, facts.encoder.value_iris
+    single = {iri: not role.multi_valued for iri, role in zip(roles, facts.schema.roles)}
+    owner = {iri: roles[int(facts.schema.value_role[g])] for g, iri in enumerate(values)}
+    changed = staged_changes(facts.store, text, base_iri, single, owner)
     if changed:
-        kb.mark_data_changed()
-    kb.store.update(text, base_iri=base_iri)
+        facts.mark_data_changed()
+    facts.store.update(text, base_iri=base_iri)
     return changed

@@ -51,5 +51,5 @@ def find(body: FindRequest, service: ServiceDep) -> dict:
         query = (description_query(kb.schema, body.description) if isinstance(body.description, str)
                  else body.description)
         found = kb.find(query, at=body.at, reasoner=body.reasoner or "cooccur", top_k=body.top_k)
-        at = body.at or format_time(memory_of(kb).time(None))
+        at = body.at or format_time(memory_of(kb.facts).time(None))
     return {"objects": [f.as_dict() for f in found], "at": at}
