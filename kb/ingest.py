@@ -38,7 +38,7 @@ from linkkb.ontology import namespaces as ns
 
 from .folder import meta_of
 from .interrupts import Cancelled, deferred
-from .rdf_io import Run, check_iri, new_iri, now, observation_placement, run_iri
+from .rdf_io import Run, check_iri, new_iri, normalise_time, observation_placement, run_iri
 from .writing import ImportResult, delete_nodes, exists_any
 
 #: Observations validated, then checked against the KB together (one query per chunk).
@@ -211,6 +211,10 @@ def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | 
     names = kb.schema.value_names.__getitem__
     for where, o in chunk:
         ids = kb.encode(o, where)         # unknown names raise, naming ``where`` and the nearest ones
+        try:
+            normalise_time(o.time)
+        except DataFormatError as e:
+            raise DataFormatError(f"{where}: {e}") from None
         if o.iri:
             try:
                 check_iri(o.iri)
@@ -230,7 +234,6 @@ def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, cont
             extra_lines: Sequence[str], result: Ingested, nodes: list[str] | None,
             new_runs: list[str]) -> Iterator[str]:
     """The N-Quads text of the observations, one block per observation, then their run nodes."""
-    stamp = now()
     batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"), label=source or "observe")
     runs: dict[str, Run] = {}
     encode = kb.encoder.observation
@@ -249,7 +252,7 @@ def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, cont
             if o.iri in held:
                 result.skipped += 1
                 continue
-            node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
+            node, obj, run, at = observation_placement(o, runs, batch_run)
             used_batch = used_batch or run is batch_run
             if nodes is not None:
                 nodes.append(node)

@@ -224,8 +224,10 @@ class KnowledgeBase:
         written; then its quads are generated while the store reads them, in one transaction (so a
         big batch never sits in memory as text). An unknown
         role or value (:class:`UnknownRoleError` / :class:`UnknownValueError`, naming it and the
-        nearest choices) leaves the KB exactly as it was. An observation without a time gets the
-        current time; without an object id it is its own object.
+        nearest choices) leaves the KB exactly as it was, and so does a time that is not ISO-8601.
+        An observation without a time is stored untimed (no ``prov:generatedAtTime``): the KB never
+        takes the moment of writing for the moment of a sighting (give ``time=`` for live reports;
+        see docs/object-memory.md); without an object id it is its own object.
         """
         from .ingest import ingest, numbered
 
@@ -247,8 +249,11 @@ class KnowledgeBase:
     def observe_change(self, object_id: object, changes: Mapping[str, Any], time: str | None = None,
                        source: str | None = None) -> str:
         """A new time-stamped observation of an object: its current state with some mutable roles
-        changed (``kb.observe_change(17, {"location": "in cabinet"})``). Returns the node IRI."""
-        return self.observe(writing.changed_observation(self, object_id, changes, time, source))[0]
+        changed (``kb.observe_change(17, {"location": "in cabinet"})``), at ``time`` (default: now,
+        since a change is seen when it is reported). Returns the node IRI."""
+        from .rdf_io import now
+
+        return self.observe(writing.changed_observation(self, object_id, changes, time or now(), source))[0]
 
     # ---- reading observations (kb/reading.py) ----------------------------------------------------
     def observations(self, object_id: object = None, latest: bool = False) -> list[Observation]:

@@ -79,7 +79,7 @@ def now() -> str:
 def format_time(t: datetime) -> str:
     """UTC, ISO-8601 with a ``Z``: the form every stored time has (so strings sort like times)."""
     t = t.astimezone(timezone.utc) if t.tzinfo else t.replace(tzinfo=timezone.utc)
-    text = t.strftime("%Y-%m-%dT%H:%M:%S")
+    text = f"{t.year:04d}-" + t.strftime("%m-%dT%H:%M:%S")
     if t.microsecond:
         text += f".{t.microsecond:06d}"
     return text + "Z"
@@ -91,7 +91,7 @@ def normalise_time(text: str | None) -> str | None:
         return None
     try:
         return format_time(datetime.fromisoformat(str(text).strip().replace("Z", "+00:00")))
-    except ValueError:
+    except (ValueError, OverflowError):
         raise DataFormatError(f"cannot read time {text!r}: use ISO-8601, e.g. 2026-12-12T10:00:00Z") from None
 
 
@@ -115,14 +115,15 @@ class Encoder:
         self._g = g
 
     def observation(self, node: str, value_ids: Iterable[int], object_id: str, instance_id: str | None,
-                    time: str, run: str) -> str:
-        """The N-Quads text of one observation node (value ids already validated)."""
+                    time: str | None, run: str) -> str:
+        """The N-Quads text of one observation node (value ids already validated); an untimed
+        observation (``time`` None) gets no ``prov:generatedAtTime``: the KB never invents a time."""
         s, g = f"<{node}> ", self._g
         iid = f"{s}{self._iid} {nt_literal(instance_id)} {g} .\n" if instance_id is not None else ""
+        at = f"{s}{self._at} {nt_literal(time, XSD_DATETIME)} {g} .\n" if time is not None else ""
         pairs = self._pairs
         return "".join([f"{s}{self._obs_type}{s}{self._of} <{object_iri(object_id)}> {g} .\n{iid}",
-                        *[s + pairs[v] for v in value_ids],
-                        f"{s}{self._by} <{run}> {g} .\n{s}{self._at} {nt_literal(time, XSD_DATETIME)} {g} .\n"])
+                        *[s + pairs[v] for v in value_ids], f"{s}{self._by} <{run}> {g} .\n{at}"])
 
     def decode_parts(self, node: str, props: Sequence[tuple[str, object]]
                      ) -> tuple[list[int], str | None, str | None, str | None, str | None]:
@@ -191,18 +192,19 @@ class Run:
         return out
 
 
-def observation_placement(o: Observation, runs: dict[str, Run], batch_run: Run, stamp: str
-                          ) -> tuple[str, object, Run, str]:
+def observation_placement(o: Observation, runs: dict[str, Run], batch_run: Run
+                          ) -> tuple[str, object, Run, str | None]:
     """Where an observation goes in the store: its node IRI (its own, else a fresh one), its object
     id (else the node's last segment), its provenance run (one per ``source``, created in ``runs``
-    on first use, else ``batch_run``) and its time (else ``stamp``). Shared by ``observe`` and the
-    streaming import, so both place an observation the same way."""
+    on first use, else ``batch_run``) and its time in the stored form (None for an untimed one: the
+    time of an import is not the time of a sighting). Shared by ``observe`` and the streaming
+    import, so both place an observation the same way."""
     node = o.iri or new_iri(ns.OBS_PREFIX)
     if o.source and o.source not in runs:
         runs[o.source] = Run(run_iri(o.source), label=o.source)
     run = runs[o.source] if o.source else batch_run
     obj = o.object_id if o.object_id is not None else node.rsplit(":", 1)[-1]
-    return node, obj, run, normalise_time(o.time) or stamp
+    return node, obj, run, normalise_time(o.time)
 
 
 def _strip(text: str, prefix: str) -> str:

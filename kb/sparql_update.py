@@ -10,8 +10,10 @@ that names its own dataset (``USING``, ``WITH``) as well is refused, as the prot
 
 **The schema check.** :func:`schema_problems` compares the observed graph before and after the
 update, and checks every observation whose facts changed: each role property holds a known value of
-that role, a single-valued role holds at most one, and role facts never outlive the node's
-``a lk:Observation``. ``KnowledgeBase.update`` runs the update on a staged copy of the store first and
+that role, a single-valued role holds at most one, role facts never outlive the node's
+``a lk:Observation``, and an observation keeps at least one role fact and at most one readable
+``prov:generatedAtTime`` (so the histories of object memory and a re-import can always read it).
+``KnowledgeBase.update`` runs the update on a staged copy of the store first and
 makes it only when this finds nothing, so a refused update changes nothing.
 """
 
@@ -87,6 +89,8 @@ def schema_problems(before: Iterable[tuple], after: Iterable[tuple], roles: Mapp
         if held and not typed:
             problems.append(f"<{s}> keeps role facts but is no longer an lk:Observation")
             continue
+        if typed:
+            problems.extend(_observation_problems(s, pairs, held))
         for p, o in held:
             if value_roles.get(str(o)) != p:
                 shown = f"<{o}>" if type(o).__name__ == "IRI" else repr(o)
@@ -97,6 +101,25 @@ def schema_problems(before: Iterable[tuple], after: Iterable[tuple], roles: Mapp
                 problems.append(f"<{s}> has {len(values)} values of the single-valued role <{p}>: "
                                 + ", ".join(values))
     return problems
+
+
+def _observation_problems(node: str, pairs: list[tuple[str, object]], held: list) -> list[str]:
+    """What makes an ``lk:Observation`` node unreadable: no role fact at all, or a
+    ``prov:generatedAtTime`` that is not one readable ISO-8601 time."""
+    from .rdf_io import normalise_time
+
+    out = [] if held else [f"<{node}> is an lk:Observation with no role facts (an observation reports at "
+                           "least one role=value)"]
+    times = [o for p, o in pairs if p == ns.PROV_GENERATED_AT]
+    if len(times) > 1:
+        out.append(f"<{node}> has {len(times)} prov:generatedAtTime values (an observation has one time)")
+    for t in times:
+        try:
+            normalise_time(str(t))
+        except LinkKBError:
+            out.append(f"<{node}> prov:generatedAtTime {str(t)!r} is not an ISO-8601 time "
+                       "(e.g. 2026-12-12T10:00:00Z)")
+    return out
 
 
 def staged_changes(store: "Store", update: str, base_iri: str | None, roles: Mapping[str, bool],

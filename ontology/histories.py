@@ -10,7 +10,12 @@ evidence for where that object is *now*. This module turns the observations of o
 - ``fixed``: the object's immutable pairs, the union over its sightings, with the conflicts (a
   single-valued immutable role reported with two different values) listed, never silently resolved:
   as evidence for other roles (:meth:`History.fixed_pairs`) a conflicting role counts with its
-  most often reported value, and not at all when two values tie.
+  most often reported value, and not at all when two values tie;
+- ``untimed[k, r]``: the same as ``values`` for the observations without a time. An untimed
+  observation is a sighting at some unknown moment before it was recorded: it counts towards the
+  object's habits (its immutable pairs, how often each place was reported) but it is never the
+  object's last sighting and never starts or ends a gap. The moment it was imported is not the
+  moment it was seen.
 """
 
 from __future__ import annotations
@@ -73,21 +78,35 @@ class History:
     conflicts: dict[str, tuple[str, ...]]  # single-valued immutable role -> the differing values
     counts: dict[tuple[str, str], int] | None = None   # immutable pair -> sightings that reported it
     evidence: tuple[int, ...] = ()         # value ids of ``fixed_pairs()`` (sorted)
+    untimed: np.ndarray | None = None      # (m, n_tracked) like ``values``, for the untimed observations
 
     def __len__(self) -> int:
         return len(self.times)
 
-    def before(self, t: float) -> "History":
-        """The sightings strictly before ``t`` (what is known when asking about time ``t``)."""
-        k = int(np.searchsorted(self.times, t, side="left"))
+    @property
+    def n_untimed(self) -> int:
+        """How many of the object's observations had no time."""
+        return 0 if self.untimed is None else len(self.untimed)
+
+    def own_reports(self, column: int) -> np.ndarray:
+        """The value ids reported for tracked column ``column``: untimed observations and sightings."""
+        col = self.values[:, column]
+        if self.n_untimed:
+            col = np.concatenate([self.untimed[:, column], col])   # type: ignore[index]
+        return col[col >= 0]
+
+    def _first(self, k: int) -> "History":
         return History(self.object_id, self.times[:k], self.values[:k], self.roles, self.fixed, self.conflicts,
-                       self.counts, self.evidence)
+                       self.counts, self.evidence, self.untimed)
+
+    def before(self, t: float) -> "History":
+        """The sightings strictly before ``t`` (what is known when asking about time ``t``; the
+        untimed observations are kept: they tell habits, not when)."""
+        return self._first(int(np.searchsorted(self.times, t, side="left")))
 
     def upto(self, t: float) -> "History":
-        """The sightings at or before ``t``."""
-        k = int(np.searchsorted(self.times, t, side="right"))
-        return History(self.object_id, self.times[:k], self.values[:k], self.roles, self.fixed, self.conflicts,
-                       self.counts, self.evidence)
+        """The sightings at or before ``t`` (and the untimed observations)."""
+        return self._first(int(np.searchsorted(self.times, t, side="right")))
 
     def last_seen(self, column: int) -> tuple[int, float]:
         """(value id, time) of the latest sighting that reported tracked column ``column``;
@@ -115,28 +134,58 @@ class History:
         return tuple(out)
 
 
+def readable_time(text: "str | None") -> float:
+    """Seconds since the epoch of a stored time, NaN for none or one that cannot be read (an
+    unreadable time makes its observation untimed rather than breaking the object's history)."""
+    if text is None or text == "":
+        return float("nan")
+    try:
+        return parse_time(text)
+    except (QueryError, OverflowError):
+        return float("nan")
+
+
 def encode_history(schema: Schema, observations: Sequence[Observation], object_id: str = "",
                    names: dict | None = None) -> History:
-    """Encode one object's observations (any order; those without a time are dropped, since a
-    history without times says nothing about change). Value names are canonicalised by the schema;
-    ``names`` (a dict shared over many calls) caches the lookups."""
+    """Encode one object's observations (any order). Those with a time are its sightings, in time
+    order; those without one (or with an unreadable one) are its untimed observations (the module
+    docstring). Value names are canonicalised by the schema; ``names`` (a dict shared over many
+    calls) caches the lookups."""
     names = {} if names is None else names
-    timed = [(parse_time(o.time), i, o) for i, o in enumerate(observations) if o.time is not None]
-    timed.sort(key=lambda x: (x[0], x[1]))
-    roles = tracked_roles(schema)
-    col = {r: j for j, r in enumerate(roles)}
-    values = np.full((len(timed), len(roles)), -1, dtype=np.int64)
-    fixed: dict[str, list[str]] = {}
-    counts: dict[tuple[str, str], int] = {}
-    for k, (_, _, obs) in enumerate(timed):
-        for pair in obs.pairs:
+    ids = []
+    for o in observations:
+        row = []
+        for pair in o.pairs:
             if pair not in names:
                 rid = schema.role_id(pair[0])
-                names[pair] = (rid, schema.value_id(rid, pair[1]), schema.canonical(*pair))
-            rid, vid, (name, canon) = names[pair]
-            if rid in col:
-                values[k, col[rid]] = vid
+                names[pair] = schema.value_id(rid, pair[1])
+            row.append(names[pair])
+        ids.append(row)
+    times = np.array([readable_time(o.time) for o in observations], dtype=np.float64)
+    oid = object_id or (observations[0].object_id if observations else "") or ""
+    return encode_ids(schema, str(oid), times, ids)
+
+
+def encode_ids(schema: Schema, object_id: str, times: np.ndarray, ids: Sequence[Sequence[int]]) -> History:
+    """One object's history from its observations as arrays: ``times[i]`` (NaN: untimed) and the
+    global value ids of observation ``i`` (what a scan of the store returns, no names)."""
+    roles = tracked_roles(schema)
+    col = np.full(len(schema.roles), -1, dtype=np.int64)
+    col[roles] = np.arange(len(roles))
+    value_role = np.asarray(schema.value_role)
+    times = np.asarray(times, dtype=np.float64)
+    timed = np.flatnonzero(~np.isnan(times))
+    order = np.concatenate([timed[np.argsort(times[timed], kind="stable")], np.flatnonzero(np.isnan(times))])
+    rows = np.full((len(ids), len(roles)), -1, dtype=np.int64)
+    fixed: dict[str, list[str]] = {}
+    counts: dict[tuple[str, str], int] = {}
+    for k, i in enumerate(order):                      # oldest first, the untimed ones last
+        for vid in ids[i]:
+            rid = int(value_role[vid])
+            if col[rid] >= 0:
+                rows[k, col[rid]] = vid
             elif not schema.roles[rid].mutable:
+                name, canon = schema.value_name(vid)
                 counts[(name, canon)] = counts.get((name, canon), 0) + 1
                 seen = fixed.setdefault(name, [])
                 if canon not in seen:
@@ -144,9 +193,9 @@ def encode_history(schema: Schema, observations: Sequence[Observation], object_i
     conflicts = {r: tuple(vs) for r, vs in fixed.items()
                  if len(vs) > 1 and not schema.role(r).multi_valued}
     pairs = tuple((r, v) for r, vs in fixed.items() for v in vs)
-    times = np.array([t for t, _, _ in timed], dtype=np.float64)
-    oid = object_id or (observations[0].object_id if observations else "") or ""
-    h = History(str(oid), times, values, tuple(roles), pairs, conflicts, counts)
+    n = len(timed)
+    h = History(object_id, times[order[:n]], rows[:n], tuple(roles), pairs, conflicts, counts,
+                untimed=rows[n:] if len(rows) > n else None)
     h.evidence = tuple(sorted({schema.value_id(r, v) for r, v in h.fixed_pairs()}))
     return h
 

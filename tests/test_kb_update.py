@@ -44,6 +44,16 @@ def local_kb(request):
     (f"INSERT {{ GRAPH {OBS} {{ ?s lk:material <{ns.VAL}material/unobtainium> }} }} WHERE "
      f"{{ GRAPH {OBS} {{ ?s a lk:Observation }} }}", "not a value of that role"),
     (f"DELETE WHERE {{ GRAPH {OBS} {{ ?s a lk:Observation }} }}", "no longer an lk:Observation"),
+    (f"DELETE {{ GRAPH {OBS} {{ ?s prov:generatedAtTime ?t }} }} INSERT {{ GRAPH {OBS} {{ ?s prov:generatedAtTime "
+     f"'garbage' }} }} WHERE {{ GRAPH {OBS} {{ ?s prov:generatedAtTime ?t }} }}", "'garbage' is not an ISO-8601 time"),
+    (f"DELETE {{ GRAPH {OBS} {{ ?s prov:generatedAtTime ?t }} }} INSERT {{ GRAPH {OBS} {{ ?s prov:generatedAtTime "
+     f"'3000-99-99T00:00:00Z'^^xsd:dateTime }} }} WHERE {{ GRAPH {OBS} {{ ?s prov:generatedAtTime ?t }} }}",
+     "is not an ISO-8601 time"),
+    (f"INSERT {{ GRAPH {OBS} {{ ?s prov:generatedAtTime '2027-01-01T00:00:00Z'^^xsd:dateTime }} }} "
+     f"WHERE {{ GRAPH {OBS} {{ ?s a lk:Observation }} }}", "2 prov:generatedAtTime values"),
+    (f"INSERT DATA {{ GRAPH {OBS} {{ <urn:linkkb:obs:bare> a lk:Observation }} }}", "with no role facts"),
+    (f"DELETE {{ GRAPH {OBS} {{ ?s ?p ?v }} }} WHERE {{ GRAPH {OBS} {{ ?s a lk:Observation ; ?p ?v "
+     f"FILTER(STRSTARTS(STR(?v), '{ns.VAL}')) }} }}", "with no role facts"),
 ])
 def test_an_update_leaving_an_observation_invalid_changes_nothing(local_kb, update, problem):
     before, version = _snapshot(local_kb), local_kb.data_version

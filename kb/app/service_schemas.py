@@ -39,7 +39,8 @@ class ObservationIn(_Strict):
         ..., description="role -> value(s), or [role, value] pairs", examples=[{"class": "cup", "material": "glass"}])
     object_id: Optional[Id] = Field(None, description="the physical object (default: its own object)")
     instance_id: Optional[Id] = None
-    time: Optional[StrictStr] = Field(None, description="ISO 8601 time of the observation (default: now)")
+    time: Optional[StrictStr] = Field(None, description="ISO 8601 time of the sighting (none: an untimed "
+                                      "observation, which informs the object's habits, never its last sighting)")
     source: Optional[StrictStr] = Field(None, description="provenance: the run or sensor that made it")
     iri: Optional[StrictStr] = Field(None, description="the observation's node IRI (default: minted)")
 

@@ -46,10 +46,15 @@ def _check_key(service: Service, key: str, digest: str) -> None:
 
 
 def _observations(body: ObserveRequest, key: str | None, digest: str) -> list:
-    from linkkb.ontology import Observation
+    from linkkb.ontology import LinkKBError, Observation
+    from linkkb.rdf_io import normalise_time
 
     obs = []
     for i, o in enumerate(body.observations):
+        try:
+            normalise_time(o.time)
+        except LinkKBError as e:
+            raise ServiceError(422, f"observations[{i}]: {e}", f"observations.{i}.time") from None
         props = o.properties
         pairs = ([(r, v) for r, vs in props.items() for v in ([vs] if isinstance(vs, str) else vs)]
                  if isinstance(props, dict) else [tuple(p) for p in props])
