@@ -17,8 +17,8 @@ from typing import Annotated, Optional
 from fastapi import APIRouter, Depends, Header, Query
 from fastapi.responses import JSONResponse
 
-from ..service_schemas import ObservationList, ObserveRequest, ObserveResponse
-from .core import Service, ServiceError, errors, get_service, refused
+from linkkb.app.service.schemas import ObservationList, ObserveRequest, ObserveResponse
+from linkkb.app.service.core import Service, ServiceError, errors, get_service, refused
 
 router = APIRouter(tags=["observations"])
 ServiceDep = Annotated[Service, Depends(get_service)]
@@ -47,7 +47,7 @@ def _check_key(service: Service, key: str, digest: str) -> None:
 
 def _observations(body: ObserveRequest, key: str | None, digest: str) -> list:
     from linkkb.ontology import LinkKBError, Observation
-    from linkkb.rdf_io import normalise_time
+    from linkkb.facts.rdf import normalise_time
 
     obs = []
     for i, o in enumerate(body.observations):
