@@ -26,9 +26,10 @@ from linkkb.facts import predictions as kbpredictions
 from linkkb.facts import reading, writing
 from linkkb.facts.writing import ImportResult
 from linkkb.facts.encoding import ObservationCodec, ObservationLike, as_observations
-from linkkb.memory.objects import memory_of
+from linkkb.memory.defaults import memory_reasoner
+from linkkb.memory.objects import memory_of, observed_more
 from linkkb.models.cache import ModelCache, StaleModelWarning
-from linkkb.facts.rdf import Encoder, Run
+from linkkb.facts.rdf import Encoder, Run, now
 from linkkb.facts.reading import KBStats, RoleStats
 from linkkb.store.base import SelectResult, Store, StoreError
 from linkkb.store.factory import open_store
@@ -222,12 +223,9 @@ class KnowledgeBase:
 
         Every observation is validated against the schema (synonyms resolved) before anything is
         written; then its quads are generated while the store reads them, in one transaction (so a
-        big batch never sits in memory as text). An unknown
-        role or value (:class:`UnknownRoleError` / :class:`UnknownValueError`, naming it and the
-        nearest choices) leaves the KB exactly as it was, and so does a time that is not ISO-8601.
-        An observation without a time is stored untimed (no ``prov:generatedAtTime``): the KB never
-        takes the moment of writing for the moment of a sighting (give ``time=`` for live reports;
-        see docs/object-memory.md); without an object id it is its own object.
+        big batch never sits in memory as text). An unknown role or value (naming it and the nearest
+        choices) or a bad time leaves the KB exactly as it was. An observation without a time is
+        stored untimed (docs/object-memory.md); without an object id it is its own object.
         """
         from linkkb.io.ingest import ingest, numbered
 
@@ -235,8 +233,10 @@ class KnowledgeBase:
         items = as_observations(observations, object_id, time)
         if not items:
             return []
+        before = self.data_version
         done = ingest(self, numbered(items), source, extra_lines=extra_lines, keep_nodes=True, total=len(items),
                       progress=progress and len(items) >= 2000, report=report)
+        observed_more(self, before, items, done)             # object memory folds them in
         return done.nodes
 
     def observe_readings(self, observation: ObservationLike, readings: Sequence, run: str | None = None) -> str:
@@ -249,10 +249,7 @@ class KnowledgeBase:
     def observe_change(self, object_id: object, changes: Mapping[str, Any], time: str | None = None,
                        source: str | None = None) -> str:
         """A new time-stamped observation of an object: its current state with some mutable roles
-        changed (``kb.observe_change(17, {"location": "in cabinet"})``), at ``time`` (default: now,
-        since a change is seen when it is reported). Returns the node IRI."""
-        from .facts.rdf import now
-
+        changed (``kb.observe_change(17, {"location": "in cabinet"})``) at ``time`` (default: now)."""
         return self.observe(writing.changed_observation(self, object_id, changes, time or now(), source))[0]
 
     # ---- reading observations (kb/facts/reading.py) ----------------------------------------------------
@@ -425,29 +422,29 @@ class KnowledgeBase:
 
     # ---- asking ----------------------------------------------------------------------------------------
     def ask(self, known: "Mapping | Sequence | str | Query", target: "str | Sequence[str] | None" = None,
-            reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = None, write: bool = False,
+            reasoner: "str | Any | None" = None, top_k: int | None = None, write: bool = False,
             about: str | None = None, object: object = None, at: object = None) -> Distribution:
         """Answer one query: the distribution over the target role's values (or, for several
         targets, over value tuples: p(a|k) p(b|a,k) ...). ``write=True`` stores the answer as
         predictions about the observation ``about``. ``object=ID`` (and ``at=TIME``): about that
-        known object at that time, from its history (:mod:`linkkb.memory.objects`)."""
-        if object is not None:
-            return memory_of(self).ask_query(known, target, object, at, self.resolve_reasoner(reasoner))
+        known object at that time (:mod:`linkkb.memory`); ``at`` without ``object`` is an error."""
+        if object is not None or at is not None:
+            return memory_of(self).ask_query(known, target, object, at, memory_reasoner(self, reasoner))
         query = known if isinstance(known, Query) else Query.make(known, target if target is not None else ())
         if write and not about:
             raise QueryError("write=True needs about=IRI: the observation the predictions are about")
         self.check_query(query)                 # before a reasoner is trained for it
-        model = self.resolve_reasoner(reasoner)
+        model = self.resolve_reasoner(DEFAULT_REASONER if reasoner is None else reasoner)
         dist = self.answer_with(model, [query], top_k)[0]
         if write:
             kbpredictions.write_answer(self, about, query, dist, model)
         return dist
 
     def find(self, description: "Mapping | Sequence | str | Query", at: object = None,
-             reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = 10):
+             reasoner: "str | Any | None" = None, top_k: int | None = 10):
         """Known objects ranked by the probability that each matches ``description`` at ``at``,
-        with the place to look (:meth:`linkkb.memory.objects.ObjectMemory.find`)."""
-        return memory_of(self).find_query(description, self.resolve_reasoner(reasoner), at, top_k)
+        with the place to look (:mod:`linkkb.memory.finding`); pairs or words ("a clean cup")."""
+        return memory_of(self).find_query(description, memory_reasoner(self, reasoner), at, top_k)
 
     def ask_many(self, queries: Sequence[QueryLike], reasoner: "str | Any" = DEFAULT_REASONER,
                  top_k: int | None = None) -> list[Distribution]:

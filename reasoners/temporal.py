@@ -48,6 +48,9 @@ from .base import Reasoner
 RATE_GRID = np.geomspace(1.0 / (30 * 86400.0), 1.0 / 60.0, 28)      # 1 / 30 days .. 1 / minute
 EPS_GRID = np.array([0.002, 0.01, 0.03, 0.06, 0.12, 0.25])
 KAPPA_GRID = np.array([1.0, 3.0, 10.0, 30.0, 100.0, 1e9])          # 1e9: the static answer alone
+#: The pseudo-count of a role with no timed transitions to fit it on (a KB of untimed observations
+#: only): the object's own reports then outweigh the static answer after about ten of them.
+KAPPA_UNFITTED = 10.0
 MIN_TRANSITIONS = 10 ** 9      # a class with fewer uses the pooled fit (default: always pooled; DEV)
 
 
@@ -156,6 +159,7 @@ class Persistence(TemporalReasoner):
             p = self.predict_transitions(sub)
             ll.append(np.log(np.maximum(p[np.arange(len(idx)), sub.target], 1e-300)))
         ll = np.array(ll)                                                    # [kappa, n]
+        self.kappa[:] = KAPPA_UNFITTED
         for r in np.unique(sub.role):
             m = sub.role == r
             self.kappa[r] = KAPPA_GRID[int(ll[:, m].sum(1).argmax())]
@@ -297,10 +301,9 @@ def transitions(schema: Schema, cursors: Sequence[Cursor], static: Reasoner,
         last, t_last = h.last_seen(j)
         t0 = float(h.times[0]) if len(h) else cur.at
         out.last[i] = last
-        own = h.values[:, j]
-        np.add.at(out.own[i], own[own >= 0], 1.0)
-        out.gap_role[i] = cur.at - (t_last if last >= 0 else t0)
-        out.gap_seen[i] = cur.at - (float(h.times[-1]) if len(h) else cur.at)
+        np.add.at(out.own[i], h.own_reports(j), 1.0)      # untimed observations count as habits
+        out.gap_role[i] = cur.at - (t_last if last >= 0 else t0) if len(h) else np.inf
+        out.gap_seen[i] = cur.at - float(h.times[-1]) if len(h) else np.inf   # never seen at a time
         latest = [int(v) for c, v in enumerate(h.values[-1]) if c != j and v >= 0] if len(h) else []
         same_known.append(sorted(set(fixed) | set(latest)))
         key = (h.object_id, role, tuple(fixed))

@@ -3,24 +3,29 @@
 Why: a robot mostly deals with objects it has seen before. ``kb.ask(known, target)`` answers for a
 novel object described by its properties; this module answers for a *known* object at a time:
 
-- an immutable target role (color, material) comes from the object's own sightings: the share of
-  sightings that reported each value; single-valued roles reported with different values are
-  listed in ``conflicts``, never silently resolved;
+- an immutable target role (color, material) comes from the object's own observations: the share
+  that reported each value; single-valued roles reported with different values are listed in
+  ``conflicts``, never silently resolved;
 - a mutable target role (location, cleanliness) comes from a temporal reasoner
   (:mod:`linkkb.reasoners.temporal`, default ``persistence``) fitted on the KB's own time-stamped
-  histories, over a static reasoner's answer as the long-run distribution.
+  histories, over a static reasoner's answer as the long-run distribution;
+- several place roles asked together (room and location) are one joint place
+  (:mod:`linkkb.memory.places`).
 
-``find(description, at)`` ranks every known object by the probability that it matches the
-description at ``at``: the product over the described pairs of ``P(role = value)`` (immutable roles
-from the object's sightings, mutable ones from the temporal reasoner), with the place to look (the
-most probable room and location then). The time ``at`` defaults to the KB's clock: the latest
-sighting it holds.
+Untimed observations (no ``prov:generatedAtTime``) are sightings at some unknown moment before they
+were recorded: they inform an object's habits, never its last sighting. An object known only from
+untimed observations is answered from its habits, and the answer says so (``untimed``, ``note``).
 
-The KB hands the reasoners encoded histories (:class:`linkkb.ontology.histories.History`), never RDF.
+``find`` (:mod:`linkkb.memory.finding`) ranks every known object by the probability that it matches
+a description at ``at``. The time ``at`` defaults to the KB's clock: the latest sighting it holds.
+The observations come from :mod:`linkkb.memory.state` (arrays kept in the KB folder); the fitted
+temporal reasoner from :mod:`linkkb.memory.temporal_store`. The KB hands the reasoners encoded
+histories (:class:`linkkb.ontology.histories.History`), never RDF.
 """
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
@@ -28,70 +33,97 @@ from typing import Any, Sequence
 import numpy as np
 
 from linkkb.ontology import Distribution, Query, QueryError, suggest
-from linkkb.ontology.histories import History, encode_history, format_time, group_by_object, parse_time
+from linkkb.ontology.histories import History, format_time, parse_time
+
+from . import places, state, temporal_store
+from .defaults import untimed_note
+from .finding import Finder
 
 _MEMORIES: "weakref.WeakKeyDictionary[Any, ObjectMemory]" = weakref.WeakKeyDictionary()
-MAX_FIT = 10000          # transitions the temporal reasoner is fitted on (a seeded sample beyond)
-PLACE_ROLES = ("room", "location")
 
 
 @dataclass(frozen=True)
 class ObjectDistribution(Distribution):
-    """A :class:`Distribution` about one known object at one time, with what it rests on."""
+    """A :class:`Distribution` about one known object at one time, with what it rests on:
+    ``last_seen`` (the latest sighting at or before ``at``; None when there is none), ``untimed``
+    (no sighting with a time at or before ``at``: the answer is the object's habits) and ``note``."""
 
     object_id: str = ""
-    at: str = ""
-    last_seen: str = ""
+    at: str | None = None
+    last_seen: str | None = None
     conflicts: dict = field(default_factory=dict)
+    untimed: bool = False
+    note: str = ""
+
+    def as_dict(self) -> dict:
+        return {**super().as_dict(), "object_id": self.object_id, "at": self.at, "last_seen": self.last_seen,
+                "conflicts": self.conflicts, "untimed": self.untimed, "note": self.note}
 
 
-@dataclass
-class Found:
-    """One known object that may match a description: its probability and where to look."""
-
-    object_id: str
-    probability: float
-    place: dict[str, str]
-    place_probability: float
-    last_seen: str
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"object_id": self.object_id, "probability": self.probability, "place": self.place,
-                "place_probability": self.place_probability, "last_seen": self.last_seen}
-
-
-class ObjectMemory:
+class ObjectMemory(Finder):
     """The histories of a KB's objects and the temporal reasoner fitted on them (one per static
-    reasoner). Built from ``kb.observations()``; rebuilt when the KB's data changes."""
+    reasoner). Read again when the KB's ``data_version`` changes; extended in place by ``observe``."""
 
     def __init__(self, kb: Any, temporal: str = "persistence") -> None:
         self.kb, self.temporal_name = kb, temporal
         self.schema = kb.schema
-        self._size: object = None
-        self._models: dict[int, Any] = {}
-        self._long: dict = {}
-        self._rows: dict = {}
-        self._blocks = {}
+        self.version: object = None
+        self.observed = state.empty()
+        self.models: dict[int, Any] = {}
+        self.long_cache: dict = {}
+        self.rows: dict = {}
+        self.blocks: dict = {}
 
     # ---- histories ----------------------------------------------------------------------------
     def refresh(self) -> None:
-        """Re-read the histories if the KB changed since they were read (its ``data_version``)."""
-        n = self.kb.data_version
-        if n == self._size:
+        """Read the observations again if the KB changed since they were read (its ``data_version``):
+        the arrays stored in the KB folder for this version, else one scan of the store (then stored)."""
+        version = self.kb.data_version
+        if version == self.version:
             return
-        groups = group_by_object(self.kb.observations())
-        names: dict = {}
-        self.histories: dict[str, History] = {o: encode_history(self.schema, obs, o, names)
-                                              for o, obs in groups.items()}
-        self.histories = {o: h for o, h in self.histories.items() if len(h)}
-        self.clock = max((float(h.times[-1]) for h in self.histories.values()), default=0.0)
-        self._ids = list(self.histories)
-        self._first = np.array([float(self.histories[o].times[0]) for o in self._ids])
-        self._last = np.array([float(self.histories[o].times[-1]) for o in self._ids])
-        self._blocks: dict = {}
-        self._fixed = np.stack([self._immutable_all(self.histories[o]) for o in self._ids]) \
-            if self._ids else np.zeros((0, self.schema.n_values))
-        self._size, self._models, self._long, self._rows = n, {}, {}, {}
+        folder = self.kb.path
+        observed = state.load(folder, version) if folder is not None else None
+        if observed is None:
+            observed = state.scan(self.kb)
+            if folder is not None and version:
+                try:
+                    state.save(folder, version, observed)
+                except OSError:
+                    pass                          # a read-only folder: read again next time
+        self.use(observed, version)
+
+    def use(self, observed: state.Observed, version: object, objects: Sequence[str] | None = None) -> None:
+        """Answer from ``observed`` (of data ``version``); ``objects``: only these histories changed."""
+        self.observed = observed
+        if objects is None:
+            self.histories: dict[str, History] = observed.histories(self.schema)
+            self.models = {}
+        else:
+            self.histories.update(observed.select(objects).histories(self.schema))
+        self.version, self.long_cache, self.rows, self.blocks = version, {}, {}, {}
+        timed = [float(h.times[-1]) for h in self.histories.values() if len(h)]
+        self.clock = max(timed) if timed else math.nan
+        self.ids = list(self.histories)
+        self.first = np.array([float(h.times[0]) if len(h) and not h.n_untimed else -np.inf
+                               for h in self.histories.values()])
+        self.last = np.array([float(h.times[-1]) if len(h) else -np.inf for h in self.histories.values()])
+        self.fixed = np.stack([self.immutable_all(h) for h in self.histories.values()]) \
+            if self.ids else np.zeros((0, self.schema.n_values))
+        self.joint = places.place_counts(self.schema, observed)
+
+    def observed_more(self, before: str, observations: Sequence[Any], nodes: Sequence[str]) -> None:
+        """``kb.observe`` wrote ``observations`` (node IRIs ``nodes``) on data version ``before``:
+        fold them into the arrays (and the stored copy) instead of reading the store again."""
+        if self.version != before or before == "":
+            return
+        rows = state.rows_of(self.kb, observations, nodes)
+        observed = self.observed.appended(rows)
+        if self.kb.path is not None:
+            try:
+                state.save(self.kb.path, self.kb.data_version, observed)
+            except OSError:
+                pass
+        self.use(observed, self.kb.data_version, sorted({o for o, _, _ in rows}))
 
     def history(self, object_id: object) -> History:
         """The history of one object; an unknown id raises with the nearest known ids."""
@@ -100,49 +132,46 @@ class ObjectMemory:
         if oid not in self.histories:
             near = suggest(oid, list(self.histories))
             hint = f"; did you mean {' or '.join(repr(n) for n in near)}?" if near else ""
-            raise QueryError(f"no time-stamped observations of object {oid!r} in this KB{hint}")
+            raise QueryError(f"no observations of object {oid!r} in this KB{hint}")
         return self.histories[oid]
 
     def time(self, at: object, history: History | None = None) -> float:
-        """``at`` in seconds (default: the KB's clock); before the object's first sighting is an error."""
+        """``at`` in seconds (default: the KB's clock; NaN when no observation has a time). Before
+        the first sighting of an object with no untimed observations is an error."""
         t = self.clock if at is None else parse_time(at)  # type: ignore[arg-type]
-        if history is not None and t < float(history.times[0]):
+        if history is not None and len(history) and not history.n_untimed and t < float(history.times[0]):
             raise QueryError(f"{format_time(t)} is before the first sighting of object {history.object_id!r} "
                              f"({format_time(float(history.times[0]))}): nothing is known about it then")
         return t
 
+    def at_text(self, t: float) -> str | None:
+        return None if math.isnan(t) else format_time(t)
+
     # ---- the temporal reasoner -----------------------------------------------------------------
     def model(self, static: Any) -> Any:
-        """The temporal reasoner fitted over ``static`` (cached per static model)."""
-        from linkkb.reasoners.registry import get_reasoner
-        from linkkb.reasoners.temporal import training_cursors, transitions
-
+        """The temporal reasoner fitted over ``static``: cached, else the one stored in the KB folder
+        for that static reasoner (:mod:`linkkb.memory.temporal_store`), else fitted now (and stored)."""
         key = id(static)
-        if key not in self._models:
-            cursors = training_cursors(list(self.histories.values()), limit=MAX_FIT)
-            temporal = get_reasoner(self.temporal_name)(self.schema)
-            self._models[key] = (static, temporal.fit_transitions(
-                transitions(self.schema, cursors, static, self._long)))
-        return self._models[key][1]
+        if key not in self.models:
+            self.refresh()
+            fitted = temporal_store.fitted(self, static)
+            self.models[key] = (static, fitted)
+        return self.models[key][1]
 
     # ---- the facade's entry points ----------------------------------------------------------------
     def ask_query(self, known: Any, target: Any, object_id: object, at: object, static: Any) -> ObjectDistribution:
-        """``kb.ask(known, target, object=ID, at=TIME)``: hard known pairs are current evidence."""
+        """``kb.ask(known, target, object=ID, at=TIME)``: hard known pairs are current evidence;
+        several targets give a joint answer (the place roles as one joint place)."""
+        if object_id is None:
+            raise QueryError("at=TIME needs object=ID: a time asks about a known object's history (without "
+                             "one the answer is about a new object and does not depend on the time)")
         query = known if isinstance(known, Query) else Query.make(known or {}, target if target is not None else ())
-        if len(query.targets) != 1:
-            raise QueryError("an object-anchored question has one target role")
         if not query.hard:
             raise QueryError("an object-anchored question takes hard known pairs (role=value) only")
         pairs = [self.schema.canonical(r, v) for r, v in query.known]  # type: ignore[arg-type]
+        if len(query.targets) > 1:
+            return self.ask_joint(object_id, list(query.targets), static, at, pairs)
         return self.ask(object_id, query.target, static, at, pairs)
-
-    def find_query(self, description: Any, static: Any, at: object, top_k: int | None) -> list[Found]:
-        """``kb.find(description, at)``: the description as known pairs (soft values allowed)."""
-        query = description if isinstance(description, Query) else Query.make(description, "location")
-        for r, v in query.known:
-            for name in ([v] if isinstance(v, str) else [x for x, _ in v]):
-                self.schema.value_id(r, name)                    # unknown names raise with suggestions
-        return self.find(query, static, at, top_k)
 
     # ---- asking about one object ------------------------------------------------------------------
     def ask(self, object_id: object, target: str, static: Any, at: object = None,
@@ -150,37 +179,70 @@ class ObjectMemory:
         """The distribution of ``target`` for the known object at ``at`` (see the module docstring)."""
         h = self.history(object_id)
         t = self.time(at, h)
-        seen = h.upto(t)
         rid = self.schema.role_id(target)
         role = self.schema.roles[rid]
-        last = format_time(float(seen.times[-1]))
-        if rid in h.roles:
-            probs = self._mutable(seen, [h.roles.index(rid)], t, static, known)[0]
-        else:
-            if role.mutable:
-                raise QueryError(f"{role.name!r} is multi-valued and mutable: object-anchored answers "
-                                 "cover single-valued mutable roles and the immutable ones")
-            probs = self._immutable(seen, rid)
+        if role.mutable and rid not in h.roles:
+            raise QueryError(f"{role.name!r} is multi-valued and mutable: object-anchored answers "
+                             "cover single-valued mutable roles and the immutable ones")
+        probs = self.role_probs(h, t, [rid], static, known)[0]
         sl = self.schema.role_slice(rid)
-        return _object_dist(role.name, list(role.values), probs[sl], self._models, static, h.object_id,
-                            format_time(t), last, {r: list(v) for r, v in h.conflicts.items()})
+        return self.distribution((role.name,), list(role.values), probs[sl], static, h, t)
 
-    def _immutable_all(self, h: History) -> np.ndarray:
+    def ask_joint(self, object_id: object, targets: list[str], static: Any, at: object = None,
+                  known: Sequence[tuple[str, str]] = ()) -> ObjectDistribution:
+        """Several roles of one object: the place roles among them as one joint place
+        (:func:`linkkb.memory.places.joint`), the product with the others."""
+        s = self.schema
+        h = self.history(object_id)
+        t = self.time(at, h)
+        rids = [s.role_id(r) for r in targets]
+        if len(set(rids)) != len(rids):
+            raise QueryError(f"a target role is named twice: {targets}")
+        probs = self.role_probs(h, t, rids, static, known)
+        tables = [probs[i][s.role_slice(r)] for i, r in enumerate(rids)]
+        values, scores = places.joint_of(s, rids, tables, h, self.joint)
+        return self.distribution(tuple(s.roles[r].name for r in rids), values, scores, static, h, t)
+
+    def role_probs(self, h: History, t: float, rids: Sequence[int], static: Any,
+                   known: Sequence[tuple[str, str]] = ()) -> list[np.ndarray]:
+        """(V,) per role: the temporal predictive of a tracked role, the observed shares of an
+        immutable one."""
+        seen = h.upto(t) if not math.isnan(t) else h.before(-math.inf)
+        cols = [h.roles.index(r) for r in rids if r in h.roles]
+        mutable = iter(self.mutable(seen, cols, t, static, known)) if cols else iter(())
+        return [next(mutable) if r in h.roles else self.immutable(seen, r) for r in rids]
+
+    def distribution(self, roles: tuple, values: list, probs: np.ndarray, static: Any, h: History,
+                     t: float) -> ObjectDistribution:
+        seen = h.upto(t) if not math.isnan(t) else h.before(-math.inf)
+        base = Distribution.from_scores(roles, values, probs, "")
+        name = getattr(static, "name", "")
+        temporal = next((m.name for st, m in self.models.values() if st is static), "")
+        untimed = len(seen) == 0
+        return ObjectDistribution(base.roles, base.values, base.probs, f"{temporal}+{name}" if temporal else "observed",
+                                  h.object_id, self.at_text(t),
+                                  None if untimed else format_time(float(seen.times[-1])),
+                                  {r: list(v) for r, v in h.conflicts.items()}, untimed,
+                                  untimed_note(h.object_id, h.n_untimed) if untimed else "")
+
+    def immutable_all(self, h: History) -> np.ndarray:
         """(V,) for every immutable value: 1 if reported (a single-valued role reported with k
-        different values: 1/k each), 1/K for a role never reported."""
+        different values: its shares), 1/K for a role never reported."""
         out = np.zeros(self.schema.n_values)
         for rid, role in enumerate(self.schema.roles):
-            if not role.mutable:
-                out += self._immutable(h, rid) * (1 if not role.multi_valued else 0)
-                if role.multi_valued:
-                    sl = self.schema.role_slice(rid)
-                    vals = [self.schema.value_id(r, v) for r, v in h.fixed if r == role.name]
-                    out[sl] = 1.0 / (sl.stop - sl.start) if not vals else 0.0
-                    out[vals] = 1.0
+            if role.mutable:
+                continue
+            if not role.multi_valued:
+                out += self.immutable(h, rid)
+                continue
+            sl = self.schema.role_slice(rid)
+            vals = [self.schema.value_id(r, v) for r, v in h.fixed if r == role.name]
+            out[sl] = 1.0 / (sl.stop - sl.start) if not vals else 0.0
+            out[vals] = 1.0
         return out
 
-    def _immutable(self, h: History, rid: int) -> np.ndarray:
-        """Share of the object's sightings that reported each value of an immutable role (uniform
+    def immutable(self, h: History, rid: int) -> np.ndarray:
+        """Share of the object's observations that reported each value of an immutable role (uniform
         if never reported): conflicting reports keep their weights."""
         out = np.zeros(self.schema.n_values)
         name = self.schema.roles[rid].name
@@ -191,8 +253,8 @@ class ObjectMemory:
             out[self.schema.role_slice(rid)] = 1.0
         return out / out.sum()
 
-    def _mutable(self, h: History, columns: Sequence[int], t: float, static: Any,
-                 known: Sequence[tuple[str, str]] = ()) -> np.ndarray:
+    def mutable(self, h: History, columns: Sequence[int], t: float, static: Any,
+                known: Sequence[tuple[str, str]] = ()) -> np.ndarray:
         """(len(columns), V): the temporal reasoner's predictive of tracked columns at ``t``."""
         from linkkb.reasoners.temporal import Cursor, transitions
 
@@ -200,26 +262,26 @@ class ObjectMemory:
             ids = {self.schema.value_id(r, v) for r, v in known}
             h = replace(h, fixed=tuple(h.fixed) + tuple(known), evidence=tuple(sorted(set(h.evidence) | ids)))
         model = self.model(static)
-        cursors = [Cursor(h, t, j) for j in columns]
-        data = (transitions(self.schema, cursors, static, self._long) if known
-                else self._transitions(cursors, static))
+        at = 0.0 if math.isnan(t) else t
+        cursors = [Cursor(h, at, j) for j in columns]
+        data = (transitions(self.schema, cursors, static, self.long_cache) if known
+                else self.transitions(cursors, static))
         return model.predict_transitions(data)
 
-    def _transitions(self, cursors: Sequence[Any], static: Any) -> Any:
+    def transitions(self, cursors: Sequence[Any], static: Any) -> Any:
         """:func:`transitions` with the static answers cached per (object, sightings, role): only the
         gaps depend on the time asked, so a repeated question costs no static predict call."""
         from linkkb.reasoners.temporal import Transitions, transitions
 
         keys = [(c.history.object_id, len(c.history), c.column, id(static)) for c in cursors]
-        miss = [i for i, k in enumerate(keys) if k not in self._rows]
+        miss = [i for i, k in enumerate(keys) if k not in self.rows]
         if miss:
-            new = transitions(self.schema, [cursors[i] for i in miss], static, self._long)
+            new = transitions(self.schema, [cursors[i] for i in miss], static, self.long_cache)
             for j, i in enumerate(miss):
-                gap_shift = cursors[i].at
-                self._rows[keys[i]] = (new.cls[j], new.role[j], gap_shift - new.gap_role[j],
-                                       gap_shift - new.gap_seen[j], new.last[j], new.same[j], new.long[j],
-                                       new.own[j])
-        rows = [self._rows[k] for k in keys]
+                shift = cursors[i].at
+                self.rows[keys[i]] = (new.cls[j], new.role[j], shift - new.gap_role[j], shift - new.gap_seen[j],
+                                      new.last[j], new.same[j], new.long[j], new.own[j])
+        rows = [self.rows[k] for k in keys]
         at = np.array([c.at for c in cursors])
         return Transitions(np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
                            at - np.array([r[2] for r in rows]), at - np.array([r[3] for r in rows]),
@@ -227,99 +289,17 @@ class ObjectMemory:
                            np.stack([r[6] for r in rows]), np.full(len(rows), -1, np.int64),
                            np.stack([r[7] for r in rows]))
 
-    # ---- finding among known objects ----------------------------------------------------------------
-    def find(self, query: Query, static: Any, at: object = None, top_k: int | None = 10) -> list[Found]:
-        """Known objects ranked by ``P(matches the description at at)``, with the place to look."""
-        self.refresh()
-        t = self.time(at)
-        s = self.schema
-        if not self._ids:
-            return []
-        model = self.model(static)
-        roles = self.histories[self._ids[0]].roles
-        wanted = [(s.role_id(r), v) for r, v in query.known]
-        cols = sorted({roles.index(r) for r, _ in wanted if r in roles}
-                      | {roles.index(s.role_id(p)) for p in PLACE_ROLES if p in s.role_names})
-        known = np.flatnonzero(self._first <= t)
-        if not len(known):
-            return []
-        probs = self._predict_block(known, cols, t, static, model)
-        score = np.ones(len(known))
-        for rid, v in wanted:
-            score *= self._match(probs, roles, cols, rid, v, self._fixed[known])
-        k = min(top_k or len(known), len(known))
-        top = np.argpartition(-score, k - 1)[:k] if k < len(known) else np.arange(len(known))
-        top = top[np.lexsort((top, -score[top]))]
-        return [self._found(self._ids[known[i]], probs[i], cols, float(score[i])) for i in top if score[i] > 0]
-
-    def _predict_block(self, known: np.ndarray, cols: list[int], t: float, static: Any, model: Any) -> np.ndarray:
-        """(len(known), len(cols), V): every known object's predictive of each column at ``t``.
-
-        The static answers of each object's full history are encoded once per (columns, static
-        reasoner) and kept as one block of arrays; asking at another time only changes the gaps.
-        Objects seen again after ``t`` (a question about the past) take the per-object path."""
-        from dataclasses import replace
-
-        from linkkb.reasoners.temporal import Cursor, Transitions
-
-        key = (tuple(cols), id(static))
-        if key not in self._blocks:
-            cursors = [Cursor(self.histories[o], float(self.histories[o].times[-1]), j)
-                       for o in self._ids for j in cols]
-            data = self._transitions(cursors, static)
-            if hasattr(model, "habits"):
-                data = replace(model.habits(data), own=None)
-            at = np.array([c.at for c in cursors])
-            self._blocks[key] = (data, at - data.gap_role, at - data.gap_seen)
-        data, t_role, t_seen = self._blocks[key]
-        rows = (known[:, None] * len(cols) + np.arange(len(cols))[None]).ravel()
-        pick = Transitions(data.cls[rows], data.role[rows], t - t_role[rows], t - t_seen[rows], data.last[rows],
-                           data.same[rows], data.long[rows], data.target[rows],
-                           None if data.own is None else data.own[rows])
-        probs = model.predict_transitions(pick).reshape(len(known), len(cols), -1)
-        past = np.flatnonzero(self._last[known] > t)
-        for i in past:
-            h = self.histories[self._ids[known[i]]].upto(t)
-            probs[i] = model.predict_transitions(self._transitions([Cursor(h, t, j) for j in cols], static))
-        return probs
-
-    def _match(self, probs: np.ndarray, roles: tuple[int, ...], cols: list[int], rid: int, value: Any,
-               fixed: np.ndarray) -> np.ndarray:
-        """(n,) ``P(role rid matches value)`` for each object; a soft value sums its weights."""
-        s = self.schema
-        options = [(value, 1.0)] if isinstance(value, str) else list(value)
-        out = np.zeros(len(probs))
-        for name, w in options:
-            vid = s.value_id(rid, name)
-            if rid in roles:
-                out += w * probs[:, cols.index(roles.index(rid)), vid]
-            else:
-                out += w * fixed[:, vid]
-        return out
-
-    def _found(self, oid: str, probs: np.ndarray, cols: list[int], p: float) -> Found:
-        s, h = self.schema, self.histories[oid]
-        place, pp = {}, 1.0
-        for name in PLACE_ROLES:
-            if name in s.role_names:
-                row = probs[cols.index(h.roles.index(s.role_id(name)))]
-                vid = int(np.argmax(row))
-                place[name] = s.value_name(vid)[1]
-                pp *= float(row[vid])
-        return Found(oid, p, place, pp, format_time(float(h.times[-1])))
-
-
-def _object_dist(role: str, values: list, probs: np.ndarray, models: dict, static: Any, oid: str,
-                 at: str, last: str, conflicts: dict) -> ObjectDistribution:
-    base = Distribution.from_scores((role,), values, probs, "")
-    name = getattr(static, "name", "")
-    temporal = next((m.name for st, m in models.values() if st is static), "")
-    who = f"{temporal}+{name}" if temporal else "observed"
-    return ObjectDistribution(base.roles, base.values, base.probs, who, oid, at, last, conflicts)
-
 
 def memory_of(kb: Any) -> ObjectMemory:
     """The object memory of a KB (one per KB object, made on first use, gone with the KB)."""
     if kb not in _MEMORIES:
         _MEMORIES[kb] = ObjectMemory(kb)
     return _MEMORIES[kb]
+
+
+def observed_more(kb: Any, before: str, observations: Sequence[Any], done: Any) -> None:
+    """``kb.observe`` wrote ``observations`` on data version ``before`` (``done``: what ingest did):
+    the KB's object memory, if it was made, folds them in (:meth:`ObjectMemory.observed_more`)."""
+    memory = _MEMORIES.get(kb)
+    if memory is not None and not done.skipped and len(done.nodes) == len(observations):
+        memory.observed_more(before, observations, done.nodes)
