@@ -122,9 +122,10 @@ class Persistence(TemporalReasoner):
         self.eps = np.full((n_cls + 1, n_roles), EPS_GRID[2])
         self.kappa = np.full(n_roles, KAPPA_GRID[-1])
         have = data.target >= 0
-        counts = self._fit_all(data, have, n_cls)
-        self._fit_kappa(data, have)
-        counts = self._fit_all(data, have, n_cls)
+        with np.errstate(over="ignore", under="ignore"):
+            counts = self._fit_all(data, have, n_cls)
+            self._fit_kappa(data, have)
+            counts = self._fit_all(data, have, n_cls)
         self.fit_info = {"transitions": int(have.sum()), "per_class": counts,
                          "pooled_q_per_hour": float(self.q[n_cls] * 3600),
                          "kappa": {s.roles[r].name: float(self.kappa[r]) for r in np.unique(data.role)}}
@@ -213,6 +214,10 @@ class Persistence(TemporalReasoner):
     def predict_transitions(self, data: Transitions) -> np.ndarray:
         """(n, V) probabilities: the mixture of the module docstring, zero outside each role."""
         self._check()
+        with np.errstate(over="ignore", under="ignore"):      # exp of huge gaps: 0, never a warning
+            return self._predict(data)
+
+    def _predict(self, data: Transitions) -> np.ndarray:
         s = self.schema
         data = self.habits(data)
         row = self._rows(data.cls)

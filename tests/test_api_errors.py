@@ -36,7 +36,7 @@ CALLS = {
     "observe_readings(None, [])": lambda kb: kb.observe_readings(None, []),
     "ask(None)": lambda kb: kb.ask(None, target="room", reasoner="prior"),
     "ask(target=42)": lambda kb: kb.ask({"class": "cup"}, target=42, reasoner="prior"),
-    "ask(reasoner=None)": lambda kb: kb.ask({"class": "cup"}, target="room", reasoner=None),
+    "ask(reasoner=3)": lambda kb: kb.ask({"class": "cup"}, target="room", reasoner=3),
     "ask_many(None)": lambda kb: kb.ask_many(None, reasoner="prior"),
     "ask_many([None])": lambda kb: kb.ask_many([None], reasoner="prior"),
     "train(None)": lambda kb: kb.train(None),

@@ -100,7 +100,8 @@ def observations(kb: "KnowledgeBase", object_id: object = None, latest: bool = F
             last[r.object_id] = r
         found = sorted(last.values(), key=lambda r: (r.time, natural_key(r.instance_id), r.node))
     schema = kb.schema
-    return [Observation(tuple(schema.value_name(g) for g in r.ids), r.object_id, r.instance_id, r.time,
+    return [Observation(tuple(schema.value_name(g) for g in r.ids), r.object_id, r.instance_id,
+                        r.time or None,
                         r.source, r.node) for r in found]
 
 

@@ -26,7 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "a command in words chooses its own")
     p.add_argument("--partial", action="store_true", help="answer a command even if some words were not understood")
     p.add_argument("--reasoner", default=None,
-                   help=f"registered reasoner (default {DEFAULT_REASONER}, or the one in --model)")
+                   help=f"registered reasoner (default {DEFAULT_REASONER}, or the one in --model; with --object: the "
+                   "stored static model, else cooccur)")
     p.add_argument("--model", default=None, metavar="DIR", help="use a saved model folder instead of training")
     add_store_arguments(p)
     add_data_arguments(p)
@@ -40,6 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
+    from linkkb.memory.defaults import memory_reasoner_name
     from linkkb.ontology import DataFormatError, ModelError, Query, QueryError
 
     from linkkb.app.commands.ask_command import answer_command, check_command, is_command
@@ -47,6 +49,9 @@ def run(args: argparse.Namespace) -> int:
     command = args.target is None and is_command(args.known)
     if args.target is None and not command:
         raise QueryError('give --target ROLE for role=value pairs (or ask in words: linkkb ask "find a cup")')
+    if args.at is not None and args.object is None:
+        raise QueryError("--at TIME needs --object ID: a time asks about a known object's history (without one "
+                         "the answer is about a new object and does not depend on the time)")
     if not command:
         targets = [t.strip() for t in args.target.split(",") if t.strip()]
         query = Query.make(args.known, targets[0] if len(targets) == 1 else targets)
@@ -70,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
                                  f"drop --reasoner or give a {args.reasoner} model folder")
             name = model.name
         else:
-            name = args.reasoner or DEFAULT_REASONER
+            name = (args.reasoner or DEFAULT_REASONER) if args.object is None \
+                else memory_reasoner_name(kb, args.reasoner)            # object memory's own default
             if stored and kb.model_status(name) is not None:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always", StaleModelWarning)
@@ -98,12 +104,16 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print(dist, args: argparse.Namespace, name: str) -> int:
-    """An object-anchored answer, with the time it is about, the last sighting and any conflicts."""
+    """An object-anchored answer, with the time it is about, the last sighting, any conflicts and
+    the note of an answer from untimed observations only."""
     if args.json:
-        print(json.dumps({**dist.as_dict(), "object_id": dist.object_id, "at": dist.at,
-                          "last_seen": dist.last_seen, "conflicts": dist.conflicts}))
+        print(json.dumps(dist.as_dict()))
         return 0
-    print(f"object {dist.object_id} at {dist.at} (last seen {dist.last_seen}) -> {dist.role} ? ({dist.reasoner})")
+    at = dist.at or "no time (the KB holds no timed sighting)"
+    seen = f"last seen {dist.last_seen}" if dist.last_seen else "never seen at a time"
+    print(f"object {dist.object_id} at {at} ({seen}) -> {dist.role} ? ({dist.reasoner})")
+    if dist.note:
+        print(f"note: {dist.note}")
     for role, values in dist.conflicts.items():
         print(f"conflict: {role} was reported as {', '.join(values)}")
     print(dist.table(args.top))

@@ -130,6 +130,7 @@ _WHY = {400: "a malformed request: a bad parameter, a SPARQL syntax error, a Hos
         403: "not allowed: a SPARQL update on a server without a token, a model outside the KB's models/ folder",
         404: "no such model",
         406: "none of the media types in Accept can be produced",
+        409: "the reasoner asked for is not trained for this KB (the error gives the command that trains it)",
         413: "the request body is over the server's --max-body",
         415: "the request body's Content-Type is not one this endpoint reads",
         422: "the request is well formed but wrong: a misspelt field or value (the error names the nearest "

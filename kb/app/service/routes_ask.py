@@ -92,7 +92,7 @@ async def _write_answer(service: Service, query: Query, name: str, body: AskRequ
     return JSONResponse({**distribution_json(d), "predictions": written, "parsed": parsed})
 
 
-@router.post("/ask", response_model=AskResponse, responses=errors(400, 401, 413, 422, 503))
+@router.post("/ask", response_model=AskResponse, responses=errors(400, 401, 409, 413, 422, 503))
 async def ask(body: AskRequest, service: ServiceDep) -> JSONResponse:
     """Answer a query (``known`` + ``target``) or an English ``command`` with a ranked distribution."""
     parsed = None
@@ -102,6 +102,13 @@ async def ask(body: AskRequest, service: ServiceDep) -> JSONResponse:
         query, parsed = service.parse_command(body.command)
     else:
         query = query_of(body.known, body.target)
+    if body.object is not None or body.at is not None:       # object memory (routes_find)
+        from starlette.concurrency import run_in_threadpool
+
+        from linkkb.app.service.routes_find import ask_object
+
+        return JSONResponse(await run_in_threadpool(ask_object, service, query, body.object, body.at,
+                                                    body.reasoner, body.top_k))
     name = body.reasoner or service.reasoner
     check_budget(service, query)
     if body.write:

@@ -78,6 +78,8 @@ class AskRequest(_Strict):
     top_k: Optional[StrictInt] = Field(10, ge=1, le=10000, description="how many values to return (null: all)")
     write: StrictBool = Field(False, description="store the answer as predictions about `about`")
     about: Optional[StrictStr] = Field(None, description="observation IRI the written predictions are about")
+    object: Optional[Id] = Field(None, description="a known object: the answer is about it, from its history")
+    at: Optional[StrictStr] = Field(None, description="with object: ISO-8601 time (default: the KB's latest sighting)")
 
 
 class AskResponse(BaseModel):
@@ -87,6 +89,12 @@ class AskResponse(BaseModel):
     reasoner: str
     predictions: List[str] = Field(default_factory=list, description="IRIs written (write=true)")
     parsed: Optional[dict] = Field(None, description="how a command was read (known, targets)")
+    object_id: Optional[str] = Field(None, description="object asks: the object")
+    at: Optional[str] = Field(None, description="object asks: the time answered for")
+    last_seen: Optional[str] = Field(None, description="object asks: latest sighting at or before at")
+    conflicts: Optional[Dict[str, List[str]]] = Field(None, description="object asks: conflicting reports")
+    untimed: Optional[bool] = Field(None, description="object asks: known only from untimed observations")
+    note: Optional[str] = Field(None, description="object asks: what the answer rests on")
 
 
 class SearchRequest(_Strict):
