@@ -21,6 +21,7 @@ import numpy as np
 from linkkb.ontology import Dataset, DataFormatError
 from linkkb.ontology import namespaces as ns
 
+from .rdf_io import time_key
 from .reading import natural_key
 
 _DONE = object()
@@ -135,7 +136,7 @@ def read_dataset(kb) -> Dataset:
         elif p == rdf_type and q.object.value == ns.OBSERVATION:
             typed = True
     flush()
-    order = sorted(range(len(nodes)), key=lambda i: (times[i], natural_key(instances[i]), nodes[i]))
+    order = sorted(range(len(nodes)), key=lambda i: (time_key(times[i]), natural_key(instances[i]), nodes[i]))
     return Dataset(kb.schema, [rows[i] for i in order], np.array([objects[i] for i in order], dtype=object),
                    np.array([instances[i] if instances[i] is not None else nodes[i] for i in order], dtype=object),
                    kb.name)

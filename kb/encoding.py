@@ -7,6 +7,7 @@ and the error names the observation and the nearest valid choices.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any, Iterable, Mapping, Union
 
 from linkkb.ontology import DataFormatError, Observation, Schema, UnknownRoleError, UnknownValueError
@@ -74,8 +75,8 @@ def as_observations(items: "ObservationLike | Iterable[ObservationLike]", object
             raise DataFormatError(f"cannot observe {type(x).__name__}: give an Observation, a dict of "
                                   "role -> value(s), or a list of them")
         if object_id is not None and o.object_id is None:
-            o = Observation(o.pairs, str(object_id), o.instance_id, o.time, o.source, o.iri)
+            o = replace(o, object_id=str(object_id))
         if time is not None and o.time is None:
-            o = Observation(o.pairs, o.object_id, o.instance_id, time, o.source, o.iri)
+            o = replace(o, time=time)
         out.append(o)
     return out

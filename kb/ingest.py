@@ -29,7 +29,7 @@ import json
 import sys
 import uuid
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Sequence
 
@@ -220,8 +220,7 @@ def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | 
                 raise DataFormatError(f"{where}: the observation IRI <{o.iri}> appears twice in one import")
             seen.add(o.iri)
         elif content is not None:
-            o = Observation(o.pairs, o.object_id, o.instance_id, o.time, o.source,
-                            content.iri(o, [names(g) for g in ids]))
+            o = replace(o, iri=content.iri(o, [names(g) for g in ids]))
         out.append((o, ids))
     return out
 
@@ -254,7 +253,7 @@ def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, cont
             if nodes is not None:
                 nodes.append(node)
             result.added += 1
-            yield encode(node, ids, obj, o.instance_id, at, run.iri)
+            yield encode(node, ids, obj, o.instance_id, at, run.iri, o.extra)
     if not result.added:
         return
     for run in ([batch_run] if used_batch else []) + list(runs.values()):

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import re
 import uuid
-import warnings
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -33,14 +32,6 @@ XSD_INTEGER = ns.XSD + "integer"
 
 #: Characters kept as they are in IRI segments minted from names (others are percent-encoded).
 _SAFE = "'()*!$&+,;=:@~"
-
-#: RDF input formats by name (rdflib parser names); short aliases accepted.
-RDF_FORMATS = {"turtle": "turtle", "ttl": "turtle", "nquads": "nquads", "nq": "nquads", "nt": "nt",
-               "ntriples": "nt", "trig": "trig", "json-ld": "json-ld", "jsonld": "json-ld"}
-
-# structural properties of an observation node (everything else under lk: is a role)
-_STRUCTURAL = {ns.OF_OBJECT, ns.INSTANCE_ID, ns.RDF_TYPE, ns.PROV_GENERATED_BY, ns.PROV_GENERATED_AT}
-
 
 _IRI_OK = re.compile(r'^[A-Za-z][A-Za-z0-9+.\-]*:[^\s<>"{}|^`\\]*$')
 
@@ -77,7 +68,7 @@ def now() -> str:
 
 
 def format_time(t: datetime) -> str:
-    """UTC, ISO-8601 with a ``Z``: the form every stored time has (so strings sort like times)."""
+    """UTC, ISO-8601 with a ``Z``: the form of every time the KB stamps itself."""
     t = t.astimezone(timezone.utc) if t.tzinfo else t.replace(tzinfo=timezone.utc)
     text = t.strftime("%Y-%m-%dT%H:%M:%S")
     if t.microsecond:
@@ -86,13 +77,24 @@ def format_time(t: datetime) -> str:
 
 
 def normalise_time(text: str | None) -> str | None:
-    """An ISO-8601 time in the stored form; raises :class:`DataFormatError` when unreadable."""
+    """An ISO-8601 time in the stored form: a time in UTC (or without a zone, read as UTC) with a
+    ``Z``, any other offset kept as given (``+05:30``), so the instant and the local clock the
+    observer wrote both survive; raises :class:`DataFormatError` when unreadable."""
     if text is None:
         return None
     try:
-        return format_time(datetime.fromisoformat(str(text).strip().replace("Z", "+00:00")))
+        t = datetime.fromisoformat(str(text).strip().replace("Z", "+00:00").replace("z", "+00:00"))
     except ValueError:
         raise DataFormatError(f"cannot read time {text!r}: use ISO-8601, e.g. 2026-12-12T10:00:00Z") from None
+    offset = t.utcoffset()
+    if offset is None or not offset:
+        return format_time(t)
+    return t.isoformat(timespec="microseconds" if t.microsecond else "seconds")
+
+
+def time_key(text: str) -> str:
+    """A sort key of a stored time: the time itself in UTC ``Z`` form (those sort as text)."""
+    return text if not text or text.endswith("Z") else format_time(datetime.fromisoformat(text))
 
 
 class Encoder:
@@ -115,13 +117,15 @@ class Encoder:
         self._g = g
 
     def observation(self, node: str, value_ids: Iterable[int], object_id: str, instance_id: str | None,
-                    time: str, run: str) -> str:
-        """The N-Quads text of one observation node (value ids already validated)."""
+                    time: str, run: str, extra: Sequence[tuple[str, str, str]] = ()) -> str:
+        """The N-Quads text of one observation node (value ids already validated) with its
+        ``extra`` triples (N-Triples terms; an empty subject is the node)."""
         s, g = f"<{node}> ", self._g
         iid = f"{s}{self._iid} {nt_literal(instance_id)} {g} .\n" if instance_id is not None else ""
         pairs = self._pairs
+        more = [f"{t + ' ' if t else s}{p} {o} {g} .\n" for t, p, o in extra]
         return "".join([f"{s}{self._obs_type}{s}{self._of} <{object_iri(object_id)}> {g} .\n{iid}",
-                        *[s + pairs[v] for v in value_ids],
+                        *[s + pairs[v] for v in value_ids], *more,
                         f"{s}{self._by} <{run}> {g} .\n{s}{self._at} {nt_literal(time, XSD_DATETIME)} {g} .\n"])
 
     def decode_parts(self, node: str, props: Sequence[tuple[str, object]]
@@ -131,13 +135,13 @@ class Encoder:
         ids, object_id, instance_id, time, source = set(), None, None, None, None
         for p, o in props:
             if p == ns.OF_OBJECT:
-                object_id = _strip(str(o), ns.OBJECT_PREFIX)
+                object_id = strip_prefix(str(o), ns.OBJECT_PREFIX)
             elif p == ns.INSTANCE_ID:
                 instance_id = str(o)
             elif p == ns.PROV_GENERATED_AT:
                 time = str(o)
             elif p == ns.PROV_GENERATED_BY:
-                source = _strip(str(o), ns.RUN_PREFIX)
+                source = strip_prefix(str(o), ns.RUN_PREFIX)
             elif p in self.iri_to_role:
                 gid = self.iri_to_id.get(str(o))
                 if gid is None:
@@ -205,75 +209,9 @@ def observation_placement(o: Observation, runs: dict[str, Run], batch_run: Run, 
     return node, obj, run, normalise_time(o.time) or stamp
 
 
-def _strip(text: str, prefix: str) -> str:
+def strip_prefix(text: str, prefix: str) -> str:
+    """``text`` without ``prefix``, percent-decoded (an IRI minted by :func:`segment` back to its name)."""
     return unquote(text[len(prefix):]) if text.startswith(prefix) else text
-
-
-# ---- reading RDF files --------------------------------------------------------------------------
-def read_rdf_observations(path: str | Path, format: str | None = None) -> list[Observation]:
-    """The lk:Observation nodes of an RDF file (Turtle, N-Quads, N-Triples, TriG, JSON-LD) as
-    observations in the names the file uses (role = local name after ``lk:``, value = the last IRI
-    segment after ``val:ROLE/``). lk:Prediction nodes are never read as observations."""
-    import rdflib
-
-    path = Path(path)
-    fmt = RDF_FORMATS.get((format or path.suffix.lstrip(".")).lower())
-    if fmt is None:
-        raise DataFormatError(f"{path}: unknown RDF format {format!r}; use one of {', '.join(sorted(RDF_FORMATS))}")
-    ds = rdflib.Dataset()
-    rdf_type, obs_type = rdflib.URIRef(ns.RDF_TYPE), rdflib.URIRef(ns.OBSERVATION)
-    out = []
-    with warnings.catch_warnings():      # rdflib warns about its own deprecated internals
-        warnings.simplefilter("ignore", DeprecationWarning)
-        try:
-            ds.parse(str(path), format=fmt)
-        except Exception as e:  # rdflib's parsers raise many exception types
-            raise DataFormatError(f"{path}: cannot parse as {fmt}: {e}") from None
-        for graph in ds.graphs():
-            if str(graph.identifier) == ns.PREDICTED_GRAPH:
-                continue
-            for node in sorted(set(graph.subjects(rdf_type, obs_type)), key=str):
-                out.append(_read_node(graph, node, path))
-        triples = sum(len(g) for g in ds.graphs())
-    if not out:
-        raise DataFormatError(f"{path}: no linkkb observations (nodes typed lk:Observation, {ns.OBSERVATION}) "
-                              f"among its {triples} triples, so nothing would be imported; linkkb imports "
-                              f"observation nodes such as <urn:linkkb:obs:1> a <{ns.OBSERVATION}> ; "
-                              f"<{ns.role_iri('class')}> <{ns.VAL}class/cup> (the model: "
-                              "python -c 'import linkkb.rdf_io; help(linkkb.rdf_io)'; or use JSONL)")
-    return out
-
-
-def _read_node(graph, node, path: Path) -> Observation:
-    import rdflib
-
-    pairs, object_id, instance_id, time, source = [], None, None, None, None
-    for p, o in sorted(graph.predicate_objects(node)):
-        p = str(p)
-        if p == ns.OF_OBJECT:
-            object_id = _strip(str(o), ns.OBJECT_PREFIX)
-        elif p == ns.INSTANCE_ID:
-            instance_id = str(o)
-        elif p == ns.PROV_GENERATED_AT:
-            time = normalise_time(str(o))
-        elif p == ns.PROV_GENERATED_BY:
-            source = _strip(str(o), ns.RUN_PREFIX)
-        elif p.startswith(ns.LK) and p not in _STRUCTURAL:
-            role = p[len(ns.LK):]
-            if isinstance(o, rdflib.Literal):
-                pairs.append((role, str(o)))
-                continue
-            text, prefix = str(o), f"{ns.VAL}{role}/"
-            if not text.startswith(prefix):
-                raise DataFormatError(f"{path}: observation <{node}>: value <{text}> of role {role!r} "
-                                      f"is not a value IRI ({prefix}...)")
-            pairs.append((role, unquote(text[len(prefix):])))
-    if not pairs:
-        raise DataFormatError(f"{path}: observation <{node}> has no role values")
-    iri = str(node) if isinstance(node, rdflib.URIRef) else None
-    if object_id is None:
-        object_id = iri or str(node)
-    return Observation(tuple(dict.fromkeys(pairs)), object_id, instance_id, time, source, iri)
 
 
 # ---- export -------------------------------------------------------------------------------------

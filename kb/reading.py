@@ -16,7 +16,7 @@ import numpy as np
 from linkkb.ontology import Dataset, Observation
 from linkkb.ontology import namespaces as ns
 
-from .rdf_io import export_format, export_jsonl, object_iri
+from .rdf_io import export_format, export_jsonl, object_iri, time_key
 
 if TYPE_CHECKING:
     from .knowledge_base import KnowledgeBase
@@ -87,7 +87,7 @@ def records(kb: "KnowledgeBase", object_id: object = None) -> list[Record]:
     for node in typed:
         ids, obj, instance_id, time, source = decode(node, props.get(node, []))
         out.append(Record(node, ids, obj or node, instance_id, time or "", source))
-    out.sort(key=lambda r: (r.time, natural_key(r.instance_id), r.node))
+    out.sort(key=lambda r: (time_key(r.time), natural_key(r.instance_id), r.node))
     return out
 
 
@@ -98,7 +98,7 @@ def observations(kb: "KnowledgeBase", object_id: object = None, latest: bool = F
         last: dict[str, Record] = {}
         for r in found:
             last[r.object_id] = r
-        found = sorted(last.values(), key=lambda r: (r.time, natural_key(r.instance_id), r.node))
+        found = sorted(last.values(), key=lambda r: (time_key(r.time), natural_key(r.instance_id), r.node))
     schema = kb.schema
     return [Observation(tuple(schema.value_name(g) for g in r.ids), r.object_id, r.instance_id, r.time,
                         r.source, r.node) for r in found]

@@ -38,7 +38,7 @@ def read_file(path: str | Path, schema: Schema | None = None) -> list[Observatio
                           stacklevel=2)
         return observations
     if suffix in RDF_SUFFIXES:
-        from .rdf_io import read_rdf_observations
+        from .rdf_read import read_rdf_observations
 
         return read_rdf_observations(path, RDF_SUFFIXES[suffix])
     raise DataFormatError(f"{path}: unknown data format {suffix!r}; use .jsonl, .pkl or one of "

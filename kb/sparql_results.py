@@ -29,6 +29,7 @@ in a scratch in-memory store (one node per row, one quad per bound variable) and
 from __future__ import annotations
 
 import datetime as _dt
+import math
 from decimal import Decimal, InvalidOperation
 from typing import Any
 
@@ -122,7 +123,7 @@ def python_value(term: Any) -> object:
             value = parse(term.value)
         except (ValueError, InvalidOperation):
             return TypedLiteral(term.value, datatype)
-        if not isinstance(value, float) or value == value:        # NaN is kept as its lexical form
+        if not isinstance(value, float) or math.isfinite(value):   # NaN and INF keep their lexical form
             return value
     return TypedLiteral(term.value, datatype)
 
@@ -150,7 +151,8 @@ def term_of(value: Any) -> Any:
     if isinstance(value, int):
         return typed(str(value), XSD + "integer")
     if isinstance(value, float):
-        return typed(repr(value), XSD + "double")
+        text = repr(value) if math.isfinite(value) else "NaN" if value != value else "INF" if value > 0 else "-INF"
+        return typed(text, XSD + "double")
     if isinstance(value, Decimal):
         return typed(str(value), XSD + "decimal")
     if isinstance(value, _dt.datetime):

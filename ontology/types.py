@@ -21,7 +21,10 @@ class Observation:
     """One situated observation of an object: a set of (role, value) pairs plus identity and provenance.
 
     ``time`` is an ISO-8601 timestamp; of several observations of one object the latest is its
-    current state. ``source`` names what produced it (a perception run, an import).
+    current state. ``source`` names what produced it (a perception run, an import). ``extra``
+    holds the triples an RDF file gave the observation beyond the schema (labels, custom
+    datatypes, blank nodes), as N-Triples terms ``(subject, predicate, object)`` with an empty
+    subject for the observation's own node, so an import keeps them and an export gives them back.
     """
 
     pairs: tuple[Pair, ...]
@@ -30,6 +33,7 @@ class Observation:
     time: str | None = None
     source: str | None = None
     iri: str | None = None
+    extra: tuple[tuple[str, str, str], ...] = field(default=(), compare=False)
 
     @classmethod
     def make(cls, pairs: KnownSpec, object_id: object = None, instance_id: object = None,

@@ -7,7 +7,7 @@ import pytest
 from linkkb import KnowledgeBase
 from linkkb.ontology import DataFormatError, Distribution, Schema
 from linkkb.ontology import namespaces as ns
-from linkkb.rdf_io import read_rdf_observations
+from linkkb.rdf_read import read_rdf_observations
 
 TURTLE = f"""
 @prefix lk: <{ns.LK}> .
