@@ -27,7 +27,7 @@ from urllib.parse import unquote
 from linkkb.ontology import DataFormatError, Observation
 from linkkb.ontology import namespaces as ns
 
-from .rdf_io import normalise_time, strip_prefix
+from linkkb.facts.rdf import normalise_time, strip_prefix
 
 #: RDF input formats by name; short aliases accepted.
 RDF_FORMATS = {"turtle": "TURTLE", "ttl": "TURTLE", "nquads": "N_QUADS", "nq": "N_QUADS", "nt": "N_TRIPLES",
@@ -84,7 +84,7 @@ def read_rdf_observations(path: str | Path, format: str | None = None) -> list[O
                               f"among its {len(quads)} triples, so nothing would be imported; linkkb imports "
                               f"observation nodes such as <urn:linkkb:obs:1> a <{ns.OBSERVATION}> ; "
                               f"<{ns.role_iri('class')}> <{ns.VAL}class/cup> (the model: "
-                              "python -c 'import linkkb.rdf_io; help(linkkb.rdf_io)'; or use JSONL)")
+                              "python -c 'import linkkb.facts.rdf; help(linkkb.facts.rdf)'; or use JSONL)")
     lines = _Lines(path)
     return [_observation(node, about, path, lines) for node in sorted(dict.fromkeys(observations), key=str)]
 

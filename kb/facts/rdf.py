@@ -19,7 +19,7 @@ from urllib.parse import quote, unquote
 from linkkb.ontology import DataFormatError, Observation, Schema, write_jsonl
 from linkkb.ontology import namespaces as ns
 
-from .store import nt_iri, nt_literal
+from linkkb.store.base import nt_iri, nt_literal
 
 # Properties of a run node (a prov:Activity) that the namespaces module does not list.
 LABEL = ns.RDFS + "label"
