@@ -77,18 +77,10 @@ class Query:
         if not targets:
             raise QueryError("a query needs at least one target role")
         if isinstance(known, Mapping):
-            items: list = []
-            for r, v in known.items():
-                if isinstance(v, (Mapping, SoftEvidence)):
-                    items.append((r, as_soft(v, r)))
-                elif isinstance(v, str):
-                    items.append((r, v))
-                elif isinstance(v, (list, tuple, set, frozenset)) and all(isinstance(x, str) for x in v):
-                    items.extend((r, x) for x in v)
-                else:
-                    raise QueryError(f"the known value of {r!r} must be a string, a list of strings or "
-                                     f"a dict value -> probability, not {type(v).__name__} {v!r}")
-            return cls(tuple(items), targets)
+            return cls(tuple(_known_items(known.items())), targets)
+        if isinstance(known, (list, tuple)) and any(isinstance(x, (list, tuple)) and len(x) == 2 and
+                                                    isinstance(x[1], (Mapping, SoftEvidence)) for x in known):
+            return cls(tuple(_known_items(known)), targets)     # pairs with soft values: as a dict's
         try:
             return cls(tuple(_pairs(known)), targets)
         except DataFormatError as e:
@@ -170,6 +162,26 @@ class Distribution:
         lines = [f"{self.role:<{width}}  prob", f"{'-' * width}  -----"]
         lines += [f"{v:<{width}}  {p}" for v, p in rows]
         return "\n".join(lines)
+
+
+def _known_items(entries: Iterable) -> list:
+    """Known (role, value) items of a query given as a dict's items or as pairs: a value is a name,
+    a list of names, or soft evidence (a dict value -> probability, or a SoftEvidence)."""
+    items: list = []
+    for entry in entries:
+        if not (isinstance(entry, (list, tuple)) and len(entry) == 2):
+            raise QueryError(f"a known pair must be (role, value), not {entry!r}")
+        r, v = entry
+        if isinstance(v, (Mapping, SoftEvidence)):
+            items.append((r, as_soft(v, r)))
+        elif isinstance(v, str):
+            items.append((r, v))
+        elif isinstance(v, (list, tuple, set, frozenset)) and all(isinstance(x, str) for x in v):
+            items.extend((r, x) for x in v)
+        else:
+            raise QueryError(f"the known value of {r!r} must be a string, a list of strings or "
+                             f"a dict value -> probability, not {type(v).__name__} {v!r}")
+    return items
 
 
 _PAIR = re.compile(r"\s*([^=\s,]+)\s*=\s*(\"[^\"]*\"|'[^']*'|[^\s,]+)\s*,?")

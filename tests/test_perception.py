@@ -46,7 +46,9 @@ def test_scores_become_a_likelihood_over_classes():
     assert d.reading.soft.kind == LIKELIHOOD
     lik = d.reading.soft.as_dict()
     assert lik["cup"] == pytest.approx(0.8) and lik["bowl"] == pytest.approx(0.1)
-    assert lik["sponge"] == pytest.approx(0.1)        # COCO cannot name a sponge: background mass
+    others = [c for c in load_schema("link").role("class").values if c not in DetectorLabels.load().classes("coco")]
+    assert "sponge" in others                          # COCO cannot name a sponge: the classes it cannot name
+    assert sum(lik[c] for c in others) == pytest.approx(0.1)   # share the mass it left over
     assert ("material", ("glass",)) in [(r.role, r.values) for r in d.implied]
 
 
@@ -263,3 +265,84 @@ def test_record_with_nothing_hard_writes_nothing():
     with pytest.raises(PerceptionError, match="no hard value"):
         record(kb, m, object_id="x")
     assert kb.store.count() == 0
+
+
+# ---- choices and bad arguments -------------------------------------------------------------------------
+def _class_posterior(d, **kw):
+    schema = load_schema("link")
+    return KnowledgeBase(schema).ask({"class": d.reading.soft}, target="class", reasoner=Bayes(schema), **kw)
+
+
+def test_a_confident_detection_stays_confident():
+    """The classes the detector cannot name share one "other" score, so "cup 0.8" gives a class
+    posterior near 0.8 (the household prior is near uniform); renormalising trusts the detector more."""
+    other = _class_posterior(detection({"cup": 0.8}))
+    closed = _class_posterior(detection({"cup": 0.8}, unnamed="renormalise"))
+    assert 0.75 < other["cup"] < 0.85 and closed["cup"] > 0.95
+    assert other.best == closed.best == "cup"
+
+
+def test_the_class_posterior_given_a_soft_class_reading():
+    schema = load_schema("link")
+    kb, bayes = KnowledgeBase(schema), Bayes(schema)
+    soft = detection({"cup": 0.5, "bowl": 0.3}).reading.soft
+    got = kb.ask({"location": "in_sink", "class": soft}, target="class", reasoner=bayes)
+    prior = kb.ask({"location": "in_sink"}, target="class", reasoner=bayes)
+    lik = soft.as_dict()
+    z = sum(lik[c] * prior[c] for c in prior.values)
+    for c in prior.values:
+        assert got[c] == pytest.approx(lik[c] * prior[c] / z, rel=1e-9, abs=1e-12)
+    jeffrey = kb.ask({"class": belief({"cup": 0.7, "bowl": 0.3}, "class")}, target="class", reasoner=bayes)
+    assert jeffrey["cup"] == pytest.approx(0.7) and jeffrey["bowl"] == pytest.approx(0.3)
+    joint = kb.ask({"class": soft}, target=["class", "material"], reasoner=bayes)
+    assert sum(p for (c, _), p in joint if c == "cup") == pytest.approx(_class_posterior(detection(
+        {"cup": 0.5, "bowl": 0.3}))["cup"], rel=1e-9)
+
+
+def test_pair_and_dict_forms_take_the_same_soft_values():
+    schema = load_schema("link")
+    kb, bayes = KnowledgeBase(schema), Bayes(schema)
+    soft = {"glass": 0.7, "plastic": 0.3}
+    as_dict = kb.ask({"class": "cup", "material": soft}, target="location", reasoner=bayes)
+    as_pairs = kb.ask([("class", "cup"), ("material", soft)], target="location", reasoner=bayes)
+    virtual = likelihood(soft, "material")
+    assert dict(as_dict.top(50)) == pytest.approx(dict(as_pairs.top(50)))
+    assert dict(kb.ask([("material", virtual)], target="location", reasoner=bayes).top(50)) == pytest.approx(
+        dict(kb.ask({"material": virtual}, target="location", reasoner=bayes).top(50)))
+
+
+@pytest.mark.parametrize("kw,match", [({"k": 0}, "k=0"), ({"k": -1}, "k=-1"), ({"k": "3"}, "k='3'"),
+                                      ({"k": True}, "k=True"), ({"max_pixels": 0}, "max_pixels=0"),
+                                      ({"min_share": 1.5}, "min_share"), ({"margin": -1}, "margin"),
+                                      ({"scale": 100}, "scale=100")])
+def test_bad_color_arguments_are_perception_errors(kw, match):
+    with pytest.raises(PerceptionError, match=match):
+        color_reading(region=np.zeros((4, 3)), **kw)
+
+
+def test_rgb_in_0_1_is_refused_or_read_with_its_scale():
+    with pytest.raises(PerceptionError, match="scale=1"):
+        color_reading(mean=(0.9, 0.1, 0.1))
+    with pytest.raises(PerceptionError, match="scale=1"):
+        color_reading(region=np.full((10, 3), 0.5))
+    assert color_reading(mean=(0.9, 0.1, 0.1), scale=1).values == color_reading(mean=(229.5, 25.5, 25.5)).values
+    assert color_reading(mean=(0.9, 0.1, 0.1), scale=1).values == ("red",)
+    assert color_reading(mean=(1, 1, 1)).values == ("black",)           # whole numbers: 8-bit
+    assert color_reading(mean=(0.9, 0.1, 0.1), scale=255).values == ("black",)
+    with pytest.raises(PerceptionError, match="outside 0..1"):
+        color_reading(mean=(200, 0, 0), scale=1)
+
+
+def test_an_implausible_weight_is_refused():
+    with pytest.raises(PerceptionError, match="implausible"):
+        weight(1e30, "kg")
+    with pytest.raises(PerceptionError, match="implausible"):
+        weight(2e6, "g")
+    assert weight(2e6, "g", max_kg=5000).values
+
+
+@pytest.mark.parametrize("kw,match", [({"unnamed": "renormalize"}, "renormalise"), ({"unnamed": "drop"}, "unnamed"),
+                                      ({"floor": -1}, "floor"), ({"floor": 1}, "floor")])
+def test_bad_detection_arguments(kw, match):
+    with pytest.raises(PerceptionError, match=match):
+        detection({"cup": 0.8}, **kw)

@@ -9,9 +9,16 @@ named colors is also ``colorful``.
 - ``color_reading(region=pixels)``: pixels (an ``(n, 3)`` or ``(h, w, 3)`` array, 0..255) are
   clustered (k-means, fixed seed) and every cluster holding at least ``min_share`` of the pixels is
   named, so a red-and-white mug gives both colors.
+
+RGB is 8-bit sRGB, 0..255, unless ``scale=1`` says the values are floats in 0..1 (as many image
+libraries give them). Without ``scale``, values that all lie in 0..1 with some fraction among them
+are refused rather than read as near-black: ``(0.9, 0.1, 0.1)`` is red in 0..1 and black in 0..255,
+and the sensor must say which (``scale=255`` reads them as 8-bit all the same).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -38,7 +45,13 @@ def srgb_to_lab(rgb: np.ndarray) -> np.ndarray:
     return np.stack([L, a, b], axis=-1)
 
 
-def _check_rgb(x, what: str) -> np.ndarray:
+SCALES = (1, 255)
+
+
+def _check_rgb(x, what: str, scale: "float | None" = None) -> np.ndarray:
+    """RGB as floats in 0..255, from 0..255 or (``scale=1``) 0..1 input (see the module doc)."""
+    if scale is not None and (isinstance(scale, bool) or scale not in SCALES):
+        raise PerceptionError(f"scale={scale!r}: use 255 (8-bit values) or 1 (floats in 0..1)")
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError):
@@ -47,11 +60,30 @@ def _check_rgb(x, what: str) -> np.ndarray:
         raise PerceptionError(f"{what} must have 3 channels (R, G, B) on its last axis, got shape {arr.shape}")
     if not np.isfinite(arr).all():
         raise PerceptionError(f"{what} holds NaN or infinite values")
-    bad = (arr < 0) | (arr > 255)
+    top = 1.0 if scale == 1 else 255.0
+    bad = (arr < 0) | (arr > top)
     if bad.any():
         v = arr[bad].flat[0]
-        raise PerceptionError(f"{what} holds {v:g}, outside 0..255 (8-bit sRGB expected)")
+        raise PerceptionError(f"{what} holds {v:g}, outside 0..{top:g}" + (" (8-bit sRGB expected)" if top > 1 else ""))
+    if scale == 1:
+        return arr * 255.0
+    if scale is None and arr.size and arr.max() <= 1.0 and (arr != np.round(arr)).any():
+        raise PerceptionError(f"{what} lies in 0..1 ({arr.reshape(-1)[:3].tolist()}...): in 8-bit sRGB that is "
+                              "near-black; pass scale=1 if the values are floats in 0..1, or scale=255 if they "
+                              "are 8-bit values")
     return arr
+
+
+def _count(x, name: str, least: int = 1) -> int:
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x < least:
+        raise PerceptionError(f"{name}={x!r}: it must be a whole number of at least {least}")
+    return int(x)
+
+
+def _fraction(x, name: str, high: float = 1.0) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not 0.0 <= x <= high:
+        raise PerceptionError(f"{name}={x!r}: it must be a number in 0..{high:g}" if high < math.inf else f"{name}={x!r}: it must be a number of at least 0")
+    return float(x)
 
 
 class ColorNamer:
@@ -91,20 +123,26 @@ _NAMER: ColorNamer | None = None
 
 
 def color_reading(mean=None, region=None, sensor: str = "camera", k: int = 3, min_share: float = 0.15,
-                  margin: float = 0.0, max_pixels: int = 20000, time: str | None = None) -> Reading:
-    """A hard color reading (one or several colors) from a mean RGB color or a region's pixels."""
+                  margin: float = 0.0, max_pixels: int = 20000, time: str | None = None,
+                  scale: "float | None" = None) -> Reading:
+    """A hard color reading (one or several colors) from a mean RGB color or a region's pixels
+    (``k`` clusters, each named when it holds ``min_share`` of the pixels; ``margin``: other colors
+    within that CIELAB distance of the nearest are named too; ``scale``: the module doc). Every
+    bad argument is a :class:`PerceptionError`."""
     global _NAMER
     if (mean is None) == (region is None):
         raise PerceptionError("give either mean=(r, g, b) or region=pixels")
+    k, max_pixels = _count(k, "k"), _count(max_pixels, "max_pixels")
+    min_share, margin = _fraction(min_share, "min_share"), _fraction(margin, "margin", high=math.inf)
     namer = _NAMER = _NAMER or ColorNamer()
     if mean is not None:
-        rgb = _check_rgb(mean, "mean color")
+        rgb = _check_rgb(mean, "mean color", scale)
         if rgb.shape != (3,):
             raise PerceptionError(f"mean color must be one (r, g, b) triple, got shape {rgb.shape}")
         hits = namer.nearest(rgb, margin)
         return Reading("color", sensor, values=tuple(n for n, _ in hits), time=time,
                        detail={"rgb": rgb.tolist(), "delta_e": {n: round(d, 2) for n, d in hits}})
-    px = _check_rgb(region, "region").reshape(-1, 3)
+    px = _check_rgb(region, "region", scale).reshape(-1, 3)
     if len(px) == 0:
         raise PerceptionError("the region has no pixels")
     if len(px) > max_pixels:

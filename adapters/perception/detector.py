@@ -6,9 +6,17 @@ Images: a label maps to a class, to several (role, value) pairs (``wine glass`` 
 name, never guessed. Users extend or override it with their own JSON file of the same shape.
 
 A detection's score vector is a likelihood over classes (virtual evidence):
-``L(class) = sum of the scores of the labels that map to it``; a class that no label of the detector
-names gets the background score ``1 - sum(scores)`` (the detector would have called it background);
-a class it can name but did not list gets ``floor`` (top-k outputs omit small scores).
+``L(class) = sum of the scores of the labels that map to it``; a class it can name but did not list
+gets ``floor`` (top-k outputs omit small scores). The classes no label of the detector names (a
+sponge, for COCO) are handled by one of two documented choices, ``unnamed``:
+
+- ``"other"`` (the default): to the detector they are one class, "something I cannot name", whose
+  score is the mass it left over, ``1 - sum(scores)`` (``1 - max(scores)`` for independent scores).
+  They share it evenly, so together they weigh as one more label: a confident "cup 0.8" stays a
+  confident cup however many classes the detector cannot name;
+- ``"renormalise"``: the detector's world is closed: its scores are renormalised over the classes it
+  names and the others get ``floor``, as if the object could only be one of them.
+
 Scores must be numbers in [0, 1]; for a softmax head they sum to at most one (``independent=True``
 for per-class sigmoid scores, which need not).
 """
@@ -29,6 +37,8 @@ from .evidence import PerceptionError, Reading
 
 LABEL_FILE = Path(__file__).with_name("data") / "detector_labels.json"
 SUM_TOLERANCE = 1e-3
+#: The choices for the classes a detector cannot name (see the module doc).
+UNNAMED = ("other", "renormalise")
 
 
 @dataclass
@@ -102,12 +112,19 @@ class Detection:
 
 def detection(scores: "Mapping[str, float] | Sequence[tuple[str, float]]", label_set: str = "coco",
               sensor: str = "detector", labels: DetectorLabels | None = None, independent: bool = False,
-              floor: float = 1e-3, time: str | None = None) -> Detection:
+              floor: float = 1e-3, time: str | None = None, unnamed: str = "other",
+              schema: "str | Schema" = "link") -> Detection:
     """Turn one detection's label scores into a class likelihood (virtual evidence).
 
     ``scores``: ``{"cup": 0.7, "wine glass": 0.2}`` or ``[("cup", 0.7), ...]`` (the detector's own
-    label names). Raises :class:`PerceptionError` for malformed output (not label/score pairs, a
-    score that is not a number in [0, 1], softmax scores summing to more than one)."""
+    label names); ``unnamed``: ``"other"`` or ``"renormalise"`` for the classes the detector cannot
+    name (the module doc). Raises :class:`PerceptionError` for malformed output (not label/score
+    pairs, a score that is not a number in [0, 1], softmax scores summing to more than one) and for
+    a bad argument."""
+    if unnamed not in UNNAMED:
+        raise PerceptionError(f"unnamed={unnamed!r}: use one of {', '.join(UNNAMED)}{did_you_mean(str(unnamed), UNNAMED)}")
+    if isinstance(floor, bool) or not isinstance(floor, (int, float)) or not 0.0 <= floor < 1.0:
+        raise PerceptionError(f"floor={floor!r}: it must be a number in [0, 1)")
     labels = labels or _default_labels()
     items = _score_items(scores, sensor)
     total = sum(s for _, s in items)
@@ -134,14 +151,13 @@ def detection(scores: "Mapping[str, float] | Sequence[tuple[str, float]]", label
     notes = []
     if unmapped:
         notes.append(f"labels with no ontology class (not used): {', '.join(unmapped)}")
-    schema = load_schema("link")
-    background = max(0.0, 1.0 - total) if not independent else 0.0
     named = labels.classes(label_set)
-    for c in schema.role("class").values:
-        if c not in named:
-            lik.setdefault(c, background)    # a class the detector cannot name looks like background to it
-        else:
-            lik.setdefault(c, floor)         # nameable but not in the output (a top-k list): unlikely, not impossible
+    classes = load_schema(schema).role("class").values
+    others = [c for c in classes if c not in named]
+    left = max(0.0, 1.0 - (max((s for _, s in items), default=0.0) if independent else total))
+    share = left / len(others) if others and unnamed == "other" else floor
+    for c in classes:                        # nameable but not in the output (a top-k list): unlikely, not impossible
+        lik.setdefault(c, share if c in others else floor)
     if not any(p > 0 for p in lik.values()):
         return Detection(None, (), tuple(unmapped), tuple(notes + ["no score on any ontology class"]))
     mapped_mass = sum(s for label, s in items if label not in unmapped)

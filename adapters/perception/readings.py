@@ -2,7 +2,8 @@
 LINK: a reading exactly on an edge falls in the upper bin).
 
 - temperature in degrees C (-50..300 C accepted; a probe outside that range is broken);
-- weight in g or kg;
+- weight in g or kg, up to ``max_kg`` (1000 kg by default: more is not an object a robot weighs,
+  most likely a unit or sensor fault);
 - size from a bounding box (x, y, z) in metres: its volume in m3, as the LINK data bins size.
 """
 
@@ -17,6 +18,7 @@ from .evidence import PerceptionError, Reading
 
 TEMPERATURE_RANGE = (-50.0, 300.0)
 WEIGHT_UNITS = {"g": 1e-3, "kg": 1.0}
+MAX_KG = 1000.0
 
 
 def _number(x, what: str, sensor: str) -> float:
@@ -43,13 +45,16 @@ def temperature(celsius: float, sensor: str = "thermometer", schema: "str | Sche
 
 
 def weight(amount: float, unit: str = "kg", sensor: str = "scale", schema: "str | Schema" = "link",
-           time: str | None = None) -> Reading:
+           time: str | None = None, max_kg: float = MAX_KG) -> Reading:
     if unit not in WEIGHT_UNITS:
         raise PerceptionError(f"{sensor}: unknown weight unit {unit!r}; use g or kg")
     x = _number(amount, "the weight", sensor)
     if x < 0:
         raise PerceptionError(f"{sensor}: a weight of {x:g} {unit} is negative")
     kg = x * WEIGHT_UNITS[unit]
+    if kg > max_kg:
+        raise PerceptionError(f"{sensor}: a weight of {x:g} {unit} is implausible (more than {max_kg:g} kg); "
+                              "check the unit and the sensor, or raise max_kg")
     return _bin(load_schema(schema), "weight", kg, sensor, {"amount": x, "unit": unit, "kg": kg}, time)
 
 

@@ -7,7 +7,11 @@ A query is turned into weighted hard alternatives (value-id sets), then answered
    P(V = v | alternative) comes from the reasoner by the chain rule, is multiplied by the likelihoods
    and normalised, and each v becomes an alternative of its own;
 3. every alternative is answered (one batched predict for a single target, the chain rule for
-   several) and the answers are summed with the alternatives' weights.
+   several) and the answers are summed with the alternatives' weights;
+4. soft evidence on a target role itself (``ask({"class": detector_likelihood}, target="class")``:
+   the class posterior given a soft class reading) is applied to the answer last: a likelihood
+   multiplies it and the result is normalised (Bayes' rule), a belief replaces the target's
+   marginal (Jeffrey's rule: ``P'(t, u) = q(t) P(u | t)``).
 
 The chain rule itself is :func:`linkkb.reasoners.chain.chain_joint`, shared with the evaluation
 harness. The KB calls :func:`answer_queries`; reasoners see only hard ``QueryBatch`` es.
@@ -15,7 +19,7 @@ harness. The KB calls :func:`answer_queries`; reasoners see only hard ``QueryBat
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -33,6 +37,7 @@ class Plan:
     targets: list[int]
     alternatives: list[tuple[float, list[int]]]
     virtual: dict[int, dict[int, float]]
+    on_target: dict[int, tuple[str, dict[int, float]]] = field(default_factory=dict)
 
 
 def plan_query(schema: Schema, q: Query, value_id: Callable[[str, str], int] | None = None) -> Plan:
@@ -44,11 +49,17 @@ def plan_query(schema: Schema, q: Query, value_id: Callable[[str, str], int] | N
     combos: list[tuple[float, list[int]]] = [(1.0, [])]
     virtual: dict[int, dict[int, float]] = {}
     soft_roles: set[int] = set()
+    on_target: dict[int, tuple[str, dict[int, float]]] = {}
     for r, v in q.known:
         rid = schema.role_id(r)
         if isinstance(v, str):
             g = vid(r, v)
             combos = [(w, ids + [g]) for w, ids in combos]
+            continue
+        if rid in targets:              # evidence on the asked role: applied to the answer (step 4)
+            if rid in on_target:
+                raise QueryError(f"give one soft reading of the target role {r!r}, not several")
+            on_target[rid] = (v.kind if isinstance(v, SoftEvidence) else "belief", {vid(r, x): p for x, p in v})
             continue
         soft_roles.add(rid)
         if isinstance(v, SoftEvidence) and v.kind == LIKELIHOOD:
@@ -73,7 +84,7 @@ def plan_query(schema: Schema, q: Query, value_id: Callable[[str, str], int] | N
         _check_single_valued(schema, ids)
     if not alternatives:
         raise QueryError("the query's soft evidence has no alternative with positive probability")
-    return Plan(targets, alternatives, virtual)
+    return Plan(targets, alternatives, virtual, on_target)
 
 
 def _check_single_valued(schema: Schema, ids: Sequence[int]) -> None:
@@ -155,11 +166,39 @@ def answer_queries(model, schema: Schema, queries: Sequence[Query], top_k: int |
             keys = list(joint[i])
             values = [tuple(names[g] for g in k) for k in keys]
             probs = np.array([joint[i][k] for k in keys], dtype=np.float64)
+        if plan.on_target:
+            probs = _on_target(schema, plan, values, probs, names)
         d = Distribution.from_scores(roles, values, probs, model.name)
         if top_k is not None:
             d = Distribution(d.roles, d.values[:top_k], d.probs[:top_k], d.reasoner)
         out.append(d)
     return out
+
+
+def _on_target(schema: Schema, plan: Plan, values: list, probs: np.ndarray, names: list[str]) -> np.ndarray:
+    """The answer with the soft evidence on its own target roles applied (module doc, step 4)."""
+    probs = np.asarray(probs, dtype=np.float64)
+    for col, t in enumerate(plan.targets):
+        if t not in plan.on_target:
+            continue
+        kind, table = plan.on_target[t]
+        by_name = {names[g]: p for g, p in table.items()}
+        of = [v[col] if isinstance(v, tuple) else v for v in values]
+        weight = np.array([by_name.get(x, 0.0) for x in of])
+        if kind == LIKELIHOOD:
+            probs = probs * weight
+        else:                           # Jeffrey: the target's marginal becomes the belief
+            marginal: dict[str, float] = {}
+            for x, p in zip(of, probs):
+                marginal[x] = marginal.get(x, 0.0) + float(p)
+            probs = np.array([p * w / marginal[x] if marginal[x] > 0 else 0.0
+                              for x, p, w in zip(of, probs, weight)])
+        total = probs.sum()
+        if total <= 0:
+            raise QueryError(f"the soft evidence on the target {schema.roles[t].name!r} gives every value the "
+                             "reasoner allows probability zero")
+        probs = probs / total
+    return probs
 
 
 def as_query(q: "Query | Mapping | tuple") -> Query:
