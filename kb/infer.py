@@ -55,10 +55,16 @@ class InferReport:
                 f"written, {self.replaced} older ones replaced, {self.skipped_observed} observed roles kept")
 
 
-def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[str]" = ("room", "location"),
+def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[str] | None" = None,
           reasoner: "str | Any" = "link-ar", top_k: int | None = 5, batch_size: int = 512,
           progress: bool = False) -> InferReport:
-    """Answer ``roles`` for ``objects`` (ids; None: every object) and write the answers back."""
+    """Answer ``roles`` (None: the schema's ``domain.infer_roles``) for ``objects`` (ids; None: every
+    object) and write the answers back."""
+    if roles is None:
+        roles = kb.schema.domain.infer_roles
+        if not roles:
+            raise QueryError(f"schema {kb.schema.name!r} declares no default roles to infer (lk:inferRoles); "
+                             f"name them, e.g. roles=[{kb.schema.role_names[-1]!r}]")
     roles = [roles] if isinstance(roles, str) else list(iterable_arg(roles, "infer's roles", "role names", QueryError))
     if not roles:
         raise QueryError("infer needs at least one role to predict")

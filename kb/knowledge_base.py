@@ -454,23 +454,25 @@ class KnowledgeBase:
         return self.answer_with(self.resolve_reasoner(reasoner), qs, top_k)
 
     # ---- write-back, object search, active perception (kb/infer.py, kb/search.py, kb/active.py) ----
-    def infer(self, objects: Sequence[object] | None = None, roles: "str | Sequence[str]" = ("room", "location"),
+    def infer(self, objects: Sequence[object] | None = None, roles: "str | Sequence[str] | None" = None,
               reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = 5, batch_size: int = 512,
               progress: bool = False):
         """Answer ``roles`` for each object's current state in batches and write the answers as
         predictions with PROV-O provenance, replacing this reasoner's earlier ones for the same
-        object and role; observed roles are never predicted. See :mod:`linkkb.infer`."""
+        object and role; observed roles are never predicted. ``roles`` defaults to the schema's
+        ``domain.infer_roles`` (lk:inferRoles). See :mod:`linkkb.infer`."""
         from .infer import infer
 
         return infer(self, objects, roles, reasoner, top_k, batch_size, progress)
 
     def search(self, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = DEFAULT_REASONER,
-               top_k: int | None = 10, mode: str = "auto"):
-        """Ranked (room, location) pairs for a description: the chain-rule joint where the reasoner's
-        joint is exact, else the product of marginals (:mod:`linkkb.search`)."""
+               top_k: int | None = 10, mode: str = "auto", roles: "Sequence[str] | None" = None):
+        """Ranked places (the schema's search targets, e.g. room x location) for a description: the
+        chain-rule joint where the reasoner's joint is exact, else the product of marginals
+        (:mod:`linkkb.search`)."""
         from .search import search
 
-        return search(self, query, reasoner, top_k, mode)
+        return search(self, query, reasoner, top_k, mode, roles)
 
     def next_best_observation(self, known: "Mapping | Query", target: str, actions: Mapping[str, float],
                               reasoner: "str | Any" = DEFAULT_REASONER):

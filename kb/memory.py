@@ -32,7 +32,6 @@ from linkkb.ontology.histories import History, encode_history, format_time, grou
 
 _MEMORIES: "weakref.WeakKeyDictionary[Any, ObjectMemory]" = weakref.WeakKeyDictionary()
 MAX_FIT = 10000          # transitions the temporal reasoner is fitted on (a seeded sample beyond)
-PLACE_ROLES = ("room", "location")
 
 
 @dataclass(frozen=True)
@@ -138,7 +137,8 @@ class ObjectMemory:
 
     def find_query(self, description: Any, static: Any, at: object, top_k: int | None) -> list[Found]:
         """``kb.find(description, at)``: the description as known pairs (soft values allowed)."""
-        query = description if isinstance(description, Query) else Query.make(description, "location")
+        # find ranks objects, so the query's target is unused: any role will do
+        query = description if isinstance(description, Query) else Query.make(description, self.schema.role_names[0])
         for r, v in query.known:
             for name in ([v] if isinstance(v, str) else [x for x, _ in v]):
                 self.schema.value_id(r, name)                    # unknown names raise with suggestions
@@ -239,7 +239,7 @@ class ObjectMemory:
         roles = self.histories[self._ids[0]].roles
         wanted = [(s.role_id(r), v) for r, v in query.known]
         cols = sorted({roles.index(r) for r, _ in wanted if r in roles}
-                      | {roles.index(s.role_id(p)) for p in PLACE_ROLES if p in s.role_names})
+                      | {roles.index(s.role_id(p)) for p in s.domain.place_roles})
         known = np.flatnonzero(self._first <= t)
         if not len(known):
             return []
@@ -300,12 +300,11 @@ class ObjectMemory:
     def _found(self, oid: str, probs: np.ndarray, cols: list[int], p: float) -> Found:
         s, h = self.schema, self.histories[oid]
         place, pp = {}, 1.0
-        for name in PLACE_ROLES:
-            if name in s.role_names:
-                row = probs[cols.index(h.roles.index(s.role_id(name)))]
-                vid = int(np.argmax(row))
-                place[name] = s.value_name(vid)[1]
-                pp *= float(row[vid])
+        for name in s.domain.place_roles:
+            row = probs[cols.index(h.roles.index(s.role_id(name)))]
+            vid = int(np.argmax(row))
+            place[name] = s.value_name(vid)[1]
+            pp *= float(row[vid])
         return Found(oid, p, place, pp, format_time(float(h.times[-1])))
 
 

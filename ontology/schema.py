@@ -18,6 +18,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from . import namespaces as ns
+from .domain import Domain, domain_from_graph
 from .errors import SchemaError, UnknownRoleError, UnknownValueError
 
 BUILTIN = {"link": Path(__file__).with_name("link.ttl")}
@@ -81,7 +82,7 @@ class Role:
 class Schema:
     """Ordered roles and values with global value ids."""
 
-    def __init__(self, roles: Sequence[Role], name: str = "custom") -> None:
+    def __init__(self, roles: Sequence[Role], name: str = "custom", domain: Domain | None = None) -> None:
         if not roles:
             raise SchemaError("a schema needs at least one role")
         self.name = name
@@ -103,6 +104,13 @@ class Schema:
         self._offsets = offsets
         self.n_roles = len(self.roles)
         self.n_values = offsets[-1]
+        self.domain: Domain = (domain or Domain()).resolved(lambda r: self.roles[self.role_id(r)].name,
+                                                            self.role_names)
+        for p in self.domain.place_roles:
+            r = self.roles[self._role_index[p]]
+            if r.multi_valued or not r.mutable:
+                raise SchemaError(f"place role {p!r} of schema {name!r} must be single-valued and mutable "
+                                  f"(objects move): declare it lk:multiValued false ; lk:mutable true")
         self.value_role = np.repeat(np.arange(self.n_roles), np.diff(offsets)).astype(np.int64)
         self._value_lookup: list[dict[str, int]] = []
         for i, r in enumerate(self.roles):
@@ -182,7 +190,7 @@ class Schema:
                 d["bins"] = {"method": r.bins.method, "edges": list(r.bins.edges),
                              "quantiles": list(r.bins.quantiles), "unit": r.bins.unit}
             out.append(d)
-        return {"name": self.name, "roles": out}
+        return {"name": self.name, "roles": out, "domain": self.domain.to_dict()}
 
     @property
     def fingerprint(self) -> str:
@@ -225,7 +233,13 @@ class Schema:
                               tuple(b.get("quantiles", (33.0, 66.0))), b.get("unit", "")) if b else None))
         except (KeyError, TypeError) as e:
             raise SchemaError(f"malformed schema JSON: missing or wrong field {e}") from None
-        return cls(roles, name=data.get("name", "custom"))
+        name = data.get("name", "custom")
+        if "domain" in data:
+            return cls(roles, name=name, domain=Domain.from_dict(data["domain"]))
+        schema = cls(roles, name=name)
+        if name in BUILTIN and schema == _builtin(name):    # written before schemas declared domains
+            return _builtin(name)
+        return schema
 
     @classmethod
     def from_turtle(cls, path: str | Path) -> "Schema":
@@ -259,7 +273,7 @@ class Schema:
         def numbers(s, p) -> tuple[float, ...]:
             return tuple(float(x) for x in text(s, p).split())
 
-        roles = []
+        roles, role_nodes = [], {}
         for rnode in Collection(g, role_list):
             rname = text(rnode, RDFS.label) or str(rnode).rsplit("#", 1)[-1]
             vlist = g.value(rnode, LK["values"])
@@ -282,7 +296,11 @@ class Schema:
                         text(rnode, LK.unit)) if method is not None else None
             roles.append(Role(rname, tuple(values), flag(rnode, LK.multiValued), flag(rnode, LK.mutable),
                               text(rnode, LK.level, "object"), labels, synonyms, tuple(aliases), bins))
-        return cls(roles, name=name)
+            role_nodes[rnode] = rname
+        try:
+            return cls(roles, name=name, domain=domain_from_graph(g, node, role_nodes))
+        except UnknownRoleError as e:
+            raise SchemaError(f"{path}: {e}") from None
 
     @classmethod
     def infer(cls, pair_lists: Iterable[Iterable[tuple[str, str]]], name: str = "inferred") -> "Schema":

@@ -39,27 +39,6 @@ YES_NO = {"is", "are", "was", "were", "does", "do", "did", "has", "have", "isn't
 
 NEGATIONS = {"not", "no", "non", "never", "n't", "isnt", "isn't", "aren't", "arent", "without"}
 
-#: Question phrases -> the role they ask for. Checked before the lexicon.
-QUESTION_ROLES: dict[tuple[str, ...], str] = {
-    ("made", "of"): "material", ("what", "material"): "material", ("which", "material"): "material",
-    ("made", "from"): "material", ("material",): "material",
-    ("what", "color"): "color", ("what", "colour"): "color", ("which", "color"): "color",
-    ("which", "colour"): "color", ("what", "colors"): "color", ("color",): "color", ("colour",): "color",
-    ("how", "heavy"): "weight", ("weigh",): "weight", ("what", "weight"): "weight", ("weight",): "weight",
-    ("how", "big"): "size", ("how", "large"): "size", ("what", "size"): "size", ("size",): "size",
-    ("how", "expensive"): "price", ("how", "much", "cost"): "price", ("cost",): "price",
-    ("price",): "price", ("what", "price"): "price",
-    ("how", "hot"): "temperature", ("how", "cold"): "temperature", ("how", "warm"): "temperature",
-    ("what", "temperature"): "temperature", ("temperature",): "temperature",
-    ("how", "full"): "fullness", ("fullness",): "fullness",
-    ("how", "wet"): "dampness", ("how", "dry"): "dampness", ("dampness",): "dampness",
-    ("how", "clean"): "cleanliness", ("how", "dirty"): "cleanliness", ("cleanliness",): "cleanliness",
-    ("what", "shape"): "shape", ("shape",): "shape", ("which", "room"): "room", ("what", "room"): "room",
-    ("transparency",): "transparency",
-    ("what", "kind"): "class", ("what", "class"): "class", ("what", "object"): "class",
-    ("what", "type"): "class",
-}
-
 #: Question words: a role word that stands alone ("material") asks for that role only when the
 #: command has one of these ("what material is the cup").
 QUESTION_WORDS = {"what", "which", "how", "what's", "whats"}
@@ -80,7 +59,12 @@ class Entry:
 class Lexicon:
     schema: Schema
     phrases: dict[tuple[str, ...], list[Entry]] = field(default_factory=dict)
-    location_objects: dict[tuple[str, ...], list[tuple[str, str]]] = field(default_factory=dict)
+    #: place objects after a preposition ("the sink" in "in the sink") -> (preposition, role, value)
+    place_objects: dict[tuple[str, ...], list[tuple[str, str, str]]] = field(default_factory=dict)
+    #: question phrases -> the role they ask for (the schema's lk:question annotations)
+    questions: dict[tuple[str, ...], str] = field(default_factory=dict)
+    #: one-word question phrases that are a role's own name: they ask only in a question
+    weak: set[tuple[str, ...]] = field(default_factory=set)
     words: set[str] = field(default_factory=set)      # every content word, for suggestions
 
     @classmethod
@@ -92,12 +76,18 @@ class Lexicon:
                 names += [(s, False) for s in role.synonyms.get(v, ())]
                 for text, exact in names:
                     lex.add(text, Entry("value", role.name, v, exact=exact))
-                if role.name == "location":
+                if schema.domain.is_place(role.name):
                     toks = tokens(role.labels.get(v, v))
                     if len(toks) > 1 and toks[0] in PREPOSITIONS | {"under"}:
-                        lex.location_objects.setdefault(tuple(toks[1:]), []).append((toks[0], v))
+                        lex.place_objects.setdefault(tuple(toks[1:]), []).append((toks[0], role.name, v))
             for name in (role.name, *role.aliases):
                 lex.add(name, Entry("role", role.name))
+        own_names = {tuple(tokens(n)): r.name for r in schema.roles for n in (r.name, *r.aliases)}
+        for phrase, role in schema.domain.questions:
+            key = tuple(tokens(phrase))
+            lex.questions.setdefault(key, role)
+            if len(key) == 1 and own_names.get(key) == role:
+                lex.weak.add(key)
         for cat in (vocabulary.categories.values() if vocabulary else ()):
             for label in cat.labels:
                 lex.add(label, Entry("category", "class", category=cat))

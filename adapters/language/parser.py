@@ -5,16 +5,18 @@ How a command is read (left to right, longest phrase first):
 
 1. question phrases pick the target roles ("made of" -> material, "what color" -> color); a yes/no
    question ("is the blue bottle full?") asks for the role of its last state word after the object;
-   search verbs (find, where, bring, get, collect, ...) and commands without a question ask for
-   (room, location) - minus the roles the command already gives ("from the kitchen");
+   search verbs (find, where, bring, get, collect, ...) and commands without a question ask for the
+   schema's search targets (room, location) - minus the roles the command already gives ("from the
+   kitchen"); question phrases are the schema's ``lk:question`` annotations;
 2. lexicon phrases (ontology labels and synonyms, multiword values, plurals) become known values;
    a word that names values of several roles is read by the next role word ("medium weight") or
-   else by a fixed role priority, with a note;
+   else by the schema's role priority (``lk:rolePriority``), with a note;
 3. category words ("dishes", "drinks", "utensils") become virtual evidence that is 1 on the member
    classes and 0 elsewhere (so the answer is P(... | class is one of them)); two values of a
    single-valued role ("a cup or a bowl") likewise;
 4. "not" / "n't" + value: virtual evidence 0 on that value, 1 on the others of its role;
-5. after a preposition, a location object ("the sink") grounds to the location value with that object;
+5. after a preposition, a place object ("the sink") grounds to the place value with that object
+   (values of the schema's place roles whose labels start with a preposition: "in sink");
 6. every other word that is not a function word is reported as not understood, with the nearest
    lexicon words as suggestions - never dropped silently. With the optional ``nlp`` extra, an
    out-of-lexicon word may first be grounded by sentence embeddings (``embed.py``).
@@ -31,17 +33,11 @@ from linkkb.ontology import LinkKBError, Query, Schema, load_schema
 from linkkb.ontology.evidence import likelihood
 from linkkb.ontology.vocabulary import load_vocabulary
 
-from .lexicon import (FILLER, MAX_PHRASE, NEGATIONS, PREPOSITIONS, QUESTION_ROLES, QUESTION_WORDS,
+from .lexicon import (FILLER, MAX_PHRASE, NEGATIONS, PREPOSITIONS, QUESTION_WORDS,
                       SEARCH_VERBS, YES_NO, Entry, Lexicon, forms, tokens)
 
-SEARCH_TARGETS = ("room", "location")
 MODALS = {"can", "could", "would", "will", "should"}
 ARTICLES = {"the", "a", "an", "my", "your", "some", "this", "that", "these", "those", "our", "any"}
-#: Which role a word means when it names values of several roles and nothing says which.
-ROLE_PRIORITY = ("class", "material", "color", "cleanliness", "dampness", "temperature", "fullness", "room",
-                 "location", "size", "weight", "price", "transparency", "physical_property", "shape", "dimension")
-#: Single role words ask for that role only in a question ("what material is the cup").
-WEAK = {k for k in QUESTION_ROLES if len(k) == 1 and k[0] not in ("weigh", "cost")}
 
 
 def shorten(text: str, limit: int = 40) -> str:
@@ -138,6 +134,10 @@ class CommandParser:
             embedder = EmbeddingGrounder(self.lexicon, DEFAULT_THRESHOLD if threshold is None else threshold)
         self.embedder = embedder
         self.has_role = set(self.schema.role_names)
+        #: what a search command asks for, and which role a word of several roles means (the schema's
+        #: lk:searchTargets and lk:rolePriority)
+        self.search_targets = tuple(self.schema.domain.search_targets)
+        self.priority = {r: i for i, r in enumerate(self.schema.domain.role_priority)}
 
     # ---- the parse ----------------------------------------------------------------------------------
     def parse(self, text: str) -> Parse:
@@ -186,11 +186,11 @@ class CommandParser:
                 i += n
                 after_prep = False
                 continue
-            # 3. a location object after a preposition ("in the sink", "from the fridge")
+            # 3. a place object after a preposition ("in the sink", "from the fridge")
             if after_prep:
-                n, hit = self._location_object(toks, i, toks[i - 1] if i else "")
+                n, hit = self._place_object(toks, i, toks[i - 1] if i else "")
                 if hit:
-                    entry = Entry("value", "location", hit)
+                    entry = Entry("value", hit[0], hit[1])
                     items.append((len(items), entry))
                     if negate_next:
                         self._negate(entry, p)
@@ -222,12 +222,14 @@ class CommandParser:
     def _question(self, toks: list[str], i: int):
         for n in (3, 2, 1):
             key = tuple(toks[i:i + n])
-            if len(key) == n and key in QUESTION_ROLES and QUESTION_ROLES[key] in self.has_role:
-                if key in WEAK and not any(t in QUESTION_WORDS for t in toks):
+            role = self.lexicon.questions.get(key) if len(key) == n else None
+            if role is not None:
+                weak = key in self.lexicon.weak
+                if weak and not any(t in QUESTION_WORDS for t in toks):
                     return None
-                if n == 1 and key in WEAK and self._phrase(toks, i)[0] > 1:
+                if n == 1 and weak and self._phrase(toks, i)[0] > 1:
                     return None             # "room temperature" is a value, not "which room"
-                return n, QUESTION_ROLES[key], key in WEAK
+                return n, role, weak
         return None
 
     def _phrase(self, toks: list[str], i: int) -> tuple[int, list[Entry]]:
@@ -252,7 +254,7 @@ class CommandParser:
         if cats and len(cats) == len(values):
             return cats[0], n
         exact = [e for e in values if e.exact and e.kind == "value"] or values
-        exact.sort(key=lambda e: ROLE_PRIORITY.index(e.role) if e.role in ROLE_PRIORITY else 99)
+        exact.sort(key=lambda e: self.priority.get(e.role, len(self.priority)))
         chosen = exact[0]
         others = sorted({f"{e.role}={e.value}" for e in values if e is not chosen and e.kind == "value"})
         if others:
@@ -260,16 +262,17 @@ class CommandParser:
                            f"(could also be {', '.join(others)}; say e.g. '{toks[i]} {others[0].split('=')[0]}')")
         return chosen, n
 
-    def _location_object(self, toks: list[str], i: int, prep: str) -> tuple[int, str | None]:
+    def _place_object(self, toks: list[str], i: int, prep: str) -> tuple[int, tuple[str, str] | None]:
+        """(words used, (place role, value)) of the place object at ``i`` after ``prep``."""
         for n in range(min(MAX_PHRASE, len(toks) - i), 0, -1):
             for form in forms(tuple(toks[i:i + n])):
-                hits = self.lexicon.location_objects.get(form)
+                hits = self.lexicon.place_objects.get(form)
                 if hits:
-                    same = [v for pr, v in hits if pr == prep]
+                    same = [(r, v) for pr, r, v in hits if pr == prep]
                     if len(same) == 1:
                         return n, same[0]
                     if len(hits) == 1:
-                        return n, hits[0][1]
+                        return n, hits[0][1:]
         return 0, None
 
     def _add(self, entry: Entry, p: Parse) -> None:
@@ -341,7 +344,7 @@ class CommandParser:
                 if e.kind == "value" and e.role != "class":
                     last = e
             if last is None:
-                targets = [r for r in SEARCH_TARGETS]
+                targets = list(self.search_targets)
             else:
                 vals = p.known.get(last.role, [])
                 if last.value in vals:
@@ -351,12 +354,12 @@ class CommandParser:
                 p.asked[last.role] = last.value
                 targets = [last.role]
         else:
-            targets = list(SEARCH_TARGETS)
+            targets = list(self.search_targets)
         given = set(p.known) | set(p.any_of) | set(p.negated)
         out = []
         for t in targets:
             if t in given and not self.schema.role(t).multi_valued:
-                if t in SEARCH_TARGETS and t not in strong:
+                if t in self.search_targets and t not in strong:
                     continue                    # "bring me a can from the kitchen": room is given
                 dropped = p.known.pop(t, None) or p.any_of.pop(t, None) or p.negated.pop(t, None)
                 p.notes.append(f"the command names {t} {dropped} and asks for it: answered without it")

@@ -19,11 +19,12 @@ from .parser import parse_command
 def description_query(schema: Schema, text: str) -> Query:
     """``"class=cup color=red"`` as pairs, anything else through the command parser (unknown words
     raise :class:`linkkb.adapters.language.parser.LanguageError` with suggestions)."""
+    target = (schema.domain.place_roles or schema.role_names)[-1]     # find ranks objects: unused
     if "=" in text:
-        return Query.make(text, "location")
+        return Query.make(text, target)
     parsed = parse_command(text, schema)
     query = parsed.query(schema)
-    return Query(query.known, ("location",))
+    return Query(query.known, (target,))
 
 
 def resolve(kb: Any, text: str, at: object = None, reasoner: str = "cooccur", top_k: int | None = 5) -> list:

@@ -1,6 +1,8 @@
-"""A home as a networkx graph: rooms joined by doors, furniture locations inside rooms, travel costs
-(metres or seconds) on the edges. A location node is the tuple ``(room, location)`` with the
-ontology's value names, so KB answers map onto it directly."""
+"""A site as a networkx graph: areas joined by doors, places inside areas, travel costs (metres or
+seconds) on the edges. Areas and places are the values of the schema's two place roles (a home's
+rooms and locations, a warehouse's zones and slots); a place node is the tuple ``(area, place)``
+with the ontology's value names, so KB answers (``kb.search`` hits, known-object places) map onto
+it directly."""
 
 from __future__ import annotations
 
@@ -31,10 +33,11 @@ EXAMPLE = {
 
 
 def home_from_dict(spec: Mapping) -> nx.Graph:
-    """Build a home graph from ``{"start": room, "doors": [(a, b, cost)], "furniture": {room: {loc: cost}}}``."""
+    """Build a site graph from ``{"start": area, "doors": [(a, b, cost)], "furniture": {area: {place: cost}}}``
+    (``furniture`` holds each area's places with their cost from the area's centre)."""
     g = nx.Graph()
     for room in spec["furniture"]:
-        g.add_node(room, kind="room")
+        g.add_node(room, kind="area")
     for a, b, cost in spec["doors"]:
         if cost <= 0:
             raise ValueError(f"door {a}-{b} has cost {cost}; travel costs must be positive")
@@ -43,7 +46,7 @@ def home_from_dict(spec: Mapping) -> nx.Graph:
         for loc, cost in places.items():
             if cost <= 0:
                 raise ValueError(f"{room}/{loc} has cost {cost}; travel costs must be positive")
-            g.add_node((room, loc), kind="location")
+            g.add_node((room, loc), kind="place")
             g.add_edge(room, (room, loc), weight=float(cost))
     if not nx.is_connected(g):
         raise ValueError("the home graph is not connected: some place cannot be reached")

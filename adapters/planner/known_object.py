@@ -1,14 +1,17 @@
 """Plan the search for a *known* object: start from the places its history predicts.
 
 Why: "bring me the mug I used this morning" is about one object the KB has seen. Its predicted
-room and location now (:meth:`linkkb.knowledge_base.KnowledgeBase.ask` with ``object=``) replace
-the class-level habits of ``kb.search``; the joint over (room, location) is taken as the product
-of the two predictives (the temporal reasoner answers each role on its own), renormalised by the
-planner over the places the home has.
+place now - a value of each of the schema's place roles, a home's room and location
+(:meth:`linkkb.knowledge_base.KnowledgeBase.ask` with ``object=``) - replaces the class-level habits
+of ``kb.search``; the joint over the place roles is taken as the product of their predictives (the
+temporal reasoner answers each role on its own), renormalised by the planner over the places the
+site has.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 from typing import Any, Hashable
 
 import networkx as nx
@@ -17,11 +20,15 @@ from .search_plan import SearchPlan, plan_search
 
 
 def known_object_places(kb: Any, object_id: object, at: object = None, reasoner: str = "cooccur"
-                        ) -> dict[tuple[str, str], float]:
-    """``{(room, location): P}`` for the known object at ``at`` (product of the two predictives)."""
-    room = kb.ask({}, "room", object=object_id, at=at, reasoner=reasoner)
-    loc = kb.ask({}, "location", object=object_id, at=at, reasoner=reasoner)
-    return {(r, l): pr * pl for r, pr in room if pr > 0 for l, pl in loc if pl > 0}
+                        ) -> dict[tuple[str, ...], float]:
+    """``{(room, location): P}`` for the known object at ``at``: one value per place role of the
+    schema (outermost first), P the product of the roles' predictives."""
+    dists = [[(v, p) for v, p in kb.ask({}, role, object=object_id, at=at, reasoner=reasoner) if p > 0]
+             for role in kb.schema.domain.place_roles]
+    out: dict[tuple[str, ...], float] = {}
+    for combo in itertools.product(*dists):
+        out[tuple(v for v, _ in combo)] = math.prod(p for _, p in combo)
+    return out
 
 
 def plan_known_object(home: nx.Graph, kb: Any, object_id: object, at: object = None, reasoner: str = "cooccur",

@@ -70,7 +70,7 @@ class ObservationList(BaseModel):
 class AskRequest(_Strict):
     known: Optional[Known] = Field(None, description="known evidence", examples=[{"class": "cup", "material": "glass"}])
     target: Optional[Union[StrictStr, List[StrictStr]]] = Field(None, description="target role(s); several give a joint answer",
-                                                    examples=["location"])
+                                                    examples=["color"])
     command: Optional[StrictStr] = Field(None, description="an English command or question instead of known/target "
                                    "(needs the language adapter)", examples=["where is the wet glass cup?"])
     reasoner: Optional[StrictStr] = Field(None, description="registered reasoner (default: the server's)")
@@ -95,8 +95,10 @@ class SearchRequest(_Strict):
 
 
 class SearchHit(BaseModel):
-    room: str
-    location: str
+    """One place to look: a value for each of the schema's search targets (in a household
+    ``{"room": "kitchen", "location": "in sink", "probability": 0.4}``)."""
+
+    model_config = ConfigDict(extra="allow")
     probability: float
 
 

@@ -39,7 +39,7 @@ class EvalConfig:
     test: Any = None
     k_max: int = 17
     samples_per_k: int = 500
-    search_roles: tuple[str, str] = ("room", "location")
+    search_roles: tuple[str, str] | None = None          # None: the schema's search targets
     configs: dict[str, dict[str, Any]] | None = None
     fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
     attention: bool = False

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -159,14 +160,27 @@ def known_k_queries(splits: Splits, seed: int, k_max: int = 17, samples: int = 5
                        list(range(1, K + 1)))
 
 
-def object_search_queries(splits: Splits, roles: tuple[str, str] = ("room", "location")) -> SearchQueries:
-    """One query per test observation that has exactly one value of each search role.
+def search_pair(schema: Schema, roles: "Sequence[str] | None" = None) -> tuple[str, str]:
+    """The two roles whose value pairs object search ranks: ``roles``, or the schema's declared
+    search targets (``domain.search_targets``; a household's room and location)."""
+    pair = tuple(schema.domain.search_targets if roles is None else roles)
+    if len(pair) != 2:
+        raise QueryError(f"object search ranks value pairs of two roles; schema {schema.name!r} "
+                         f"{'declares' if roles is None else 'was given'} {len(pair)} "
+                         f"({', '.join(pair) or 'none'}): give two, e.g. --search-roles A,B")
+    return pair[0], pair[1]
+
+
+def object_search_queries(splits: Splits, roles: "Sequence[str] | None" = None) -> SearchQueries:
+    """One query per test observation that has exactly one value of each search role (``roles``;
+    None: the schema's two search targets, e.g. room and location).
 
     Knowns: the observation's other pairs. Own pair (Hits@K, the paper's "user's first choice"): the
-    observation's (room, location). Acceptable pairs (Hits_Any@K): the (room, location) of every test
+    observation's pair of search-role values. Acceptable pairs (Hits_Any@K): the pairs of every test
     observation of the same object with exactly the same knowns (the same object in the same state).
     """
     schema = splits.schema
+    roles = search_pair(schema, roles)
     try:
         r_room, r_loc = schema.role_id(roles[0]), schema.role_id(roles[1])
     except LinkKBError as e:

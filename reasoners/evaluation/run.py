@@ -22,7 +22,7 @@ from ..base import Reasoner, applies
 from .config import EvalConfig, Report
 from .protocol import PROTOCOL_TEXT, QUERY_TASK, parse_seeds, parse_tasks
 from .queries import (RankQueries, SearchQueries, Splits, known_k_queries, make_splits, missing_one_queries,
-                      object_search_queries, read_query_file, write_query_file)
+                      object_search_queries, read_query_file, search_pair, write_query_file)
 from .results import EvaluationResults, ReasonerResult, SeedRun
 from .scoring import attention_matrix, predict_checked, score_ranking, score_search
 
@@ -55,7 +55,8 @@ def evaluate(config: "EvalConfig | str | Sequence[str | type[Reasoner]] | None" 
         _set_torch_threads(cfg.threads)
     split_info, fit_predict = _run_seeds(cfg, seeds, tasks, full, fixed, q_fixed, results, classes)
     total = time.perf_counter() - t_start
-    protocol = _protocol(tasks, seeds, fixed, cfg.fractions, cfg.k_max, cfg.samples_per_k, cfg.search_roles,
+    search_roles = search_pair(base.schema, cfg.search_roles) if "object-search" in tasks else None
+    protocol = _protocol(tasks, seeds, fixed, cfg.fractions, cfg.k_max, cfg.samples_per_k, search_roles,
                          cfg.queries)
     return EvaluationResults(tasks, seeds, protocol, _dataset_info(base, full, fixed), list(results.values()),
                              split_info, max(total - fit_predict - load_seconds, 0.0), total, load_seconds)
@@ -181,7 +182,7 @@ class SeedQueries:
 
 
 def _seed_queries(splits: Splits, tasks: list[str], seed: int, q_fixed: RankQueries | None, k_max: int,
-                  samples_per_k: int, search_roles: tuple[str, str]) -> SeedQueries:
+                  samples_per_k: int, search_roles: tuple[str, str] | None) -> SeedQueries:
     out = SeedQueries()
     for t in tasks:
         if t == QUERY_TASK:
@@ -238,7 +239,9 @@ def _split_text(fractions: tuple[float, float, float]) -> str:
 
 
 def _protocol(tasks: list[str], seeds: list[int], fixed: Splits | None, fractions: tuple[float, float, float],
-              k_max: int, samples_per_k: int, search_roles: tuple[str, str], queries: Any) -> dict[str, Any]:
+              k_max: int, samples_per_k: int, search_roles: tuple[str, str] | None,
+              queries: Any) -> dict[str, Any]:
+    a, b = search_roles or ("", "")
     return {
         "tasks": tasks, "seeds": seeds,
         "split": fixed.how if fixed is not None else
@@ -248,10 +251,10 @@ def _protocol(tasks: list[str], seeds: list[int], fixed: Splits | None, fraction
         "probabilities": PROTOCOL_TEXT["probabilities"],
         "known_k": {"k_max": k_max, "samples_per_k": samples_per_k,
                     "novelty": "known pairs not a subset of any train or valid observation"} if "known-k" in tasks else None,
-        "object_search": {"roles": list(search_roles),
-                          "hits": "own (room, location) of the observation within the top K",
+        "object_search": {"roles": [a, b],
+                          "hits": f"own ({a}, {b}) of the observation within the top K",
                           "hits_any": "any acceptable pair (same object, same knowns, in test) within the top K",
-                          "modes": "product = p(room|k) p(loc|k); joint = p(room|k) p(loc|room,k) (exact_joint only)"}
+                          "modes": f"product = p({a}|k) p({b}|k); joint = p({a}|k) p({b}|{a},k) (exact_joint only)"}
         if "object-search" in tasks else None,
         "queries_file": str(queries) if queries is not None else None,
         "torch_threads": _torch_threads(),

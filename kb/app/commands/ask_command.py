@@ -1,7 +1,7 @@
 """``linkkb ask "find a clean glass cup"``: a command in English instead of role=value pairs.
 
 The language adapter (``linkkb.adapters.language``) turns the command into a query; object-search
-commands (find, where, bring, ...) are answered with ranked (room, location) pairs by
+commands (find, where, bring, ...) are answered with ranked places (the schema's search targets) by
 ``kb.search``, questions ("what is the box made of?") with the distribution over the asked role.
 Words that cannot be grounded stop the command with an error naming them (``--partial`` answers
 with the rest and prints them as a warning).
@@ -38,11 +38,11 @@ def answer_command(kb, text: str, reasoner, top: int, as_json: bool, partial: bo
              **{r: "one of " + ",".join(v) for r, v in parse.any_of.items()},
              **{r: "not " + ",".join(v) for r, v in parse.negated.items()}}
     head = f"{text!r} -> {{{', '.join(f'{r}: {v}' for r, v in shown.items())}}} -> {', '.join(parse.targets)} ?"
-    if set(parse.targets) <= {"room", "location"}:
+    if set(parse.targets) <= set(kb.schema.domain.search_targets):
         result = kb.search(query, reasoner=reasoner, top_k=top)
         if as_json:
             print(json.dumps({"command": text, "parse": parse.as_dict(), "mode": result.mode,
-                              "hits": [[h.room, h.location, h.probability] for h in result]}))
+                              "hits": [[*h.values, h.probability] for h in result]}))
             return 0
         print(f"{head} ({result.reasoner}, {result.mode})")
         print(result.table(top))

@@ -33,8 +33,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="evaluate exactly the queries of this JSONL file instead of generating them")
     p.add_argument("--k-max", type=int, default=17, metavar="K", help="known-k: largest k (default 17)")
     p.add_argument("--samples", type=int, default=500, metavar="N", help="known-k: samples per k (default 500)")
-    p.add_argument("--search-roles", default="room,location", metavar="ROOM,LOCATION",
-                   help="object search: the two roles whose value pairs are ranked (default: room,location)")
+    p.add_argument("--search-roles", default=None, metavar="OUTER,INNER",
+                   help="object search: the two roles whose value pairs are ranked (default: the schema's "
+                        "search targets, lk:searchTargets)")
     p.add_argument("--set", action="append", default=[], metavar="REASONER.KEY=VALUE",
                    help="reasoner config override (VALUE is JSON, else a string), e.g. link-ae.epochs=20")
     p.add_argument("--json", default=None, metavar="FILE", help="write the full results as JSON")
@@ -80,8 +81,8 @@ def run(args: argparse.Namespace) -> int:
         with open_kb(args, read_only=True) as kb:
             data, schema = kb.dataset(), kb.schema
     reasoners = [r.strip() for r in args.reasoners.split(",") if r.strip()]
-    search_roles = tuple(r.strip() for r in args.search_roles.split(","))
-    if len(search_roles) != 2:
+    search_roles = None if args.search_roles is None else tuple(r.strip() for r in args.search_roles.split(","))
+    if search_roles is not None and len(search_roles) != 2:
         raise DataFormatError(f"--search-roles takes two role names, e.g. room,location; got {args.search_roles!r}")
     config = EvalConfig(reasoners=reasoners, task=args.task, seeds=args.seeds,
                         data=data, schema=schema, queries=args.queries,

@@ -18,7 +18,8 @@ HELP = "predict roles for the KB's objects with the stored model and write them 
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--roles", default="room,location", help="roles to predict, comma-separated (default room,location)")
+    p.add_argument("--roles", default=None,
+                   help="roles to predict, comma-separated (default: the schema's lk:inferRoles, room,location for link)")
     p.add_argument("--objects", nargs="+", default=None, metavar="ID", help="object ids (default: every object)")
     p.add_argument("--reasoner", default="link-ar", help="reasoner whose stored model answers (default link-ar)")
     p.add_argument("--top", type=positive_int, default=5, help="predictions kept per object and role (default 5)")
@@ -32,9 +33,9 @@ def run(args: argparse.Namespace) -> int:
 
     if not uses_kb(args):
         raise DataFormatError("linkkb infer writes into a KB: give --kb DIR or --store sparql --endpoint URL")
-    roles = [r.strip() for r in args.roles.split(",") if r.strip()]
+    roles = None if args.roles is None else [r.strip() for r in args.roles.split(",") if r.strip()]
     with cancellable(), open_kb(args, read_only=False) as kb:
-        for r in roles:
+        for r in roles or ():
             kb.schema.role(r)                              # unknown roles named before anything runs
         if kb.model_status(args.reasoner) is not None:
             with warnings.catch_warnings(record=True) as caught:

@@ -20,7 +20,7 @@ ServiceDep = Annotated[Service, Depends(get_service)]
 def query_of(known: Any, target: Any) -> Query:
     """The query of a request's ``known`` and ``target``; 422 naming the field that is wrong."""
     if target is None or target == [] or target == "":
-        raise ServiceError(422, "a query needs a target role (target: \"location\" or [\"room\", \"location\"])",
+        raise ServiceError(422, "a query needs a target role (target: a role name or a list of them)",
                            "target")
     try:
         return Query.make(known if known is not None else {}, target)
@@ -121,9 +121,9 @@ async def ask(body: AskRequest, service: ServiceDep) -> JSONResponse:
 
 @router.post("/search", response_model=SearchResponse, responses=errors(400, 401, 413, 422, 503))
 def search(body: SearchRequest, service: ServiceDep) -> JSONResponse:
-    """Ranked (room, location) pairs for a description of an object."""
+    """Ranked places (the schema's search targets, e.g. room and location) for a description of an object."""
     name = body.reasoner or service.reasoner
     with refused(422, "known"), service.read_lock:
         r = service.kb.search(body.known, reasoner=name, top_k=body.top_k)
-    hits = [{"room": h.room, "location": h.location, "probability": float(h.probability)} for h in r.hits]
+    hits = [h.as_dict() for h in r.hits]
     return JSONResponse({"hits": hits, "mode": r.mode, "reasoner": r.reasoner})
