@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
         kb.observe(builtin_observations()[:1])            # bayes knows the world's network; nothing to learn
     result = kb.search(query, reasoner=args.reasoner, top_k=None)
     home = home_from_dict(json.loads(open(args.home).read())) if args.home else example_home()
-    plan = plan_search(home, {(h.room, h.location): h.probability for h in result}, exact_limit=args.exact)
+    plan = plan_search(home, {h.values: h.probability for h in result}, exact_limit=args.exact)
     print(f"{args.command!r} -> {parse.as_dict()}  ({result.reasoner}, {result.mode})")
     print(f"start: {home.graph['start']}")
     print(plan.table())

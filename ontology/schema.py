@@ -104,8 +104,7 @@ class Schema:
         self._offsets = offsets
         self.n_roles = len(self.roles)
         self.n_values = offsets[-1]
-        self.domain: Domain = (domain or Domain()).resolved(lambda r: self.roles[self.role_id(r)].name,
-                                                            self.role_names)
+        self.domain: Domain = (domain or Domain()).resolved(self._domain_role, self.role_names)
         for p in self.domain.place_roles:
             r = self.roles[self._role_index[p]]
             if r.multi_valued or not r.mutable:
@@ -122,6 +121,12 @@ class Schema:
                     if alt:
                         table.setdefault(normalise(alt), offsets[i] + j)
             self._value_lookup.append(table)
+
+    def _domain_role(self, role: str) -> str:
+        try:
+            return self.roles[self.role_id(role)].name
+        except UnknownRoleError as e:
+            raise SchemaError(f"the schema's domain names a role it does not have: {e}") from None
 
     # ---- lookup -------------------------------------------------------------------------------
     def role_id(self, role: str) -> int:
@@ -297,10 +302,7 @@ class Schema:
             roles.append(Role(rname, tuple(values), flag(rnode, LK.multiValued), flag(rnode, LK.mutable),
                               text(rnode, LK.level, "object"), labels, synonyms, tuple(aliases), bins))
             role_nodes[rnode] = rname
-        try:
-            return cls(roles, name=name, domain=domain_from_graph(g, node, role_nodes))
-        except UnknownRoleError as e:
-            raise SchemaError(f"{path}: {e}") from None
+        return cls(roles, name=name, domain=domain_from_graph(g, node, role_nodes))
 
     @classmethod
     def infer(cls, pair_lists: Iterable[Iterable[tuple[str, str]]], name: str = "inferred") -> "Schema":

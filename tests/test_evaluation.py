@@ -273,7 +273,8 @@ def test_real_bayes_is_not_applicable_off_the_builtin_world(toy_file):
 
 def test_json_holds_every_query_rank_and_recomputes_the_mrr(toy_file, tmp_path):
     res = evaluate([ById, Uniform], task="missing-one,known-k,object-search", data=toy_file,
-                   schema="infer", seeds="0-1", samples_per_k=20)
+                   schema="infer", seeds="0-1", samples_per_k=20,
+                   search_roles=("room", "location"))      # an inferred schema declares no search targets
     path = res.write_json(tmp_path / "r.json")
     data = json.loads(path.read_text())
     assert data["protocol"]["ties"].startswith("ties: realistic rank")
@@ -300,12 +301,12 @@ def test_object_search_own_and_acceptable_pairs():
                pairs("class=cup color=red room=bath location=shelf"),
                pairs("class=bowl color=red room=bath location=table")], "test", "o")
     test.object_ids[:] = ["x", "x", "y"]                   # the two cups are one object in one state
-    q = object_search_queries(Splits(test.subset([]), test.subset([]), test, "files"))
+    q = object_search_queries(Splits(test.subset([]), test.subset([]), test, "files"), ("room", "location"))
     n_loc = 3
     assert q.own.tolist() == [0 * n_loc + 0, 1 * n_loc + 1, 1 * n_loc + 2]
     assert [set(np.flatnonzero(a)) for a in q.acceptable] == [{0, 4}, {0, 4}, {5}]
     train = ds([pairs("class=cup color=red room=kitchen location=sink")], "train", "t")
-    res = evaluate([ById, Uniform], task="object-search", train=train, test=test)
+    res = evaluate([ById, Uniform], task="object-search", train=train, test=test, search_roles=("room", "location"))
     byid = res.get("by-id").runs[0].tasks["object-search"]
     # by-id ranks the pair (bath, table) first, then (bath, shelf): flat order 5, 4, 3, 2, 1, 0
     assert byid.queries["rank_own_product"] == [6.0, 2.0, 1.0]
@@ -328,6 +329,7 @@ def test_cli_end_to_end_with_inferred_schema(toy_file, tmp_path, capsys):
     out_json, plots = tmp_path / "r.json", tmp_path / "plots"
     rc = _cli(["evaluate", "--reasoners", "prior,cooccur,bayes", "--task", "all",
                "--seeds", "0-1", "--data", str(toy_file), "--schema", "infer", "--samples", "20",
+               "--search-roles", "room,location",             # an inferred schema declares none
                "--json", str(out_json), "--plots", str(plots), "--quiet"])
     out = capsys.readouterr().out
     assert rc == 0

@@ -30,7 +30,7 @@ def test_search_uses_the_joint_for_exact_reasoners(kb, bayes):
     r = kb.search({"class": "cup", "material": "glass"}, reasoner=bayes, top_k=None)
     assert r.mode == "joint"
     joint = kb.ask({"class": "cup", "material": "glass"}, target=["room", "location"], reasoner=bayes)
-    assert [(h.room, h.location) for h in r][:10] == list(joint.values[:10])
+    assert [h.values for h in r][:10] == list(joint.values[:10])
     assert sum(h.probability for h in r) == pytest.approx(1.0)
 
 
@@ -39,13 +39,13 @@ def test_search_product_mode_is_the_papers_product_of_marginals(kb, bayes):
     room = kb.ask({"class": "cup"}, target="room", reasoner=bayes)
     loc = kb.ask({"class": "cup"}, target="location", reasoner=bayes)
     for h in r:
-        assert h.probability == pytest.approx(room[h.room] * loc[h.location])
+        assert h.probability == pytest.approx(room[h["room"]] * loc[h["location"]])
     assert [h.probability for h in r] == sorted((h.probability for h in r), reverse=True)
 
 
 def test_search_with_given_room_ranks_locations(kb, bayes):
     r = kb.search({"class": "can", "room": "kitchen"}, reasoner=bayes)
-    assert r.mode == "given-room" and {h.room for h in r} == {"kitchen"}
+    assert r.mode == "given-room" and {h["room"] for h in r} == {"kitchen"}
 
 
 def test_search_takes_soft_evidence(kb, bayes):
@@ -86,7 +86,7 @@ def test_plan_renormalises_over_the_home_and_reports_the_rest():
 
 def test_plan_for_a_kb_answer_on_the_example_home(kb, bayes):
     r = kb.search({"class": "cup", "cleanliness": "dirty"}, reasoner=bayes, top_k=None)
-    plan = plan_search(example_home(), {(h.room, h.location): h.probability for h in r}, exact_limit=8)
+    plan = plan_search(example_home(), {h.values: h.probability for h in r}, exact_limit=8)
     assert len(plan.order) == len(set(plan.order)) and not plan.exact
 
 

@@ -48,7 +48,7 @@ class SearchHit:
 @dataclass(frozen=True)
 class SearchResult:
     hits: tuple[SearchHit, ...]
-    mode: str                       # "joint" | "product" | "given-<role>[+<role>]"
+    mode: str                       # "joint" | "product" | "given-<role>[+<role>]" | "marginal"
     reasoner: str
     roles: tuple[str, ...] = ()
 
@@ -91,7 +91,8 @@ def search(kb, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = "link
     if len(free) == 1:
         d = kb.answer_with(model, [make(free)], None)[0]
         hits = [hit([v], p) for v, p in d]
-        how = "given-" + "+".join(r for r in targets if r in given)
+        fixed = [r for r in targets if r in given]
+        how = "given-" + "+".join(fixed) if fixed else "marginal"      # one target: its own distribution
         return SearchResult(tuple(hits[:top_k] if top_k else hits), how, model.name, targets)
     use_joint = mode == "joint" or (mode == "auto" and bool(getattr(model, "exact_joint", False)))
     if use_joint:

@@ -47,6 +47,12 @@ def evaluate(config: "EvalConfig | str | Sequence[str | type[Reasoner]] | None" 
     base = fixed.train if fixed is not None else full
     assert base is not None
     q_fixed = read_query_file(cfg.queries, base.schema) if cfg.queries is not None else None
+    if (cfg.task == "all" and cfg.search_roles is None and "object-search" in tasks
+            and len(base.schema.domain.search_targets) != 2):
+        tasks.remove("object-search")             # "all" means every task the schema supports
+        if cfg.report is not None:
+            cfg.report(f"schema {base.schema.name!r} declares no two search targets (lk:searchTargets): "
+                       f"object-search is not run (give search_roles to run it)")
 
     t_load = time.perf_counter()
     results, classes = _reasoners(cfg.reasoners, configs, base.name, cfg.report)   # imports plugins (torch)
