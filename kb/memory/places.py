@@ -11,8 +11,8 @@ and each coarser one (room) follows from it:
 ``P_t`` is the temporal predictive of the finest place role; ``N`` counts how often the KB's
 observations reported the two together (the KB's own joint distribution); ``own`` counts the
 object's own such reports (its habit), so an object kept on the office shelf is found there, not in
-whichever room most shelves are in. The place roles and their order (outermost first) come from the
-schema's declared place structure where it has one, else the household's room, location.
+whichever room most shelves are in. The place roles and their order (outermost first) are the
+schema's declared ones (``schema.domain.place_roles``).
 """
 
 from __future__ import annotations
@@ -24,14 +24,9 @@ import numpy as np
 
 from linkkb.ontology.histories import History
 
-DEFAULT_PLACES = ("room", "location")
-
-
 def place_roles(schema: Any) -> list[int]:
-    """The place role ids, outermost first (the schema's declared ones, else room and location)."""
-    domain = getattr(schema, "domain", None)
-    names = tuple(getattr(domain, "place_roles", ()) or ()) or DEFAULT_PLACES
-    return [schema.role_id(n) for n in names if n in schema.role_names]
+    """The place role ids, outermost first (the schema's declared ones)."""
+    return [schema.role_id(n) for n in schema.domain.place_roles]
 
 
 def place_counts(schema: Any, observed: Any) -> dict[tuple[int, int], np.ndarray]:
