@@ -26,8 +26,7 @@ from linkkb.facts import predictions as kbpredictions
 from linkkb.facts import reading, writing
 from linkkb.facts.writing import ImportResult
 from linkkb.facts.encoding import ObservationCodec, ObservationLike, as_observations
-from linkkb.memory.defaults import memory_reasoner
-from linkkb.memory.objects import memory_of, observed_more
+from linkkb.memory.objects import memory_of, memory_reasoner, observed_more
 from linkkb.models.cache import ModelCache, StaleModelWarning
 from linkkb.facts.rdf import Encoder, Run, now
 from linkkb.facts.reading import KBStats, RoleStats
@@ -233,9 +232,9 @@ class KnowledgeBase:
         items = as_observations(observations, object_id, time)
         if not items:
             return []
-        before = self.data_version
-        done = ingest(self, numbered(items), source, extra_lines=extra_lines, keep_nodes=True, total=len(items),
-                      progress=progress and len(items) >= 2000, report=report)
+        before, done = self.data_version, ingest(self, numbered(items), source, extra_lines=extra_lines,
+                                                 keep_nodes=True, total=len(items),
+                                                 progress=progress and len(items) >= 2000, report=report)
         observed_more(self, before, items, done)             # object memory folds them in
         return done.nodes
 
@@ -424,10 +423,9 @@ class KnowledgeBase:
     def ask(self, known: "Mapping | Sequence | str | Query", target: "str | Sequence[str] | None" = None,
             reasoner: "str | Any | None" = None, top_k: int | None = None, write: bool = False,
             about: str | None = None, object: object = None, at: object = None) -> Distribution:
-        """Answer one query: the distribution over the target role's values (or, for several
-        targets, over value tuples: p(a|k) p(b|a,k) ...). ``write=True`` stores the answer as
-        predictions about the observation ``about``. ``object=ID`` (and ``at=TIME``): about that
-        known object at that time (:mod:`linkkb.memory`); ``at`` without ``object`` is an error."""
+        """Answer one query: the distribution over the target role's values (or, for several targets,
+        over value tuples: p(a|k) p(b|a,k) ...). ``write=True`` stores the answer as predictions about
+        the observation ``about``. ``object=ID`` (and ``at=TIME``): about that known object then."""
         if object is not None or at is not None:
             return memory_of(self).ask_query(known, target, object, at, memory_reasoner(self, reasoner))
         query = known if isinstance(known, Query) else Query.make(known, target if target is not None else ())

@@ -117,27 +117,17 @@ class Encoder:
         self._g = g
 
     def observation(self, node: str, value_ids: Iterable[int], object_id: str, instance_id: str | None,
-<<<<<<< HEAD
-                    time: str | None, run: str) -> str:
-        """The N-Quads text of one observation node (value ids already validated); an untimed
-        observation (``time`` None) gets no ``prov:generatedAtTime``: the KB never invents a time."""
-=======
-                    time: str, run: str, extra: Sequence[tuple[str, str, str]] = ()) -> str:
+                    time: str | None, run: str, extra: Sequence[tuple[str, str, str]] = ()) -> str:
         """The N-Quads text of one observation node (value ids already validated) with its
-        ``extra`` triples (N-Triples terms; an empty subject is the node)."""
->>>>>>> main
+        ``extra`` triples (N-Triples terms; an empty subject is the node). An untimed observation
+        (``time`` None) gets no ``prov:generatedAtTime``: the KB never invents a time."""
         s, g = f"<{node}> ", self._g
         iid = f"{s}{self._iid} {nt_literal(instance_id)} {g} .\n" if instance_id is not None else ""
         at = f"{s}{self._at} {nt_literal(time, XSD_DATETIME)} {g} .\n" if time is not None else ""
         pairs = self._pairs
         more = [f"{t + ' ' if t else s}{p} {o} {g} .\n" for t, p, o in extra]
         return "".join([f"{s}{self._obs_type}{s}{self._of} <{object_iri(object_id)}> {g} .\n{iid}",
-<<<<<<< HEAD
-                        *[s + pairs[v] for v in value_ids], f"{s}{self._by} <{run}> {g} .\n{at}"])
-=======
-                        *[s + pairs[v] for v in value_ids], *more,
-                        f"{s}{self._by} <{run}> {g} .\n{s}{self._at} {nt_literal(time, XSD_DATETIME)} {g} .\n"])
->>>>>>> main
+                        *[s + pairs[v] for v in value_ids], *more, f"{s}{self._by} <{run}> {g} .\n{at}"])
 
     def decode_parts(self, node: str, props: Sequence[tuple[str, object]]
                      ) -> tuple[list[int], str | None, str | None, str | None, str | None]:

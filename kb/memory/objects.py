@@ -36,7 +36,9 @@ from linkkb.ontology import Distribution, Query, QueryError, suggest
 from linkkb.ontology.histories import History, format_time, parse_time
 
 from . import places, state, temporal_store
-from .defaults import untimed_note
+from .defaults import memory_reasoner, untimed_note
+
+__all__ = ["ObjectDistribution", "ObjectMemory", "memory_of", "memory_reasoner", "observed_more"]
 from .finding import Finder
 
 _MEMORIES: "weakref.WeakKeyDictionary[Any, ObjectMemory]" = weakref.WeakKeyDictionary()
