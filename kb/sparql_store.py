@@ -35,7 +35,6 @@ and QLever do this already); the KB's own queries name their graphs. See ``docs/
 
 from __future__ import annotations
 
-import io
 import itertools
 import os
 import tempfile
@@ -46,12 +45,14 @@ from typing import Iterable, Iterator, Sequence
 
 from linkkb.ontology import DataFormatError, QueryError
 
-from .store import FORMATS, SelectResult, Store, StoreError, oxigraph_value, terms_of_answer, with_prefixes
+from .remote_answers import GRAPH_TYPES, BoundedReader, RemoteResult, media_type, parse_answer, read_capped, snippet
+from .store import FORMATS, SelectResult, Store, StoreError, oxigraph_value, with_prefixes
 
 STAGING_PREFIX = "urn:linkkb:staging:"
 RESULTS_JSON = "application/sparql-results+json"
 N_TRIPLES = "application/n-triples"
 N_QUADS = "application/n-quads"
+MAX_REDIRECTS = 10
 
 
 class SparqlStore(Store):
@@ -61,7 +62,8 @@ class SparqlStore(Store):
 
     def __init__(self, endpoint: str | None = None, update: str | None = None, gsp: str | None = None,
                  auth: tuple[str, str] | None = None, token: str | None = None, timeout: float = 30.0,
-                 retries: int = 3, chunk_bytes: int = 4 << 20) -> None:
+                 retries: int = 3, chunk_bytes: int = 4 << 20, max_bytes: int = 64 << 20,
+                 max_rows: int = 1_000_000, max_graph_bytes: int = 1 << 30) -> None:
         try:
             import httpx
         except ImportError:
@@ -86,9 +88,12 @@ class SparqlStore(Store):
         headers = {"User-Agent": "linkkb"}
         if token:
             headers["Authorization"] = f"Bearer {token}"
-        self.retries, self.chunk_bytes = max(1, retries), chunk_bytes
+        self.retries, self.chunk_bytes, self.timeout = max(1, retries), chunk_bytes, timeout
+        self.max_bytes, self.max_rows, self.max_graph_bytes = max_bytes, max_rows, max_graph_bytes
         self._quads_ok = True                 # the GSP URL takes N-Quads POSTs (until it refuses one)
-        self._client = httpx.Client(auth=auth, headers=headers, timeout=timeout)
+        self._union: "bool | None" = None     # whether the default graph is the union (asked once)
+        self._client = httpx.Client(auth=auth, headers=headers, timeout=timeout, follow_redirects=True,
+                                    max_redirects=MAX_REDIRECTS)
 
     def options(self) -> dict:
         """The URLs (never the credentials): what ``kb.json`` records to reopen the KB."""
@@ -98,39 +103,57 @@ class SparqlStore(Store):
         return f"SparqlStore({self.query_url!r})"
 
     # ---- HTTP with a bounded retry -----------------------------------------------------------------
-    def _send(self, method: str, url: str, what: str, stream: bool = False, allow: tuple = (), **kw):
+    def _send(self, method: str, url: str, what: str, stream: bool = False, allow: tuple = (),
+              deadline: float | None = None, **kw):
         """One request; connection failures and 5xx answers are retried ``retries`` times with a
         growing pause, then reported naming the URL. A 4xx answer is the store refusing the request:
-        reported at once with the store's own message."""
+        reported at once with the store's own message. With ``deadline`` (a ``time.monotonic()``
+        value) all tries together end by then, and the answer is read whole (at most ``max_bytes``)
+        and returned as ``(media type, bytes)``; without, the response is returned (streamed when
+        ``stream``)."""
         httpx = self._httpx
         last = ""
         for attempt in range(self.retries):
             if attempt:
                 time.sleep(0.2 * 2 ** (attempt - 1))
+            left = self.timeout if deadline is None else deadline - time.monotonic()
+            if left <= 0:
+                raise StoreError(f"the SPARQL store at {url} did not answer the {what} within {self.timeout:g} s "
+                                 f"({last or 'no answer'}); raise the store's timeout (--endpoint-timeout)")
             try:
-                req = self._client.build_request(method, url, **kw)
-                r = self._client.send(req, stream=stream)
+                req = self._client.build_request(method, url, timeout=min(self.timeout, left), **kw)
+                r = self._client.send(req, stream=True)
+                if self._answered(r, url, what, allow):
+                    if deadline is None:
+                        if not stream:
+                            r.read()
+                        return r
+                    return media_type(r), read_capped(r, url, self.max_bytes, deadline)
+            except httpx.TooManyRedirects:
+                raise StoreError(f"the SPARQL store at {url} redirects in a loop (more than {MAX_REDIRECTS} "
+                                 "redirects); check the endpoint URL") from None
             except httpx.TransportError as e:
                 last = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
                 continue
-            if r.status_code in allow:
-                return r
-            if r.status_code >= 500:
-                last = f"HTTP {r.status_code}: {_body(r)}"
-                r.close()
-                continue
-            if r.status_code in (401, 403):
-                text = _body(r)
-                r.close()
-                raise StoreError(f"the SPARQL store at {url} refused the credentials (HTTP {r.status_code}): "
-                                 f"{text}; set auth/token or LINKKB_SPARQL_USER/PASSWORD/TOKEN")
-            if r.status_code >= 400:
-                text = _body(r)
-                r.close()
-                cls = QueryError if r.status_code == 400 else StoreError
-                raise cls(f"the SPARQL store at {url} rejected the {what} (HTTP {r.status_code}): {text}")
-            return r
+            except httpx.HTTPError as e:
+                raise StoreError(f"the SPARQL store at {url} cannot be used: {type(e).__name__}: {e}") from None
+            last = f"HTTP {r.status_code}: {_body(r)}"
+            r.close()
         raise StoreError(f"the SPARQL store at {url} does not answer ({self.retries} tries): {last}")
+
+    def _answered(self, r, url: str, what: str, allow: tuple) -> bool:
+        """Whether ``r`` is the answer (True), a failure worth another try (False, 5xx), or raise."""
+        if r.status_code in allow or 200 <= r.status_code < 300:
+            return True
+        if r.status_code >= 500:
+            return False
+        text = _body(r)
+        r.close()
+        if r.status_code in (401, 403):
+            raise StoreError(f"the SPARQL store at {url} refused the credentials (HTTP {r.status_code}): "
+                             f"{text}; set auth/token or LINKKB_SPARQL_USER/PASSWORD/TOKEN")
+        cls = QueryError if r.status_code == 400 else StoreError
+        raise cls(f"the SPARQL store at {url} rejected the {what} (HTTP {r.status_code}): {text}")
 
     def _update(self, text: str) -> None:
         self._send("POST", self.update_url, "update", data={"update": text}).close()
@@ -210,11 +233,17 @@ class SparqlStore(Store):
     def _try_post(self, content) -> "str | None":
         """POST ``content`` (bytes or an iterator of them) as N-Quads: "" when stored, "HTTP <code>:
         <body>" when the store answered otherwise, None when the connection failed."""
+        httpx = self._httpx
         try:
-            r = self._client.post(self.gsp_url, content=content, headers={"Content-Type": N_QUADS})
-        except self._httpx.TransportError:
+            req = self._client.build_request("POST", self.gsp_url, content=content, headers={"Content-Type": N_QUADS})
+            r = self._client.send(req, stream=True)
+        except httpx.TransportError:
             return None
+        except httpx.HTTPError as e:
+            raise StoreError(f"the SPARQL store at {self.gsp_url} cannot take the graph store write: "
+                             f"{type(e).__name__}: {e}") from None
         if r.status_code < 300:
+            r.close()
             return ""
         if r.status_code in (401, 403):
             raise StoreError(f"the SPARQL store at {self.gsp_url} refused the credentials (HTTP {r.status_code}): "
@@ -267,58 +296,68 @@ class SparqlStore(Store):
                     named_graphs: Sequence[str] | None = None, base_iri: str | None = None):
         """The store's answer parsed by pyoxigraph (SPARQL JSON results or N-Triples); the protocol
         dataset travels as ``default-graph-uri`` / ``named-graph-uri``."""
-        import pyoxigraph as ox
-
         data: dict[str, object] = {"query": with_prefixes(_with_base(sparql, base_iri))}
         if default_graph is not None or named_graphs is not None:
             data.update({"default-graph-uri": list(default_graph or ()), "named-graph-uri": list(named_graphs or ())})
-        r = self._send("POST", self.query_url, "query", data=data,
-                       headers={"Accept": f"{RESULTS_JSON}, {N_TRIPLES};q=0.9"})
-        ctype = r.headers.get("content-type", "").split(";")[0].strip()
-        if ctype in (RESULTS_JSON, "application/json"):
-            try:
-                return terms_of_answer(ox.parse_query_results(r.content, format=ox.QueryResultsFormat.JSON))
-            except SyntaxError as e:
-                raise StoreError(f"the SPARQL store at {self.query_url} sent invalid SPARQL JSON: {e}") from None
-        return list(ox.parse(r.content, format=ox.RdfFormat.N_TRIPLES))
+        ctype, body = self._send("POST", self.query_url, "query", data=data, deadline=time.monotonic() + self.timeout,
+                                 headers={"Accept": f"{RESULTS_JSON}, {N_TRIPLES};q=0.9"})
+        return parse_answer(body, ctype, self.query_url, self.max_rows)
 
     def query(self, sparql: str, functions: "dict | None" = None):
         answer = self.query_terms(sparql)
         if isinstance(answer, SelectResult):
-            return SelectResult(answer.variables, ({n: None if row.get(n) is None else oxigraph_value(row[n])
-                                                    for n in answer.variables} for row in answer))
+            return RemoteResult(self.query_url, answer.variables,
+                                ({n: None if row.get(n) is None else oxigraph_value(row[n]) for n in answer.variables}
+                                 for row in answer))
         if isinstance(answer, bool):
             return answer
         return [(oxigraph_value(t.subject), oxigraph_value(t.predicate), oxigraph_value(t.object)) for t in answer]
 
-    def _parse(self, stream) -> Iterator[tuple]:
+    def _graph_stream(self, r, url: str) -> Iterator:
+        """The triples of a streamed graph answer as pyoxigraph terms, parsed as they arrive (at
+        most ``max_graph_bytes``); an answer that is not RDF is refused with its start."""
         import pyoxigraph as ox
 
-        for t in ox.parse(stream, format=ox.RdfFormat.N_TRIPLES):
-            yield oxigraph_value(t.subject), oxigraph_value(t.predicate), oxigraph_value(t.object), None
+        fmt = GRAPH_TYPES.get(media_type(r) or "application/n-triples")
+        try:
+            if fmt is None:
+                raise StoreError(f"the SPARQL store at {url} answered a graph read with {media_type(r)}, not "
+                                 f"RDF (is it a SPARQL endpoint?): {snippet(_start(r))}")
+            try:
+                for t in ox.parse(BoundedReader(r, url, self.max_graph_bytes), format=getattr(ox.RdfFormat, fmt)):
+                    yield t
+            except SyntaxError as e:
+                raise StoreError(f"the SPARQL store at {url} sent invalid {fmt.replace('_', '-')}: {e}") from None
+        finally:
+            r.close()
 
     def triples(self, graph: str) -> Iterator[tuple[str, str, object]]:
         """Every triple of a named graph, streamed (GSP GET, else a CONSTRUCT query)."""
-        if self.gsp_url:
+        for t in self._graph_terms(graph, gsp=True):
+            yield str(oxigraph_value(t.subject)), str(oxigraph_value(t.predicate)), oxigraph_value(t.object)
+
+    def _graph_terms(self, graph: str, gsp: bool = False) -> Iterator:
+        """The triples of a named graph as pyoxigraph terms, parsed as they stream in (a GSP GET
+        when ``gsp`` and there is a GSP URL, else a CONSTRUCT query)."""
+        if gsp and self.gsp_url:
             r = self._send("GET", self.gsp_url, "graph read", stream=True, allow=(404,), params={"graph": graph},
                            headers={"Accept": N_TRIPLES})
             if r.status_code == 404:              # GSP: a graph that does not exist
                 r.close()
                 return
-        else:
-            r = self._send("POST", self.query_url, "query", stream=True,
-                           data={"query": f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ GRAPH <{graph}> {{ ?s ?p ?o }} }}"},
-                           headers={"Accept": N_TRIPLES})
-        try:
-            for s, p, o, _ in self._parse(_ResponseReader(r)):
-                yield str(s), str(p), o
-        finally:
-            r.close()
+            yield from self._graph_stream(r, self.gsp_url)
+            return
+        r = self._send("POST", self.query_url, "query", stream=True,
+                       data={"query": f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ GRAPH <{graph}> {{ ?s ?p ?o }} }}"},
+                       headers={"Accept": N_TRIPLES})
+        yield from self._graph_stream(r, self.query_url)
 
     def count(self, graph: str | None = None) -> int:
         where = f"GRAPH <{graph}> {{ ?s ?p ?o }}" if graph else "GRAPH ?g { ?s ?p ?o }"
-        rows = self.query(f"SELECT (COUNT(*) AS ?n) WHERE {{ {where} }}")
-        return int(rows[0]["n"])
+        n = self.query(f"SELECT (COUNT(*) AS ?n) WHERE {{ {where} }}")[0]["n"]
+        if not isinstance(n, int) or isinstance(n, bool):
+            raise StoreError(f"the SPARQL store at {self.query_url} answered a COUNT with {n!r}, not a number")
+        return n
 
     def dump(self, path: str | Path, fmt: str, graphs: Sequence[str]) -> None:
         """Read the graphs into a local Oxigraph store and write them from there."""
@@ -334,18 +373,6 @@ class SparqlStore(Store):
             local.add_quads(ox.Quad(t.subject, t.predicate, t.object, graph) for t in self._graph_terms(g))
         local.dump(path, fmt, graphs)
 
-    def _graph_terms(self, graph: str) -> Iterator:
-        """The triples of a named graph as pyoxigraph terms, parsed as they stream in."""
-        import pyoxigraph as ox
-
-        r = self._send("POST", self.query_url, "query", stream=True,
-                       data={"query": f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ GRAPH <{graph}> {{ ?s ?p ?o }} }}"},
-                       headers={"Accept": N_TRIPLES})
-        try:
-            yield from ox.parse(_ResponseReader(r), format=ox.RdfFormat.N_TRIPLES)
-        finally:
-            r.close()
-
     def close(self) -> None:
         client = getattr(self, "_client", None)
         if client is not None:
@@ -360,13 +387,26 @@ class SparqlStore(Store):
 
 
 # ---- helpers ---------------------------------------------------------------------------------------
-def _body(r) -> str:
+def _start(r, limit: int = 1 << 16) -> bytes:
+    """At most ``limit`` bytes of a (streamed) body: an error page is read no further."""
+    data = b""
     try:
-        text = r.read().decode("utf-8", "replace")
+        for part in r.iter_bytes(4096):
+            data += part
+            if len(data) >= limit:
+                break
     except Exception:  # noqa: BLE001 - a broken body is reported as such
-        return "(no readable body)"
-    text = " ".join(text.split())
-    return text[:500] + ("..." if len(text) > 500 else "") if text else "(empty body)"
+        pass
+    return data[:limit]
+
+
+def _body(r) -> str:
+    """The start of an error answer's body on one line, for a message."""
+    data = _start(r)
+    if not data:
+        return "(empty body)"
+    text = " ".join(data.decode("utf-8", "replace").split())
+    return text[:500] + ("..." if len(text) > 500 else "")
 
 
 class _SpooledBody:
@@ -428,27 +468,3 @@ def _insert_data(chunk: dict[str, list[str]]) -> str:
 def _with_base(text: str, base_iri: str | None) -> str:
     """The query or update with a BASE declaration first, when a base IRI is given."""
     return f"BASE <{base_iri}>\n{text}" if base_iri else text
-
-
-class _ResponseReader(io.RawIOBase):
-    """A file-like view of a streamed HTTP body, so big graphs parse as they arrive."""
-
-    def __init__(self, response) -> None:
-        self._it = response.iter_bytes(1 << 20)
-        self._buf, self._off = b"", 0
-
-    def readable(self) -> bool:
-        return True
-
-    def readinto(self, b) -> int:  # type: ignore[override]
-        while self._off >= len(self._buf):
-            self._buf = next(self._it, None)
-            self._off = 0
-            if self._buf is None:
-                self._buf = b""
-                return 0
-        n = min(len(b), len(self._buf) - self._off)
-        b[:n] = memoryview(self._buf)[self._off:self._off + n]
-        self._off += n
-        return n
-
