@@ -3,7 +3,7 @@
 A remote store is another program, possibly broken, misconfigured or hostile: a proxy's HTML login
 page with status 200, an answer with other variables than asked, a result that never ends, a body
 cut short. Everything it sends goes through here, so that each of these ends as one
-:class:`~linkkb.store.StoreError` naming the endpoint, and memory stays bounded whatever it sends:
+:class:`~linkkb.store.base.StoreError` naming the endpoint, and memory stays bounded whatever it sends:
 
 - a query answer is read into memory only up to ``max_bytes`` and parsed only up to ``max_rows``
   rows, and must be complete by its deadline (the store's ``timeout``);
@@ -21,7 +21,7 @@ import io
 import time
 from typing import Any, Iterable, Sequence
 
-from .store import SelectResult, StoreError, terms_of_answer
+from linkkb.store.base import SelectResult, StoreError, terms_of_answer
 
 #: Media types of SELECT / ASK answers -> pyoxigraph QueryResultsFormat attribute.
 RESULT_TYPES = {"application/sparql-results+json": "JSON", "application/json": "JSON",
