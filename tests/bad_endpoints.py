@@ -11,7 +11,8 @@ store): ``http://127.0.0.1:PORT/<mode>/query``. The modes:
 - ``redirect``: 302 to itself, for ever;
 - ``bad-xml``: 200 ``application/sparql-results+xml`` that is not XML;
 - ``truncated``: 200 SPARQL JSON whose body stops before its Content-Length;
-- ``silent``: accepts the request and never answers.
+- ``silent``: accepts the request and never answers;
+- ``many-rows``: a valid SPARQL JSON answer of 5,000 rows of ``?n`` (not a failure: for row caps).
 
 This is a real socket server (``http.server``), not a mock: the client's HTTP stack, timeouts and
 limits all run as they would against a real endpoint.
@@ -109,6 +110,9 @@ class _Handler(BaseHTTPRequestHandler):
         self.wfile.write(body)
         self.wfile.flush()
         self.close_connection = True
+
+    def _many_rows(self) -> None:
+        self._send(200, JSON, b'{"head":{"vars":["n"]},"results":{"bindings":[' + _ROW * 4999 + _ROW[:-1] + b"]}}")
 
     def _silent(self) -> None:
         time.sleep(3600)

@@ -130,6 +130,9 @@ def guarded_query(kb: Any, query: str, timeout: float | None = DEFAULT_TIMEOUT, 
                              "reasoner inline; write the answers with kb.infer(...) and query lk:Prediction facts")
         functions = reasoner_functions(kb, reasoner)
 
+    if default_graph is None and named_graphs is None and not _names_dataset(query):
+        default_graph = named_graphs = kb.store.default_dataset()
+
     def run():
         try:
             answer = kb.store.query_terms(query, functions=functions, default_graph=default_graph,
@@ -140,3 +143,8 @@ def guarded_query(kb: Any, query: str, timeout: float | None = DEFAULT_TIMEOUT, 
         raise QueryError(f"the query failed: {why}")   # must not travel to another thread)
 
     return run_with_timeout(run, timeout)
+
+
+def _names_dataset(query: str) -> bool:
+    """Whether a query names its own dataset (FROM / FROM NAMED outside strings and comments)."""
+    return re.search(r"\bFROM\b", blanked(query), re.IGNORECASE) is not None

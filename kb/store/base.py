@@ -184,6 +184,11 @@ class Store:
         """An in-memory copy of every quad, on which an update can be tried before it is made here."""
         raise NotImplementedError
 
+    def default_dataset(self) -> "list[str] | None":
+        """The graphs to send as the dataset of a user query that names none, for a store whose
+        default graph is not the union of its graphs; None (the default) where it is."""
+        return None
+
     def query(self, sparql: str, functions: "dict | None" = None) -> "SelectResult | bool | list[tuple]":
         """SELECT -> :class:`SelectResult`, ASK -> bool, CONSTRUCT/DESCRIBE -> list of (s, p, o).
         The default graph is the union of all graphs; standard prefixes are predeclared.

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import re
 import tempfile
 import time
 import uuid
@@ -46,6 +47,7 @@ from typing import Iterable, Iterator, Sequence
 from linkkb.ontology import DataFormatError, QueryError
 
 from linkkb.store.base import FORMATS, Capabilities, SelectResult, Store, StoreError, oxigraph_value, with_prefixes
+from linkkb.store.nquads_body import SpooledBody, insert_data, split_graph, spooled_lines
 from linkkb.store.remote_answers import (GRAPH_TYPES, BoundedReader, RemoteResult, media_type, parse_answer,
                                          read_capped, snippet)
 
@@ -63,7 +65,7 @@ class SparqlStore(Store):
     capabilities = Capabilities(snapshot_reads=True)     # the server isolates its own requests
 
     def __init__(self, endpoint: str | None = None, update: str | None = None, gsp: str | None = None,
-                 auth: tuple[str, str] | None = None, token: str | None = None, timeout: float = 30.0,
+                 auth: tuple[str, str] | None = None, token: str | None = None, timeout: float | None = None,
                  retries: int = 3, chunk_bytes: int = 4 << 20, max_bytes: int = 64 << 20,
                  max_rows: int = 1_000_000, max_graph_bytes: int = 1 << 30) -> None:
         try:
@@ -90,6 +92,12 @@ class SparqlStore(Store):
         headers = {"User-Agent": "linkkb"}
         if token:
             headers["Authorization"] = f"Bearer {token}"
+        if timeout is None:
+            try:
+                timeout = float(os.environ.get("LINKKB_SPARQL_TIMEOUT") or 30.0)
+            except ValueError:
+                raise StoreError(f"LINKKB_SPARQL_TIMEOUT={os.environ['LINKKB_SPARQL_TIMEOUT']!r} is not a "
+                                 "number of seconds") from None
         self.retries, self.chunk_bytes, self.timeout = max(1, retries), chunk_bytes, timeout
         self.max_bytes, self.max_rows, self.max_graph_bytes = max_bytes, max_rows, max_graph_bytes
         self._quads_ok = True                 # the GSP URL takes N-Quads POSTs (until it refuses one)
@@ -106,13 +114,13 @@ class SparqlStore(Store):
 
     # ---- HTTP with a bounded retry -----------------------------------------------------------------
     def _send(self, method: str, url: str, what: str, stream: bool = False, allow: tuple = (),
-              deadline: float | None = None, **kw):
+              deadline: float | None = None, read: bool = False, **kw):
         """One request; connection failures and 5xx answers are retried ``retries`` times with a
         growing pause, then reported naming the URL. A 4xx answer is the store refusing the request:
         reported at once with the store's own message. With ``deadline`` (a ``time.monotonic()``
-        value) all tries together end by then, and the answer is read whole (at most ``max_bytes``)
-        and returned as ``(media type, bytes)``; without, the response is returned (streamed when
-        ``stream``)."""
+        value) all tries together end by then. With ``read`` the answer is read whole (at most
+        ``max_bytes``, by the deadline) and returned as ``(media type, bytes)``; else the response
+        is returned (streamed when ``stream``)."""
         httpx = self._httpx
         last = ""
         for attempt in range(self.retries):
@@ -126,7 +134,7 @@ class SparqlStore(Store):
                 req = self._client.build_request(method, url, timeout=min(self.timeout, left), **kw)
                 r = self._client.send(req, stream=True)
                 if self._answered(r, url, what, allow):
-                    if deadline is None:
+                    if not read:
                         if not stream:
                             r.read()
                         return r
@@ -186,7 +194,7 @@ class SparqlStore(Store):
             for block in lines:
                 count += 1
                 for line in block.splitlines():
-                    body, graph = _split_graph(line)
+                    body, graph = split_graph(line)
                     chunk.setdefault(graph, []).append(body)
                     size += len(body) + 3
                 if size >= self.chunk_bytes:
@@ -198,7 +206,7 @@ class SparqlStore(Store):
                 check()
             if not staging:                   # the whole write is one request: atomic as it is
                 if chunk:
-                    self._update(_insert_data(chunk))
+                    self._update(insert_data(chunk))
                 return count
             if chunk:
                 self._write_chunk(chunk, staging, run)
@@ -218,7 +226,7 @@ class SparqlStore(Store):
         5xx answer is retried from the spool; a URL that refuses N-Quads (400, 405, 415) gets the
         same lines through staging graphs, and later writes go there at once."""
         with tempfile.TemporaryFile() as spool:
-            body = _SpooledBody(itertools.chain(head, rest), spool, check)
+            body = SpooledBody(itertools.chain(head, rest), spool, check)
             answer = self._try_post(body)
             if answer is None or answer.startswith("HTTP 5"):
                 answer = self._retry_post(body, spool, answer or "")
@@ -229,7 +237,7 @@ class SparqlStore(Store):
             self._quads_ok = False
             body.finish()
             spool.seek(0)
-            self._add_staged(_spooled_lines(spool), check)
+            self._add_staged(spooled_lines(spool), check)
             return body.count
 
     def _try_post(self, content) -> "str | None":
@@ -252,7 +260,7 @@ class SparqlStore(Store):
                              f"{_body(r)}; set auth/token or LINKKB_SPARQL_USER/PASSWORD/TOKEN")
         return f"HTTP {r.status_code}: {_body(r)}"
 
-    def _retry_post(self, body: "_SpooledBody", spool, last: str) -> str:
+    def _retry_post(self, body: "SpooledBody", spool, last: str) -> str:
         body.finish()
         for attempt in range(1, self.retries):
             time.sleep(0.2 * 2 ** (attempt - 1))
@@ -274,7 +282,7 @@ class SparqlStore(Store):
                            content="".join(b + " .\n" for b in body).encode(),
                            headers={"Content-Type": N_TRIPLES}).close()
         else:
-            self._update(_insert_data({staging[g]: body for g, body in chunk.items()}))
+            self._update(insert_data({staging[g]: body for g, body in chunk.items()}))
 
     def _drop_staging(self, staging: dict[str, str]) -> None:
         try:
@@ -290,8 +298,49 @@ class SparqlStore(Store):
         self._update(with_prefixes(_with_base(sparql_update, base_iri)))
 
     def staged_copy(self) -> Store:
-        raise StoreError(f"the SPARQL store at {self.query_url} cannot be copied to try an update first; "
-                         "run updates on that store directly")
+        """A local in-memory copy of every graph of the store (staging graphs left out), on which
+        the KB tries an update before making it here; it reads the whole store, once per update."""
+        return self._local_copy(self.graph_names())
+
+    def _local_copy(self, graphs: Iterable[str]) -> Store:
+        import pyoxigraph as ox
+
+        from linkkb.store.base import OxigraphStore
+
+        local = OxigraphStore()
+        for g in graphs:
+            graph = ox.NamedNode(g)
+            local.add_quads(ox.Quad(t.subject, t.predicate, t.object, graph) for t in self._graph_terms(g))
+        return local
+
+    def graph_names(self) -> list[str]:
+        """The IRIs of the store's named graphs (without the KB's staging graphs)."""
+        rows = self.query("SELECT DISTINCT ?g WHERE { GRAPH ?g { ?s ?p ?o } }")
+        return sorted(str(r["g"]) for r in rows if not str(r["g"]).startswith(STAGING_PREFIX))
+
+    def default_dataset(self) -> "list[str] | None":
+        """For a store whose default graph is not the union of its named graphs (asked once, see
+        :meth:`union_default_graph`): its named graphs, which the KB then sends as the dataset of a
+        user query that names none, with a warning once; None for a store that needs none."""
+        if self._union is None:
+            self._union = self.union_default_graph()
+            if not self._union:
+                import warnings
+
+                warnings.warn(f"the SPARQL store at {self.query_url} does not make its default graph the union "
+                              "of its named graphs, so a query without GRAPH would see nothing; linkkb sends "
+                              "the store's named graphs as each query's dataset (default-graph-uri). Configure "
+                              "the store for other clients: oxigraph serve --union-default-graph, Fuseki "
+                              "tdb2:unionDefaultGraph true (docs/stores.md)")
+        return None if self._union else self.graph_names()
+
+    def union_default_graph(self) -> bool:
+        """Whether a triple of a named graph is seen in the default graph (True when no named graph
+        holds a triple with an IRI subject: then there is nothing to miss)."""
+        rows = self.query("SELECT ?s ?p WHERE { GRAPH ?g { ?s ?p ?o FILTER(isIRI(?s)) } } LIMIT 1")
+        if not rows:
+            return True
+        return bool(self.query(f"ASK {{ <{rows[0]['s']}> <{rows[0]['p']}> ?o }}"))
 
     # ---- reading ----------------------------------------------------------------------------------
     def query_terms(self, sparql: str, functions: "dict | None" = None, default_graph: Sequence[str] | None = None,
@@ -301,9 +350,16 @@ class SparqlStore(Store):
         data: dict[str, object] = {"query": with_prefixes(_with_base(sparql, base_iri))}
         if default_graph is not None or named_graphs is not None:
             data.update({"default-graph-uri": list(default_graph or ()), "named-graph-uri": list(named_graphs or ())})
-        ctype, body = self._send("POST", self.query_url, "query", data=data, deadline=time.monotonic() + self.timeout,
+        ctype, body = self._send("POST", self.query_url, "query", data=data, read=True,
+                                 deadline=time.monotonic() + self.timeout,
                                  headers={"Accept": f"{RESULTS_JSON}, {N_TRIPLES};q=0.9"})
-        return parse_answer(body, ctype, self.query_url, self.max_rows)
+        answer = parse_answer(body, ctype, self.query_url, self.max_rows)
+        if isinstance(answer, SelectResult):
+            foreign = [v for v in answer.variables if not re.search(rf"[?$]{re.escape(v)}\b", sparql)]
+            if foreign:
+                raise StoreError(f"the SPARQL store at {self.query_url} answered with variables the query does "
+                                 f"not have ({', '.join('?' + v for v in foreign)}); is it a SPARQL 1.1 endpoint?")
+        return answer
 
     def query(self, sparql: str, functions: "dict | None" = None):
         answer = self.query_terms(sparql)
@@ -315,9 +371,9 @@ class SparqlStore(Store):
             return answer
         return [(oxigraph_value(t.subject), oxigraph_value(t.predicate), oxigraph_value(t.object)) for t in answer]
 
-    def _graph_stream(self, r, url: str) -> Iterator:
+    def _graph_stream(self, r, url: str, deadline: float) -> Iterator:
         """The triples of a streamed graph answer as pyoxigraph terms, parsed as they arrive (at
-        most ``max_graph_bytes``); an answer that is not RDF is refused with its start."""
+        most ``max_graph_bytes``, complete by ``deadline``); an answer that is not RDF is refused with its start."""
         import pyoxigraph as ox
 
         fmt = GRAPH_TYPES.get(media_type(r) or "application/n-triples")
@@ -326,7 +382,7 @@ class SparqlStore(Store):
                 raise StoreError(f"the SPARQL store at {url} answered a graph read with {media_type(r)}, not "
                                  f"RDF (is it a SPARQL endpoint?): {snippet(_start(r))}")
             try:
-                for t in ox.parse(BoundedReader(r, url, self.max_graph_bytes), format=getattr(ox.RdfFormat, fmt)):
+                for t in ox.parse(BoundedReader(r, url, self.max_graph_bytes, deadline), format=getattr(ox.RdfFormat, fmt)):
                     yield t
             except SyntaxError as e:
                 raise StoreError(f"the SPARQL store at {url} sent invalid {fmt.replace('_', '-')}: {e}") from None
@@ -340,19 +396,21 @@ class SparqlStore(Store):
 
     def _graph_terms(self, graph: str, gsp: bool = False) -> Iterator:
         """The triples of a named graph as pyoxigraph terms, parsed as they stream in (a GSP GET
-        when ``gsp`` and there is a GSP URL, else a CONSTRUCT query)."""
+        when ``gsp`` and there is a GSP URL, else a CONSTRUCT query), complete within ``timeout``."""
+        deadline = time.monotonic() + self.timeout
         if gsp and self.gsp_url:
-            r = self._send("GET", self.gsp_url, "graph read", stream=True, allow=(404,), params={"graph": graph},
+            r = self._send("GET", self.gsp_url, "graph read", stream=True, allow=(404,), deadline=deadline,
+                           params={"graph": graph},
                            headers={"Accept": N_TRIPLES})
             if r.status_code == 404:              # GSP: a graph that does not exist
                 r.close()
                 return
-            yield from self._graph_stream(r, self.gsp_url)
+            yield from self._graph_stream(r, self.gsp_url, deadline)
             return
-        r = self._send("POST", self.query_url, "query", stream=True,
+        r = self._send("POST", self.query_url, "query", stream=True, deadline=deadline,
                        data={"query": f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ GRAPH <{graph}> {{ ?s ?p ?o }} }}"},
                        headers={"Accept": N_TRIPLES})
-        yield from self._graph_stream(r, self.query_url)
+        yield from self._graph_stream(r, self.query_url, deadline)
 
     def count(self, graph: str | None = None) -> int:
         where = f"GRAPH <{graph}> {{ ?s ?p ?o }}" if graph else "GRAPH ?g { ?s ?p ?o }"
@@ -365,14 +423,7 @@ class SparqlStore(Store):
         """Read the graphs into a local Oxigraph store and write them from there."""
         if fmt not in FORMATS:
             raise DataFormatError(f"unknown RDF export format {fmt!r}; use one of {', '.join(FORMATS)}")
-        import pyoxigraph as ox
-
-        from linkkb.store.base import OxigraphStore
-
-        local = OxigraphStore()
-        for g in graphs:
-            graph = ox.NamedNode(g)
-            local.add_quads(ox.Quad(t.subject, t.predicate, t.object, graph) for t in self._graph_terms(g))
+        local = self._local_copy(graphs)
         local.dump(path, fmt, graphs)
 
     def close(self) -> None:
@@ -409,62 +460,6 @@ def _body(r) -> str:
         return "(empty body)"
     text = " ".join(data.decode("utf-8", "replace").split())
     return text[:500] + ("..." if len(text) > 500 else "")
-
-
-class _SpooledBody:
-    """The bytes of N-Quads blocks in pieces of about 1 MB, each also written to ``spool``;
-    ``check`` runs before each piece, and :meth:`finish` spools what was not sent yet."""
-
-    def __init__(self, blocks: Iterator[str], spool, check=None) -> None:
-        self._blocks, self._spool, self._check = blocks, spool, check
-        self.count = 0
-
-    def __iter__(self) -> Iterator[bytes]:
-        piece: list[str] = []
-        size = 0
-        for block in self._blocks:
-            self.count += 1
-            piece.append(block)
-            size += len(block)
-            if size >= 1 << 20:
-                yield self._spooled(piece)
-                piece, size = [], 0
-        data = self._spooled(piece)
-        if data:                        # an empty piece would end a chunked body early
-            yield data
-
-    def _spooled(self, piece: list[str]) -> bytes:
-        if self._check is not None:
-            self._check()
-        data = "".join(piece).encode()
-        self._spool.write(data)
-        return data
-
-    def finish(self) -> None:
-        for _ in self:
-            pass
-
-
-def _spooled_lines(spool) -> Iterator[str]:
-    for line in spool:
-        yield line.decode()
-
-
-def _split_graph(line: str) -> tuple[str, str]:
-    """(N-Triples body without the final dot, graph IRI) of an N-Quads line written by the KB."""
-    body = line.rstrip()
-    if not body.endswith(" .") or not body[:-2].endswith(">"):
-        raise DataFormatError(f"not an N-Quads line in a named graph: {line!r}")
-    body = body[:-2]
-    cut = body.rfind(" <")
-    if cut < 0:
-        raise DataFormatError(f"not an N-Quads line in a named graph: {line!r}")
-    return body[:cut], body[cut + 2:-1]
-
-
-def _insert_data(chunk: dict[str, list[str]]) -> str:
-    parts = [f"GRAPH <{g}> {{\n" + " .\n".join(body) + " .\n}" for g, body in chunk.items() if body]
-    return "INSERT DATA {\n" + "\n".join(parts) + "\n}"
 
 
 def _with_base(text: str, base_iri: str | None) -> str:

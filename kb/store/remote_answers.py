@@ -7,7 +7,8 @@ cut short. Everything it sends goes through here, so that each of these ends as 
 
 - a query answer is read into memory only up to ``max_bytes`` and parsed only up to ``max_rows``
   rows, and must be complete by its deadline (the store's ``timeout``);
-- a streamed graph read is parsed as it arrives and stops past ``max_bytes`` (its own, larger cap);
+- a streamed graph read is parsed as it arrives, stops past its own, larger cap
+  (``max_graph_bytes``) and must be complete by its deadline too;
 - the answer's media type decides the parser (SPARQL results JSON / XML / TSV, or an RDF format);
   anything else is refused with the start of what came;
 - the KB's own queries read rows through :class:`RemoteResult`, so an answer without the variable
@@ -127,14 +128,15 @@ class RemoteResult(SelectResult):
 
 class BoundedReader(io.RawIOBase):
     """A file-like view of a streamed HTTP body, so big graphs parse as they arrive; past
-    ``max_bytes`` or a broken connection it raises :class:`StoreError` naming ``url``."""
+    ``max_bytes``, past ``deadline`` (``time.monotonic()``) or on a broken connection it raises
+    :class:`StoreError` naming ``url``."""
 
-    def __init__(self, response: Any, url: str, max_bytes: int) -> None:
+    def __init__(self, response: Any, url: str, max_bytes: int, deadline: float) -> None:
         import httpx
 
         self._it = response.iter_bytes(1 << 20)
         self._buf, self._off, self._size = b"", 0, 0
-        self._url, self._max, self._errors = url, max_bytes, httpx.HTTPError
+        self._url, self._max, self._deadline, self._errors = url, max_bytes, deadline, httpx.HTTPError
 
     def readable(self) -> bool:
         return True
@@ -154,6 +156,9 @@ class BoundedReader(io.RawIOBase):
             if self._size > self._max:
                 raise StoreError(f"the SPARQL store at {self._url} sent more than {_mb(self._max)} for one "
                                  "graph; raise the store's max_graph_bytes if the KB is that big")
+            if time.monotonic() > self._deadline:
+                raise StoreError(f"the SPARQL store at {self._url} did not finish sending a graph in time "
+                                 f"({self._size:,} bytes so far); raise the store's timeout (--endpoint-timeout)")
         n = min(len(b), len(self._buf) - self._off)
         b[:n] = memoryview(self._buf)[self._off:self._off + n]
         self._off += n

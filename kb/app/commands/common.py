@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -37,6 +38,9 @@ def add_store_arguments(p: argparse.ArgumentParser) -> None:
                    help="SPARQL 1.1 update URL (default: .../query -> .../update, else the query URL)")
     g.add_argument("--gsp-endpoint", default=None, metavar="URL",
                    help="Graph Store Protocol URL for bulk writes and reads (optional)")
+    g.add_argument("--endpoint-timeout", type=seconds, default=None, metavar="SECONDS",
+                   help="how long one answer of the store may take, read whole (default 30; "
+                        "LINKKB_SPARQL_TIMEOUT)")
 
 
 def store_from_args(args: argparse.Namespace):
@@ -51,6 +55,8 @@ def store_from_args(args: argparse.Namespace):
         from linkkb.ontology import LinkKBError
 
         raise LinkKBError(f"--endpoint is for --store sparql, not --store {kind}")
+    if getattr(args, "endpoint_timeout", None):     # also for a store that kb.json names
+        os.environ["LINKKB_SPARQL_TIMEOUT"] = str(args.endpoint_timeout)
     if endpoint is None and getattr(args, "kb", None):
         return "sparql"                     # the KB folder's kb.json names the endpoint
     return open_store("sparql", endpoint=endpoint, update=args.update_endpoint, gsp=args.gsp_endpoint)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb, seconds, store_from_args, table
+from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb, seconds, table, uses_kb
 
 NAME = "sparql"
 HELP = ("run a SPARQL query (text or file) over observed and predicted facts: a table, or --format FORMAT; "
@@ -71,16 +71,15 @@ def read_query(text: str) -> str:
 
 
 def run_update(args: argparse.Namespace, text: str) -> int:
-    """``--update``: the update through ``KnowledgeBase.update`` on the KB folder, opened for writing."""
-    from linkkb.knowledge_base import KnowledgeBase
+    """``--update``: the update through ``KnowledgeBase.update`` on the KB (a folder or a remote
+    store), opened for writing."""
     from linkkb.ontology import DataFormatError
     from linkkb.sparql.guard import check_update
 
-    if args.kb is None:
-        raise DataFormatError("--update changes a KB folder: give --kb DIR")
+    if not uses_kb(args):
+        raise DataFormatError("--update changes a KB: give --kb DIR or --store sparql --endpoint URL")
     check_update(text, allow_network=args.allow_network)    # before the KB is even opened
-    kb = KnowledgeBase.open(args.kb, store_from_args(args), report=note, read_only=False,
-                            lock_timeout=args.lock_timeout)
+    kb = open_kb(args, read_only=False)
     try:
         changed = kb.update(text, allow_network=args.allow_network)
     finally:
