@@ -14,7 +14,6 @@ from linkkb import KnowledgeBase
 from linkkb.ontology import QueryError
 from linkkb.ontology import namespaces as ns
 from linkkb.sparql.update import with_using
-from linkkb.store.base import StoreError
 from conftest import make_observations
 
 OBS = f"<{ns.OBSERVED_GRAPH}>"
@@ -100,10 +99,16 @@ def test_the_protocol_update_dataset():
         with_using("INSERT { ?s a <urn:t> } WHERE { ?s ?p ?o }", ["not an iri"])
 
 
-def test_a_remote_store_is_refused_by_name(sparql_server, monkeypatch):
+def test_a_remote_store_takes_updates_tried_on_a_local_copy_first(sparql_server):
     kb = KnowledgeBase("link", store="sparql", endpoint=sparql_server + "/query")
-    with pytest.raises(StoreError, match="staged|directly"):
-        kb.update("INSERT DATA { <urn:a> <urn:b> <urn:c> }")
+    fact = "GRAPH <urn:test:kb-update> { <urn:a> <urn:b> <urn:c> }"
+    try:
+        assert kb.update(f"INSERT DATA {{ {fact} }}") == 0                    # no observed fact changed
+        assert kb.sparql(f"ASK {{ {fact} }}") is True
+    finally:
+        kb.update(f"DELETE DATA {{ {fact} }}")
+    assert kb.sparql(f"ASK {{ {fact} }}") is False
+    kb.close()
 
 
 def test_linkkb_sparql_update(tmp_path):
