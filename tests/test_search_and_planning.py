@@ -90,6 +90,27 @@ def test_plan_for_a_kb_answer_on_the_example_home(kb, bayes):
     assert len(plan.order) == len(set(plan.order)) and not plan.exact
 
 
+def test_a_larger_exact_part_is_no_worse_and_no_move_improves_the_plan(kb, bayes):
+    """The exact head, the greedy tail and the relocation pass: a plan is never worse than the
+    improved all-greedy one (exact_limit=0), and no single move of one place lowers its cost."""
+    home = example_home()
+    lengths = dict(nx.all_pairs_dijkstra_path_length(home, weight="weight"))
+    dist = lambda a, b: lengths[a][b]  # noqa: E731
+    for known in ({"class": "cup", "cleanliness": "clean", "material": "glass"}, {"class": "can"}):
+        r = kb.search(known, reasoner=bayes, top_k=None)
+        probs = {h.values: h.probability for h in r}
+        plans = {e: plan_search(home, probs, exact_limit=e) for e in (0, 8, 10, 12)}
+        assert all(p.expected_cost <= plans[0].expected_cost + 1e-9 for p in plans.values())
+        order, start = list(plans[12].order), home.graph["start"]
+        prob = dict(zip(order, plans[12].probabilities))
+        for i in range(len(order)):
+            rest = order[:i] + order[i + 1:]
+            for j in range(len(order)):
+                moved = rest[:j] + [order[i]] + rest[j:]
+                assert expected_cost(moved, prob, dist, start) >= plans[12].expected_cost - 1e-9
+        assert plans[12].unit == "m" and "until found: " in plans[12].table() and " m " in plans[12].table()
+
+
 def test_next_best_observation_matches_a_hand_computation(kb, bayes):
     actions = {"dampness": 1.0, "material": 3.0, "temperature": 1.0}
     plan = kb.next_best_observation({"class": "cup"}, "room", actions, reasoner=bayes)

@@ -14,6 +14,7 @@ import networkx as nx
 #: from the room's centre). Costs are metres.
 EXAMPLE = {
     "start": "living_room",
+    "unit": "m",
     "doors": [("living_room", "kitchen", 4.0), ("living_room", "dining_room", 3.0), ("kitchen", "dining_room", 3.0),
               ("living_room", "bedroom", 6.0), ("bedroom", "bathroom", 3.0), ("living_room", "bathroom", 7.0),
               ("kitchen", "laundry", 4.0), ("living_room", "study", 5.0), ("living_room", "balcony", 3.0)],
@@ -33,8 +34,9 @@ EXAMPLE = {
 
 
 def home_from_dict(spec: Mapping) -> nx.Graph:
-    """Build a site graph from ``{"start": area, "doors": [(a, b, cost)], "furniture": {area: {place: cost}}}``
-    (``furniture`` holds each area's places with their cost from the area's centre)."""
+    """Build a site graph from ``{"start": area, "unit": "m", "doors": [(a, b, cost)], "furniture": {area:
+    {place: cost}}}`` (``furniture`` holds each area's places with their cost from the area's centre;
+    ``unit`` names the unit of the costs, shown with plans)."""
     g = nx.Graph()
     for room in spec["furniture"]:
         g.add_node(room, kind="area")
@@ -51,6 +53,7 @@ def home_from_dict(spec: Mapping) -> nx.Graph:
     if not nx.is_connected(g):
         raise ValueError("the home graph is not connected: some place cannot be reached")
     g.graph["start"] = spec.get("start", next(iter(spec["furniture"])))
+    g.graph["unit"] = str(spec.get("unit", ""))
     return g
 
 

@@ -8,7 +8,13 @@ pi_1, pi_2, ... costs in expectation
 
 - each leg is paid only while the object has not been found yet. The exact minimum comes from
 dynamic programming over subsets (Held-Karp style, O(2^n n^2)); places beyond ``exact_limit`` (the
-least probable ones) are appended greedily by probability per unit of travel.
+least probable ones) are appended greedily by probability per unit of travel, and the whole order
+is then improved by moving one place at a time to wherever it lowers the expected travel, until no
+move does (from that order and from the all-greedy one, keeping the better). The exact part is optimal only for its own places visited first, so without that last
+step a larger ``exact_limit`` could give a worse plan (the best order of 12 places, then the rest,
+can cost more than the best of 10, then the rest: a low-probability place on the way belongs
+early). The result is a local optimum, exact when every place fits in ``exact_limit``. Costs are in
+the home's ``unit`` (metres for the example home).
 """
 
 from __future__ import annotations
@@ -27,11 +33,15 @@ class SearchPlan:
     expected_cost: float
     outside_home: float                    # KB probability mass on places this home does not have
     exact: bool
+    unit: str = ""                         # of the travel costs (the home's ``unit``: "m", "s", ...)
 
     def table(self) -> str:
-        lines = [f"expected travel until found: {self.expected_cost:.1f}"
+        """The plan as text: the expected travel (in the home's unit) and each place with P(there |
+        in this home) and the cumulative probability of having found it by then."""
+        unit = f" {self.unit}" if self.unit else ""
+        lines = [f"expected travel until found: {self.expected_cost:.1f}{unit}"
                  + (f"  (P(elsewhere) = {self.outside_home:.2f}, not in this home)" if self.outside_home > 1e-9 else ""),
-                 " #  place                                   P      cumulative"]
+                 " #  place                                   P      cumulative  (P: given it is in this home)"]
         cum = 0.0
         for i, (place, p) in enumerate(zip(self.order, self.probabilities), 1):
             cum += p
@@ -67,21 +77,51 @@ def plan_search(home: nx.Graph, probabilities: Mapping[tuple[str, str], float], 
     lengths = {a: nx.single_source_dijkstra_path_length(home, a, weight="weight") for a in nodes}
     dist = lambda a, b: lengths[a][b]  # noqa: E731
     head, tail = places[:exact_limit], places[exact_limit:]
-    order = _exact(head, prob, dist, start)
-    here, left = (order[-1] if order else start), list(tail)
-    while left:                                     # greedy: most probability per unit of travel
+    plans = [order + _greedy(order[-1] if order else start, tail, prob, dist) for order in _exact(head, prob, dist, start)]
+    cost = lambda o: expected_cost(o, prob, dist, start)  # noqa: E731
+    starts = [min(plans, key=cost), _greedy(start, places, prob, dist)]
+    order = min((_improved(o, prob, dist, start) for o in starts), key=cost)
+    return SearchPlan(tuple(order), tuple(prob[k] for k in order), expected_cost(order, prob, dist, start),
+                      outside, exact=not tail, unit=str(home.graph.get("unit", "")))
+
+
+def _improved(order: list, prob: Mapping, dist, start) -> list:
+    """``order`` after moving single places to cheaper positions until no move helps (a local optimum)."""
+    best = expected_cost(order, prob, dist, start)
+    better = True
+    while better:
+        better = False
+        for i in range(len(order)):
+            rest = order[:i] + order[i + 1:]
+            for j in range(len(order)):
+                if j == i:
+                    continue
+                cand = rest[:j] + [order[i]] + rest[j:]
+                cost = expected_cost(cand, prob, dist, start)
+                if cost < best - 1e-12:
+                    order, best, better = cand, cost, True
+                    break
+            if better:
+                break
+    return order
+
+
+def _greedy(here: Hashable, places: Sequence, prob: Mapping, dist) -> list:
+    """``places`` in the order of most probability per unit of travel, from ``here`` on."""
+    order, left = [], list(places)
+    while left:
         nxt = max(left, key=lambda k: prob[k] / max(dist(here, k), 1e-9))
         order.append(nxt)
         left.remove(nxt)
         here = nxt
-    return SearchPlan(tuple(order), tuple(prob[k] for k in order), expected_cost(order, prob, dist, start),
-                      outside, exact=not tail)
+    return order
 
 
-def _exact(places: list, prob: Mapping, dist, start) -> list:
+def _exact(places: list, prob: Mapping, dist, start) -> list[list]:
+    """For each place the exact part could end at, the cheapest order of ``places`` ending there."""
     n = len(places)
     if n == 0:
-        return []
+        return [[]]
     p = np.array([prob[k] for k in places])
     d0 = np.array([dist(start, k) for k in places])
     d = np.array([[dist(a, b) for b in places] for a in places])
@@ -107,9 +147,11 @@ def _exact(places: list, prob: Mapping, dist, start) -> list:
                 if c < f[t, k]:
                     f[t, k] = c
                     back[t, k] = j
-    s, j = full - 1, int(np.argmin(f[full - 1]))
-    order = []
-    while j >= 0:
-        order.append(places[j])
-        s, j = s & ~(1 << j), int(back[s, j])
-    return order[::-1]
+    orders = []
+    for end in range(n):
+        s, j, order = full - 1, end, []
+        while j >= 0:
+            order.append(places[j])
+            s, j = s & ~(1 << j), int(back[s, j])
+        orders.append(order[::-1])
+    return orders
