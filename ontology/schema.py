@@ -21,7 +21,7 @@ from . import namespaces as ns
 from .domain import Domain, domain_from_graph
 from .errors import SchemaError, UnknownRoleError, UnknownValueError
 
-BUILTIN = {"link": Path(__file__).with_name("link.ttl")}
+BUILTIN = {"link": Path(__file__).with_name("link.ttl"), "warehouse": Path(__file__).with_name("warehouse.ttl")}
 
 
 def normalise(name: str) -> str:

@@ -56,7 +56,7 @@ class Bayes(Reasoner):
     name = "bayes"
     description = "Exact Bayes posterior of the built-in household world (the ceiling)"
     exact_joint = True
-    applies_to = ("household", "world-*")
+    applies_to = ("household", "world-*", "warehouse*")
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -66,7 +66,8 @@ class Bayes(Reasoner):
             self.world = HouseholdWorld(int(self.config["param_seed"]), schema)
             self._build()
             return
-        from linkkb.ontology.generators.family import generate_world, world_from_schema_name
+        from linkkb.ontology.generators.family import generate_world
+        from linkkb.ontology.generators.named import DOMAIN_WORLDS, world_for_schema
 
         from .bayes_worlds import WorldPosterior
 
@@ -74,11 +75,11 @@ class Bayes(Reasoner):
             spec = dict(spec)
             world = generate_world(int(spec.pop("seed")), **spec)
         else:
-            world = world_from_schema_name(schema.name)
+            world = world_for_schema(schema.name, int(self.config["param_seed"]))
         if world is None:
-            raise ReasonerError("bayes answers only for the household world (LINK schema) or a generated world "
-                                f"(schema named world-<seed>, or config world={{'seed': ...}}); schema "
-                                f"{schema.name!r} is neither")
+            raise ReasonerError("bayes answers only for the household world (LINK schema), a shipped domain "
+                                f"world ({', '.join(DOMAIN_WORLDS)}) or a generated world (schema named "
+                                f"world-<seed>, or config world={{'seed': ...}}); schema {schema.name!r} is none")
         self.world = world
         self.posterior = WorldPosterior(world, schema)
 

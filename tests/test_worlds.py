@@ -21,11 +21,16 @@ TINY = dict(n_classes=3, n_object_roles=4, n_situation_roles=3, n_subtypes=2, n_
 
 
 # ---- brute force ---------------------------------------------------------------------------------
-def joint_tensor(w):
+def joint_tensor(w, keep=None):
     """The joint over (c, z, s, true value of every single-valued role..., subset of each multi role),
-    built from the generative process alone (not from the group decomposition)."""
-    singles = [i for i, r in enumerate(w.roles) if r.kind != "multi"]
-    multis = [i for i, r in enumerate(w.roles) if r.kind == "multi"]
+    built from the generative process alone (not from the group decomposition). ``keep``: only these
+    role indices (with the parents of a kept child), the others summed out (each sums to 1)."""
+    keep = set(range(len(w.roles))) if keep is None else set(keep)
+    for i in list(keep):
+        if w.roles[i].kind == "child":
+            keep |= set(w.groups[w.roles[i].group].roles)
+    singles = [i for i, r in enumerate(w.roles) if r.kind != "multi" and i in keep]
+    multis = [i for i, r in enumerate(w.roles) if r.kind == "multi" and i in keep]
     subsets = {m: [s for n in range(1, w.roles[m].n_values + 1)
                    for s in itertools.combinations(range(w.roles[m].n_values), n)] for m in multis}
     nc, nz, ns = w.shape.n_classes, w.shape.n_subtypes, w.shape.n_states
@@ -77,9 +82,10 @@ def joint_tensor(w):
     return J, axis, subsets
 
 
-def brute_force(w, known: dict[str, list[str]], target: str) -> dict[str, float]:
-    J, axis, subsets = joint_tensor(w)
+def brute_force(w, known: dict[str, list[str]], target: str, small: bool = False) -> dict[str, float]:
+    """P(target | known) by enumeration; ``small``: of the roles the query names only."""
     names = {r.name: i for i, r in enumerate(w.roles)}
+    J, axis, subsets = joint_tensor(w, {names[r] for r in (*known, target)} if small else None)
     for role, vals in known.items():
         r = names[role]
         idx = [value_names(w.roles[r]).index(v) for v in vals]

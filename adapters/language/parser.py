@@ -31,7 +31,8 @@ from typing import Any
 
 from linkkb.ontology import LinkKBError, Query, Schema, load_schema
 from linkkb.ontology.evidence import likelihood
-from linkkb.ontology.vocabulary import load_vocabulary
+from linkkb.ontology.schema import BUILTIN
+from linkkb.ontology.vocabulary import Vocabulary, load_vocabulary
 
 from .lexicon import (FILLER, MAX_PHRASE, NEGATIONS, PREPOSITIONS, QUESTION_WORDS,
                       SEARCH_VERBS, YES_NO, Entry, Lexicon, forms, tokens)
@@ -118,15 +119,18 @@ class Parse:
 
 
 class CommandParser:
-    """Parses commands against one schema's lexicon (``CommandParser("link")``).
+    """Parses commands against one schema's lexicon (``CommandParser("link")``). ``vocabulary``: the
+    schema file whose categories are read (default: the schema's own, for a built-in schema).
 
     ``embedder``: an optional out-of-lexicon grounder (``linkkb.adapters.language.embed``), tried
     before a word is reported as unknown."""
 
-    def __init__(self, schema: "str | Schema" = "link", vocabulary: str = "link", embedder=None,
+    def __init__(self, schema: "str | Schema" = "link", vocabulary: str | None = None, embedder=None,
                  nlp: bool = False, threshold: float | None = None) -> None:
         self.schema = load_schema(schema) if not isinstance(schema, Schema) else schema
-        self.vocabulary = load_vocabulary(vocabulary)
+        if vocabulary is None:          # the categories of the schema's own file, when it is a built-in
+            vocabulary = self.schema.name if self.schema.name in BUILTIN else None
+        self.vocabulary = load_vocabulary(vocabulary) if vocabulary is not None else Vocabulary()
         self.lexicon = Lexicon.build(self.schema, self.vocabulary)
         if nlp and embedder is None:
             from .embed import DEFAULT_THRESHOLD, EmbeddingGrounder

@@ -116,6 +116,7 @@ class RoleSpec:
     noise: float = 0.0                 # label-noise rate (single-valued roles)
     missing: float = 0.0               # probability the role is absent from an observation
     group: int = -1                    # index into World.groups
+    values: tuple[str, ...] = ()       # value names (default ``<role>_<j>``, see value_names)
 
 
 @dataclass
@@ -446,6 +447,8 @@ def world_from_schema_name(name: str) -> World | None:
 
 def value_names(spec: RoleSpec) -> list[str]:
     """Value names of a role: ``<role>_<j>`` (``class_0``, ``room_3``); role-scoped like every value."""
+    if spec.values:
+        return list(spec.values)
     width = len(str(spec.n_values - 1))
     return [f"{spec.name}_{j:0{width}d}" for j in range(spec.n_values)]
 
