@@ -39,7 +39,8 @@ class ObservationIn(_Strict):
         ..., description="role -> value(s), or [role, value] pairs", examples=[{"class": "cup", "material": "glass"}])
     object_id: Optional[Id] = Field(None, description="the physical object (default: its own object)")
     instance_id: Optional[Id] = None
-    time: Optional[StrictStr] = Field(None, description="ISO 8601 time of the observation (default: now)")
+    time: Optional[StrictStr] = Field(None, description="ISO 8601 time of the sighting (none: an untimed "
+                                      "observation, which informs the object's habits, never its last sighting)")
     source: Optional[StrictStr] = Field(None, description="provenance: the run or sensor that made it")
     iri: Optional[StrictStr] = Field(None, description="the observation's node IRI (default: minted)")
 
@@ -70,13 +71,15 @@ class ObservationList(BaseModel):
 class AskRequest(_Strict):
     known: Optional[Known] = Field(None, description="known evidence", examples=[{"class": "cup", "material": "glass"}])
     target: Optional[Union[StrictStr, List[StrictStr]]] = Field(None, description="target role(s); several give a joint answer",
-                                                    examples=["location"])
+                                                    examples=["color"])
     command: Optional[StrictStr] = Field(None, description="an English command or question instead of known/target "
                                    "(needs the language adapter)", examples=["where is the wet glass cup?"])
     reasoner: Optional[StrictStr] = Field(None, description="registered reasoner (default: the server's)")
     top_k: Optional[StrictInt] = Field(10, ge=1, le=10000, description="how many values to return (null: all)")
     write: StrictBool = Field(False, description="store the answer as predictions about `about`")
     about: Optional[StrictStr] = Field(None, description="observation IRI the written predictions are about")
+    object: Optional[Id] = Field(None, description="a known object: the answer is about it, from its history")
+    at: Optional[StrictStr] = Field(None, description="with object: ISO-8601 time (default: the KB's latest sighting)")
 
 
 class AskResponse(BaseModel):
@@ -86,6 +89,12 @@ class AskResponse(BaseModel):
     reasoner: str
     predictions: List[str] = Field(default_factory=list, description="IRIs written (write=true)")
     parsed: Optional[dict] = Field(None, description="how a command was read (known, targets)")
+    object_id: Optional[str] = Field(None, description="object asks: the object")
+    at: Optional[str] = Field(None, description="object asks: the time answered for")
+    last_seen: Optional[str] = Field(None, description="object asks: latest sighting at or before at")
+    conflicts: Optional[Dict[str, List[str]]] = Field(None, description="object asks: conflicting reports")
+    untimed: Optional[bool] = Field(None, description="object asks: known only from untimed observations")
+    note: Optional[str] = Field(None, description="object asks: what the answer rests on")
 
 
 class SearchRequest(_Strict):
@@ -95,8 +104,10 @@ class SearchRequest(_Strict):
 
 
 class SearchHit(BaseModel):
-    room: str
-    location: str
+    """One place to look: a value for each of the schema's search targets (in a household
+    ``{"room": "kitchen", "location": "in sink", "probability": 0.4}``)."""
+
+    model_config = ConfigDict(extra="allow")
     probability: float
 
 
