@@ -131,7 +131,7 @@ def guarded_query(facts: Any, query: str, timeout: float | None = DEFAULT_TIMEOU
         functions = reasoner_functions(facts, models, reasoner)
 
     if default_graph is None and named_graphs is None and not _names_dataset(query):
-        default_graph = named_graphs = kb.store.default_dataset()
+        default_graph = named_graphs = facts.store.default_dataset()
 
     def run():
         try:
