@@ -46,7 +46,7 @@ CALLS = {
     "export(None)": lambda kb: kb.export(None),
     "sparql(None)": lambda kb: kb.sparql(None),
     "retract(None)": lambda kb: kb.retract(None),
-    "infer(roles=None)": lambda kb: kb.infer(roles=None, reasoner="prior"),
+    "infer(roles=42)": lambda kb: kb.infer(roles=42, reasoner="prior"),
     "infer(objects=42)": lambda kb: kb.infer(objects=42, reasoner="prior"),
     "search(None)": lambda kb: kb.search(None, reasoner="prior"),
     "current(1, None)": lambda kb: kb.current(1, None),
