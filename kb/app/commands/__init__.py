@@ -1,3 +1,3 @@
 """Subcommands of the ``linkkb`` CLI, one module each (see ``linkkb.app.cli``)."""
 
-COMMANDS = ["demo", "import_", "export", "sparql", "stats", "reasoners", "train", "ask", "find", "infer", "evaluate", "serve"]
+COMMANDS = ["demo", "import_", "export", "sparql", "stats", "reasoners", "train", "ask", "find", "infer", "evaluate", "serve", "console"]

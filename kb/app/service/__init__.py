@@ -139,7 +139,8 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
 
     from linkkb.app.http_options import OptionsAndCors
 
-    from . import routes_ask, routes_find, routes_meta, routes_models, routes_observations, routes_sparql
+    from . import (routes_ask, routes_console, routes_find, routes_meta, routes_models, routes_observations,
+                   routes_sparql)
 
     service = Service(kb, reasoner, token, query_timeout=query_timeout, max_joint=max_joint)
     service.allow_updates = bool(allow_updates)
@@ -159,6 +160,7 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
     _add_error_handlers(app)
     for module in (routes_meta, routes_observations, routes_ask, routes_find, routes_sparql, routes_models):
         app.include_router(module.router)
+    routes_console.install(app)                 # the console page at / and its read-only endpoints
     return app
 
 

@@ -9,6 +9,11 @@ from typing import Any
 
 from .metrics import Metrics
 
+#: What needs no token: liveness, and the console page and its static files (they hold no data; the
+#: page sends the token the person gives it with every request it makes).
+PUBLIC = ("/health", "/")
+PUBLIC_PREFIX = "/console/static/"
+
 
 class Guard:
     """413 over the payload limit (by Content-Length, or while streaming), 401 without the token,
@@ -38,7 +43,7 @@ class Guard:
             refusal = self._host_refusal(headers.get(b"host"))
             if refusal:
                 return await reply(400, refusal)
-            if self.token and path != "/health":
+            if self.token and path not in PUBLIC and not path.startswith(PUBLIC_PREFIX):
                 given = headers.get(b"authorization", b"").decode("latin-1")
                 if not (given.startswith("Bearer ") and hmac.compare_digest(given[7:].encode(), self.token.encode())):
                     return await reply(401, "missing or wrong token: send 'Authorization: Bearer TOKEN'")

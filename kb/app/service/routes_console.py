@@ -1,0 +1,192 @@
+"""The console: one offline web page at ``/`` (``console/``: plain HTML, CSS and JavaScript, no build
+step, no CDN) and the read-only endpoints it needs beyond the service's own.
+
+==================================  ===============================================================
+``GET /``                           the page (no data in it, so it needs no token; it asks for one)
+``GET /console/static/...``         its script, style sheet and the vendored Swagger UI
+``GET /console/objects``            known objects, filtered (``q`` words, ``class``) and paged
+``GET /console/objects/{id}``       one object's observations, oldest first
+``GET /console/objects/{id}/place`` its room and location distributions now or ``at`` a time
+``GET /console/home``               the places shaded by P(object there), the planner's order
+``GET /console/status``             data version, counts, stored models (stale?), sources
+``GET /docs``                       Swagger UI from the package's own copy (works offline)
+==================================  ===============================================================
+
+Asking, finding and SPARQL go to the service's own ``/ask``, ``/find`` and ``/sparql``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+from fastapi import APIRouter, Depends, FastAPI, Query
+from fastapi.responses import HTMLResponse
+from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel
+from starlette.concurrency import run_in_threadpool
+
+from .console_data import ObjectIndex, health, history_rows, model_info
+from .core import Service, ServiceError, errors, get_service, refused
+
+ASSETS = Path(__file__).with_name("console")
+router = APIRouter(tags=["console"])
+ServiceDep = Annotated[Service, Depends(get_service)]
+MEMORY_REASONER = "cooccur"          # the static reasoner under the object memory, as /find uses
+
+
+class ObjectPage(BaseModel):
+    total: int
+    offset: int
+    objects: list[dict[str, Any]]
+    classes: list[str]
+
+
+class Predicted(BaseModel):
+    at: Optional[str]
+    reasoner: str
+    places: dict[str, dict[str, Any]]
+
+
+class ObjectHistory(BaseModel):
+    object_id: str
+    observations: list[dict[str, Any]]
+
+
+class PlaceOut(BaseModel):
+    object_id: str
+    at: str
+    last_seen: str
+    reasoner: str
+    model: dict[str, Any]
+    roles: dict[str, dict[str, Any]]
+    conflicts: dict[str, Any]
+
+
+def index_of(service: Service) -> ObjectIndex:
+    """The service's object index, made on first use and rebuilt when the data version moves."""
+    index = getattr(service, "console_index", None)
+    if index is None:
+        index = service.console_index = ObjectIndex()
+    return index.refresh(service.kb, service.read_lock)
+
+
+@router.get("/console/objects", response_model=ObjectPage, responses=errors(400, 401, 422, 503))
+async def objects(service: ServiceDep, q: str = "", cls: Annotated[Optional[str], Query(alias="class")] = None,
+                  offset: Annotated[int, Query(ge=0)] = 0, limit: Annotated[int, Query(ge=1, le=1000)] = 50) -> dict:
+    """Known objects whose id, class or last place hold every word of ``q``, one page of them."""
+    index = await run_in_threadpool(index_of, service)
+    total, rows = index.page(q, cls, offset, limit)
+    return {"total": total, "offset": offset, "objects": [r.as_dict() for r in rows], "classes": index.classes}
+
+
+def _predicted(service: Service, ids: list[str], reasoner: str) -> dict:
+    """The most probable place now of each of ``ids`` (the object memory's answer for every known
+    object at once, as ``/find`` ranks them; objects it has no time-stamped sighting of are left out)."""
+    from linkkb.memory import memory_of
+    from linkkb.ontology.histories import format_time
+
+    kb, wanted = service.kb, set(ids)
+    with refused(422, "reasoner"), service.read_lock:
+        found = kb.find({}, reasoner=reasoner, top_k=None) if wanted else []
+        at = format_time(memory_of(kb).time(None)) if found else None
+    places = {f.object_id: {**f.place, "probability": float(f.place_probability)}
+              for f in found if f.object_id in wanted}
+    return {"at": at, "reasoner": reasoner, "places": places}
+
+
+@router.get("/console/predicted", response_model=Predicted, responses=errors(400, 401, 422, 503))
+async def predicted(service: ServiceDep, ids: Annotated[str, Query(max_length=100_000)] = "",
+                    reasoner: str = MEMORY_REASONER) -> dict:
+    """The predicted place now (room, location and its probability) of each object in ``ids`` (comma
+    separated), for the list's last column."""
+    wanted = [i for i in ids.split(",") if i][:1000]
+    return await run_in_threadpool(_predicted, service, wanted, reasoner)
+
+
+@router.get("/console/objects/{object_id}", response_model=ObjectHistory, responses=errors(400, 401, 422, 503))
+def history(object_id: str, service: ServiceDep) -> dict:
+    """Every observation of one object, oldest first; an unknown id is 422 naming the nearest ids."""
+    with service.read_lock:
+        obs = service.kb.observations(object_id)
+    if not obs:
+        from linkkb.ontology import suggest
+
+        near = suggest(object_id, [r.object_id for r in index_of(service).rows])
+        hint = f"; did you mean {' or '.join(repr(n) for n in near)}?" if near else ""
+        raise ServiceError(422, f"no object {object_id[:80]!r} in this KB{hint}", "object_id")
+    return {"object_id": object_id, "observations": history_rows(obs)}
+
+
+def _place(service: Service, object_id: str, at: Optional[str], reasoner: str) -> dict:
+    kb = service.kb
+    roles = {}
+    with refused(422, "object_id"), service.read_lock:
+        for role in ("room", "location"):
+            if role in kb.schema.role_names:
+                d = kb.ask({}, role, object=object_id, at=at, reasoner=reasoner)
+                roles[role] = {"values": list(d.values), "probabilities": [float(p) for p in d.probs]}
+    if not roles:
+        raise ServiceError(422, f"the schema {kb.schema.name!r} has no room or location role", "object_id")
+    return {"object_id": object_id, "at": d.at, "last_seen": d.last_seen, "reasoner": d.reasoner,
+            "model": model_info(kb, reasoner), "roles": roles, "conflicts": d.conflicts}
+
+
+@router.get("/console/objects/{object_id}/place", response_model=PlaceOut, responses=errors(400, 401, 422, 503))
+async def place(object_id: str, service: ServiceDep, at: Optional[str] = None,
+                reasoner: str = MEMORY_REASONER) -> dict:
+    """The object's room and location distributions at ``at`` (default: the KB's latest sighting)."""
+    return await run_in_threadpool(_place, service, object_id, at, reasoner)
+
+
+def _home(service: Service, object_id: str, at: Optional[str], reasoner: str) -> dict:
+    from .console_home import home_view
+
+    seen = index_of(service).places
+    with refused(422, "object"), service.read_lock:
+        return home_view(service.kb, object_id, at, reasoner, seen)
+
+
+@router.get("/console/home", responses=errors(400, 401, 422, 503))
+async def home(service: ServiceDep, object: str, at: Optional[str] = None, reasoner: str = MEMORY_REASONER
+               ) -> dict:
+    """The places (rooms and their locations) shaded by P(``object`` there) and the planner's order."""
+    return await run_in_threadpool(_home, service, object, at, reasoner)
+
+
+@router.get("/console/status", responses=errors(400, 401, 503))
+async def status(service: ServiceDep) -> dict:
+    """Data version, counts, stored models and whether each is stale, the sources of observations."""
+    from linkkb.store import PREFIXES
+
+    def read() -> dict:
+        index = index_of(service)
+        with service.read_lock:
+            out = health(service.kb, index)
+        return {**out, "reasoner": service.reasoner, "allow_updates": service.allow_updates,
+                "token_required": service.token is not None, "prefixes": dict(PREFIXES),
+                "memory_reasoner": MEMORY_REASONER, "roles": list(service.kb.schema.role_names)}
+    return await run_in_threadpool(read)
+
+
+def _page() -> HTMLResponse:
+    return HTMLResponse((ASSETS / "index.html").read_text(encoding="utf-8"))
+
+
+def _docs() -> HTMLResponse:
+    from fastapi.openapi.docs import get_swagger_ui_html
+
+    return get_swagger_ui_html(openapi_url="/openapi.json", title="linkkb - API",
+                               swagger_js_url="/console/static/vendor/swagger-ui-bundle.js",
+                               swagger_css_url="/console/static/vendor/swagger-ui.css",
+                               swagger_favicon_url="/console/static/favicon.svg")
+
+
+def install(app: FastAPI) -> None:
+    """Serve the console on ``app``: the page, its assets, its endpoints, and /docs from local files
+    (FastAPI's own /docs and /redoc load their scripts from a CDN, so they are replaced)."""
+    app.router.routes[:] = [r for r in app.router.routes if getattr(r, "path", None) not in ("/docs", "/redoc")]
+    app.add_api_route("/", _page, methods=["GET"], include_in_schema=False)
+    app.add_api_route("/docs", _docs, methods=["GET"], include_in_schema=False)
+    app.mount("/console/static", StaticFiles(directory=ASSETS), name="console-static")
+    app.include_router(router)
