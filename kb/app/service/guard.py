@@ -7,7 +7,7 @@ import json
 import time
 from typing import Any
 
-from .metrics import Metrics
+from linkkb.app.service.metrics import Metrics
 
 #: What needs no token: liveness, and the console page and its static files (they hold no data; the
 #: page sends the token the person gives it with every request it makes).

@@ -26,8 +26,8 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 
-from .console_data import ObjectIndex, health, history_rows, model_info
-from .core import Service, ServiceError, errors, get_service, refused
+from linkkb.app.service.console_data import ObjectIndex, health, history_rows, model_info
+from linkkb.app.service.core import Service, ServiceError, errors, get_service, refused
 
 ASSETS = Path(__file__).with_name("console")
 router = APIRouter(tags=["console"])
@@ -83,7 +83,7 @@ async def objects(service: ServiceDep, q: str = "", cls: Annotated[Optional[str]
 def _predicted(service: Service, ids: list[str], reasoner: str) -> dict:
     """The most probable place now of each of ``ids`` (the object memory's answer for every known
     object at once, as ``/find`` ranks them; objects it has no time-stamped sighting of are left out)."""
-    from linkkb.memory import memory_of
+    from linkkb.memory.objects import memory_of
     from linkkb.ontology.histories import format_time
 
     kb, wanted = service.kb, set(ids)
@@ -140,7 +140,7 @@ async def place(object_id: str, service: ServiceDep, at: Optional[str] = None,
 
 
 def _home(service: Service, object_id: str, at: Optional[str], reasoner: str) -> dict:
-    from .console_home import home_view
+    from linkkb.app.service.console_home import home_view
 
     seen = index_of(service).places
     with refused(422, "object"), service.read_lock:
@@ -157,7 +157,7 @@ async def home(service: ServiceDep, object: str, at: Optional[str] = None, reaso
 @router.get("/console/status", responses=errors(400, 401, 503))
 async def status(service: ServiceDep) -> dict:
     """Data version, counts, stored models and whether each is stale, the sources of observations."""
-    from linkkb.store import PREFIXES
+    from linkkb.store.base import PREFIXES
 
     def read() -> dict:
         index = index_of(service)
