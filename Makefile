@@ -11,6 +11,7 @@ $(BIN)/python:
 
 $(STAMP): $(BIN)/python pyproject.toml constraints.txt
 	$(BIN)/pip install -q -c constraints.txt -e ".[test]"
+	bash tools/install_browser.sh
 	touch $(STAMP)
 
 setup: $(STAMP)

@@ -9,9 +9,9 @@ from typing import Any
 
 from linkkb.app.service.metrics import Metrics
 
-#: What needs no token: liveness, and the console page and its static files (they hold no data; the
-#: page sends the token the person gives it with every request it makes).
-PUBLIC = ("/health", "/")
+#: What needs no token: liveness, and the console and API pages and their static files (they hold no
+#: data; the pages send the token the person gives them with every request they make).
+PUBLIC = ("/health", "/", "/docs")
 PUBLIC_PREFIX = "/console/static/"
 
 

@@ -9,7 +9,8 @@ step, no CDN) and the read-only endpoints it needs beyond the service's own.
 ``GET /console/objects/{id}/place`` its room and location distributions now or ``at`` a time
 ``GET /console/home``               the places shaded by P(object there), the planner's order
 ``GET /console/status``             data version, counts, stored models (stale?), sources
-``GET /docs``                       Swagger UI from the package's own copy (works offline)
+``GET /docs``                       Swagger UI from the package's own copy (works offline; it
+                                    sends the token the console keeps in the browser)
 ==================================  ===============================================================
 
 Asking, finding and SPARQL go to the service's own ``/ask``, ``/find`` and ``/sparql``.
@@ -96,7 +97,7 @@ def _predicted(service: Service, ids: list[str], reasoner: str) -> dict:
 
 
 @router.get("/console/predicted", response_model=Predicted, responses=errors(400, 401, 422, 503))
-async def predicted(service: ServiceDep, ids: Annotated[str, Query(max_length=100_000)] = "",
+async def predicted(service: ServiceDep, ids: Annotated[str, Query(max_length=6000)] = "",
                     reasoner: str = MEMORY_REASONER) -> dict:
     """The predicted place now (room, location and its probability) of each object in ``ids`` (comma
     separated), for the list's last column."""
@@ -174,12 +175,7 @@ def _page() -> HTMLResponse:
 
 
 def _docs() -> HTMLResponse:
-    from fastapi.openapi.docs import get_swagger_ui_html
-
-    return get_swagger_ui_html(openapi_url="/openapi.json", title="linkkb - API",
-                               swagger_js_url="/console/static/vendor/swagger-ui-bundle.js",
-                               swagger_css_url="/console/static/vendor/swagger-ui.css",
-                               swagger_favicon_url="/console/static/favicon.svg")
+    return HTMLResponse((ASSETS / "docs.html").read_text(encoding="utf-8"))
 
 
 def install(app: FastAPI) -> None:

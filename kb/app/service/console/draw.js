@@ -22,15 +22,23 @@ export function pct(p) {
   return p > 0 ? "<0.1%" : "0%";
 }
 
-// A background for a probability: white (0) to the bar blue (1), dark text kept readable.
-export function shade(p) {
+// A background for a probability: white (0) to the bar blue (1); the text on it black or white,
+// whichever contrasts more (WCAG's relative luminance).
+function rgb(p) {
   const a = Math.max(0, Math.min(1, p)) ** 0.6;
-  const mix = (x, y) => Math.round(x + (y - x) * a);
-  return `rgb(${mix(255, 37)}, ${mix(255, 99)}, ${mix(255, 235)})`;
+  return [255 + (37 - 255) * a, 255 + (99 - 255) * a, 255 + (235 - 255) * a].map(Math.round);
+}
+
+export function shade(p) {
+  return `rgb(${rgb(p).join(", ")})`;
 }
 
 export function ink(p) {
-  return Math.max(0, Math.min(1, p)) ** 0.6 > 0.55 ? "#fff" : "#111";
+  const [r, g, b] = rgb(p).map((c) => {
+    const x = c / 255;
+    return x <= 0.03928 ? x / 12.92 : ((x + 0.055) / 1.055) ** 2.4;
+  });
+  return 0.2126 * r + 0.7152 * g + 0.0722 * b < 0.179 ? "#fff" : "#000";
 }
 
 // Horizontal bars of the top k of {label, p}, largest first; the values list is the chart's text.
