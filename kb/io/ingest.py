@@ -29,7 +29,7 @@ import json
 import sys
 import uuid
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Sequence
 
@@ -38,7 +38,7 @@ from linkkb.ontology import namespaces as ns
 
 from linkkb.store.folder import meta_of
 from linkkb.store.interrupts import Cancelled, deferred
-from linkkb.facts.rdf import Run, check_iri, new_iri, now, observation_placement, run_iri
+from linkkb.facts.rdf import Run, check_iri, new_iri, normalise_time, observation_placement, run_iri
 from linkkb.facts.writing import ImportResult, delete_nodes, exists_any
 
 #: Observations validated, then checked against the KB together (one query per chunk).
@@ -211,6 +211,10 @@ def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | 
     names = kb.schema.value_names.__getitem__
     for where, o in chunk:
         ids = kb.encode(o, where)         # unknown names raise, naming ``where`` and the nearest ones
+        try:
+            normalise_time(o.time)
+        except DataFormatError as e:
+            raise DataFormatError(f"{where}: {e}") from None
         if o.iri:
             try:
                 check_iri(o.iri)
@@ -220,8 +224,7 @@ def _validated(kb, chunk: list[Located], seen: set[str], content: ContentIRIs | 
                 raise DataFormatError(f"{where}: the observation IRI <{o.iri}> appears twice in one import")
             seen.add(o.iri)
         elif content is not None:
-            o = Observation(o.pairs, o.object_id, o.instance_id, o.time, o.source,
-                            content.iri(o, [names(g) for g in ids]))
+            o = replace(o, iri=content.iri(o, [names(g) for g in ids]))
         out.append((o, ids))
     return out
 
@@ -230,7 +233,6 @@ def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, cont
             extra_lines: Sequence[str], result: Ingested, nodes: list[str] | None,
             new_runs: list[str]) -> Iterator[str]:
     """The N-Quads text of the observations, one block per observation, then their run nodes."""
-    stamp = now()
     batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"), label=source or "observe")
     runs: dict[str, Run] = {}
     encode = kb.encoder.observation
@@ -249,12 +251,12 @@ def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, cont
             if o.iri in held:
                 result.skipped += 1
                 continue
-            node, obj, run, at = observation_placement(o, runs, batch_run, stamp)
+            node, obj, run, at = observation_placement(o, runs, batch_run)
             used_batch = used_batch or run is batch_run
             if nodes is not None:
                 nodes.append(node)
             result.added += 1
-            yield encode(node, ids, obj, o.instance_id, at, run.iri)
+            yield encode(node, ids, obj, o.instance_id, at, run.iri, o.extra)
     if not result.added:
         return
     for run in ([batch_run] if used_batch else []) + list(runs.values()):
