@@ -22,6 +22,7 @@ import numpy as np
 
 from linkkb.ontology import Distribution, Query, QueryBatch, QueryError, Schema
 from linkkb.ontology.evidence import LIKELIHOOD, SoftEvidence
+from linkkb.ontology.numbers import int_arg
 from linkkb.reasoners.chain import chain_joint, checked_predict
 
 
@@ -120,7 +121,10 @@ def expand_virtual(predict, schema: Schema, plans: Sequence[Plan]) -> list[list[
 
 def answer_queries(model, schema: Schema, queries: Sequence[Query], top_k: int | None = None,
                    value_id: Callable[[str, str], int] | None = None) -> list[Distribution]:
-    """Distributions for many queries with batched predict calls (one per chain step)."""
+    """Distributions for many queries with batched predict calls (one per chain step). Every answer
+    the reasoner gives is checked against the ``predict`` contract (``ReasonerFailure`` otherwise)."""
+    if top_k is not None:
+        top_k = int_arg(top_k, "top_k", 1, error=QueryError)
     predict = checked_predict(model, schema)
     names = [v for _, v in schema.value_names]
     plans = [plan_query(schema, q, value_id) for q in queries]

@@ -11,25 +11,47 @@ from __future__ import annotations
 
 from typing import Any
 
-from linkkb.ontology import Dataset, ReasonerError
+from linkkb.ontology import Dataset, LinkKBError, ReasonerError
+from linkkb.ontology.numbers import float_arg, seed_arg
+from linkkb.reasoners.contract import ReasonerFailure, checked_predictor, probe_queries
+from linkkb.reasoners.metrics import missing_one, quick_mrr
 
 #: Validation fraction used when the data has at least MIN_OBJECTS_FOR_VALID objects.
 DEFAULT_VALID = 0.1
 MIN_OBJECTS_FOR_VALID = 20
 
 
+def check_options(seed: Any = 0, valid: Any = None, holdout: Any = 0.0) -> tuple[int, float | None, float]:
+    """The training options checked (one clear error each): a seed in [0, 2**32), fractions in [0, 1)."""
+    seed = seed_arg(seed)
+    if valid is not None:
+        valid = float_arg(valid, "valid (the validation fraction)", 0.0, 1.0, high_open=True)
+    return seed, valid, float_arg(holdout, "holdout (the test fraction)", 0.0, 1.0, high_open=True)
+
+
 def fit(name: str, data: Dataset, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
         progress: bool = False, distributed: bool = False, **config: Any) -> tuple[Any, dict]:
     """(trained reasoner, info) for reasoner ``name`` on ``data``. ``info`` has the split sizes and,
-    with a holdout, ``holdout_queries`` and ``holdout_mrr`` (missing-one, unfiltered).
+    for the validation split and a holdout, ``valid_queries`` / ``valid_mrr`` and ``holdout_queries`` /
+    ``holdout_mrr`` (missing-one, unfiltered). Every answer those take is checked against the
+    ``predict`` contract (and so are probe queries covering every value), so a model that breaks it
+    is refused here, before it is stored; a failing ``fit`` is a ``ReasonerFailure`` naming the reasoner.
     ``distributed``: train data-parallel over the process group torchrun set up, each process on
     its shard of the training split (:mod:`linkkb.reasoners.distributed`); every process gets the model."""
     from linkkb.reasoners.base import applies
-    from linkkb.reasoners.registry import create
+    from linkkb.reasoners.contract import guarded
+    from linkkb.reasoners.registry import get_reasoner
 
+    seed, valid, holdout = check_options(seed, valid, holdout)
+    cls = get_reasoner(name)                # an unknown or broken plugin is refused before any work
     if len(data) == 0:
         raise ReasonerError(f"cannot train {name!r}: there are no observations")
-    model = create(name, data.schema, **config)
+    try:
+        model = cls(data.schema, **config)
+    except LinkKBError:
+        raise
+    except Exception as e:
+        raise ReasonerFailure(name, "construction", e) from e
     if not applies(model, data.name):
         raise ReasonerError(f"reasoner {name!r} applies only to {', '.join(model.applies_to)}, "
                             f"not to data {data.name!r}")
@@ -47,15 +69,16 @@ def fit(name: str, data: Dataset, seed: int = 0, valid: float | None = None, hol
 
         ddp.fit(model, train, val if len(val) else None, seed=seed, progress=progress, ctx=ddp.init_from_env())
     else:
-        model.fit(train, val if len(val) else None, seed=seed, progress=progress)
+        guarded(name, model.fit, train, val if len(val) else None, seed=seed, progress=progress, stage="fit")
     info: dict[str, Any] = {"seed": seed, "objects": n_objects, "train": len(train), "valid": len(val),
                             "holdout": len(test)}
     if distributed:
         info["distributed"] = model.fit_info["distributed"]
-    if len(test):
-        from linkkb.reasoners.metrics import missing_one, quick_mrr
-
-        batch, true, _ = missing_one(test)
-        info["holdout_queries"] = len(true)
-        info["holdout_mrr"] = float(quick_mrr(model.predict(batch), data.schema, batch, true))
+    predict = checked_predictor(model, data.schema)
+    predict(probe_queries(data.schema))     # a model that answers outside the contract is never kept
+    for split, part in (("valid", val), ("holdout", test)):
+        if len(part):
+            batch, true, _ = missing_one(part)
+            info[f"{split}_queries"] = len(true)
+            info[f"{split}_mrr"] = float(quick_mrr(predict(batch), data.schema, batch, true))
     return model, info

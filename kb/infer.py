@@ -30,6 +30,7 @@ from typing import Any, Sequence
 
 from linkkb.ontology import Distribution, Query, QueryError
 from linkkb.ontology import namespaces as ns
+from linkkb.ontology.numbers import int_arg
 
 from .arguments import iterable_arg
 from .rdf_io import XSD_DATETIME, Run, new_iri, now, object_iri
@@ -59,6 +60,9 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
           reasoner: "str | Any" = "link-ar", top_k: int | None = 5, batch_size: int = 512,
           progress: bool = False) -> InferReport:
     """Answer ``roles`` for ``objects`` (ids; None: every object) and write the answers back."""
+    batch_size = int_arg(batch_size, "infer's batch_size", 1, error=QueryError)
+    if top_k is not None:
+        top_k = int_arg(top_k, "infer's top_k", 1, error=QueryError)
     roles = [roles] if isinstance(roles, str) else list(iterable_arg(roles, "infer's roles", "role names", QueryError))
     if not roles:
         raise QueryError("infer needs at least one role to predict")

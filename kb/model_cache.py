@@ -49,8 +49,9 @@ class ModelCache:
 
     def train(self, name: str, save: bool | None, **options: Any):
         """Fit ``name`` on the KB's dataset (see :meth:`KnowledgeBase.train`); cached, stored when asked."""
-        from .fitting import fit
+        from .fitting import check_options, fit
 
+        check_options(options.get("seed", 0), options.get("valid"), options.get("holdout", 0.0))
         kb = self.kb
         data = kb.dataset()
         if len(data) == 0:

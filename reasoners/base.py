@@ -29,6 +29,9 @@ class Reasoner:
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
     version: ClassVar[str] = "0.1.0"
+    #: "static": answers ``QueryBatch`` es through ``predict`` (checked against the contract at every
+    #: boundary); "temporal": answers an object's time-stamped history (see ``linkkb.reasoners.temporal``)
+    kind: ClassVar[str] = "static"
     #: True when ``p(a | k) * p(b | a, k)`` is the model's own joint (an autoregressive model).
     exact_joint: ClassVar[bool] = False
     #: Names (or fnmatch patterns, ``world-*``) of the datasets the reasoner applies to; None: any data.

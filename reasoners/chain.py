@@ -17,29 +17,17 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from linkkb.ontology import QueryBatch, ReasonerError, Schema
+from linkkb.ontology import QueryBatch, Schema
+
+from .contract import checked_predictor
 
 Predict = Callable[[QueryBatch], np.ndarray]
 
 
 def checked_predict(model, schema: Schema, batch_size: int = 8192) -> Predict:
-    """``model.predict`` in chunks, checked to return finite ``(n, n_values)`` arrays."""
-    V = schema.n_values
-
-    def predict(batch: QueryBatch) -> np.ndarray:
-        parts = []
-        for s in range(0, len(batch), batch_size):
-            part = batch.slice(s, s + batch_size)
-            p = np.asarray(model.predict(part), dtype=np.float64)
-            if p.shape != (len(part), V):
-                raise ReasonerError(f"{getattr(model, 'name', model)}.predict returned shape {p.shape}, "
-                                    f"expected {(len(part), V)}")
-            if not np.isfinite(p).all():
-                raise ReasonerError(f"{getattr(model, 'name', model)}.predict returned NaN or infinite scores")
-            parts.append(p)
-        return np.concatenate(parts) if parts else np.zeros((0, V))
-
-    return predict
+    """``model.predict`` in chunks, every answer checked against the ``predict`` contract
+    (:func:`linkkb.reasoners.contract.checked_predictor`): a broken answer is a ``ReasonerFailure``."""
+    return checked_predictor(model, schema, batch_size)
 
 
 def chain_joint(predict: Predict, schema: Schema, known: Sequence[Sequence[int]],

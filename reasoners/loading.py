@@ -16,6 +16,7 @@ from safetensors.numpy import load_file
 from linkkb.ontology import ModelError, Schema
 
 from .base import WEIGHTS_FILE, Reasoner, read_model_config
+from .contract import ReasonerFailure, checked_predictor, probe_queries
 from .registry import get_answerer, get_reasoner
 
 
@@ -57,4 +58,20 @@ def load_model(path: str | Path, schema: Schema | None = None, answer_only: bool
         except (KeyError, ValueError, RuntimeError) as e:
             raise ModelError(f"{path}: weights do not fit the {meta['reasoner']} model: {e}") from None
     model.fit_info = meta.get("fit_info", {})
+    check_loaded(model, path)
     return model
+
+
+def check_loaded(model: Reasoner, path: Path) -> None:
+    """Ask a loaded model the probe queries (every role, every value known alone) and refuse it
+    when an answer breaks the ``predict`` contract: weights that load but cannot answer (counts
+    overflowing to infinity, a damaged file that still parses) are refused here, in one line,
+    instead of answering zeros or garbage later."""
+    if getattr(model, "kind", "static") != "static":     # temporal reasoners answer histories, not queries
+        return
+    try:
+        checked_predictor(model, model.schema)(probe_queries(model.schema))
+    except ReasonerFailure as e:
+        raise ModelError(f"{path / WEIGHTS_FILE}: the stored {model.name} model gives invalid answers "
+                         f"({e.error if isinstance(e.error, str) else e}); its weights are damaged: "
+                         "train it again") from None

@@ -25,7 +25,7 @@ from __future__ import annotations
 import importlib
 import importlib.metadata as md
 from dataclasses import dataclass
-from typing import Any, Callable, TypeVar
+from typing import Any
 
 import numpy as np
 import pluggy
@@ -34,6 +34,11 @@ from linkkb.ontology import ReasonerError, suggest
 
 from . import hookspec
 from .base import Reasoner
+from .contract import ATOL, ReasonerFailure, check_answer, checked_predictor, guarded, reasoner_name
+
+__all__ = ["BrokenPlugin", "LazyReasoner", "ReasonerFailure", "ReasonerInfo", "Registry", "available",
+           "broken_plugins", "check_prediction", "create", "get_answerer", "get_reasoner", "guarded", "registry",
+           "safe_fit", "safe_predict"]
 
 
 BUILTIN = "linkkb.reasoners.builtin"   # the module of linkkb's own reasoners (also an entry point)
@@ -288,58 +293,13 @@ def create(name: str, schema, **config) -> Reasoner:
     return get_reasoner(name)(schema, **config)
 
 
-# ---- failure isolation for fit and predict ----------------------------------------------------------
+# ---- failure isolation for fit and predict (the contract itself: linkkb.reasoners.contract) ---------
 
-T = TypeVar("T")
-
-
-class ReasonerFailure(ReasonerError):
-    """A reasoner's ``fit`` or ``predict`` raised, or its answer broke the ``predict`` contract.
-
-    ``reasoner`` is the reasoner's name, ``stage`` what it was doing ("fit", "predict"), ``error``
-    the original exception (or a description of the broken contract); ``__cause__`` is set too.
-    """
-
-    def __init__(self, reasoner: str, stage: str, error: "BaseException | str") -> None:
-        self.reasoner, self.stage, self.error = reasoner, stage, error
-        text = error if isinstance(error, str) else f"{type(error).__name__}: {error}"
-        super().__init__(f"reasoner {reasoner!r} failed in {stage}: {text}")
-
-
-def guarded(name: str, fn: Callable[..., T], *args: Any, stage: str | None = None, **kwargs: Any) -> T:
-    """``fn(*args, **kwargs)``, with any ``Exception`` turned into a :class:`ReasonerFailure` naming
-    reasoner ``name`` and ``stage`` (default: the function's name). KeyboardInterrupt passes."""
-    try:
-        return fn(*args, **kwargs)
-    except ReasonerFailure:
-        raise
-    except Exception as e:
-        raise ReasonerFailure(name, stage or getattr(fn, "__name__", "call"), e) from e
-
-
-def check_prediction(model: Reasoner, queries, probs: Any, atol: float = 1e-5) -> np.ndarray:
+def check_prediction(model: Reasoner, queries, probs: Any, atol: float = ATOL) -> np.ndarray:
     """``probs`` as an array if it keeps the ``predict`` contract for ``queries`` (shape (n, V),
     finite, non-negative, zero outside each query's candidates, rows summing to one), else
     :class:`ReasonerFailure`."""
-    from .metrics import candidate_mask
-
-    def fail(why: str) -> ReasonerFailure:
-        return ReasonerFailure(model.name or type(model).__name__, "predict", why)
-
-    p = np.asarray(probs, dtype=np.float64)
-    want = (len(queries), model.schema.n_values)
-    if p.shape != want:
-        raise fail(f"returned shape {p.shape}, expected {want}")
-    if not np.isfinite(p).all():
-        raise fail("returned NaN or infinite probabilities")
-    if (p < 0).any():
-        raise fail("returned negative probabilities")
-    if len(p) and np.abs(p[~candidate_mask(model.schema, queries)]).max(initial=0.0) > atol:
-        raise fail("put probability on values that are not candidates of the query")
-    bad = np.flatnonzero(np.abs(p.sum(1) - 1.0) > atol)
-    if len(bad):
-        raise fail(f"rows do not sum to one (query {int(bad[0])} sums to {p[bad[0]].sum():.6f})")
-    return p
+    return check_answer(reasoner_name(model), probs, queries, model.schema, atol)
 
 
 def safe_fit(model: Reasoner, train, valid=None, seed: int = 0, progress: bool = False) -> Reasoner:
@@ -350,5 +310,4 @@ def safe_fit(model: Reasoner, train, valid=None, seed: int = 0, progress: bool =
 
 def safe_predict(model: Reasoner, queries) -> np.ndarray:
     """``model.predict(queries)`` under :func:`guarded`, then :func:`check_prediction`."""
-    probs = guarded(model.name, model.predict, queries, stage="predict")
-    return check_prediction(model, queries, probs)
+    return checked_predictor(model)(queries)

@@ -142,6 +142,11 @@ class Random(Reasoner):
 
 
 def _checked(array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """Stored counts as float64: of ``shape``, and counts (non-negative), else ``ValueError``."""
     if tuple(array.shape) != shape:
         raise ValueError(f"expected an array of shape {shape}, got {tuple(array.shape)}")
-    return np.asarray(array, dtype=np.float64)
+    counts = np.asarray(array, dtype=np.float64)
+    if (counts < 0).any():
+        raise ValueError(f"counts must be non-negative, but {int((counts < 0).sum())} are negative "
+                         f"(smallest {counts.min():g})")
+    return counts

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from linkkb.ontology import DataFormatError
+from linkkb.ontology.numbers import seed_arg
 
 TASKS = ("missing-one", "known-k", "object-search")
 QUERY_TASK = "queries"
@@ -23,9 +24,13 @@ PROTOCOL_TEXT = {
 def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
     """``"0-4"`` -> [0..4]; ``"0,3,7-8"`` -> [0, 3, 7, 8]; ints pass through."""
     if isinstance(text, int):
-        return [text]
+        return [seed_arg(text)]
     if not isinstance(text, str):
-        return [int(s) for s in text]
+        try:
+            return [seed_arg(s, f"seed {s!r}") for s in text]
+        except TypeError:
+            raise DataFormatError(f"seeds must be a whole number, a text such as '0-4', or a list of "
+                                  f"whole numbers, not {type(text).__name__} {text!r}"[:160]) from None
     seeds: list[int] = []
     try:
         for part in text.split(","):
@@ -39,7 +44,7 @@ def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
         raise DataFormatError(f"cannot read seeds {text!r}: write e.g. 0-4 or 0,2,5") from None
     if not seeds:
         raise DataFormatError(f"no seeds in {text!r}")
-    return list(dict.fromkeys(seeds))
+    return [seed_arg(s, f"seed {s!r} in {text!r}") for s in dict.fromkeys(seeds)]
 
 
 def parse_tasks(task: str | Sequence[str]) -> list[str]:

@@ -12,23 +12,16 @@ from linkkb.ontology import QueryBatch, ReasonerError, Schema
 
 from ..base import Reasoner
 from ..chain import chain_joint
+from ..contract import checked_predictor
 from ..metrics import candidate_mask, ece, nll, realistic_rank, summarise_probs, top1, true_probability
 from .protocol import KS
 from .queries import RankQueries, SearchQueries
 from .results import TaskScore
 
 def predict_checked(model: Reasoner, batch: QueryBatch, batch_size: int = 8192) -> np.ndarray:
-    """``model.predict`` in chunks, checked: shape (n, V) and finite, or ``ReasonerError``."""
-    V = model.schema.n_values
-    parts = []
-    for s in range(0, len(batch), batch_size):
-        p = np.asarray(model.predict(batch.slice(s, s + batch_size)))
-        if p.shape != (min(batch_size, len(batch) - s), V):
-            raise ReasonerError(f"predict returned shape {p.shape}, expected ({min(batch_size, len(batch) - s)}, {V})")
-        if not np.isfinite(p).all():
-            raise ReasonerError("predict returned NaN or infinite scores")
-        parts.append(p)
-    return np.concatenate(parts) if parts else np.zeros((0, V))
+    """``model.predict`` in chunks, checked against the ``predict`` contract (shape, finite,
+    non-negative, zero outside the candidates, rows summing to one), or ``ReasonerFailure``."""
+    return checked_predictor(model, model.schema, batch_size)(batch)
 
 
 def score_ranking(task: str, q: RankQueries, probs: np.ndarray, schema: Schema, seconds: float) -> TaskScore:

@@ -11,7 +11,7 @@ import argparse
 import json
 import warnings
 
-from .common import add_data_arguments, add_store_arguments, note, open_kb, positive_int, uses_kb
+from .common import add_data_arguments, add_store_arguments, known_reasoner, note, open_kb, positive_int, seed, uses_kb
 
 NAME = "ask"
 HELP = ('answer a partial query, e.g. linkkb ask "class=cup material=glass" --target location, '
@@ -31,7 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_store_arguments(p)
     add_data_arguments(p)
     p.add_argument("--top", type=positive_int, default=5, help="how many values to show (default 5)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0, help="seed of training when no model is stored (default 0)")
     p.add_argument("--json", action="store_true", help="print the distribution as JSON")
     p.add_argument("--object", default=None, metavar="ID", help="about this known object (its history)")
     p.add_argument("--at", default=None, metavar="TIME", help="with --object: at this ISO-8601 time "
@@ -71,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
             name = model.name
         else:
             name = args.reasoner or DEFAULT_REASONER
+            known_reasoner(name)                       # a broken plugin is refused before "training ..."
             if stored and kb.model_status(name) is not None:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always", StaleModelWarning)

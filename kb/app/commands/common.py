@@ -119,6 +119,27 @@ def positive_int(text: str) -> int:
     return _checked(text, int, "a whole number", lambda n: n >= 1, "must be at least 1")
 
 
+def seed(text: str) -> int:
+    """argparse type: a random seed, a whole number in [0, 2**32)."""
+    from linkkb.ontology.numbers import MAX_SEED
+
+    return _checked(text, int, "a whole number", lambda n: 0 <= n <= MAX_SEED,
+                    f"a seed must be a whole number from 0 to {MAX_SEED}")
+
+
+def port(text: str) -> int:
+    """argparse type: a TCP port, 0 to 65535 (0: any free port)."""
+    return _checked(text, int, "a whole number", lambda n: 0 <= n <= 65535, "a port must be from 0 to 65535")
+
+
+def known_reasoner(name: str) -> None:
+    """Refuse an unknown reasoner, or one whose plugin failed to import, before any work is done
+    or announced (``ReasonerError`` naming the plugin and its import error)."""
+    from linkkb.reasoners.registry import get_reasoner
+
+    get_reasoner(name)
+
+
 def seconds(text: str) -> float:
     """argparse type: a number of seconds >= 0."""
     return _checked(text, float, "a number of seconds", lambda x: 0 <= x < float("inf"),

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from .common import note, table
+from .common import note, positive_int, seed, table
 
 NAME = "demo"
 HELP = "load the built-in world, train the best reasoner, answer example queries"
@@ -30,8 +30,8 @@ EXAMPLES = [
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reasoner", default=None, help=f"reasoner to train (default: first of {', '.join(PREFERENCE)})")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--top", type=int, default=3)
+    p.add_argument("--seed", type=seed, default=0)
+    p.add_argument("--top", type=positive_int, default=3)
 
 
 def run(args: argparse.Namespace) -> int:

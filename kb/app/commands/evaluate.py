@@ -8,7 +8,7 @@ import json
 
 from linkkb.ontology import DataFormatError
 
-from .common import add_data_arguments, add_store_arguments, note, open_kb, uses_kb
+from .common import add_data_arguments, add_store_arguments, note, open_kb, positive_int, uses_kb
 
 NAME = "evaluate"
 HELP = "evaluate reasoners (missing-one, known-k, object search, or a query file) over seeds"
@@ -31,8 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--test", nargs="+", default=None, metavar="FILE", help="test split file(s)")
     p.add_argument("--queries", default=None, metavar="FILE",
                    help="evaluate exactly the queries of this JSONL file instead of generating them")
-    p.add_argument("--k-max", type=int, default=17, metavar="K", help="known-k: largest k (default 17)")
-    p.add_argument("--samples", type=int, default=500, metavar="N", help="known-k: samples per k (default 500)")
+    p.add_argument("--k-max", type=positive_int, default=17, metavar="K", help="known-k: largest k (default 17)")
+    p.add_argument("--samples", type=positive_int, default=500, metavar="N", help="known-k: samples per k (default 500)")
     p.add_argument("--search-roles", default="room,location", metavar="ROOM,LOCATION",
                    help="object search: the two roles whose value pairs are ranked (default: room,location)")
     p.add_argument("--set", action="append", default=[], metavar="REASONER.KEY=VALUE",
@@ -41,7 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plots", default=None, metavar="DIR", help="write PNG figures to DIR")
     p.add_argument("--save-queries", default=None, metavar="PREFIX",
                    help="write the generated queries as query files PREFIX.seed<N>.<task>.jsonl")
-    p.add_argument("--threads", type=int, default=None, metavar="N",
+    p.add_argument("--threads", type=positive_int, default=None, metavar="N",
                    help="torch threads for the reasoners (default: torch's; 1 is often fastest on a busy machine)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--verbose", action="store_true", help="also show each reasoner's own training progress")

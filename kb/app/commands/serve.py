@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from .common import add_data_arguments, add_store_arguments, note, open_kb
+from .common import add_data_arguments, add_store_arguments, note, open_kb, port, positive_int
 
 NAME = "serve"
 HELP = "serve a knowledge base over HTTP (observe, ask, search, SPARQL, train; OpenAPI at /docs)"
@@ -29,11 +29,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_data_arguments(p)
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; anything else "
                    "needs --token)")
-    p.add_argument("--port", type=int, default=8000, help="port (default 8000)")
+    p.add_argument("--port", type=port, default=8000, help="port (default 8000)")
     p.add_argument("--token", default=None, help="bearer token every request but /health must send "
                    "(default: $LINKKB_SERVE_TOKEN); SPARQL updates also need --allow-updates")
     p.add_argument("--reasoner", default="link-ar", help="default reasoner for ask and search (default link-ar)")
-    p.add_argument("--max-body", type=int, default=8 << 20, metavar="BYTES",
+    p.add_argument("--max-body", type=positive_int, default=8 << 20, metavar="BYTES",
                    help="largest request body in bytes; bigger ones get 413 (default 8 MiB)")
     p.add_argument("--allow-updates", action="store_true",
                    help="accept SPARQL updates at /sparql (needs --token; checked against the schema)")

@@ -14,8 +14,8 @@ import argparse
 import json
 import time
 
-from .common import (add_data_arguments, add_store_arguments, dataset_from_args, fraction, note, open_kb, table,
-                     uses_kb)
+from .common import (add_data_arguments, add_store_arguments, dataset_from_args, fraction, known_reasoner, note,
+                     open_kb, seed, table, uses_kb)
 
 NAME = "train"
 HELP = "train a reasoner on all the data (a validation split for early stopping) and keep the model"
@@ -31,7 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="keep this fraction of the objects (default 0.15) as a test split and report its MRR")
     p.add_argument("--valid", type=fraction, default=None, metavar="FRACTION",
                    help="validation fraction of the objects for early stopping (default 0.1; none below 20 objects)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the splits and of training (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the splits and of training (default 0)")
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                    help="reasoner config overrides, values in JSON (e.g. epochs=20 lr=0.001)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -81,6 +81,7 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
     from linkkb.fitting import fit
 
     main = ctx is None or ctx.is_main       # under torchrun only rank 0 reports and writes
+    known_reasoner(args.reasoner)           # a broken plugin is refused before "training ..."
     say = note if main else (lambda msg: None)
     t0 = time.perf_counter()
     if uses_kb(args):
