@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from .common import add_data_arguments, add_store_arguments, note, open_kb, port, positive_int
+from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb, port, positive_int
 
 NAME = "serve"
 HELP = "serve a knowledge base over HTTP (observe, ask, search, SPARQL, train; OpenAPI at /docs)"
