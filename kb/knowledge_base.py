@@ -381,7 +381,7 @@ class KnowledgeBase:
 
     # ---- reasoners (kb/models/cache.py) ----------------------------------------------------------------
     def train(self, name: str, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
-              save: bool | None = None, progress: bool = False, distributed: bool = False, **config: Any):
+              save: bool | None = None, progress: bool | None = None, distributed: bool = False, **config: Any):
         """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask.
 
         The model learns from every observation except two object-level splits (see
@@ -390,7 +390,7 @@ class KnowledgeBase:
         a test fraction (default none) whose missing-one MRR is reported in :meth:`training`.
         ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw.
         ``distributed``: data-parallel over the processes torchrun started (see :func:`linkkb.models.fitting.fit`);
-        pass ``save`` True on rank 0 only."""
+        pass ``save`` True on rank 0 only. ``progress``: a progress bar (default: when stderr is a terminal)."""
         return self.model_cache.train(name, save, seed=seed, valid=valid, holdout=holdout, progress=progress,
                                       distributed=distributed, **config)
 

@@ -70,7 +70,8 @@ def check_loaded(model: Reasoner, path: Path) -> None:
     if getattr(model, "kind", "static") != "static":     # temporal reasoners answer histories, not queries
         return
     try:
-        checked_predictor(model, model.schema)(probe_queries(model.schema))
+        with np.errstate(all="ignore"):                  # the refusal below says it; no numpy warnings
+            checked_predictor(model, model.schema)(probe_queries(model.schema))
     except ReasonerFailure as e:
         raise ModelError(f"{path / WEIGHTS_FILE}: the stored {model.name} model gives invalid answers "
                          f"({e.error if isinstance(e.error, str) else e}); its weights are damaged: "

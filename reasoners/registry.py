@@ -205,7 +205,11 @@ class Registry:
             if failed and name in self._failed_names:
                 raise ReasonerError(f"reasoner {name!r} cannot be loaded: {failed[-1].error}")
             broken = [b for b in self._broken if name in b.name]
-            hint = f" (plugin {broken[0].name} is broken: {broken[0].error})" if broken else ""
+            if broken:              # the entry point named like the reasoner failed: say that, not "unknown"
+                raise ReasonerError(f"reasoner {name!r} cannot be used: its plugin {broken[0].name} failed to "
+                                    f"load: {broken[0].error}")
+            others = [b.name for b in self._broken]
+            hint = f" (plugins that failed to load: {', '.join(others)})" if others else ""
             near = suggest(name, self._reasoners)
             dym = f"; did you mean {' or '.join(map(repr, near))}?" if near else ""
             raise ReasonerError(f"unknown reasoner {name!r}{hint}{dym} "

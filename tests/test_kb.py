@@ -142,6 +142,7 @@ def test_ask_single_target(kb, count_reasoner, observations):
 
 
 def test_joint_targets_chain_rule_is_exact(kb, count_reasoner, observations):
+    kb.reasoner("test-count")                   # trained first: training asks its own validation queries
     count_reasoner.calls = 0
     d = kb.ask({"class": "cup"}, target=["room", "location"], reasoner="test-count")
     assert count_reasoner.calls == 2                              # one batched call per chain step

@@ -164,10 +164,8 @@ def test_overflowing_or_infinite_weights_are_refused_on_both_answer_paths(tmp_pa
               str(weights))
     kb = KnowledgeBase(SCHEMA)
     kb.observe([{"class": "cup", "room": "kitchen"}])
-    model = kb.use(folder)
-    assert (type(model).__name__ == "LinkAE") == (torch_answers == "1")
-    with np.errstate(all="ignore"), pytest.raises(ReasonerError, match="NaN or infinite"):
-        kb.ask(Query.make({"class": "cup"}, "room"), reasoner=model)
+    with pytest.raises(ModelError, match="gives invalid answers .*NaN or infinite.*train it again"):
+        kb.use(folder)                        # refused at load, by the probe queries, on either answer path
     save_file({k: np.full_like(v, np.inf) if k == "net.fcn.weight" else v for k, v in good.items()}, str(weights))
     with pytest.raises(ModelError, match="hold infinite values; the model is broken"):
         load_model(folder, SCHEMA, answer_only=True)

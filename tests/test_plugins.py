@@ -148,7 +148,8 @@ def test_broken_plugins_are_reported_and_skipped(tmp_path, monkeypatch):
         for name in ("tp-majority2", "tp-fine", "prior", "cooccur"):     # all still work
             model = registry.get(name)(SCHEMA).fit(data)
             check_prediction(model, missing_one(data)[0], model.predict(missing_one(data)[0]))
-        with pytest.raises(ReasonerError, match="unknown reasoner 'badhook'.*is broken"):
+        with pytest.raises(ReasonerError,
+                           match="reasoner 'badhook' cannot be used: its plugin tp-mixed:badhook failed to load"):
             registry.get("badhook")
     finally:
         _forget("tp_good2", "tp_noimport", "tp_badhook", "tp_badclasses")

@@ -9,6 +9,7 @@ without torch.
 from __future__ import annotations
 
 import hashlib
+import sys
 import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -52,6 +53,8 @@ class ModelCache:
         from linkkb.models.fitting import check_options, fit
 
         check_options(options.get("seed", 0), options.get("valid"), options.get("holdout", 0.0))
+        if options.get("progress") is None:         # the Python default: a bar when someone watches
+            options["progress"] = sys.stderr.isatty()
         kb = self.kb
         data = kb.dataset()
         if len(data) == 0:

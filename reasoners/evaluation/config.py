@@ -25,7 +25,10 @@ class EvalConfig:
     reasoners that offer it (LINK-AE, Fig. 5). save_queries: write each seed's generated ranking
     queries as query files (``PATH.seed<N>.<task>.jsonl``). threads: torch intra-op threads for every
     reasoner (1 is often fastest on a shared machine). on_run(name, seed): called after each
-    reasoner's run of a seed (a caller's progress bar).
+    reasoner's run of a seed (a caller's progress bar). on_result(results): called after each run
+    with the results so far (a caller writes them, so an interrupted evaluation keeps what finished).
+    budget_s: seconds the evaluation may take; a run that would go past it (by its reasoner's
+    finished runs) is not started, and the results say what the rest would have cost.
     """
 
     reasoners: "str | Sequence[Any]" = ("prior", "cooccur")
@@ -50,6 +53,8 @@ class EvalConfig:
     threads: int | None = None
     report: Report | None = None
     on_run: Callable[[str, int], None] | None = None
+    on_result: "Callable[[Any], None] | None" = None
+    budget_s: float | None = None
 
     @classmethod
     def make(cls, config: "EvalConfig | str | Sequence[Any] | None", options: Mapping[str, Any]) -> "EvalConfig":

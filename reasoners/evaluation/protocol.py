@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from linkkb.ontology import DataFormatError
-from linkkb.ontology.numbers import seed_arg
+from linkkb.ontology.numbers import MAX_SEED, seed_arg
 
 TASKS = ("missing-one", "known-k", "object-search")
 QUERY_TASK = "queries"
@@ -44,7 +44,11 @@ def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
         raise DataFormatError(f"cannot read seeds {text!r}: write e.g. 0-4 or 0,2,5") from None
     if not seeds:
         raise DataFormatError(f"no seeds in {text!r}")
-    return [seed_arg(s, f"seed {s!r} in {text!r}") for s in dict.fromkeys(seeds)]
+    bad = [s for s in seeds if not 0 <= s <= MAX_SEED]
+    if bad:
+        raise DataFormatError(f"seeds must be whole numbers from 0 to {MAX_SEED}, not {bad[0]} (in {text!r}); "
+                              "write e.g. 0-4 or 0,2,5")
+    return list(dict.fromkeys(seeds))
 
 
 def parse_tasks(task: str | Sequence[str]) -> list[str]:

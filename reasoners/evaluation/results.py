@@ -117,6 +117,9 @@ class EvaluationResults:
     harness_seconds: float = 0.0      # wall time minus plugin loading, fit, predict and attention
     total_seconds: float = 0.0
     load_seconds: float = 0.0         # finding and importing the reasoner plugins (torch)
+    planned_runs: int = 0             # reasoners x seeds that were to run
+    finished_runs: int = 0
+    stopped: str | None = None        # "interrupted" or "budget" when it ended before every planned run
 
     @property
     def task(self) -> str:
@@ -158,6 +161,9 @@ class EvaluationResults:
             elif t == "object-search":
                 parts.append(tables.object_search_table(self))
         parts.append(tables.problems_text(self))
+        if self.stopped:
+            parts.append(f"partial results: {self.finished_runs} of {self.planned_runs} runs finished "
+                         f"({'interrupted' if self.stopped == 'interrupted' else 'stopped at the time budget'})")
         parts.append(f"time: {self.total_seconds:.2f} s total = {self.load_seconds:.2f} s loading reasoners + "
                      f"fit/predict + {self.harness_seconds:.2f} s harness (data, queries, filtering, ranking)")
         return "\n\n".join(p for p in parts if p)
@@ -173,7 +179,8 @@ class EvaluationResults:
         return _clean({"linkkb_evaluation": FORMAT_VERSION, "tasks": self.tasks, "seeds": self.seeds,
                        "protocol": self.protocol, "dataset": self.dataset, "splits": self.splits,
                        "harness_seconds": self.harness_seconds, "total_seconds": self.total_seconds,
-                       "load_seconds": self.load_seconds,
+                       "load_seconds": self.load_seconds, "planned_runs": self.planned_runs,
+                       "finished_runs": self.finished_runs, "stopped": self.stopped,
                        "reasoners": [r.to_json() for r in self.reasoners]})
 
     def write_json(self, path: str | Path) -> Path:

@@ -2,7 +2,12 @@
 
 One seed: split (or the fixed splits), build every task's queries once, then for each reasoner
 construct -> fit -> predict -> score. A reasoner that is not applicable (``applies_to``), unknown, or
-raises (or answers with a wrong shape or NaN) is reported with its reason; the others are scored.
+raises (or breaks the ``predict`` contract) is reported with its reason; the others are scored.
+
+Each finished run is reported (``report``: a line with its time, its MRR and what the other runs
+would cost) and handed over (``on_result``: the results so far, e.g. to write them to a file). Ctrl-C
+ends the evaluation with the runs that finished (``results.stopped == "interrupted"``), and with
+``budget_s`` no run starts that would take it past the budget (``stopped == "budget"``).
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -23,6 +28,7 @@ from .config import EvalConfig, Report
 from .protocol import PROTOCOL_TEXT, QUERY_TASK, parse_seeds, parse_tasks
 from .queries import (RankQueries, SearchQueries, Splits, known_k_queries, make_splits, missing_one_queries,
                       object_search_queries, read_query_file, write_query_file)
+from .pacing import Pacing
 from .results import EvaluationResults, ReasonerResult, SeedRun
 from .scoring import attention_matrix, predict_checked, score_ranking, score_search
 
@@ -53,25 +59,35 @@ def evaluate(config: "EvalConfig | str | Sequence[str | type[Reasoner]] | None" 
     load_seconds = time.perf_counter() - t_load
     if cfg.threads:
         _set_torch_threads(cfg.threads)
-    split_info, fit_predict = _run_seeds(cfg, seeds, tasks, full, fixed, q_fixed, results, classes)
-    total = time.perf_counter() - t_start
     protocol = _protocol(tasks, seeds, fixed, cfg.fractions, cfg.k_max, cfg.samples_per_k, cfg.search_roles,
                          cfg.queries)
-    return EvaluationResults(tasks, seeds, protocol, _dataset_info(base, full, fixed), list(results.values()),
-                             split_info, max(total - fit_predict - load_seconds, 0.0), total, load_seconds)
+    pacing = Pacing(len(seeds) * len(classes), cfg.budget_s)
+    split_info: list[dict[str, Any]] = []
+    spent = [0.0]           # seconds in the reasoners (fit, predict, attention)
+
+    def snapshot() -> EvaluationResults:
+        total = time.perf_counter() - t_start
+        return EvaluationResults(tasks, seeds, protocol, _dataset_info(base, full, fixed), list(results.values()),
+                                 split_info, max(total - spent[0] - load_seconds, 0.0), total, load_seconds,
+                                 planned_runs=pacing.planned, finished_runs=pacing.done, stopped=pacing.stopped)
+
+    _run_seeds(cfg, seeds, tasks, full, fixed, q_fixed, results, classes, pacing, split_info, spent, snapshot)
+    return snapshot()
 
 
 def _run_seeds(cfg: EvalConfig, seeds: list[int], tasks: list[str], full: Dataset | None, fixed: Splits | None,
-               q_fixed: RankQueries | None, results: dict[str, ReasonerResult],
-               classes: dict[str, type[Reasoner]]) -> tuple[list[dict[str, Any]], float]:
-    """Every reasoner on every seed; returns each seed's split info and the seconds spent in reasoners."""
+               q_fixed: RankQueries | None, results: dict[str, ReasonerResult], classes: dict[str, type[Reasoner]],
+               pacing: Pacing, split_info: list[dict[str, Any]], spent: list[float],
+               snapshot: Callable[[], EvaluationResults]) -> None:
+    """Every reasoner on every seed, paced (see the module docstring); fills ``split_info`` (each
+    seed's splits) and ``spent`` (seconds in the reasoners)."""
     from tqdm import tqdm
 
-    split_info: list[dict[str, Any]] = []
-    fit_predict = 0.0
     configs = cfg.configs or {}
-    bar = tqdm(total=len(seeds) * len(classes), file=sys.stderr, disable=not cfg.progress, unit="run",
+    todo = [name for _ in seeds for name in classes]
+    bar = tqdm(total=len(todo), file=sys.stderr, disable=not cfg.progress or not sys.stderr.isatty(), unit="run",
                dynamic_ncols=True)
+    say = _sayer(cfg.report, bar)
     try:
         for seed in seeds:
             splits = fixed if fixed is not None else Splits(*full.split(seed, cfg.fractions),  # type: ignore[union-attr]
@@ -84,17 +100,55 @@ def _run_seeds(cfg: EvalConfig, seeds: list[int], tasks: list[str], full: Datase
             split_info.append(seed_q.info(seed, splits))
             for name, cls in classes.items():
                 r = results[name]
-                if r.status != "ok":
+                if r.status != "ok":            # failed on an earlier seed: its runs left the plan then
                     continue
+                todo.remove(name)
+                if not pacing.fits(name):
+                    pacing.stopped = "budget"
+                    todo.append(name)
+                    break
                 bar.set_description(f"{name} seed {seed}")
-                fit_predict += _run_one(r, cls, configs.get(name, {}), splits, seed, seed_q, cfg.batch_size,
-                                        cfg.fit_progress, cfg.attention, cfg.report)
+                seconds = _run_one(r, cls, configs.get(name, {}), splits, seed, seed_q, cfg.batch_size,
+                                   cfg.fit_progress, cfg.attention, say)
+                spent[0] += seconds
+                pacing.finished(name, seconds)
                 bar.update(1)
+                todo = [n for n in todo if results[n].status == "ok"]
+                say(pacing.run_line(name, seed, seconds, _mrr(r, seed), todo))
                 if cfg.on_run is not None:
                     cfg.on_run(name, seed)
+                if cfg.on_result is not None:
+                    cfg.on_result(snapshot())
+            if pacing.stopped:
+                break
+    except KeyboardInterrupt:
+        pacing.stopped = "interrupted"
     finally:
         bar.close()
-    return split_info, fit_predict
+    if pacing.stopped:
+        todo = [n for n in todo if results[n].status == "ok"]
+        if cfg.report is not None:
+            cfg.report(pacing.stop_line(todo))
+
+
+def _sayer(report: Report | None, bar: Any) -> Report:
+    """Report lines that do not tear an active progress bar."""
+    def say(line: str) -> None:
+        if report is None:
+            return
+        if not bar.disable:
+            bar.clear()
+        report(line)
+        if not bar.disable:
+            bar.refresh()
+    return say
+
+
+def _mrr(r: ReasonerResult, seed: int) -> float | None:
+    """The MRR of ``r``'s run of ``seed`` on its first ranking task (None: failed or no ranking task)."""
+    run = next((x for x in r.runs if x.seed == seed), None)
+    task = next((t for t in run.tasks.values() if "mrr" in t.overall), None) if run is not None else None
+    return float(task.overall["mrr"]) if task is not None else None
 
 
 def _dataset_info(base: Dataset, full: Dataset | None, fixed: Splits | None) -> dict[str, Any]:

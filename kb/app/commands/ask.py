@@ -72,7 +72,6 @@ def run(args: argparse.Namespace) -> int:
             name = model.name
         else:
             name = args.reasoner or DEFAULT_REASONER
-            known_reasoner(name)                       # a broken plugin is refused before "training ..."
             if stored and kb.model_status(name) is not None:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always", StaleModelWarning)
@@ -82,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
             else:
                 where = (f"no stored {name} model in {kb.path or repr(kb.store)} (keep one with 'linkkb train "
                          f"{_kb_options(args)} --reasoner {name}'); " if stored else "")
+                known_reasoner(name)                   # a broken plugin is refused before "training ..."
                 note(f"{where}training {name} on {len(kb)} observations (seed {args.seed}) ...")
                 kb.train(name, seed=args.seed, save=False)
         if command:

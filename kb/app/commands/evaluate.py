@@ -8,7 +8,8 @@ import json
 
 from linkkb.ontology import DataFormatError
 
-from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb, positive_int, uses_kb
+from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, note, open_kb, positive_int,
+                                        seconds, uses_kb)
 
 NAME = "evaluate"
 HELP = "evaluate reasoners (missing-one, known-k, object search, or a query file) over seeds"
@@ -43,7 +44,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="write the generated queries as query files PREFIX.seed<N>.<task>.jsonl")
     p.add_argument("--threads", type=positive_int, default=None, metavar="N",
                    help="torch threads for the reasoners (default: torch's; 1 is often fastest on a busy machine)")
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--budget", type=seconds, default=None, metavar="SECONDS",
+                   help="time budget: after each run it says what the other runs would cost, and no run starts "
+                        "that would take the evaluation past SECONDS (the results say what was left out)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no line per finished run")
     p.add_argument("--verbose", action="store_true", help="also show each reasoner's own training progress")
 
 
@@ -89,11 +93,15 @@ def run(args: argparse.Namespace) -> int:
                         k_max=args.k_max, samples_per_k=args.samples, search_roles=search_roles,  # type: ignore[arg-type]
                         configs=parse_sets(args.set),
                         attention=bool(args.plots), progress=not args.quiet, fit_progress=args.verbose,
-                        save_queries=args.save_queries, threads=args.threads, report=note)
-    res = evaluate(config)
+                        save_queries=args.save_queries, threads=args.threads, budget_s=args.budget,
+                        report=(lambda line: None) if args.quiet else note,
+                        on_result=(lambda partial: partial.write_json(args.json)) if args.json else None)
+    res = evaluate(config)                  # Ctrl-C returns the runs that finished (res.stopped)
     print(res.report())
     if args.json:
         note(f"wrote {res.write_json(args.json)}")
+    if res.stopped == "interrupted":
+        return 130
     if args.plots:
         for path in res.plots(args.plots):
             note(f"wrote {path}")

@@ -56,6 +56,13 @@ def parse_overrides(items: list[str]) -> dict:
     return out
 
 
+def _mrr(info: dict, split: str) -> str:
+    """The split's missing-one MRR cell: the value and its query count, "-" when the split is empty."""
+    if not info.get(f"{split}_queries"):
+        return "-"
+    return f"{info[f'{split}_mrr']:.3f} ({info[f'{split}_queries']} queries)"
+
+
 def run(args: argparse.Namespace) -> int:
     config = parse_overrides(args.set)
     ctx = None
@@ -115,9 +122,9 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
         save_model_at(args.out, model, trained_on)
     info = trained_on["info"]
     print(f"trained {args.reasoner} in {seconds:.1f} s -> {', '.join(str(p) for p in (where, args.out) if p)}")
-    rows = [["train", info["train"], ""], ["valid (early stopping)", info["valid"], ""]]
+    rows = [["train", info["train"], "-"], ["valid (early stopping)", info["valid"], _mrr(info, "valid")]]
     if info.get("holdout"):
-        rows.append(["holdout (test)", info["holdout"], f"{info['holdout_mrr']:.3f} ({info['holdout_queries']} queries)"])
+        rows.append(["holdout (test)", info["holdout"], _mrr(info, "holdout")])
     print(table(rows, ["split", "observations", "missing-one MRR (unfiltered)"]))
     if ctx is not None:
         d = info["distributed"]

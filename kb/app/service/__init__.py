@@ -57,6 +57,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from linkkb.ontology import LinkKBError
+from linkkb.reasoners.contract import ReasonerFailure
 from linkkb.store.base import StoreError
 
 from linkkb.app.service.batching import AskBatcher
@@ -121,6 +122,10 @@ def _add_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(StoreError)
     async def _store_error(request: Request, exc: StoreError) -> JSONResponse:
         return JSONResponse(status_code=503, content={"error": str(exc), "field": None})
+
+    @app.exception_handler(ReasonerFailure)
+    async def _reasoner_failure(request: Request, exc: ReasonerFailure) -> JSONResponse:
+        return JSONResponse(status_code=500, content={"error": str(exc), "field": "reasoner"})
 
     @app.exception_handler(LinkKBError)
     async def _kb_error(request: Request, exc: LinkKBError) -> JSONResponse:

@@ -11,6 +11,7 @@ from typing import Any, Iterator
 from fastapi import Request
 
 from linkkb.ontology import LinkKBError, Query
+from linkkb.reasoners.contract import ReasonerFailure
 from linkkb.store.base import StoreError
 
 from linkkb.app.service.metrics import Metrics
@@ -114,11 +115,11 @@ def field_of(error: LinkKBError, default: str) -> str:
 @contextmanager
 def refused(status: int, field: str, errors: tuple = (LinkKBError,), prefix: str = "") -> Iterator[None]:
     """Inside the block, one of ``errors`` (the KB's own clear errors) becomes an HTTP ``status``
-    naming ``field`` (refined by :func:`field_of`); a StoreError passes to its own handler (the
-    store failed, not the request)."""
+    naming ``field`` (refined by :func:`field_of`); a StoreError or a ReasonerFailure passes to its
+    own handler (the store or the reasoner failed, not the request)."""
     try:
         yield
-    except StoreError:
+    except (StoreError, ReasonerFailure):
         raise
     except errors as e:
         raise ServiceError(status, prefix + str(e), field_of(e, field) if isinstance(e, LinkKBError) else field
@@ -134,6 +135,7 @@ _WHY = {400: "a malformed request: a bad parameter, a SPARQL syntax error, a Hos
         415: "the request body's Content-Type is not one this endpoint reads",
         422: "the request is well formed but wrong: a misspelt field or value (the error names the nearest "
              "valid choice), a joint query over the budget of value combinations",
+        500: "the reasoner failed: its fit raised, or its answer broke the predict contract (the error names it)",
         503: "the store failed, or the work ran past the server's time limit and was stopped"}
 
 

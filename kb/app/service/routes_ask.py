@@ -92,7 +92,7 @@ async def _write_answer(service: Service, query: Query, name: str, body: AskRequ
     return JSONResponse({**distribution_json(d), "predictions": written, "parsed": parsed})
 
 
-@router.post("/ask", response_model=AskResponse, responses=errors(400, 401, 413, 422, 503))
+@router.post("/ask", response_model=AskResponse, responses=errors(400, 401, 413, 422, 500, 503))
 async def ask(body: AskRequest, service: ServiceDep) -> JSONResponse:
     """Answer a query (``known`` + ``target``) or an English ``command`` with a ranked distribution."""
     parsed = None
@@ -119,7 +119,7 @@ async def ask(body: AskRequest, service: ServiceDep) -> JSONResponse:
     return JSONResponse(out)
 
 
-@router.post("/search", response_model=SearchResponse, responses=errors(400, 401, 413, 422, 503))
+@router.post("/search", response_model=SearchResponse, responses=errors(400, 401, 413, 422, 500, 503))
 def search(body: SearchRequest, service: ServiceDep) -> JSONResponse:
     """Ranked (room, location) pairs for a description of an object."""
     name = body.reasoner or service.reasoner
