@@ -8,7 +8,8 @@ import json
 
 from linkkb.ontology import DataFormatError
 
-from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb, uses_kb
+from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, note, open_kb, positive_int,
+                                        seconds, uses_kb)
 
 NAME = "evaluate"
 HELP = "evaluate reasoners (missing-one, known-k, object search, or a query file) over seeds"
@@ -31,8 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--test", nargs="+", default=None, metavar="FILE", help="test split file(s)")
     p.add_argument("--queries", default=None, metavar="FILE",
                    help="evaluate exactly the queries of this JSONL file instead of generating them")
-    p.add_argument("--k-max", type=int, default=17, metavar="K", help="known-k: largest k (default 17)")
-    p.add_argument("--samples", type=int, default=500, metavar="N", help="known-k: samples per k (default 500)")
+    p.add_argument("--k-max", type=positive_int, default=17, metavar="K", help="known-k: largest k (default 17)")
+    p.add_argument("--samples", type=positive_int, default=500, metavar="N", help="known-k: samples per k (default 500)")
     p.add_argument("--search-roles", default=None, metavar="OUTER,INNER",
                    help="object search: the two roles whose value pairs are ranked (default: the schema's "
                         "search targets, lk:searchTargets)")
@@ -42,9 +43,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plots", default=None, metavar="DIR", help="write PNG figures to DIR")
     p.add_argument("--save-queries", default=None, metavar="PREFIX",
                    help="write the generated queries as query files PREFIX.seed<N>.<task>.jsonl")
-    p.add_argument("--threads", type=int, default=None, metavar="N",
+    p.add_argument("--threads", type=positive_int, default=None, metavar="N",
                    help="torch threads for the reasoners (default: torch's; 1 is often fastest on a busy machine)")
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--budget", type=seconds, default=None, metavar="SECONDS",
+                   help="time budget: after each run it says what the other runs would cost, and no run starts "
+                        "that would take the evaluation past SECONDS (the results say what was left out)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no line per finished run")
     p.add_argument("--verbose", action="store_true", help="also show each reasoner's own training progress")
 
 
@@ -90,11 +94,15 @@ def run(args: argparse.Namespace) -> int:
                         k_max=args.k_max, samples_per_k=args.samples, search_roles=search_roles,  # type: ignore[arg-type]
                         configs=parse_sets(args.set),
                         attention=bool(args.plots), progress=not args.quiet, fit_progress=args.verbose,
-                        save_queries=args.save_queries, threads=args.threads, report=note)
-    res = evaluate(config)
+                        save_queries=args.save_queries, threads=args.threads, budget_s=args.budget,
+                        report=(lambda line: None) if args.quiet else note,
+                        on_result=(lambda partial: partial.write_json(args.json)) if args.json else None)
+    res = evaluate(config)                  # Ctrl-C returns the runs that finished (res.stopped)
     print(res.report())
     if args.json:
         note(f"wrote {res.write_json(args.json)}")
+    if res.stopped == "interrupted":
+        return 130
     if args.plots:
         for path in res.plots(args.plots):
             note(f"wrote {path}")
