@@ -2,9 +2,11 @@
 no learned reasoner beats.
 
 Which network: the household world under the LINK schema; otherwise the generated world named by
-the config ``world`` (a spec such as ``{"seed": 7}`` or ``{"seed": 7, "n_classes": 5}``) or, without
-it, by the schema's name (``world-7``, as :attr:`linkkb.ontology.generators.family.World.schema` names it). The
-generated worlds' inference is in :mod:`linkkb.reasoners.bayes_worlds`; what follows is the
+the config ``world`` (a spec such as ``{"seed": 7}`` or ``{"seed": 7, "n_classes": 5}``; with
+``"family": "products"`` a product world) or, without it, by the schema's name (``world-7``, as
+:attr:`linkkb.ontology.generators.family.World.schema` names it; ``products-7`` for a product world of
+:mod:`linkkb.ontology.generators.products`). The generated worlds' inference is in
+:mod:`linkkb.reasoners.bayes_worlds` and :mod:`linkkb.reasoners.bayes_products`; what follows is the
 household world's.
 
 Why: the household world is drawn from a known Bayesian network (``linkkb.ontology.generators.household``), so the
@@ -56,7 +58,7 @@ class Bayes(Reasoner):
     name = "bayes"
     description = "Exact Bayes posterior of the built-in household world (the ceiling)"
     exact_joint = True
-    applies_to = ("household", "world-*")
+    applies_to = ("household", "world-*", "products-*")
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -67,9 +69,21 @@ class Bayes(Reasoner):
             self._build()
             return
         from linkkb.ontology.generators.family import generate_world, world_from_schema_name
+        from linkkb.ontology.generators.products import generate_products, products_from_schema_name
 
         from .bayes_worlds import WorldPosterior
 
+        if (spec is None and schema.name.startswith("products-")) or (spec or {}).get("family") == "products":
+            spec = dict(spec or {})
+            world = (generate_products(int(spec.pop("seed")), **{k: v for k, v in spec.items() if k != "family"})
+                     if "seed" in spec else products_from_schema_name(schema.name))
+            if world is None:
+                raise ReasonerError(f"bayes: schema {schema.name!r} names no product world")
+            from .bayes_products import ProductPosterior
+
+            self.world = world
+            self.posterior = ProductPosterior(world, schema)
+            return
         if spec is not None:
             spec = dict(spec)
             world = generate_world(int(spec.pop("seed")), **spec)
