@@ -8,6 +8,7 @@ learning curve over the number of training objects on a few worlds.
     .venv/bin/python benchmarks/worlds.py --family test --threads 1                # the figures to quote
     .venv/bin/python benchmarks/worlds.py --family dev --reasoners link-ae,cooccur   # choosing defaults
     .venv/bin/python benchmarks/worlds.py --family test --known-k --curve --threads 1
+    .venv/bin/python benchmarks/worlds.py --generator products --family dev          # the product worlds
     .venv/bin/python benchmarks/worlds.py --quick                                    # CI-sized smoke run
     .venv/bin/python benchmarks/worlds.py --merge a.json b.json --out family.txt      # chunks -> one table
     .venv/bin/python benchmarks/worlds.py --merge s0.json s1.json s2.json              # other seeds: their mean
@@ -35,12 +36,35 @@ from linkkb.reasoners.evaluation.families import (RECIPES, curve_table, curve_wo
 DEFAULT_REASONERS = "link-ae,link-ar,lca,logreg,tucker-plus,tucker,cooccur"
 QUICK_REASONERS = "prior,cooccur,random"
 QUICK_SHAPE = dict(objects_per_class=3, instances_per_object=5)
+QUICK_PRODUCTS = dict(n_products=20, instances_per_product=5)
 
 
 def _seeds(text: str) -> list[int]:
     from linkkb.reasoners.evaluation import parse_seeds
 
     return parse_seeds(text)
+
+
+def generator_seeds(generator: str, family: str) -> tuple[int, ...]:
+    """The DEV or TEST seeds of a construction of worlds."""
+    if generator == "products":
+        from linkkb.ontology.generators.products import product_seeds
+
+        return product_seeds(family)
+    from linkkb.ontology.generators.family import family_seeds
+
+    return family_seeds(family)
+
+
+def make_world(generator: str, seed: int, quick: bool) -> Any:
+    """The world of ``seed`` of a construction (shrunk for ``--quick``)."""
+    if generator == "products":
+        from linkkb.ontology.generators.products import generate_products
+
+        return generate_products(seed, **(QUICK_PRODUCTS if quick else {}))
+    from linkkb.ontology.generators.family import generate_world
+
+    return generate_world(seed, **(QUICK_SHAPE if quick else {}))
 
 
 def print_merged(args: argparse.Namespace) -> int:
@@ -72,6 +96,9 @@ def parser() -> argparse.ArgumentParser:
     """The command line."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--family", default="dev", choices=["dev", "test"])
+    ap.add_argument("--generator", default="family", choices=["family", "products"],
+                    help="which construction of worlds: family (latent hubs; world-N) or products (a tree of "
+                         "role dependencies given the class; products-N)")
     ap.add_argument("--worlds", default=None, metavar="SEEDS", help="world seeds instead of the family's, e.g. 100-104")
     ap.add_argument("--reasoners", default=None, help=f"comma-separated (default {DEFAULT_REASONERS}); bayes is added")
     ap.add_argument("--seed", type=int, default=0, help="split, training and sampling seed (default 0)")
@@ -102,19 +129,20 @@ def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
     from linkkb.app.commands.evaluate import parse_sets
-    from linkkb.ontology.generators.family import family_seeds, generate_world
-
     t0 = time.perf_counter()
     reasoners = [r for r in (args.reasoners or (QUICK_REASONERS if args.quick else DEFAULT_REASONERS)).split(",")
                  if r and r != "bayes"]
-    seeds = _seeds(args.worlds) if args.worlds else list(family_seeds(args.family))
+    if args.generator == "products" and (args.curve or args.curve_only):
+        print("error: --curve is for --generator family only", file=sys.stderr)
+        return 2
+    seeds = _seeds(args.worlds) if args.worlds else list(generator_seeds(args.generator, args.family))
     sizes = [int(s) for s in ("10,20" if args.quick and args.curve_sizes == "20,50,100,300"
                               else args.curve_sizes).split(",")]
     if args.recipes:
         reasoners += [r for r in RECIPES.values() if r not in reasoners]
     if args.quick:
         seeds = seeds[:2]
-    worlds = [generate_world(s, **(QUICK_SHAPE if args.quick else {})) for s in seeds]
+    worlds = [make_world(args.generator, s, args.quick) for s in seeds]
     configs = parse_sets(args.set)
     do_family = not args.curve_only
     do_curve = args.curve or args.curve_only
@@ -124,12 +152,12 @@ def main(argv: list[str] | None = None) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     which = (f"seeds {seeds[0]}..{seeds[-1]}, {len(seeds)} worlds{', shrunk for --quick' if args.quick else ''}"
              if do_family else f"learning curve only: {', '.join(w.name for w in cworlds)} redrawn with more objects")
-    header = (f"worlds benchmark: family {args.family} ({which}), split/training seed {args.seed}, torch threads "
+    header = (f"worlds benchmark: {'product worlds, ' if args.generator == 'products' else ''}family {args.family} ({which}), split/training seed {args.seed}, torch threads "
               f"{args.threads}, load average at start {load:.1f}, {os.cpu_count()} CPUs\n"
               f"command: {' '.join([Path(sys.argv[0]).name] + (argv if argv is not None else sys.argv[1:]))}")
     print(header, flush=True)
     parts = [header]
-    out: dict[str, Any] = {"family": args.family, "seeds": seeds, "seed": args.seed, "threads": args.threads,
+    out: dict[str, Any] = {"family": args.family, "generator": args.generator, "seeds": seeds, "seed": args.seed, "threads": args.threads,
                            "reasoners": reasoners, "configs": configs}
     with tqdm(total=total, file=sys.stderr, unit="run", dynamic_ncols=True) as bar:
         if do_family:

@@ -179,7 +179,7 @@ def test_rejects_other_schemas():
 def test_fit_is_trivial(bayes, data):
     train, _, _ = data.split(0)
     assert bayes.fit(train) is bayes
-    assert Bayes.applies_to == ("household", "world-*") and Bayes.exact_joint and Bayes.name == "bayes"
+    assert Bayes.applies_to == ("household", "world-*", "products-*") and Bayes.exact_joint and Bayes.name == "bayes"
 
 
 def test_beats_class_only_on_missing_one(bayes, schema, data):

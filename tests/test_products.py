@@ -174,3 +174,16 @@ def test_schema_name_rebuilds_the_world_and_bayes_beats_chance():
 def test_unknown_shape_parameter_is_named():
     with pytest.raises(ValueError, match="did you mean 'n_products'"):
         generate_products(0, n_product=5)
+
+
+def test_linkkb_evaluate_reads_a_product_world_from_its_files(tmp_path, capsys):
+    from linkkb.app.cli import main
+    from linkkb.world_files import write_world_files
+
+    w = generate_products(6, n_products=30, instances_per_product=3)
+    files = write_world_files(w, tmp_path, formats=("jsonl", "pkl"))
+    assert main(["evaluate", "--data", str(files["pkl"]), "--schema", str(files["schema"]),
+                 "--reasoners", "bayes,prior", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    rows = {line.split()[0]: line.split() for line in out.splitlines() if line.split()[:1] in (["bayes"], ["prior"])}
+    assert float(rows["bayes"][1]) > float(rows["prior"][1])          # MRR: the ceiling above the prior

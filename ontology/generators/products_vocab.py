@@ -1,6 +1,7 @@
 """The vocabulary and the role template of the product worlds (``linkkb.ontology.generators.products``).
 
-Role names and their first values are LINK's (the paper's Table 2); a world draws how many values
+Role names and their first values are LINK's (the paper's Table 2; price, weight and size are
+``*_band`` here, since LINK's raw files hold those three as numeric readings); a world draws how many values
 each role has, and values beyond the paper's list are numbered (``location_047``). The template says,
 for each role, its level (fixed by the product, or drawn afresh for each situated instance), whether
 it is multi-valued, its range of cardinalities and which roles may be its parent: the dependencies
@@ -26,9 +27,9 @@ PAPER_VALUES: dict[str, tuple[str, ...]] = {
     "fullness": ("empty", "full", "half"),
     "dampness": ("damp", "dry", "wet"),
     "cleanliness": ("clean", "dirty", "normal"),
-    "price": ("cheap", "medium", "expensive"),
-    "weight": ("light", "medium", "heavy"),
-    "size": ("small", "medium", "large"),
+    "price_band": ("cheap", "medium", "expensive"),
+    "weight_band": ("light", "medium", "heavy"),
+    "size_band": ("small", "medium", "large"),
     "room": ("balcony", "bathroom", "bedroom", "childs_room", "closet", "dining_room", "garage", "kitchen",
              "laundry", "living_room", "study"),
     "color": ("black", "blue", "bronze", "brown", "clear", "colorful", "gold", "green", "orange", "pink",
@@ -54,14 +55,14 @@ class RoleTemplate:
 # In topological order: a parent is always listed before its children.
 TEMPLATE: tuple[RoleTemplate, ...] = (
     RoleTemplate("material", "object", (4, 12), optional=False),
-    RoleTemplate("size", "object", (3, 5)),
+    RoleTemplate("size_band", "object", (3, 5)),
     RoleTemplate("transparency", "object", (3, 3), parents=("material",)),
     RoleTemplate("color", "object", (8, 18), multi=True, parents=("material", None), optional=False),
     RoleTemplate("physical_property", "object", (4, 8), multi=True, parents=("material",)),
-    RoleTemplate("dimension", "object", (6, 12), multi=True, parents=("size", None)),
-    RoleTemplate("shape", "object", (6, 12), multi=True, parents=(None, "size")),
-    RoleTemplate("weight", "object", (3, 5), parents=("size", "material")),
-    RoleTemplate("price", "object", (3, 5), parents=("material", "size", None)),
+    RoleTemplate("dimension", "object", (6, 12), multi=True, parents=("size_band", None)),
+    RoleTemplate("shape", "object", (6, 12), multi=True, parents=(None, "size_band")),
+    RoleTemplate("weight_band", "object", (3, 5), parents=("size_band", "material")),
+    RoleTemplate("price_band", "object", (3, 5), parents=("material", "size_band", None)),
     RoleTemplate("brand", "object", (8, 30)),
     RoleTemplate("room", "situation", (6, 14), optional=False),
     RoleTemplate("location", "situation", (30, 120), parents=("room",), optional=False),
