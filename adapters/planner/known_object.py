@@ -1,10 +1,10 @@
 """Plan the search for a *known* object: start from the places its history predicts.
 
 Why: "bring me the mug I used this morning" is about one object the KB has seen. Its predicted
-room and location now (:meth:`linkkb.knowledge_base.KnowledgeBase.ask` with ``object=``) replace
-the class-level habits of ``kb.search``; the joint over (room, location) is taken as the product
-of the two predictives (the temporal reasoner answers each role on its own), renormalised by the
-planner over the places the home has.
+place now - a value of each of the schema's place roles, a home's room and location
+(:meth:`linkkb.knowledge_base.KnowledgeBase.ask` with ``object=``) - replaces the class-level habits
+of ``kb.search``; the place is object memory's joint place (``kb.ask`` with all place roles as
+targets, :mod:`linkkb.memory.places`), renormalised by the planner over the places the site has.
 """
 
 from __future__ import annotations
@@ -16,15 +16,19 @@ import networkx as nx
 from .search_plan import SearchPlan, plan_search
 
 
-def known_object_places(kb: Any, object_id: object, at: object = None, reasoner: str = "cooccur"
-                        ) -> dict[tuple[str, str], float]:
-    """``{(room, location): P}`` for the known object at ``at`` (product of the two predictives)."""
-    room = kb.ask({}, "room", object=object_id, at=at, reasoner=reasoner)
-    loc = kb.ask({}, "location", object=object_id, at=at, reasoner=reasoner)
-    return {(r, l): pr * pl for r, pr in room if pr > 0 for l, pl in loc if pl > 0}
+def known_object_places(kb: Any, object_id: object, at: object = None, reasoner: str | None = None
+                        ) -> dict[tuple[str, ...], float]:
+    """``{(room, location): P}`` for the known object at ``at``: one value per place role of the
+    schema (outermost first), P the object memory's joint place (a place one role at a time would
+    pair places that do not go together and spread a recent sighting over every room)."""
+    roles = list(kb.schema.domain.place_roles)
+    if len(roles) == 1:
+        return {(v,): p for v, p in kb.ask({}, roles[0], object=object_id, at=at, reasoner=reasoner) if p > 0}
+    joint = kb.ask({}, roles, object=object_id, at=at, reasoner=reasoner)
+    return {tuple(v): p for v, p in joint if p > 0}
 
 
-def plan_known_object(home: nx.Graph, kb: Any, object_id: object, at: object = None, reasoner: str = "cooccur",
+def plan_known_object(home: nx.Graph, kb: Any, object_id: object, at: object = None, reasoner: str | None = None,
                       start: Hashable | None = None) -> SearchPlan:
     """The search order over ``home`` for a known object (see :func:`plan_search`)."""
     return plan_search(home, known_object_places(kb, object_id, at, reasoner), start)
