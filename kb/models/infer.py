@@ -30,6 +30,7 @@ from typing import Any, Sequence
 
 from linkkb.ontology import Distribution, Query, QueryError
 from linkkb.ontology import namespaces as ns
+from linkkb.ontology.numbers import int_arg
 
 from linkkb.arguments import iterable_arg
 from linkkb.facts.rdf import XSD_DATETIME, Run, new_iri, now, object_iri
@@ -65,6 +66,9 @@ def infer(kb, objects: Sequence[object] | None = None, roles: "str | Sequence[st
         if not roles:
             raise QueryError(f"schema {kb.schema.name!r} declares no default roles to infer (lk:inferRoles); "
                              f"name them, e.g. roles=[{kb.schema.role_names[-1]!r}]")
+    batch_size = int_arg(batch_size, "infer's batch_size", 1, error=QueryError)
+    if top_k is not None:
+        top_k = int_arg(top_k, "infer's top_k", 1, error=QueryError)
     roles = [roles] if isinstance(roles, str) else list(iterable_arg(roles, "infer's roles", "role names", QueryError))
     if not roles:
         raise QueryError("infer needs at least one role to predict")
