@@ -11,7 +11,8 @@ import argparse
 import json
 import warnings
 
-from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb, positive_int, uses_kb
+from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, known_reasoner, note, open_kb,
+                                        positive_int, seed, uses_kb)
 
 NAME = "ask"
 HELP = ('answer a partial query, e.g. linkkb ask "class=cup material=glass" --target location, '
@@ -32,7 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_store_arguments(p)
     add_data_arguments(p)
     p.add_argument("--top", type=positive_int, default=5, help="how many values to show (default 5)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0, help="seed of training when no model is stored (default 0)")
     p.add_argument("--json", action="store_true", help="print the distribution as JSON")
     p.add_argument("--object", default=None, metavar="ID", help="about this known object (its history)")
     p.add_argument("--at", default=None, metavar="TIME", help="with --object: at this ISO-8601 time "
@@ -86,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
             else:
                 where = (f"no stored {name} model in {kb.path or repr(kb.store)} (keep one with 'linkkb train "
                          f"{_kb_options(args)} --reasoner {name}'); " if stored else "")
+                known_reasoner(name)                   # a broken plugin is refused before "training ..."
                 note(f"{where}training {name} on {len(kb)} observations (seed {args.seed}) ...")
                 kb.train(name, seed=args.seed, save=False)
         if command:
