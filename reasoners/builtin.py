@@ -31,6 +31,9 @@ REASONERS = {
                 "LINK-AR: autoregressive two-stream transformer over role:value sets (Liu et al.)"),
     "link-ae-paper": ("linkkb.reasoners.recipes:LinkAEPaper", "LINK-AE trained with the LINK paper's tuned recipe"),
     "link-ar-paper": ("linkkb.reasoners.recipes:LinkARPaper", "LINK-AR trained with the LINK paper's tuned recipe"),
+    "auto": ("linkkb.reasoners.auto:Auto",
+             "chooses link-ar, link-ae, the paper recipe, logreg, lca or their per-role blend on the data's own "
+             "validation objects, within a time budget"),
     "persistence": ("linkkb.reasoners.temporal:Persistence",
                     "temporal: how each role of each class persists between sightings, over a static reasoner"),
 }

@@ -27,7 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "a command in words chooses its own")
     p.add_argument("--partial", action="store_true", help="answer a command even if some words were not understood")
     p.add_argument("--reasoner", default=None,
-                   help=f"registered reasoner (default {DEFAULT_REASONER}, or the one in --model; with --object: the "
+                   help=f"registered reasoner (default: a stored auto model, else {DEFAULT_REASONER}, or the one in --model; with --object: the "
                    "stored static model, else cooccur)")
     p.add_argument("--model", default=None, metavar="DIR", help="use a saved model folder instead of training")
     add_store_arguments(p)
@@ -38,6 +38,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--object", default=None, metavar="ID", help="about this known object (its history)")
     p.add_argument("--at", default=None, metavar="TIME", help="with --object: at this ISO-8601 time "
                    "(default: the KB's latest sighting)")
+
+
+def stored_default(kb) -> str:
+    """The reasoner a plain ``ask`` uses: a stored ``auto`` model (what a plain ``linkkb train``
+    keeps), else ``DEFAULT_REASONER``."""
+    return "auto" if kb.model_status("auto") is not None else DEFAULT_REASONER
 
 
 def run(args: argparse.Namespace) -> int:
@@ -76,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
                                  f"drop --reasoner or give a {args.reasoner} model folder")
             name = model.name
         else:
-            name = (args.reasoner or DEFAULT_REASONER) if args.object is None \
+            name = (args.reasoner or stored_default(kb)) if args.object is None \
                 else memory_reasoner_name(kb.models, args.reasoner)            # object memory's own default
             if stored and kb.model_status(name) is not None:
                 with warnings.catch_warnings(record=True) as caught:

@@ -1,6 +1,7 @@
 """``linkkb train``: fit a reasoner on all the data and keep the model.
 
-``--kb DIR`` trains on the KB's observations and stores the model in ``DIR/models/<reasoner>/``,
+Without ``--reasoner`` it trains ``auto`` (``linkkb.reasoners.auto``: the candidate reasoner, or
+blend of them, that answers the data's own validation objects best). ``--kb DIR`` trains on the KB's observations and stores the model in ``DIR/models/<reasoner>/``,
 where ``linkkb ask --kb DIR`` finds it. ``--data FILE... --out MODEL_DIR`` trains on files. Either
 way the model learns from every observation except a validation split of objects for early
 stopping (see ``linkkb.models.fitting``); ``--holdout`` also keeps a test split and reports its MRR. ``--distributed`` (under torchrun)
@@ -22,7 +23,9 @@ HELP = "train a reasoner on all the data (a validation split for early stopping)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--reasoner", default="link-ar", help="registered reasoner name (see `linkkb reasoners`)")
+    p.add_argument("--reasoner", default=None,
+                   help="registered reasoner name (see `linkkb reasoners`; default auto: the candidate, or blend, "
+                        "that answers the data's own validation objects best; link-ar with --distributed)")
     add_store_arguments(p)
     add_data_arguments(p)
     p.add_argument("--out", default=None, metavar="MODEL_DIR",
@@ -65,6 +68,8 @@ def _mrr(info: dict, split: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     config = parse_overrides(args.set)
+    if args.reasoner is None:               # auto chooses on the data; data-parallel training is for one network
+        args.reasoner = "link-ar" if args.distributed else "auto"
     ctx = None
     if args.distributed:                    # first, so a missing torchrun is reported before any work
         from linkkb.reasoners import distributed

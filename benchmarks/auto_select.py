@@ -1,0 +1,184 @@
+"""``auto`` against the candidates it chooses among, on both constructions of generated worlds.
+
+Per world and split seed, ``auto`` is trained once; every row of its validation table (``lca``,
+``logreg`` as the networks' expert, ``link-ar`` and ``link-ae`` with their default experts, the paper
+recipe ``link-ae-paper``, the per-role ``blend``) is the model it fitted, and each answers the test
+split: missing-one, filtered setting, realistic rank; MRR and NLL as ratios to the exact posterior
+(``bayes``). ``auto`` itself is the row it chose. A candidate's row is that candidate as trained
+alone (the networks are trained without experts and mixed with the shared expert fits by the
+defaults' own rule), so the comparison costs one training per world instead of six.
+
+    .venv/bin/python benchmarks/auto_select.py --generator products --family test --worlds 100-104 \\
+        --seed 0 --json docs/results/auto-products-test-s0.json
+    .venv/bin/python benchmarks/auto_select.py --merge docs/results/auto-*-test-s*.json   # the tables
+    .venv/bin/python benchmarks/auto_select.py --household --seed 0   # training time: auto / link-ar
+
+DEV (seeds 0-9 of each construction) is for choosing; TEST (seeds 100-119) for quoting.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROWS = ("lca", "logreg", "link-ar", "link-ae", "link-ae-paper", "blend", "auto")
+
+
+def score(probs: np.ndarray, batch: Any, true: np.ndarray, schema: Any, filt: np.ndarray) -> dict[str, float]:
+    from linkkb.reasoners.metrics import realistic_rank
+
+    ranks = realistic_rank(probs, true, filt)
+    p = probs[np.arange(len(true)), true]
+    return {"mrr": float(np.mean(1.0 / ranks)), "nll": float(-np.log(np.maximum(p, 1e-12)).mean())}
+
+
+def run_world(world: Any, seed: int, threads: int, budget: float) -> dict[str, Any]:
+    """Every row's test metrics (and bayes) for one world and split seed."""
+    import torch
+
+    from linkkb.reasoners import blend
+    from linkkb.reasoners.auto import Auto
+    from linkkb.reasoners.bayes import Bayes
+    from linkkb.reasoners.metrics import candidate_mask, filtered_mask_fast, missing_one
+
+    torch.set_num_threads(threads)
+    tr, va, te = world.split(seed)
+    batch, true, _ = missing_one(te)
+    filt = filtered_mask_fast(batch, true, candidate_mask(world.schema, batch), [tr, va, te])
+    t0 = time.perf_counter()
+    auto = Auto(world.schema, threads=threads, budget=budget).fit(tr, va, seed=seed)
+    out: dict[str, Any] = {"auto_s": time.perf_counter() - t0, "choice": auto.fit_info["choice"],
+                           "validation": auto.fit_info["validation"], "fit_seconds": auto.fit_info["fit_seconds"],
+                           "skipped": auto.fit_info["skipped"], "observations": len(world.observations),
+                           "objects": world.shape.n_objects}
+    answers: dict[str, np.ndarray] = {}
+    for name, (members, w) in auto.rows.items():
+        answers[name] = blend.apply([m.predict(batch) for m in members], batch.target, w)
+        out[name] = score(answers[name], batch, true, world.schema, filt)
+    out["auto"] = score(auto.predict(batch), batch, true, world.schema, filt)
+    out["bayes"] = score(Bayes(world.schema).predict(batch), batch, true, world.schema, filt)
+    return out
+
+
+def household_times(seed: int, threads: int) -> dict[str, float]:
+    """Training seconds of link-ar and of auto on the household world's training split, side by side."""
+    import torch
+
+    from linkkb.ontology import Dataset, load_schema
+    from linkkb.ontology.generators.household import load_observations
+    from linkkb.reasoners.registry import create
+
+    torch.set_num_threads(threads)
+    schema = load_schema("link")
+    tr, va, _ = Dataset.from_observations(schema, load_observations(), name="household").split(seed)
+    out = {}
+    for name, cfg in (("link-ar", {"threads": threads}), ("auto", {"threads": threads})):
+        t0 = time.perf_counter()
+        m = create(name, schema, **cfg).fit(tr, va, seed=seed)
+        out[name] = time.perf_counter() - t0
+        if name == "auto":
+            out["auto_choice"] = m.fit_info["choice"]
+            out["auto_fit_seconds"] = m.fit_info["fit_seconds"]
+    out["ratio"] = out["auto"] / out["link-ar"]
+    return out
+
+
+def summary(files: list[str]) -> str:
+    """Per construction: median over worlds (each world the mean over its seeds) of MRR/bayes and
+    NLL/bayes per row; auto against the best single row and the paper recipe; worlds and seeds used."""
+    from linkkb.ontology.text import table
+
+    runs = [json.loads(Path(f).read_text()) for f in files]
+    parts = []
+    for gen in sorted({r["generator"] for r in runs}):
+        per_world: dict[str, list[dict]] = {}
+        seeds = sorted({r["seed"] for r in runs if r["generator"] == gen})
+        for r in runs:
+            if r["generator"] == gen:
+                for w, res in r["worlds"].items():
+                    per_world.setdefault(w, []).append(res)
+
+        def mean(w: str, row: str, key: str) -> float:
+            vals = [res[row][key] / res["bayes"][key] for res in per_world[w] if row in res]
+            return statistics.fmean(vals) if vals else float("nan")
+
+        worlds = sorted(per_world, key=lambda w: int(w.split("-")[1]))
+        rows = []
+        for row in ROWS:
+            mrr = [mean(w, row, "mrr") for w in worlds]
+            nll = [mean(w, row, "nll") for w in worlds]
+            rows.append([row, f"{statistics.median(mrr):.3f}", f"{min(mrr):.3f}", f"{statistics.median(nll):.3f}"])
+        single = {row: statistics.median([mean(w, row, "mrr") for w in worlds]) for row in ROWS[:5]}
+        best = max(single, key=single.get)
+        auto = [mean(w, "auto", "mrr") for w in worlds]
+        paper = [mean(w, "link-ae-paper", "mrr") for w in worlds]
+        lr = [mean(w, "logreg", "mrr") for w in worlds]
+        choices = [res["choice"] for w in worlds for res in per_world[w]]
+        n_runs = sum(len(per_world[w]) for w in worlds)
+        head = (f"{gen}: {len(worlds)} TEST worlds ({', '.join(worlds)}), split seeds {seeds} "
+                f"({n_runs} runs); missing-one, filtered, realistic rank; each world the mean over its seeds")
+        parts.append(head + "\n" + table(rows, ["row", "median MRR/bayes", "min", "median NLL/bayes"])
+                     + f"\nauto - best single ({best}): {statistics.median(auto) - single[best]:+.3f} median MRR/bayes"
+                     + f"\nauto - logreg: {statistics.median(auto) - statistics.median(lr):+.3f}; auto >= link-ae-paper "
+                       f"on {sum(a >= p for a, p in zip(auto, paper))} of {len(worlds)} worlds"
+                     + f"\nchoices: " + ", ".join(f"{c} {choices.count(c)}" for c in sorted(set(choices))))
+    return "\n\n".join(parts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--generator", default="products", choices=["family", "products"])
+    ap.add_argument("--family", default="dev", choices=["dev", "test"])
+    ap.add_argument("--worlds", default=None, metavar="SEEDS", help="world seeds, e.g. 100-104 (default: the family's)")
+    ap.add_argument("--seed", type=int, default=0, help="split and training seed")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--budget", type=float, default=3.0, help="auto's budget, a multiple of link-ar's time")
+    ap.add_argument("--household", action="store_true", help="only the training times on the household world")
+    ap.add_argument("--merge", nargs="+", default=None, metavar="JSON", help="print the tables of earlier runs")
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--out", default=None, help="also write the printed tables to this file")
+    args = ap.parse_args(argv)
+    if args.merge:
+        text = summary(args.merge)
+        print(text)
+        if args.out:
+            Path(args.out).write_text(text + "\n")
+        return 0
+    from worlds import generator_seeds, make_world     # benchmarks/worlds.py (the script folder is on sys.path)
+
+    load = os.getloadavg()[0]
+    head = {"generator": args.generator, "family": args.family, "seed": args.seed, "threads": args.threads,
+            "budget": args.budget, "load_at_start": load, "cpus": os.cpu_count(),
+            "command": " ".join(["auto_select.py"] + (argv if argv is not None else sys.argv[1:]))}
+    if args.household:
+        res = {**head, "household": household_times(args.seed, args.threads)}
+        print(json.dumps(res["household"], indent=1))
+    else:
+        from linkkb.reasoners.evaluation import parse_seeds
+
+        seeds = parse_seeds(args.worlds) if args.worlds else list(generator_seeds(args.generator, args.family))
+        res = {**head, "worlds": {}}
+        for s in seeds:
+            world = make_world(args.generator, s, False)
+            r = run_world(world, args.seed, args.threads, args.budget)
+            res["worlds"][world.name] = r
+            print(f"{world.name}: choice {r['choice']}, auto {r['auto_s']:.0f} s; MRR/bayes "
+                  + ", ".join(f"{k} {r[k]['mrr'] / r['bayes']['mrr']:.3f}" for k in ROWS if k in r), flush=True)
+            if args.json:                                  # after every world: an interrupted run keeps them
+                Path(args.json).write_text(json.dumps(res, indent=1))
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).parent))
+    raise SystemExit(main())
