@@ -67,6 +67,20 @@ def api(server: str, path: str) -> dict:
     return r.json()
 
 
+def visit(driver, server: str, view: str, token: str = TOKEN) -> None:
+    """Open a view with the token kept in the browser, as a person who gave it once would."""
+    driver.get(server + "/health")
+    driver.execute_script("localStorage.setItem('linkkb-console-token', arguments[0])", token)
+    driver.get(f"{server}/#{view}")
+
+
+def ask_place(server: str, at: str | None = None) -> dict:
+    body = {"object": "red-mug", "target": ["room", "location"], **({"at": at} if at else {})}
+    r = httpx.post(server + "/ask", json=body, headers=AUTH, timeout=60)
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
 def shoot(driver, shots: Path, name: str) -> None:
     path = shots / f"{name}.png"
     assert driver.save_screenshot(str(path)) and path.stat().st_size > 10_000, path
@@ -78,6 +92,8 @@ def serious(violations: list[dict]) -> list[dict]:
 
 
 def test_without_the_token_the_page_says_so_and_with_it_lists_the_objects(server, driver, shots):
+    visit(driver, server, "objects", token="")
+    driver.execute_script("localStorage.clear()")
     driver.get(server + "/")
     notice = wait_text(driver, "#notice", "needs a token")
     assert "--token" in notice.text
@@ -97,7 +113,7 @@ def test_without_the_token_the_page_says_so_and_with_it_lists_the_objects(server
 
 
 def test_the_class_filter_and_the_pager(server, driver):
-    driver.get(server + "/#objects")
+    visit(driver, server, "objects")
     wait_for(driver, "table.objects tbody tr", count=50)
     Select(driver.find_element(By.ID, "class-filter")).select_by_value("cup")
     cups = api(server, "/console/objects?class=cup&limit=1000")
@@ -114,25 +130,28 @@ def test_the_class_filter_and_the_pager(server, driver):
 
 
 def test_one_objects_timeline_and_its_place_now_and_then(server, driver, shots):
-    driver.get(server + "/#object/red-mug")
+    visit(driver, server, "object/red-mug")
     dots = wait_for(driver, "svg.timeline circle.sighting", count=3)
     assert len(dots) == 3
-    bars = wait_for(driver, "#place .bar-row", count=2)
-    rooms = api(server, "/console/objects/red-mug/place")
-    room_p = dict(zip(rooms["roles"]["room"]["values"], rooms["roles"]["room"]["probabilities"]))
+    bars = wait_for(driver, "#place figure:first-child .bar-row", count=2)
+    joint = ask_place(server)
+    rooms: dict[str, float] = {}
+    for (room, _), p in zip(joint["values"], joint["probabilities"]):
+        rooms[room] = rooms.get(room, 0.0) + p
     top = bars[0].get_attribute("data-label")
-    assert top == "dining_room" == max(room_p, key=room_p.get)   # the last sighting's room leads now
-    assert abs(float(bars[0].get_attribute("data-p")) - room_p[top]) < 1e-6
+    assert top == "dining_room" == max(rooms, key=rooms.get)      # the last sighting's room leads now
+    assert abs(float(bars[0].get_attribute("data-p")) - rooms[top]) < 1e-6
     answered = driver.find_element(By.CSS_SELECTOR, "#place .answered").text
     assert "persistence+cooccur" in answered and "cooccur 0.1.0" in answered
+    wait_for(driver, "#place #joint-grid tbody tr", count=2)
     shoot(driver, shots, "object")
     at = driver.find_element(By.ID, "at")
     at.send_keys("2027-01-05T09:30:00Z", Keys.ENTER)
     wait_text(driver, "#place .answered", "At 2027-01-05T09:30:00Z")
-    then = api(server, "/console/objects/red-mug/place?at=2027-01-05T09:30:00Z")["roles"]["location"]
-    best = max(zip(then["probabilities"], then["values"]))[1]
-    location = driver.find_elements(By.CSS_SELECTOR, "#place figure")[1].find_elements(By.CSS_SELECTOR, ".bar-row")
-    assert location[0].get_attribute("data-label") == best            # the answer for that time
+    then = ask_place(server, "2027-01-05T09:30:00Z")
+    best = " / ".join(max(zip(then["probabilities"], then["values"]))[1])
+    place = driver.find_elements(By.CSS_SELECTOR, "#place figure")[1].find_elements(By.CSS_SELECTOR, ".bar-row")
+    assert place[0].get_attribute("data-label") == best               # the answer for that time
     at.clear()
     at.send_keys("yesterday", Keys.ENTER)
     error = wait_text(driver, "#place .error", "error 422")
@@ -142,7 +161,7 @@ def test_one_objects_timeline_and_its_place_now_and_then(server, driver, shots):
 
 
 def test_the_ask_box_draws_as_one_types_and_reads_words(server, driver, shots):
-    driver.get(server + "/#ask")
+    visit(driver, server, "ask")
     box = wait_for(driver, "#ask-input")[0]
     box.send_keys("class=cup material=glass")
     read = wait_text(driver, "#read-as", "material=glass")
@@ -170,22 +189,24 @@ def test_the_ask_box_draws_as_one_types_and_reads_words(server, driver, shots):
 
 
 def test_the_home_is_shaded_by_where_the_object_is_with_the_search_order(server, driver, shots):
-    driver.get(server + "/#home/red-mug")
+    visit(driver, server, "home/red-mug")
     rooms = wait_for(driver, "svg.plan g.room", count=3)
     home = api(server, "/console/home?object=red-mug")
-    assert len(rooms) == len(home["rooms"])
+    assert len(rooms) == len(home["areas"])
     drawn = {g.get_attribute("data-room"): float(g.get_attribute("data-p")) for g in rooms}
-    assert max(drawn, key=drawn.get) == home["rooms"][0]["room"] == "dining_room"
+    assert max(drawn, key=drawn.get) == home["areas"][0]["name"] == "dining_room"
     order = wait_for(driver, "#search-order li")
     first = home["plan"]["order"][0]
-    assert order[0].text.startswith(f"{first['room']} / {first['location']}")
+    assert order[0].text.startswith(" / ".join(first["place"]))
     assert len(driver.find_elements(By.CSS_SELECTOR, "svg.plan line.door")) == len(home["doors"]) > 0
+    in_home = [p["name"] for a in home["areas"] if a["name"] == "kitchen" for p in a["places"] if p["in_home"]]
+    assert "in_sink" in in_home                                    # the planner's furniture is drawn
     shoot(driver, shots, "home")
     assert serious(axe_violations(driver)) == []
 
 
 def test_sparql_results_as_a_table_errors_as_text_and_no_updates(server, driver, shots):
-    driver.get(server + "/#sparql")
+    visit(driver, server, "sparql")
     wait_for(driver, "#sparql-text")
     driver.find_element(By.ID, "sparql-run").click()
     rows = wait_for(driver, "#sparql-table tbody tr", count=20)
@@ -206,7 +227,7 @@ def test_sparql_results_as_a_table_errors_as_text_and_no_updates(server, driver,
 
 
 def test_health_shows_the_data_version_counts_and_sources(server, driver, shots):
-    driver.get(server + "/#health")
+    visit(driver, server, "health")
     facts = wait_text(driver, "#health-facts", "data version")
     status = api(server, "/console/status")
     assert status["data_version"] in facts.text
@@ -219,6 +240,7 @@ def test_health_shows_the_data_version_counts_and_sources(server, driver, shots)
 
 
 def test_the_api_page_loads_offline_from_the_package_with_the_token(server, driver):
+    visit(driver, server, "objects")
     driver.get(server + "/docs")
     wait_for(driver, "body[data-loaded='yes']")
     wait_text(driver, "#swagger-ui", "/console/objects")
@@ -242,5 +264,47 @@ def test_linkkb_console_serves_the_page_and_prints_its_address(tmp_path, driver)
         status = httpx.get(address.split("/#")[0] + "/console/status", timeout=30)
         assert status.status_code == 401                              # a fresh token guards it
         assert json.loads(status.text)["error"].startswith("missing or wrong token")
+    finally:
+        stop(proc)
+
+
+def test_the_console_on_the_warehouse_domain(tmp_path, driver, shots):
+    """The second domain: zones holding slots instead of rooms holding locations, its own words."""
+    from linkkb.ontology.generators.warehouse import DATA_FILE
+
+    folder = tmp_path / "warehouse"
+    r = subprocess.run([sys.executable, "-m", "linkkb.app.cli", "import", "--kb", str(folder), "--schema", "warehouse",
+                        str(DATA_FILE)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    port = free_port()
+    proc = start_server(["--kb", str(folder), "--token", TOKEN, "--reasoner", "cooccur"], port)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        wait_healthy(url, proc)
+        driver.get(url + f"/#token={TOKEN}")
+        page = api(url, "/console/objects?limit=50")
+        rows = wait_for(driver, "table.objects tbody tr", count=min(50, page["total"]))
+        assert rows[0].find_elements(By.TAG_NAME, "td")[1].text == page["objects"][0]["class"]
+        wait_text(driver, "table.objects tbody tr td.predicted", "%")
+        oid = page["objects"][0]["object_id"]
+        driver.get(url + f"/#object/{oid}")
+        bars = wait_for(driver, "#place figure:first-child .bar-row", count=2)
+        assert "P(zone)" in driver.find_element(By.CSS_SELECTOR, "#place figure:first-child figcaption").text
+        joint = httpx.post(url + "/ask", json={"object": oid, "target": ["zone", "slot"]}, headers=AUTH, timeout=60).json()
+        zones: dict[str, float] = {}
+        for (zone, _), p in zip(joint["values"], joint["probabilities"]):
+            zones[zone] = zones.get(zone, 0.0) + p
+        assert bars[0].get_attribute("data-label") == max(zones, key=zones.get)
+        driver.get(url + "/#ask")
+        box = wait_for(driver, "#ask-input")[0]
+        box.send_keys("class=tote")
+        wait_text(driver, "#read-as", "known class=tote -> slot")
+        wait_for(driver, "#ask-out .bar-row", count=2)
+        driver.get(url + f"/#home/{oid}")
+        areas = wait_for(driver, "svg.plan g.room", count=2)
+        home = api(url, f"/console/home?object={oid}")
+        assert home["roles"] == ["zone", "slot"] and home["plan"] is None and len(areas) == len(home["areas"])
+        wait_text(driver, "#home-out", "no search order")
+        shoot(driver, shots, "warehouse-home")
     finally:
         stop(proc)

@@ -14,9 +14,6 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
-PLACE_ROLES = ("room", "location")
-
-
 @dataclass(frozen=True)
 class ObjectRow:
     """One known object as the list shows it: its class, how often and when it was last seen, where."""
@@ -25,13 +22,12 @@ class ObjectRow:
     cls: str
     observations: int
     last_seen: str | None
-    room: str | None
-    location: str | None
+    place: dict[str, str]         # the last sighting's value of each place role (room, location)
     text: str                     # what the filter words are matched against (lower case)
 
     def as_dict(self) -> dict[str, Any]:
         return {"object_id": self.object_id, "class": self.cls, "observations": self.observations,
-                "last_seen": self.last_seen, "room": self.room, "location": self.location}
+                "last_seen": self.last_seen, "place": self.place}
 
 
 def _natural(text: str) -> tuple:
@@ -48,7 +44,7 @@ class ObjectIndex:
         self.rows: list[ObjectRow] = []
         self.classes: list[str] = []
         self.sources: list[dict[str, Any]] = []
-        self.places: dict[tuple[str, str], int] = {}      # (room, location) -> observations that saw it there
+        self.places: dict[tuple[str, ...], int] = {}      # (room, location) -> observations that saw it there
 
     def refresh(self, kb: Any, read_lock: Any) -> "ObjectIndex":
         """Rebuild when the KB's data version moved (one read of the observations)."""
@@ -58,15 +54,15 @@ class ObjectIndex:
             with read_lock:
                 version = kb.data_version
                 observations = kb.observations()
-            self._build(observations)
+            self._build(observations, tuple(kb.schema.domain.place_roles))
             self._version = version
         return self
 
-    def _build(self, observations: list) -> None:
+    def _build(self, observations: list, place_roles: tuple[str, ...]) -> None:
         latest: dict[str, Any] = {}
         counts: dict[str, int] = {}
         sources: dict[str, list] = {}
-        places: dict[tuple[str, str], int] = {}
+        places: dict[tuple[str, ...], int] = {}
         for o in observations:                                  # oldest first: the last one wins
             key = o.object_id if o.object_id is not None else o.instance_id or o.iri
             latest[key] = o
@@ -75,16 +71,17 @@ class ObjectIndex:
             s[0] += 1
             if o.time and (s[1] is None or o.time > s[1]):
                 s[1] = o.time
-            for room in o.values("room"):
-                for loc in o.values("location"):
-                    places[(room, loc)] = places.get((room, loc), 0) + 1
+            seen = tuple(o.values(r) for r in place_roles)
+            if place_roles and all(len(v) == 1 for v in seen):
+                key_place = tuple(v[0] for v in seen)
+                places[key_place] = places.get(key_place, 0) + 1
         rows = []
         for key, o in latest.items():
             values = o.as_dict()
             cls = ", ".join(values.get("class", [])) or "?"
-            room, loc = (", ".join(values[r]) if r in values else None for r in PLACE_ROLES)
-            text = " ".join([key, cls, room or "", loc or ""]).lower()
-            rows.append(ObjectRow(str(key), cls, counts[key], o.time, room, loc, text))
+            place = {r: ", ".join(values[r]) for r in place_roles if r in values}
+            text = " ".join([key, cls, *place.values()]).lower()
+            rows.append(ObjectRow(str(key), cls, counts[key], o.time, place, text))
         rows.sort(key=lambda r: _natural(r.object_id))
         self.rows = rows
         self.classes = sorted({r.cls for r in rows})

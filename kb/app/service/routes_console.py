@@ -6,14 +6,14 @@ step, no CDN) and the read-only endpoints it needs beyond the service's own.
 ``GET /console/static/...``         its script, style sheet and the vendored Swagger UI
 ``GET /console/objects``            known objects, filtered (``q`` words, ``class``) and paged
 ``GET /console/objects/{id}``       one object's observations, oldest first
-``GET /console/objects/{id}/place`` its room and location distributions now or ``at`` a time
 ``GET /console/home``               the places shaded by P(object there), the planner's order
 ``GET /console/status``             data version, counts, stored models (stale?), sources
 ``GET /docs``                       Swagger UI from the package's own copy (works offline; it
                                     sends the token the console keeps in the browser)
 ==================================  ===============================================================
 
-Asking, finding and SPARQL go to the service's own ``/ask``, ``/find`` and ``/sparql``.
+Asking (an object's place now or ``at`` a time too), finding and SPARQL go to the service's own
+``/ask``, ``/find`` and ``/sparql``.
 """
 
 from __future__ import annotations
@@ -27,13 +27,12 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 
-from linkkb.app.service.console_data import ObjectIndex, health, history_rows, model_info
+from linkkb.app.service.console_data import ObjectIndex, health, history_rows
 from linkkb.app.service.core import Service, ServiceError, errors, get_service, refused
 
 ASSETS = Path(__file__).with_name("console")
 router = APIRouter(tags=["console"])
 ServiceDep = Annotated[Service, Depends(get_service)]
-MEMORY_REASONER = "cooccur"          # the static reasoner under the object memory, as /find uses
 
 
 class ObjectPage(BaseModel):
@@ -54,16 +53,6 @@ class ObjectHistory(BaseModel):
     observations: list[dict[str, Any]]
 
 
-class PlaceOut(BaseModel):
-    object_id: str
-    at: str
-    last_seen: str
-    reasoner: str
-    model: dict[str, Any]
-    roles: dict[str, dict[str, Any]]
-    conflicts: dict[str, Any]
-
-
 def index_of(service: Service) -> ObjectIndex:
     """The service's object index, made on first use and rebuilt when the data version moves."""
     index = getattr(service, "console_index", None)
@@ -81,24 +70,26 @@ async def objects(service: ServiceDep, q: str = "", cls: Annotated[Optional[str]
     return {"total": total, "offset": offset, "objects": [r.as_dict() for r in rows], "classes": index.classes}
 
 
-def _predicted(service: Service, ids: list[str], reasoner: str) -> dict:
+def _predicted(service: Service, ids: list[str], reasoner: Optional[str]) -> dict:
     """The most probable place now of each of ``ids`` (the object memory's answer for every known
     object at once, as ``/find`` ranks them; objects it has no time-stamped sighting of are left out)."""
+    from linkkb.app.service.routes_find import memory_model
     from linkkb.memory.objects import memory_of
-    from linkkb.ontology.histories import format_time
 
     kb, wanted = service.kb, set(ids)
+    reasoner = memory_model(service, reasoner)
     with refused(422, "reasoner"), service.read_lock:
         found = kb.find({}, reasoner=reasoner, top_k=None) if wanted else []
-        at = format_time(memory_of(kb).time(None)) if found else None
+        memory = memory_of(kb)
+        at = memory.at_text(memory.time(None)) if found else None
     places = {f.object_id: {**f.place, "probability": float(f.place_probability)}
               for f in found if f.object_id in wanted}
     return {"at": at, "reasoner": reasoner, "places": places}
 
 
-@router.get("/console/predicted", response_model=Predicted, responses=errors(400, 401, 422, 503))
+@router.get("/console/predicted", response_model=Predicted, responses=errors(400, 401, 409, 422, 503))
 async def predicted(service: ServiceDep, ids: Annotated[str, Query(max_length=6000)] = "",
-                    reasoner: str = MEMORY_REASONER) -> dict:
+                    reasoner: Optional[str] = None) -> dict:
     """The predicted place now (room, location and its probability) of each object in ``ids`` (comma
     separated), for the list's last column."""
     wanted = [i for i in ids.split(",") if i][:1000]
@@ -119,37 +110,19 @@ def history(object_id: str, service: ServiceDep) -> dict:
     return {"object_id": object_id, "observations": history_rows(obs)}
 
 
-def _place(service: Service, object_id: str, at: Optional[str], reasoner: str) -> dict:
-    kb = service.kb
-    roles = {}
-    with refused(422, "object_id"), service.read_lock:
-        for role in ("room", "location"):
-            if role in kb.schema.role_names:
-                d = kb.ask({}, role, object=object_id, at=at, reasoner=reasoner)
-                roles[role] = {"values": list(d.values), "probabilities": [float(p) for p in d.probs]}
-    if not roles:
-        raise ServiceError(422, f"the schema {kb.schema.name!r} has no room or location role", "object_id")
-    return {"object_id": object_id, "at": d.at, "last_seen": d.last_seen, "reasoner": d.reasoner,
-            "model": model_info(kb, reasoner), "roles": roles, "conflicts": d.conflicts}
-
-
-@router.get("/console/objects/{object_id}/place", response_model=PlaceOut, responses=errors(400, 401, 422, 503))
-async def place(object_id: str, service: ServiceDep, at: Optional[str] = None,
-                reasoner: str = MEMORY_REASONER) -> dict:
-    """The object's room and location distributions at ``at`` (default: the KB's latest sighting)."""
-    return await run_in_threadpool(_place, service, object_id, at, reasoner)
-
-
-def _home(service: Service, object_id: str, at: Optional[str], reasoner: str) -> dict:
+def _home(service: Service, object_id: str, at: Optional[str], reasoner: Optional[str]) -> dict:
     from linkkb.app.service.console_home import home_view
+    from linkkb.app.service.routes_find import checked_time, memory_model
 
+    checked_time(at)
+    reasoner = memory_model(service, reasoner)
     seen = index_of(service).places
     with refused(422, "object"), service.read_lock:
-        return home_view(service.kb, object_id, at, reasoner, seen)
+        return {**home_view(service.kb, object_id, at, reasoner, seen), "reasoner": reasoner}
 
 
-@router.get("/console/home", responses=errors(400, 401, 422, 503))
-async def home(service: ServiceDep, object: str, at: Optional[str] = None, reasoner: str = MEMORY_REASONER
+@router.get("/console/home", responses=errors(400, 401, 409, 422, 503))
+async def home(service: ServiceDep, object: str, at: Optional[str] = None, reasoner: Optional[str] = None
                ) -> dict:
     """The places (rooms and their locations) shaded by P(``object`` there) and the planner's order."""
     return await run_in_threadpool(_home, service, object, at, reasoner)
@@ -158,6 +131,7 @@ async def home(service: ServiceDep, object: str, at: Optional[str] = None, reaso
 @router.get("/console/status", responses=errors(400, 401, 503))
 async def status(service: ServiceDep) -> dict:
     """Data version, counts, stored models and whether each is stale, the sources of observations."""
+    from linkkb.memory.defaults import memory_reasoner_name
     from linkkb.store.base import PREFIXES
 
     def read() -> dict:
@@ -166,7 +140,8 @@ async def status(service: ServiceDep) -> dict:
             out = health(service.kb, index)
         return {**out, "reasoner": service.reasoner, "allow_updates": service.allow_updates,
                 "token_required": service.token is not None, "prefixes": dict(PREFIXES),
-                "memory_reasoner": MEMORY_REASONER, "roles": list(service.kb.schema.role_names)}
+                "memory_reasoner": memory_reasoner_name(service.kb), "roles": list(service.kb.schema.role_names),
+                "place_roles": list(service.kb.schema.domain.place_roles)}
     return await run_in_threadpool(read)
 
 

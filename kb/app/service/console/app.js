@@ -18,6 +18,11 @@ context.loadStatus = async function () {
   return context.status;
 };
 
+context.loadReasoners = async function () {
+  if (!context.reasoners) context.reasoners = await call("/reasoners");
+  return context.reasoners;
+};
+
 function notice(text, kind = "") {
   const n = document.getElementById("notice");
   n.textContent = text;

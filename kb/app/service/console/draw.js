@@ -57,7 +57,7 @@ export function bars(items, { k = 10, title = "" } = {}) {
 }
 
 // The joint over (room, location) as a grid: the most probable rooms as rows, locations as columns.
-export function jointGrid(values, probs, { rows = 6, cols = 10 } = {}) {
+export function jointGrid(values, probs, { rows = 6, cols = 10, roles = ["room", "location"] } = {}) {
   const room = new Map(), loc = new Map(), cell = new Map();
   values.forEach(([r, l], i) => {
     room.set(r, (room.get(r) || 0) + probs[i]);
@@ -68,8 +68,8 @@ export function jointGrid(values, probs, { rows = 6, cols = 10 } = {}) {
   const rs = top(room, rows), ls = top(loc, cols);
   const max = Math.max(1e-12, ...rs.flatMap((r) => ls.map((l) => cell.get(`${r}\u0000${l}`) || 0)));
   return el("table", { class: "grid", id: "joint-grid" },
-    el("caption", { text: `P(room, location): the ${rs.length} most probable rooms x ${ls.length} locations (shaded relative to the largest cell)` }),
-    el("thead", {}, el("tr", {}, el("th", { scope: "col", text: "room \\ location" }),
+    el("caption", { text: `P(${roles.join(", ")}): the ${rs.length} most probable ${roles[0]} values x ${ls.length} ${roles[1]} values (shaded relative to the largest cell)` }),
+    el("thead", {}, el("tr", {}, el("th", { scope: "col", text: `${roles[0]} \\ ${roles[1]}` }),
       ls.map((l) => el("th", { scope: "col", text: l })))),
     el("tbody", {}, rs.map((r) => el("tr", {}, el("th", { scope: "row", text: `${r} (${pct(room.get(r))})` }),
       ls.map((l) => {

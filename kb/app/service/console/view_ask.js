@@ -5,7 +5,7 @@
 import { call } from "./api.js";
 import { bars, el, errorBox, jointGrid, pct, show } from "./draw.js";
 
-const JOINT = "room+location";
+const JOINT = "places";
 let inflight = null;
 
 // "class=cup color=red,blue" -> {class: "cup", color: ["red", "blue"]}; null when the text is words.
@@ -23,15 +23,18 @@ export function pairsOf(text) {
 }
 
 export async function renderAsk(main, [initial], context) {
-  let roles = ["room", "location"];
+  let roles = [], places = [];
   try {
-    roles = (await context.loadStatus()).roles || roles;
+    const status = await context.loadStatus();
+    roles = status.roles;
+    places = status.place_roles;
   } catch (e) { /* the box still works; the error shows when it asks */ }
+  const finest = places[places.length - 1] || roles[roles.length - 1] || "location";
   const input = el("input", { id: "ask-input", type: "text", size: 48, autocomplete: "off", spellcheck: "false",
                               placeholder: "where is the red cup  |  class=cup material=glass", value: initial || "" });
   const target = el("select", { id: "ask-target" },
-    el("option", { value: "", text: "from the words (or location)" }),
-    roles.includes("room") && roles.includes("location") ? el("option", { value: JOINT, text: "room x location" }) : null,
+    el("option", { value: "", text: `from the words (or ${finest})` }),
+    places.length > 1 ? el("option", { value: JOINT, text: places.join(" x ") }) : null,
     roles.map((r) => el("option", { value: r, text: r })));
   const topk = el("select", { id: "ask-k" }, [5, 10, 20, 50].map((k) => el("option", { value: k, text: k, selected: k === 10 })));
   const out = el("div", { id: "ask-out", "aria-live": "polite" });
@@ -44,7 +47,7 @@ export async function renderAsk(main, [initial], context) {
   show(main, el("h2", { text: "Ask and find" }),
     el("p", { class: "muted", text: "Type role=value pairs or words; the answer is drawn as you type. Enter finds the known objects that fit." }),
     form, out, found);
-  const run = () => ask(input.value, target.value, Number(topk.value), out);
+  const run = () => ask(input.value, target.value === JOINT ? places : target.value || finest, Number(topk.value), out, places);
   input.addEventListener("input", () => { window.__lastInput = performance.now(); setTimeout(run, 30); });
   target.addEventListener("change", run);
   topk.addEventListener("change", run);
@@ -52,7 +55,7 @@ export async function renderAsk(main, [initial], context) {
   input.focus();
 }
 
-async function ask(text, target, k, out) {
+async function ask(text, target, k, out, places) {
   text = text.trim();
   if (inflight) inflight.abort();
   if (!text) {
@@ -64,8 +67,7 @@ async function ask(text, target, k, out) {
   let body;
   try {
     const known = pairsOf(text);
-    const tgt = target === JOINT ? ["room", "location"] : target || "location";
-    body = known ? { known, target: tgt } : { command: text };
+    body = known ? { known, target } : { command: text };
   } catch (e) {
     show(out, errorBox(e));
     return;
@@ -73,7 +75,7 @@ async function ask(text, target, k, out) {
   try {
     const d = await call("/ask", { method: "POST", json: { ...body, top_k: 200 }, signal: controller.signal });
     if (controller.signal.aborted) return;
-    drawAnswer(out, d, body, k);
+    drawAnswer(out, d, body, k, places);
   } catch (e) {
     if (e.name === "AbortError") return;
     show(out, errorBox(e));
@@ -93,15 +95,15 @@ function readAs(d, body) {
   return `read as: ${known || "(nothing known)"} -> ${(d.parsed.targets || d.roles).join(" x ")}${extra ? ` (${extra})` : ""}`;
 }
 
-function drawAnswer(out, d, body, k) {
-  const joint = d.roles.length === 2 && d.roles[0] === "room" && d.roles[1] === "location";
+function drawAnswer(out, d, body, k, places) {
+  const joint = d.roles.length === 2 && places.length === 2 && d.roles.every((r, i) => r === places[i]);
   const label = (v) => (Array.isArray(v) ? v.join(" / ") : v);
   const items = d.values.map((v, i) => ({ label: label(v), p: d.probabilities[i] }));
   show(out,
     el("p", { class: "read-as", id: "read-as", text: readAs(d, body) }),
     el("p", { class: "answered", text: `answered by ${d.reasoner}` }),
     el("div", { class: "charts" }, bars(items, { k, title: `P(${d.roles.join(", ")})` }),
-      joint ? jointGrid(d.values, d.probabilities) : null));
+      joint ? jointGrid(d.values, d.probabilities, { roles: d.roles }) : null));
 }
 
 async function find(text, container) {

@@ -46,41 +46,41 @@ function layout(rooms) {
   let y = 0;
   for (let i = 0; i < rooms.length; i += cols) {
     const row = rooms.slice(i, i + cols);
-    const h = Math.max(...row.map((r) => 34 + ROW * Math.min(SHOWN, r.locations.length) + (r.locations.length > SHOWN ? ROW : 0)));
-    row.forEach((r, j) => boxes.set(r.room, { x: j * (W + GAP), y, w: W, h }));
+    const h = Math.max(...row.map((r) => 34 + ROW * Math.min(SHOWN, r.places.length) + (r.places.length > SHOWN ? ROW : 0)));
+    row.forEach((r, j) => boxes.set(r.name, { x: j * (W + GAP), y, w: W, h }));
     y += h + GAP;
   }
   return { boxes, width: cols * (W + GAP) - GAP, height: y - GAP };
 }
 
 function drawHome(out, h) {
-  const rooms = [...h.rooms].sort((a, b) => a.room.localeCompare(b.room));
+  const rooms = [...h.areas].sort((a, b) => a.name.localeCompare(b.name));
   const { boxes, width, height } = layout(rooms);
-  const order = new Map((h.plan ? h.plan.order : []).map((s, i) => [`${s.room}\u0000${s.location}`, i + 1]));
+  const order = new Map((h.plan ? h.plan.order : []).map((s, i) => [s.place.join("\u0000"), i + 1]));
   const plan = svg("svg", { viewBox: `-4 -4 ${width + 8} ${height + 8}`, class: "plan", role: "img",
-                            "aria-label": `the home's ${rooms.length} rooms shaded by P(object ${h.object_id} there)` });
+                            "aria-label": `the ${rooms.length} ${h.roles[0]} values shaded by P(object ${h.object_id} there)` });
   for (const d of h.doors) {
     const a = boxes.get(d.a), b = boxes.get(d.b);
     if (!a || !b) continue;
     plan.append(svg("line", { x1: a.x + a.w / 2, y1: a.y + a.h / 2, x2: b.x + b.w / 2, y2: b.y + b.h / 2, class: "door" }));
   }
   for (const r of rooms) {
-    const b = boxes.get(r.room);
-    const g = svg("g", { class: "room", "data-room": r.room, "data-p": r.probability.toFixed(6) });
+    const b = boxes.get(r.name);
+    const g = svg("g", { class: "room", "data-room": r.name, "data-p": r.probability.toFixed(6) });
     g.append(svg("rect", { x: b.x, y: b.y, width: b.w, height: b.h, rx: 6, fill: shade(r.probability * 0.35), class: "room-box" }));
-    g.append(svg("text", { x: b.x + 8, y: b.y + 20, class: "room-name" }, `${r.room}  ${pct(r.probability)}`));
-    r.locations.slice(0, SHOWN).forEach((l, i) => {
+    g.append(svg("text", { x: b.x + 8, y: b.y + 20, class: "room-name" }, `${r.name}  ${pct(r.probability)}`));
+    r.places.slice(0, SHOWN).forEach((l, i) => {
       const y = b.y + 30 + i * ROW;
-      const n = order.get(`${r.room}\u0000${l.location}`);
-      const cell = svg("g", { class: "place", "data-location": l.location, "data-p": l.probability.toFixed(6) });
+      const n = order.get(`${r.name}\u0000${l.name}`);
+      const cell = svg("g", { class: "place", "data-location": l.name, "data-p": l.probability.toFixed(6) });
       cell.append(svg("rect", { x: b.x + 6, y, width: b.w - 12, height: ROW - 2, rx: 3, fill: shade(l.probability) }));
       cell.append(svg("text", { x: b.x + 12, y: y + 12, fill: ink(l.probability), class: "place-name" },
-        `${n ? `${n}. ` : ""}${l.location}  ${pct(l.probability)}`));
-      cell.append(svg("title", {}, `${r.room} / ${l.location}: ${pct(l.probability)}${l.seen ? `, seen there ${l.seen} times` : ""}${n ? `, searched ${n}.` : ""}`));
+        `${n ? `${n}. ` : ""}${l.name}  ${pct(l.probability)}`));
+      cell.append(svg("title", {}, `${r.name} / ${l.name}: ${pct(l.probability)}${l.seen ? `, seen there ${l.seen} times` : ""}${n ? `, searched ${n}.` : ""}`));
       g.append(cell);
     });
-    if (r.locations.length > SHOWN) {
-      g.append(svg("text", { x: b.x + 12, y: b.y + 30 + SHOWN * ROW + 12, class: "more" }, `+${r.locations.length - SHOWN} more`));
+    if (r.places.length > SHOWN) {
+      g.append(svg("text", { x: b.x + 12, y: b.y + 30 + SHOWN * ROW + 12, class: "more" }, `+${r.places.length - SHOWN} more`));
     }
     plan.append(g);
   }
@@ -91,7 +91,7 @@ function drawHome(out, h) {
                             + (h.plan.outside_home > 1e-9 ? `; P(elsewhere, not a place of this home) = ${pct(h.plan.outside_home)}` : "") })
           : el("p", { class: "warn", text: h.plan.note || "no place of the planner's home has any probability" }),
         el("ol", { id: "search-order" }, h.plan.order.slice(0, 15).map((s) =>
-          el("li", { text: `${s.room} / ${s.location} (${pct(s.probability)})` }))))
+          el("li", { text: `${s.place.join(" / ")} (${pct(s.probability)})` }))))
     : el("p", { class: "muted", text: "The planner's home does not name this schema's places: no search order (no doors known)." });
   show(out, el("p", { class: "answered", text: `Object ${h.object_id}${h.at ? ` at ${h.at}` : " now"}; places from the KB's observations`
                                                + (h.home ? ` and ${h.home}` : "") }),

@@ -2,13 +2,13 @@
 // object's page (its history as a timeline and table, its place distributions now or at a time).
 
 import { call, query } from "./api.js";
-import { bars, debounce, el, errorBox, pct, show } from "./draw.js";
+import { bars, debounce, el, errorBox, jointGrid, pct, show } from "./draw.js";
 
 const PAGE = 50;
 const state = { q: "", cls: "", offset: 0 };
 
-function placeText(room, location) {
-  return [room, location].filter((x) => x).join(" / ") || "?";
+function placeText(place) {
+  return Object.entries(place || {}).filter(([k, v]) => k !== "probability" && v).map(([, v]) => v).join(" / ") || "?";
 }
 
 export async function renderObjects(main) {
@@ -59,7 +59,7 @@ function drawTable(container, page) {
       el("td", { text: o.class }),
       el("td", { class: "num", text: o.observations }),
       el("td", { text: o.last_seen || "untimed" }),
-      el("td", { text: placeText(o.room, o.location) }),
+      el("td", { text: placeText(o.place) }),
       el("td", { class: "predicted", text: "..." }))))));
 }
 
@@ -85,14 +85,14 @@ async function fillPredicted(container, ids) {
   }
   for (const row of container.querySelectorAll("tr[data-object]")) {
     const p = out.places[row.dataset.object];
-    row.querySelector("td.predicted").textContent = p ? `${placeText(p.room, p.location)} (${pct(p.probability)})` : "-";
+    row.querySelector("td.predicted").textContent = p ? `${placeText(p)} (${pct(p.probability)})` : "-";
   }
   performance.mark("predicted-drawn");
 }
 
 // ---- one object ------------------------------------------------------------------------------------
 
-export async function renderObject(main, [id]) {
+export async function renderObject(main, [id], context) {
   const head = el("div", {}, el("p", { class: "muted", text: "Loading..." }));
   const placeBox = el("section", { "aria-labelledby": "place-h" });
   show(main, el("p", {}, el("a", { href: "#objects", text: "all objects" })), el("h2", { text: `Object ${id}` }),
@@ -104,14 +104,17 @@ export async function renderObject(main, [id]) {
     show(head, errorBox(e));
     return;
   }
-  show(head, timeline(hist.observations));
+  const status = await context.loadStatus();
+  const roles = status.place_roles;
+  show(head, timeline(hist.observations, roles));
   const at = el("input", { id: "at", type: "text", placeholder: "now (or 2026-12-23T10:00:00Z)", size: 26 });
   const out = el("div", { id: "place" });
   const ask = async () => {
     show(out, el("p", { class: "muted", text: "Asking..." }));
     try {
-      const d = await call(`/console/objects/${encodeURIComponent(id)}/place${query({ at: at.value.trim() })}`);
-      drawPlace(out, d, id);
+      const when = at.value.trim();
+      const d = await call("/ask", { method: "POST", json: { object: id, target: roles, ...(when ? { at: when } : {}) } });
+      drawPlace(out, d, id, await context.loadReasoners());
     } catch (e) {
       show(out, errorBox(e));
     }
@@ -123,26 +126,36 @@ export async function renderObject(main, [id]) {
     out);
   main.append(el("details", { open: hist.observations.length <= 30 },
     el("summary", { text: `history: ${hist.observations.length} observation${hist.observations.length === 1 ? "" : "s"}` }),
-    historyTable(hist.observations)));
+    historyTable(hist.observations, roles)));
   await ask();
 }
 
-function drawPlace(container, d, id) {
-  const m = d.model;
-  const model = m.stored ? `stored model of ${m.trained_at || "?"}${m.stale ? " (stale: the data changed since)" : ""}`
-                         : "no stored model (trained on the KB when first asked)";
-  const charts = Object.entries(d.roles).map(([role, r]) =>
-    bars(r.values.map((v, i) => ({ label: v, p: r.probabilities[i] })), { k: 8, title: `P(${role})` }));
+function drawPlace(container, d, id, reasoners) {
+  const name = d.reasoner.split("+").pop();
+  const m = reasoners.find((r) => r.name === name);
+  const model = m ? `${m.name} ${m.version}, ${m.stored ? "its model stored in the KB folder" : "trained on the KB when first asked"}` : name;
+  const label = (v) => (Array.isArray(v) ? v.join(" / ") : v);
+  const charts = [bars(d.values.map((v, i) => ({ label: label(v), p: d.probabilities[i] })), { k: 8, title: `P(${d.roles.join(", ")})` })];
+  if (d.roles.length === 2) {
+    const outer = new Map();
+    d.values.forEach((v, i) => outer.set(v[0], (outer.get(v[0]) || 0) + d.probabilities[i]));
+    charts.unshift(bars([...outer].map(([v, p]) => ({ label: v, p })), { k: 6, title: `P(${d.roles[0]})` }));
+  }
   const conflicts = Object.entries(d.conflicts || {});
   show(container,
-    el("p", { class: "answered" }, `At ${d.at} (last seen ${d.last_seen}), answered by `,
-      el("strong", { text: d.reasoner }), ` · ${m.name} ${m.version || ""} · ${model}`),
-    el("div", { class: "charts" }, charts),
+    el("p", { class: "answered" }, `At ${d.at || "now"} (last seen ${d.last_seen || "never, with a time"}), answered by `,
+      el("strong", { text: d.reasoner }), ` · ${model}`),
+    d.note ? el("p", { class: "warn", text: d.note }) : null,
+    el("div", { class: "charts" }, charts, d.roles.length === 2 ? jointGrid(d.values, d.probabilities, { roles: d.roles }) : null),
     conflicts.length ? el("p", { class: "warn", text: `Conflicting reports: ${conflicts.map(([r, v]) => `${r}: ${v.join(" vs ")}`).join("; ")}` }) : null,
     el("p", {}, el("a", { href: `#home/${encodeURIComponent(id)}`, text: "see it on the home's plan" })));
 }
 
-function timeline(observations) {
+function pick(props, roles) {
+  return Object.fromEntries(roles.map((r) => [r, (props[r] || []).join(",")]));
+}
+
+function timeline(observations, roles) {
   const times = observations.map((o) => (o.time ? Date.parse(o.time) : NaN));
   const timed = times.filter((t) => !Number.isNaN(t));
   if (!timed.length) return el("p", { class: "muted", text: `${observations.length} untimed observations` });
@@ -162,7 +175,7 @@ function timeline(observations) {
     const x = 20 + 760 * (hi === lo ? 0.5 : (times[i] - lo) / span);
     Object.entries({ cx: x.toFixed(1), cy: 35, r: 6, class: "sighting" }).forEach(([k, v]) => c.setAttribute(k, v));
     const t = document.createElementNS(ns, "title");
-    t.textContent = `${o.time}: ${placeText((o.properties.room || [])[0], (o.properties.location || [])[0])}`;
+    t.textContent = `${o.time}: ${placeText(pick(o.properties, roles))}`;
     c.append(t);
     svg.append(c);
   });
@@ -175,18 +188,18 @@ function timeline(observations) {
   return el("figure", { class: "timeline-box" }, svg, el("figcaption", { text: "sightings over time" }));
 }
 
-function historyTable(observations) {
+function historyTable(observations, roles) {
   let previous = {};
   return el("table", { class: "history" },
     el("caption", { text: `history: ${observations.length} observation${observations.length === 1 ? "" : "s"}, oldest first` }),
-    el("thead", {}, el("tr", {}, ["time", "source", "room / location", "what changed"].map((h) => el("th", { scope: "col", text: h })))),
+    el("thead", {}, el("tr", {}, ["time", "source", roles.join(" / "), "what changed"].map((h) => el("th", { scope: "col", text: h })))),
     el("tbody", {}, observations.map((o) => {
       const props = o.properties;
-      const changed = Object.entries(props).filter(([r, v]) => r !== "room" && r !== "location"
+      const changed = Object.entries(props).filter(([r, v]) => !roles.includes(r)
         && JSON.stringify(previous[r]) !== JSON.stringify(v)).map(([r, v]) => `${r}=${v.join(",")}`);
       previous = props;
       return el("tr", {}, el("td", { text: o.time || "untimed" }), el("td", { text: o.source || "" }),
-        el("td", { text: placeText((props.room || []).join(","), (props.location || []).join(",")) }),
+        el("td", { text: placeText(pick(props, roles)) }),
         el("td", { class: "changed", text: changed.join(" ") }));
     })));
 }
