@@ -20,6 +20,7 @@ from linkkb.ontology import (Dataset, DataFormatError, Distribution, Observation
                              ReasonerError, Schema, SchemaError, load_schema)
 
 from . import folder as kbfolder
+from . import served
 from .arguments import iterable_arg, path_arg
 from .staging import recover
 from . import predictions as kbpredictions
@@ -58,17 +59,24 @@ class KnowledgeBase:
                  report=None) -> None:
         """``read_only=True`` opens an existing on-disk KB for reading: any number of readers share
         it. A writer (the default) holds the folder alone; while others use it, it tells ``report``
-        (a callable taking a string) once and waits up to ``lock_timeout`` seconds."""
+        (a callable taking a string) once and waits up to ``lock_timeout`` seconds. While a server
+        owns the folder (:mod:`linkkb.served`), a reader reaches the facts through it and a writer
+        gets :class:`~linkkb.served.ServedElsewhere`."""
         self.path = path_arg(path, "path") if path is not None else None
         self.read_only = bool(read_only and self.path is not None)
         self._lock: kbfolder.FolderLock | None = None
         self.model_cache = ModelCache(self)
         self.data_version = ""
         self.writes = 0                 # committed observation writes through this object
-        if self.path is not None:
+        owner = served.live_owner(self.path) if self.path is not None else None
+        if owner is not None:               # a running server owns the folder: read through it
+            if not self.read_only:
+                raise served.refuse_write(self.path, owner)
+            store = store if isinstance(store, Store) else served.served_store(owner)
+        elif self.path is not None:
             self._lock = kbfolder.lock_folder(self.path, self.read_only, lock_timeout, report)
         try:
-            if self.path is not None:
+            if self.path is not None and owner is None:
                 recover(self.path)          # finish or drop what a killed write left (kb/staging.py)
             self._open(schema, store, name, endpoint)
         except BaseException:

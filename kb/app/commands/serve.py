@@ -29,7 +29,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_data_arguments(p)
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; anything else "
                    "needs --token)")
-    p.add_argument("--port", type=int, default=8000, help="port (default 8000)")
+    p.add_argument("--port", type=int, default=8000, help="port, 1-65535 (default 8000; 0: any free port, the "
+                   "one served is printed)")
     p.add_argument("--token", default=None, help="bearer token every request but /health must send "
                    "(default: $LINKKB_SERVE_TOKEN); SPARQL updates also need --allow-updates")
     p.add_argument("--reasoner", default="link-ar", help="default reasoner for ask and search (default link-ar)")
@@ -48,30 +49,40 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "and answered 503 (default 30)")
     p.add_argument("--max-joint", type=_positive(int), default=100_000, metavar="N",
                    help="the most value combinations a joint ask may span; larger ones get 422 (default 100000)")
-    p.add_argument("--log-level", default="warning", choices=["critical", "error", "warning", "info", "debug"])
+    p.add_argument("--log-level", default="info", choices=["critical", "error", "warning", "info", "debug"],
+                   help="what is logged to stderr (default info: one access line per request, with method, "
+                   "path, status and milliseconds)")
+    p.add_argument("--quiet", action="store_true", help="no access log (the same as --log-level warning)")
+
+
+def _level(args: argparse.Namespace) -> str:
+    """The log level: ``--quiet`` drops the access log (info lines), keeping warnings and errors."""
+    return "warning" if args.quiet and args.log_level in ("info", "debug") else args.log_level
 
 
 def run(args: argparse.Namespace) -> int:
     try:
-        from linkkb.app.service import TOKEN_ENV, check_bind, serve
+        from linkkb.app.service import TOKEN_ENV, check_bind, check_token, serve
+        from linkkb.app.service.listen import bind
     except ImportError as e:
         from linkkb.ontology import LinkKBError
 
         raise LinkKBError(f"linkkb serve needs FastAPI and uvicorn: pip install 'linkkb[serve]' ({e})") from None
 
-    token = args.token or os.environ.get(TOKEN_ENV) or None
+    token = check_token(args.token if args.token is not None else os.environ.get(TOKEN_ENV))
     check_bind(args.host, token)                 # before loading anything
     if args.allow_updates and not token:
         from linkkb.ontology import LinkKBError
 
         raise LinkKBError("--allow-updates needs a token (--token TOKEN or LINKKB_SERVE_TOKEN): updates "
                           "change the robot's memory")
+    bind(args.host, args.port).close()           # a port out of range or in use: said before loading
     kb = open_kb(args, read_only=False)          # the service writes
-    note(f"linkkb: serving {kb!r} on http://{args.host}:{args.port} (OpenAPI: /docs)")
     try:
         serve(kb, args.host, args.port, reasoner=args.reasoner, token=token, max_body=args.max_body,
-              log_level=args.log_level, allow_hosts=tuple(args.allow_host), query_timeout=args.query_timeout,
-              max_joint=args.max_joint, allow_updates=args.allow_updates, cors=tuple(args.cors))
+              log_level=_level(args), allow_hosts=tuple(args.allow_host), query_timeout=args.query_timeout,
+              max_joint=args.max_joint, allow_updates=args.allow_updates, cors=tuple(args.cors),
+              announce=lambda url: note(f"linkkb: serving {kb!r} on {url} (OpenAPI: /docs)"))
     finally:
         kb.close()
     return 0

@@ -63,8 +63,10 @@ from .batching import AskBatcher
 from .core import (DEFAULT_MAX_BODY, DEFAULT_MAX_JOINT, DEFAULT_QUERY_TIMEOUT, LOOPBACK, TOKEN_ENV, Service,
                    ServiceError, allowed_hosts)
 from .guard import Guard
+from .listen import AccessLog
 
-__all__ = ["DEFAULT_MAX_BODY", "TOKEN_ENV", "Service", "ServiceError", "check_bind", "create_app", "serve"]
+__all__ = ["DEFAULT_MAX_BODY", "TOKEN_ENV", "Service", "ServiceError", "check_bind", "check_token", "create_app",
+           "serve"]
 
 
 def check_bind(host: str, token: str | None) -> None:
@@ -154,7 +156,7 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
                   description="A probabilistic knowledge base of instance-level n-ary knowledge for robots: "
                               "observations in, ranked answers out.", lifespan=lifespan)
     app.state.service = service
-    app.add_middleware(Guard, limit=max_body, token=token, metrics=service.metrics, hosts=hosts)
+    app.add_middleware(Guard, limit=max_body, token=token, metrics=service.metrics, hosts=hosts, access=AccessLog())
     app.add_middleware(OptionsAndCors, routes=lambda: app.routes, origins=cors)     # outside the token check
     _add_error_handlers(app)
     for module in (routes_meta, routes_observations, routes_ask, routes_find, routes_sparql, routes_models):
@@ -165,16 +167,31 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
 def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "link-ar", token: str | None = None,
           max_body: int = DEFAULT_MAX_BODY, log_level: str = "warning", allow_hosts: tuple[str, ...] = (),
           query_timeout: float = DEFAULT_QUERY_TIMEOUT, max_joint: int = DEFAULT_MAX_JOINT,
-          allow_updates: bool = False, cors: tuple[str, ...] = ()) -> None:
+          allow_updates: bool = False, cors: tuple[str, ...] = (), announce: Any = None) -> None:
     """Run the service with uvicorn until interrupted (one process: the KB lives in it). Requests
-    must name ``host`` (on loopback: a loopback name) or one of ``allow_hosts`` in their Host header."""
-    import uvicorn
+    must name ``host`` (on loopback: a loopback name) or one of ``allow_hosts`` in their Host header.
+    The port is bound first (a port in use is a :class:`LinkKBError`), then ``announce(url)`` is
+    called; while it serves, the KB's folder names this server as its owner (:mod:`linkkb.served`)."""
+    from .listen import bind, run
 
-    token = token or os.environ.get(TOKEN_ENV) or None
+    token = check_token(token if token is not None else os.environ.get(TOKEN_ENV))
     check_bind(host, token)
     if allow_updates and not token:
         raise LinkKBError("--allow-updates needs a token (--token TOKEN or LINKKB_SERVE_TOKEN): updates "
                           "change the robot's memory")
+    sock = bind(host, port)
     app = create_app(kb, reasoner=reasoner, token=token, max_body=max_body, hosts=allowed_hosts(host, allow_hosts),
                      query_timeout=query_timeout, max_joint=max_joint, allow_updates=allow_updates, cors=cors)
-    uvicorn.run(app, host=host, port=port, log_level=log_level, access_log=False)
+    folder = kb.path if kb.store.kind == "oxigraph" and kb.path is not None else None
+    run(app, sock, host, log_level, folder, token, announce)
+
+
+def check_token(token: str | None) -> str | None:
+    """The token as given (None: none), refusing a blank one: no client could send it."""
+    if token is not None and not token.strip():
+        raise LinkKBError("the token is blank (--token or LINKKB_SERVE_TOKEN): give a real one, or none "
+                          "on loopback")
+    if token is not None and token != token.strip():
+        raise LinkKBError("the token starts or ends with whitespace, which clients cannot send in a header; "
+                          "remove it")
+    return token

@@ -1,11 +1,11 @@
-"""The service's pure ASGI middleware: payload limit, token, request metrics."""
+"""The service's pure ASGI middleware: payload limit, token, request metrics and the access log."""
 
 from __future__ import annotations
 
 import hmac
 import json
 import time
-from typing import Any
+from typing import Any, Callable
 
 from .metrics import Metrics
 
@@ -15,8 +15,10 @@ class Guard:
     and request counts and latency for /metrics."""
 
     def __init__(self, app: Any, limit: int, token: str | None, metrics: Metrics,
-                 hosts: frozenset[str] | None = None) -> None:
+                 hosts: frozenset[str] | None = None, access: Callable[[str, str, int, float], None] | None = None
+                 ) -> None:
         self.app, self.limit, self.token, self.metrics, self.hosts = app, limit, token, metrics, hosts
+        self.access = access        # called with method, path, status, seconds once a request is answered
 
     async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
         if scope["type"] != "http":
@@ -47,7 +49,10 @@ class Guard:
                 return await reply(413, f"payload of {int(length)} bytes is over the limit of {self.limit} bytes")
             await self._limited(scope, receive, send, reply, status)
         finally:
-            self.metrics.request(path, status[0], time.perf_counter() - t0)
+            seconds = time.perf_counter() - t0
+            self.metrics.request(path, status[0], seconds)
+            if self.access is not None:
+                self.access(scope["method"], path, status[0], seconds)
 
     def _host_refusal(self, given: bytes | None) -> str | None:
         """Why the ``Host`` header is refused (None when the server serves that name)."""
