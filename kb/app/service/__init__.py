@@ -57,13 +57,13 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from linkkb.ontology import LinkKBError
-from linkkb.store import StoreError
+from linkkb.store.base import StoreError
 
-from .batching import AskBatcher
-from .core import (DEFAULT_MAX_BODY, DEFAULT_MAX_JOINT, DEFAULT_QUERY_TIMEOUT, LOOPBACK, TOKEN_ENV, Service,
+from linkkb.app.service.batching import AskBatcher
+from linkkb.app.service.core import (DEFAULT_MAX_BODY, DEFAULT_MAX_JOINT, DEFAULT_QUERY_TIMEOUT, LOOPBACK, TOKEN_ENV, Service,
                    ServiceError, allowed_hosts)
-from .guard import Guard
-from .listen import AccessLog
+from linkkb.app.service.guard import Guard
+from linkkb.app.service.listen import AccessLog
 
 __all__ = ["DEFAULT_MAX_BODY", "TOKEN_ENV", "Service", "ServiceError", "check_bind", "check_token", "create_app",
            "serve"]
@@ -139,9 +139,9 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
     combinations a joint ask may enumerate (422 past it)."""
     from linkkb import __version__
 
-    from linkkb.app.http_options import OptionsAndCors
+    from linkkb.app.service.http_options import OptionsAndCors
 
-    from . import routes_ask, routes_find, routes_meta, routes_models, routes_observations, routes_sparql
+    from linkkb.app.service import routes_ask, routes_find, routes_meta, routes_models, routes_observations, routes_sparql
 
     service = Service(kb, reasoner, token, query_timeout=query_timeout, max_joint=max_joint)
     service.allow_updates = bool(allow_updates)
@@ -171,8 +171,8 @@ def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "l
     """Run the service with uvicorn until interrupted (one process: the KB lives in it). Requests
     must name ``host`` (on loopback: a loopback name) or one of ``allow_hosts`` in their Host header.
     The port is bound first (a port in use is a :class:`LinkKBError`), then ``announce(url)`` is
-    called; while it serves, the KB's folder names this server as its owner (:mod:`linkkb.served`)."""
-    from .listen import bind, run
+    called; while it serves, the KB's folder names this server as its owner (:mod:`linkkb.store.served`)."""
+    from linkkb.app.service.listen import bind, run
 
     token = check_token(token if token is not None else os.environ.get(TOKEN_ENV))
     check_bind(host, token)
@@ -182,7 +182,7 @@ def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "l
     sock = bind(host, port)
     app = create_app(kb, reasoner=reasoner, token=token, max_body=max_body, hosts=allowed_hosts(host, allow_hosts),
                      query_timeout=query_timeout, max_joint=max_joint, allow_updates=allow_updates, cors=cors)
-    folder = kb.path if kb.store.kind == "oxigraph" and kb.path is not None else None
+    folder = kb.path if kb.path is not None and kb.store.path is not None else None   # an on-disk store
     run(app, sock, host, log_level, folder, token, announce)
 
 

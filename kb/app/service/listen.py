@@ -1,5 +1,5 @@
 """Starting the service: the socket bound before anything is announced, the KB folder's owner record
-(:mod:`linkkb.served`) while it serves, and the access log.
+(:mod:`linkkb.store.served`) while it serves, and the access log.
 
 The socket is bound here, not by uvicorn, so that a port out of range or in use is one error before
 the service says it serves, and so that ``--port 0`` serves on the free port the kernel picked (the
@@ -81,7 +81,7 @@ def run(app: Any, sock: socket.socket, host: str, log_level: str, folder: Path |
     this server as its owner, so other processes read through it."""
     import uvicorn
 
-    from linkkb.served import clear_owner, write_owner
+    from linkkb.store.served import clear_owner, write_owner
 
     url = local_url(host, sock)
     configure_logging(log_level)

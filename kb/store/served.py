@@ -78,7 +78,7 @@ def _read(folder: Path) -> dict | None:
 
 def _held_alone(folder: Path) -> bool:
     """Whether some process holds the folder's lock alone (a writer: the server whose record it is)."""
-    from .folder import LOCK_FILE
+    from linkkb.store.folder import LOCK_FILE
 
     try:
         fd = os.open(folder / LOCK_FILE, os.O_RDONLY)
@@ -95,7 +95,7 @@ def _held_alone(folder: Path) -> bool:
 
 def served_store(owner: dict) -> Any:
     """A store reaching the facts through the owning server's SPARQL endpoint."""
-    from .sparql_store import SparqlStore
+    from linkkb.store.remote import SparqlStore
 
     url = owner["url"] + "/sparql"
     return SparqlStore(endpoint=url, update=url, token=owner.get("token") or None)
