@@ -184,7 +184,7 @@ def start(args: argparse.Namespace, port: int) -> subprocess.Popen:
     """A real ``linkkb serve`` on loopback, healthy."""
     env = {**os.environ, "OMP_NUM_THREADS": str(args.threads)}
     env.pop("LINKKB_SERVE_TOKEN", None)
-    proc = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--port", str(port),
+    proc = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--quiet", "--port", str(port),
                              "--reasoner", "cooccur", "--query-timeout", str(args.query_timeout)],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     base = f"http://127.0.0.1:{port}"

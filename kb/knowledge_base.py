@@ -59,21 +59,16 @@ class KnowledgeBase:
                  report=None) -> None:
         """``read_only=True`` opens an existing on-disk KB for reading: any number of readers share
         it. A writer (the default) holds the folder alone; while others use it, it tells ``report``
-        (a callable taking a string) once and waits up to ``lock_timeout`` seconds. While a server
-        owns the folder (:mod:`linkkb.served`), a reader reaches the facts through it and a writer
-        gets :class:`~linkkb.served.ServedElsewhere`."""
+        (a callable taking a string) once and waits up to ``lock_timeout`` s (served: :mod:`.store.served`)."""
         self.path = path_arg(path, "path") if path is not None else None
         self.read_only = bool(read_only and self.path is not None)
         self._lock: kbfolder.FolderLock | None = None
         self.model_cache = ModelCache(self)
         self.data_version = ""
         self.writes = 0                 # committed observation writes through this object
-        owner = served.live_owner(self.path) if self.path is not None else None
-        if owner is not None:               # a running server owns the folder: read through it
-            if not self.read_only:
-                raise served.refuse_write(self.path, owner)
-            store = store if isinstance(store, Store) else served.served_store(owner)
-        elif self.path is not None:
+        owner = served.owner_for(self.path, self.read_only)     # a server's folder: read through it
+        store = served.served_store(owner) if owner is not None and not isinstance(store, Store) else store
+        if owner is None and self.path is not None:
             self._lock = kbfolder.lock_folder(self.path, self.read_only, lock_timeout, report)
         try:
             if self.path is not None and owner is None:
@@ -103,8 +98,7 @@ class KnowledgeBase:
         if isinstance(store, Store):
             self.store: Store = store
         else:
-            if endpoint is not None:
-                options = {"endpoint": endpoint}
+            options = {"endpoint": endpoint} if endpoint is not None else options
             local = self.path / STORE_DIR if self.path is not None and store != "sparql" else None
             self.store = open_store(store, local, read_only=self.read_only, **options)
         if self.path is not None and meta is None:

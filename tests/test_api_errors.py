@@ -71,13 +71,13 @@ def test_observe_none_names_what_it_takes(kb):
         kb.observe(None)
 
 
-def test_a_waiting_writer_is_told_the_command_that_holds_the_folder(tmp_path):
+def test_a_writer_is_told_the_server_that_owns_the_folder(tmp_path):
     folder = tmp_path / "kb"
     with KnowledgeBase("link", path=folder) as kb:
         kb.observe([{"class": "cup", "room": "kitchen"}])
     write_jsonl(tmp_path / "more.jsonl", [Observation.make({"class": "cup"}, object_id="b")])
     port = free_port()
-    serve = subprocess.Popen(LINKKB + ["serve", "--kb", str(folder), "--port", str(port), "--reasoner", "prior"],
+    serve = subprocess.Popen(LINKKB + ["serve", "--quiet", "--kb", str(folder), "--port", str(port), "--reasoner", "prior"],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         wait_for_port(port, serve, "linkkb serve", timeout=120)
@@ -86,8 +86,8 @@ def test_a_waiting_writer_is_told_the_command_that_holds_the_folder(tmp_path):
     finally:
         stop(serve)
     assert out.returncode == 2
-    assert f"in use (written by pid {serve.pid}: linkkb serve)" in out.stderr.splitlines()[-1], out.stderr
-    assert "import" not in out.stderr.splitlines()[-1].split("(written")[1]
+    assert f"served by linkkb serve (pid {serve.pid}) at http://127.0.0.1:{port}" in out.stderr.splitlines()[-1], \
+        out.stderr
 
 
 def test_error_messages_cite_files_that_exist():

@@ -102,7 +102,7 @@ def test_serve_on_a_remote_store_answers_with_its_stored_model(server, tmp_path,
     assert main(["import", str(tmp_path / "tools.jsonl"), "--schema", "infer", *remote]) == 0
     assert main(["train", "--reasoner", "cooccur", "--no-progress", *remote]) == 0
     port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--port", str(port),
+    proc = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--quiet", "--port", str(port),
                              "--reasoner", "cooccur", *remote], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         wait_for_port(port, proc, "linkkb serve", timeout=120)

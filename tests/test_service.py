@@ -25,7 +25,7 @@ MAX_BODY = 200_000
 def start_server(args: list[str], port: int) -> subprocess.Popen:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     env.pop("LINKKB_SERVE_TOKEN", None)
-    return subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--port", str(port), *args],
+    return subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--quiet", "--port", str(port), *args],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
 
 

@@ -237,7 +237,7 @@ def linkkb_endpoint(folder: Path, updates: bool = True, cors: tuple[str, ...] = 
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     env.pop("LINKKB_SERVE_TOKEN", None)
     extra = (["--token", TOKEN, "--allow-updates"] if updates else []) + (["--cors", *cors] if cors else [])
-    proc = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--kb", str(folder), "--port",
+    proc = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--quiet", "--kb", str(folder), "--port",
                              str(port), *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
     try:

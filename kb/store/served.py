@@ -66,6 +66,15 @@ def live_owner(folder: Path) -> dict | None:
     return owner
 
 
+def owner_for(folder: Path | None, read_only: bool) -> dict | None:
+    """The live owner of ``folder`` for a reader (None: none, open the folder as usual); a writer
+    gets :class:`ServedElsewhere` when there is one."""
+    owner = live_owner(folder) if folder is not None else None
+    if owner is not None and not read_only:
+        raise refuse_write(folder, owner)
+    return owner
+
+
 def _read(folder: Path) -> dict | None:
     try:
         owner = json.loads((folder / OWNER_FILE).read_text())

@@ -20,7 +20,7 @@ ACCESS_LOG = "linkkb.access"
 
 
 def bind(host: str, port: int) -> socket.socket:
-    """A listening TCP socket on ``host:port``, or one clear error naming the problem."""
+    """A TCP socket bound to ``host:port`` (not yet listening), or one clear error naming the problem."""
     if not 0 <= port <= 65535:
         raise LinkKBError(f"--port {port} is out of range: use a port from 1 to 65535 (0: any free port)")
     try:
@@ -32,7 +32,6 @@ def bind(host: str, port: int) -> socket.socket:
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
         sock.bind(address)
-        sock.listen(2048)
     except OSError as e:
         sock.close()
         if e.errno == errno.EADDRINUSE:
@@ -66,10 +65,10 @@ class AccessLog:
 def configure_logging(level: str) -> None:
     """Access lines (and the service's own messages) to stderr at ``level``."""
     logger = logging.getLogger("linkkb")
-    if not any(getattr(h, "_linkkb", False) for h in logger.handlers):
+    if not any(h.get_name() == "linkkb-stderr" for h in logger.handlers):
         handler = logging.StreamHandler()
+        handler.set_name("linkkb-stderr")
         handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(message)s"))
-        handler._linkkb = True                # type: ignore[attr-defined]
         logger.addHandler(handler)
     logger.setLevel(level.upper())
     logger.propagate = False
@@ -89,8 +88,9 @@ def run(app: Any, sock: socket.socket, host: str, log_level: str, folder: Path |
                             access_log=False, lifespan="on")
     server = uvicorn.Server(config)
     if folder is not None:
-        write_owner(folder, url, token)
+        write_owner(folder, url, token)     # before listening: whoever can connect finds the record
     try:
+        sock.listen(2048)
         if announce is not None:
             announce(url)
         server.run(sockets=[sock])
