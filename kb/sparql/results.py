@@ -198,11 +198,12 @@ def serialize(result: Any, fmt: str) -> bytes:
     triples = [t if isinstance(t, ox.Triple) else ox.Triple(*map(term_of, t)) for t in result]
     if rformat.supports_datasets:
         triples = [ox.Quad(t.subject, t.predicate, t.object, ox.DefaultGraph()) for t in triples]
-    kw = {"prefixes": _prefixes()} if fmt in ("ttl", "trig") else {}
+    kw = {"prefixes": prefixes()} if fmt in ("ttl", "trig") else {}
     return ox.serialize(triples, format=rformat, **kw)
 
 
-def _prefixes() -> dict[str, str]:
+def prefixes() -> dict[str, str]:
+    """The prefixes graphs are written with (Turtle, TriG)."""
     return {"lk": ns.LK, "val": ns.VAL, "prov": ns.PROV, "rdf": ns.RDF, "rdfs": ns.RDFS, "xsd": ns.XSD}
 
 

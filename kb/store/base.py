@@ -137,6 +137,7 @@ class Capabilities:
     """What a store can do beyond the interface; the KB asks these instead of the kind of store.
 
     - ``in_process``: SPARQL runs in this process (extension functions calling a reasoner inline).
+    - ``lazy_answers``: :meth:`lazy_answer` gives the engine's answer, evaluated as it is read.
     - ``snapshot_reads``: a reader sees one consistent version while a writer writes, so reads need
       no lock against writes.
     - ``bulk_load``: N-Quads can be bulk loaded into a fresh store or a staged copy of an on-disk one
@@ -146,6 +147,7 @@ class Capabilities:
     """
 
     in_process: bool = False
+    lazy_answers: bool = False
     snapshot_reads: bool = False
     bulk_load: bool = False
     grouped_quads: bool = False
@@ -178,6 +180,11 @@ class Store:
         ``default_graph`` / ``named_graphs`` (graph IRIs; either given: both replace the query's own
         dataset, an absent one meaning no graph) are the SPARQL protocol's dataset; ``base_iri``
         resolves relative IRIs."""
+        raise NotImplementedError
+
+    def lazy_answer(self, sparql: str, default_graph: "Sequence[str] | None" = None,
+                    named_graphs: "Sequence[str] | None" = None, base_iri: str | None = None) -> Any:
+        """The engine's own answer, evaluated as it is read (stores with ``capabilities.lazy_answers``)."""
         raise NotImplementedError
 
     def staged_copy(self) -> "Store":
@@ -261,7 +268,8 @@ class OxigraphStore(Store):
     """pyoxigraph.Store in memory, or on disk (RocksDB) when a path is given."""
 
     kind = "oxigraph"
-    capabilities = Capabilities(in_process=True, snapshot_reads=True, bulk_load=True, grouped_quads=True)
+    capabilities = Capabilities(in_process=True, lazy_answers=True, snapshot_reads=True, bulk_load=True,
+                                grouped_quads=True)
 
     def __init__(self, path: str | Path | None = None, read_only: bool = False) -> None:
         import pyoxigraph as ox
@@ -363,6 +371,12 @@ class OxigraphStore(Store):
                     named_graphs: Sequence[str] | None = None, base_iri: str | None = None):
         res = self._run(sparql, functions, default_graph, named_graphs, base_iri)
         return terms_of_answer(res)
+
+    def lazy_answer(self, sparql: str, default_graph: Sequence[str] | None = None,
+                    named_graphs: Sequence[str] | None = None, base_iri: str | None = None) -> Any:
+        """pyoxigraph's own answer (``QuerySolutions``, ``QueryBoolean``, ``QueryTriples``), evaluated
+        as it is read: the service writes it out row by row. It must be read in the calling thread."""
+        return self._run(sparql, None, default_graph, named_graphs, base_iri)
 
     def quads(self, graph: str) -> Iterator[Any]:
         """pyoxigraph's own quads of one graph, unconverted (the fast path of :func:`linkkb.facts.dataset.read_dataset`)."""

@@ -24,6 +24,16 @@ def _positive(kind: type):
     return parse
 
 
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, not {text}")
+    return value
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_store_arguments(p)
     add_data_arguments(p)
@@ -45,8 +55,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="a name clients may give in the Host header besides the bound address (repeatable; "
                    "on loopback only loopback names are accepted by default)")
     p.add_argument("--query-timeout", type=_positive(float), default=30.0, metavar="SECONDS",
-                   help="a SPARQL query or joint ask running longer is stopped (its worker process ended) "
-                   "and answered 503 (default 30)")
+                   help="a SPARQL query or joint ask running longer is stopped and answered 503; a request "
+                   "may ask for less with timeout=SECONDS (default 30)")
+    p.add_argument("--workers", type=_positive(int), default=None, metavar="N",
+                   help="SPARQL queries answered at once (default: one per core, 2 to 8)")
+    p.add_argument("--queue", type=_nonnegative_int, default=None, metavar="N",
+                   help="SPARQL queries that may wait for a worker; more get 503 with Retry-After "
+                   "(default: 4 per worker)")
     p.add_argument("--max-joint", type=_positive(int), default=100_000, metavar="N",
                    help="the most value combinations a joint ask may span; larger ones get 422 (default 100000)")
     p.add_argument("--log-level", default="info", choices=["critical", "error", "warning", "info", "debug"],
@@ -82,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
         serve(kb, args.host, args.port, reasoner=args.reasoner, token=token, max_body=args.max_body,
               log_level=_level(args), allow_hosts=tuple(args.allow_host), query_timeout=args.query_timeout,
               max_joint=args.max_joint, allow_updates=args.allow_updates, cors=tuple(args.cors),
+              workers=args.workers, queue=args.queue,
               announce=lambda url: note(f"linkkb: serving {kb!r} on {url} (OpenAPI: /docs)"))
     finally:
         kb.close()

@@ -64,6 +64,7 @@ from linkkb.app.service.core import (DEFAULT_MAX_BODY, DEFAULT_MAX_JOINT, DEFAUL
                    ServiceError, allowed_hosts)
 from linkkb.app.service.guard import Guard
 from linkkb.app.service.listen import AccessLog
+from linkkb.app.service.query_pool import QueryPool
 
 __all__ = ["DEFAULT_MAX_BODY", "TOKEN_ENV", "Service", "ServiceError", "check_bind", "check_token", "create_app",
            "serve"]
@@ -118,7 +119,8 @@ def _add_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(ServiceError)
     async def _service_error(request: Request, exc: ServiceError) -> JSONResponse:
-        return JSONResponse(status_code=exc.status, content={"error": exc.message, "field": exc.field})
+        return JSONResponse(status_code=exc.status, content={"error": exc.message, "field": exc.field},
+                            headers=exc.headers)
 
     @app.exception_handler(StoreError)
     async def _store_error(request: Request, exc: StoreError) -> JSONResponse:
@@ -131,12 +133,14 @@ def _add_error_handlers(app: FastAPI) -> None:
 
 def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max_body: int = DEFAULT_MAX_BODY,
                hosts: frozenset[str] | None = None, query_timeout: float = DEFAULT_QUERY_TIMEOUT,
-               max_joint: int = DEFAULT_MAX_JOINT, allow_updates: bool = False, cors: tuple[str, ...] = ()) -> FastAPI:
+               max_joint: int = DEFAULT_MAX_JOINT, allow_updates: bool = False, cors: tuple[str, ...] = (),
+               workers: int | None = None, queue: int | None = None) -> FastAPI:
     """The FastAPI app serving ``kb``. ``token``: required on every endpoint but /health when set;
     ``allow_updates``: accept SPARQL updates (with the token); ``cors``: browser origins allowed;
     ``hosts``: the names a request's Host header may give (None: any); ``query_timeout``: seconds a
     SPARQL query or a joint ask may run before it is stopped; ``max_joint``: the most value
-    combinations a joint ask may enumerate (422 past it)."""
+    combinations a joint ask may enumerate (422 past it); ``workers`` / ``queue``: SPARQL queries
+    answered at once and waiting (:mod:`.query_pool`; default: fitted to the cores, and four per worker)."""
     from linkkb import __version__
 
     from linkkb.app.service.http_options import OptionsAndCors
@@ -145,12 +149,15 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
 
     service = Service(kb, reasoner, token, query_timeout=query_timeout, max_joint=max_joint)
     service.allow_updates = bool(allow_updates)
+    workers = workers or default_workers()
+    service.queries = QueryPool(workers, 4 * workers if queue is None else queue)
 
     async def lifespan(app: FastAPI):
         service.batcher = AskBatcher(service)
         service.batcher.start()
         yield
         await service.batcher.stop()
+        service.queries.shutdown()
 
     app = FastAPI(title="linkkb", version=__version__,
                   description="A probabilistic knowledge base of instance-level n-ary knowledge for robots: "
@@ -167,7 +174,8 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
 def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "link-ar", token: str | None = None,
           max_body: int = DEFAULT_MAX_BODY, log_level: str = "warning", allow_hosts: tuple[str, ...] = (),
           query_timeout: float = DEFAULT_QUERY_TIMEOUT, max_joint: int = DEFAULT_MAX_JOINT,
-          allow_updates: bool = False, cors: tuple[str, ...] = (), announce: Any = None) -> None:
+          allow_updates: bool = False, cors: tuple[str, ...] = (), announce: Any = None,
+          workers: int | None = None, queue: int | None = None) -> None:
     """Run the service with uvicorn until interrupted (one process: the KB lives in it). Requests
     must name ``host`` (on loopback: a loopback name) or one of ``allow_hosts`` in their Host header.
     The port is bound first (a port in use is a :class:`LinkKBError`), then ``announce(url)`` is
@@ -181,9 +189,15 @@ def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "l
                           "change the robot's memory")
     sock = bind(host, port)
     app = create_app(kb, reasoner=reasoner, token=token, max_body=max_body, hosts=allowed_hosts(host, allow_hosts),
-                     query_timeout=query_timeout, max_joint=max_joint, allow_updates=allow_updates, cors=cors)
+                     query_timeout=query_timeout, max_joint=max_joint, allow_updates=allow_updates, cors=cors,
+                     workers=workers, queue=queue)
     folder = kb.path if kb.path is not None and kb.store.path is not None else None   # an on-disk store
     run(app, sock, host, log_level, folder, token, announce)
+
+
+def default_workers() -> int:
+    """SPARQL worker threads by default: one per core, at least 2 and at most 8."""
+    return max(2, min(8, os.cpu_count() or 2))
 
 
 def check_token(token: str | None) -> str | None:

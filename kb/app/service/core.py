@@ -25,9 +25,10 @@ LOOPBACK = ("127.0.0.1", "localhost", "::1")
 class ServiceError(Exception):
     """An error answered as JSON ``{"error": message, "field": field}`` with an HTTP status."""
 
-    def __init__(self, status: int, message: str, field: str | None = None) -> None:
-        super().__init__(status, message, field)           # args re-create it (a worker process pickles it)
-        self.status, self.message, self.field = status, message, field
+    def __init__(self, status: int, message: str, field: str | None = None,
+                 headers: dict[str, str] | None = None) -> None:
+        super().__init__(status, message, field, headers)   # args re-create it (a worker process pickles it)
+        self.status, self.message, self.field, self.headers = status, message, field, dict(headers or {})
 
     def __str__(self) -> str:
         return self.message
@@ -56,6 +57,7 @@ class Service:
         self.read_lock = _NoLock() if kb.store.capabilities.snapshot_reads else self.write_lock
         self.metrics = Metrics()
         self.batcher: Any = None                      # an AskBatcher, started with the app
+        self.queries: Any = None                      # the SPARQL QueryPool (create_app)
         self.joint_slots = threading.BoundedSemaphore(2)     # joint asks answered in worker processes at once
         # a store whose engine runs here can be queried in a forked worker; a remote endpoint's client
         # holds sockets a child must not share, and killing a child would not stop the remote query
@@ -96,8 +98,9 @@ class Service:
             raise ServiceError(422, str(e), "command") from None
 
 
-def get_service(request: Request) -> Service:
-    """The app's :class:`Service` (a FastAPI dependency of every router)."""
+async def get_service(request: Request) -> Service:
+    """The app's :class:`Service` (a FastAPI dependency of every router; async, so that FastAPI
+    calls it on the event loop instead of sending each request through a worker thread for it)."""
     return request.app.state.service
 
 

@@ -62,8 +62,27 @@ class AccessLog:
             self.logger.info("%s %s %d %.1f ms", method, path, status, seconds * 1000)
 
 
+class OneLineCuts(logging.Filter):
+    """uvicorn logs an exception that ends a response with its traceback; an answer cut on purpose
+    (:class:`~.query_pool.AnswerCut`) becomes one warning line."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        from linkkb.app.service.query_pool import AnswerCut
+
+        error = record.exc_info[1] if record.exc_info else None
+        while isinstance(error, BaseExceptionGroup) and error.exceptions:
+            error = error.exceptions[0]
+        if isinstance(error, AnswerCut):
+            record.msg, record.args, record.exc_info, record.exc_text = f"linkkb: {error}", (), None, None
+            record.levelno, record.levelname = logging.WARNING, "WARNING"
+        return True
+
+
 def configure_logging(level: str) -> None:
-    """Access lines (and the service's own messages) to stderr at ``level``."""
+    """Access lines (and the service's own messages) to stderr at ``level``; cut answers as one line."""
+    uvicorn_errors = logging.getLogger("uvicorn.error")
+    if not any(isinstance(f, OneLineCuts) for f in uvicorn_errors.filters):
+        uvicorn_errors.addFilter(OneLineCuts())
     logger = logging.getLogger("linkkb")
     if not any(h.get_name() == "linkkb-stderr" for h in logger.handlers):
         handler = logging.StreamHandler()
@@ -83,9 +102,9 @@ def run(app: Any, sock: socket.socket, host: str, log_level: str, folder: Path |
     from linkkb.store.served import clear_owner, write_owner
 
     url = local_url(host, sock)
-    configure_logging(log_level)
     config = uvicorn.Config(app, log_level="warning" if log_level in ("info", "debug") else log_level,
                             access_log=False, lifespan="on")
+    configure_logging(log_level)            # after uvicorn's own logging configuration
     server = uvicorn.Server(config)
     if folder is not None:
         write_owner(folder, url, token)     # before listening: whoever can connect finds the record

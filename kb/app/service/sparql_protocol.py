@@ -20,7 +20,9 @@ read strictly, answers negotiated, written by pyoxigraph.
 
 from __future__ import annotations
 
-from typing import Any
+import asyncio
+import time
+from typing import Any, NamedTuple
 from urllib.parse import parse_qsl
 
 from starlette.requests import Request
@@ -130,9 +132,16 @@ def _accepted(header: str) -> list[tuple[float, int, str]]:
 
 def negotiate(accept: str, result: Any) -> str:
     """The short format name to answer ``result`` in for an ``Accept`` header (406 if none fits)."""
-    formats = format_names(result)                    # short name -> media type
+    graph = not (isinstance(result, bool) or hasattr(result, "variables"))
+    return negotiate_formats(accept, format_names(result), graph)
+
+
+def negotiate_formats(accept: str, formats: dict[str, str], graph: bool) -> str:
+    """The short name, among ``formats`` (short name -> media type), that an ``Accept`` header
+    prefers for an answer (a graph when ``graph``); 406 if none fits."""
     by_type = {m.split(";")[0].strip(): k for k, m in formats.items()}
-    by_type.update({m: k for m, k in ALIASES.items() if k in formats})
+    aliases = {**ALIASES, "application/json": "jsonld"} if graph else ALIASES     # JSON graphs: JSON-LD
+    by_type.update({m: k for m, k in aliases.items() if k in formats})
     preferred = [k for k in DEFAULTS if k in formats] + list(formats)
     entries = _accepted(accept) if accept.strip() else [(1.0, 0, "*/*")]
     refused = {m for q, _, m in entries if q <= 0}
@@ -147,14 +156,14 @@ def negotiate(accept: str, result: Any) -> str:
                 full = formats[k].split(";")[0].strip()
                 if full not in refused and (specific == 0 or full.startswith(major + "/")):
                     return k
-    what = "a SELECT or ASK answer" if isinstance(result, bool) or hasattr(result, "variables") else "a graph"
+    what = "a graph" if graph else "a SELECT or ASK answer"
     types = ", ".join(dict.fromkeys(m.split(";")[0].strip() for m in formats.values()))
     raise ProtocolError(406, f"none of the accepted types ({accept}) can hold {what}; this endpoint writes it "
                              f"as: {types}", "accept")
 
 
-def _error(e: ProtocolError) -> JSONResponse:
-    return JSONResponse(status_code=e.status, content={"error": e.message, "field": e.field})
+def _error(e: ServiceError) -> JSONResponse:
+    return JSONResponse(status_code=e.status, content={"error": e.message, "field": e.field}, headers=e.headers)
 
 
 def endpoint_iri(request: Request) -> str:
@@ -164,8 +173,8 @@ def endpoint_iri(request: Request) -> str:
 
 
 async def handle(request: Request, service: Any) -> Response:
-    """Answer one ``/sparql`` request for ``service`` (its ``kb``, ``read_lock``, ``write_lock``,
-    ``token`` and ``allow_updates``)."""
+    """Answer one ``/sparql`` request for ``service`` (its ``kb``, ``queries`` pool, ``read_lock``,
+    ``write_lock``, ``token``, ``allow_updates`` and ``query_timeout``)."""
     from starlette.concurrency import run_in_threadpool
 
     try:
@@ -176,40 +185,151 @@ async def handle(request: Request, service: Any) -> Response:
                                          "and --token TOKEN, and send 'Authorization: Bearer TOKEN'", "update")
             await run_in_threadpool(_update, service, text, params, endpoint_iri(request))
             return Response(status_code=204)
-        base, accept = endpoint_iri(request), request.headers.get("accept", "")
-        return await run_in_threadpool(_stoppable_query, service, text, params, base, accept)
-    except ProtocolError as e:
+        limit = time_limit(params, request.headers, service.query_timeout)
+        query = Query(text, dataset(params), endpoint_iri(request), request.headers.get("accept", ""), limit)
+        return await answer_query(service, query)
+    except ServiceError as e:
         return _error(e)
 
 
-def _stoppable_query(service: Any, text: str, params: dict[str, list[str]], base: str, accept: str) -> Response:
-    """The query answered in a worker process that is killed past ``--query-timeout`` (503)."""
-    from linkkb.app.service.workers import run_stoppable
+def time_limit(params: dict[str, list[str]], headers: Any, server_limit: float) -> float:
+    """The seconds a query may run: the server's ``--query-timeout``, or less when the request asks
+    (a ``timeout`` parameter or an ``X-Query-Timeout`` header, in seconds)."""
+    given = params.get("timeout", []) + ([headers["x-query-timeout"]] if "x-query-timeout" in headers else [])
+    limit = server_limit
+    for text in given:
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not 0 < value < float("inf"):
+            raise ProtocolError(400, f"timeout={text[:40]!r} is not a number of seconds above 0", "timeout")
+        limit = min(limit, value)
+    return limit
 
-    return run_stoppable(lambda: _query(service, text, params, base, accept), service.query_timeout,
-                         service.write_lock, "the SPARQL query", fork=service.forks)
 
-
-def _query(service: Any, text: str, params: dict[str, list[str]], base: str, accept: str) -> Response:
+def dataset(params: dict[str, list[str]]) -> dict[str, Any]:
+    """The protocol dataset of a query request, as ``kb.sparql`` arguments (400 for a bad graph IRI)."""
     from linkkb.sparql.update import check_graph_iris
 
-    dataset: dict[str, Any] = {}
-    if any(name in params for name in QUERY_DATASET):
-        try:
-            dataset = {"default_graph": check_graph_iris(params.get("default-graph-uri", []), "default-graph-uri"),
-                       "named_graphs": check_graph_iris(params.get("named-graph-uri", []), "named-graph-uri")}
-        except LinkKBError as e:
-            raise ProtocolError(400, str(e), "default-graph-uri") from None
+    if not any(name in params for name in QUERY_DATASET):
+        return {}
+    try:
+        return {"default_graph": check_graph_iris(params.get("default-graph-uri", []), "default-graph-uri"),
+                "named_graphs": check_graph_iris(params.get("named-graph-uri", []), "named-graph-uri")}
+    except LinkKBError as e:
+        raise ProtocolError(400, str(e), "default-graph-uri") from None
+
+
+class Query(NamedTuple):
+    """One query request: its text, dataset, base IRI, Accept header and time limit in seconds."""
+
+    text: str
+    dataset: dict
+    base: str
+    accept: str
+    limit: float
+
+
+def too_long(limit: float) -> ProtocolError:
+    return ProtocolError(503, f"the SPARQL query ran longer than its limit of {limit:g} s and was stopped; "
+                              "narrow it, or allow more (a timeout parameter up to the server's --query-timeout)")
+
+
+async def answer_query(service: Any, query: Query) -> Response:
+    """The query answered by the service's pool (:mod:`.query_pool`), streamed from its first chunk."""
+    from starlette.responses import StreamingResponse
+
+    from linkkb.app.service.query_pool import ChunkStream, Stopped
+
+    stream = ChunkStream(asyncio.get_running_loop(), time.monotonic() + query.limit)
+    service.queries.submit(lambda: produce(service, query, stream))
+    try:
+        kind, value = await stream.get()
+    except Stopped:
+        raise too_long(query.limit) from None
+    if kind == "error":
+        raise value
+    if kind == "whole":
+        return Response(value[1], media_type=value[0], headers={"Vary": "Accept"})
+    return StreamingResponse(_body(stream, query.limit), media_type=value, headers={"Vary": "Accept"})
+
+
+async def _body(stream: Any, limit: float) -> Any:
+    from linkkb.app.service.query_pool import AnswerCut, Stopped
+
+    try:
+        while True:
+            try:
+                kind, value = await stream.get()
+            except Stopped:
+                raise AnswerCut(f"the SPARQL answer ran past its limit of {limit:g} s and was cut") from None
+            if kind == "data":
+                yield value
+            elif kind == "end":
+                return
+            else:
+                raise AnswerCut(f"the SPARQL answer failed after it started: {value}")
+    finally:
+        stream.cancel()
+
+
+def produce(service: Any, query: Query, stream: Any) -> None:
+    """On a pool thread: the answer written to ``stream`` (its media type, its chunks, its end), or the
+    error. A query the engine answers row by row is streamed from the engine; one that does all its
+    work before its first row, or a store without lazy answers, is answered whole by
+    :func:`_stoppable_query` (a forked worker, killed at the deadline)."""
+    from linkkb.app.service.query_pool import Stopped
+    from linkkb.sparql.streaming import (finishes_before_first_row, format_names as lazy_formats, is_graph,
+                                         lazy_query, write_answer)
+
+    try:
+        stream.check()                                   # the deadline passed while it waited
+        if finishes_before_first_row(query.text) or not service.kb.store.capabilities.lazy_answers:
+            response = _stoppable_query(service, query, stream.deadline)
+            stream.start(response.media_type)
+            stream.write(response.body)
+        else:
+            with service.read_lock:
+                try:
+                    answer = lazy_query(service.kb, query.text, base_iri=query.base, **query.dataset)
+                except StoreError as e:
+                    raise ProtocolError(503, str(e)) from None
+                except LinkKBError as e:
+                    raise ProtocolError(400, str(e), "query") from None
+                formats = lazy_formats(answer)
+                fmt = negotiate_formats(query.accept, formats, is_graph(answer))
+                stream.start(formats[fmt])
+                write_answer(answer, fmt, stream)
+        stream.end()
+    except Stopped:
+        pass                                             # nobody waits for it any more
+    except ServiceError as e:
+        stream.fail(e)
+    except Exception as e:  # noqa: BLE001 - the client gets it as an error, the pool thread goes on
+        if not stream.cancelled:
+            stream.fail(ServiceError(500, f"the query failed: {e}"))
+
+
+def _stoppable_query(service: Any, query: Query, deadline: float) -> Response:
+    """The query answered whole in a worker process that is killed at ``deadline`` (503)."""
+    from linkkb.app.service.workers import run_stoppable
+
+    return run_stoppable(lambda: _query(service, query), query.limit, service.write_lock, "the SPARQL query",
+                         fork=service.forks, deadline=deadline)
+
+
+def _query(service: Any, query: Query) -> Response:
     try:
         with service.read_lock:
             # a worker process is the time limit; a remote store's query keeps the store's own
-            timeout = None if service.forks else service.query_timeout
-            result = service.kb.sparql(text, terms=True, base_iri=base, timeout=timeout, **dataset)
+            timeout = None if service.forks else query.limit
+            result = service.kb.sparql(query.text, terms=True, base_iri=query.base, timeout=timeout, **query.dataset)
     except StoreError as e:
         raise ProtocolError(503, str(e)) from None
     except LinkKBError as e:
         raise ProtocolError(400, str(e), "query") from None
-    fmt = negotiate(accept, result)
+    fmt = negotiate(query.accept, result)
     media = format_names(result)[fmt]
     return Response(serialize(result, fmt), media_type=media, headers={"Vary": "Accept"})
 

@@ -65,16 +65,18 @@ def _child(fn: Callable[[], Any], w: int) -> None:
 
 
 def run_stoppable(fn: Callable[[], T], timeout: float | None, lock: Any, what: str = "the request",
-                  fork: bool = True) -> T:
+                  fork: bool = True, deadline: float | None = None) -> T:
     """``fn()`` in a forked worker process; its return value (which must pickle) or its exception.
 
     ``lock`` (the service's write lock) is held while forking. Past ``timeout`` seconds (None: no
     limit) the worker is killed and :class:`ServiceError` 503 names ``what`` and the limit; a worker
     stuck on a lock it inherited is forked again (see the module doc).
-    ``fork=False`` (a remote store: its server does the work) calls ``fn()`` here, with no limit."""
+    ``fork=False`` (a remote store: its server does the work) calls ``fn()`` here, with no limit.
+    ``deadline`` (``time.monotonic()`` seconds) replaces now + ``timeout``, which messages still name."""
     if not fork:
         return fn()
-    deadline = None if timeout is None else time.monotonic() + timeout
+    if deadline is None:            # else: a deadline set earlier (a query that waited for its worker)
+        deadline = None if timeout is None else time.monotonic() + timeout
     for attempt in range(FORKS):
         chunks = _answer(fn, lock, deadline, what, timeout, last=attempt == FORKS - 1)
         if chunks is not None:
