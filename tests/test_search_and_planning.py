@@ -30,7 +30,7 @@ def test_search_uses_the_joint_for_exact_reasoners(kb, bayes):
     r = kb.search({"class": "cup", "material": "glass"}, reasoner=bayes, top_k=None)
     assert r.mode == "joint"
     joint = kb.ask({"class": "cup", "material": "glass"}, target=["room", "location"], reasoner=bayes)
-    assert [(h.room, h.location) for h in r][:10] == list(joint.values[:10])
+    assert [h.values for h in r][:10] == list(joint.values[:10])
     assert sum(h.probability for h in r) == pytest.approx(1.0)
 
 
@@ -39,13 +39,13 @@ def test_search_product_mode_is_the_papers_product_of_marginals(kb, bayes):
     room = kb.ask({"class": "cup"}, target="room", reasoner=bayes)
     loc = kb.ask({"class": "cup"}, target="location", reasoner=bayes)
     for h in r:
-        assert h.probability == pytest.approx(room[h.room] * loc[h.location])
+        assert h.probability == pytest.approx(room[h["room"]] * loc[h["location"]])
     assert [h.probability for h in r] == sorted((h.probability for h in r), reverse=True)
 
 
 def test_search_with_given_room_ranks_locations(kb, bayes):
     r = kb.search({"class": "can", "room": "kitchen"}, reasoner=bayes)
-    assert r.mode == "given-room" and {h.room for h in r} == {"kitchen"}
+    assert r.mode == "given-room" and {h["room"] for h in r} == {"kitchen"}
 
 
 def test_search_takes_soft_evidence(kb, bayes):
@@ -86,8 +86,29 @@ def test_plan_renormalises_over_the_home_and_reports_the_rest():
 
 def test_plan_for_a_kb_answer_on_the_example_home(kb, bayes):
     r = kb.search({"class": "cup", "cleanliness": "dirty"}, reasoner=bayes, top_k=None)
-    plan = plan_search(example_home(), {(h.room, h.location): h.probability for h in r}, exact_limit=8)
+    plan = plan_search(example_home(), {h.values: h.probability for h in r}, exact_limit=8)
     assert len(plan.order) == len(set(plan.order)) and not plan.exact
+
+
+def test_a_larger_exact_part_is_no_worse_and_no_move_improves_the_plan(kb, bayes):
+    """The exact head, the greedy tail and the relocation pass: a plan is never worse than the
+    improved all-greedy one (exact_limit=0), and no single move of one place lowers its cost."""
+    home = example_home()
+    lengths = dict(nx.all_pairs_dijkstra_path_length(home, weight="weight"))
+    dist = lambda a, b: lengths[a][b]  # noqa: E731
+    for known in ({"class": "cup", "cleanliness": "clean", "material": "glass"}, {"class": "can"}):
+        r = kb.search(known, reasoner=bayes, top_k=None)
+        probs = {h.values: h.probability for h in r}
+        plans = {e: plan_search(home, probs, exact_limit=e) for e in (0, 8, 10, 12)}
+        assert all(p.expected_cost <= plans[0].expected_cost + 1e-9 for p in plans.values())
+        order, start = list(plans[12].order), home.graph["start"]
+        prob = dict(zip(order, plans[12].probabilities))
+        for i in range(len(order)):
+            rest = order[:i] + order[i + 1:]
+            for j in range(len(order)):
+                moved = rest[:j] + [order[i]] + rest[j:]
+                assert expected_cost(moved, prob, dist, start) >= plans[12].expected_cost - 1e-9
+        assert plans[12].unit == "m" and "until found: " in plans[12].table() and " m " in plans[12].table()
 
 
 def test_next_best_observation_matches_a_hand_computation(kb, bayes):

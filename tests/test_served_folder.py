@@ -152,13 +152,13 @@ def _one_row(tmp_path):
 def test_serve_refuses_a_bad_port_or_token_before_it_serves(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "LINKKB_SERVE_TOKEN"}
     with socket_in_use() as port:
-        for argv, want in ((["--port", "99999"], "error: --port 99999 is out of range"),
+        for argv, want in ((["--port", "99999"], "error: argument --port: a port must be from 0 to 65535"),
                            (["--port", str(port)], f"error: port {port} on 127.0.0.1 is in use"),
                            (["--port", "0", "--token", "  "], "error: the token is blank")):
             r = subprocess.run([sys.executable, "-m", "linkkb.app.cli", "serve", *argv], capture_output=True,
                                text=True, timeout=120, env=env)
-            assert r.returncode == 2 and r.stderr.startswith(want) and "serving" not in r.stderr, r.stderr
-            assert len(r.stderr.strip().splitlines()) == 1
+            assert r.returncode == 2 and want in r.stderr.strip().splitlines()[-1], r.stderr
+            assert "serving" not in r.stderr and r.stderr.count("error") == 1, r.stderr
 
 
 class socket_in_use:
