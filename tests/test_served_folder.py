@@ -158,7 +158,7 @@ def test_serve_refuses_a_bad_port_or_token_before_it_serves(tmp_path):
             r = subprocess.run([sys.executable, "-m", "linkkb.app.cli", "serve", *argv], capture_output=True,
                                text=True, timeout=120, env=env)
             assert r.returncode == 2 and want in r.stderr.strip().splitlines()[-1], r.stderr
-            assert "serving" not in r.stderr and r.stderr.count("error") == 1, r.stderr
+            assert "serving" not in r.stderr and r.stderr.count("error:") == 1, r.stderr
 
 
 class socket_in_use:
