@@ -124,3 +124,13 @@ def test_infer_and_search_need_declared_or_given_roles():
         kb.search({"tool": "drill"}, reasoner="prior")
     hits = kb.search({"tool": "drill"}, reasoner="prior", roles=["place"])
     assert hits.mode == "marginal" and hits.hits[0].roles == ("place",)
+
+
+def test_a_schema_without_annotations_gets_plain_question_phrases_and_a_clear_search_error():
+    from linkkb.adapters.language.parser import CommandParser, LanguageError
+
+    p = CommandParser(Schema.from_turtle(WORKSHOP))
+    assert p.parse("what place is the drill").targets == ["place"]
+    assert p.parse("which coating has the hammer").targets == ["finish"]
+    with pytest.raises(LanguageError, match="declares no lk:searchTargets"):
+        p.parse("find the drill").query(p.schema)

@@ -83,7 +83,9 @@ class Lexicon:
             for name in (role.name, *role.aliases):
                 lex.add(name, Entry("role", role.name))
         own_names = {tuple(tokens(n)): r.name for r in schema.roles for n in (r.name, *r.aliases)}
-        for phrase, role in schema.domain.questions:
+        questions = schema.domain.questions or tuple(      # undeclared: "what <role>", "which <role>"
+            (f"{w} {n}", r.name) for r in schema.roles for n in (r.name, *r.aliases) for w in ("what", "which"))
+        for phrase, role in questions:
             key = tuple(tokens(phrase))
             lex.questions.setdefault(key, role)
             if len(key) == 1 and own_names.get(key) == role:

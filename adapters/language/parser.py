@@ -37,6 +37,7 @@ from linkkb.ontology.vocabulary import Vocabulary, load_vocabulary
 from .lexicon import (FILLER, MAX_PHRASE, NEGATIONS, PREPOSITIONS, QUESTION_WORDS,
                       SEARCH_VERBS, YES_NO, Entry, Lexicon, forms, tokens)
 
+NO_SEARCH = "a search command asks for the schema's search targets, and there are none"
 MODALS = {"can", "could", "would", "will", "should"}
 ARTICLES = {"the", "a", "an", "my", "your", "some", "this", "that", "these", "those", "our", "any"}
 
@@ -106,7 +107,8 @@ class Parse:
                                 + "; ".join(str(u) for u in self.unknown[:20])
                                 + (f"; and {len(self.unknown) - 20} more" if len(self.unknown) > 20 else ""))
         if not self.targets:
-            raise LanguageError(f"{self.text!r} asks for nothing the KB can answer (every role it names is given)")
+            why = next((n for n in self.notes if n.startswith(NO_SEARCH)), "every role it names is given")
+            raise LanguageError(f"{self.text!r} asks for nothing the KB can answer ({why})")
         known: dict[str, Any] = {}
         for role, values in self.known.items():
             known[role] = values[0] if len(values) == 1 else list(values)
@@ -359,6 +361,9 @@ class CommandParser:
                 targets = [last.role]
         else:
             targets = list(self.search_targets)
+            if not targets:
+                p.notes.append(f"{NO_SEARCH} (schema {self.schema.name!r} declares no lk:searchTargets): "
+                               f"ask for a role instead, e.g. 'what {self.schema.role_names[-1]} is ...'")
         given = set(p.known) | set(p.any_of) | set(p.negated)
         out = []
         for t in targets:

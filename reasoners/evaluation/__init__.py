@@ -7,9 +7,10 @@ Protocol (docs/evaluation.md has the full text):
 - **known-k** (k = 1..K, K capped by the longest test observation): k known pairs plus one hidden
   target sampled from a test observation; a sample is kept only if its k known pairs are not a subset
   of any train or validation observation (novel relations). Seeded; a fixed number per k.
-- **object-search**: every test observation with one room and one location; knowns are its other
-  pairs; all (room, location) pairs are ranked, by the product of marginals p(room|k) p(loc|k) and,
-  for reasoners with ``exact_joint``, also by the chain rule p(room|k) p(loc|room,k).
+- **object-search**: every test observation with one value of each of the schema's two search
+  roles (a household's room and location; ``search_roles`` to choose others); knowns are its other
+  pairs; all (a, b) pairs are ranked, by the product of marginals p(a|k) p(b|k) and, for reasoners
+  with ``exact_joint``, also by the chain rule p(a|k) p(b|a,k).
 - **queries**: a fixed query file evaluated exactly as written.
 
 Filtered setting: a candidate other than the true value is removed when it also answers the query in

@@ -69,13 +69,14 @@ class RankQueries:
 
 @dataclass
 class SearchQueries:
-    """Object search: rank every (room, location) pair for the knowns of a test observation."""
+    """Object search: rank every pair of the two search roles' values (a household's (room,
+    location)) for the knowns of a test observation; "outer" is the first role, "inner" the second."""
 
-    batch: QueryBatch                 # knowns; target = room role
-    room_role: int
-    loc_role: int
-    own: np.ndarray                   # (n,) flat index room_i * n_loc + loc_i of the observation's own pair
-    acceptable: np.ndarray            # (n, n_room * n_loc) bool
+    batch: QueryBatch                 # knowns; target = the outer role
+    outer_role: int
+    inner_role: int
+    own: np.ndarray                   # (n,) flat index outer_i * n_inner + inner_i of the observation's own pair
+    acceptable: np.ndarray            # (n, n_outer * n_inner) bool
     qid: np.ndarray
     instance_id: list[str]
     skipped: int = 0
@@ -182,23 +183,23 @@ def object_search_queries(splits: Splits, roles: "Sequence[str] | None" = None) 
     schema = splits.schema
     roles = search_pair(schema, roles)
     try:
-        r_room, r_loc = schema.role_id(roles[0]), schema.role_id(roles[1])
+        r_outer, r_inner = schema.role_id(roles[0]), schema.role_id(roles[1])
     except LinkKBError as e:
         raise QueryError(f"object search needs the roles {roles[0]!r} and {roles[1]!r}: {e}") from None
-    off_room, off_loc = schema.role_slice(r_room).start, schema.role_slice(r_loc).start
-    n_loc = len(schema.roles[r_loc].values)
+    off_outer, off_inner = schema.role_slice(r_outer).start, schema.role_slice(r_inner).start
+    n_inner = len(schema.roles[r_inner].values)
     role_of = schema.value_role
     known, own, groups, inst = [], [], [], []
     skipped = 0
     group_of: dict[tuple, int] = {}
     members: list[set[int]] = []
     for row, obj, iid in zip(splits.test.rows, splits.test.object_ids, splits.test.instance_ids):
-        rooms, locs = row[role_of[row] == r_room], row[role_of[row] == r_loc]
-        if len(rooms) != 1 or len(locs) != 1:
+        outers, inners = row[role_of[row] == r_outer], row[role_of[row] == r_inner]
+        if len(outers) != 1 or len(inners) != 1:
             skipped += 1
             continue
-        k = row[(role_of[row] != r_room) & (role_of[row] != r_loc)]
-        flat = int(rooms[0] - off_room) * n_loc + int(locs[0] - off_loc)
+        k = row[(role_of[row] != r_outer) & (role_of[row] != r_inner)]
+        flat = int(outers[0] - off_outer) * n_inner + int(inners[0] - off_inner)
         key = (str(obj), tuple(k.tolist()))
         g = group_of.setdefault(key, len(members))
         if g == len(members):
@@ -208,12 +209,12 @@ def object_search_queries(splits: Splits, roles: "Sequence[str] | None" = None) 
         own.append(flat)
         groups.append(g)
         inst.append(str(iid))
-    n_pairs = len(schema.roles[r_room].values) * n_loc
+    n_pairs = len(schema.roles[r_outer].values) * n_inner
     acceptable = np.zeros((len(own), n_pairs), dtype=bool)
     for i, g in enumerate(groups):
         acceptable[i, list(members[g])] = True
-    batch = QueryBatch.from_lists(known, [r_room] * len(known))
-    return SearchQueries(batch, r_room, r_loc, np.asarray(own, dtype=np.int64), acceptable,
+    batch = QueryBatch.from_lists(known, [r_outer] * len(known))
+    return SearchQueries(batch, r_outer, r_inner, np.asarray(own, dtype=np.int64), acceptable,
                          np.arange(len(own)), inst, skipped)
 
 

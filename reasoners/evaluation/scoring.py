@@ -79,16 +79,16 @@ def _search_metrics(own: np.ndarray, anyr: np.ndarray, p_own: np.ndarray, conf: 
 def score_search(model: Reasoner, q: SearchQueries, batch_size: int) -> TaskScore:
     """Product of marginals for every reasoner; the chain-rule joint too when ``exact_joint``."""
     schema = model.schema
-    rs, ls = schema.role_slice(q.room_role), schema.role_slice(q.loc_role)
+    rs, ls = schema.role_slice(q.outer_role), schema.role_slice(q.inner_role)
     n, R, L = len(q), rs.stop - rs.start, ls.stop - ls.start
     t0 = time.perf_counter()
-    p_room = predict_checked(model, q.batch, batch_size)[:, rs]
-    p_loc = predict_checked(model, QueryBatch(q.batch.known, np.full(n, q.loc_role)), batch_size)[:, ls]
-    modes = {"product": (p_room[:, :, None] * p_loc[:, None, :]).reshape(n, R * L)}
+    p_outer = predict_checked(model, q.batch, batch_size)[:, rs]
+    p_inner = predict_checked(model, QueryBatch(q.batch.known, np.full(n, q.inner_role)), batch_size)[:, ls]
+    modes = {"product": (p_outer[:, :, None] * p_inner[:, None, :]).reshape(n, R * L)}
     if model.exact_joint and n:
-        # p(room | k) p(loc | room, k) by the one chain-rule implementation (linkkb.reasoners.chain)
+        # p(outer | k) p(inner | outer, k) by the one chain-rule implementation (linkkb.reasoners.chain)
         joints = chain_joint(lambda b: predict_checked(model, b, batch_size), schema, q.batch.known_lists(),
-                             [[q.room_role, q.loc_role]] * n)
+                             [[q.outer_role, q.inner_role]] * n)
         joint = np.zeros((n, R * L))
         for i, (vals, probs) in enumerate(joints):
             joint[i, (vals[:, 0] - rs.start) * L + (vals[:, 1] - ls.start)] = probs

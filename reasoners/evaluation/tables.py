@@ -160,9 +160,10 @@ def object_search_table(res: EvaluationResults) -> str:
             rows.append([r.name, _status_cell(r)] + [""] * (len(keys) + 4))
     header = (["model", "scores"] + [f"H@{k}" for k in KS] + [f"Any@{k}" for k in KS]
               + ["NLL", "ECE", "train s", "test s"])
-    return ("object search: (room, location) pairs, Hits@K = own pair in top K, Hits_Any@K = any acceptable "
-            "pair in top K (%); NLL / ECE of the own pair's probability\n  product = p(room|k) p(loc|k); joint = p(room|k) p(loc|room,k) for exact-joint "
-            "reasoners\n" + _table(rows, header))
+    a, b = (res.protocol.get("object_search") or {}).get("roles") or ("a", "b")
+    return (f"object search: ({a}, {b}) pairs, Hits@K = own pair in top K, Hits_Any@K = any acceptable "
+            f"pair in top K (%); NLL / ECE of the own pair's probability\n  product = p({a}|k) p({b}|k); "
+            f"joint = p({a}|k) p({b}|{a},k) for exact-joint reasoners\n" + _table(rows, header))
 
 
 def problems_text(res: EvaluationResults) -> str:

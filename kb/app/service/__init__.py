@@ -8,7 +8,7 @@ Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``)
 ``POST /observations``      add observations (one transaction per request; ``Idempotency-Key``)
 ``GET  /observations``      stored observations (``object_id``, ``latest``, ``limit``, ``offset``)
 ``POST /ask``               a query: ``known`` + ``target`` (or an English ``command``) -> distribution
-``POST /search``            object search: ranked (room, location) pairs for a description
+``POST /search``            object search: ranked places (the schema's search targets) for a description
 ``POST /find``              known objects that fit a description now, and where to look
 ``GET|POST /sparql``        SPARQL 1.1 protocol (``sparql_protocol``); updates need --allow-updates + token
 ``GET  /reasoners``         registered reasoners
