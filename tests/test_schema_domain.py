@@ -134,3 +134,10 @@ def test_a_schema_without_annotations_gets_plain_question_phrases_and_a_clear_se
     assert p.parse("which coating has the hammer").targets == ["finish"]
     with pytest.raises(LanguageError, match="declares no lk:searchTargets"):
         p.parse("find the drill").query(p.schema)
+
+
+def test_a_description_in_words_needs_no_search_targets():
+    from linkkb.adapters.language.resolve import description_query
+
+    q = description_query(Schema.from_turtle(WORKSHOP), "the electric drill")
+    assert dict(q.known) == {"tool": "drill", "drive": "electric"}

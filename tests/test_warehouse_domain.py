@@ -185,6 +185,7 @@ def test_the_service_answers_for_the_warehouse(tmp_path):
     folder = tmp_path / "kb"
     with KnowledgeBase("warehouse", path=folder) as k:
         k.import_file(DATA_FILE)
+        k.train("cooccur")                      # /find answers with a stored model
     port = free_port()
     proc = start_server(["--kb", str(folder), "--reasoner", "cooccur"], port)
     base = f"http://127.0.0.1:{port}"

@@ -23,6 +23,7 @@ def description_query(schema: Schema, text: str) -> Query:
     if "=" in text:
         return Query.make(text, target)
     parsed = parse_command(text, schema)
+    parsed.targets = parsed.targets or [target]       # a schema without search targets: words only
     query = parsed.query(schema)
     return Query(query.known, (target,))
 
