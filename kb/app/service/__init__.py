@@ -14,6 +14,7 @@ Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``)
 ``GET  /reasoners``         registered reasoners
 ``POST /train``             train a reasoner on the KB (stored in the KB folder when there is one)
 ``POST /reload``            load a reasoner's model from the KB folder's ``models/``
+``GET  /``                  the console page (``routes_console``: objects, ask, home, SPARQL, health)
 ==========================  =========================================================================
 
 The routers, one module each: ``routes_meta`` (health, metrics, reasoners), ``routes_observations``,
@@ -57,6 +58,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from linkkb.ontology import LinkKBError
+from linkkb.reasoners.contract import ReasonerFailure
 from linkkb.store.base import StoreError
 
 from linkkb.app.service.batching import AskBatcher
@@ -122,6 +124,10 @@ def _add_error_handlers(app: FastAPI) -> None:
     async def _store_error(request: Request, exc: StoreError) -> JSONResponse:
         return JSONResponse(status_code=503, content={"error": str(exc), "field": None})
 
+    @app.exception_handler(ReasonerFailure)
+    async def _reasoner_failure(request: Request, exc: ReasonerFailure) -> JSONResponse:
+        return JSONResponse(status_code=500, content={"error": str(exc), "field": "reasoner"})
+
     @app.exception_handler(LinkKBError)
     async def _kb_error(request: Request, exc: LinkKBError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"error": str(exc), "field": None})
@@ -139,7 +145,8 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
 
     from linkkb.app.service.http_options import OptionsAndCors
 
-    from linkkb.app.service import routes_ask, routes_find, routes_meta, routes_models, routes_observations, routes_sparql
+    from linkkb.app.service import (routes_ask, routes_console, routes_find, routes_meta, routes_models,
+                                    routes_observations, routes_sparql)
 
     service = Service(kb, reasoner, token, query_timeout=query_timeout, max_joint=max_joint)
     service.allow_updates = bool(allow_updates)
@@ -159,6 +166,7 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
     _add_error_handlers(app)
     for module in (routes_meta, routes_observations, routes_ask, routes_find, routes_sparql, routes_models):
         app.include_router(module.router)
+    routes_console.install(app)                 # the console page at / and its read-only endpoints
     return app
 
 
