@@ -18,6 +18,10 @@ HOUSEHOLD_MODULES = {
     "kb/io/link_pickle.py": "reads the public LINK data set's pickle, whose fields are household roles",
     "reasoners/bayes.py": "the exact network of the built-in household world",
     "kb/app/commands/demo.py": "the demo runs household queries on the shipped household data",
+    # not yet generalised: the console's object list and home view are drawn for a household's rooms
+    # and locations (their JSON and the page's scripts name them); other schemas get no home view
+    "kb/app/service/console_data.py": "the console's object list: room and location columns",
+    "kb/app/service/console_home.py": "the console's home view: rooms holding locations",
 }
 
 

@@ -25,9 +25,9 @@ def planner_home(schema: Any) -> Any:
     rooms = set(schema.roles[schema.role_id("room")].values)
     locations = set(schema.roles[schema.role_id("location")].values)
     for node, data in home.nodes(data=True):
-        if data.get("kind") == "room" and node not in rooms:
+        if data.get("kind") == "area" and node not in rooms:
             return None
-        if data.get("kind") == "location" and node[1] not in locations:
+        if data.get("kind") == "place" and node[1] not in locations:
             return None
     return home
 
@@ -39,7 +39,7 @@ def home_view(kb: Any, object_id: str, at: str | None, reasoner: str, seen: dict
 
     probs = known_object_places(kb, object_id, at=at, reasoner=reasoner)
     home = planner_home(kb.schema)
-    in_home = {n for n, d in home.nodes(data=True) if d.get("kind") == "location"} if home is not None else set()
+    in_home = {n for n, d in home.nodes(data=True) if d.get("kind") == "place"} if home is not None else set()
     pairs = set(seen) | in_home | {k for k, p in probs.items() if p >= SHOWN}
     rooms: dict[str, list] = {}
     for room, loc in sorted(pairs):

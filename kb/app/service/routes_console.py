@@ -123,12 +123,11 @@ def _place(service: Service, object_id: str, at: Optional[str], reasoner: str) -
     kb = service.kb
     roles = {}
     with refused(422, "object_id"), service.read_lock:
-        for role in ("room", "location"):
-            if role in kb.schema.role_names:
-                d = kb.ask({}, role, object=object_id, at=at, reasoner=reasoner)
-                roles[role] = {"values": list(d.values), "probabilities": [float(p) for p in d.probs]}
+        for role in kb.schema.domain.place_roles:
+            d = kb.ask({}, role, object=object_id, at=at, reasoner=reasoner)
+            roles[role] = {"values": list(d.values), "probabilities": [float(p) for p in d.probs]}
     if not roles:
-        raise ServiceError(422, f"the schema {kb.schema.name!r} has no room or location role", "object_id")
+        raise ServiceError(422, f"the schema {kb.schema.name!r} declares no place roles (lk:placeRoles)", "object_id")
     return {"object_id": object_id, "at": d.at, "last_seen": d.last_seen, "reasoner": d.reasoner,
             "model": model_info(kb, reasoner), "roles": roles, "conflicts": d.conflicts}
 
