@@ -1,13 +1,16 @@
 """linkkb: a probabilistic knowledge base of instance-level n-ary knowledge for robots."""
 
-from linkkb.ontology import Distribution, Observation, Query, Schema, load_schema
-
 __version__ = "0.1.0"
 __all__ = ["Distribution", "KnowledgeBase", "Observation", "Query", "Schema", "load_schema", "__version__"]
 
 
 def __getattr__(name: str):
-    """Lazy exports: ``linkkb.KnowledgeBase`` imports the KB (and its store) only when first used."""
+    """Lazy exports: ``linkkb.KnowledgeBase`` imports the KB (and its store) only when first used,
+    the data types (and numpy) likewise, so ``import linkkb`` costs nothing until they are."""
+    if name in ("Distribution", "Observation", "Query", "Schema", "load_schema"):
+        import linkkb.ontology
+
+        return getattr(linkkb.ontology, name)
     if name == "KnowledgeBase":
         from linkkb.knowledge_base import KnowledgeBase
 

@@ -30,8 +30,28 @@ def build_parser() -> argparse.ArgumentParser:
         mod = importlib.import_module(f"linkkb.app.commands.{name}")
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
+        _add_output_options(p)
         p.set_defaults(command_run=mod.run)
     return parser
+
+
+def _add_output_options(p: argparse.ArgumentParser) -> None:
+    """``-v`` / ``--quiet`` on every command (a command that has its own keeps it)."""
+    for flags, kw in ((("-v", "--verbose"), {"action": "count", "default": 0, "help": "say more on stderr: "
+                                               "each HTTP request and linkkb's log (-vv: debug)"}),
+                      (("-q", "--quiet"), {"action": "store_true",
+                                           "help": "only errors on stderr: no notes, progress bars or warnings"})):
+        try:
+            p.add_argument(*flags, **kw)
+        except argparse.ArgumentError:
+            pass
+
+
+def _verbosity(args: argparse.Namespace) -> int:
+    if getattr(args, "quiet", False):
+        return 0
+    verbose = getattr(args, "verbose", 0)
+    return 1 + (int(verbose) if not isinstance(verbose, bool) else int(verbose))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,6 +79,9 @@ def _main(argv: list[str] | None) -> int:
     set_command(f"linkkb {args.command}")        # named in the lock file, for those who wait
     warnings.simplefilter("default")
     warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
+    from .commands.common import set_verbosity
+
+    set_verbosity(_verbosity(args))
     from linkkb.store.interrupts import Cancelled
 
     try:

@@ -68,6 +68,25 @@ class Ingested:
     announce: Callable[[], None] | None = None
 
 
+def jsonl_records(paths: Sequence[str | Path]) -> int | None:
+    """About the number of non-blank lines of JSON Lines files (the import bar's total), counted in
+    bytes; None when a file is of another format or cannot be read (its error comes later)."""
+    n = 0
+    for path in map(Path, paths):
+        if path.suffix.lower() != ".jsonl":
+            return None
+        try:
+            with path.open("rb") as f:
+                last = b"\n"
+                for block in iter(lambda: f.read(1 << 20), b""):
+                    n += block.count(b"\n") - block.count(b"\n\n") - block.count(b"\n\r\n")
+                    last = block[-1:]
+                n += last != b"\n"
+        except OSError:
+            return None
+    return n
+
+
 def located(paths: Sequence[str | Path], schema=None) -> Iterator[Located]:
     """(where, observation) for every observation of data files, in order. JSON Lines files are
     streamed (``where`` is ``file:line``); other formats are read whole (``file: observation N``)."""
@@ -118,10 +137,11 @@ class ContentIRIs:
 
 def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held: bool = False,
            content_iris: bool = False, extra_lines: Sequence[str] = (), keep_nodes: bool = False,
-           total: int | None = None, progress: bool = False, report=None) -> Ingested:
+           total: int | None = None, progress: bool = False, report=None, bar_total: int | None = None) -> Ingested:
     """Validate, encode and write observations (see the module doc); all or nothing. ``source``
     names the run of those without their own; ``total`` (when known) picks the writer and sizes
-    the progress bar; ``report`` (a callable taking a string) is told when writing starts."""
+    the progress bar (else ``bar_total``, an estimate for the bar only); ``report`` (a callable
+    taking a string) is told when writing starts."""
     kb.check_writable()
     result = Ingested()
     staged = kb.store.capabilities.bulk_load and kb.store.path is not None and (total is None or total >= STAGE_MIN)
@@ -129,7 +149,7 @@ def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held
     if progress:        # shown after 2 s: a quick error stays the only line
         from tqdm import tqdm
 
-        it = iter(tqdm(it, total=total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1,
+        it = iter(tqdm(it, total=total if total is not None else bar_total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1,
                        delay=2))
     if report is not None:              # once the first chunk is valid, as the store starts to read
         what = (f"{total} observations" if total is not None else "the observations")
@@ -183,8 +203,9 @@ def import_files(kb, paths, schema=None, progress: bool = False, report=None) ->
         items = located(paths, kb.schema)
     if not kb.name:
         kb.name = ",".join(Path(p).stem for p in paths)
-    done = ingest(kb, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True,
-                  total=len(observations) if observations is not None else None, progress=progress, report=report)
+    total = len(observations) if observations is not None else None
+    done = ingest(kb, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True, total=total,
+                  progress=progress, report=report, bar_total=jsonl_records(paths) if progress and total is None else None)
     if kb.path is not None:
         kb.write_meta()
     return ImportResult(done.added, done.skipped)

@@ -8,10 +8,10 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from linkkb.ontology import Dataset
 from linkkb.ontology.text import table  # noqa: F401  (re-exported for the commands)
 
 if TYPE_CHECKING:
+    from linkkb.ontology import Dataset
     from linkkb.knowledge_base import KnowledgeBase
 
 
@@ -136,11 +136,48 @@ def fraction(text: str) -> float:
     return _checked(text, float, "a number", lambda x: 0 < x < 1, "must be a fraction between 0 and 1")
 
 
+#: How much the command says on stderr: 0 with ``--quiet`` (errors only), 1 by default (notes and,
+#: on a terminal, progress bars), 2 with ``-v`` (also each HTTP request and linkkb's log at INFO),
+#: 3 with ``-vv`` (DEBUG). Set once by :func:`set_verbosity` from the command line.
+VERBOSITY = [1]
+
+
+def set_verbosity(level: int) -> None:
+    """Apply ``--quiet`` / ``-v``: notes and progress bars off at 0; Python logging of linkkb and
+    its HTTP client to stderr at 2 (INFO) and 3 (DEBUG); warnings off at 0."""
+    import logging
+    import warnings
+
+    VERBOSITY[0] = level
+    if level <= 0:
+        warnings.simplefilter("ignore")
+    if level >= 2:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+        for name in ("linkkb", "httpx", "uvicorn"):
+            logger = logging.getLogger(name)
+            logger.setLevel(logging.DEBUG if level >= 3 else logging.INFO)
+            logger.addHandler(handler)
+
+
 def note(msg: str) -> None:
-    print(msg, file=sys.stderr)
+    """A message to the user on stderr (not with ``--quiet``)."""
+    if VERBOSITY[0] > 0:
+        print(msg, file=sys.stderr)
 
 
-def dataset_from_args(args: argparse.Namespace) -> Dataset:
+def show_progress(args: "argparse.Namespace | None" = None) -> bool:
+    """Whether to draw progress bars: only on a terminal (a log file gets no ``\\r`` updates), not
+    with ``--quiet`` nor the command's own ``--no-progress``."""
+    if VERBOSITY[0] <= 0 or getattr(args, "no_progress", False):
+        return False
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+def dataset_from_args(args: argparse.Namespace) -> "Dataset":
     from linkkb.io.sources import load_dataset
 
     return load_dataset(args.data, args.schema, report=note)

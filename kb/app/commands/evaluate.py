@@ -8,7 +8,7 @@ import json
 
 from linkkb.ontology import DataFormatError
 
-from linkkb.app.commands.common import add_data_arguments, add_store_arguments, note, open_kb, uses_kb
+from linkkb.app.commands.common import show_progress, add_data_arguments, add_store_arguments, note, open_kb, uses_kb
 
 NAME = "evaluate"
 HELP = "evaluate reasoners (missing-one, known-k, object search, or a query file) over seeds"
@@ -44,7 +44,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="write the generated queries as query files PREFIX.seed<N>.<task>.jsonl")
     p.add_argument("--threads", type=int, default=None, metavar="N",
                    help="torch threads for the reasoners (default: torch's; 1 is often fastest on a busy machine)")
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--quiet", action="store_true", help="no progress bars nor notes (as every command's --quiet)")
     p.add_argument("--verbose", action="store_true", help="also show each reasoner's own training progress")
 
 
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
                         train=args.train, valid=args.valid, test=args.test,
                         k_max=args.k_max, samples_per_k=args.samples, search_roles=search_roles,  # type: ignore[arg-type]
                         configs=parse_sets(args.set),
-                        attention=bool(args.plots), progress=not args.quiet, fit_progress=args.verbose,
+                        attention=bool(args.plots), progress=show_progress(args), fit_progress=args.verbose,
                         save_queries=args.save_queries, threads=args.threads, report=note)
     res = evaluate(config)
     print(res.report())

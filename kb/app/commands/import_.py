@@ -13,7 +13,7 @@ import argparse
 import shutil
 import time
 
-from linkkb.app.commands.common import add_store_arguments, kb_folder, note, store_from_args, table
+from linkkb.app.commands.common import show_progress, add_store_arguments, kb_folder, note, store_from_args, table
 
 NAME = "import"
 HELP = "import data files (JSONL, LINK .pkl, Turtle, N-Quads, TriG, JSON-LD) into a knowledge base"
@@ -42,14 +42,14 @@ def run(args: argparse.Namespace) -> int:
         with cancellable():                 # SIGTERM too: undo, then say so
             if exists:
                 kb = KnowledgeBase(path=folder, store=store, lock_timeout=args.lock_timeout, report=note)
-                n = kb.import_file(args.files, schema=args.schema, progress=True, report=note)
+                n = kb.import_file(args.files, schema=args.schema, progress=show_progress(args), report=note)
             elif args.schema == "infer":
                 kb = KnowledgeBase(store=store, path=folder, lock_timeout=args.lock_timeout, report=note)
-                n = kb.import_file(args.files, schema="infer", progress=True, report=note)
+                n = kb.import_file(args.files, schema="infer", progress=show_progress(args), report=note)
             else:
                 kb = KnowledgeBase(args.schema or "link", store=store, path=folder,
                                    lock_timeout=args.lock_timeout, report=note)
-                n = kb.import_file(args.files, progress=True, report=note)
+                n = kb.import_file(args.files, progress=show_progress(args), report=note)
     except BaseException as e:
         committed = kb is not None and kb.writes > 0    # the signal came after the commit
         if kb is not None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import warnings
 
-from linkkb.app.commands.common import add_store_arguments, note, open_kb, positive_int, uses_kb
+from linkkb.app.commands.common import show_progress, add_store_arguments, note, open_kb, positive_int, uses_kb
 
 NAME = "infer"
 HELP = "predict roles for the KB's objects with the stored model and write them back as predictions"
@@ -46,6 +46,6 @@ def run(args: argparse.Namespace) -> int:
         else:
             note(f"no stored {args.reasoner} model in {kb.path}; training one now (not stored) ...")
             kb.train(args.reasoner, save=False)
-        report = kb.infer(args.objects, roles, reasoner=args.reasoner, top_k=args.top, progress=True)
+        report = kb.infer(args.objects, roles, reasoner=args.reasoner, top_k=args.top, progress=show_progress(args))
     print(report)
     return 0

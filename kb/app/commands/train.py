@@ -14,7 +14,7 @@ import argparse
 import json
 import time
 
-from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, dataset_from_args, fraction, note, open_kb, table,
+from linkkb.app.commands.common import (add_data_arguments, show_progress, add_store_arguments, dataset_from_args, fraction, note, open_kb, table,
                      uses_kb)
 
 NAME = "train"
@@ -92,7 +92,7 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
             say(f"training {args.reasoner} on the {len(kb)} observations of {where_from} (seed {args.seed}"
                 f"{f', {ctx.world_size} processes' if ctx else ''}) ...")
             model = kb.train(args.reasoner, seed=args.seed, valid=args.valid, holdout=args.holdout, save=main,
-                             progress=not args.no_progress, distributed=ctx is not None, **config)
+                             progress=show_progress(args), distributed=ctx is not None, **config)
             trained_on = kb.training(args.reasoner)
             where = kb.model_status(args.reasoner)["path"] if main else None   # type: ignore[index]
     else:
@@ -103,7 +103,7 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
         say(f"training {args.reasoner} on {len(data)} observations of {data.name!r} (seed {args.seed}"
             f"{f', {ctx.world_size} processes' if ctx else ''}) ...")
         model, info = fit(args.reasoner, data, seed=args.seed, valid=args.valid, holdout=args.holdout,
-                          progress=not args.no_progress, distributed=ctx is not None, **config)
+                          progress=show_progress(args), distributed=ctx is not None, **config)
         trained_on = {"reasoner": args.reasoner, "data": data.name, "data_version": "", "observations": len(data),
                       "trained_at": now(), "info": info}
         where = None
