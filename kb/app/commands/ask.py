@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
             name = model.name
         else:
             name = (args.reasoner or DEFAULT_REASONER) if args.object is None \
-                else memory_reasoner_name(kb, args.reasoner)            # object memory's own default
+                else memory_reasoner_name(kb.models, args.reasoner)            # object memory's own default
             if stored and kb.model_status(name) is not None:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always", StaleModelWarning)
