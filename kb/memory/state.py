@@ -96,23 +96,23 @@ def empty() -> Observed:
     return Observed([], np.zeros(0, np.int64), np.zeros(0), np.zeros(1, np.int64), np.zeros(0, np.int64))
 
 
-def rows_of(kb: Any, observations: Sequence[Observation], nodes: Sequence[str]) -> list[tuple[str, float, list[int]]]:
+def rows_of(facts: Any, observations: Sequence[Observation], nodes: Sequence[str]) -> list[tuple[str, float, list[int]]]:
     """``(object id, time, value ids)`` of observations just written (their node IRIs ``nodes``)."""
     out = []
     for o, node in zip(observations, nodes):
         oid = o.object_id if o.object_id is not None else node.rsplit(":", 1)[-1]
-        out.append((str(oid), readable_time(o.time), sorted({kb.value_id(r, v) for r, v in o.pairs})))
+        out.append((str(oid), readable_time(o.time), sorted({facts.value_id(r, v) for r, v in o.pairs})))
     return out
 
 
-def scan(kb: Any) -> Observed:
+def scan(facts: Any) -> Observed:
     """Every observation of the KB's store, in one grouped SPARQL scan (see the module docstring)."""
     g, val = ns.OBSERVED_GRAPH, ns.VAL
-    rows = kb.store.query(
+    rows = facts.store.query(
         f"SELECT ?obj ?t (GROUP_CONCAT(STR(?v); separator=' ') AS ?vs) WHERE {{ GRAPH <{g}> {{ "
         f"?s a <{ns.OBSERVATION}> ; <{ns.OF_OBJECT}> ?obj ; ?p ?v FILTER(STRSTARTS(STR(?v), '{val}')) "
         f"OPTIONAL {{ ?s <{ns.PROV_GENERATED_AT}> ?t }} }} }} GROUP BY ?s ?obj ?t")
-    iri_to_id = kb.encoder.iri_to_id
+    iri_to_id = facts.encoder.iri_to_id
     prefix = len(ns.OBJECT_PREFIX)
     index: dict[str, int] = {}
     names: list[str] = []

@@ -43,8 +43,8 @@ def run(args: argparse.Namespace) -> int:
         kb = KnowledgeBase.from_sources(args.data, args.schema, report=note)
     try:
         query = description_query(kb.schema, args.description)     # unknown words stop it before training
-        name = memory_reasoner_name(kb, args.reasoner)
-        if untrained(kb, name):
+        name = memory_reasoner_name(kb.models, args.reasoner)
+        if untrained(kb.models, name):
             note(f"training {name} on {len(kb)} observations (not stored; keep one with linkkb train) ...")
         found = kb.find(query, at=args.at, reasoner=name, top_k=args.top)
     finally:

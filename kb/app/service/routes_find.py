@@ -54,8 +54,8 @@ def memory_model(service: Service, reasoner: Optional[str]) -> str:
     from linkkb.memory.defaults import memory_reasoner_name, untrained
 
     with refused(422, "reasoner"):
-        name = memory_reasoner_name(service.kb, reasoner)
-        why = untrained(service.kb, name)
+        name = memory_reasoner_name(service.kb.models, reasoner)
+        why = untrained(service.kb.models, name)
     if why:
         raise ServiceError(409, why, "reasoner")
     return name
@@ -83,7 +83,7 @@ def find(body: FindRequest, service: ServiceDep) -> dict:
         query = description_query(kb.schema, body.description)
     with refused(422, "at"), service.read_lock:
         found = kb.find(query, at=body.at, reasoner=name, top_k=body.top_k)
-        memory = memory_of(kb)
+        memory = memory_of(kb.facts)
         at = body.at or memory.at_text(memory.time(None))
         n = len(memory.ids)
     reason = None if found else (
