@@ -18,6 +18,10 @@ HOUSEHOLD_MODULES = {
     "kb/io/link_pickle.py": "reads the public LINK data set's pickle, whose fields are household roles",
     "reasoners/bayes.py": "the exact network of the built-in household world",
     "kb/app/commands/demo.py": "the demo runs household queries on the shipped household data",
+    # not yet generalised: the console's object list and home view are drawn for a household's rooms
+    # and locations (their JSON and the page's scripts name them); other schemas get no home view
+    "kb/app/service/console_data.py": "the console's object list: room and location columns",
+    "kb/app/service/console_home.py": "the console's home view: rooms holding locations",
 }
 
 
@@ -124,3 +128,20 @@ def test_infer_and_search_need_declared_or_given_roles():
         kb.search({"tool": "drill"}, reasoner="prior")
     hits = kb.search({"tool": "drill"}, reasoner="prior", roles=["place"])
     assert hits.mode == "marginal" and hits.hits[0].roles == ("place",)
+
+
+def test_a_schema_without_annotations_gets_plain_question_phrases_and_a_clear_search_error():
+    from linkkb.adapters.language.parser import CommandParser, LanguageError
+
+    p = CommandParser(Schema.from_turtle(WORKSHOP))
+    assert p.parse("what place is the drill").targets == ["place"]
+    assert p.parse("which coating has the hammer").targets == ["finish"]
+    with pytest.raises(LanguageError, match="declares no lk:searchTargets"):
+        p.parse("find the drill").query(p.schema)
+
+
+def test_a_description_in_words_needs_no_search_targets():
+    from linkkb.adapters.language.resolve import description_query
+
+    q = description_query(Schema.from_turtle(WORKSHOP), "the electric drill")
+    assert dict(q.known) == {"tool": "drill", "drive": "electric"}
