@@ -22,6 +22,9 @@ import numpy as np
 
 from linkkb.ontology import Query, QueryError
 
+from linkkb.facts.core import Facts
+from linkkb.models.cache import ModelCache
+
 MODES = ("auto", "joint", "product")
 
 
@@ -66,22 +69,22 @@ class SearchResult:
         return "\n".join(lines)
 
 
-def search(kb, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = "link-ar", top_k: int | None = 10,
+def search(facts: Facts, models: ModelCache, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = "link-ar", top_k: int | None = 10,
            mode: str = "auto", roles: Sequence[str] | None = None) -> SearchResult:
     """Ranked combinations of the search targets (``roles``; None: the schema's
     ``domain.search_targets``) for a query's known evidence (hard and soft)."""
     if mode not in MODES:
         raise QueryError(f"unknown search mode {mode!r}; use one of {', '.join(MODES)}")
-    targets = tuple(kb.schema.role(r).name for r in (kb.schema.domain.search_targets if roles is None else roles))
+    targets = tuple(facts.schema.role(r).name for r in (facts.schema.domain.search_targets if roles is None else roles))
     if not targets:
-        raise QueryError(f"schema {kb.schema.name!r} declares no search targets (lk:searchTargets or "
+        raise QueryError(f"schema {facts.schema.name!r} declares no search targets (lk:searchTargets or "
                          f"lk:placeRoles); give the roles to rank")
     known = list(query.known) if isinstance(query, Query) else list(Query.make(query, targets[0]).known)
-    given = {kb.schema.role(r).name: v for r, v in known if isinstance(v, str)}
+    given = {facts.schema.role(r).name: v for r, v in known if isinstance(v, str)}
     free = [r for r in targets if r not in given]
     if not free:
         raise QueryError(f"the query already gives every search target ({', '.join(targets)})")
-    model = kb.resolve_reasoner(reasoner)
+    model = models.resolve(reasoner)
     make = lambda ts: Query(tuple(known), tuple(ts))  # noqa: E731
 
     def hit(free_values: Sequence[str], p: float) -> SearchHit:
@@ -89,17 +92,17 @@ def search(kb, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = "link
         return SearchHit(targets, tuple(given[r] if r in given else chosen[r] for r in targets), float(p))
 
     if len(free) == 1:
-        d = kb.answer_with(model, [make(free)], None)[0]
+        d = models.answer(model, [make(free)], None)[0]
         hits = [hit([v], p) for v, p in d]
         fixed = [r for r in targets if r in given]
         how = "given-" + "+".join(fixed) if fixed else "marginal"      # one target: its own distribution
         return SearchResult(tuple(hits[:top_k] if top_k else hits), how, model.name, targets)
     use_joint = mode == "joint" or (mode == "auto" and bool(getattr(model, "exact_joint", False)))
     if use_joint:
-        d = kb.answer_with(model, [make(free)], None)[0]
+        d = models.answer(model, [make(free)], None)[0]
         scored = [(tuple(v), float(p)) for v, p in d]
     else:
-        marginals = kb.answer_with(model, [make([r]) for r in free], None)
+        marginals = models.answer(model, [make([r]) for r in free], None)
         scores = np.ones(())
         for m in marginals:
             scores = np.multiply.outer(scores, np.asarray(m.probs))
