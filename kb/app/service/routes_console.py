@@ -80,7 +80,8 @@ def _predicted(service: Service, ids: list[str], reasoner: Optional[str]) -> dic
     reasoner = memory_model(service, reasoner)
     with refused(422, "reasoner"), service.read_lock:
         found = kb.find({}, reasoner=reasoner, top_k=None) if wanted else []
-        memory = memory_of(kb)
+        memory = memory_of(getattr(kb, "facts", kb))
+        memory.refresh()
         at = memory.at_text(memory.time(None)) if found else None
     places = {f.object_id: {**f.place, "probability": float(f.place_probability)}
               for f in found if f.object_id in wanted}
@@ -131,7 +132,7 @@ async def home(service: ServiceDep, object: str, at: Optional[str] = None, reaso
 @router.get("/console/status", responses=errors(400, 401, 503))
 async def status(service: ServiceDep) -> dict:
     """Data version, counts, stored models and whether each is stale, the sources of observations."""
-    from linkkb.memory.defaults import memory_reasoner_name
+    from linkkb.app.service.routes_find import memory_model
     from linkkb.store.base import PREFIXES
 
     def read() -> dict:
@@ -140,7 +141,7 @@ async def status(service: ServiceDep) -> dict:
             out = health(service.kb, index)
         return {**out, "reasoner": service.reasoner, "allow_updates": service.allow_updates,
                 "token_required": service.token is not None, "prefixes": dict(PREFIXES),
-                "memory_reasoner": memory_reasoner_name(service.kb), "roles": list(service.kb.schema.role_names),
+                "memory_reasoner": memory_model(service, None), "roles": list(service.kb.schema.role_names),
                 "place_roles": list(service.kb.schema.domain.place_roles)}
     return await run_in_threadpool(read)
 
