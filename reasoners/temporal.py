@@ -82,8 +82,8 @@ class TemporalReasoner(Reasoner):
 
     def fit(self, train: Any, valid: Any = None, seed: int = 0, progress: bool = False) -> "Reasoner":
         raise ModelError(f"{self.name} is a temporal reasoner: it learns from the KB's time-stamped object "
-                         "histories when an object-anchored question needs it (linkkb ask --object ID), "
-                         "not from a static data set")
+                         f"histories (linkkb train --kb DIR --reasoner {self.name}, or on the first object "
+                         "ask), not from a static data set")
 
     def predict(self, queries: QueryBatch) -> np.ndarray:
         raise ModelError(f"{self.name} is a temporal reasoner: ask with object=ID (and at=TIME)")

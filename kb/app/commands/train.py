@@ -35,6 +35,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                    help="reasoner config overrides, values in JSON (e.g. epochs=20 lr=0.001)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--over", default=None, metavar="NAME",
+                   help="a temporal reasoner (persistence): the static reasoner it rests on (default: the stored "
+                        "static model, else cooccur)")
     p.add_argument("--distributed", action="store_true",
                    help="data-parallel training (DDP, gloo) over the processes started by "
                         "`torchrun --nproc_per_node=N -m linkkb train ... --distributed`; each trains on its "
@@ -57,6 +60,10 @@ def parse_overrides(items: list[str]) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    from linkkb.app.commands.train_memory import is_temporal, train_temporal
+
+    if is_temporal(args.reasoner):
+        return train_temporal(args)
     config = parse_overrides(args.set)
     ctx = None
     if args.distributed:                    # first, so a missing torchrun is reported before any work
