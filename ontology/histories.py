@@ -200,6 +200,63 @@ def encode_ids(schema: Schema, object_id: str, times: np.ndarray, ids: Sequence[
     return h
 
 
+def encode_many(schema: Schema, object_ids: Sequence[str], obj: np.ndarray, times: np.ndarray,
+                indptr: np.ndarray, ids: np.ndarray) -> dict[str, History]:
+    """The histories of many objects at once from flat arrays: observation ``i`` is of object
+    ``object_ids[obj[i]]`` at ``times[i]`` (NaN: untimed) with value ids ``ids[indptr[i]:indptr[i+1]]``.
+    The same histories as :func:`encode_ids` object by object, with the work done on whole arrays."""
+    roles = tracked_roles(schema)
+    n, n_obj = len(obj), len(object_ids)
+    col = np.full(len(schema.roles), -1, dtype=np.int64)
+    col[roles] = np.arange(len(roles))
+    value_role = np.asarray(schema.value_role)
+    untimed = np.isnan(times)
+    # observations in order: by object, timed ones by time, then the untimed ones
+    order = np.lexsort((np.where(untimed, 0.0, times), untimed, obj))
+    rank = np.empty(n, dtype=np.int64)
+    rank[order] = np.arange(n)
+    row = np.repeat(np.arange(n), np.diff(indptr))
+    role = value_role[ids] if len(ids) else np.zeros(0, np.int64)
+    values = np.full((n, len(roles)), -1, dtype=np.int64)
+    tracked = col[role] >= 0
+    values[rank[row[tracked]], col[role[tracked]]] = ids[tracked]
+    mutable = np.array([r.mutable for r in schema.roles], dtype=bool)
+    fixed_sel = ~tracked & ~mutable[role] if len(ids) else np.zeros(0, bool)
+    key = obj[row[fixed_sel]] * schema.n_values + ids[fixed_sel]
+    first = rank[row[fixed_sel]] * max(len(ids), 1) + np.flatnonzero(fixed_sel)     # time order, then as listed
+    by_key = np.argsort(key, kind="stable")
+    ks = key[by_key]
+    start = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1]]) if len(ks) else np.zeros(0, np.int64)
+    uniq, count = ks[start], np.diff(np.r_[start, len(ks)])
+    first_at = np.minimum.reduceat(first[by_key], start) if len(ks) else first
+    pick = np.lexsort((first_at, uniq // schema.n_values))
+    uniq, count = uniq[pick], count[pick]
+    bounds_fixed = np.searchsorted(uniq // schema.n_values, np.arange(n_obj + 1))
+    sorted_obj = obj[order]
+    bounds = np.searchsorted(sorted_obj, np.arange(n_obj + 1))
+    n_timed = np.bincount(obj[~untimed], minlength=n_obj)
+    times_sorted = times[order]
+    out = {}
+    for k, oid in enumerate(object_ids):
+        a, b = bounds[k], bounds[k + 1]
+        if a == b:
+            continue
+        fixed: dict[str, list[str]] = {}
+        counts: dict[tuple[str, str], int] = {}
+        for u, c in zip(uniq[bounds_fixed[k]:bounds_fixed[k + 1]], count[bounds_fixed[k]:bounds_fixed[k + 1]]):
+            name, canon = schema.value_name(int(u % schema.n_values))
+            counts[(name, canon)] = int(c)
+            fixed.setdefault(name, []).append(canon)
+        conflicts = {r: tuple(vs) for r, vs in fixed.items() if len(vs) > 1 and not schema.role(r).multi_valued}
+        m = a + int(n_timed[k])
+        h = History(str(oid), times_sorted[a:m], values[a:m], tuple(roles),
+                    tuple((r, v) for r, vs in fixed.items() for v in vs), conflicts, counts,
+                    untimed=values[m:b] if b > m else None)
+        h.evidence = tuple(sorted({schema.value_id(r, v) for r, v in h.fixed_pairs()}))
+        out[str(oid)] = h
+    return out
+
+
 def group_by_object(observations: Sequence[Observation]) -> dict[str, list[Observation]]:
     """Observations grouped by object id (in first-seen order); observations without an id are skipped."""
     out: dict[str, list[Observation]] = {}

@@ -83,7 +83,7 @@ def test_the_place_is_one_joint_place(day):
 
 
 def test_the_state_is_kept_in_the_folder_and_extended_by_observe(day, tmp_path):
-    from linkkb.memory import state
+    from linkkb.facts import observed as state
     from linkkb.memory.objects import memory_of
 
     day.find("class=cup", reasoner="cooccur")
@@ -152,3 +152,48 @@ def test_a_temporal_world_kb_answers_in_a_new_process_from_the_folder(tmp_path):
         assert [f.object_id for f in kb.find("class=cup", reasoner="cooccur", top_k=3)] == \
             [f.object_id for f in first]
     assert list((tmp_path / "t" / "memory").glob("persistence-over-cooccur/weights.safetensors"))
+
+
+def test_histories_of_the_whole_kb_equal_those_of_each_object():
+    import numpy as np
+
+    from linkkb.facts.observed import empty
+    from linkkb.ontology.histories import encode_ids
+
+    w = TemporalHousehold(1, n_objects=8)
+    obs, _, _ = w.sample()
+    s = w.schema
+    rows = [(o.object_id, float("nan") if i % 7 == 0 else float(i % 50), sorted({s.value_id(r, v) for r, v in o.pairs}))
+            for i, o in enumerate(obs)]
+    observed = empty().appended(rows)
+    many = observed.histories(s)
+    for k, oid in enumerate(observed.object_ids):
+        mine = [i for i, r in enumerate(rows) if r[0] == oid]
+        one = encode_ids(s, oid, np.array([rows[i][1] for i in mine]), [rows[i][2] for i in mine])
+        h = many[oid]
+        assert np.array_equal(one.times, h.times) and np.array_equal(one.values, h.values)
+        assert (one.fixed, one.conflicts, one.counts, one.evidence) == (h.fixed, h.conflicts, h.counts, h.evidence)
+        assert np.array_equal(one.untimed, h.untimed)
+
+
+def test_an_import_extends_the_stored_arrays_as_a_scan_would_read_them(tmp_path):
+    import numpy as np
+
+    from linkkb.facts import observed as state
+    from linkkb.ontology import write_jsonl
+
+    w = TemporalHousehold(2, n_objects=5)
+    obs, _, _ = w.sample()
+    first, second = tmp_path / "a.jsonl", tmp_path / "b.jsonl"
+    write_jsonl(first, obs[: len(obs) // 2])
+    write_jsonl(second, obs[len(obs) // 2:] + [Observation.make("class=cup", "untimed-cup")])
+    with KnowledgeBase(schema=w.schema, path=tmp_path / "kb") as kb:
+        kb.import_file(first)
+        kb.import_file(second)
+        stored = state.load(kb.path, kb.data_version)
+        scanned = state.scan(kb)
+    assert stored is not None and len(stored) == len(scanned) == len(obs) + 1
+    a, b = stored.histories(w.schema), scanned.histories(w.schema)
+    assert a.keys() == b.keys() and b["untimed-cup"].n_untimed == 1
+    for oid in a:
+        assert np.array_equal(a[oid].times, b[oid].times) and np.array_equal(a[oid].values, b[oid].values)

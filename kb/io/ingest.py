@@ -66,6 +66,7 @@ class Ingested:
     nodes: list[str] = field(default_factory=list)
     writer: str = ""
     announce: Callable[[], None] | None = None
+    rows: list | None = None        # (object id, time, value ids) of each one added, when asked for
 
 
 def located(paths: Sequence[str | Path], schema=None) -> Iterator[Located]:
@@ -118,12 +119,12 @@ class ContentIRIs:
 
 def ingest(kb, items: Iterable[Located], source: str | None = None, *, skip_held: bool = False,
            content_iris: bool = False, extra_lines: Sequence[str] = (), keep_nodes: bool = False,
-           total: int | None = None, progress: bool = False, report=None) -> Ingested:
+           total: int | None = None, progress: bool = False, report=None, rows: bool = False) -> Ingested:
     """Validate, encode and write observations (see the module doc); all or nothing. ``source``
     names the run of those without their own; ``total`` (when known) picks the writer and sizes
     the progress bar; ``report`` (a callable taking a string) is told when writing starts."""
     kb.check_writable()
-    result = Ingested()
+    result = Ingested(rows=[] if rows else None)
     staged = kb.store.capabilities.bulk_load and kb.store.path is not None and (total is None or total >= STAGE_MIN)
     it = iter(items)
     if progress:        # shown after 2 s: a quick error stays the only line
@@ -183,10 +184,15 @@ def import_files(kb, paths, schema=None, progress: bool = False, report=None) ->
         items = located(paths, kb.schema)
     if not kb.name:
         kb.name = ",".join(Path(p).stem for p in paths)
+    before = kb.data_version if kb.path is None or len(kb) else ""       # "": an empty KB
     done = ingest(kb, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True,
-                  total=len(observations) if observations is not None else None, progress=progress, report=report)
+                  total=len(observations) if observations is not None else None, progress=progress, report=report,
+                  rows=kb.path is not None)
     if kb.path is not None:
         kb.write_meta()
+        from linkkb.facts.observed import fold_into_folder
+
+        fold_into_folder(kb, before, done.rows or [])          # object memory's arrays, without a re-read
     return ImportResult(done.added, done.skipped)
 
 
@@ -256,6 +262,8 @@ def _blocks(kb, it: Iterator[Located], source: str | None, skip_held: bool, cont
             if nodes is not None:
                 nodes.append(node)
             result.added += 1
+            if result.rows is not None:
+                result.rows.append((str(obj), at, ids))
             yield encode(node, ids, obj, o.instance_id, at, run.iri, o.extra)
     if not result.added:
         return

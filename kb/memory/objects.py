@@ -18,7 +18,7 @@ untimed observations is answered from its habits, and the answer says so (``unti
 
 ``find`` (:mod:`linkkb.memory.finding`) ranks every known object by the probability that it matches
 a description at ``at``. The time ``at`` defaults to the KB's clock: the latest sighting it holds.
-The observations come from :mod:`linkkb.memory.state` (arrays kept in the KB folder); the fitted
+The observations come from :mod:`linkkb.facts.observed` (arrays kept in the KB folder); the fitted
 temporal reasoner from :mod:`linkkb.memory.temporal_store`. The KB hands the reasoners encoded
 histories (:class:`linkkb.ontology.histories.History`), never RDF.
 """
@@ -35,11 +35,13 @@ import numpy as np
 from linkkb.ontology import Distribution, Query, QueryError, suggest
 from linkkb.ontology.histories import History, format_time, parse_time
 
-from . import places, state, temporal_store
+from linkkb.facts import observed as state
+
+from . import places, temporal_store
 from .defaults import memory_reasoner, untimed_note
+from .finding import Finder
 
 __all__ = ["ObjectDistribution", "ObjectMemory", "memory_of", "memory_reasoner", "observed_more"]
-from .finding import Finder
 
 _MEMORIES: "weakref.WeakKeyDictionary[Any, ObjectMemory]" = weakref.WeakKeyDictionary()
 

@@ -3,7 +3,7 @@
 The temporal reasoner learns from the KB's time-stamped histories over a static reasoner (``--over``;
 default: object memory's own, the stored static model, else cooccur). The static model is trained
 and stored first when the folder has none; the fit goes to ``DIR/memory/`` with the observation
-arrays (:mod:`linkkb.memory.temporal_store`, :mod:`linkkb.memory.state`), where every later object
+arrays (:mod:`linkkb.memory.temporal_store`, :mod:`linkkb.facts.observed`), where every later object
 ask and ``find`` finds it, in any process.
 """
 

@@ -6,7 +6,9 @@ them as Python observation objects costs about a millisecond each, in every new 
 grouped SPARQL ``SELECT`` (one row per observation, its value IRIs joined in one string) lets the
 store's engine do the walk. The arrays are then written to ``DIR/memory/observations.safetensors``
 with the ``data_version`` they match (in the file's metadata), so the next process reads them in
-milliseconds, and ``kb.observe`` appends what it wrote instead of having them read again.
+milliseconds; ``kb.observe`` and ``kb.import_file`` append what they wrote instead of having them
+read again. (Object memory, :mod:`linkkb.memory`, is the reader; the arrays are facts, so imports,
+a layer below it, can keep them.)
 
 ``Observed`` holds, per observation ``i``: ``obj[i]`` (index into ``object_ids``), ``times[i]``
 (seconds since the epoch, NaN for an untimed observation or an unreadable time) and its global value
@@ -26,7 +28,7 @@ import numpy as np
 
 from linkkb.ontology import Observation
 from linkkb.ontology import namespaces as ns
-from linkkb.ontology.histories import History, encode_ids, readable_time
+from linkkb.ontology.histories import History, encode_many, readable_time
 
 STATE_DIR = "memory"
 ARRAYS_FILE = "observations.safetensors"
@@ -81,15 +83,7 @@ class Observed:
 
     def histories(self, schema: Any) -> dict[str, History]:
         """One :class:`History` per object (in first-seen order)."""
-        order = np.argsort(self.obj, kind="stable")
-        bounds = np.searchsorted(self.obj[order], np.arange(len(self.object_ids) + 1))
-        out = {}
-        for k, oid in enumerate(self.object_ids):
-            rows = order[bounds[k]:bounds[k + 1]]
-            if len(rows):
-                out[oid] = encode_ids(schema, oid, self.times[rows],
-                                      [self.ids[self.indptr[i]:self.indptr[i + 1]] for i in rows])
-        return out
+        return encode_many(schema, self.object_ids, self.obj, self.times, self.indptr, self.ids)
 
 
 def empty() -> Observed:
@@ -138,6 +132,19 @@ def _unquote(text: str) -> str:
     from urllib.parse import unquote
 
     return unquote(text)
+
+
+def fold_into_folder(kb: Any, before: str, rows: Sequence[tuple[str, "str | None", Sequence[int]]]) -> None:
+    """An import wrote ``rows`` ``(object id, stored time, value ids)`` on data version ``before``
+    (``""``: into an empty KB): extend the stored arrays of that version to the new one. Nothing
+    is written when the folder holds no arrays of ``before`` (the next reader scans the store)."""
+    base = empty() if before == "" else load(kb.path, before)
+    if base is None or not rows:
+        return
+    try:
+        save(kb.path, kb.data_version, base.appended([(o, readable_time(t), v) for o, t, v in rows]))
+    except OSError:
+        pass
 
 
 # ---- kept in the KB folder ---------------------------------------------------------------------------

@@ -1,0 +1,127 @@
+"""Object memory in a new process: the first ``linkkb find`` / ``linkkb ask --object`` on a KB folder,
+repeated calls in one process, and folding new observations into the stored state.
+
+For each size (objects x sightings of a temporal household world, copied under new ids) the script
+builds a KB folder, keeps object memory's state with ``linkkb train --reasoner persistence``, then
+times, each in a fresh process and as a whole process (interpreter start included): ``linkkb find``
+and ``linkkb ask --object`` (median of ``--repeats``), and once ``find`` with the stored
+observation arrays removed (the one SPARQL scan of the store). In one process it times the first
+``kb.find`` (reading the stored state), repeated ``kb.find`` and object asks (medians), and the
+time ``kb.observe`` spends folding 1,000 new observations into the memory and its stored arrays.
+Targets: whole process <= 1.5 s at 100k observations, repeated find <= 30 ms, object ask <= 1 ms,
+fold of 1,000 <= 1 s. Timings are wall clock on whatever machine runs it (say which).
+
+    .venv/bin/python benchmarks/memory_cold_start.py --json docs/results/object-memory-cold-start.json
+    .venv/bin/python benchmarks/memory_cold_start.py --sizes 10x100 --repeats 1      # a quick look
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from object_memory import world
+
+from linkkb.knowledge_base import KnowledgeBase
+
+SIZES = ("10x100", "100x100", "1000x100", "200x500")
+FOLD = 1000
+
+
+def whole(cmd: list[str], repeats: int) -> float:
+    """Median seconds of a whole ``linkkb`` process."""
+    out = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        r = subprocess.run([sys.executable, "-m", "linkkb", *cmd], capture_output=True, text=True)
+        out.append(time.perf_counter() - t)
+        if r.returncode:
+            raise SystemExit(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
+    return statistics.median(out)
+
+
+def median_ms(fn, n: int) -> float:
+    times = []
+    for _ in range(n):
+        t = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - t) * 1000)
+    return statistics.median(times)
+
+
+def one_size(spec: str, root: Path, repeats: int) -> dict:
+    from linkkb.facts import observed as state
+    from linkkb.memory.objects import memory_of
+
+    objects, sightings = (int(x) for x in spec.split("x"))
+    obs, schema = world(min(objects, 100), objects, sightings)
+    folder = root / spec
+    t = time.perf_counter()
+    with KnowledgeBase(schema=schema, path=folder) as kb:
+        kb.observe(obs[:-FOLD])
+    build = time.perf_counter() - t
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "linkkb", "train", "--reasoner", "persistence", "--kb", str(folder)],
+                   capture_output=True, check=True)
+    train = time.perf_counter() - t
+    kb_args = ["--kb", str(folder)]
+    row = {"size": spec, "objects": objects, "observations": len(obs) - FOLD, "build_s": build, "train_s": train,
+           "floor_s": whole(["--version"], repeats),
+           "find_s": whole(["find", "class=cup", *kb_args], repeats),
+           "ask_s": whole(["ask", "", "--target", "location", "--object", "0", *kb_args], repeats)}
+    (folder / state.STATE_DIR / state.ARRAYS_FILE).unlink()
+    row["find_scan_s"] = whole(["find", "class=cup", *kb_args], 1)       # reads the store, stores the arrays
+    with KnowledgeBase(path=folder) as kb:
+        t = time.perf_counter()
+        kb.find("class=cup")
+        row["first_find_in_process_ms"] = (time.perf_counter() - t) * 1000
+        row["find_ms"] = median_ms(lambda: kb.find("class=cup"), 9)
+        row["ask_ms"] = median_ms(lambda: kb.ask({}, "location", object="0"), 99)
+        memory = memory_of(kb)
+        fold = memory.observed_more
+        spent = []
+
+        def timed(*a):
+            t0 = time.perf_counter()
+            fold(*a)
+            spent.append(time.perf_counter() - t0)
+        memory.observed_more = timed
+        t = time.perf_counter()
+        kb.observe(obs[-FOLD:])
+        row["observe_1000_s"] = time.perf_counter() - t
+        row["fold_1000_s"] = spent[0] if spent else None
+        row["folded"] = memory.version == kb.data_version and len(memory.observed) == len(obs)
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", nargs="*", default=list(SIZES), help="OBJECTSxSIGHTINGS (default: %(default)s)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for spec in args.sizes:
+            rows.append(one_size(spec, Path(tmp), args.repeats))
+            r = rows[-1]
+            print(f"{r['size']:>9} {r['observations']:>7} obs: process find {r['find_s']:.2f} s, ask {r['ask_s']:.2f} s "
+                  f"(python -m linkkb --version {r['floor_s']:.2f} s; find reading the store {r['find_scan_s']:.2f} s); "
+                  f"in process find {r['find_ms']:.1f} ms, ask {r['ask_ms']:.2f} ms; fold {FOLD} "
+                  f"{r['fold_1000_s']:.3f} s", flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps({"machine": os.environ.get("LINKKB_MACHINE", ""), "rows": rows},
+                                              indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
