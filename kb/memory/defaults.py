@@ -20,6 +20,9 @@ from typing import Any
 
 from linkkb.ontology import Query, QueryError
 
+from linkkb.models.cache import ModelCache
+from linkkb.store import folder as kbfolder
+
 DEFAULT_STATIC = "cooccur"
 CHEAP = ("cooccur", "prior", "random")       # train in well under a second per 100k observations
 PREFERRED = ("link-ar", "link-ae", "logreg", "lca", "cooccur")
@@ -32,12 +35,13 @@ def untimed_note(object_id: str, n: int) -> str:
             "an answer from its habits, not from a last sighting")
 
 
-def memory_reasoner_name(kb: Any, name: str | None = None) -> str:
+def memory_reasoner_name(models: ModelCache, name: str | None = None) -> str:
     """The static reasoner object memory uses (the module docstring): ``name`` if given."""
     if name:
         return name
-    held = set(kb.model_cache.models)
-    stored = kb.stored_models() if kb.path is not None else []
+    held = set(models.models)
+    path = models.facts.path
+    stored = kbfolder.stored_models(path) if path is not None else []
     from linkkb.reasoners.registry import get_reasoner
 
     static = [n for n in stored if getattr(get_reasoner(n), "kind", "static") != "temporal"]
@@ -47,22 +51,23 @@ def memory_reasoner_name(kb: Any, name: str | None = None) -> str:
     return static[0] if static else DEFAULT_STATIC
 
 
-def memory_reasoner(kb: Any, reasoner: "str | Any | None" = None) -> Any:
+def memory_reasoner(models: ModelCache, reasoner: "str | Any | None" = None) -> Any:
     """The static model object memory rests on: ``reasoner`` (a name or a model), else the one the
     module docstring names."""
     if reasoner is not None and not isinstance(reasoner, str):
-        return kb.resolve_reasoner(reasoner)
-    return kb.resolve_reasoner(memory_reasoner_name(kb, reasoner))
+        return models.resolve(reasoner)
+    return models.resolve(memory_reasoner_name(models, reasoner))
 
 
-def untrained(kb: Any, name: str) -> str | None:
+def untrained(models: ModelCache, name: str) -> str | None:
     """Why ``name`` cannot answer a request now (neither cached nor stored and not cheap to train),
     with the command that trains it; None when it can."""
-    if name in CHEAP or name in kb.model_cache.models:
+    if name in CHEAP or name in models.models:
         return None
-    if kb.path is not None and kb.model_status(name) is not None:
+    path = models.facts.path
+    if path is not None and models.status(name) is not None:
         return None
-    where = f"--kb {kb.path}" if kb.path is not None else "--kb DIR"
+    where = f"--kb {path}" if path is not None else "--kb DIR"
     return (f"the {name} reasoner is not trained for this KB, and training it inside a request would outlive "
             f"the request; train it first (linkkb train {where} --reasoner {name}, or POST /train), or ask "
             f"with a trained reasoner or one of {', '.join(CHEAP)}")

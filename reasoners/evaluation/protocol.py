@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from linkkb.ontology import DataFormatError
+from linkkb.ontology.numbers import MAX_SEED, seed_arg
 
 TASKS = ("missing-one", "known-k", "object-search")
 QUERY_TASK = "queries"
@@ -23,9 +24,13 @@ PROTOCOL_TEXT = {
 def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
     """``"0-4"`` -> [0..4]; ``"0,3,7-8"`` -> [0, 3, 7, 8]; ints pass through."""
     if isinstance(text, int):
-        return [text]
+        return [seed_arg(text)]
     if not isinstance(text, str):
-        return [int(s) for s in text]
+        try:
+            return [seed_arg(s, f"seed {s!r}") for s in text]
+        except TypeError:
+            raise DataFormatError(f"seeds must be a whole number, a text such as '0-4', or a list of "
+                                  f"whole numbers, not {type(text).__name__} {text!r}"[:160]) from None
     seeds: list[int] = []
     try:
         for part in text.split(","):
@@ -39,6 +44,10 @@ def parse_seeds(text: str | int | Sequence[int]) -> list[int]:
         raise DataFormatError(f"cannot read seeds {text!r}: write e.g. 0-4 or 0,2,5") from None
     if not seeds:
         raise DataFormatError(f"no seeds in {text!r}")
+    bad = [s for s in seeds if not 0 <= s <= MAX_SEED]
+    if bad:
+        raise DataFormatError(f"seeds must be whole numbers from 0 to {MAX_SEED}, not {bad[0]} (in {text!r}); "
+                              "write e.g. 0-4 or 0,2,5")
     return list(dict.fromkeys(seeds))
 
 
