@@ -152,6 +152,9 @@ def test_a_temporal_world_kb_answers_in_a_new_process_from_the_folder(tmp_path):
         assert [f.object_id for f in kb.find("class=cup", reasoner="cooccur", top_k=3)] == \
             [f.object_id for f in first]
     assert list((tmp_path / "t" / "memory").glob("persistence-over-cooccur/weights.safetensors"))
+    r = cli("train", "--reasoner", "persistence", "--kb", str(tmp_path / "t"))
+    assert r.returncode == 0, r.stderr
+    assert "fitted persistence over cooccur" in r.stdout and (tmp_path / "t" / "models" / "cooccur").is_dir()
 
 
 def test_histories_of_the_whole_kb_equal_those_of_each_object():
@@ -191,7 +194,7 @@ def test_an_import_extends_the_stored_arrays_as_a_scan_would_read_them(tmp_path)
         kb.import_file(first)
         kb.import_file(second)
         stored = state.load(kb.path, kb.data_version)
-        scanned = state.scan(kb)
+        scanned = state.scan(kb.facts)
     assert stored is not None and len(stored) == len(scanned) == len(obs) + 1
     a, b = stored.histories(w.schema), scanned.histories(w.schema)
     assert a.keys() == b.keys() and b["untimed-cup"].n_untimed == 1

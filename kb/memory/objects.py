@@ -295,7 +295,9 @@ class ObjectMemory(Finder):
 
 
 def memory_of(facts: Any) -> ObjectMemory:
-    """The object memory of a KB (one per KB object, made on first use, gone with the KB)."""
+    """The object memory of a KB's facts (one per facts object, made on first use, gone with them);
+    given a :class:`KnowledgeBase`, the memory of its facts."""
+    facts = getattr(facts, "facts", facts)
     if facts not in _MEMORIES:
         _MEMORIES[facts] = ObjectMemory(facts)
     return _MEMORIES[facts]

@@ -32,7 +32,7 @@ def train_temporal(args: argparse.Namespace) -> int:
                               "--store sparql --endpoint URL), not data files")
     t0 = time.perf_counter()
     with open_kb(args, read_only=True, keep_models=True) as kb:
-        static = memory_reasoner_name(kb, args.over)
+        static = memory_reasoner_name(kb.models, args.over)
         if kb.model_status(static) is None:
             note(f"training {static} on the {len(kb)} observations first (stored: object memory rests on it) ...")
             kb.train(static, seed=args.seed, save=True, progress=not args.no_progress)
