@@ -23,22 +23,19 @@ CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "weights.safetensors"
 
 
-class Reasoner:
-    """Base class: subclasses set ``name`` and ``description`` and implement ``fit`` and ``predict``."""
+class Model:
+    """What every kind of reasoner shares: a name, a description, a version, its kind, a config
+    checked against ``default_config``, and the model folder format (``state`` / ``load_state`` /
+    ``save``). A static reasoner is a :class:`Reasoner`; a temporal one is a
+    :class:`linkkb.reasoners.temporal.TemporalReasoner`. Each kind has its own hook (see
+    :mod:`linkkb.reasoners.hookspec`), so neither carries methods that only raise."""
 
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
     version: ClassVar[str] = "0.1.0"
-    #: "static": answers ``QueryBatch`` es through ``predict`` (checked against the contract at every
-    #: boundary); "temporal": answers an object's time-stamped history (see ``linkkb.reasoners.temporal``)
+    #: "static": a :class:`Reasoner` answering ``QueryBatch`` es (checked against the contract at every
+    #: boundary); "temporal": answers about an object from its time-stamped history
     kind: ClassVar[str] = "static"
-    #: True when ``p(a | k) * p(b | a, k)`` is the model's own joint (an autoregressive model).
-    exact_joint: ClassVar[bool] = False
-    #: Names (or fnmatch patterns, ``world-*``) of the datasets the reasoner applies to; None: any data.
-    applies_to: ClassVar[tuple[str, ...] | None] = None
-    #: a class that answers this reasoner's stored models without its heavy imports (see
-    #: ``linkkb.reasoners.loading``); lazy declarations name it in ``LazyReasoner.answerer`` instead
-    numpy_answerer: ClassVar["type[Reasoner] | None"] = None
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         unknown = set(config) - set(self.default_config())
@@ -53,16 +50,6 @@ class Reasoner:
     def default_config(cls) -> dict[str, Any]:
         """Hyperparameters and their defaults (JSON-serialisable)."""
         return {}
-
-    # ---- learning and answering -----------------------------------------------------------------
-    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "Reasoner":
-        """Learn from ``train``; use ``valid`` for early stopping or model selection. Deterministic
-        given ``seed``. Returns self."""
-        raise NotImplementedError
-
-    def predict(self, queries: QueryBatch) -> np.ndarray:
-        """(n, n_values) probabilities over each query's target role (see the module docstring)."""
-        raise NotImplementedError
 
     # ---- persistence ------------------------------------------------------------------------------
     def state(self) -> dict[str, np.ndarray]:
@@ -89,14 +76,37 @@ class Reasoner:
         return f"{type(self).__name__}(name={self.name!r}, schema={self.schema.name!r})"
 
 
-def weights_bytes(model: Reasoner) -> bytes:
+class Reasoner(Model):
+    """A static reasoner: subclasses set ``name`` and ``description`` and implement ``fit`` and ``predict``."""
+
+    kind: ClassVar[str] = "static"
+    #: True when ``p(a | k) * p(b | a, k)`` is the model's own joint (an autoregressive model).
+    exact_joint: ClassVar[bool] = False
+    #: Names (or fnmatch patterns, ``world-*``) of the datasets the reasoner applies to; None: any data.
+    applies_to: ClassVar[tuple[str, ...] | None] = None
+    #: a class that answers this reasoner's stored models without its heavy imports (see
+    #: ``linkkb.reasoners.loading``); lazy declarations name it in ``LazyReasoner.answerer`` instead
+    numpy_answerer: ClassVar["type[Reasoner] | None"] = None
+
+    # ---- learning and answering -----------------------------------------------------------------
+    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "Reasoner":
+        """Learn from ``train``; use ``valid`` for early stopping or model selection. Deterministic
+        given ``seed``. Returns self."""
+        raise NotImplementedError
+
+    def predict(self, queries: QueryBatch) -> np.ndarray:
+        """(n, n_values) probabilities over each query's target role (see the module docstring)."""
+        raise NotImplementedError
+
+
+def weights_bytes(model: Model) -> bytes:
     """The bytes of ``weights.safetensors`` for a model: what :meth:`Reasoner.save` writes."""
     from safetensors.numpy import save
 
     return save({k: np.ascontiguousarray(v) for k, v in model.state().items()})
 
 
-def model_hash(model: Reasoner) -> str:
+def model_hash(model: Model) -> str:
     """THE model hash of linkkb: sha256 of the saved weights file (``weights.safetensors``), so a
     model in memory, the folder it was saved to, and the same folder loaded again share one hash.
     Provenance (``lk:modelHash``) uses only this definition."""

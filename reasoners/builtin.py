@@ -31,6 +31,10 @@ REASONERS = {
                 "LINK-AR: autoregressive two-stream transformer over role:value sets (Liu et al.)"),
     "link-ae-paper": ("linkkb.reasoners.recipes:LinkAEPaper", "LINK-AE trained with the LINK paper's tuned recipe"),
     "link-ar-paper": ("linkkb.reasoners.recipes:LinkARPaper", "LINK-AR trained with the LINK paper's tuned recipe"),
+}
+
+#: the temporal reasoners (``linkkb_temporal_reasoners``): they learn from object histories
+TEMPORAL = {
     "persistence": ("linkkb.reasoners.temporal:Persistence",
                     "temporal: how each role of each class persists between sightings, over a static reasoner"),
 }
@@ -53,3 +57,9 @@ def linkkb_reasoners() -> list:
     """The built-in reasoners as lazy declarations (see :class:`linkkb.reasoners.registry.LazyReasoner`)."""
     return [LazyReasoner(name, target, description, answerer=ANSWERERS.get(name, ""))
             for name, (target, description) in REASONERS.items()]
+
+
+@hookimpl
+def linkkb_temporal_reasoners() -> list:
+    """The built-in temporal reasoners, declared the same way."""
+    return [LazyReasoner(name, target, description) for name, (target, description) in TEMPORAL.items()]

@@ -35,3 +35,15 @@ def linkkb_reasoners() -> list:
     type: ``--reasoner my-reasoner``), a one-line ``description`` and a ``version``. The registry
     calls every plugin's implementation on its own, so an exception here only removes this plugin.
     """
+
+
+@hookspec
+def linkkb_temporal_reasoners() -> list:
+    """Return the temporal reasoner classes (or ``LazyReasoner`` declarations) this plugin contributes.
+
+    A temporal reasoner subclasses :class:`linkkb.reasoners.temporal.TemporalReasoner`: it learns
+    from the KB's time-stamped object histories (``fit_transitions``) and answers about a known object
+    at a time (``predict_transitions``), over a static reasoner's answers. It has no ``fit`` /
+    ``predict`` on data sets, so it is registered apart from the static reasoners; object memory
+    looks it up by name (default ``persistence``).
+    """

@@ -33,7 +33,7 @@ import pluggy
 from linkkb.ontology import ReasonerError, suggest
 
 from . import hookspec
-from .base import Reasoner
+from .base import Model, Reasoner
 from .contract import ATOL, ReasonerFailure, check_answer, checked_predictor, guarded, reasoner_name
 
 __all__ = ["BrokenPlugin", "LazyReasoner", "ReasonerFailure", "ReasonerInfo", "Registry", "available",
@@ -42,6 +42,9 @@ __all__ = ["BrokenPlugin", "LazyReasoner", "ReasonerFailure", "ReasonerInfo", "R
 
 
 BUILTIN = "linkkb.reasoners.builtin"   # the module of linkkb's own reasoners (also an entry point)
+BUILTIN_ENTRY_POINT = "builtin"         # its entry point's name in linkkb's pyproject.toml
+#: the hooks a plugin may implement, and the kind of reasoner each contributes
+HOOK_KINDS = {"linkkb_reasoners": "static", "linkkb_temporal_reasoners": "temporal"}
 
 
 def import_target(target: str) -> Any:
@@ -81,6 +84,7 @@ class ReasonerInfo:
     package: str
     description: str
     cls: type | None
+    kind: str = "static"        # "static" (a Reasoner) or "temporal" (linkkb.reasoners.temporal)
 
 
 @dataclass(frozen=True)
@@ -110,17 +114,21 @@ class Registry:
             self.pm.register(plugin, name=name)
         except ValueError:          # already registered (same module listed twice)
             return
-        for impl in self.pm.hook.linkkb_reasoners.get_hookimpls():
-            if impl.plugin is not plugin:
-                continue
+        self._collect(plugin, name, package)
+
+    def _collect(self, plugin: object, name: str, package: str) -> None:
+        """Call a registered plugin's hooks through pluggy, this plugin's implementations alone (a
+        plain ``pm.hook.linkkb_reasoners()`` would stop at the first plugin that raises)."""
+        others = [p for p in self.pm.get_plugins() if p is not plugin]
+        for hook, kind in HOOK_KINDS.items():
             try:
-                classes = list(impl.function() or [])
+                answers = self.pm.subset_hook_caller(hook, remove_plugins=others)()
             except Exception as e:  # isolate: a broken plugin must not take the others down
                 self._broken.append(BrokenPlugin(name, package, f"{type(e).__name__}: {e}"))
                 continue
-            for cls in classes:     # and one bad class must not take its siblings down
-                try:
-                    self._add_class(cls, package)
+            for cls in (c for answer in answers for c in (answer or [])):
+                try:                # and one bad class must not take its siblings down
+                    self._add_class(cls, package, kind)
                 except Exception as e:
                     label = getattr(cls, "name", "") or getattr(cls, "__name__", repr(cls))
                     self._broken.append(BrokenPlugin(f"{name}:{label}", package, f"{type(e).__name__}: {e}"))
@@ -128,17 +136,16 @@ class Registry:
         for module, error in getattr(plugin, "FAILED", {}).items():
             self._broken.append(BrokenPlugin(f"{name}:{module}", package, error))
 
-    def _add_class(self, cls: "type | LazyReasoner", package: str) -> None:
+    def _add_class(self, cls: "type | LazyReasoner", package: str, kind: str = "static") -> None:
         if isinstance(cls, LazyReasoner):
             self._check_free(cls.name, None)
             self._lazy[cls.name] = cls
             if cls.answerer:
                 self._answerers[cls.name] = cls.answerer
             self._reasoners[cls.name] = ReasonerInfo(cls.name, cls.version or _dist_version(package, "?"),
-                                                     package, cls.description, None)
+                                                     package, cls.description, None, kind)
             return
-        if not (isinstance(cls, type) and issubclass(cls, Reasoner) and cls.name):
-            raise ReasonerError(f"{cls!r} is not a Reasoner subclass with a name")
+        _check_kind(cls, kind, repr(cls))
         self._check_free(cls.name, cls)
         self._reasoners[cls.name] = self._info(cls, package)
 
@@ -150,18 +157,17 @@ class Registry:
     @staticmethod
     def _info(cls: type, package: str) -> ReasonerInfo:
         return ReasonerInfo(cls.name, _version(cls, package), package,
-                            (cls.description or cls.__doc__ or "").strip().split("\n")[0], cls)
+                            (cls.description or cls.__doc__ or "").strip().split("\n")[0], cls, cls.kind)
 
     def _resolve(self, name: str) -> bool:
         """Import a declared reasoner's class; on failure record it as broken and forget the name."""
         lazy = self._lazy.pop(name, None)
         if lazy is None:
             return name in self._reasoners
-        package = self._reasoners[name].package
+        package, kind = self._reasoners[name].package, self._reasoners[name].kind
         try:
             cls = lazy.load()
-            if not (isinstance(cls, type) and issubclass(cls, Reasoner)):
-                raise ReasonerError(f"{lazy.target} is not a Reasoner subclass")
+            _check_kind(cls, kind, lazy.target)
         except Exception as e:      # isolate: e.g. torch missing removes only the torch reasoners
             del self._reasoners[name]
             self._failed_names.add(name)
@@ -175,27 +181,36 @@ class Registry:
         if self._loaded:
             return
         self._loaded = True
-        # linkkb's own reasoners first, so a plugin cannot take a built-in name by coming earlier
-        # on sys.path; then every other entry point in the order importlib.metadata finds them
-        self._add_plugin(importlib.import_module(BUILTIN), "linkkb:builtin", "linkkb")
-        for ep in md.entry_points(group=hookspec.ENTRY_POINT_GROUP):
-            package = ep.dist.name if ep.dist is not None else "?"
-            if ep.value == BUILTIN:
-                continue
-            try:
-                plugin = ep.load()
+        # linkkb's own reasoners first (under their entry point's name), so a plugin cannot take a
+        # built-in name by coming earlier on sys.path; then every other entry point, loaded by pluggy
+        self._add_plugin(importlib.import_module(BUILTIN), BUILTIN_ENTRY_POINT, "linkkb")
+        for ep_name, eps in _entry_points().items():
+            seen = len(self.pm.list_plugin_distinfo())
+            try:            # one name at a time, so a plugin that fails to import removes only itself
+                self.pm.load_setuptools_entrypoints(hookspec.ENTRY_POINT_GROUP, name=ep_name)
             except Exception as e:
-                self._broken.append(BrokenPlugin(f"{package}:{ep.name}", package, f"{type(e).__name__}: {e}"))
-                continue
-            self._add_plugin(plugin, f"{package}:{ep.name}", package)
+                loaded = {_dist_name(d) for _, d in self.pm.list_plugin_distinfo()[seen:]}
+                package = next((p for p in eps if p not in loaded), "?")
+                self._broken.append(BrokenPlugin(f"{package}:{ep_name}", package, f"{type(e).__name__}: {e}"))
+            for plugin, dist in self.pm.list_plugin_distinfo()[seen:]:
+                self._collect(plugin, f"{_dist_name(dist)}:{ep_name}", _dist_name(dist))
+            owner = self.pm.get_plugin(ep_name)
+            owner_package = next((_dist_name(d) for p, d in self.pm.list_plugin_distinfo() if p is owner),
+                                 "linkkb" if ep_name == BUILTIN_ENTRY_POINT else "?")
+            for package in eps:     # pluggy keys plugins by entry-point name: a second one is not loaded
+                if package != owner_package and owner is not None:
+                    self._broken.append(BrokenPlugin(
+                        f"{package}:{ep_name}", package, f"its entry point name {ep_name!r} is taken by "
+                        f"{owner_package}; give the entry point another name"))
 
     def register(self, plugin: object, name: str | None = None, package: str = "local") -> None:
         """Register a plugin object by hand (scripts, notebooks); entry points are the normal way."""
         self.load()
         self._add_plugin(plugin, name or getattr(plugin, "__name__", repr(plugin)), package)
 
-    def get(self, name: str) -> type[Reasoner]:
-        """The class of reasoner ``name``, importing its module if it was only declared."""
+    def get(self, name: str, kind: str | None = None) -> type[Reasoner]:
+        """The class of reasoner ``name``, importing its module if it was only declared. With
+        ``kind`` ("static", "temporal") a reasoner of the other kind is refused, saying what it is."""
         if not isinstance(name, str):
             raise ReasonerError(f"a reasoner name must be a string, not {name!r} "
                                 f"(available: {', '.join(sorted(self.names()))})")
@@ -214,7 +229,15 @@ class Registry:
             dym = f"; did you mean {' or '.join(map(repr, near))}?" if near else ""
             raise ReasonerError(f"unknown reasoner {name!r}{hint}{dym} "
                                 f"(available: {', '.join(sorted(self._reasoners))})")
-        return self._reasoners[name].cls  # type: ignore[return-value]
+        info = self._reasoners[name]
+        if kind is not None and info.kind != kind:
+            what = {"temporal": "it learns from the KB's time-stamped object histories and answers about a known "
+                                "object (ask with object=ID, linkkb ask --object ID)",
+                    "static": "it answers queries from a static data set"}.get(info.kind, "")
+            usable = ", ".join(sorted(n for n, i in self._reasoners.items() if i.kind == kind))
+            raise ReasonerError(f"{name!r} is a {info.kind} reasoner, not a {kind} one: {what}; "
+                                f"the {kind} reasoners are {usable}")
+        return info.cls  # type: ignore[return-value]
 
     def answerer(self, name: str) -> "type[Reasoner] | None":
         """The numpy answerer of reasoner ``name``'s stored models, or None when it has none.
@@ -250,9 +273,35 @@ class Registry:
         return list(self._broken)
 
 
+def _entry_points() -> dict[str, list[str]]:
+    """Entry-point name -> the distributions declaring it, in the order importlib.metadata finds them."""
+    out: dict[str, list[str]] = {}
+    for ep in md.entry_points(group=hookspec.ENTRY_POINT_GROUP):
+        package = ep.dist.name if ep.dist is not None else "?"
+        if ep.value == BUILTIN and ep.name == BUILTIN_ENTRY_POINT:
+            continue
+        out.setdefault(ep.name, []).append(package)
+    return out
+
+
+def _dist_name(dist: Any) -> str:
+    return getattr(dist, "project_name", None) or getattr(dist, "name", None) or "?"
+
+
+def _check_kind(cls: Any, kind: str, what: str) -> None:
+    """``cls`` is a named reasoner class of ``kind`` (the hook that contributed it says which)."""
+    if not (isinstance(cls, type) and issubclass(cls, Model) and cls.name):
+        raise ReasonerError(f"{what} is not a Reasoner subclass with a name")
+    if cls.kind != kind:
+        hook = next(h for h, k in HOOK_KINDS.items() if k == cls.kind) if cls.kind in HOOK_KINDS.values() else "?"
+        raise ReasonerError(f"{what} is a {cls.kind} reasoner; return it from the hook {hook}")
+    if kind == "static" and not issubclass(cls, Reasoner):
+        raise ReasonerError(f"{what} is not a Reasoner subclass with a name")
+
+
 def _version(cls: type, package: str) -> str:
     """The class's own ``version`` if it sets one, else its distribution's version."""
-    if any("version" in vars(k) for k in cls.__mro__ if k is not Reasoner and issubclass(k, Reasoner)):
+    if any("version" in vars(k) for k in cls.__mro__ if k not in (Model, Reasoner) and issubclass(k, Model)):
         return str(cls.version)
     return _dist_version(package, str(cls.version))
 
@@ -272,9 +321,10 @@ def registry() -> Registry:
     return _REGISTRY
 
 
-def get_reasoner(name: str) -> type[Reasoner]:
-    """The reasoner class registered under ``name`` (suggests the nearest names when unknown)."""
-    return _REGISTRY.get(name)
+def get_reasoner(name: str, kind: str | None = None) -> type[Reasoner]:
+    """The reasoner class registered under ``name`` (suggests the nearest names when unknown);
+    ``kind="static"`` / ``"temporal"`` refuses one of the other kind (see :meth:`Registry.get`)."""
+    return _REGISTRY.get(name, kind)
 
 
 def get_answerer(name: str) -> "type[Reasoner] | None":

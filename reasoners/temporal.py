@@ -30,7 +30,7 @@ latent activity that jumps and each role group refreshes on its own clock.
 A temporal reasoner never sees RDF. It gets :class:`Transitions`: encoded arrays built from
 :class:`linkkb.ontology.histories.History` objects by :func:`transitions`, where the static
 distributions come from any static reasoner's ``predict``. A plugin can register another
-temporal reasoner (``kind = "temporal"``) and the KB uses it by name.
+temporal reasoner through the ``linkkb_temporal_reasoners`` hook and the KB uses it by name.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ import numpy as np
 from linkkb.ontology import ModelError, QueryBatch, Schema
 from linkkb.ontology.histories import History
 
-from .base import Reasoner
+from .base import Model, Reasoner
 
 RATE_GRID = np.geomspace(1.0 / (30 * 86400.0), 1.0 / 60.0, 28)      # 1 / 30 days .. 1 / minute
 EPS_GRID = np.array([0.002, 0.01, 0.03, 0.06, 0.12, 0.25])
@@ -75,18 +75,11 @@ class Transitions:
         return len(self.role)
 
 
-class TemporalReasoner(Reasoner):
-    """Base class of temporal reasoners: ``fit_transitions`` and ``predict_transitions``."""
+class TemporalReasoner(Model):
+    """Base class of temporal reasoners (registered through the ``linkkb_temporal_reasoners`` hook):
+    ``fit_transitions`` learns from an object's history, ``predict_transitions`` answers about it."""
 
     kind: ClassVar[str] = "temporal"
-
-    def fit(self, train: Any, valid: Any = None, seed: int = 0, progress: bool = False) -> "Reasoner":
-        raise ModelError(f"{self.name} is a temporal reasoner: it learns from the KB's time-stamped object "
-                         "histories when an object-anchored question needs it (linkkb ask --object ID), "
-                         "not from a static data set")
-
-    def predict(self, queries: QueryBatch) -> np.ndarray:
-        raise ModelError(f"{self.name} is a temporal reasoner: ask with object=ID (and at=TIME)")
 
     def fit_transitions(self, data: Transitions) -> "TemporalReasoner":
         raise NotImplementedError

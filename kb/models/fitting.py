@@ -43,7 +43,7 @@ def fit(name: str, data: Dataset, seed: int = 0, valid: float | None = None, hol
     from linkkb.reasoners.registry import get_reasoner
 
     seed, valid, holdout = check_options(seed, valid, holdout)
-    cls = get_reasoner(name)                # an unknown or broken plugin is refused before any work
+    cls = get_reasoner(name, kind="static")   # unknown, broken or temporal: refused before any work
     if len(data) == 0:
         raise ReasonerError(f"cannot train {name!r}: there are no observations")
     try:

@@ -344,7 +344,7 @@ def _resolve(spec: "str | type[Reasoner]") -> tuple[str, type[Reasoner] | None, 
     from ..registry import get_reasoner
 
     try:
-        return spec, get_reasoner(spec), None
+        return spec, get_reasoner(spec, kind="static"), None
     except LinkKBError as e:
         return spec, None, str(e)
 

@@ -143,7 +143,7 @@ def known_reasoner(name: str) -> None:
     or announced (``ReasonerError`` naming the plugin and its import error)."""
     from linkkb.reasoners.registry import get_reasoner
 
-    get_reasoner(name)
+    get_reasoner(name, kind="static")
 
 
 def seconds(text: str) -> float:
