@@ -66,9 +66,9 @@ class ObjectMemory(Finder):
     """The histories of a KB's objects and the temporal reasoner fitted on them (one per static
     reasoner). Read again when the KB's ``data_version`` changes; extended in place by ``observe``."""
 
-    def __init__(self, kb: Any, temporal: str = "persistence") -> None:
-        self.kb, self.temporal_name = kb, temporal
-        self.schema = kb.schema
+    def __init__(self, facts: Any, temporal: str = "persistence") -> None:
+        self.facts, self.temporal_name = facts, temporal
+        self.schema = facts.schema
         self.version: object = None
         self.observed = state.empty()
         self.models: dict[int, Any] = {}
@@ -80,13 +80,13 @@ class ObjectMemory(Finder):
     def refresh(self) -> None:
         """Read the observations again if the KB changed since they were read (its ``data_version``):
         the arrays stored in the KB folder for this version, else one scan of the store (then stored)."""
-        version = self.kb.data_version
+        version = self.facts.data_version
         if version == self.version:
             return
-        folder = self.kb.path
+        folder = self.facts.path
         observed = state.load(folder, version) if folder is not None else None
         if observed is None:
-            observed = state.scan(self.kb)
+            observed = state.scan(self.facts)
             if folder is not None and version:
                 try:
                     state.save(folder, version, observed)
@@ -118,14 +118,14 @@ class ObjectMemory(Finder):
         fold them into the arrays (and the stored copy) instead of reading the store again."""
         if self.version != before or before == "":
             return
-        rows = state.rows_of(self.kb, observations, nodes)
+        rows = state.rows_of(self.facts, observations, nodes)
         observed = self.observed.appended(rows)
-        if self.kb.path is not None:
+        if self.facts.path is not None:
             try:
-                state.save(self.kb.path, self.kb.data_version, observed)
+                state.save(self.facts.path, self.facts.data_version, observed)
             except OSError:
                 pass
-        self.use(observed, self.kb.data_version, sorted({o for o, _, _ in rows}))
+        self.use(observed, self.facts.data_version, sorted({o for o, _, _ in rows}))
 
     def history(self, object_id: object) -> History:
         """The history of one object; an unknown id raises with the nearest known ids."""
@@ -292,16 +292,16 @@ class ObjectMemory(Finder):
                            np.stack([r[7] for r in rows]))
 
 
-def memory_of(kb: Any) -> ObjectMemory:
+def memory_of(facts: Any) -> ObjectMemory:
     """The object memory of a KB (one per KB object, made on first use, gone with the KB)."""
-    if kb not in _MEMORIES:
-        _MEMORIES[kb] = ObjectMemory(kb)
-    return _MEMORIES[kb]
+    if facts not in _MEMORIES:
+        _MEMORIES[facts] = ObjectMemory(facts)
+    return _MEMORIES[facts]
 
 
-def observed_more(kb: Any, before: str, observations: Sequence[Any], done: Any) -> None:
+def observed_more(facts: Any, before: str, observations: Sequence[Any], done: Any) -> None:
     """``kb.observe`` wrote ``observations`` on data version ``before`` (``done``: what ingest did):
     the KB's object memory, if it was made, folds them in (:meth:`ObjectMemory.observed_more`)."""
-    memory = _MEMORIES.get(kb)
+    memory = _MEMORIES.get(facts)
     if memory is not None and not done.skipped and len(done.nodes) == len(observations):
         memory.observed_more(before, observations, done.nodes)

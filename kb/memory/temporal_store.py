@@ -40,8 +40,8 @@ def stored(memory: Any, static: Any) -> Any | None:
     from linkkb.ontology import LinkKBError
     from linkkb.reasoners.loading import load_model
 
-    kb = memory.kb
-    path = model_path(kb.path, memory.temporal_name, static.name)
+    facts = memory.facts
+    path = model_path(facts.path, memory.temporal_name, static.name)
     try:
         meta = json.loads((path / kbfolder.TRAINED_ON).read_text())
         if meta.get("static") != static.name or len(memory.observed) > REFIT_GROWTH * max(int(meta["observations"]), 1):
@@ -55,20 +55,20 @@ def save(memory: Any, static: Any, model: Any) -> Path:
     """Store the fit over ``static`` in the KB folder (atomically, as models are)."""
     from linkkb.facts.rdf import now
 
-    kb = memory.kb
-    return kbfolder.save_model_at(model_path(kb.path, memory.temporal_name, static.name), model,
-                                  {"reasoner": model.name, "static": static.name, "data_version": kb.data_version,
+    facts = memory.facts
+    return kbfolder.save_model_at(model_path(facts.path, memory.temporal_name, static.name), model,
+                                  {"reasoner": model.name, "static": static.name, "data_version": facts.data_version,
                                    "observations": len(memory.observed), "trained_at": now(),
                                    "info": getattr(model, "fit_info", {})})
 
 
 def fitted(memory: Any, static: Any, refit: bool = False) -> Any:
     """Stored (unless ``refit``), else fitted now and stored when the KB has a folder."""
-    kb = memory.kb
-    model = None if refit or kb.path is None else stored(memory, static)
+    facts = memory.facts
+    model = None if refit or facts.path is None else stored(memory, static)
     if model is None:
         model = fit(memory, static)
-        if kb.path is not None:
+        if facts.path is not None:
             try:
                 save(memory, static, model)
             except OSError:

@@ -8,12 +8,13 @@ Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``)
 ``POST /observations``      add observations (one transaction per request; ``Idempotency-Key``)
 ``GET  /observations``      stored observations (``object_id``, ``latest``, ``limit``, ``offset``)
 ``POST /ask``               a query: ``known`` + ``target`` (or an English ``command``) -> distribution
-``POST /search``            object search: ranked (room, location) pairs for a description
+``POST /search``            object search: ranked places (the schema's search targets) for a description
 ``POST /find``              known objects that fit a description now, and where to look
 ``GET|POST /sparql``        SPARQL 1.1 protocol (``sparql_protocol``); updates need --allow-updates + token
 ``GET  /reasoners``         registered reasoners
 ``POST /train``             train a reasoner on the KB (stored in the KB folder when there is one)
 ``POST /reload``            load a reasoner's model from the KB folder's ``models/``
+``GET  /``                  the console page (``routes_console``: objects, ask, home, SPARQL, health)
 ==========================  =========================================================================
 
 The routers, one module each: ``routes_meta`` (health, metrics, reasoners), ``routes_observations``,
@@ -144,7 +145,8 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
 
     from linkkb.app.service.http_options import OptionsAndCors
 
-    from linkkb.app.service import routes_ask, routes_find, routes_meta, routes_models, routes_observations, routes_sparql
+    from linkkb.app.service import (routes_ask, routes_console, routes_find, routes_meta, routes_models,
+                                    routes_observations, routes_sparql)
 
     service = Service(kb, reasoner, token, query_timeout=query_timeout, max_joint=max_joint)
     service.allow_updates = bool(allow_updates)
@@ -164,6 +166,7 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
     _add_error_handlers(app)
     for module in (routes_meta, routes_observations, routes_ask, routes_find, routes_sparql, routes_models):
         app.include_router(module.router)
+    routes_console.install(app)                 # the console page at / and its read-only endpoints
     return app
 
 
