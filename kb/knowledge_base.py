@@ -18,6 +18,7 @@ from typing import Any, Iterable, Mapping, Sequence, Union
 from linkkb.ontology import Dataset, DataFormatError, Distribution, Observation, Query, QueryError, Schema
 
 from linkkb.store import folder as kbfolder
+from linkkb.store import served
 from linkkb.arguments import iterable_arg, path_arg
 from linkkb.store.staging import recover
 from linkkb.facts import predictions as kbpredictions
@@ -56,14 +57,17 @@ class KnowledgeBase:
                  report=None) -> None:
         """``read_only=True`` opens an existing on-disk KB for reading: any number of readers share
         it. A writer (the default) holds the folder alone; while others use it, it tells ``report``
-        (a callable taking a string) once and waits up to ``lock_timeout`` seconds."""
+        (a callable taking a string) once and waits up to ``lock_timeout`` seconds. While a server
+        owns the folder, a reader reads through it and a writer is refused (:mod:`linkkb.store.served`)."""
         path = path_arg(path, "path") if path is not None else None
         read_only = bool(read_only and path is not None)
         self._lock: kbfolder.FolderLock | None = None
-        if path is not None:
+        owner = served.owner_for(path, read_only)
+        store = served.served_store(owner) if owner is not None and not isinstance(store, Store) else store
+        if path is not None and owner is None:
             self._lock = kbfolder.lock_folder(path, read_only, lock_timeout, report)
         try:
-            if path is not None:
+            if path is not None and owner is None:
                 recover(path)          # finish or drop what a killed write left (kb/store/staging.py)
             self.facts = Facts.open(path, schema, store, name, endpoint, read_only)
         except BaseException:
