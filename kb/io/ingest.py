@@ -71,6 +71,25 @@ class Ingested:
     rows: list | None = None        # (object id, time, value ids) of each one added, when asked for
 
 
+def jsonl_records(paths: Sequence[str | Path]) -> int | None:
+    """About the number of non-blank lines of JSON Lines files (the import bar's total), counted in
+    bytes; None when a file is of another format or cannot be read (its error comes later)."""
+    n = 0
+    for path in map(Path, paths):
+        if path.suffix.lower() != ".jsonl":
+            return None
+        try:
+            with path.open("rb") as f:
+                last = b"\n"
+                for block in iter(lambda: f.read(1 << 20), b""):
+                    n += block.count(b"\n") - block.count(b"\n\n") - block.count(b"\n\r\n")
+                    last = block[-1:]
+                n += last != b"\n"
+        except OSError:
+            return None
+    return n
+
+
 def located(paths: Sequence[str | Path], schema=None) -> Iterator[Located]:
     """(where, observation) for every observation of data files, in order. JSON Lines files are
     streamed (``where`` is ``file:line``); other formats are read whole (``file: observation N``)."""
@@ -121,10 +140,12 @@ class ContentIRIs:
 
 def ingest(facts: Facts, items: Iterable[Located], source: str | None = None, *, skip_held: bool = False,
            content_iris: bool = False, extra_lines: Sequence[str] = (), keep_nodes: bool = False,
-           total: int | None = None, progress: bool = False, report=None, rows: bool = False) -> Ingested:
+           total: int | None = None, progress: bool = False, report=None, bar_total: int | None = None,
+           rows: bool = False) -> Ingested:
     """Validate, encode and write observations (see the module doc); all or nothing. ``source``
     names the run of those without their own; ``total`` (when known) picks the writer and sizes
-    the progress bar; ``report`` (a callable taking a string) is told when writing starts."""
+    the progress bar (else ``bar_total``, an estimate for the bar only); ``report`` (a callable
+    taking a string) is told when writing starts."""
     facts.check_writable()
     result = Ingested(rows=[] if rows else None)
     staged = facts.store.capabilities.bulk_load and facts.store.path is not None and (total is None or total >= STAGE_MIN)
@@ -132,7 +153,7 @@ def ingest(facts: Facts, items: Iterable[Located], source: str | None = None, *,
     if progress:        # shown after 2 s: a quick error stays the only line
         from tqdm import tqdm
 
-        it = iter(tqdm(it, total=total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1,
+        it = iter(tqdm(it, total=total if total is not None else bar_total, desc="import", unit="obs", file=sys.stderr, leave=False, mininterval=1,
                        delay=2))
     if report is not None:              # once the first chunk is valid, as the store starts to read
         what = (f"{total} observations" if total is not None else "the observations")
@@ -187,8 +208,9 @@ def import_files(facts: Facts, paths, schema=None, progress: bool = False, repor
     if not facts.name:
         facts.name = ",".join(Path(p).stem for p in paths)
     before = facts.data_version if facts.path is None or count_observations(facts) else ""    # "": an empty KB
-    done = ingest(facts, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True,
-                  total=len(observations) if observations is not None else None, progress=progress, report=report,
+    total = len(observations) if observations is not None else None
+    done = ingest(facts, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True, total=total,
+                  progress=progress, report=report, bar_total=jsonl_records(paths) if progress and total is None else None,
                   rows=facts.path is not None)
     if facts.path is not None:
         facts.write_meta()
