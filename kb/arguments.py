@@ -27,13 +27,6 @@ def iterable_arg(value: Any, what: str, takes: str, error: type[LinkKBError] = D
     return value
 
 
-def str_arg(value: Any, what: str, error: type[LinkKBError] = DataFormatError) -> str:
-    """``value`` if it is a non-empty string, else ``error``."""
-    if isinstance(value, str) and value:
-        return value
-    raise error(f"{what} must be a non-empty string, not {_shown(value)}")
-
-
 def mapping_arg(value: Any, what: str, takes: str, error: type[LinkKBError] = DataFormatError) -> Mapping:
     """``value`` if it is a mapping, else ``error`` saying what ``what`` takes."""
     if isinstance(value, Mapping):

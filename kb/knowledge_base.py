@@ -23,7 +23,7 @@ from linkkb.store.staging import recover
 from linkkb.facts import predictions as kbpredictions
 from linkkb.facts import reading, writing
 from linkkb.facts.writing import ImportResult
-from linkkb.facts.core import STORE_DIR, Facts
+from linkkb.facts.core import Facts
 from linkkb.facts.dataset import read_dataset
 from linkkb.facts.encoding import ObservationLike, as_observations
 from linkkb.memory.objects import memory_of, memory_reasoner, observed_more

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .evaluation import EvaluationResults
+    from .evaluation.tables import EvaluationResults      # the fields the plots read (a Protocol)
 
 
 def _pyplot():

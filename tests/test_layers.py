@@ -61,9 +61,11 @@ def test_contract_covers_every_kb_module():
 
 
 def import_graph(installed: Path) -> nx.DiGraph:
+    """Every import between the package's modules: inside functions and under ``TYPE_CHECKING`` too
+    (a type-only import back into the facade is still a module that knows its caller)."""
     sys.path.insert(0, str(installed))
     try:
-        g = grimp.build_graph("linkkb", cache_dir=None, exclude_type_checking_imports=True)
+        g = grimp.build_graph("linkkb", cache_dir=None, exclude_type_checking_imports=False)
     finally:
         sys.path.remove(str(installed))
     out = nx.DiGraph()
@@ -74,7 +76,7 @@ def import_graph(installed: Path) -> nx.DiGraph:
 
 
 def test_no_import_cycles(installed, monkeypatch):
-    """No cycle between modules, counting imports inside functions (grimp reads every import)."""
+    """No cycle between modules, counting imports inside functions and type-only imports."""
     for name in [m for m in sys.modules if m == "linkkb" or m.startswith("linkkb.")]:
         monkeypatch.delitem(sys.modules, name)          # grimp must find the copy, not the editable install
     graph = import_graph(installed)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 
-from linkkb.ontology import DataFormatError, Observation, QueryError
+from linkkb.ontology import Observation, QueryError
 from linkkb.ontology import namespaces as ns
 
 from linkkb.arguments import mapping_arg
@@ -43,18 +43,6 @@ def delete_nodes(store: Store, iris: Sequence[str]) -> None:
         chunk = " ".join(f"<{i}>" for i in iris[start:start + 2000])
         store.update(f"DELETE {{ GRAPH ?g {{ ?s ?p ?o }} }} WHERE {{ VALUES ?s {{ {chunk} }} "
                      f"GRAPH ?g {{ ?s ?p ?o }} }}")
-
-
-def check_new(store: Store, iris: Sequence[str]) -> None:
-    """Raise :class:`DataFormatError` when an IRI repeats or names an observation the store holds."""
-    if len(set(iris)) != len(iris):
-        raise DataFormatError("the same observation IRI appears twice in one batch")
-    for start in range(0, len(iris), CHUNK):
-        chunk = " ".join(f"<{i}>" for i in iris[start:start + CHUNK])
-        rows = store.query(f"SELECT ?s WHERE {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ ?s a lk:Observation }} "
-                           f"VALUES ?s {{ {chunk} }} }} LIMIT 3")
-        if rows:
-            raise DataFormatError(f"observations already in the KB: {', '.join(str(r['s']) for r in rows)}")
 
 
 def held(store: Store, iris: Iterable[str]) -> set[str]:

@@ -16,7 +16,6 @@ import os
 import stat
 import sys
 from pathlib import Path
-from typing import Any
 
 from linkkb.ontology import DataFormatError
 from linkkb.ontology import namespaces as ns

@@ -73,9 +73,9 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
-from typing import Any, Iterator, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -451,16 +451,6 @@ def value_names(spec: RoleSpec) -> list[str]:
         return list(spec.values)
     width = len(str(spec.n_values - 1))
     return [f"{spec.name}_{j:0{width}d}" for j in range(spec.n_values)]
-
-
-def iter_family(name: str) -> Iterator[World]:
-    """Like :func:`family`, one world at a time (worlds are built lazily)."""
-    for s in family_seeds(name):
-        yield generate_world(s)
-
-
-def shape_dict(shape: Shape) -> dict[str, Any]:
-    return asdict(shape)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

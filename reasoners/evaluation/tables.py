@@ -4,7 +4,7 @@ curve and object search; ratios to ``bayes`` (the exact posterior, the ceiling /
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Any, Protocol, Sequence
 
 import numpy as np
 
@@ -12,8 +12,37 @@ from linkkb.ontology.text import table
 
 from .protocol import KS
 
-if TYPE_CHECKING:
-    from .results import EvaluationResults, ReasonerResult
+
+class ReasonerResult(Protocol):
+    """What the tables read of one reasoner's results (:class:`.results.ReasonerResult`). Declared
+    here, not imported: results.py renders through this module, so it cannot be imported back."""
+
+    name: str
+    status: str
+    error: str | None
+    failed_seed: int | None
+    runs: Sequence[Any]
+
+    @property
+    def ok(self) -> bool: ...
+    def metric(self, task: str, key: str = "mrr") -> tuple[float, float]: ...
+    def role_metric(self, task: str, role: str, key: str = "mrr") -> tuple[float, float]: ...
+    def k_metric(self, k: int, key: str = "mrr") -> tuple[float, float]: ...
+    def search_metric(self, mode: str, key: str) -> tuple[float, float]: ...
+    def train_seconds(self) -> tuple[float, float]: ...
+    def test_seconds(self, task: str) -> tuple[float, float]: ...
+
+
+class EvaluationResults(Protocol):
+    """What the tables read of one evaluation (:class:`.results.EvaluationResults`)."""
+
+    tasks: list[str]
+    seeds: list[int]
+    protocol: dict[str, Any]
+    dataset: dict[str, Any]
+    reasoners: Sequence[ReasonerResult]
+    splits: list[dict[str, Any]]
+
 
 def _pct(ms: tuple[float, float], std: bool = True) -> str:
     m, s = ms
