@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from linkkb.ontology import Dataset, QueryBatch, ReasonerError, Schema, load_schema
-from linkkb.ontology.generators.household import ACTIVITIES, MULTI_ROLES, HouseholdWorld
+from linkkb.ontology.generators.household import HouseholdWorld
 
 from .base import Reasoner, normalise_rows
 
@@ -110,42 +110,22 @@ class Bayes(Reasoner):
 
     # ---- tables -----------------------------------------------------------------------------------
     def _build(self) -> None:
-        """Per-value log-factor tables over the object hub (c, m, size bin) and the instance hub (c, a, r)."""
+        """Per-value log-factor tables over the object hub (c, m, size bin) and the instance hub (c, a, r)
+        (the household world's tables: :mod:`linkkb.ontology.generators.household_factors`)."""
+        from linkkb.ontology.generators.household_factors import hub_factors
+
         w, s = self.world, self.schema
-        nc, nm, nz = w.nc, len(w.values["material"]), 3
-        na, nr = len(ACTIVITIES), len(w.values["room"])
-        self.shape_o, self.shape_i = (nc, nm, nz), (nc, na, nr)
-        ho, hi = nc * nm * nz, nc * na * nr
+        f = hub_factors(w, self._edges)
+        self.shape_o, self.shape_i = f.shape_o, f.shape_i
+        ho, hi = int(np.prod(f.shape_o)), int(np.prod(f.shape_i))
         fo = np.zeros((s.n_values, ho))          # factor (probability) of each value, object hub
         fi = np.zeros((s.n_values, hi))
         self.is_obj = np.zeros(s.n_values, dtype=bool)
-        one = np.ones(self.shape_o)
-        eye_c, eye_m = np.eye(nc), np.eye(nm)
-        obj_tables = {
-            "class": eye_c[:, :, None, None] * one,                                  # [v, c, m, z]
-            "material": eye_m[:, None, :, None] * one,
-            "transparency": np.broadcast_to(w.p_transparency.T[:, None, :, None], (3, *self.shape_o)),
-            "color": np.broadcast_to(w.p_color.transpose(2, 0, 1)[..., None], (15, *self.shape_o)),
-            "dimension": np.broadcast_to(w.p_dimension.transpose(2, 0, 1)[:, :, None, :], (10, *self.shape_o)),
-            "physical_property": np.broadcast_to(w.p_physical_property.transpose(2, 0, 1)[..., None],
-                                                 (6, *self.shape_o)),
-            "shape": np.broadcast_to(w.p_shape.T[:, :, None, None], (9, *self.shape_o)),
-        }
-        obj_tables["price"] = np.broadcast_to(
-            w.reading_bins("price", self._edges("price")).transpose(2, 0, 1)[..., None], (3, *self.shape_o))
-        obj_tables["weight"] = w.reading_bins("weight", self._edges("weight")).transpose(3, 0, 1, 2)
-        obj_tables["size"] = np.eye(nz)[:, None, None, :] * one
-        for role, table in obj_tables.items():
+        for role, table in f.obj.items():
             sl = s.role_slice(role)
             fo[sl] = np.reshape(table, (sl.stop - sl.start, ho))
             self.is_obj[sl] = True
-        one_i = np.ones(self.shape_i)
-        inst_tables = {role: np.broadcast_to(getattr(w, f"p_{role}").transpose(2, 0, 1)[..., None],
-                                             (3, *self.shape_i))
-                       for role in ("temperature", "fullness", "dampness", "cleanliness")}
-        inst_tables["room"] = np.eye(nr)[:, None, None, :] * one_i                    # [v, c, a, r]
-        inst_tables["location"] = w.p_location.transpose(3, 0, 2, 1)                # [l, c, a, r]
-        for role, table in inst_tables.items():
+        for role, table in f.inst.items():
             sl = s.role_slice(role)
             fi[sl] = np.reshape(table, (sl.stop - sl.start, hi))
         self.f_obj, self.f_inst = fo, fi
@@ -155,10 +135,9 @@ class Bayes(Reasoner):
         zero_o, zero_i = np.zeros((1, ho)), np.zeros((1, hi))           # the row PAD points at
         self.lt_obj, self.lt_inst = np.vstack([self.lt_obj, zero_o]), np.vstack([self.lt_inst, zero_i])
         # multi-valued roles: P(non-empty | hub) and its log, one row per role
-        self.multi_ids = np.array([s.role_id(r) for r in MULTI_ROLES])
-        self.nonempty = np.stack([1.0 - np.prod(1.0 - fo[s.role_slice(r)], axis=0) for r in MULTI_ROLES])
-        p_size = w.reading_bins("size", self._edges("size"))                      # P(size bin | c)
-        self.log_prior_obj = (_log(w.p_material)[:, :, None] + _log(p_size)[:, None, :]).reshape(-1)
+        self.multi_ids = np.array([s.role_id(r) for r in f.multi_roles])
+        self.nonempty = np.stack([1.0 - np.prod(1.0 - fo[s.role_slice(r)], axis=0) for r in f.multi_roles])
+        self.log_prior_obj = (_log(w.p_material)[:, :, None] + _log(f.p_size)[:, None, :]).reshape(-1)
         self.log_prior_inst = (_log(w.p_activity)[:, :, None] + _log(w.p_room)).reshape(-1)
         self.log_p_class = _log(w.p_class)
 

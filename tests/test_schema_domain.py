@@ -16,7 +16,6 @@ WORKSHOP = Path(__file__).parent / "data" / "workshop.ttl"
 #: Modules that are about the household by design, each with its reason.
 HOUSEHOLD_MODULES = {
     "kb/io/link_pickle.py": "reads the public LINK data set's pickle, whose fields are household roles",
-    "reasoners/bayes.py": "the exact network of the built-in household world",
     "kb/app/commands/demo.py": "the demo runs household queries on the shipped household data",
 }
 
