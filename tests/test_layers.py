@@ -83,3 +83,21 @@ def test_no_import_cycles(installed, monkeypatch):
     assert graph.number_of_nodes() > 90                  # the whole package was read
     cycles = [sorted(c) for c in nx.strongly_connected_components(graph) if len(c) > 1]
     assert cycles == [], cycles
+
+
+def test_the_knowledge_base_offers_what_the_adapters_use():
+    """The adapters type the KB as ``KnowledgeBaseAPI``; the KnowledgeBase satisfies it, with the
+    Protocol's parameter names in its own signatures (a renamed keyword would break a caller)."""
+    import inspect
+
+    from linkkb import KnowledgeBase
+    from linkkb.protocol import KnowledgeBaseAPI
+
+    kb = KnowledgeBase("link")
+    assert isinstance(kb, KnowledgeBaseAPI)
+    for name, member in vars(KnowledgeBaseAPI).items():
+        if callable(member) and not name.startswith("_"):
+            wanted = list(inspect.signature(member).parameters)
+            have = list(inspect.signature(getattr(KnowledgeBase, name)).parameters)
+            assert have[:len(wanted)] == wanted, (name, have, wanted)
+    kb.close()

@@ -9,11 +9,14 @@ object memory then ranks its known objects by the probability that each matches 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 from linkkb.ontology import Query, Schema
 
 from .parser import parse_command
+
+if TYPE_CHECKING:
+    from linkkb.protocol import KnowledgeBaseAPI
 
 
 def description_query(schema: Schema, text: str) -> Query:
@@ -28,6 +31,6 @@ def description_query(schema: Schema, text: str) -> Query:
     return Query(query.known, (target,))
 
 
-def resolve(kb: Any, text: str, at: object = None, reasoner: str = "cooccur", top_k: int | None = 5) -> list:
+def resolve(kb: "KnowledgeBaseAPI", text: str, at: object = None, reasoner: str = "cooccur", top_k: int | None = 5) -> list:
     """The known objects ``text`` may refer to, most probable first (:class:`linkkb.memory.objects.Found`)."""
     return kb.find(description_query(kb.schema, text), at=at, reasoner=reasoner, top_k=top_k)

@@ -16,12 +16,15 @@ stores the observation with each reading's sensor, confidence and time as PROV-O
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from linkkb.ontology import Observation, Query, load_schema
 from linkkb.ontology.evidence import BELIEF, LIKELIHOOD, SoftEvidence, likelihood
 
 from .evidence import PerceptionError, Reading
+
+if TYPE_CHECKING:
+    from linkkb.protocol import KnowledgeBaseAPI
 
 
 @dataclass(frozen=True)
@@ -131,7 +134,7 @@ def _show(s: SoftEvidence | None) -> str:
     return f"{s.kind} " + ", ".join(f"{v}:{w:.2g}" for v, w in top)
 
 
-def record(kb, merged: Merged, object_id: object, time: str | None = None, run: str | None = None) -> str:
+def record(kb: "KnowledgeBaseAPI", merged: Merged, object_id: object, time: str | None = None, run: str | None = None) -> str:
     """Store the merged hard values as one observation of ``object_id`` with PROV-O provenance of
     every reading (sensor, confidence, time, role). Conflicting roles are not stored. Returns the
     observation IRI."""

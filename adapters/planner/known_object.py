@@ -9,14 +9,17 @@ targets, :mod:`linkkb.memory.places`), renormalised by the planner over the plac
 
 from __future__ import annotations
 
-from typing import Any, Hashable
+from typing import TYPE_CHECKING, Hashable
 
 import networkx as nx
 
 from .search_plan import SearchPlan, plan_search
 
+if TYPE_CHECKING:
+    from linkkb.protocol import KnowledgeBaseAPI
 
-def known_object_places(kb: Any, object_id: object, at: object = None, reasoner: str | None = None
+
+def known_object_places(kb: "KnowledgeBaseAPI", object_id: object, at: object = None, reasoner: str | None = None
                         ) -> dict[tuple[str, ...], float]:
     """``{(room, location): P}`` for the known object at ``at``: one value per place role of the
     schema (outermost first), P the object memory's joint place (a place one role at a time would
@@ -28,7 +31,7 @@ def known_object_places(kb: Any, object_id: object, at: object = None, reasoner:
     return {tuple(v): p for v, p in joint if p > 0}
 
 
-def plan_known_object(home: nx.Graph, kb: Any, object_id: object, at: object = None, reasoner: str | None = None,
+def plan_known_object(home: nx.Graph, kb: "KnowledgeBaseAPI", object_id: object, at: object = None, reasoner: str | None = None,
                       start: Hashable | None = None) -> SearchPlan:
     """The search order over ``home`` for a known object (see :func:`plan_search`)."""
     return plan_search(home, known_object_places(kb, object_id, at, reasoner), start)
