@@ -1,4 +1,4 @@
-"""The layers of ARCHITECTURE.md hold, by a tool: import-linter's contract in ``pyproject.toml``, and
+"""The layers of docs/architecture.md hold, by a tool: import-linter's contract in ``pyproject.toml``, and
 no import cycle between modules (imports inside functions included).
 
 The folders map onto one import name (``kb/`` -> ``linkkb``, ``reasoners/`` -> ``linkkb.reasoners``
