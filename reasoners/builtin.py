@@ -34,6 +34,10 @@ REASONERS = {
     "auto": ("linkkb.reasoners.auto:Auto",
              "chooses link-ar, link-ae, the paper recipe, logreg, lca or their per-role blend on the data's own "
              "validation objects, within a time budget"),
+}
+
+#: the temporal reasoners (``linkkb_temporal_reasoners``): they learn from object histories
+TEMPORAL = {
     "persistence": ("linkkb.reasoners.temporal:Persistence",
                     "temporal: how each role of each class persists between sightings, over a static reasoner"),
 }
@@ -56,3 +60,9 @@ def linkkb_reasoners() -> list:
     """The built-in reasoners as lazy declarations (see :class:`linkkb.reasoners.registry.LazyReasoner`)."""
     return [LazyReasoner(name, target, description, answerer=ANSWERERS.get(name, ""))
             for name, (target, description) in REASONERS.items()]
+
+
+@hookimpl
+def linkkb_temporal_reasoners() -> list:
+    """The built-in temporal reasoners, declared the same way."""
+    return [LazyReasoner(name, target, description) for name, (target, description) in TEMPORAL.items()]

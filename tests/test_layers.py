@@ -1,4 +1,4 @@
-"""The layers of ARCHITECTURE.md hold, by a tool: import-linter's contract in ``pyproject.toml``, and
+"""The layers of docs/architecture.md hold, by a tool: import-linter's contract in ``pyproject.toml``, and
 no import cycle between modules (imports inside functions included).
 
 The folders map onto one import name (``kb/`` -> ``linkkb``, ``reasoners/`` -> ``linkkb.reasoners``
@@ -61,9 +61,11 @@ def test_contract_covers_every_kb_module():
 
 
 def import_graph(installed: Path) -> nx.DiGraph:
+    """Every import between the package's modules: inside functions and under ``TYPE_CHECKING`` too
+    (a type-only import back into the facade is still a module that knows its caller)."""
     sys.path.insert(0, str(installed))
     try:
-        g = grimp.build_graph("linkkb", cache_dir=None, exclude_type_checking_imports=True)
+        g = grimp.build_graph("linkkb", cache_dir=None, exclude_type_checking_imports=False)
     finally:
         sys.path.remove(str(installed))
     out = nx.DiGraph()
@@ -74,10 +76,28 @@ def import_graph(installed: Path) -> nx.DiGraph:
 
 
 def test_no_import_cycles(installed, monkeypatch):
-    """No cycle between modules, counting imports inside functions (grimp reads every import)."""
+    """No cycle between modules, counting imports inside functions and type-only imports."""
     for name in [m for m in sys.modules if m == "linkkb" or m.startswith("linkkb.")]:
         monkeypatch.delitem(sys.modules, name)          # grimp must find the copy, not the editable install
     graph = import_graph(installed)
     assert graph.number_of_nodes() > 90                  # the whole package was read
     cycles = [sorted(c) for c in nx.strongly_connected_components(graph) if len(c) > 1]
     assert cycles == [], cycles
+
+
+def test_the_knowledge_base_offers_what_the_adapters_use():
+    """The adapters type the KB as ``KnowledgeBaseAPI``; the KnowledgeBase satisfies it, with the
+    Protocol's parameter names in its own signatures (a renamed keyword would break a caller)."""
+    import inspect
+
+    from linkkb import KnowledgeBase
+    from linkkb.protocol import KnowledgeBaseAPI
+
+    kb = KnowledgeBase("link")
+    assert isinstance(kb, KnowledgeBaseAPI)
+    for name, member in vars(KnowledgeBaseAPI).items():
+        if callable(member) and not name.startswith("_"):
+            wanted = list(inspect.signature(member).parameters)
+            have = list(inspect.signature(getattr(KnowledgeBase, name)).parameters)
+            assert have[:len(wanted)] == wanted, (name, have, wanted)
+    kb.close()

@@ -16,7 +16,7 @@ import json
 import time
 
 from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, dataset_from_args, fraction,
-                                        known_reasoner, note, open_kb, seed, table, uses_kb)
+                                        known_reasoner, note, open_kb, seed, show_progress, table, uses_kb)
 
 NAME = "train"
 HELP = "train a reasoner on all the data (a validation split for early stopping) and keep the model"
@@ -38,6 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                    help="reasoner config overrides, values in JSON (e.g. epochs=20 lr=0.001)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--over", default=None, metavar="NAME",
+                   help="a temporal reasoner (persistence): the static reasoner it rests on (default: the stored "
+                        "static model, else cooccur)")
     p.add_argument("--distributed", action="store_true",
                    help="data-parallel training (DDP, gloo) over the processes started by "
                         "`torchrun --nproc_per_node=N -m linkkb train ... --distributed`; each trains on its "
@@ -67,6 +70,10 @@ def _mrr(info: dict, split: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from linkkb.app.commands.train_memory import is_temporal, train_temporal
+
+    if is_temporal(args.reasoner):
+        return train_temporal(args)
     config = parse_overrides(args.set)
     if args.reasoner is None:               # auto chooses on the data; data-parallel training is for one network
         args.reasoner = "link-ar" if args.distributed else "auto"
@@ -105,7 +112,7 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
             say(f"training {args.reasoner} on the {len(kb)} observations of {where_from} (seed {args.seed}"
                 f"{f', {ctx.world_size} processes' if ctx else ''}) ...")
             model = kb.train(args.reasoner, seed=args.seed, valid=args.valid, holdout=args.holdout, save=main,
-                             progress=not args.no_progress, distributed=ctx is not None, **config)
+                             progress=show_progress(args), distributed=ctx is not None, **config)
             trained_on = kb.training(args.reasoner)
             where = kb.model_status(args.reasoner)["path"] if main else None   # type: ignore[index]
     else:
@@ -116,7 +123,7 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
         say(f"training {args.reasoner} on {len(data)} observations of {data.name!r} (seed {args.seed}"
             f"{f', {ctx.world_size} processes' if ctx else ''}) ...")
         model, info = fit(args.reasoner, data, seed=args.seed, valid=args.valid, holdout=args.holdout,
-                          progress=not args.no_progress, distributed=ctx is not None, **config)
+                          progress=show_progress(args), distributed=ctx is not None, **config)
         trained_on = {"reasoner": args.reasoner, "data": data.name, "data_version": "", "observations": len(data),
                       "trained_at": now(), "info": info}
         where = None
