@@ -29,6 +29,7 @@ from pathlib import Path
 
 import report_worlds  # noqa: F401  (registers the sections on the generated worlds)
 import report_warehouse  # noqa: F401  (registers the section on the warehouse domain)
+import report_auto  # noqa: F401  (registers the sections on auto and the product worlds)
 from report_common import (DOCS, IMG, MARKER, RESULTS, ROOT, SECTIONS, first_table, markdown, mean, row, secs,
                            section, table_starting, text_tables)
 

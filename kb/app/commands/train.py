@@ -70,13 +70,13 @@ def _mrr(info: dict, split: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.reasoner is None:               # auto chooses on the data; data-parallel training is for one network
+        args.reasoner = "link-ar" if args.distributed else "auto"
     from linkkb.app.commands.train_memory import is_temporal, train_temporal
 
     if is_temporal(args.reasoner):
         return train_temporal(args)
     config = parse_overrides(args.set)
-    if args.reasoner is None:               # auto chooses on the data; data-parallel training is for one network
-        args.reasoner = "link-ar" if args.distributed else "auto"
     ctx = None
     if args.distributed:                    # first, so a missing torchrun is reported before any work
         from linkkb.reasoners import distributed
