@@ -137,18 +137,13 @@ def load_experts(schema: Schema, tensors: dict[str, np.ndarray], answer_only: bo
 
 
 def _expert_model(name: str, schema: Schema, tensors: dict[str, np.ndarray], answer_only: bool) -> Reasoner:
-    if name == "lca":
-        from .latent_class import LatentClass
-
-        model: Reasoner = LatentClass(schema)
-        model.load_state(tensors)
-        return model
+    """An expert rebuilt from its arrays, found by name in the registry (so the torch base, which
+    mixes experts in, never imports a concrete reasoner); its numpy answerer when ``answer_only``."""
     from .registry import create, get_answerer
 
     answerer = get_answerer(name) if answer_only else None
     if answerer is not None:
         return answerer(schema, {}, tensors)
-
     model = create(name, schema)
     model.load_state(tensors)
     return model

@@ -49,7 +49,8 @@ from torch.nn import functional as F
 
 from linkkb.ontology import Dataset, ModelError, Schema
 
-from .torch_base import LOOP_DEFAULTS, TorchReasoner
+from .loop_config import LOOP_DEFAULTS
+from .torch_base import TorchReasoner
 from .simple import class_role_id
 from .torch_util import (Block, candidate_softmax_loss, class_level_examples, index_batches, known_mask,
                          masked_examples, masked_tensors, object_weights)

@@ -41,7 +41,8 @@ from torch import Tensor, nn
 from linkkb.ontology import Dataset, Schema
 
 from .simple import class_role_id
-from .torch_base import LOOP_DEFAULTS, TorchReasoner
+from .loop_config import LOOP_DEFAULTS
+from .torch_base import TorchReasoner
 from .torch_util import Block, known_mask, minibatches, pad_rows
 
 

@@ -25,7 +25,8 @@ from torch import Tensor, nn
 
 from linkkb.ontology import Dataset
 
-from .torch_base import LOOP_DEFAULTS, TorchReasoner
+from .loop_config import LOOP_DEFAULTS
+from .torch_base import TorchReasoner
 from .torch_util import candidate_softmax_loss, index_batches, masked_tensors
 
 

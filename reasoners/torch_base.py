@@ -43,31 +43,13 @@ from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
 from .base import Reasoner
 from .experts import Experts, experts_info, experts_state, fit_experts, load_experts, mix, parse_expert
+from .loop_config import LoopConfig, check_types
 from .torch_util import known_mask, load_module_state, missing_one_eval, module_state, split_off_valid
 from . import numpy_ops, training
 from .training import FitResult, Run, Schedule, fit_role_temperatures, fit_temperature, new_run, num_threads, seeded, successive_halving
 
 Batches = Callable[[np.random.Generator], Iterable[Any]]
 LossFn = Callable[[nn.Module, Any], Tensor]
-
-#: Training-loop settings every torch reasoner has (each reasoner overrides some of them).
-LOOP_DEFAULTS: dict[str, Any] = {
-    "lr": 1e-3, "weight_decay": 0.0, "batch_size": 256, "ema": 0.0,
-    "max_steps": 4000,         # cap on optimiser steps
-    "epochs": 1000,            # cap on epochs (the schedule is in steps; see training.Schedule)
-    "eval_steps": 100,         # validate every max(1 epoch, this many steps)
-    "eval_epochs": 0,          # if > 0: validate every this many epochs instead (the recipes' epoch-based cadence)
-    "patience": 6,             # validations without improvement before stopping
-    "budget_s": 0.0,           # wall-clock cap of one fit in seconds (0: none)
-    "search": {},              # config key -> candidate values, chosen on validation
-    "first_rung": 300,         # steps every search candidate trains before the first halving
-    "calibrate": "role",       # temperature on validation where it lowers the NLL: "role", "global", false
-    "threads": 1,              # torch intra-op threads while fitting and answering (0: torch's setting)
-    "expert": False,           # "lca", "logreg", "lca+logreg": experts mixed in, weights chosen on validation
-    "grad_clip": 0.0,          # clip the gradient norm to this each step (0: never; the LINK code: 1.0)
-    "ensemble": 1,             # networks of different training seeds, their log-probabilities averaged
-}
-
 
 class TorchReasoner(Reasoner):
     """Base of the torch reasoners: one fit (search, train, calibrate), one predict, one save format."""
@@ -78,6 +60,7 @@ class TorchReasoner(Reasoner):
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
+        check_types(LoopConfig, self.config, self.name)      # the loop's settings (LOOP_DEFAULTS), typed
         if int(self.config["ensemble"]) < 1 or (int(self.config["ensemble"]) > 1 and not self.ensembles):
             raise ModelError(f"{self.name}: ensemble must be 1" + ("" if not self.ensembles else " or more")
                              + f", not {self.config['ensemble']!r}")

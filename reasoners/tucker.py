@@ -38,7 +38,8 @@ from linkkb.ontology import Dataset, ModelError, Schema
 
 from .metrics import realistic_rank
 from .simple import class_role_id, marginal_counts
-from .torch_base import LOOP_DEFAULTS, TorchReasoner
+from .loop_config import LOOP_DEFAULTS
+from .torch_base import TorchReasoner
 from .torch_util import minibatches
 from . import training
 

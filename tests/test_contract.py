@@ -7,6 +7,7 @@ the argument) at the boundary the user meets: ``kb.ask``, joint ask, ``infer``, 
 
 from __future__ import annotations
 
+import json
 import sys
 import textwrap
 from pathlib import Path
@@ -294,3 +295,22 @@ def test_python_evaluate_validates_seeds(tool_kb):
     for seeds in (-1, [0, -4], ["a"], "x-y"):
         with pytest.raises(DataFormatError, match="seed"):
             evaluate(["prior"], data=tool_kb.dataset(), seeds=seeds, progress=False)
+
+
+@pytest.mark.parametrize("config,message", [({"epochs": "x"}, "config 'epochs' must be int, not str 'x'"),
+                                            ({"lr": True}, "config 'lr' must be float, not bool True"),
+                                            ({"search": [1]}, "config 'search' must be dict")])
+def test_a_torch_reasoners_loop_settings_are_typed(tool_file, tmp_path, capsys, config, message):
+    """The loop's settings are a typed dataclass (``LoopConfig``): a value of the wrong type given on
+    the command line is one line when the reasoner is made, before any training."""
+    import dataclasses
+
+    from linkkb.reasoners.loop_config import LOOP_DEFAULTS, LoopConfig
+
+    assert LOOP_DEFAULTS == dataclasses.asdict(LoopConfig())
+    (key, value), = config.items()
+    code = main(["train", "--out", str(tmp_path / "m"), "--reasoner", "logreg", "--data", str(tool_file),
+                 "--schema", "infer", "--no-progress", "--set", f"{key}={json.dumps(value)}"])
+    lines = error_lines(capsys.readouterr().err)
+    assert code == 2 and lines[-1].startswith("error: logreg: ") and message in lines[-1]
+    assert not (tmp_path / "m").exists()

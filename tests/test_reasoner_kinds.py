@@ -109,3 +109,24 @@ def test_entry_points_load_through_pluggy_and_a_name_clash_is_reported(tmp_path,
     finally:
         for m in ("kinds_one", "kinds_two"):
             sys.modules.pop(m, None)
+
+
+@pytest.mark.parametrize("module", ["torch_base", "experts", "training", "torch_util"])
+def test_the_torch_base_depends_on_no_concrete_reasoner(module):
+    """The shared machinery (training loop, experts mixed in) finds concrete reasoners by name
+    through the registry; it imports none of their modules."""
+    import ast
+    from pathlib import Path
+
+    from linkkb.reasoners.builtin import REASONERS, TEMPORAL
+
+    concrete = {t.partition(":")[0].rsplit(".", 1)[-1] for t, _ in [*REASONERS.values(), *TEMPORAL.values()]}
+    source = (Path(__file__).resolve().parents[1] / "reasoners" / f"{module}.py").read_text()
+    imported = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            imported |= {node.module.rsplit(".", 1)[-1]} if node.module else set()
+            imported |= {a.name for a in node.names} if node.level and not node.module else set()
+        elif isinstance(node, ast.Import):
+            imported |= {a.name.rsplit(".", 1)[-1] for a in node.names}
+    assert imported & concrete == set(), f"{module} imports {sorted(imported & concrete)}"
