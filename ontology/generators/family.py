@@ -80,6 +80,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..dataset import Dataset
+from ..domain import Domain
 from ..schema import Role, Schema
 from ..types import Observation
 from .family_shape import Shape, draw_shape
@@ -173,7 +174,8 @@ class World:
             roles.append(Role(r.name, tuple(value_names(r)), multi_valued=r.kind == "multi",
                               mutable=r.level == "situation",
                               level="object" if r.level == "object" else "instance", aliases=aliases))
-        return Schema(roles, name=name)
+        pair = tuple(n for n in ("room", "location") if any(r.name == n and r.kind != "multi" for r in self.roles))
+        return Schema(roles, name=name, domain=Domain(search_targets=pair) if len(pair) == 2 else None)
 
     def describe(self) -> str:
         """One paragraph: shape and the network's groups."""
