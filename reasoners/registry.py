@@ -1,9 +1,11 @@
 """Look reasoners up by name, PyKEEN-style, from every plugin that registered through pluggy.
 
-Plugins are found through the entry-point group ``linkkb.reasoners``. Each plugin is loaded and
-called in isolation: a plugin that fails to import, or whose hook raises, is recorded in
-``broken()`` with its name and the error and skipped, while every other reasoner keeps working.
-(A plain ``pm.hook.linkkb_reasoners()`` call would stop at the first exception.)
+Plugins are found through the entry-point group ``linkkb.reasoners``, loaded by pluggy one
+entry-point name at a time, and each plugin's hooks (``linkkb_reasoners`` for static reasoners,
+``linkkb_temporal_reasoners`` for temporal ones) are called through pluggy on their own: a plugin
+that fails to import, or whose hook raises, is recorded in ``broken()`` with its name and the error
+and skipped, while every other reasoner keeps working. (A plain ``pm.hook.linkkb_reasoners()`` call
+would stop at the first exception.)
 
 A reasoner that loads fine can still fail later, in ``fit`` or ``predict``. Callers that run several
 reasoners (the evaluation harness, ``linkkb ask``, benchmarks) wrap those calls with
