@@ -31,7 +31,7 @@ from object_memory import world
 
 from linkkb.knowledge_base import KnowledgeBase
 
-SIZES = ("10x100", "100x100", "1000x100", "200x500")
+SIZES = ("10x100", "100x100", "1000x100")
 FOLD = 1000
 
 
@@ -62,29 +62,31 @@ def one_size(spec: str, root: Path, repeats: int) -> dict:
 
     objects, sightings = (int(x) for x in spec.split("x"))
     obs, schema = world(min(objects, 100), objects, sightings)
+    fold_n = min(FOLD, len(obs) // 10)             # the last ones come in after the state is stored
     folder = root / spec
     t = time.perf_counter()
     with KnowledgeBase(schema=schema, path=folder) as kb:
-        kb.observe(obs[:-FOLD])
+        kb.observe(obs[:-fold_n])
     build = time.perf_counter() - t
     t = time.perf_counter()
     subprocess.run([sys.executable, "-m", "linkkb", "train", "--reasoner", "persistence", "--kb", str(folder)],
                    capture_output=True, check=True)
     train = time.perf_counter() - t
     kb_args = ["--kb", str(folder)]
-    row = {"size": spec, "objects": objects, "observations": len(obs) - FOLD, "build_s": build, "train_s": train,
+    row = {"size": spec, "objects": objects, "observations": len(obs) - fold_n, "folded_n": fold_n,
+           "build_s": build, "train_s": train,
            "floor_s": whole(["--version"], repeats),
            "find_s": whole(["find", "class=cup", *kb_args], repeats),
            "ask_s": whole(["ask", "", "--target", "location", "--object", "0", *kb_args], repeats)}
     (folder / state.STATE_DIR / state.ARRAYS_FILE).unlink()
     row["find_scan_s"] = whole(["find", "class=cup", *kb_args], 1)       # reads the store, stores the arrays
     with KnowledgeBase(path=folder) as kb:
+        memory = memory_of(kb)
         t = time.perf_counter()
         kb.find("class=cup")
         row["first_find_in_process_ms"] = (time.perf_counter() - t) * 1000
         row["find_ms"] = median_ms(lambda: kb.find("class=cup"), 9)
         row["ask_ms"] = median_ms(lambda: kb.ask({}, "location", object="0"), 99)
-        memory = memory_of(kb)
         fold = memory.observed_more
         spent = []
 
@@ -94,9 +96,9 @@ def one_size(spec: str, root: Path, repeats: int) -> dict:
             spent.append(time.perf_counter() - t0)
         memory.observed_more = timed
         t = time.perf_counter()
-        kb.observe(obs[-FOLD:])
-        row["observe_1000_s"] = time.perf_counter() - t
-        row["fold_1000_s"] = spent[0] if spent else None
+        kb.observe(obs[-fold_n:])
+        row["observe_s"] = time.perf_counter() - t
+        row["fold_s"] = spent[0] if spent else None
         row["folded"] = memory.version == kb.data_version and len(memory.observed) == len(obs)
     return row
 
@@ -115,8 +117,8 @@ def main(argv: list[str] | None = None) -> int:
             r = rows[-1]
             print(f"{r['size']:>9} {r['observations']:>7} obs: process find {r['find_s']:.2f} s, ask {r['ask_s']:.2f} s "
                   f"(python -m linkkb --version {r['floor_s']:.2f} s; find reading the store {r['find_scan_s']:.2f} s); "
-                  f"in process find {r['find_ms']:.1f} ms, ask {r['ask_ms']:.2f} ms; fold {FOLD} "
-                  f"{r['fold_1000_s']:.3f} s", flush=True)
+                  f"in process find {r['find_ms']:.1f} ms, ask {r['ask_ms']:.2f} ms; fold {r['folded_n']} "
+                  f"{r['fold_s']:.3f} s", flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps({"machine": os.environ.get("LINKKB_MACHINE", ""), "rows": rows},
                                               indent=1))
