@@ -119,9 +119,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"(python -m linkkb --version {r['floor_s']:.2f} s; find reading the store {r['find_scan_s']:.2f} s); "
                   f"in process find {r['find_ms']:.1f} ms, ask {r['ask_ms']:.2f} ms; fold {r['folded_n']} "
                   f"{r['fold_s']:.3f} s", flush=True)
-    if args.json:
-        Path(args.json).write_text(json.dumps({"machine": os.environ.get("LINKKB_MACHINE", ""), "rows": rows},
-                                              indent=1))
+            if args.json:                              # after each size: a long run keeps what it measured
+                Path(args.json).write_text(json.dumps({"machine": os.environ.get("LINKKB_MACHINE", ""),
+                                                       "rows": rows}, indent=1))
     return 0
 
 
