@@ -236,6 +236,7 @@ def encode_many(schema: Schema, object_ids: Sequence[str], obj: np.ndarray, time
     bounds = np.searchsorted(sorted_obj, np.arange(n_obj + 1))
     n_timed = np.bincount(obj[~untimed], minlength=n_obj)
     times_sorted = times[order]
+    vid = {schema.value_name(g): g for g in range(schema.n_values)}      # (role, value) -> id, no parsing
     out = {}
     for k, oid in enumerate(object_ids):
         a, b = bounds[k], bounds[k + 1]
@@ -252,7 +253,7 @@ def encode_many(schema: Schema, object_ids: Sequence[str], obj: np.ndarray, time
         h = History(str(oid), times_sorted[a:m], values[a:m], tuple(roles),
                     tuple((r, v) for r, vs in fixed.items() for v in vs), conflicts, counts,
                     untimed=values[m:b] if b > m else None)
-        h.evidence = tuple(sorted({schema.value_id(r, v) for r, v in h.fixed_pairs()}))
+        h.evidence = tuple(sorted({vid[p] for p in h.fixed_pairs()}))
         out[str(oid)] = h
     return out
 

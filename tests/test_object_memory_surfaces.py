@@ -200,3 +200,15 @@ def test_an_import_extends_the_stored_arrays_as_a_scan_would_read_them(tmp_path)
     assert a.keys() == b.keys() and b["untimed-cup"].n_untimed == 1
     for oid in a:
         assert np.array_equal(a[oid].times, b[oid].times) and np.array_equal(a[oid].values, b[oid].values)
+
+
+def test_the_immutable_table_of_all_objects_equals_each_objects_own(day):
+    import numpy as np
+
+    from linkkb.memory.objects import immutable_matrix, memory_of
+
+    memory = memory_of(day)
+    memory.refresh()
+    table = immutable_matrix(day.schema, memory.observed)
+    for oid, h in memory.histories.items():
+        np.testing.assert_allclose(table[memory.observed.index[oid]], memory.immutable_all(h))

@@ -111,8 +111,7 @@ class ObjectMemory(Finder):
         self.first = np.array([float(h.times[0]) if len(h) and not h.n_untimed else -np.inf
                                for h in self.histories.values()])
         self.last = np.array([float(h.times[-1]) if len(h) else -np.inf for h in self.histories.values()])
-        self.fixed = np.stack([self.immutable_all(h) for h in self.histories.values()]) \
-            if self.ids else np.zeros((0, self.schema.n_values))
+        self.fixed = immutable_matrix(self.schema, observed)[[observed.index[o] for o in self.ids]]
         self.joint = places.place_counts(self.schema, observed)
 
     def observed_more(self, before: str, observations: Sequence[Any], nodes: Sequence[str]) -> None:
@@ -292,6 +291,26 @@ class ObjectMemory(Finder):
                            np.array([r[4] for r in rows]), np.stack([r[5] for r in rows]),
                            np.stack([r[6] for r in rows]), np.full(len(rows), -1, np.int64),
                            np.stack([r[7] for r in rows]))
+
+
+def immutable_matrix(schema: Any, observed: state.Observed) -> np.ndarray:
+    """(objects, V) what :meth:`ObjectMemory.immutable_all` gives each object, for all at once: a
+    single-valued immutable role by the shares of the observations reporting each value, a
+    multi-valued one 1 for each value ever reported, a role never reported uniform."""
+    n_obj, V = len(observed.object_ids), schema.n_values
+    counts = np.zeros((n_obj, V))
+    row = np.repeat(observed.obj, np.diff(observed.indptr))
+    np.add.at(counts, (row, observed.ids), 1.0)
+    out = np.zeros((n_obj, V))
+    for rid, role in enumerate(schema.roles):
+        if role.mutable:
+            continue
+        sl = schema.role_slice(rid)
+        c = counts[:, sl] if not role.multi_valued else (counts[:, sl] > 0).astype(np.float64)
+        total = c.sum(1, keepdims=True)
+        share = c / np.maximum(total, 1.0) if not role.multi_valued else c
+        out[:, sl] = np.where(total > 0, share, 1.0 / (sl.stop - sl.start))
+    return out
 
 
 def memory_of(facts: Any) -> ObjectMemory:
