@@ -41,7 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     cases = load_suite()
     servers = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for start, where in ((linkkb_endpoint, "kb"), (oxigraph_endpoint, "oxigraph")):
+        with_drop_all = lambda folder: linkkb_endpoint(folder, drop_all=True)  # noqa: E731  (the suite's resets)
+        for start, where in ((with_drop_all, "kb"), (oxigraph_endpoint, "oxigraph")):
             with start(Path(tmp) / where) as endpoint:
                 results = run_suite(endpoint, cases)
             servers[endpoint.name] = {"summary": summary(results), "tests": results}

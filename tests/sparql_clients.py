@@ -234,7 +234,7 @@ def served_pair(tmp):
 
         with KnowledgeBase("link", path=tmp / "kb") as kb:
             kb.update(terms_update())
-        with linkkb_endpoint(tmp / "kb") as endpoint:
+        with linkkb_endpoint(tmp / "kb", drop_all=True) as endpoint:
             yield endpoint
 
     @contextlib.contextmanager

@@ -75,3 +75,65 @@ def test_schemathesis_finds_no_failure(base, tmp_path):
     assert r.returncode == 0 and cases and cases.group(1) == cases.group(2), out[-4000:]
     assert int(cases.group(1)) >= 200                          # the budget really ran
     print(f"schemathesis: {cases.group(0)}, seed {SEED}, {EXAMPLES} examples an operation")
+
+
+def test_the_document_validates_and_declares_the_bearer_token(base):
+    from openapi_spec_validator import validate
+
+    spec = httpx.get(base + "/openapi.json", headers=AUTH).json()
+    validate(spec)
+    assert spec["components"]["securitySchemes"]["bearer"]["scheme"] == "bearer"
+    ids = [op["operationId"] for ops in spec["paths"].values() for op in ops.values()]
+    assert len(ids) == len(set(ids))
+    for path, ops in spec["paths"].items():
+        for op in ops.values():
+            assert op["security"] == ([] if path == "/health" else [{"bearer": []}]), path
+
+
+def example_of(schema: dict, spec: dict, where: str):
+    """A value built from the document's own examples: a property's first example, else an object of
+    its required properties, an array of one item."""
+    if "$ref" in schema:
+        schema = spec["components"]["schemas"][schema["$ref"].rsplit("/", 1)[1]]
+    if schema.get("examples"):
+        return schema["examples"][0]
+    if "example" in schema:
+        return schema["example"]
+    if schema.get("type") == "array":
+        return [example_of(schema["items"], spec, where + ".0")]
+    if schema.get("type") == "object" or "properties" in schema:
+        props = schema.get("properties", {})
+        return {k: example_of(props[k], spec, f"{where}.{k}") for k in props
+                if k in schema.get("required", []) or props[k].get("examples")}
+    for member in schema.get("anyOf", []):
+        if member.get("type") != "null":
+            return example_of(member, spec, where)
+    pytest.fail(f"the document gives no example for {where}")
+
+
+def test_every_example_in_the_document_is_accepted(base):
+    spec = httpx.get(base + "/openapi.json", headers=AUTH).json()
+    posted = []
+    for path, ops in spec["paths"].items():
+        content = ops.get("post", {}).get("requestBody", {}).get("content", {}).get("application/json")
+        if content is None:
+            continue
+        schema = spec["components"]["schemas"][content["schema"]["$ref"].rsplit("/", 1)[1]]
+        for body in schema.get("examples") or [example_of(schema, spec, path)]:       # whole requests, else built
+            r = httpx.post(base + path, json=body, headers=AUTH, timeout=300)
+            assert r.status_code < 300, (path, body, r.text)
+            posted.append(path)
+    assert {"/ask", "/observations", "/search", "/train"} <= set(posted)
+
+
+@pytest.mark.parametrize("path, body, field", [
+    ("/ask", '{"known": {"class": {"cup": NaN}}, "target": "room"}', "known"),
+    ("/ask", '{"known": {"class": {"cup": -Infinity}}, "target": "room"}', "known"),
+    ("/observations", '{"observations": [{"properties": {"class": "cup"}, "object_id": NaN}]}',
+     "observations.0.object_id"),
+    ("/train", '{"reasoner": "cooccur", "config": {"lr": Infinity}}', "config.lr"),
+    ("/reload", '{"model_dir": "' + "m" * 5000 + '"}', "model_dir"),
+])
+def test_non_finite_numbers_and_oversized_fields_are_422_naming_the_field(base, path, body, field):
+    r = httpx.post(base + path, content=body, headers={**AUTH, "Content-Type": "application/json"}, timeout=60)
+    assert r.status_code == 422 and r.json()["field"] == field, r.text

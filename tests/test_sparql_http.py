@@ -100,9 +100,9 @@ def test_allow_updates_needs_a_token(tmp_path):
     assert r.returncode != 0 and "--allow-updates needs a token" in r.stderr
 
 
-@pytest.mark.parametrize("path, allow", [("/sparql", "GET, POST, OPTIONS"),
-                                         ("/observations", "GET, POST, OPTIONS"),
-                                         ("/ask", "POST, OPTIONS"), ("/health", "GET, OPTIONS")])
+@pytest.mark.parametrize("path, allow", [("/sparql", "GET, HEAD, POST, OPTIONS"),
+                                         ("/observations", "GET, HEAD, POST, OPTIONS"),
+                                         ("/ask", "POST, OPTIONS"), ("/health", "GET, HEAD, OPTIONS")])
 def test_options_and_allow_on_every_route(served, path, allow):
     base, plain = served
     for server in (base, plain):
@@ -126,3 +126,13 @@ def test_cors_is_off_by_default_and_on_for_the_named_origins(served):
     assert r.headers["access-control-allow-origin"] == APP
     r = httpx.get(base + "/sparql", params={"query": "ASK {}"}, headers={**AUTH, "Origin": "https://evil.example"})
     assert "access-control-allow-origin" not in r.headers
+
+
+@pytest.mark.parametrize("update", ["DROP ALL", "CLEAR ALL", "drop silent all", "CLEAR SILENT ALL"])
+def test_drop_all_and_clear_all_need_their_own_flag(served, update):
+    base, _ = served
+    count = "SELECT (COUNT(*) AS ?n) WHERE { ?s ?p ?o }"
+    before = httpx.get(base + "/sparql", params={"query": count}, headers=AUTH).json()
+    r = httpx.post(base + "/sparql", data={"update": update}, headers=AUTH)
+    assert r.status_code == 403 and "--allow-drop-all" in r.json()["error"], r.text
+    assert httpx.get(base + "/sparql", params={"query": count}, headers=AUTH).json() == before

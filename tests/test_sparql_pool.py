@@ -107,3 +107,27 @@ def test_a_graph_asked_for_as_json_is_json_ld(pool):
                   headers={"Accept": "application/json"}, timeout=60)
     assert r.status_code == 200 and r.headers["content-type"].startswith("application/ld+json")
     assert isinstance(r.json(), list) and all("@id" in node for node in r.json())
+
+
+def test_get_without_a_query_is_the_service_description(pool):
+    import pyoxigraph as ox
+
+    base, _ = pool
+    r = httpx.get(base + "/sparql", timeout=60)
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/turtle")
+    g = ox.Store()
+    g.load(r.content, format=ox.RdfFormat.TURTLE)
+    sd = "http://www.w3.org/ns/sparql-service-description#"
+    ask = lambda pattern: g.query(f"PREFIX sd: <{sd}> ASK {{ {pattern} }}")  # noqa: E731
+    assert bool(ask(f"?s a sd:Service ; sd:endpoint <{base}/sparql> ; sd:supportedLanguage sd:SPARQL11Query ; "
+                    "sd:feature sd:UnionDefaultGraph"))
+    assert not bool(ask("?s sd:supportedLanguage sd:SPARQL11Update"))      # this server takes no update
+
+
+@pytest.mark.parametrize("path", ["/health", "/sparql?query=ASK%20%7B%7D", "/sparql", "/openapi.json"])
+def test_head_answers_every_get_path_without_a_body(pool, path):
+    base, _ = pool
+    got, head = httpx.get(base + path, timeout=60), httpx.head(base + path, timeout=60)
+    assert head.status_code == got.status_code == 200 and head.content == b""
+    assert head.headers["content-type"] == got.headers["content-type"]
+    assert "HEAD" in httpx.options(base + path.split("?")[0], timeout=60).headers["allow"]

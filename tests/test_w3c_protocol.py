@@ -15,7 +15,7 @@ CASES = load_suite()
 
 @pytest.fixture(scope="module")
 def linkkb(tmp_path_factory):
-    with linkkb_endpoint(tmp_path_factory.mktemp("w3c") / "kb") as endpoint:
+    with linkkb_endpoint(tmp_path_factory.mktemp("w3c") / "kb", drop_all=True) as endpoint:
         yield endpoint
 
 

@@ -226,9 +226,11 @@ def summary(results: list[dict]) -> dict:
 
 
 @contextlib.contextmanager
-def linkkb_endpoint(folder: Path, updates: bool = True, cors: tuple[str, ...] = ()) -> Iterator[Endpoint]:
+def linkkb_endpoint(folder: Path, updates: bool = True, cors: tuple[str, ...] = (),
+                    drop_all: bool = False) -> Iterator[Endpoint]:
     """``linkkb serve --kb FOLDER --token T --allow-updates`` on a free loopback port (``updates``
-    False: no token, no updates)."""
+    False: no token, no updates; ``drop_all``: also ``--allow-drop-all``, which the suite's own
+    ``DROP ALL`` resets need)."""
     from linkkb import KnowledgeBase
 
     if not folder.exists():
@@ -236,7 +238,7 @@ def linkkb_endpoint(folder: Path, updates: bool = True, cors: tuple[str, ...] = 
     port = free_port()
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     env.pop("LINKKB_SERVE_TOKEN", None)
-    extra = (["--token", TOKEN, "--allow-updates"] if updates else []) + (["--cors", *cors] if cors else [])
+    extra = (["--token", TOKEN, "--allow-updates"] + (["--allow-drop-all"] if drop_all else []) if updates else []) + (["--cors", *cors] if cors else [])
     proc = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--quiet", "--kb", str(folder), "--port",
                              str(port), *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)

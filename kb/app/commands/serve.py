@@ -48,6 +48,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="largest request body in bytes; bigger ones get 413 (default 8 MiB)")
     p.add_argument("--allow-updates", action="store_true",
                    help="accept SPARQL updates at /sparql (needs --token; checked against the schema)")
+    p.add_argument("--allow-drop-all", action="store_true",
+                   help="with --allow-updates, also accept DROP ALL / CLEAR ALL, which empty the KB (refused "
+                   "with 403 otherwise)")
     p.add_argument("--cors", nargs="+", default=[], metavar="ORIGIN",
                    help="let browser clients of these origins call the service (e.g. https://yasgui.org; "
                    "'*' for any); off by default")
@@ -97,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         serve(kb, args.host, args.port, reasoner=args.reasoner, token=token, max_body=args.max_body,
               log_level=_level(args), allow_hosts=tuple(args.allow_host), query_timeout=args.query_timeout,
               max_joint=args.max_joint, allow_updates=args.allow_updates, cors=tuple(args.cors),
-              workers=args.workers, queue=args.queue,
+              workers=args.workers, queue=args.queue, allow_drop_all=args.allow_drop_all,
               announce=lambda url: note(f"linkkb: serving {kb!r} on {url} (OpenAPI: /docs)"))
     finally:
         kb.close()

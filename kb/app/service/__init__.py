@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -105,7 +106,8 @@ def _add_error_handlers(app: FastAPI) -> None:
         why = list(dict.fromkeys(e.get("msg", "invalid") for e, f in zip(errors, fields) if f == field))
         message = f"{field}: {' or '.join(why[:4]) or 'invalid'}"
         return JSONResponse(status_code=422, content={"error": message, "field": field,
-                                                      "detail": json.loads(json.dumps(errors, default=str))})
+                                                      "detail": json.loads(json.dumps(errors, default=str),
+                                                                            parse_constant=str)})   # NaN: "NaN"
 
     @app.exception_handler(StarletteHTTPException)
     async def _http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
@@ -140,7 +142,7 @@ def _add_error_handlers(app: FastAPI) -> None:
 def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max_body: int = DEFAULT_MAX_BODY,
                hosts: frozenset[str] | None = None, query_timeout: float = DEFAULT_QUERY_TIMEOUT,
                max_joint: int = DEFAULT_MAX_JOINT, allow_updates: bool = False, cors: tuple[str, ...] = (),
-               workers: int | None = None, queue: int | None = None) -> FastAPI:
+               workers: int | None = None, queue: int | None = None, allow_drop_all: bool = False) -> FastAPI:
     """The FastAPI app serving ``kb``. ``token``: required on every endpoint but /health when set;
     ``allow_updates``: accept SPARQL updates (with the token); ``cors``: browser origins allowed;
     ``hosts``: the names a request's Host header may give (None: any); ``query_timeout``: seconds a
@@ -156,12 +158,14 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
 
     service = Service(kb, reasoner, token, query_timeout=query_timeout, max_joint=max_joint)
     service.allow_updates = bool(allow_updates)
+    service.allow_drop_all = bool(allow_drop_all)       # DROP ALL / CLEAR ALL (403 without it)
     workers = workers or default_workers()
     service.queries = QueryPool(workers, 4 * workers if queue is None else queue)
 
     async def lifespan(app: FastAPI):
         service.batcher = AskBatcher(service)
         service.batcher.start()
+        threading.Thread(target=_load_reasoner_list, name="linkkb-warm", daemon=True).start()
         yield
         await service.batcher.stop()
         service.queries.shutdown()
@@ -173,17 +177,46 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
     app.add_middleware(Guard, limit=max_body, token=token, metrics=service.metrics, hosts=hosts, access=AccessLog())
     app.add_middleware(OptionsAndCors, routes=lambda: app.routes, origins=cors)     # outside the token check
     _add_error_handlers(app)
+    _declare_bearer(app)
     for module in (routes_meta, routes_observations, routes_ask, routes_find, routes_sparql, routes_models):
         app.include_router(module.router)
     routes_console.install(app)                 # the console page at / and its read-only endpoints
     return app
 
 
+def _load_reasoner_list() -> None:
+    """Import every registered reasoner once at start (``GET /reasoners`` lists what loads, and the
+    first import of torch alone takes seconds), so that no request pays for it."""
+    from linkkb.reasoners.registry import available
+
+    try:
+        available()
+    except Exception:  # noqa: BLE001 - GET /reasoners reports the same failure itself
+        pass
+
+
+def _declare_bearer(app: FastAPI) -> None:
+    """The OpenAPI document declares the bearer token (every operation but ``/health`` needs it when
+    the service runs with one)."""
+    generate = app.openapi
+
+    def openapi() -> dict:
+        spec = generate()
+        spec.setdefault("components", {}).setdefault("securitySchemes", {})["bearer"] = {
+            "type": "http", "scheme": "bearer", "description": "the token the service was started with "
+                                                              "(--token or LINKKB_SERVE_TOKEN)"}
+        for path, operations in spec.get("paths", {}).items():
+            for operation in operations.values():
+                operation["security"] = [] if path == "/health" else [{"bearer": []}]
+        return spec
+    app.openapi = openapi                   # type: ignore[method-assign]
+
+
 def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "link-ar", token: str | None = None,
           max_body: int = DEFAULT_MAX_BODY, log_level: str = "warning", allow_hosts: tuple[str, ...] = (),
           query_timeout: float = DEFAULT_QUERY_TIMEOUT, max_joint: int = DEFAULT_MAX_JOINT,
           allow_updates: bool = False, cors: tuple[str, ...] = (), announce: Any = None,
-          workers: int | None = None, queue: int | None = None) -> None:
+          workers: int | None = None, queue: int | None = None, allow_drop_all: bool = False) -> None:
     """Run the service with uvicorn until interrupted (one process: the KB lives in it). Requests
     must name ``host`` (on loopback: a loopback name) or one of ``allow_hosts`` in their Host header.
     The port is bound first (a port in use is a :class:`LinkKBError`), then ``announce(url)`` is
@@ -198,7 +231,7 @@ def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "l
     sock = bind(host, port)
     app = create_app(kb, reasoner=reasoner, token=token, max_body=max_body, hosts=allowed_hosts(host, allow_hosts),
                      query_timeout=query_timeout, max_joint=max_joint, allow_updates=allow_updates, cors=cors,
-                     workers=workers, queue=queue)
+                     workers=workers, queue=queue, allow_drop_all=allow_drop_all)
     folder = kb.path if kb.path is not None and kb.store.path is not None else None   # an on-disk store
     run(app, sock, host, log_level, folder, token, announce)
 

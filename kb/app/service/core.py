@@ -53,6 +53,7 @@ class Service:
         self.kb, self.reasoner, self.token = kb, reasoner, token
         self.query_timeout, self.max_joint = query_timeout, max_joint
         self.allow_updates = False                    # SPARQL updates (linkkb serve --allow-updates)
+        self.allow_drop_all = False                   # DROP ALL / CLEAR ALL among them (--allow-drop-all)
         self.write_lock = threading.RLock()
         # Oxigraph gives readers a consistent snapshot; rdflib's store is not thread-safe
         self.read_lock = _NoLock() if kb.store.capabilities.snapshot_reads else self.write_lock

@@ -3,6 +3,8 @@
 - ``OPTIONS PATH`` answers 204 with ``Allow`` listing every method some route serves at PATH
   (GET, POST, ...; OPTIONS itself), 404 for a path no route serves. It needs no token,
   so browsers can ask before they send one.
+- ``HEAD PATH`` is answered for every path with a GET route: the GET answer's status and headers
+  (``Content-Length`` included), without its body.
 - A 405 answer gets the same complete ``Allow`` (Starlette names only the first route that matched
   the path, so ``GET`` and ``POST`` routes of one path hid each other).
 - CORS is off by default: no ``Access-Control-*`` header is ever sent. ``linkkb serve --cors ORIGIN``
@@ -40,6 +42,8 @@ def allowed_methods(routes: Iterable[Any], path: str) -> list[str]:
     if not methods:
         return []
     methods.add("OPTIONS")
+    if "GET" in methods:
+        methods.add("HEAD")                 # answered by OptionsAndCors from the GET route
     order = ["GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"]
     return sorted(methods, key=lambda m: order.index(m) if m in order else len(order))
 
@@ -74,7 +78,15 @@ class OptionsAndCors:
                         "headers": extra + [(b"content-length", b"0")]})
             return await send({"type": "http.response.body", "body": b""})
 
+        head = scope["method"] == "HEAD" and "GET" in allow
+        if head:                            # HEAD: the GET answer's status and headers, no body
+            scope = {**scope, "method": "GET"}
+
         async def patched(message: dict) -> None:
+            if head and message["type"] == "http.response.body":
+                if message.get("more_body", False):
+                    return
+                message = {"type": "http.response.body", "body": b"", "more_body": False}
             if message["type"] == "http.response.start":
                 out = [(k, v) for k, v in message.get("headers", [])
                        if not (message["status"] == 405 and k.lower() == b"allow")]

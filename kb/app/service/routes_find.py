@@ -26,7 +26,8 @@ ServiceDep = Annotated[Service, Depends(get_service)]
 class FindRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    description: Union[StrictStr, dict[StrictStr, Any]] = Field(..., description="words, role=value pairs or a dict")
+    description: Union[StrictStr, dict[StrictStr, Any]] = Field(..., description="words, role=value pairs or a dict",
+                                                                examples=["class=cup"])
     at: Optional[StrictStr] = Field(None, description="ISO-8601 time (default: the KB's latest sighting)")
     reasoner: Optional[StrictStr] = Field(None, description="static reasoner for the habits (default: the "
                                                             "KB's stored static model, else cooccur)")

@@ -32,9 +32,19 @@ BODY = {"requestBody": {"required": False, "content": {
                                          "using-named-graph-uri": GRAPHS}}}}}}
 
 
-@router.api_route("/sparql", methods=["GET", "POST"], response_class=Response, openapi_extra=BODY,
-                  responses={**RESULTS, 204: {"description": "the update was applied"},
-                             **errors(400, 401, 403, 406, 413, 415, 503, by_reference=True)})
-async def sparql(request: Request, service: ServiceDep) -> Response:
-    """A SPARQL query (GET ``?query=`` or POST) or update (POST), as the SPARQL 1.1 Protocol says."""
+RESPONSES = {**RESULTS, **errors(400, 401, 406, 413, 415, 503, by_reference=True)}
+
+
+@router.get("/sparql", response_class=Response, operation_id="sparql_query",
+            responses={**RESPONSES, 200: {**RESULTS[200], "description": RESULTS[200]["description"] + "; without a "
+                                          "query: the SPARQL 1.1 Service Description of this endpoint"}})
+async def sparql_get(request: Request, service: ServiceDep) -> Response:
+    """A SPARQL query by ``GET ?query=`` (without one: the endpoint's service description)."""
+    return await handle(request, service)
+
+
+@router.post("/sparql", response_class=Response, openapi_extra=BODY, operation_id="sparql_query_or_update",
+             responses={**RESPONSES, 204: {"description": "the update was applied"}, **errors(403, by_reference=True)})
+async def sparql_post(request: Request, service: ServiceDep) -> Response:
+    """A SPARQL query or update by POST, as the SPARQL 1.1 Protocol says."""
     return await handle(request, service)

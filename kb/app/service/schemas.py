@@ -30,7 +30,8 @@ class ErrorOut(BaseModel):
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")           # a misspelt field is a 422 naming it
+    # a misspelt field is a 422 naming it; so are NaN and Infinity (json.loads reads them, JSON has none)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class ObservationIn(_Strict):
@@ -69,6 +70,9 @@ class ObservationList(BaseModel):
 
 
 class AskRequest(_Strict):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, json_schema_extra={"examples": [
+        {"known": {"class": "cup", "material": "glass"}, "target": "color"},
+        {"command": "where is the wet glass cup?"}]})   # whole requests: command and known/target exclude each other
     known: Optional[Known] = Field(None, description="known evidence", examples=[{"class": "cup", "material": "glass"}])
     target: Optional[Union[StrictStr, List[StrictStr]]] = Field(None, description="target role(s); several give a joint answer",
                                                     examples=["color"])
@@ -140,7 +144,8 @@ class TrainResponse(BaseModel):
 
 class ReloadRequest(_Strict):
     reasoner: Optional[StrictStr] = None
-    model_dir: Optional[StrictStr] = Field(None, description="a model folder inside the KB folder's models/ "
+    model_dir: Optional[StrictStr] = Field(None, max_length=1024, description="a model folder inside the KB "
+                                           "folder's models/ "
                                            "(default: the KB folder's stored model of the reasoner)")
 
 

@@ -178,11 +178,16 @@ async def handle(request: Request, service: Any) -> Response:
     from starlette.concurrency import run_in_threadpool
 
     try:
+        if request.method == "GET" and not request.scope.get("query_string"):
+            from linkkb.app.service.service_description import describe
+
+            return describe(endpoint_iri(request), service, request.headers.get("accept", ""))
         kind, text, params = await read_request(request)
         if kind == "update":
             if not getattr(service, "allow_updates", False) or not service.token:
                 raise ProtocolError(403, "this service accepts no SPARQL update: start it with --allow-updates "
                                          "and --token TOKEN, and send 'Authorization: Bearer TOKEN'", "update")
+            check_emptying(text, getattr(service, "allow_drop_all", False))
             await run_in_threadpool(_update, service, text, params, endpoint_iri(request))
             return Response(status_code=204)
         limit = time_limit(params, request.headers, service.query_timeout)
@@ -190,6 +195,19 @@ async def handle(request: Request, service: Any) -> Response:
         return await answer_query(service, query)
     except ServiceError as e:
         return _error(e)
+
+
+def check_emptying(update: str, allowed: bool) -> None:
+    """403 for ``DROP ALL`` / ``CLEAR ALL`` (``SILENT`` or not) unless the service was started with
+    ``--allow-drop-all``: one word would empty the robot's memory, observations and predictions."""
+    from linkkb.sparql.guard import keywords
+
+    words = [w for w in keywords(update) if w != "SILENT"]
+    for first, second in zip(words, words[1:]):
+        if first in ("DROP", "CLEAR") and second == "ALL" and not allowed:
+            raise ProtocolError(403, f"{first} ALL would empty the KB (every observation and prediction); this "
+                                     "service refuses it unless started with --allow-drop-all. Remove what you "
+                                     "mean by name (DROP GRAPH <...>, DELETE WHERE { ... })", "update")
 
 
 def time_limit(params: dict[str, list[str]], headers: Any, server_limit: float) -> float:
