@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import json
 import os
-import threading
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -165,7 +164,6 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
     async def lifespan(app: FastAPI):
         service.batcher = AskBatcher(service)
         service.batcher.start()
-        threading.Thread(target=_load_reasoner_list, name="linkkb-warm", daemon=True).start()
         yield
         await service.batcher.stop()
         service.queries.shutdown()
@@ -182,17 +180,6 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
         app.include_router(module.router)
     routes_console.install(app)                 # the console page at / and its read-only endpoints
     return app
-
-
-def _load_reasoner_list() -> None:
-    """Import every registered reasoner once at start (``GET /reasoners`` lists what loads, and the
-    first import of torch alone takes seconds), so that no request pays for it."""
-    from linkkb.reasoners.registry import available
-
-    try:
-        available()
-    except Exception:  # noqa: BLE001 - GET /reasoners reports the same failure itself
-        pass
 
 
 def _declare_bearer(app: FastAPI) -> None:

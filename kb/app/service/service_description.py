@@ -45,20 +45,17 @@ def description_triples(endpoint: str, updates: bool, graphs: list[str]) -> list
     return out
 
 
-def describe(endpoint: str, service: Any, accept: str) -> Response:
-    """The description of ``service``'s endpoint at ``endpoint``, negotiated by ``accept``."""
+def describe(endpoint: str, updates: bool, fmt: str) -> Response:
+    """The description of the endpoint at ``endpoint`` in format ``fmt`` (a key of
+    :data:`linkkb.sparql.results.GRAPH_FORMATS`, negotiated by the caller)."""
     import pyoxigraph as ox
 
-    from linkkb.app.service.sparql_protocol import negotiate_formats
     from linkkb.sparql.results import GRAPH_FORMATS, prefixes
 
-    formats = {k: getattr(ox.RdfFormat, a).media_type for k, a in GRAPH_FORMATS.items()}
-    preferred = accept if accept.strip() and accept.strip() != "*/*" else "text/turtle"
-    fmt = negotiate_formats(preferred, formats, graph=True)
     rformat = getattr(ox.RdfFormat, GRAPH_FORMATS[fmt])
-    graphs = [ns.OBSERVED_GRAPH, ns.PREDICTED_GRAPH]
-    triples: Any = description_triples(endpoint, bool(service.allow_updates and service.token), graphs)
+    triples: Any = description_triples(endpoint, updates, [ns.OBSERVED_GRAPH, ns.PREDICTED_GRAPH])
     if rformat.supports_datasets:
         triples = [ox.Quad(t.subject, t.predicate, t.object, ox.DefaultGraph()) for t in triples]
     kw = {"prefixes": {"sd": SD, "formats": FORMATS, **prefixes()}} if fmt in ("ttl", "trig") else {}
-    return Response(ox.serialize(triples, format=rformat, **kw), media_type=formats[fmt], headers={"Vary": "Accept"})
+    return Response(ox.serialize(triples, format=rformat, **kw), media_type=rformat.media_type,
+                    headers={"Vary": "Accept"})

@@ -179,9 +179,7 @@ async def handle(request: Request, service: Any) -> Response:
 
     try:
         if request.method == "GET" and not request.scope.get("query_string"):
-            from linkkb.app.service.service_description import describe
-
-            return describe(endpoint_iri(request), service, request.headers.get("accept", ""))
+            return _description(request, service)
         kind, text, params = await read_request(request)
         if kind == "update":
             if not getattr(service, "allow_updates", False) or not service.token:
@@ -195,6 +193,19 @@ async def handle(request: Request, service: Any) -> Response:
         return await answer_query(service, query)
     except ServiceError as e:
         return _error(e)
+
+
+def _description(request: Request, service: Any) -> Response:
+    """The endpoint's SPARQL 1.1 Service Description (Turtle unless ``Accept`` asks for another graph format)."""
+    import pyoxigraph as ox
+
+    from linkkb.app.service.service_description import describe
+    from linkkb.sparql.results import GRAPH_FORMATS
+
+    accept = request.headers.get("accept", "").strip()
+    formats = {k: getattr(ox.RdfFormat, a).media_type for k, a in GRAPH_FORMATS.items()}
+    fmt = negotiate_formats(accept if accept and accept != "*/*" else "text/turtle", formats, graph=True)
+    return describe(endpoint_iri(request), bool(getattr(service, "allow_updates", False) and service.token), fmt)
 
 
 def check_emptying(update: str, allowed: bool) -> None:
