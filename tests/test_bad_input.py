@@ -167,7 +167,7 @@ def test_sparql_times_out(kbdir):
     with KnowledgeBase(path=kbdir, read_only=True) as kb:      # in this process: the abandoned query
         with pytest.raises(QueryError, match="longer than 0.05 s"):   # finishes on its own in about 1 s
             kb.sparql(SHORTER, timeout=0.05)
-        assert kb.sparql(SHORTER, timeout=60)[0]["n"] == 65 ** 3 * 9   # and the KB still answers
+        assert kb.sparql(SHORTER, timeout=60)[0]["n"] == kb.store.count() ** 3 * 9   # and the KB still answers
 
 
 def _wait_until_open(pid: int, folder: Path, timeout: float = 60.0) -> None:
