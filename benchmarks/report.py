@@ -30,6 +30,7 @@ from pathlib import Path
 import report_worlds  # noqa: F401  (registers the sections on the generated worlds)
 import report_memory  # noqa: F401  (registers the section on object memory in a new process)
 import report_warehouse  # noqa: F401  (registers the section on the warehouse domain)
+import report_sparql_speed  # noqa: F401  (registers the section on SPARQL beside oxigraph serve)
 from report_common import (DOCS, IMG, MARKER, RESULTS, ROOT, SECTIONS, first_table, markdown, mean, row, secs,
                            section, table_starting, text_tables)
 

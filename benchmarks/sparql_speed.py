@@ -59,7 +59,10 @@ def load(clients: int, seconds: float, request) -> dict:
             barrier.wait()
             while time.perf_counter() < stop_at[0]:
                 t0 = time.perf_counter()
-                ok = request(c, i)
+                try:
+                    ok = request(c, i)
+                except httpx.HTTPError:
+                    ok = False
                 lat[i].append(time.perf_counter() - t0)
                 errors[0] += not ok
 
@@ -72,7 +75,7 @@ def load(clients: int, seconds: float, request) -> dict:
     for t in threads:
         t.join()
     wall = time.perf_counter() - t0
-    ms = np.array([x for xs in lat for x in xs]) * 1000
+    ms = np.array([x for xs in lat for x in xs] or [float("nan")]) * 1000
     return {"n": len(ms), "rate": len(ms) / wall, "p50": float(np.percentile(ms, 50)),
             "p99": float(np.percentile(ms, 99)), "errors": errors[0]}
 
@@ -109,17 +112,23 @@ def slow_burst(base: str, pid: int, n: int, qs: list[dict], reasoner: str, limit
 
     def slow() -> None:
         t0 = time.perf_counter()
-        r = httpx.get(base + "/sparql", params={"query": CARTESIAN, "timeout": str(limit)}, timeout=600)
-        statuses.append((r.status_code, time.perf_counter() - t0, r.headers.get("retry-after", "")))
+        try:
+            r = httpx.get(base + "/sparql", params={"query": CARTESIAN, "timeout": str(limit)}, timeout=600)
+            statuses.append((r.status_code, time.perf_counter() - t0, r.headers.get("retry-after", "")))
+        except httpx.HTTPError as e:
+            statuses.append((type(e).__name__, time.perf_counter() - t0, ""))
 
     def watch() -> None:
         while not done.is_set():
             try:
-                peak["processes"] = max(peak["processes"], len(server.children(recursive=True)))
+                children = server.children(recursive=True)
+                live = [p for p in children if p.status() != psutil.STATUS_ZOMBIE]    # killed, not yet reaped: none
+                peak["processes"] = max(peak["processes"], len(live))
+                peak["with_zombies"] = max(peak.get("with_zombies", 0), len(children))
                 names = [t for t in server.threads()]
                 peak["threads"] = max(peak["threads"], len(names))
             except psutil.NoSuchProcess:
-                return
+                pass
             time.sleep(0.05)
 
     watcher = threading.Thread(target=watch)
@@ -138,9 +147,10 @@ def slow_burst(base: str, pid: int, n: int, qs: list[dict], reasoner: str, limit
     time.sleep(1.0)
     after = sum(sum(p.cpu_times()[:2]) for p in [server, *server.children(recursive=True)])
     codes = [s for s, _, _ in statuses]
-    return {"queries": n, "status_503": codes.count(503), "other_status": sorted(set(codes) - {503}),
+    alive = httpx.get(base + "/health", timeout=30).status_code == 200
+    return {"alive_after": alive, "queries": n, "status_503": codes.count(503), "other_status": sorted(map(str, set(codes) - {503})),
             "at_once": sum(1 for s, t, ra in statuses if s == 503 and ra), "retry_after": sorted({ra for *_, ra in statuses}),
-            "slowest_s": max(t for _, t, _ in statuses), "peak_worker_processes": peak["processes"],
+            "slowest_s": max(t for _, t, _ in statuses), "peak_worker_processes": peak["processes"], "peak_with_zombies": peak.get("with_zombies", 0),
             "peak_threads": peak["threads"], "ask_p99_ms": asks["p99"], "ask_p50_ms": asks["p50"], "asks": asks["n"],
             "processes_left": len(server.children(recursive=True)),
             "cpu_percent_after": round(100 * (after - before) / (time.perf_counter() - w0), 1)}
