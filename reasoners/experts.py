@@ -9,8 +9,8 @@ answers some queries better, a little of it in the mix helps (DEV: experiments/l
 network is trained and calibrated, each expert is fitted on the same training and validation data,
 and the weights are chosen on a grid (steps of 0.1, the experts together at most 0.8) by the
 validation missing-one NLL. The experts are kept only when that NLL is at least ``EXPERT_MARGIN``
-below the network's own: a smaller gain on 15% of the objects is noise (household: gains of 0.06% and
-0.35% cost test MRR). An expert with weight 0 is dropped.
+below the network's own: a smaller gain on 15% of the objects is noise that costs test MRR (the DEV
+runs: experiments/README.md). An expert with weight 0 is dropped.
 
 The experts' arrays are saved in the reasoner's own safetensors under ``expert.<name>.`` (and
 ``expert.weights``), so a model folder stays one network, one file. ``load_experts`` rebuilds them for
@@ -39,10 +39,9 @@ WEIGHT_STEP, MAX_WEIGHT = 0.1, 0.8
 #: tables that 20,000 rows estimate as well (every world measured so far has fewer than 3,000)
 EXPERT_MAX_ROWS = 20_000
 #: the experts' own config, over their defaults. logreg as an expert trains one L2 and stops after 3
-#: flat validations: on DEV 0-9 and household its validation MRR peaks at the first or second
-#: validation whatever the L2, so the L2 search and the longer patience gave the same test MRR (mean
-#: 0.7414 against 0.7408 with the search) in a third of the time (household: 2.4 s against 6.8 s;
-#: experiments/expert-logreg-config-dev.txt). ``logreg`` on its own keeps its L2 search.
+#: flat validations: its validation MRR peaks at the first or second validation whatever the L2, so
+#: the L2 search and the longer patience give the same test MRR in a third of the time
+#: (experiments/expert-logreg-config-dev.txt). ``logreg`` on its own keeps its L2 search.
 EXPERT_CONFIG: dict[str, dict[str, Any]] = {"logreg": {"search": {}, "l2": 1e-5, "patience": 3}}
 
 Experts = list[tuple[Reasoner, float]]

@@ -51,8 +51,8 @@ class LatentClass(Reasoner):
         return {"components": 16, "alpha": 0.5,
                 "search": {"components": [8, 16, 32, 64, 128], "alpha": [0.1, 0.5]},   # chosen on valid NLL
                 "restarts": 3, "max_iter": 200, "tol": 1e-6,
-                "combine": "average"}       # of the restarts: "best" likelihood, or "average" (one mixture of all;
-                                            # DEV 0-9: mean ratio 0.872 -> 0.876, min 0.583 -> 0.606)
+                "combine": "average"}       # of the restarts: "best" likelihood, or "average" (one mixture of
+                                            # all; better on DEV: experiments/lca-variants-dev.txt)
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)

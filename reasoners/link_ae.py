@@ -112,7 +112,7 @@ class LinkAE(TorchReasoner):
                 "linear": False,            # add a log-linear path (b + x A) to the logits
                 "class_level": 0.0,         # weight of each class-level example (LINK's augment_class_level; 0: none)
                 "object_weight": 0.0,       # rows weigh (1 / rows of their object) ** this (1: every object alike)
-                "expert": "lca+logreg"}     # experts mixed in, weights on valid NLL (experts.py; DEV: +0.005 median)
+                "expert": "lca+logreg"}     # experts mixed in, weights on valid NLL (experts.py; chosen on DEV)
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)

@@ -122,16 +122,16 @@ class LinkAR(TorchReasoner):
                 "lr": 2e-3, "batch_size": 128,
                 "ema": 0.95,                # validate and keep averaged weights: 15 valid objects are noisy
                 # length in steps (household: ~16 steps an epoch); 320 steps (the old 20 epochs)
-                # undertrained dev world 4 (ratio 0.866; patience 10 and 1200 steps: 0.959)
+                # undertrained a DEV world that 1000 steps with patience learn (experiments/README.md)
                 "max_steps": 1000, "eval_steps": 16, "patience": 8,
                 "orders_per_epoch": 2,      # each observation is seen under that many random orders an epoch
                 "linear": False,            # add a log-linear path (b + x A) to the logits
                 "class_level": 0.0,         # > 0: add one {class, value} row per pair seen in training (LINK's
                                             # augment_class_level, in the autoregressive form)
-                "expert": "lca+logreg",     # experts mixed in, weights on valid NLL (experts.py; DEV: +0.008 median)
+                "expert": "lca+logreg",     # experts mixed in, weights on valid NLL (experts.py; chosen on DEV)
                 "predict_tail": 1.0}        # train the factors of the last this fraction of each order;
-                # 0.5 (XLNet's partial prediction) reached 0.964 on dev world 4 in 570 steps, but
-                # then one known of an xor decides the answer (0.99 sure): small contexts untrained
+                # 0.5 (XLNet's partial prediction) learns faster, but then one known value of an xor
+                # decides the answer near-certainly: small contexts stay untrained
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)

@@ -17,8 +17,8 @@ _BLAS = None             # threadpoolctl's controller, found once per process
 
 def blas_threads(threads: int) -> contextlib.AbstractContextManager:
     """Run numpy's BLAS with ``threads`` threads (0: as it is), as ``training.num_threads`` does for
-    torch (the reasoners' ``threads`` config). On the shared 2-core VM OpenBLAS's own two threads made
-    300 LINK-AE queries 20x slower than one thread (0.30 s against 0.015 s)."""
+    torch (the reasoners' ``threads`` config): on a shared small machine OpenBLAS's own threads make
+    the small batches of an answer many times slower than one thread."""
     global _BLAS
     if threads <= 0:
         return contextlib.nullcontext()

@@ -166,8 +166,7 @@ class TorchReasoner(Reasoner):
         """Temperatures per target role from the validation missing-one queries: ``"role"`` one T
         per role (the roles' confidence differs: one shared T fitted to nearly deterministic roles
         sharpens the pure-noise ones too; shrunk toward the global T when ``n_objects``, the validation
-        objects, are few), ``"global"`` one T for all (logreg, household seed 0:
-        test ECE 0.041 / NLL 0.890 global, 0.057 / 0.896 per role, 0.091 / 0.938 uncalibrated)."""
+        objects, are few), ``"global"`` one T for all (logreg's default)."""
         R, true = self.schema.n_roles, torch.from_numpy(ev.true)
         with torch.inference_mode():
             logits = self._batched_logits(None, known, target)

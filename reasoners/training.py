@@ -278,8 +278,8 @@ def successive_halving(candidates: Sequence[dict[str, Any]], start: Callable[[di
 
 # ---- calibration ----------------------------------------------------------------------------------
 #: Temperature range. Sharpening is bounded at 0.3: a role that validation (~15 objects) predicts
-#: almost perfectly would otherwise get T -> 0 and near-certain wrong answers on new objects (logreg,
-#: household: test NLL 1.10 with T down to 0.05, against 0.94 uncalibrated).
+#: almost perfectly would otherwise get T -> 0 and near-certain wrong answers on new objects, a test
+#: NLL worse than no calibration at all.
 T_MIN, T_MAX = 0.3, 20.0
 def fit_temperature(logits: Tensor, cand: Tensor, true: Tensor, grid: Sequence[float] | None = None) -> tuple[float, float, float]:
     """Temperature T minimising the mean NLL of ``softmax(logits / T)`` over candidates on validation.
@@ -332,7 +332,7 @@ def fit_role_temperatures(logits: Tensor, cand: Tensor, true: Tensor, role: Tens
     validation queries come from a few objects (5-30 in a generated world), so its own T is noisy:
     with ``n_objects`` given, ``log T_role`` is shrunk toward the global ``log T`` by
     ``n_objects / (n_objects + prior_objects)``, the weight a role's estimate earns with more objects
-    (DEV worlds 0-9: test ECE median 5.1% -> 4.2% for link-ae, 5.3% -> 4.2% link-ar, NLL unchanged;
+    (it lowers the test ECE of the networks on DEV and leaves the NLL as it was:
     experiments/calibration-dev.md)."""
     t_all, _, _ = fit_temperature(logits, cand, true) if len(true) else (1.0, 0.0, 0.0)
     temps = np.ones(n_roles)

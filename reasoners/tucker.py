@@ -199,7 +199,6 @@ class _TuckERBase(TorchReasoner):
         return {**LOOP_DEFAULTS, **CORE_DEFAULTS,
                 # validate every 100 steps (the old loop's 10 epochs of TuckER+ on the household
                 # world); every 10 steps made patience 5 stop TuckER+ after ~50 steps, undertrained
-                # (dev worlds 2 / 8: MRR/bayes 0.670 / 0.737 -> 0.905 / 0.939; tucker 0.897 / 0.826)
                 "max_steps": 20000, "eval_steps": 100, "patience": 5,
                 "targets": "frequency",     # soft 1-N targets P(tail | head, rel): counts matter with noise
                 "alpha": 1.0}               # add-alpha smoothing of the prior fallback
