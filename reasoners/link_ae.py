@@ -49,7 +49,8 @@ from torch.nn import functional as F
 
 from linkkb.ontology import Dataset, ModelError, Schema
 
-from .torch_base import LOOP_DEFAULTS, TorchReasoner
+from .loop_config import LOOP_DEFAULTS
+from .torch_base import TorchReasoner
 from .simple import class_role_id
 from .torch_util import (Block, candidate_softmax_loss, class_level_examples, index_batches, known_mask,
                          masked_examples, masked_tensors, object_weights)
@@ -111,7 +112,7 @@ class LinkAE(TorchReasoner):
                 "linear": False,            # add a log-linear path (b + x A) to the logits
                 "class_level": 0.0,         # weight of each class-level example (LINK's augment_class_level; 0: none)
                 "object_weight": 0.0,       # rows weigh (1 / rows of their object) ** this (1: every object alike)
-                "expert": "lca+logreg"}     # experts mixed in, weights on valid NLL (experts.py; DEV: +0.005 median)
+                "expert": "lca+logreg"}     # experts mixed in, weights on valid NLL (experts.py; chosen on DEV)
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
