@@ -22,8 +22,8 @@ The winner has the best validation MRR; the blend is taken instead when its MRR 
 time budget: ``budget`` is a multiple of what ``link-ar`` (its network and experts) took to train,
 ``budget_s`` an absolute cap in seconds (0: none); ``overrides`` maps a candidate to config keys of
 its own (``{"link-ar": {"d_model": 64}}``); a network that would not finish within the budget
-(judged by the ``link-ar`` network's time) is skipped, and the budget left is passed to each
-network's own ``budget_s`` so it stops in time. Every skip is recorded.
+(judged by the ``link-ar`` network's time times ``COST``) is skipped, and the budget left is passed
+to each network's own ``budget_s`` so it stops in time. Every skip is recorded.
 
 The stored model is the chosen members and their per-role weights: each member's arrays under
 ``m<i>.`` in one ``weights.safetensors``, their names and configs, the choice and the validation
@@ -47,6 +47,10 @@ from .base import Reasoner, normalise_rows, split_off_valid
 CANDIDATES = ("lca", "logreg", "link-ar", "link-ae", "link-ae-paper")
 NETWORKS = ("link-ar", "link-ae", "link-ae-paper")
 WITH_EXPERTS = ("link-ar", "link-ae")         # whose defaults mix lca + logreg in
+#: a network's training time as a multiple of the link-ar network's, to judge whether it fits the
+#: budget before it starts (a network overruns its own ``budget_s`` by up to one validation period);
+#: from the side-by-side training times that benchmarks/auto_select.py records (docs/worlds.md)
+COST = {"link-ar": 1.0, "link-ae": 0.8, "link-ae-paper": 2.5}
 
 
 class Auto(Reasoner):
@@ -127,7 +131,7 @@ class Auto(Reasoner):
             if "link-ar" in seconds and self.config["budget"]:
                 limit = min(cap, float(self.config["budget"]) * (seconds["link-ar"] + seconds.get("lca", 0.0)
                                                                 + seconds.get("logreg", 0.0)))
-            estimate = seconds.get("link-ar", 0.0) if n in NETWORKS else 0.0
+            estimate = COST[n] * seconds.get("link-ar", 0.0) if n in NETWORKS else 0.0
             if n != "link-ar" and elapsed + estimate > limit:
                 skipped[n] = f"time budget: {elapsed:.0f} s spent, about {estimate:.0f} s more, limit {limit:.0f} s"
                 continue
