@@ -38,7 +38,8 @@ from linkkb.ontology import Dataset, ModelError, Schema
 
 from .metrics import realistic_rank
 from .simple import class_role_id, marginal_counts
-from .torch_base import LOOP_DEFAULTS, TorchReasoner
+from .loop_config import LOOP_DEFAULTS
+from .torch_base import TorchReasoner
 from .torch_util import minibatches
 from . import training
 
@@ -198,7 +199,6 @@ class _TuckERBase(TorchReasoner):
         return {**LOOP_DEFAULTS, **CORE_DEFAULTS,
                 # validate every 100 steps (the old loop's 10 epochs of TuckER+ on the household
                 # world); every 10 steps made patience 5 stop TuckER+ after ~50 steps, undertrained
-                # (dev worlds 2 / 8: MRR/bayes 0.670 / 0.737 -> 0.905 / 0.939; tucker 0.897 / 0.826)
                 "max_steps": 20000, "eval_steps": 100, "patience": 5,
                 "targets": "frequency",     # soft 1-N targets P(tail | head, rel): counts matter with noise
                 "alpha": 1.0}               # add-alpha smoothing of the prior fallback
