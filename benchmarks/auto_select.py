@@ -110,13 +110,18 @@ def summary(files: list[str]) -> str:
             vals = [res[row][key] / res["bayes"][key] for res in per_world[w] if row in res]
             return statistics.fmean(vals) if vals else float("nan")
 
+        def med(xs: list[float]) -> float:        # over the worlds where the row ran (a skip is no number)
+            xs = [x for x in xs if x == x]
+            return statistics.median(xs) if xs else float("nan")
+
         worlds = sorted(per_world, key=lambda w: int(w.split("-")[1]))
         rows = []
         for row in ROWS:
             mrr = [mean(w, row, "mrr") for w in worlds]
             nll = [mean(w, row, "nll") for w in worlds]
-            rows.append([row, f"{statistics.median(mrr):.3f}", f"{min(mrr):.3f}", f"{statistics.median(nll):.3f}"])
-        single = {row: statistics.median([mean(w, row, "mrr") for w in worlds]) for row in ROWS[:5]}
+            rows.append([row, f"{med(mrr):.3f}", f"{min(x for x in mrr if x == x):.3f}", f"{med(nll):.3f}",
+                         sum(x == x for x in mrr)])
+        single = {row: med([mean(w, row, "mrr") for w in worlds]) for row in ROWS[:5]}
         best = max(single, key=single.get)
         auto = [mean(w, "auto", "mrr") for w in worlds]
         paper = [mean(w, "link-ae-paper", "mrr") for w in worlds]
@@ -125,10 +130,10 @@ def summary(files: list[str]) -> str:
         n_runs = sum(len(per_world[w]) for w in worlds)
         head = (f"{gen}: {len(worlds)} TEST worlds ({', '.join(worlds)}), split seeds {seeds} "
                 f"({n_runs} runs); missing-one, filtered, realistic rank; each world the mean over its seeds")
-        parts.append(head + "\n" + table(rows, ["row", "median MRR/bayes", "min", "median NLL/bayes"])
-                     + f"\nauto - best single ({best}): {statistics.median(auto) - single[best]:+.3f} median MRR/bayes"
-                     + f"\nauto - logreg: {statistics.median(auto) - statistics.median(lr):+.3f}; auto >= link-ae-paper "
-                       f"on {sum(a >= p for a, p in zip(auto, paper))} of {len(worlds)} worlds"
+        parts.append(head + "\n" + table(rows, ["row", "median MRR/bayes", "min", "median NLL/bayes", "worlds"])
+                     + f"\nauto - best single ({best}): {med(auto) - single[best]:+.3f} median MRR/bayes"
+                     + f"\nauto - logreg: {med(auto) - med(lr):+.3f}; auto >= link-ae-paper on "
+                       f"{sum(a >= p for a, p in zip(auto, paper) if p == p)} of {sum(p == p for p in paper)} worlds"
                      + f"\nchoices: " + ", ".join(f"{c} {choices.count(c)}" for c in sorted(set(choices))))
     return "\n\n".join(parts)
 

@@ -23,8 +23,8 @@ def auto_test(results: Path) -> str:
             for w, r in run.get("worlds", {}).items():
                 b = r["bayes"]
                 rows.append([w, f"{run['seed']}", r["choice"]]
-                            + [f"{r[n]['mrr'] / b['mrr']:.3f}" for n in ROWS]
-                            + [f"{r[n]['nll'] / b['nll']:.2f}" for n in ("link-ar", "blend", "auto")]
+                            + [f"{r[n]['mrr'] / b['mrr']:.3f}" if n in r else "skipped" for n in ROWS]
+                            + [f"{r[n]['nll'] / b['nll']:.2f}" if n in r else "-" for n in ("link-ar", "blend", "auto")]
                             + [f"{r['auto_s']:.0f}"])
     return markdown(["world", "seed", "auto chose"] + [f"{n} MRR/bayes" for n in ROWS]
                     + ["link-ar NLL/bayes", "blend NLL/bayes", "auto NLL/bayes", "auto train s"], rows)
