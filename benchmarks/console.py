@@ -6,8 +6,9 @@ world). Debian's Chromium, headless, driven by Selenium; times from the page's o
     .venv/bin/python benchmarks/console.py                       # 1,000 objects -> docs/results/console.json
     .venv/bin/python benchmarks/console.py --screenshots docs/img # and a screenshot of each view
 
-Cold: the first load once the server answers /health (the object index may still be building, and
-the object memory is fitted on the first predicted-place request); warm: later full loads.
+First load: the first page load after the server started and answered ``/console/status`` (which
+builds the object index: one read of every observation, timed here as ``index_s``); the object
+memory is fitted on that load's predicted-place request. Warm: later full loads.
 """
 
 from __future__ import annotations
@@ -143,6 +144,22 @@ def screenshots(driver, base: str, folder: Path, object_id: str) -> list[str]:
     return saved
 
 
+def shots_only(folder: Path, out: Path, port: int, work: Path) -> int:
+    proc = serve(folder, port)
+    base = f"http://127.0.0.1:{port}"
+    driver = chromium(work / "profile")
+    try:
+        driver.get(base + "/health")
+        driver.execute_script("localStorage.setItem('linkkb-console-token', arguments[0])", TOKEN)
+        for path in screenshots(driver, base, out, "7"):
+            print(path)
+    finally:
+        driver.quit()
+        proc.kill()
+        proc.wait()
+    return 0
+
+
 def summary(values: list[float]) -> dict:
     return {"median": statistics.median(values), "min": min(values), "max": max(values), "n": len(values)}
 
@@ -156,13 +173,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--port", type=int, default=8791)
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "console.json")
     p.add_argument("--screenshots", type=Path, default=None, help="save a screenshot of each view here")
+    p.add_argument("--reuse", type=Path, default=None, metavar="KB",
+                   help="time this KB folder (one an earlier run built) instead of building one")
+    p.add_argument("--shots-only", type=Path, default=None, metavar="KB",
+                   help="only the screenshots, of this KB folder (no timing, no JSON)")
     args = p.parse_args(argv)
     work = Path(tempfile.mkdtemp(prefix="linkkb-console-bench-"))
+    if args.shots_only:
+        return shots_only(args.shots_only, args.screenshots or ROOT / "docs" / "img", args.port, work)
     t0 = time.perf_counter()
-    n_obs = build_kb(work / "kb", args.objects, args.seed)
-    print(f"KB: {args.objects} objects, {n_obs} observations ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
-    proc = serve(work / "kb", args.port)
+    folder = args.reuse or work / "kb"
+    if args.reuse is None:
+        build_kb(folder, args.objects, args.seed)
+    proc = serve(folder, args.port)
     base = f"http://127.0.0.1:{args.port}"
+    t1 = time.perf_counter()
+    counts = httpx.get(base + "/console/status", headers=AUTH, timeout=600).json()["counts"]
+    index_s = time.perf_counter() - t1
+    n_obs, args.objects = counts["observations"], counts["objects"]
+    print(f"KB: {args.objects} objects, {n_obs} observations ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     driver = chromium(work / "profile")
     try:
         driver.get(base + "/health")
@@ -184,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
         "objects": args.objects, "observations": n_obs, "seed": args.seed, "browser": f"chromium {version} headless",
         "machine": {"cores": os.cpu_count(), "python": platform.python_version(),
                     "note": "AMD EPYC VM, shared with other work (busy)"},
-        "cold": cold, "warm": {k: summary([w[k] for w in warm]) for k in ("list_drawn_ms", "predicted_drawn_ms")},
+        "index_s": index_s, "cold": cold, "warm": {k: summary([w[k] for w in warm]) for k in ("list_drawn_ms", "predicted_drawn_ms")},
         "asks": {kind: summary([a["ms"] for a in asks if a["kind"] == kind]) for kind in ("pairs", "words")},
         "ask_errors": sum(a["error"] for a in asks), "ask_runs": asks, "screenshots": shots,
         "targets": {"list_drawn_ms": 1000, "ask_drawn_ms": 200},

@@ -75,7 +75,7 @@ def visit(driver, server: str, view: str, token: str = TOKEN) -> None:
 
 
 def ask_place(server: str, at: str | None = None) -> dict:
-    body = {"object": "red-mug", "target": ["room", "location"], **({"at": at} if at else {})}
+    body = {"object": "red-mug", "target": ["room", "location"], "top_k": None, **({"at": at} if at else {})}
     r = httpx.post(server + "/ask", json=body, headers=AUTH, timeout=60)
     assert r.status_code == 200, r.text
     return r.json()
@@ -290,7 +290,7 @@ def test_the_console_on_the_warehouse_domain(tmp_path, driver, shots):
         driver.get(url + f"/#object/{oid}")
         bars = wait_for(driver, "#place figure:first-child .bar-row", count=2)
         assert "P(zone)" in driver.find_element(By.CSS_SELECTOR, "#place figure:first-child figcaption").text
-        joint = httpx.post(url + "/ask", json={"object": oid, "target": ["zone", "slot"]}, headers=AUTH, timeout=60).json()
+        joint = httpx.post(url + "/ask", json={"object": oid, "target": ["zone", "slot"], "top_k": None}, headers=AUTH, timeout=60).json()
         zones: dict[str, float] = {}
         for (zone, _), p in zip(joint["values"], joint["probabilities"]):
             zones[zone] = zones.get(zone, 0.0) + p

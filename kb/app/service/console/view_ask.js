@@ -73,7 +73,7 @@ async function ask(text, target, k, out, places) {
     return;
   }
   try {
-    const d = await call("/ask", { method: "POST", json: { ...body, top_k: 200 }, signal: controller.signal });
+    const d = await call("/ask", { method: "POST", json: { ...body, top_k: null }, signal: controller.signal });
     if (controller.signal.aborted) return;
     drawAnswer(out, d, body, k, places);
   } catch (e) {

@@ -113,7 +113,7 @@ export async function renderObject(main, [id], context) {
     show(out, el("p", { class: "muted", text: "Asking..." }));
     try {
       const when = at.value.trim();
-      const d = await call("/ask", { method: "POST", json: { object: id, target: roles, ...(when ? { at: when } : {}) } });
+      const d = await call("/ask", { method: "POST", json: { object: id, target: roles, top_k: null, ...(when ? { at: when } : {}) } });
       drawPlace(out, d, id, await context.loadReasoners());
     } catch (e) {
       show(out, errorBox(e));
