@@ -126,7 +126,40 @@ def count_observations(facts: "Facts") -> int:
 
 
 def stats(facts: "Facts") -> KBStats:
-    """Counts of observations, objects, triples, predictions, and per role."""
+    """Counts of observations, objects, triples, predictions, and per role: those an on-disk store
+    keeps when they hold (:mod:`linkkb.facts.counts`), else counted now (and kept)."""
+    from linkkb.facts import counts
+
+    kept = counts.load(facts.store)
+    if kept is not None:
+        return _kept_stats(facts, kept)
+    token = facts.store.write_token()
+    result = _counted(facts)
+    counts.save(facts.store, counts.as_counts(result), token)
+    return result
+
+
+def _kept_stats(facts: "Facts", kept: dict) -> KBStats:
+    g = f"<{ns.OBSERVED_GRAPH}>"
+    used = {str(r["p"]) for r in facts.store.query(f"SELECT ?p WHERE {{ VALUES ?p {{ "
+                                                    + " ".join(f"<{ns.role_iri(r.name)}>" for r in facts.schema.roles)
+                                                    + f" }} FILTER EXISTS {{ GRAPH {g} {{ ?s ?p ?v }} }} }}")}
+    values = {r.name: _values_used(facts, r) if ns.role_iri(r.name) in used else 0 for r in facts.schema.roles}
+    roles = [RoleStats(r.name, int(kept["roles"].get(r.name, 0)), values[r.name], len(r.values))
+             for r in facts.schema.roles]
+    return KBStats(kept["observations"], kept["objects"], kept["triples"], kept["observed_triples"],
+                   kept["predicted_triples"], kept["predictions"], facts.store.kind, facts.schema.name, roles)
+
+
+def _values_used(facts: "Facts", role) -> int:
+    """How many values of ``role`` some observation has (one index lookup per value of the schema)."""
+    iris = " ".join(f"<{iri}>" for iri in facts.encoder.value_iris[facts.schema.role_slice(role.name)])
+    rows = facts.store.query(f"SELECT (COUNT(?v) AS ?n) WHERE {{ VALUES ?v {{ {iris} }} FILTER EXISTS {{ GRAPH "
+                             f"<{ns.OBSERVED_GRAPH}> {{ ?s <{ns.role_iri(role.name)}> ?v }} }} }}")
+    return int(rows[0]["n"])
+
+
+def _counted(facts: "Facts") -> KBStats:
     store, g = facts.store, f"<{ns.OBSERVED_GRAPH}>"
     head = store.query(f"""SELECT (COUNT(DISTINCT ?s) AS ?n) (COUNT(DISTINCT ?obj) AS ?objects)
         WHERE {{ GRAPH {g} {{ ?s a lk:Observation ; lk:ofObject ?obj }} }}""")[0]

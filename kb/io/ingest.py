@@ -161,7 +161,10 @@ def ingest(facts: Facts, items: Iterable[Located], source: str | None = None, *,
     result.writer = "staged" if staged else "fresh" if fresh else "transaction"
     nodes: list[str] | None = [] if keep_nodes or result.writer == "transaction" else None
     new_runs: list[str] = []
-    text = _blocks(facts, it, source, skip_held, content_iris, extra_lines, result, nodes, new_runs)
+    from linkkb.facts.counts import Tally
+
+    tally = Tally.start(facts) if facts.path is not None else None
+    text = _blocks(facts, it, source, skip_held, content_iris, extra_lines, result, nodes, new_runs, tally)
     if facts.store.capabilities.bulk_load:     # the store parses with the GIL released
         from linkkb.io.prefetch import prefetched
 
@@ -175,6 +178,8 @@ def ingest(facts: Facts, items: Iterable[Located], source: str | None = None, *,
             _write_transaction(facts, text, nodes if nodes is not None else [], new_runs)
     finally:
         getattr(text, "close", lambda: None)()      # a failed or cancelled write stops the helper now
+    if tally is not None:
+        tally.finish()
     if nodes is not None and keep_nodes:
         result.nodes = nodes
     return result
@@ -254,8 +259,9 @@ def _validated(facts, chunk: list[Located], seen: set[str], content: ContentIRIs
 
 def _blocks(facts, it: Iterator[Located], source: str | None, skip_held: bool, content_iris: bool,
             extra_lines: Sequence[str], result: Ingested, nodes: list[str] | None,
-            new_runs: list[str]) -> Iterator[str]:
-    """The N-Quads text of the observations, one block per observation, then their run nodes."""
+            new_runs: list[str], tally=None) -> Iterator[str]:
+    """The N-Quads text of the observations, one block per observation, then their run nodes
+    (told to ``tally``, a :class:`linkkb.facts.counts.Tally`, when given)."""
     batch_run = Run(run_iri(source) if source else new_iri(ns.RUN_PREFIX + "observe-"), label=source or "observe")
     runs: dict[str, Run] = {}
     encode = facts.encoder.observation
@@ -270,6 +276,8 @@ def _blocks(facts, it: Iterator[Located], source: str | None, skip_held: bool, c
             result.announce = None
         if held and not skip_held:
             raise DataFormatError(f"observations already in the KB: {', '.join(sorted(held)[:3])}")
+        if tally is not None:
+            tally.chunk([observation_placement(o, runs, batch_run)[1] for o, _ in placed if o.iri not in held])
         for o, ids in placed:
             if o.iri in held:
                 result.skipped += 1
@@ -279,13 +287,22 @@ def _blocks(facts, it: Iterator[Located], source: str | None, skip_held: bool, c
             if nodes is not None:
                 nodes.append(node)
             result.added += 1
-            yield encode(node, ids, obj, o.instance_id, at, run.iri, o.extra)
+            block = encode(node, ids, obj, o.instance_id, at, run.iri, o.extra)
+            if tally is not None:
+                tally.observation(obj, ids, block)
+            yield block
     if not result.added:
         return
     for run in ([batch_run] if used_batch else []) + list(runs.values()):
-        if (run is batch_run and not source) or not exists_any(facts.store, run.iri):
+        new = (run is batch_run and not source) or not exists_any(facts.store, run.iri)
+        if new:
             new_runs.append(run.iri)
-        yield from run.lines(ns.OBSERVED_GRAPH)
+        for line in run.lines(ns.OBSERVED_GRAPH):
+            if new and tally is not None:
+                tally.written(line)
+            yield line
+    if extra_lines and tally is not None:
+        tally.valid = False                 # lines of another kind: count them again later
     yield from extra_lines
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import contextlib
 import io
 import itertools
+import uuid
 from pathlib import Path
 from typing import Any, BinaryIO, Callable, Iterable, Iterator, Sequence
 
@@ -184,6 +185,11 @@ class Store:
         """An in-memory copy of every quad, on which an update can be tried before it is made here."""
         raise NotImplementedError
 
+    def write_token(self) -> "str | None":
+        """For an on-disk store: a token each write changes first (see ``OxigraphStore``); None for
+        stores that others may write behind this process's back or that live in memory."""
+        return None
+
     def default_dataset(self) -> "list[str] | None":
         """The graphs to send as the dataset of a user query that names none, for a store whose
         default graph is not the union of its graphs; None (the default) where it is."""
@@ -232,6 +238,26 @@ def check_format(fmt: str) -> tuple[str, str, bool]:
 
 
 # ---- Oxigraph -----------------------------------------------------------------------------------
+#: A file in an on-disk store's folder that each write rewrites first (see ``write_token``).
+WRITE_TOKEN = "linkkb-write-token"
+
+
+class _PythonWriter:
+    """A file whose ``write`` is Python code: Oxigraph's writer calls it for each buffer, and the
+    interpreter runs signal handlers only between Python instructions, so a Ctrl-C during a long
+    dump acts at the next buffer instead of after the whole dump (the error it raises then
+    removes the temporary file)."""
+
+    def __init__(self, f: BinaryIO) -> None:
+        self._f = f
+
+    def write(self, data: bytes) -> int:
+        return self._f.write(data)
+
+    def flush(self) -> None:
+        self._f.flush()
+
+
 class _LineReader(io.RawIOBase):
     """A file-like view of an iterable of N-Quads text pieces, so a big batch streams into
     Oxigraph's parser without ever being held as one text (or one list of texts) in memory."""
@@ -300,6 +326,18 @@ class OxigraphStore(Store):
     def _writable(self) -> None:
         if self.read_only:
             raise StoreError(f"the store at {self.path} is open read-only")
+        if self.path is not None:       # before every write: the counts kept beside it are stale now
+            (Path(self.path) / WRITE_TOKEN).write_text(uuid.uuid4().hex)
+
+    def write_token(self) -> str | None:
+        """A token that every write to this on-disk store changes first (None in memory): counts
+        kept beside the store (:mod:`linkkb.facts.counts`) hold for the token they were made at."""
+        if self.path is None:
+            return None
+        try:
+            return (Path(self.path) / WRITE_TOKEN).read_text()
+        except FileNotFoundError:
+            return ""
 
     def update(self, sparql_update: str, base_iri: str | None = None) -> None:
         self._writable()
@@ -390,16 +428,19 @@ class OxigraphStore(Store):
         rdf_format = getattr(ox.RdfFormat, attr)
         prefixes = {"lk": ns.LK, "prov": ns.PROV, "xsd": ns.XSD, "rdf": ns.RDF, "rdfs": ns.RDFS}
         with output(path) as f:         # temp file + rename: never half-written
+            out = _PythonWriter(f)      # Python runs at each write: Ctrl-C / SIGTERM act at once
             if quads:
                 chosen = [ox.NamedNode(g) for g in graphs]
                 temp = ox.Store()
                 for g in chosen:
-                    temp.extend(self._store.quads_for_pattern(None, None, None, g))
-                temp.dump(f, format=rdf_format, **({"prefixes": prefixes} if fmt == "trig" else {}))
+                    found = self._store.quads_for_pattern(None, None, None, g)
+                    for batch in iter(lambda: list(itertools.islice(found, 20_000)), []):
+                        temp.extend(batch)      # in batches, for the same reason
+                temp.dump(out, format=rdf_format, **({"prefixes": prefixes} if fmt == "trig" else {}))
             else:
                 for g in graphs:
                     kw = {"prefixes": prefixes} if fmt == "ttl" else {}
-                    self._store.dump(f, format=rdf_format, from_graph=ox.NamedNode(g), **kw)
+                    self._store.dump(out, format=rdf_format, from_graph=ox.NamedNode(g), **kw)
 
     def bulk_load(self, pieces: Iterable[str], check: Callable[[], None] | None = None) -> int:
         """Add N-Quads with Oxigraph's bulk loader (as :meth:`add_nquads`): fast, bounded memory, NOT
