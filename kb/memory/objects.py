@@ -18,7 +18,7 @@ untimed observations is answered from its habits, and the answer says so (``unti
 
 ``find`` (:mod:`linkkb.memory.finding`) ranks every known object by the probability that it matches
 a description at ``at``. The time ``at`` defaults to the KB's clock: the latest sighting it holds.
-The observations come from :mod:`linkkb.memory.state` (arrays kept in the KB folder); the fitted
+The observations come from :mod:`linkkb.facts.observed` (arrays kept in the KB folder); the fitted
 temporal reasoner from :mod:`linkkb.memory.temporal_store`. The KB hands the reasoners encoded
 histories (:class:`linkkb.ontology.histories.History`), never RDF.
 """
@@ -35,11 +35,13 @@ import numpy as np
 from linkkb.ontology import Distribution, Query, QueryError, suggest
 from linkkb.ontology.histories import History, format_time, parse_time
 
-from . import places, state, temporal_store
+from linkkb.facts import observed as state
+
+from . import places, temporal_store
 from .defaults import memory_reasoner, untimed_note
+from .finding import Finder
 
 __all__ = ["ObjectDistribution", "ObjectMemory", "memory_of", "memory_reasoner", "observed_more"]
-from .finding import Finder
 
 _MEMORIES: "weakref.WeakKeyDictionary[Any, ObjectMemory]" = weakref.WeakKeyDictionary()
 
@@ -109,8 +111,7 @@ class ObjectMemory(Finder):
         self.first = np.array([float(h.times[0]) if len(h) and not h.n_untimed else -np.inf
                                for h in self.histories.values()])
         self.last = np.array([float(h.times[-1]) if len(h) else -np.inf for h in self.histories.values()])
-        self.fixed = np.stack([self.immutable_all(h) for h in self.histories.values()]) \
-            if self.ids else np.zeros((0, self.schema.n_values))
+        self.fixed = immutable_matrix(self.schema, observed)[[observed.index[o] for o in self.ids]]
         self.joint = places.place_counts(self.schema, observed)
 
     def observed_more(self, before: str, observations: Sequence[Any], nodes: Sequence[str]) -> None:
@@ -292,8 +293,30 @@ class ObjectMemory(Finder):
                            np.stack([r[7] for r in rows]))
 
 
+def immutable_matrix(schema: Any, observed: state.Observed) -> np.ndarray:
+    """(objects, V) what :meth:`ObjectMemory.immutable_all` gives each object, for all at once: a
+    single-valued immutable role by the shares of the observations reporting each value, a
+    multi-valued one 1 for each value ever reported, a role never reported uniform."""
+    n_obj, V = len(observed.object_ids), schema.n_values
+    counts = np.zeros((n_obj, V))
+    row = np.repeat(observed.obj, np.diff(observed.indptr))
+    np.add.at(counts, (row, observed.ids), 1.0)
+    out = np.zeros((n_obj, V))
+    for rid, role in enumerate(schema.roles):
+        if role.mutable:
+            continue
+        sl = schema.role_slice(rid)
+        c = counts[:, sl] if not role.multi_valued else (counts[:, sl] > 0).astype(np.float64)
+        total = c.sum(1, keepdims=True)
+        share = c / np.maximum(total, 1.0) if not role.multi_valued else c
+        out[:, sl] = np.where(total > 0, share, 1.0 / (sl.stop - sl.start))
+    return out
+
+
 def memory_of(facts: Any) -> ObjectMemory:
-    """The object memory of a KB (one per KB object, made on first use, gone with the KB)."""
+    """The object memory of a KB's facts (one per facts object, made on first use, gone with them);
+    given a :class:`KnowledgeBase`, the memory of its facts."""
+    facts = getattr(facts, "facts", facts)
     if facts not in _MEMORIES:
         _MEMORIES[facts] = ObjectMemory(facts)
     return _MEMORIES[facts]
