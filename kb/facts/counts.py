@@ -14,15 +14,11 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from linkkb.ontology import namespaces as ns
 
-if TYPE_CHECKING:
-    from linkkb.facts.reading import KBStats
-
 FILE = "linkkb-stats.json"
-_OBSERVED_LINE = f" <{ns.OBSERVED_GRAPH}> .\n"
 
 
 def _file(store: Any) -> "Path | None":
@@ -55,7 +51,8 @@ def save(store: Any, counts: dict, token: "str | None") -> None:
         pass
 
 
-def as_counts(stats: "KBStats") -> dict:
+def as_counts(stats: Any) -> dict:
+    """The counts of a :class:`linkkb.facts.reading.KBStats` that this file keeps."""
     return {"observations": stats.observations, "objects": stats.objects, "triples": stats.triples,
             "observed_triples": stats.observed_triples, "predicted_triples": stats.predicted_triples,
             "predictions": stats.predictions, "roles": {r.role: r.observations for r in stats.roles}}

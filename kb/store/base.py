@@ -193,8 +193,7 @@ class Store:
         raise NotImplementedError
 
     def write_token(self) -> "str | None":
-        """For an on-disk store: a token each write changes first (see ``OxigraphStore``); None for
-        stores that others may write behind this process's back or that live in memory."""
+        """A token each write changes first, for an on-disk store (see ``OxigraphStore``); else None."""
         return None
 
     def default_dataset(self) -> "list[str] | None":
@@ -250,10 +249,8 @@ WRITE_TOKEN = "linkkb-write-token"
 
 
 class _PythonWriter:
-    """A file whose ``write`` is Python code: Oxigraph's writer calls it for each buffer, and the
-    interpreter runs signal handlers only between Python instructions, so a Ctrl-C during a long
-    dump acts at the next buffer instead of after the whole dump (the error it raises then
-    removes the temporary file)."""
+    """A file whose ``write`` is Python code, so that a signal during a long dump is handled at the
+    next buffer Oxigraph writes, not after the whole dump (its error removes the temporary file)."""
 
     def __init__(self, f: BinaryIO) -> None:
         self._f = f
@@ -338,8 +335,7 @@ class OxigraphStore(Store):
             (Path(self.path) / WRITE_TOKEN).write_text(uuid.uuid4().hex)
 
     def write_token(self) -> str | None:
-        """A token that every write to this on-disk store changes first (None in memory): counts
-        kept beside the store (:mod:`linkkb.facts.counts`) hold for the token they were made at."""
+        """A token every write changes first (None in memory): see :mod:`linkkb.facts.counts`."""
         if self.path is None:
             return None
         try:
