@@ -32,6 +32,7 @@ import report_memory  # noqa: F401  (registers the section on object memory in a
 import report_warehouse  # noqa: F401  (registers the section on the warehouse domain)
 import report_auto  # noqa: F401  (registers the sections on auto and the product worlds)
 import report_sparql_speed  # noqa: F401  (registers the section on SPARQL beside oxigraph serve)
+import report_operations  # noqa: F401  (registers the sections on remote limits, stats, signals, import time)
 from report_common import (DOCS, IMG, MARKER, RESULTS, ROOT, SECTIONS, first_table, markdown, mean, row, secs,
                            section, table_starting, text_tables)
 
