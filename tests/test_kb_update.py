@@ -14,7 +14,6 @@ from linkkb import KnowledgeBase
 from linkkb.ontology import QueryError
 from linkkb.ontology import namespaces as ns
 from linkkb.sparql.update import with_using
-from linkkb.store.base import StoreError
 from conftest import make_observations
 
 OBS = f"<{ns.OBSERVED_GRAPH}>"
@@ -44,6 +43,16 @@ def local_kb(request):
     (f"INSERT {{ GRAPH {OBS} {{ ?s lk:material <{ns.VAL}material/unobtainium> }} }} WHERE "
      f"{{ GRAPH {OBS} {{ ?s a lk:Observation }} }}", "not a value of that role"),
     (f"DELETE WHERE {{ GRAPH {OBS} {{ ?s a lk:Observation }} }}", "no longer an lk:Observation"),
+    (f"DELETE {{ GRAPH {OBS} {{ ?s prov:generatedAtTime ?t }} }} INSERT {{ GRAPH {OBS} {{ ?s prov:generatedAtTime "
+     f"'garbage' }} }} WHERE {{ GRAPH {OBS} {{ ?s prov:generatedAtTime ?t }} }}", "'garbage' is not an ISO-8601 time"),
+    (f"DELETE {{ GRAPH {OBS} {{ ?s prov:generatedAtTime ?t }} }} INSERT {{ GRAPH {OBS} {{ ?s prov:generatedAtTime "
+     f"'3000-99-99T00:00:00Z'^^xsd:dateTime }} }} WHERE {{ GRAPH {OBS} {{ ?s prov:generatedAtTime ?t }} }}",
+     "is not an ISO-8601 time"),
+    (f"INSERT {{ GRAPH {OBS} {{ ?s prov:generatedAtTime '2027-01-01T00:00:00Z'^^xsd:dateTime }} }} "
+     f"WHERE {{ GRAPH {OBS} {{ ?s a lk:Observation }} }}", "2 prov:generatedAtTime values"),
+    (f"INSERT DATA {{ GRAPH {OBS} {{ <urn:linkkb:obs:bare> a lk:Observation }} }}", "with no role facts"),
+    (f"DELETE {{ GRAPH {OBS} {{ ?s ?p ?v }} }} WHERE {{ GRAPH {OBS} {{ ?s a lk:Observation ; ?p ?v "
+     f"FILTER(STRSTARTS(STR(?v), '{ns.VAL}')) }} }}", "with no role facts"),
 ])
 def test_an_update_leaving_an_observation_invalid_changes_nothing(local_kb, update, problem):
     before, version = _snapshot(local_kb), local_kb.data_version
@@ -100,10 +109,16 @@ def test_the_protocol_update_dataset():
         with_using("INSERT { ?s a <urn:t> } WHERE { ?s ?p ?o }", ["not an iri"])
 
 
-def test_a_remote_store_is_refused_by_name(sparql_server, monkeypatch):
+def test_a_remote_store_takes_updates_tried_on_a_local_copy_first(sparql_server):
     kb = KnowledgeBase("link", store="sparql", endpoint=sparql_server + "/query")
-    with pytest.raises(StoreError, match="staged|directly"):
-        kb.update("INSERT DATA { <urn:a> <urn:b> <urn:c> }")
+    fact = "GRAPH <urn:test:kb-update> { <urn:a> <urn:b> <urn:c> }"
+    try:
+        assert kb.update(f"INSERT DATA {{ {fact} }}") == 0                    # no observed fact changed
+        assert kb.sparql(f"ASK {{ {fact} }}") is True
+    finally:
+        kb.update(f"DELETE DATA {{ {fact} }}")
+    assert kb.sparql(f"ASK {{ {fact} }}") is False
+    kb.close()
 
 
 def test_linkkb_sparql_update(tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -37,6 +38,9 @@ def add_store_arguments(p: argparse.ArgumentParser) -> None:
                    help="SPARQL 1.1 update URL (default: .../query -> .../update, else the query URL)")
     g.add_argument("--gsp-endpoint", default=None, metavar="URL",
                    help="Graph Store Protocol URL for bulk writes and reads (optional)")
+    g.add_argument("--endpoint-timeout", type=seconds, default=None, metavar="SECONDS",
+                   help="how long one answer of the store may take, read whole (default 30; "
+                        "LINKKB_SPARQL_TIMEOUT)")
 
 
 def store_from_args(args: argparse.Namespace):
@@ -51,6 +55,8 @@ def store_from_args(args: argparse.Namespace):
         from linkkb.ontology import LinkKBError
 
         raise LinkKBError(f"--endpoint is for --store sparql, not --store {kind}")
+    if getattr(args, "endpoint_timeout", None):     # also for a store that kb.json names
+        os.environ["LINKKB_SPARQL_TIMEOUT"] = str(args.endpoint_timeout)
     if endpoint is None and getattr(args, "kb", None):
         return "sparql"                     # the KB folder's kb.json names the endpoint
     return open_store("sparql", endpoint=endpoint, update=args.update_endpoint, gsp=args.gsp_endpoint)
@@ -117,6 +123,27 @@ def _checked(text: str, convert, what: str, ok, must: str):
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
     return _checked(text, int, "a whole number", lambda n: n >= 1, "must be at least 1")
+
+
+def seed(text: str) -> int:
+    """argparse type: a random seed, a whole number in [0, 2**32)."""
+    from linkkb.ontology.numbers import MAX_SEED
+
+    return _checked(text, int, "a whole number", lambda n: 0 <= n <= MAX_SEED,
+                    f"a seed must be a whole number from 0 to {MAX_SEED}")
+
+
+def port(text: str) -> int:
+    """argparse type: a TCP port, 0 to 65535 (0: any free port)."""
+    return _checked(text, int, "a whole number", lambda n: 0 <= n <= 65535, "a port must be from 0 to 65535")
+
+
+def known_reasoner(name: str) -> None:
+    """Refuse an unknown reasoner, or one whose plugin failed to import, before any work is done
+    or announced (``ReasonerError`` naming the plugin and its import error)."""
+    from linkkb.reasoners.registry import get_reasoner
+
+    get_reasoner(name)
 
 
 def seconds(text: str) -> float:
