@@ -9,7 +9,7 @@ import json
 from linkkb.ontology import DataFormatError
 
 from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, note, open_kb, positive_int,
-                                        seconds, uses_kb)
+                                        seconds, show_progress, uses_kb)
 
 NAME = "evaluate"
 HELP = "evaluate reasoners (missing-one, known-k, object search, or a query file) over seeds"
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
                         train=args.train, valid=args.valid, test=args.test,
                         k_max=args.k_max, samples_per_k=args.samples, search_roles=search_roles,  # type: ignore[arg-type]
                         configs=parse_sets(args.set),
-                        attention=bool(args.plots), progress=not args.quiet, fit_progress=args.verbose,
+                        attention=bool(args.plots), progress=show_progress(args), fit_progress=args.verbose,
                         save_queries=args.save_queries, threads=args.threads, budget_s=args.budget,
                         report=(lambda line: None) if args.quiet else note,
                         on_result=(lambda partial: partial.write_json(args.json)) if args.json else None)
