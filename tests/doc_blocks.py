@@ -3,7 +3,8 @@
 A fenced block's language says what it is: ``python`` blocks are executed (one namespace per
 document, like a notebook), ``sh`` / ``bash`` blocks are run by bash (``-e -o pipefail``) with the
 environment's ``linkkb`` first on PATH, and ``text`` / ``json`` / ``toml`` blocks are content, not
-code. Every document runs in a fresh temporary folder of its own. An HTML comment on the line just
+code (``turtle``, ``sparql``, ``yaml``, ... too). Every document runs in a fresh temporary folder
+of its own, with no ``LINKKB_*`` variable set but its own ``LINKKB_HOME``. An HTML comment on the line just
 before a fence changes that:
 
 - ``<!-- doc-test: skip: REASON -->``: an illustrative block (a deployment, a placeholder), not run;
@@ -13,6 +14,8 @@ before a fence changes that:
   port listens;
 - ``<!-- doc-test: server: COMMAND -->``: COMMAND is started the same way before the block runs (a
   server the block needs but the document does not start itself);
+- ``<!-- doc-test: checkout -->``: the block reads the checkout's files ("from a fresh checkout"):
+  the document's folder gets links to the checkout's ``ontology/`` and ``examples/`` first;
 - ``<!-- doc-test: output -->`` on a text block: every line of it must appear in what the run block
   before it printed.
 
@@ -41,9 +44,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RUN_LANGUAGES = {"python": "python", "sh": "sh", "bash": "sh"}
-TEXT_LANGUAGES = {"text", "json", "toml"}
+TEXT_LANGUAGES = {"text", "json", "jsonl", "toml", "turtle", "ttl", "sparql", "yaml", "csv"}
 _FENCE = re.compile(r"^```([^\n`]*)\n(.*?)^```[ \t]*$", re.S | re.M)
-_MARK = re.compile(r"<!--\s*doc-test:\s*(skip|slow|serve|server|output)\s*(?::\s*(.*?))?\s*-->\s*$")
+_MARK = re.compile(r"<!--\s*doc-test:\s*(skip|slow|serve|server|output|checkout)\s*(?::\s*(.*?))?\s*-->\s*$")
 
 
 @dataclass
@@ -83,7 +86,7 @@ def blocks(path: Path) -> list[Block]:
         elif language in TEXT_LANGUAGES:
             action = "text"
         else:
-            raise ValueError(f"{name}:{line}: a code block needs a language (python, sh, text, json, toml), "
+            raise ValueError(f"{name}:{line}: a code block needs a language (python, sh, or content: text, json, turtle, ...), "
                              f"got {language!r}")
         if kind in ("skip", "slow"):
             if not note:
@@ -95,6 +98,8 @@ def blocks(path: Path) -> list[Block]:
             action = "output"
         elif kind == "serve":
             action = "serve"
+        elif kind == "checkout":
+            note = "checkout"
         elif kind == "server" and not note:
             raise ValueError(f"{name}:{line}: doc-test: server needs the command that starts the server")
         out.append(Block(name, line, language, m.group(2), action, note if kind != "serve" else "", section))
@@ -172,11 +177,12 @@ def run(items: list[dict], env: dict, timeout: float = 900.0) -> list[dict]:
 
     def start(command: str) -> tuple[bool, str]:
         command, listen = ports.server(command)
-        proc = subprocess.Popen(["bash", "-c", command], env=env, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL, start_new_session=True)
+        log = Path(f".server-{len(servers)}.log")
+        with log.open("w") as err:
+            proc = subprocess.Popen(["bash", "-c", command], env=env, stdout=err, stderr=err, start_new_session=True)
         servers.append(proc)
         problems = [p for p in (_wait(port, proc) for port in listen) if p]
-        return not problems, "; ".join(problems)
+        return not problems, "; ".join(problems) + (f" ({command}):\n{log.read_text()[-2000:]}" if problems else "")
 
     section = None
     try:
@@ -185,6 +191,10 @@ def run(items: list[dict], env: dict, timeout: float = 900.0) -> list[dict]:
                 _stop(servers)
                 section = b.section
             where = f"{b.file}:{b.line}"
+            if b.note == "checkout":
+                for name in ("ontology", "examples"):
+                    if not Path(name).exists():
+                        Path(name).symlink_to(ROOT / name, target_is_directory=True)
             ok, out = start(b.note[len("server: "):]) if b.note.startswith("server: ") else (True, "")
             if ok and b.action == "serve":
                 ok, out = start(b.code)

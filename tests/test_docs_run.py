@@ -36,9 +36,9 @@ def _runnable(items: list[Block]) -> list[Block]:
 
 
 def _run(items: list[Block], folder: Path, timeout: float = 1500.0) -> list[dict]:
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
-           "OMP_NUM_THREADS": "1", "LINKKB_HOME": str(folder / ".linkkb"), "PYTHONPATH": "",
-           "LINKKB_SERVE_TOKEN": os.environ.get("LINKKB_SERVE_TOKEN", "")}
+    env = {k: v for k, v in os.environ.items() if not k.startswith("LINKKB_")}    # the docs say what they set
+    env.update({"PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
+                "OMP_NUM_THREADS": "1", "LINKKB_HOME": str(folder / ".linkkb"), "PYTHONPATH": ""})
     spec, results = folder / ".blocks.json", folder / ".results.json"
     spec.write_text(json.dumps({"blocks": as_dicts(items), "env": env, "timeout": timeout}))
     subprocess.run([sys.executable, str(RUNNER), str(spec), str(results)], cwd=folder, env=env, check=True,
