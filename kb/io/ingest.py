@@ -68,6 +68,7 @@ class Ingested:
     nodes: list[str] = field(default_factory=list)
     writer: str = ""
     announce: Callable[[], None] | None = None
+    rows: list | None = None        # (object id, time, value ids) of each one added, when asked for
 
 
 def jsonl_records(paths: Sequence[str | Path]) -> int | None:
@@ -139,13 +140,14 @@ class ContentIRIs:
 
 def ingest(facts: Facts, items: Iterable[Located], source: str | None = None, *, skip_held: bool = False,
            content_iris: bool = False, extra_lines: Sequence[str] = (), keep_nodes: bool = False,
-           total: int | None = None, progress: bool = False, report=None, bar_total: int | None = None) -> Ingested:
+           total: int | None = None, progress: bool = False, report=None, bar_total: int | None = None,
+           rows: bool = False) -> Ingested:
     """Validate, encode and write observations (see the module doc); all or nothing. ``source``
     names the run of those without their own; ``total`` (when known) picks the writer and sizes
     the progress bar (else ``bar_total``, an estimate for the bar only); ``report`` (a callable
     taking a string) is told when writing starts."""
     facts.check_writable()
-    result = Ingested()
+    result = Ingested(rows=[] if rows else None)
     staged = facts.store.capabilities.bulk_load and facts.store.path is not None and (total is None or total >= STAGE_MIN)
     it = iter(items)
     if progress:        # shown after 2 s: a quick error stays the only line
@@ -205,11 +207,16 @@ def import_files(facts: Facts, paths, schema=None, progress: bool = False, repor
         items = located(paths, facts.schema)
     if not facts.name:
         facts.name = ",".join(Path(p).stem for p in paths)
+    before = facts.data_version if facts.path is None or count_observations(facts) else ""    # "": an empty KB
     total = len(observations) if observations is not None else None
     done = ingest(facts, items, f"import-{uuid.uuid4().hex[:12]}", skip_held=True, content_iris=True, total=total,
-                  progress=progress, report=report, bar_total=jsonl_records(paths) if progress and total is None else None)
+                  progress=progress, report=report, bar_total=jsonl_records(paths) if progress and total is None else None,
+                  rows=facts.path is not None)
     if facts.path is not None:
         facts.write_meta()
+        from linkkb.facts.observed import fold_into_folder
+
+        fold_into_folder(facts, before, done.rows or [])          # object memory's arrays, without a re-read
     return ImportResult(done.added, done.skipped)
 
 
@@ -279,6 +286,8 @@ def _blocks(facts, it: Iterator[Located], source: str | None, skip_held: bool, c
             if nodes is not None:
                 nodes.append(node)
             result.added += 1
+            if result.rows is not None:
+                result.rows.append((str(obj), at, ids))
             yield encode(node, ids, obj, o.instance_id, at, run.iri, o.extra)
     if not result.added:
         return

@@ -73,13 +73,14 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
-from typing import Any, Iterator, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from ..dataset import Dataset
+from ..domain import Domain
 from ..schema import Role, Schema
 from ..types import Observation
 from .family_shape import Shape, draw_shape
@@ -173,7 +174,8 @@ class World:
             roles.append(Role(r.name, tuple(value_names(r)), multi_valued=r.kind == "multi",
                               mutable=r.level == "situation",
                               level="object" if r.level == "object" else "instance", aliases=aliases))
-        return Schema(roles, name=name)
+        pair = tuple(n for n in ("room", "location") if any(r.name == n and r.kind != "multi" for r in self.roles))
+        return Schema(roles, name=name, domain=Domain(search_targets=pair) if len(pair) == 2 else None)
 
     def describe(self) -> str:
         """One paragraph: shape and the network's groups."""
@@ -451,16 +453,6 @@ def value_names(spec: RoleSpec) -> list[str]:
         return list(spec.values)
     width = len(str(spec.n_values - 1))
     return [f"{spec.name}_{j:0{width}d}" for j in range(spec.n_values)]
-
-
-def iter_family(name: str) -> Iterator[World]:
-    """Like :func:`family`, one world at a time (worlds are built lazily)."""
-    for s in family_seeds(name):
-        yield generate_world(s)
-
-
-def shape_dict(shape: Shape) -> dict[str, Any]:
-    return asdict(shape)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
