@@ -22,13 +22,16 @@ import os
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Sequence, TYPE_CHECKING
 
 import numpy as np
 
 from linkkb.ontology import Observation
 from linkkb.ontology import namespaces as ns
 from linkkb.ontology.histories import History, encode_many, readable_time
+
+if TYPE_CHECKING:
+    from linkkb.facts.core import Facts
 
 STATE_DIR = "memory"
 ARRAYS_FILE = "observations.safetensors"
@@ -134,15 +137,15 @@ def _unquote(text: str) -> str:
     return unquote(text)
 
 
-def fold_into_folder(kb: Any, before: str, rows: Sequence[tuple[str, "str | None", Sequence[int]]]) -> None:
+def fold_into_folder(facts: "Facts", before: str, rows: Sequence[tuple[str, "str | None", Sequence[int]]]) -> None:
     """An import wrote ``rows`` ``(object id, stored time, value ids)`` on data version ``before``
     (``""``: into an empty KB): extend the stored arrays of that version to the new one. Nothing
     is written when the folder holds no arrays of ``before`` (the next reader scans the store)."""
-    base = empty() if before == "" else load(kb.path, before)
+    base = empty() if before == "" else load(facts.path, before)
     if base is None or not rows:
         return
     try:
-        save(kb.path, kb.data_version, base.appended([(o, readable_time(t), v) for o, t, v in rows]))
+        save(facts.path, facts.data_version, base.appended([(o, readable_time(t), v) for o, t, v in rows]))
     except OSError:
         pass
 

@@ -13,11 +13,14 @@ stops between rows cannot stop those, so the service runs them where they can be
 
 from __future__ import annotations
 
-from typing import IO, Any, Sequence
+from typing import TYPE_CHECKING, IO, Any, Sequence
 
 from linkkb.ontology import QueryError
 from linkkb.sparql.guard import check, keywords
 from linkkb.sparql.results import GRAPH_FORMATS, RESULT_FORMATS, prefixes
+
+if TYPE_CHECKING:
+    from linkkb.facts.core import Facts
 
 #: Keywords of a query whose engine work all happens before its first row.
 BLOCKING = frozenset({"COUNT", "SUM", "AVG", "MIN", "MAX", "SAMPLE", "GROUP_CONCAT", "GROUP", "ORDER",
@@ -29,16 +32,16 @@ def finishes_before_first_row(query: str) -> bool:
     return any(w in BLOCKING for w in keywords(query))
 
 
-def lazy_query(kb: Any, query: str, default_graph: Sequence[str] | None = None,
+def lazy_query(facts: "Facts", query: str, default_graph: Sequence[str] | None = None,
                named_graphs: Sequence[str] | None = None, base_iri: str | None = None) -> Any:
-    """The engine's lazy answer to a read-only ``query`` on ``kb`` (None when its store cannot give
-    one: read it with ``kb.sparql`` then). Raises :class:`QueryError` for a refused or invalid query."""
-    if not kb.store.capabilities.lazy_answers:
+    """The engine's lazy answer to a read-only ``query`` on the facts' store (None when the store
+    cannot give one: read it with ``kb.sparql`` then). Raises :class:`QueryError` for a refused or invalid query."""
+    if not facts.store.capabilities.lazy_answers:
         return None
     check(query)
     try:
-        return kb.store.lazy_answer(query, default_graph=default_graph, named_graphs=named_graphs,
-                                    base_iri=base_iri)
+        return facts.store.lazy_answer(query, default_graph=default_graph, named_graphs=named_graphs,
+                                       base_iri=base_iri)
     except OSError as e:
         raise QueryError(f"the query failed: {e}") from None
 

@@ -321,7 +321,7 @@ def produce(service: Any, query: Query, stream: Any) -> None:
         else:
             with service.read_lock:
                 try:
-                    answer = lazy_query(service.kb, query.text, base_iri=query.base, **query.dataset)
+                    answer = lazy_query(service.kb.facts, query.text, base_iri=query.base, **query.dataset)
                 except StoreError as e:
                     raise ProtocolError(503, str(e)) from None
                 except LinkKBError as e:
