@@ -32,9 +32,12 @@ def run(args: argparse.Namespace) -> int:
     if args.out != STDOUT:
         export_format(args.out, args.format)       # a bad format or target before the KB is opened
         check_target(Path(args.out))
+    from linkkb.store.interrupts import cancellable
+
     kb = open_kb(args)
     try:
-        path = kb.export(args.out, args.format, predictions=not args.no_predictions)
+        with cancellable():                 # SIGTERM as Ctrl-C: the temporary file is removed, then said
+            path = kb.export(args.out, args.format, predictions=not args.no_predictions)
         s = kb.stats()
     finally:
         kb.close()
