@@ -76,7 +76,7 @@ def prepare(n: int, tmp: Path) -> tuple[Path, Path]:
         for o in stream_world(n):
             f.write(json.dumps(observation_to_json(o)) + "\n")
     with open(nq, "w") as f:
-        f.writelines(nquads(KnowledgeBase("link"), located([jsonl]), source="scale"))
+        f.writelines(nquads(KnowledgeBase("link").facts, located([jsonl]), source="scale"))
     return jsonl, nq
 
 

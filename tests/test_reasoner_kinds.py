@@ -122,11 +122,16 @@ def test_the_torch_base_depends_on_no_concrete_reasoner(module):
 
     concrete = {t.partition(":")[0].rsplit(".", 1)[-1] for t, _ in [*REASONERS.values(), *TEMPORAL.values()]}
     source = (Path(__file__).resolve().parents[1] / "reasoners" / f"{module}.py").read_text()
+    ours = ("linkkb.reasoners.",)                 # modules of this package, not e.g. tqdm.auto
+
+    def own(name: str | None, level: int) -> bool:
+        return level > 0 or (name or "").startswith(ours)
+
     imported = set()
     for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.ImportFrom):
+        if isinstance(node, ast.ImportFrom) and own(node.module, node.level):
             imported |= {node.module.rsplit(".", 1)[-1]} if node.module else set()
-            imported |= {a.name for a in node.names} if node.level and not node.module else set()
+            imported |= {a.name for a in node.names} if not node.module else set()
         elif isinstance(node, ast.Import):
-            imported |= {a.name.rsplit(".", 1)[-1] for a in node.names}
+            imported |= {a.name.rsplit(".", 1)[-1] for a in node.names if own(a.name, 0)}
     assert imported & concrete == set(), f"{module} imports {sorted(imported & concrete)}"

@@ -420,9 +420,24 @@ class SparqlStore(Store):
         return n
 
     def dump(self, path: str | Path, fmt: str, graphs: Sequence[str]) -> None:
-        """Read the graphs into a local Oxigraph store and write them from there."""
+        """Write the graphs to a file. The line formats (N-Quads, N-Triples) are written as the triples
+        arrive, so memory stays flat whatever the store sends; the others are read into a local
+        Oxigraph store first (their serializers group by subject)."""
         if fmt not in FORMATS:
             raise DataFormatError(f"unknown RDF export format {fmt!r}; use one of {', '.join(FORMATS)}")
+        if fmt in ("nq", "nt"):
+            import pyoxigraph as ox
+
+            from linkkb.store.base import output
+
+            with output(path) as f:
+                for g in graphs:
+                    graph = ox.NamedNode(g)
+                    terms = self._graph_terms(g)
+                    items = ((ox.Quad(t.subject, t.predicate, t.object, graph) for t in terms) if fmt == "nq"
+                             else (ox.Triple(t.subject, t.predicate, t.object) for t in terms))
+                    ox.serialize(items, f, format=ox.RdfFormat.N_QUADS if fmt == "nq" else ox.RdfFormat.N_TRIPLES)
+            return
         local = self._local_copy(graphs)
         local.dump(path, fmt, graphs)
 
