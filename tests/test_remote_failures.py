@@ -6,7 +6,6 @@ KB's schema check."""
 
 from __future__ import annotations
 
-import os
 import re
 import subprocess
 import sys
@@ -93,16 +92,19 @@ def test_an_endless_answer_keeps_memory_bounded_and_fails_within_the_timeout(bad
     """In a fresh process (its peak RSS is its own): ``linkkb stats`` against an endpoint that
     streams an endless result, and one that streams an endless graph to ``export``."""
     env = {"XDG_DATA_HOME": str(tmp_path), "PATH": "/usr/bin:/bin", "LINKKB_SPARQL_TIMEOUT": "10"}
+    # The command is started by a small launcher process, which reports its child's peak RSS: a child
+    # forked from this (large) test process would count this process's pages as its own.
+    launcher = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL); "
+                "print(r.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
     for mode, command in (("endless", ["stats"]), ("endless-nt", ["export", str(tmp_path / "out.nq")])):
         t = time.monotonic()
-        proc = subprocess.Popen([sys.executable, "-m", "linkkb", *command, "--store", "sparql", "--endpoint",
-                                 f"{bad}/{mode}/query"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
-        err = proc.stderr.read().decode()
-        _, status, usage = os.wait4(proc.pid, 0)          # this process's own peak RSS
-        proc.stderr.close()
-        assert os.waitstatus_to_exitcode(status) == 2 and err.startswith("error: the SPARQL store at"), err
+        proc = subprocess.run([sys.executable, "-c", launcher, sys.executable, "-m", "linkkb", *command, "--store",
+                               "sparql", "--endpoint", f"{bad}/{mode}/query"], capture_output=True, text=True, env=env)
+        code, maxrss = (int(x) for x in proc.stdout.split())
+        err = proc.stderr
+        assert code == 2 and err.startswith("error: the SPARQL store at"), err
         assert time.monotonic() - t < 90    # its 10 s timeout, the start of a busy machine (benchmarks/remote_limits.py times it)
-        assert usage.ru_maxrss / 1024 < 500, usage.ru_maxrss
+        assert maxrss / 1024 < 500, maxrss
 
 
 def test_a_store_without_a_union_default_graph_is_detected_and_still_answers(tmp_path, observations):
