@@ -91,16 +91,14 @@ def household_times(seed: int, threads: int) -> dict[str, float]:
     return out
 
 
-def summary(files: list[str]) -> str:
-    """Per construction: median over worlds (each world the mean over its seeds) of MRR/bayes and
-    NLL/bayes per row; auto against the best single row and the paper recipe; worlds and seeds used."""
-    from linkkb.ontology.text import table
-
+def medians(files: list[str]) -> dict[str, dict[str, Any]]:
+    """Per construction: the worlds and seeds run, and per row the median over worlds (each world the
+    mean over its seeds) of MRR/bayes and NLL/bayes, the lowest MRR/bayes and how many worlds it ran
+    on; auto against the best single row, logreg and the paper recipe; auto's choices."""
     runs = [json.loads(Path(f).read_text()) for f in files]
-    parts = []
+    out: dict[str, dict[str, Any]] = {}
     for gen in sorted({r["generator"] for r in runs}):
         per_world: dict[str, list[dict]] = {}
-        seeds = sorted({r["seed"] for r in runs if r["generator"] == gen})
         for r in runs:
             if r["generator"] == gen:
                 for w, res in r["worlds"].items():
@@ -115,26 +113,43 @@ def summary(files: list[str]) -> str:
             return statistics.median(xs) if xs else float("nan")
 
         worlds = sorted(per_world, key=lambda w: int(w.split("-")[1]))
-        rows = []
+        rows = {}
         for row in ROWS:
             mrr = [mean(w, row, "mrr") for w in worlds]
             nll = [mean(w, row, "nll") for w in worlds]
-            rows.append([row, f"{med(mrr):.3f}", f"{min(x for x in mrr if x == x):.3f}", f"{med(nll):.3f}",
-                         sum(x == x for x in mrr)])
-        single = {row: med([mean(w, row, "mrr") for w in worlds]) for row in ROWS[:5]}
-        best = max(single, key=single.get)
+            rows[row] = {"mrr": med(mrr), "min": min((x for x in mrr if x == x), default=float("nan")),
+                         "nll": med(nll), "worlds": sum(x == x for x in mrr)}
+        single = {row: rows[row]["mrr"] for row in ROWS[:5]}
+        best = max(single, key=lambda k: single[k] if single[k] == single[k] else -1.0)
         auto = [mean(w, "auto", "mrr") for w in worlds]
         paper = [mean(w, "link-ae-paper", "mrr") for w in worlds]
         lr = [mean(w, "logreg", "mrr") for w in worlds]
         choices = [res["choice"] for w in worlds for res in per_world[w]]
-        n_runs = sum(len(per_world[w]) for w in worlds)
-        head = (f"{gen}: {len(worlds)} TEST worlds ({', '.join(worlds)}), split seeds {seeds} "
-                f"({n_runs} runs); missing-one, filtered, realistic rank; each world the mean over its seeds")
+        out[gen] = {"worlds": worlds, "seeds": sorted({r["seed"] for r in runs if r["generator"] == gen}),
+                    "runs": sum(len(per_world[w]) for w in worlds), "rows": rows, "best_single": best,
+                    "auto_minus_best": rows["auto"]["mrr"] - single[best],
+                    "auto_minus_logreg": rows["auto"]["mrr"] - rows["logreg"]["mrr"],
+                    "auto_below_logreg_worst": max((b - a for a, b in zip(auto, lr)), default=float("nan")),
+                    "auto_ge_paper": sum(a >= p for a, p in zip(auto, paper) if p == p),
+                    "paper_worlds": sum(p == p for p in paper),
+                    "choices": {c: choices.count(c) for c in sorted(set(choices))}}
+    return out
+
+
+def summary(files: list[str]) -> str:
+    """:func:`medians` as text tables, one per construction."""
+    from linkkb.ontology.text import table
+
+    parts = []
+    for gen, m in medians(files).items():
+        rows = [[row, f"{r['mrr']:.3f}", f"{r['min']:.3f}", f"{r['nll']:.3f}", r["worlds"]] for row, r in m["rows"].items()]
+        head = (f"{gen}: {len(m['worlds'])} TEST worlds ({', '.join(m['worlds'])}), split seeds {m['seeds']} "
+                f"({m['runs']} runs); missing-one, filtered, realistic rank; each world the mean over its seeds")
         parts.append(head + "\n" + table(rows, ["row", "median MRR/bayes", "min", "median NLL/bayes", "worlds"])
-                     + f"\nauto - best single ({best}): {med(auto) - single[best]:+.3f} median MRR/bayes"
-                     + f"\nauto - logreg: {med(auto) - med(lr):+.3f}; auto >= link-ae-paper on "
-                       f"{sum(a >= p for a, p in zip(auto, paper) if p == p)} of {sum(p == p for p in paper)} worlds"
-                     + f"\nchoices: " + ", ".join(f"{c} {choices.count(c)}" for c in sorted(set(choices))))
+                     + f"\nauto - best single ({m['best_single']}): {m['auto_minus_best']:+.3f} median MRR/bayes"
+                     + f"\nauto - logreg: {m['auto_minus_logreg']:+.3f} median, {-m['auto_below_logreg_worst']:+.3f} on the worst world; "
+                       f"auto >= link-ae-paper on {m['auto_ge_paper']} of {m['paper_worlds']} worlds"
+                     + "\nchoices: " + ", ".join(f"{c} {n}" for c, n in m["choices"].items()))
     return "\n\n".join(parts)
 
 

@@ -28,15 +28,14 @@ from linkkb.facts.core import Facts
 from linkkb.facts.dataset import read_dataset
 from linkkb.facts.encoding import ObservationLike, as_observations
 from linkkb.memory.objects import memory_of, memory_reasoner, observed_more
-from linkkb.models.cache import ModelCache, StaleModelWarning
+from linkkb.models.cache import TRAIN_DEFAULT, ModelCache, StaleModelWarning
 from linkkb.facts.rdf import Run, now
 from linkkb.facts.reading import KBStats, RoleStats
 from linkkb.store.base import SelectResult, Store
 
-__all__ = ["DEFAULT_REASONER", "ImportResult", "KBStats", "KnowledgeBase", "ObservationLike", "QueryLike",
+__all__ = ["ImportResult", "KBStats", "KnowledgeBase", "ObservationLike", "QueryLike",
            "RoleStats", "StaleModelWarning"]
 
-DEFAULT_REASONER = "link-ar"
 META_FILE = kbfolder.META_FILE
 
 QueryLike = Union[Query, Mapping[str, Any], tuple]
@@ -297,7 +296,7 @@ class KnowledgeBase:
         return export(self.facts, path, format, predictions)
 
     # ---- reasoners (kb/models/cache.py) ----------------------------------------------------------------
-    def train(self, name: str, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
+    def train(self, name: str | None = None, seed: int = 0, valid: float | None = None, holdout: float = 0.0,
               save: bool | None = None, progress: bool | None = None, distributed: bool = False, **config: Any):
         """Train reasoner ``name`` (looked up in the registry) on :meth:`dataset`; cached for ask.
 
@@ -307,7 +306,11 @@ class KnowledgeBase:
         a test fraction (default none) whose missing-one MRR is reported in :meth:`training`.
         ``save`` (default: when the KB is a folder) stores the model in ``DIR/models/<name>/`` with the data version it saw.
         ``distributed``: data-parallel over the processes torchrun started (see :func:`linkkb.models.fitting.fit`);
-        pass ``save`` True on rank 0 only. ``progress``: a progress bar (default: when stderr is a terminal)."""
+        pass ``save`` True on rank 0 only. ``progress``: a progress bar (default: when stderr is a terminal).
+        Without ``name``: ``auto`` (link-ar when ``distributed``), which then answers by default
+        (:meth:`default_reasoner`)."""
+        if name is None:
+            name = "link-ar" if distributed else TRAIN_DEFAULT
         return self.models.train(name, save, seed=seed, valid=valid, holdout=holdout, progress=progress,
                                       distributed=distributed, **config)
 
@@ -320,6 +323,12 @@ class KnowledgeBase:
         """Answer with a saved model folder (refused if trained on another schema, or, with
         ``reasoner``, if it holds another reasoner's model); returns it."""
         return self.models.use(model_dir, reasoner)
+
+    def default_reasoner(self) -> str:
+        """The reasoner that answers when none is named, on every surface: the most recently trained
+        static model (trained here or stored in the KB folder), else ``cooccur``, which trains in a
+        moment (:mod:`linkkb.models.cache`)."""
+        return self.models.default_name()
 
     def stored_models(self) -> list[str]:
         """Reasoners with a model stored in the KB folder."""
@@ -348,7 +357,7 @@ class KnowledgeBase:
         if write and not about:
             raise QueryError("write=True needs about=IRI: the observation the predictions are about")
         self.check_query(query)                 # before a reasoner is trained for it
-        model = self.models.resolve(DEFAULT_REASONER if reasoner is None else reasoner)
+        model = self.models.resolve(reasoner)
         dist = self.models.answer(model, [query], top_k)[0]
         if write:
             kbpredictions.write_answer(self.facts, about, query, dist, model, self.models.hash(model))
@@ -360,7 +369,7 @@ class KnowledgeBase:
         with the place to look (:mod:`linkkb.memory.finding`); pairs or words ("a clean cup")."""
         return memory_of(self.facts).find_query(description, memory_reasoner(self.models, reasoner), at, top_k)
 
-    def ask_many(self, queries: Sequence[QueryLike], reasoner: "str | Any" = DEFAULT_REASONER,
+    def ask_many(self, queries: Sequence[QueryLike], reasoner: "str | Any | None" = None,
                  top_k: int | None = None) -> list[Distribution]:
         """Answer many queries with batched predict calls (one per target of the longest chain).
         A query is a :class:`Query`, a ``(known, target)`` tuple or ``{"known": ..., "target": ...}``."""
@@ -373,7 +382,7 @@ class KnowledgeBase:
 
     # ---- write-back, object search, active perception (kb/models/infer.py, kb/models/search.py, kb/models/active.py) ----
     def infer(self, objects: Sequence[object] | None = None, roles: "str | Sequence[str] | None" = None,
-              reasoner: "str | Any" = DEFAULT_REASONER, top_k: int | None = 5, batch_size: int = 512,
+              reasoner: "str | Any | None" = None, top_k: int | None = 5, batch_size: int = 512,
               progress: bool = False):
         """Answer ``roles`` for each object's current state in batches and write the answers as
         predictions with PROV-O provenance, replacing this reasoner's earlier ones for the same
@@ -383,7 +392,7 @@ class KnowledgeBase:
 
         return infer(self.facts, self.models, objects, roles, reasoner, top_k, batch_size, progress)
 
-    def search(self, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = DEFAULT_REASONER,
+    def search(self, query: "Query | Mapping[str, Any]", reasoner: "str | Any | None" = None,
                top_k: int | None = 10, mode: str = "auto", roles: "Sequence[str] | None" = None):
         """Ranked places (the schema's search targets, e.g. room x location) for a description: the
         chain-rule joint where the reasoner's joint is exact, else the product of marginals
@@ -393,7 +402,7 @@ class KnowledgeBase:
         return search(self.facts, self.models, query, reasoner, top_k, mode, roles)
 
     def next_best_observation(self, known: "Mapping | Query", target: str, actions: Mapping[str, float],
-                              reasoner: "str | Any" = DEFAULT_REASONER):
+                              reasoner: "str | Any | None" = None):
         """The sensing action (a role it reveals -> its cost) with the most expected information
         gain about ``target`` per unit cost (:mod:`linkkb.models.active`)."""
         from linkkb.models.active import next_best_observation

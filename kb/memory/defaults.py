@@ -2,11 +2,11 @@
 it rests on and a description in words.
 
 **The static reasoner.** Object memory needs a static reasoner for the long-run habits. Unless one
-is named, every surface uses the same one: the KB folder's stored model of a static reasoner if it
-has one (the first of ``PREFERRED`` that is stored, else the first stored), else ``cooccur``,
-which trains in a moment. A named reasoner that is neither cached nor stored is trained where
-training is allowed (Python, the CLI, which says so); a request over HTTP refuses it instead
-(:func:`untrained`), since a long training inside a request outlives its timeout.
+is named, every surface uses the KB's default reasoner (:meth:`linkkb.models.cache.ModelCache.default_name`,
+the same rule as a plain ``kb.ask``): the most recently trained static model, here or stored in the
+KB folder, else ``cooccur``, which trains in a moment. A named reasoner that is neither cached nor
+stored is trained where training is allowed (Python, the CLI, which says so); a request over HTTP
+refuses it instead (:func:`untrained`), since a long training inside a request outlives its timeout.
 
 **Descriptions.** ``kb.find("a clean cup")`` reads words as the CLI and HTTP do: text with ``=``
 is role=value pairs; other text goes to a description reader registered in the ``linkkb.descriptions``
@@ -21,11 +21,8 @@ from typing import Any
 from linkkb.ontology import Query, QueryError
 
 from linkkb.models.cache import ModelCache
-from linkkb.store import folder as kbfolder
 
-DEFAULT_STATIC = "cooccur"
 CHEAP = ("cooccur", "prior", "random")       # train in well under a second per 100k observations
-PREFERRED = ("link-ar", "link-ae", "logreg", "lca", "cooccur")
 ENTRY_POINT_GROUP = "linkkb.descriptions"
 
 
@@ -37,18 +34,7 @@ def untimed_note(object_id: str, n: int) -> str:
 
 def memory_reasoner_name(models: ModelCache, name: str | None = None) -> str:
     """The static reasoner object memory uses (the module docstring): ``name`` if given."""
-    if name:
-        return name
-    held = set(models.models)
-    path = models.facts.path
-    stored = kbfolder.stored_models(path) if path is not None else []
-    from linkkb.reasoners.registry import get_reasoner
-
-    static = [n for n in stored if getattr(get_reasoner(n), "kind", "static") != "temporal"]
-    for n in PREFERRED:
-        if n in held or n in static:
-            return n
-    return static[0] if static else DEFAULT_STATIC
+    return name or models.default_name()
 
 
 def memory_reasoner(models: ModelCache, reasoner: "str | Any | None" = None) -> Any:

@@ -53,7 +53,7 @@ def entropy(p: np.ndarray) -> float:
 
 
 def next_best_observation(facts: Facts, models: ModelCache, known: "Mapping | Query", target: str, actions: Mapping[str, float],
-                          reasoner: "str | Any" = "link-ar") -> ObservationPlan:
+                          reasoner: "str | Any | None" = None) -> ObservationPlan:
     """Rank ``actions`` (role -> cost > 0) by expected information gain about ``target`` per cost.
     Roles already known or equal to the target are not candidates."""
     model = models.resolve(reasoner)

@@ -9,6 +9,14 @@ facade.
 
 Stored models load with ``answer_only=True``: the reasoner package then decides whether it can answer
 without torch.
+
+**The default reasoner** (:meth:`ModelCache.default_name`), one rule for every surface that answers
+without a reasoner named (``kb.ask`` and its joint asks, ``ask_many``, ``infer``, ``search``, object
+memory, ``linkkb ask`` / ``infer``, ``linkkb serve``'s requests): the KB's most recently trained
+static model, trained (or loaded with ``use``) in this process or stored in the KB folder, whichever
+was trained last; with none, ``cooccur``, which trains in a moment. So an answer never waits on a
+silent long training, and a plain ``linkkb train`` (``auto``, :data:`TRAIN_DEFAULT`) is what answers
+next. A reasoner that is named is trained where it is not cached or stored (Python, the CLI).
 """
 
 from __future__ import annotations
@@ -16,10 +24,11 @@ from __future__ import annotations
 import hashlib
 import sys
 import warnings
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Sequence
 
-from linkkb.ontology import Distribution, ModelError, Query, ReasonerError
+from linkkb.ontology import Distribution, LinkKBError, ModelError, Query, ReasonerError
 
 from linkkb.store import folder as kbfolder
 from linkkb.arguments import path_arg
@@ -40,6 +49,29 @@ def weights_hash(model_dir: str | Path) -> str:
     return hashlib.sha256((Path(model_dir) / WEIGHTS_FILE).read_bytes()).hexdigest()
 
 
+#: the reasoner that answers when none is named and the KB has no trained model (trains in a moment)
+FALLBACK = "cooccur"
+#: the reasoner a training trains when none is named: chosen on the KB's own validation objects
+TRAIN_DEFAULT = "auto"
+
+
+def _when(stamp: str) -> datetime:
+    try:
+        t = datetime.fromisoformat(stamp.replace("Z", "+00:00"))
+    except ValueError:
+        return datetime.min.replace(tzinfo=timezone.utc)
+    return t if t.tzinfo else t.replace(tzinfo=timezone.utc)
+
+
+def _static(name: str) -> bool:
+    from linkkb.reasoners.registry import get_reasoner
+
+    try:
+        return getattr(get_reasoner(name), "kind", "static") != "temporal"
+    except Exception:                     # a broken plugin: resolving it names the problem in one line
+        return True
+
+
 class ModelCache:
     """The models one KB answers with, by reasoner name."""
 
@@ -49,10 +81,13 @@ class ModelCache:
         self.models: dict[str, Any] = {}
         self.hashes: dict[str, str] = {}
         self.trained_on: dict[str, dict] = {}
+        self.chosen: dict[str, str] = {}     # name -> when it was trained or loaded with use() here
+        self._scan: tuple[list, dict] | None = None   # (stored folders' stamps, when each was trained)
 
     def clear(self) -> None:
         """Forget every cached model (the schema changed)."""
         self.models.clear()
+        self.chosen.clear()
         self.schema = self.facts.schema
 
     def _current(self) -> None:
@@ -75,6 +110,7 @@ class ModelCache:
         self.trained_on[name] = {"reasoner": name, "data_version": facts.data_version, "observations": len(data),
                                  "trained_at": now(), "info": info}
         self.models[name] = model
+        self.chosen[name] = self.trained_on[name]["trained_at"]
         self.hashes.pop(name, None)
         if save if save is not None else facts.path is not None:
             if facts.path is None:
@@ -94,8 +130,20 @@ class ModelCache:
                              f"give a {reasoner} model folder or ask with {held}")
         model = load_model(model_dir, schema=self.facts.schema, answer_only=True)   # no torch to answer
         self.models[model.name] = model
+        self.chosen[model.name] = now()
         self.hashes[model.name] = weights_hash(model_dir)
         return model
+
+    def default_name(self) -> str:
+        """The reasoner that answers when none is named (the module docstring): the most recently
+        trained static model, here or in the KB folder, else :data:`FALLBACK`."""
+        self._current()
+        when = dict(self._stored_times())
+        for order, (name, stamp) in enumerate(self.chosen.items(), start=1):
+            if name in self.models:
+                when[name] = max(when.get(name, (_when(stamp), 0)), (_when(stamp), order))
+        static = [n for n in when if _static(n)]
+        return max(static, key=lambda n: when[n]) if static else FALLBACK
 
     def status(self, name: str) -> dict | None:
         """The stored model of ``name`` in the KB folder and whether it is stale; None when there is none."""
@@ -137,8 +185,37 @@ class ModelCache:
             model = self.load_stored(name)
         return model if model is not None else self.train(name, save=False)
 
-    def resolve(self, reasoner: "str | Any") -> Any:
-        """The model for a reasoner name (see :meth:`get`) or a reasoner object made for this schema."""
+    def _stored_times(self) -> dict[str, tuple[datetime, int]]:
+        """When each model stored in the KB folder was trained; read again only when a model folder
+        changed (a save swaps a fresh folder in), so a request pays a ``stat`` per stored model."""
+        path = self.facts.path
+        root = path / kbfolder.MODELS_DIR if path is not None else None
+        if root is None or not root.is_dir():
+            return {}
+        key = []
+        for entry in sorted(root.iterdir()):
+            try:
+                key.append((entry.name, (entry / kbfolder.TRAINED_ON).stat().st_mtime_ns))
+            except OSError:
+                continue
+        if self._scan is not None and self._scan[0] == key:
+            return self._scan[1]
+        when: dict[str, tuple[datetime, int]] = {}
+        for name in kbfolder.stored_models(path):
+            try:
+                sm = kbfolder.stored_model(path, name)
+            except LinkKBError:           # a corrupt folder answers only when named, with its error
+                continue
+            if sm is not None:
+                when[name] = (_when(sm.trained_at), 0)
+        self._scan = (key, when)
+        return when
+
+    def resolve(self, reasoner: "str | Any | None") -> Any:
+        """The model for a reasoner name (see :meth:`get`), ``None`` (the default, :meth:`default_name`)
+        or a reasoner object made for this schema."""
+        if reasoner is None:
+            reasoner = self.default_name()
         if isinstance(reasoner, str):
             return self.get(reasoner)
         if hasattr(reasoner, "predict") and hasattr(reasoner, "schema"):

@@ -60,7 +60,7 @@ class InferReport:
 
 
 def infer(facts: Facts, models: ModelCache, objects: Sequence[object] | None = None, roles: "str | Sequence[str] | None" = None,
-          reasoner: "str | Any" = "link-ar", top_k: int | None = 5, batch_size: int = 512,
+          reasoner: "str | Any | None" = None, top_k: int | None = 5, batch_size: int = 512,
           progress: bool = False) -> InferReport:
     """Answer ``roles`` (None: the schema's ``domain.infer_roles``) for ``objects`` (ids; None: every
     object) and write the answers back."""

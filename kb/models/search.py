@@ -69,7 +69,7 @@ class SearchResult:
         return "\n".join(lines)
 
 
-def search(facts: Facts, models: ModelCache, query: "Query | Mapping[str, Any]", reasoner: "str | Any" = "link-ar", top_k: int | None = 10,
+def search(facts: Facts, models: ModelCache, query: "Query | Mapping[str, Any]", reasoner: "str | Any | None" = None, top_k: int | None = 10,
            mode: str = "auto", roles: Sequence[str] | None = None) -> SearchResult:
     """Ranked combinations of the search targets (``roles``; None: the schema's
     ``domain.search_targets``) for a query's known evidence (hard and soft)."""

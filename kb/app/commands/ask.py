@@ -17,7 +17,6 @@ from linkkb.app.commands.common import (add_data_arguments, add_store_arguments,
 NAME = "ask"
 HELP = ('answer a partial query, e.g. linkkb ask "class=cup material=glass" --target location, '
         'or a command in words: linkkb ask "find a clean glass cup"')
-DEFAULT_REASONER = "link-ar"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,8 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "a command in words chooses its own")
     p.add_argument("--partial", action="store_true", help="answer a command even if some words were not understood")
     p.add_argument("--reasoner", default=None,
-                   help=f"registered reasoner (default: a stored auto model, else {DEFAULT_REASONER}, or the one in --model; with --object: the "
-                   "stored static model, else cooccur)")
+                   help="registered reasoner (default: the one in --model, else the KB's most recently trained "
+                   "model, else cooccur)")
     p.add_argument("--model", default=None, metavar="DIR", help="use a saved model folder instead of training")
     add_store_arguments(p)
     add_data_arguments(p)
@@ -40,15 +39,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "(default: the KB's latest sighting)")
 
 
-def stored_default(kb) -> str:
-    """The reasoner a plain ``ask`` uses: a stored ``auto`` model (what a plain ``linkkb train``
-    keeps), else ``DEFAULT_REASONER``."""
-    return "auto" if kb.model_status("auto") is not None else DEFAULT_REASONER
-
-
 def run(args: argparse.Namespace) -> int:
     from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
-    from linkkb.memory.defaults import memory_reasoner_name
     from linkkb.ontology import DataFormatError, ModelError, Query, QueryError
 
     from linkkb.app.commands.ask_command import answer_command, check_command, is_command
@@ -82,8 +74,7 @@ def run(args: argparse.Namespace) -> int:
                                  f"drop --reasoner or give a {args.reasoner} model folder")
             name = model.name
         else:
-            name = (args.reasoner or stored_default(kb)) if args.object is None \
-                else memory_reasoner_name(kb.models, args.reasoner)            # object memory's own default
+            name = args.reasoner or kb.default_reasoner()      # one rule for every surface (linkkb.models.cache)
             if stored and kb.model_status(name) is not None:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always", StaleModelWarning)
@@ -92,7 +83,9 @@ def run(args: argparse.Namespace) -> int:
                     note(f"warning: {w.message}")
             else:
                 where = (f"no stored {name} model in {kb.path or repr(kb.store)} (keep one with 'linkkb train "
-                         f"{_kb_options(args)} --reasoner {name}'); " if stored else "")
+                         f"{_kb_options(args)} --reasoner {name}'); " if stored and args.reasoner else
+                         f"no trained model in {kb.path or repr(kb.store)} (keep one with 'linkkb train "
+                         f"{_kb_options(args)}'): " if stored else "")
                 known_reasoner(name)                   # a broken plugin is refused before "training ..."
                 note(f"{where}training {name} on {len(kb)} observations (seed {args.seed}) ...")
                 kb.train(name, seed=args.seed, save=False)

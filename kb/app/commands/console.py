@@ -20,7 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", type=int, default=0, help="port on 127.0.0.1 (default: a free one)")
     p.add_argument("--token", default=None, help="the token the page must send (default: $LINKKB_SERVE_TOKEN, "
                    "else a fresh random one, printed in the address)")
-    p.add_argument("--reasoner", default="link-ar", help="default reasoner for ask (default link-ar)")
+    p.add_argument("--reasoner", default=None, help="reasoner for asks that name none (default: the KB's most "
+                   "recently trained model, else cooccur)")
 
 
 def free_port() -> int:

@@ -43,7 +43,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "one served is printed)")
     p.add_argument("--token", default=None, help="bearer token every request but /health must send "
                    "(default: $LINKKB_SERVE_TOKEN); SPARQL updates also need --allow-updates")
-    p.add_argument("--reasoner", default="link-ar", help="default reasoner for ask and search (default link-ar)")
+    p.add_argument("--reasoner", default=None, help="reasoner for asks that name none (default: the KB's most "
+                   "recently trained model, else cooccur)")
     p.add_argument("--max-body", type=positive_int, default=8 << 20, metavar="BYTES",
                    help="largest request body in bytes; bigger ones get 413 (default 8 MiB)")
     p.add_argument("--allow-updates", action="store_true",

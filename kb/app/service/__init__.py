@@ -138,7 +138,7 @@ def _add_error_handlers(app: FastAPI) -> None:
         return JSONResponse(status_code=422, content={"error": str(exc), "field": None})
 
 
-def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max_body: int = DEFAULT_MAX_BODY,
+def create_app(kb: Any, reasoner: str | None = None, token: str | None = None, max_body: int = DEFAULT_MAX_BODY,
                hosts: frozenset[str] | None = None, query_timeout: float = DEFAULT_QUERY_TIMEOUT,
                max_joint: int = DEFAULT_MAX_JOINT, allow_updates: bool = False, cors: tuple[str, ...] = (),
                workers: int | None = None, queue: int | None = None, allow_drop_all: bool = False) -> FastAPI:
@@ -199,7 +199,7 @@ def _declare_bearer(app: FastAPI) -> None:
     app.openapi = openapi                   # type: ignore[method-assign]
 
 
-def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "link-ar", token: str | None = None,
+def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str | None = None, token: str | None = None,
           max_body: int = DEFAULT_MAX_BODY, log_level: str = "warning", allow_hosts: tuple[str, ...] = (),
           query_timeout: float = DEFAULT_QUERY_TIMEOUT, max_joint: int = DEFAULT_MAX_JOINT,
           allow_updates: bool = False, cors: tuple[str, ...] = (), announce: Any = None,

@@ -48,7 +48,7 @@ class _NoLock:
 class Service:
     """One KB behind the endpoints; holds the write lock, the batcher, the metrics and the limits."""
 
-    def __init__(self, kb: Any, reasoner: str = "link-ar", token: str | None = None,
+    def __init__(self, kb: Any, reasoner: str | None = None, token: str | None = None,
                  query_timeout: float = DEFAULT_QUERY_TIMEOUT, max_joint: int = DEFAULT_MAX_JOINT) -> None:
         self.kb, self.reasoner, self.token = kb, reasoner, token
         self.query_timeout, self.max_joint = query_timeout, max_joint
@@ -66,6 +66,12 @@ class Service:
         self.forks = kb.store.capabilities.in_process
         self.idempotency_keys: OrderedDict[str, str] = OrderedDict()   # Idempotency-Key -> batch digest
         self._parser: Any = None
+
+    def default_reasoner(self) -> str:
+        """The reasoner of a request that names none: ``--reasoner`` if the server was given one, else
+        the KB's default (its most recently trained model, else cooccur: never a long training inside
+        a request)."""
+        return self.reasoner or self.kb.default_reasoner()
 
     def answer_batch(self, queries: list[Query], reasoner: str, top_k: int | None) -> list:
         """Answers for a batch; if the batch fails, each query alone, so one bad query fails only itself."""

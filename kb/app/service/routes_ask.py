@@ -109,7 +109,7 @@ async def ask(body: AskRequest, service: ServiceDep) -> JSONResponse:
 
         return JSONResponse(await run_in_threadpool(ask_object, service, query, body.object, body.at,
                                                     body.reasoner, body.top_k))
-    name = body.reasoner or service.reasoner
+    name = body.reasoner or service.default_reasoner()
     check_budget(service, query)
     if body.write:
         return await _write_answer(service, query, name, body, parsed)
@@ -129,7 +129,7 @@ async def ask(body: AskRequest, service: ServiceDep) -> JSONResponse:
 @router.post("/search", response_model=SearchResponse, responses=errors(400, 401, 413, 422, 500, 503))
 def search(body: SearchRequest, service: ServiceDep) -> JSONResponse:
     """Ranked places (the schema's search targets, e.g. room and location) for a description of an object."""
-    name = body.reasoner or service.reasoner
+    name = body.reasoner or service.default_reasoner()
     with refused(422, "known"), service.read_lock:
         r = service.kb.search(body.known, reasoner=name, top_k=body.top_k)
     hits = [h.as_dict() for h in r.hits]

@@ -139,7 +139,7 @@ async def status(service: ServiceDep) -> dict:
         index = index_of(service)
         with service.read_lock:
             out = health(service.kb, index)
-        return {**out, "reasoner": service.reasoner, "allow_updates": service.allow_updates,
+        return {**out, "reasoner": service.default_reasoner(), "allow_updates": service.allow_updates,
                 "token_required": service.token is not None, "prefixes": dict(PREFIXES),
                 "memory_reasoner": memory_model(service, None), "roles": list(service.kb.schema.role_names),
                 "place_roles": list(service.kb.schema.domain.place_roles)}

@@ -18,7 +18,7 @@ ServiceDep = Annotated[Service, Depends(get_service)]
 def health(service: ServiceDep) -> dict:
     """Liveness; never needs the token."""
     kb = service.kb
-    return {"status": "ok", "store": kb.store.kind, "schema": kb.schema.name, "reasoner": service.reasoner}
+    return {"status": "ok", "store": kb.store.kind, "schema": kb.schema.name, "reasoner": service.default_reasoner()}
 
 
 @router.get("/metrics", response_class=PlainTextResponse, responses=errors(400, 401, 503, by_reference=True))

@@ -9,6 +9,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Depends
 from fastapi.responses import JSONResponse
 
+from linkkb.models.cache import TRAIN_DEFAULT
 from linkkb.ontology import LinkKBError
 
 from linkkb.app.service.schemas import ReloadRequest, ReloadResponse, TrainRequest, TrainResponse
@@ -27,7 +28,7 @@ def model_dir(kb: Any, name: str) -> Path:
 def train(body: TrainRequest, service: ServiceDep) -> JSONResponse:
     """Train a reasoner on the KB's observations; the model is stored in the KB folder when there is one."""
     kb = service.kb
-    name = body.reasoner or service.reasoner
+    name = body.reasoner or service.reasoner or TRAIN_DEFAULT      # what a plain linkkb train trains
     t0 = time.perf_counter()
     try:
         with refused(422, "config"):
@@ -65,7 +66,7 @@ def _inside_models(kb: Any, given: str) -> Path:
 def reload(body: ReloadRequest, service: ServiceDep) -> JSONResponse:
     """Load a reasoner's model from a model folder / the KB folder."""
     kb = service.kb
-    name = body.reasoner or service.reasoner
+    name = body.reasoner or service.default_reasoner()
     if kb.path is None:
         raise ServiceError(404, "this KB has no folder, so it stores no models to reload; start the server "
                                 "with --kb DIR", "model_dir")

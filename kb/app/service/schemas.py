@@ -78,7 +78,8 @@ class AskRequest(_Strict):
                                                     examples=["color"])
     command: Optional[StrictStr] = Field(None, description="an English command or question instead of known/target "
                                    "(needs the language adapter)", examples=["where is the wet glass cup?"])
-    reasoner: Optional[StrictStr] = Field(None, description="registered reasoner (default: the server's)")
+    reasoner: Optional[StrictStr] = Field(None, description="registered reasoner (default: the server's --reasoner, "
+                                          "else the KB's most recently trained model, else cooccur)")
     top_k: Optional[StrictInt] = Field(10, ge=1, le=10000, description="how many values to return (null: all)")
     write: StrictBool = Field(False, description="store the answer as predictions about `about`")
     about: Optional[StrictStr] = Field(None, description="observation IRI the written predictions are about")
@@ -130,7 +131,8 @@ class ReasonerOut(BaseModel):
 
 
 class TrainRequest(_Strict):
-    reasoner: Optional[StrictStr] = None
+    reasoner: Optional[StrictStr] = Field(None, description="registered reasoner (default: the server's --reasoner, "
+                                          "else auto, chosen on the KB's own validation objects)")
     seed: StrictInt = Field(0, ge=0, lt=2**32)
     config: Dict[StrictStr, ConfigValue] = Field(default_factory=dict, description="the reasoner's options")
 
