@@ -42,6 +42,11 @@ and a sighting with likelihood ``L_g(x)`` per group multiplies: ``f_jg <- f_jg L
 ``w_j <- w_j prod_g z_jg`` with ``z_jg(a) = sum_x f_jg(a, x) L_g(x)``. The predictive of a reported
 value is the posterior of the true value times the noise channel. This is the ``bayes``-like ceiling
 of the ``object-tracking`` task.
+
+Personal habits (``habits=True``, :mod:`habits`): each object also has a home place and a
+stickiness; its place is redrawn from ``rho [x = home] + (1 - rho) P(x | c, a)``, and the exact
+filter becomes an exact mixture over the object's possible habits. Off by default: the habit-free
+world is drawn exactly as before.
 """
 
 from __future__ import annotations
@@ -54,7 +59,9 @@ import numpy as np
 
 from ..schema import Schema
 from ..types import Observation
+from .habits import STREAM, HabitFilter, Habits, habit_table
 from .household import ACTIVITIES, HouseholdWorld, bin_index
+from .markov import expm
 
 GENERATOR_VERSION = "1.0"
 START = 1_798_761_600.0          # 2027-01-01T00:00:00Z: the worlds' clock starts here
@@ -70,20 +77,6 @@ SIGHTINGS = 24                  # mean sightings per object
 GAP_MIN, GAP_MAX = 120.0, 4 * 24 * HOUR
 NOISE = 0.05
 MISSING = 0.1
-
-
-def expm(m: np.ndarray) -> np.ndarray:
-    """Matrix exponential of a small matrix: Taylor series after scaling, then squaring."""
-    norm = float(np.abs(m).sum(1).max()) if m.size else 0.0
-    k = max(0, int(math.ceil(math.log2(norm))) + 1) if norm > 0.5 else 0
-    a = m / (2.0 ** k)
-    out, term = np.eye(len(m)), np.eye(len(m))
-    for n in range(1, 16):
-        term = term @ a / n
-        out = out + term
-    for _ in range(k):
-        out = out @ out
-    return out
 
 
 @dataclass
@@ -107,6 +100,7 @@ class TemporalHousehold:
     cycle: float = CYCLE
     sightings: int = SIGHTINGS
     base: HouseholdWorld = field(default_factory=HouseholdWorld)
+    habits: bool = False
 
     def __post_init__(self) -> None:
         w = self.base
@@ -118,10 +112,16 @@ class TemporalHousehold:
         self.groups = self._groups()
         sizes = {r: len(self.schema.roles[r].values) for g in self.groups for r in g.roles}
         self.noise = {r: (1 - NOISE) * np.eye(k) + NOISE / k for r, k in sizes.items()}
+        self.habit = Habits.draw(self.seed, w.nc) if self.habits else None
+        self.object_habits: dict[str, tuple[int, float]] = {}      # object id -> (home, rho), by sample()
 
     @property
     def name(self) -> str:
-        return f"household-temporal-{self.seed}"
+        return f"household-temporal{'-habits' * self.habits}-{self.seed}"
+
+    def place_marginal(self, c: int) -> np.ndarray:
+        """The long-run distribution of class ``c``'s place (the habit group), ``sum_a pi(a) P(x | a)``."""
+        return self.stationary[c] @ self.groups[0].prior[c]
 
     def _kernel(self, c: int) -> np.ndarray:
         pi = self.base.p_activity[c]
@@ -159,25 +159,32 @@ class TemporalHousehold:
         objects, counts, _ = w.draw(self.seed, self.n_objects, 8 * self.n_objects)
         edges = w.bin_edges(objects, counts)
         out, classes, truth = [], {}, []
+        own = np.random.default_rng([self.seed, STREAM, 1])
         for oid, obj in enumerate(objects):
             bins = {r: bin_index(obj.readings[r], edges[r]) for r in ("price", "weight", "size")}
             fixed = [(r, v) for r, v in w.pairs(obj, {}, bins)]
             classes[str(oid)] = obj.c
             n = max(2, int(rng.poisson(self.sightings)))
             t = START + rng.uniform(0, 2 * 24 * HOUR)
-            for k, (tk, state) in enumerate(self._trajectory(rng, obj.c, t, n)):
+            tables = {g.name: g.prior[obj.c] for g in self.groups}
+            if self.habit is not None:
+                home, rho = self.object_habits[str(oid)] = self.habit.draw_object(own, obj.c, self.place_marginal(obj.c))
+                tables["place"] = habit_table(tables["place"], home, rho)
+            for k, (tk, state) in enumerate(self._trajectory(rng, obj.c, t, n, tables)):
                 pairs = fixed + self._report(rng, state)
                 out.append(Observation.make(pairs, oid, f"{oid}-{k}", time=iso_time(tk), source=self.name))
                 truth.append(state)
         return out, classes, truth
 
-    def _trajectory(self, rng: np.random.Generator, c: int, t: float, n: int) -> list[tuple[float, dict]]:
-        """Simulate the jump process and read its state at ``n`` sighting times from ``t`` on."""
+    def _trajectory(self, rng: np.random.Generator, c: int, t: float, n: int,
+                    tables: dict[str, np.ndarray]) -> list[tuple[float, dict]]:
+        """Simulate the jump process and read its state at ``n`` sighting times from ``t`` on
+        (``tables``: each group's ``[a, x]`` table for this object)."""
         gaps = np.exp(rng.uniform(math.log(GAP_MIN), math.log(GAP_MAX), n - 1))
         times = t + np.concatenate([[0.0], np.cumsum(gaps)])
         groups = [g for g in self.groups if self.has_group(g, c)]
         a = int(rng.choice(len(ACTIVITIES), p=self.stationary[c]))
-        x = {g.name: int(rng.choice(g.prior.shape[-1], p=g.prior[c, a])) for g in groups}
+        x = {g.name: int(rng.choice(g.prior.shape[-1], p=tables[g.name][a])) for g in groups}
         now, out = times[0], []
         rates = np.array([self.rate[c]] + [g.rate for g in groups])
         for tk in times:
@@ -190,10 +197,10 @@ class TemporalHousehold:
                 e = int(rng.choice(len(rates), p=rates / rates.sum()))
                 if e == 0:
                     a = int(rng.choice(len(ACTIVITIES), p=self.jump[c, a]))
-                    x = {g.name: int(rng.choice(g.prior.shape[-1], p=g.prior[c, a])) for g in groups}
+                    x = {g.name: int(rng.choice(g.prior.shape[-1], p=tables[g.name][a])) for g in groups}
                 else:
                     g = groups[e - 1]
-                    x[g.name] = int(rng.choice(g.prior.shape[-1], p=g.prior[c, a]))
+                    x[g.name] = int(rng.choice(g.prior.shape[-1], p=tables[g.name][a]))
             out.append((float(tk), {"activity": a, **x}))
         return out
 
@@ -224,8 +231,12 @@ class TemporalHousehold:
                ) -> list[dict[int, np.ndarray]]:
         """Run the exact filter over sightings ``(times[k], reports[k])`` (role id -> value index).
         Returns, for each sighting after the first, the predictive of each tracked role's reported
-        value at that time given the sightings before it; then one for each extra query time."""
-        return run_filter(self.hub(c), times, reports, queries)[0]
+        value at that time given the sightings before it; then one for each extra query time.
+        With habits, the filter is the exact mixture over the object's possible habits."""
+        belief = None
+        if self.habit is not None:
+            belief = HabitFilter(self.hub(c), 0, *self.habit.hypotheses(c, self.place_marginal(c)))
+        return run_filter(self.hub(c), times, reports, queries, belief=belief)[0]
 
     def predictive(self, c: int, observations: Sequence[Observation]) -> list[dict[int, np.ndarray]]:
         """The exact predictive before each sighting after the first of one object (its
@@ -313,11 +324,12 @@ class ExactFilter:
 
 
 def run_filter(hub: HubModel, times: Sequence[float], reports: Sequence[dict[int, int]],
-               queries: Sequence[float] = (), extras: Sequence[Any] | None = None
+               queries: Sequence[float] = (), extras: Sequence[Any] | None = None, belief: Any = None
                ) -> tuple[list[dict[int, np.ndarray]], list[float]]:
     """The predictive before each sighting after the first (then at each query time), and the log
-    evidence of the sightings before each of those answers."""
-    f = ExactFilter(hub)
+    evidence of the sightings before each of those answers. ``belief``: the filter to start from
+    (default a fresh :class:`ExactFilter` of ``hub``)."""
+    f = ExactFilter(hub) if belief is None else belief
     out: list[dict[int, np.ndarray]] = []
     logz: list[float] = []
     for k, (t, rep) in enumerate(zip(times, reports)):
@@ -370,6 +382,6 @@ def iso_time(t: float) -> str:
     return datetime.fromtimestamp(t, tz=timezone.utc).isoformat(timespec="seconds").replace("+00:00", "Z")
 
 
-def generate(seed: int = 0, n_objects: int = 98) -> list[Observation]:
+def generate(seed: int = 0, n_objects: int = 98, habits: bool = False) -> list[Observation]:
     """The temporal household world's time-stamped sightings."""
-    return TemporalHousehold(seed, n_objects).sample()[0]
+    return TemporalHousehold(seed, n_objects, habits=habits).sample()[0]

@@ -20,6 +20,11 @@ reports) and weights its predictive by ``P(c) P(z | c) L_object(c, z) P(situatio
 where ``L_object`` sums each object-level group over its fixed true values, multiplying the noise
 channel of every sighting's report. Types whose posterior falls below ``PRUNE`` of the best are
 dropped (the only approximation, far below the metrics' resolution).
+
+Personal habits (``habits=True``, :mod:`habits`): the first situation group is the habit group;
+each object draws a home value of it and a stickiness, and each type's filter is the exact mixture
+over the object's possible habits (:class:`habits.HabitFilter`). Off by default: the habit-free
+worlds are drawn exactly as before.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ import numpy as np
 
 from ..types import Observation
 from .family import World
+from .habits import STREAM, HabitFilter, Habits, habit_table
 from .temporal import (ACTIVITY_RATE, CYCLE, GAP_MAX, GAP_MIN, HOUR, START, ExactFilter, Group, HubModel,
                        iso_time, stationary_distribution, parse_seconds, reports_of)
 
@@ -40,7 +46,7 @@ PRUNE = 1e-10
 class TemporalFamily:
     """The temporal version of one generated world (see the module docstring)."""
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: World, habits: bool = False) -> None:
         self.world = world
         self.schema = world.schema
         sh = world.shape
@@ -60,10 +66,16 @@ class TemporalFamily:
             rate = 1.0 / math.exp(rng.uniform(math.log(0.5 * HOUR), math.log(48 * HOUR)))
             self.groups.append(self._group(g, rate))
         self.noise = {r: world.noise_matrix(r) for r in range(len(world.roles))}
+        self.habit = Habits.draw(world.seed, sh.n_classes) if habits and self.groups else None
+        self.object_habits: dict[str, tuple[int, float]] = {}      # object id -> (home, rho), by sample()
 
     @property
     def name(self) -> str:
-        return f"{self.world.name}-temporal"
+        return f"{self.world.name}-temporal{'-habits' * (self.habit is not None)}"
+
+    def habit_marginal(self, c: int, z: int) -> np.ndarray:
+        """The long-run distribution of type ``(c, z)``'s habit group (the first situation group)."""
+        return self.stationary[c, z] @ self.groups[0].prior[c]
 
     def _group(self, g: Any, rate: float) -> Group:
         w = self.world
@@ -89,25 +101,34 @@ class TemporalFamily:
         rng = np.random.default_rng([w.seed, 0xD1CE])
         classes = rng.permutation(np.repeat(np.arange(sh.n_classes), sh.objects_per_class))
         out, cls, truth = [], {}, []
+        own = np.random.default_rng([w.seed, STREAM, 1])
         for oid, c in enumerate(classes):
             obj = w.draw_object(rng, int(c))
             cls[str(oid)] = int(c)
             n = int(np.clip(rng.poisson(1.5 * sh.instances_per_object), 4, 40))
-            for k, (t, state) in enumerate(self._trajectory(rng, int(c), obj["_z"], n)):
+            tables = [g.prior[c] for g in self.groups]
+            if self.habit is not None:
+                habit = self.habit.draw_object(own, int(c), self.habit_marginal(int(c), obj["_z"]))
+                self.object_habits[str(oid)] = habit
+                tables[0] = habit_table(tables[0], *habit)
+            for k, (t, state) in enumerate(self._trajectory(rng, int(c), obj["_z"], n, tables)):
                 pairs = self.world.report_pairs(rng, {**obj, **state})
                 out.append(Observation(tuple(pairs), str(oid), f"{oid}-{k}", iso_time(t), self.name))
                 truth.append(state)
         return out, cls, truth
 
-    def _draw_group(self, rng: np.random.Generator, g: Group, c: int, s: int) -> int:
-        return int(rng.choice(g.prior.shape[-1], p=g.prior[c, s]))
+    def _trajectory(self, rng: np.random.Generator, c: int, z: int, n: int,
+                    tables: list[np.ndarray]) -> list[tuple[float, dict]]:
+        """Simulate the object's state at ``n`` sighting times (``tables``: each group's ``[s, x]``)."""
 
-    def _trajectory(self, rng: np.random.Generator, c: int, z: int, n: int) -> list[tuple[float, dict]]:
+        def draw(i: int) -> int:
+            return int(rng.choice(tables[i].shape[-1], p=tables[i][s]))
+
         gaps = np.exp(rng.uniform(math.log(GAP_MIN), math.log(GAP_MAX), n - 1))
         times = START + rng.uniform(0, 48 * HOUR) + np.concatenate([[0.0], np.cumsum(gaps)])
         ns = self.world.shape.n_states
         s = int(rng.choice(ns, p=self.stationary[c, z]))
-        x = [self._draw_group(rng, g, c, s) for g in self.groups]
+        x = [draw(i) for i in range(len(self.groups))]
         rates = np.array([self.rate[c]] + [g.rate for g in self.groups])
         now, out = times[0], []
         for tk in times:
@@ -120,9 +141,9 @@ class TemporalFamily:
                 e = int(rng.choice(len(rates), p=rates / rates.sum()))
                 if e == 0:
                     s = int(rng.choice(ns, p=self.jump[c, z, s]))
-                    x = [self._draw_group(rng, g, c, s) for g in self.groups]
+                    x = [draw(i) for i in range(len(self.groups))]
                 else:
-                    x[e - 1] = self._draw_group(rng, self.groups[e - 1], c, s)
+                    x[e - 1] = draw(e - 1)
             state: dict = {"_s": s}
             for g, xi in zip(self.groups, x):
                 for r, m in zip(g.roles, g.maps):
@@ -147,6 +168,12 @@ class TemporalFamily:
         return HubModel(self.stationary[c, z], float(self.rate[c]), self.jump[c, z], self.groups,
                         [g.prior[c] for g in self.groups], self.noise, instant if self.multi else None)
 
+    def _filter(self, c: int, z: int) -> Any:
+        """A fresh exact filter of type ``(c, z)`` (with habits: the mixture over them)."""
+        if self.habit is None:
+            return ExactFilter(self.hub(c, z))
+        return HabitFilter(self.hub(c, z), 0, *self.habit.hypotheses(c, self.habit_marginal(c, z)))
+
     def predictive(self, c: int, observations: Sequence[Observation]) -> list[dict[int, np.ndarray]]:
         """The exact predictive before each sighting after the first (``c`` is not used: the type is
         inferred from the reports, as a robot must)."""
@@ -155,7 +182,7 @@ class TemporalFamily:
         times = [parse_seconds(o.time) for o in observations]
         hubs = [(ci, zi) for ci in range(sh.n_classes) for zi in range(sh.n_subtypes) if w.p_z[ci, zi] > 0]
         log_prior = {h: math.log(w.p_c[h[0]] * w.p_z[h]) for h in hubs}
-        filters = {h: ExactFilter(self.hub(*h)) for h in hubs}
+        filters = {h: self._filter(*h) for h in hubs}
         obj = ObjectEvidence(w)
         out: list[dict[int, np.ndarray]] = []
         for k, (t, rep) in enumerate(zip(times, reports)):
@@ -252,8 +279,8 @@ def _nonempty(rng: np.random.Generator, p: np.ndarray) -> tuple[int, ...]:
             return tuple(int(v) for v in hit)
 
 
-def temporal_family(name: str) -> list[TemporalFamily]:
+def temporal_family(name: str, habits: bool = False) -> list[TemporalFamily]:
     """The temporal versions of a family's worlds (``dev`` or ``test``)."""
     from .family import family
 
-    return [TemporalFamily(w) for w in family(name)]
+    return [TemporalFamily(w, habits) for w in family(name)]

@@ -8,7 +8,9 @@ binned by the time since the object was last seen, for
 
 - ``temporal``: the temporal reasoner (default ``persistence``) over the static reasoner;
 - ``last-seen``: the role's last reported value (ties among the others broken by the habit);
-- ``habit``: the static reasoner given the object's immutable pairs, no memory;
+- ``habit``: the static reasoner given the object's immutable pairs, no memory (the class answer);
+- ``own``: the object's own earlier reports of the role, counted, with the ``habit`` answer as one
+  pseudo-count (its own habits, no recency);
 - ``filter``: the exact filter of the world (the ceiling); ``ratio`` = MRR / filter's MRR.
 """
 
@@ -29,7 +31,7 @@ from ..temporal import Cursor, Transitions, role_mask, training_cursors, transit
 
 BINS = ((0, 600, "< 10 min"), (600, 3600, "10 min - 1 h"), (3600, 4 * 3600, "1 - 4 h"),
         (4 * 3600, 12 * 3600, "4 - 12 h"), (12 * 3600, 86400, "12 h - 1 d"), (86400, float("inf"), "> 1 d"))
-METHODS = ("temporal", "last-seen", "habit", "filter")
+METHODS = ("temporal", "last-seen", "habit", "own", "filter")
 LAST_SEEN_EPS = 0.01
 
 
@@ -84,6 +86,12 @@ def last_seen_probs(schema: Schema, data: Transitions) -> np.ndarray:
     return out
 
 
+def own_habit_probs(data: Transitions) -> np.ndarray:
+    """The own-habit baseline: ``(n(v) + habit(v)) / (sum n + 1)`` from the object's earlier reports."""
+    own = np.zeros_like(data.long) if data.own is None else data.own
+    return (own + data.long) / (own.sum(1, keepdims=True) + 1.0)
+
+
 def evaluate_tracking(world: Any, static: str = "cooccur", temporal: str = "persistence", seed: int = 0,
                       static_config: dict | None = None, report: Callable[[str], None] | None = None,
                       temporal_config: dict | None = None) -> TrackingResult:
@@ -109,6 +117,7 @@ def evaluate_tracking(world: Any, static: str = "cooccur", temporal: str = "pers
     t_pred = time.perf_counter() - t1
     probs["last-seen"] = last_seen_probs(schema, data)
     probs["habit"] = data.long
+    probs["own"] = own_habit_probs(data)
     probs["filter"] = filter_probs(world, schema, classes, by_obj, cursors)
     res = TrackingResult(world.name, static, temporal)
     res.bins, res.overall = _score(schema, data, probs)
