@@ -65,8 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--min-transitions", type=int, default=None,
                     help="persistence: fewest transitions of a class for its own rates (default: the reasoner's)")
     ap.add_argument("--habits", action="store_true", help="worlds whose objects have personal habits")
-    ap.add_argument("--kappa", default=None,
-                    help="persistence: kappa per class ('class') or pooled ('pooled'; default: the reasoner's)")
+    ap.add_argument("--habit-model", choices=("dirichlet", "home"), default=None,
+                    help="persistence: how own reports move the static answer (default: the reasoner's)")
     ap.add_argument("--out", type=Path, default=None, help="write OUT.json and OUT.txt")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
@@ -79,8 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     for s, w in zip(seeds, worlds):
         cfg = {} if args.min_transitions is None else {"min_transitions": args.min_transitions}
-        if args.kappa is not None:
-            cfg["kappa"] = args.kappa
+        if args.habit_model is not None:
+            cfg["habits"] = args.habit_model
         results.append(evaluate_tracking(w, static=args.static, seed=s, temporal_config=cfg).as_dict())
         print(f"{w.name}: {results[-1]['info']['questions']} questions", file=sys.stderr)
     rows = pool(results)

@@ -16,7 +16,10 @@ ago (``d_s``: since its latest sighting of any role):
 Both static answers are then shrunk towards the object's own habits: with ``n(v)`` the times this
 object was reported with ``v`` before, ``p <- (n(v) + kappa_r p) / (sum n + kappa_r)`` (a Dirichlet
 prior with the static answer as its mean and ``kappa_r`` pseudo-counts), so an object that is always
-found in one place is expected there even after a week, whatever its class usually does.
+found in one place is expected there even after a week, whatever its class usually does. With config
+``habits="home"`` the answers are instead moved towards the object's posterior *home* value
+(:mod:`linkkb.reasoners.temporal_habits`). Either weight is fitted per role by maximum likelihood on
+a grid that includes "the static answer alone", which the fit picks on data without habits.
 
 ``delta_eps`` is the last reported value smoothed by a label-noise rate ``eps_cr``. ``q_c`` (the
 rate at which the situation changes) and ``lambda_cr`` (each role's own refresh rate) are chosen
@@ -43,14 +46,17 @@ import numpy as np
 from linkkb.ontology import ModelError, QueryBatch, Schema
 from linkkb.ontology.histories import History
 
+from . import temporal_habits
 from .base import Model, Reasoner
+from .temporal_habits import HOME_GRID, KAPPA_GRID
 
 RATE_GRID = np.geomspace(1.0 / (30 * 86400.0), 1.0 / 60.0, 28)      # 1 / 30 days .. 1 / minute
 EPS_GRID = np.array([0.002, 0.01, 0.03, 0.06, 0.12, 0.25])
-KAPPA_GRID = np.array([1.0, 3.0, 10.0, 30.0, 100.0, 1e9])          # 1e9: the static answer alone
 #: The pseudo-count of a role with no timed transitions to fit it on (a KB of untimed observations
 #: only): the object's own reports then outweigh the static answer after about ten of them.
 KAPPA_UNFITTED = 10.0
+HOME_UNFITTED = 0.5            # the same for habits="home": a habit as likely as not
+HABIT_MODELS = ("dirichlet", "home")
 MIN_TRANSITIONS = 10 ** 9      # a class with fewer uses the pooled fit (default: always pooled; DEV)
 
 
@@ -97,8 +103,10 @@ class Persistence(TemporalReasoner):
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
-        """``min_transitions``: a class with fewer training transitions uses the pooled rates."""
-        return {"min_transitions": MIN_TRANSITIONS}
+        """``min_transitions``: a class with fewer training transitions uses the pooled rates;
+        ``habits``: how the object's own reports move the static answer (``dirichlet`` or ``home``,
+        :mod:`linkkb.reasoners.temporal_habits`)."""
+        return {"min_transitions": MIN_TRANSITIONS, "habits": "dirichlet"}
 
     def _check(self) -> None:
         if not hasattr(self, "q"):
@@ -106,6 +114,8 @@ class Persistence(TemporalReasoner):
 
     def fit_transitions(self, data: Transitions) -> "Persistence":
         """Fit (q, lambda, eps) per class on a grid; row ``n_classes`` is the pooled fit."""
+        if self.config["habits"] not in HABIT_MODELS:
+            raise ModelError(f"persistence: habits must be one of {list(HABIT_MODELS)}, not {self.config['habits']!r}")
         s = self.schema
         classes = s.roles[s.role_id("class")] if "class" in s.role_names else None
         n_cls = len(classes.values) if classes else 0
@@ -114,14 +124,18 @@ class Persistence(TemporalReasoner):
         self.lam = np.full((n_cls + 1, n_roles), RATE_GRID[len(RATE_GRID) // 2])
         self.eps = np.full((n_cls + 1, n_roles), EPS_GRID[2])
         self.kappa = np.full(n_roles, KAPPA_GRID[-1])
+        self.home = np.zeros(n_roles)
         have = data.target >= 0
         with np.errstate(over="ignore", under="ignore"):
             counts = self._fit_all(data, have, n_cls)
-            self._fit_kappa(data, have)
+            self._fit_habits(data, have)
             counts = self._fit_all(data, have, n_cls)
         self.fit_info = {"transitions": int(have.sum()), "per_class": counts,
                          "pooled_q_per_hour": float(self.q[n_cls] * 3600),
+                         "habits": self.config["habits"],
                          "kappa": {s.roles[r].name: float(self.kappa[r]) for r in np.unique(data.role)}}
+        if self.config["habits"] == "home":
+            self.fit_info["home_weight"] = {s.roles[r].name: float(self.home[r]) for r in np.unique(data.role)}
         return self
 
     def _fit_all(self, data: Transitions, have: np.ndarray, n_cls: int) -> dict[str, int]:
@@ -141,33 +155,36 @@ class Persistence(TemporalReasoner):
                 self.q[c], self.lam[c], self.eps[c] = self.q[n_cls], self.lam[n_cls], self.eps[n_cls]
         return counts
 
-    def _fit_kappa(self, data: Transitions, have: np.ndarray) -> None:
-        """Each role's pseudo-count ``kappa_r``: the grid value with the largest likelihood of the
-        training transitions, the rates fixed."""
+    def _fit_habits(self, data: Transitions, have: np.ndarray) -> None:
+        """Each role's habit weight (``kappa_r``, or ``w_r`` for ``habits="home"``): the grid value
+        with the largest likelihood of the training transitions, the rates fixed."""
+        home = self.config["habits"] == "home"
+        grid, param = (HOME_GRID, self.home) if home else (KAPPA_GRID, self.kappa)
         idx = np.flatnonzero(have)
         sub = Transitions(*(getattr(data, f)[idx] if getattr(data, f) is not None else None
                             for f in ("cls", "role", "gap_role", "gap_seen", "last", "same", "long", "target", "own")))
         ll = []
-        for kappa in KAPPA_GRID:
-            self.kappa[:] = kappa
+        for value in grid:
+            param[:] = value
             p = self.predict_transitions(sub)
             ll.append(np.log(np.maximum(p[np.arange(len(idx)), sub.target], 1e-300)))
-        ll = np.array(ll)                                                    # [kappa, n]
-        self.kappa[:] = KAPPA_UNFITTED
+        ll = np.array(ll)                                                    # [grid, n]
+        param[:] = HOME_UNFITTED if home else KAPPA_UNFITTED
         for r in np.unique(sub.role):
             m = sub.role == r
-            self.kappa[r] = KAPPA_GRID[int(ll[:, m].sum(1).argmax())]
+            param[r] = grid[int(ll[:, m].sum(1).argmax())]
 
     def habits(self, data: Transitions) -> Transitions:
-        """``p_same`` and ``p_long`` shrunk towards the object's own reports (module docstring)."""
+        """``p_same`` and ``p_long`` moved towards the object's own reports (module docstring)."""
         from dataclasses import replace
 
         if data.own is None:
             return data
-        kappa = self.kappa[data.role][:, None]
-        n = data.own.sum(1, keepdims=True)
-        return replace(data, same=(data.own + kappa * data.same) / (n + kappa),
-                       long=(data.own + kappa * data.long) / (n + kappa))
+        if self.config["habits"] == "home":
+            same, long = temporal_habits.home(data.own, [data.same, data.long], self.home[data.role], data.long)
+        else:
+            same, long = temporal_habits.dirichlet(data.own, [data.same, data.long], self.kappa[data.role])
+        return replace(data, same=same, long=long)
 
     def _fit_rows(self, data: Transitions, sel: np.ndarray, row: int) -> None:
         """Grid maximum likelihood of one parameter row: for each q, each role's best (lambda, eps);
@@ -235,11 +252,13 @@ class Persistence(TemporalReasoner):
 
     def state(self) -> dict[str, np.ndarray]:
         self._check()
-        return {"q": self.q, "lam": self.lam, "eps": self.eps, "kappa": self.kappa}
+        return {"q": self.q, "lam": self.lam, "eps": self.eps, "kappa": self.kappa, "home": self.home}
 
     def load_state(self, tensors: dict[str, np.ndarray]) -> None:
         self.q, self.lam, self.eps, self.kappa = (np.asarray(tensors[k], dtype=np.float64)
                                                   for k in ("q", "lam", "eps", "kappa"))
+        home = tensors.get("home")              # absent in a fit stored before habits="home"
+        self.home = np.zeros_like(self.kappa) if home is None else np.asarray(home, dtype=np.float64)
 
 
 def role_mask(schema: Schema, roles: np.ndarray) -> np.ndarray:
