@@ -4,12 +4,15 @@ repeated calls in one process, and folding new observations into the stored stat
 For each size (objects x sightings of a temporal household world, copied under new ids) the script
 builds a KB folder, keeps object memory's state with ``linkkb train --reasoner persistence``, then
 times, each in a fresh process and as a whole process (interpreter start included): ``linkkb find``
-and ``linkkb ask --object`` (median of ``--repeats``), and once ``find`` with the stored
-observation arrays removed (the one SPARQL scan of the store). In one process it times the first
-``kb.find`` (reading the stored state), repeated ``kb.find`` and object asks (medians), and the
-time ``kb.observe`` spends folding 1,000 new observations into the memory and its stored arrays.
-Targets: whole process <= 1.5 s at 100k observations, repeated find <= 30 ms, object ask <= 1 ms,
-fold of 1,000 <= 1 s. Timings are wall clock on whatever machine runs it (say which).
+and ``linkkb ask --object`` (median of ``--repeats``), then once each ``find`` with part of the kept
+state removed: the summary and the kept static answers (computed from the observation arrays and
+kept again), and the observation arrays (the one SPARQL scan of the store). In one process it
+times the first ``kb.find`` (reading the stored state), repeated ``kb.find`` and object asks
+(medians), and the time ``kb.observe`` spends folding 1,000 new observations into the memory and
+its stored state (arrays, summary, kept answers). The package's bytecode is compiled first, as an
+installed package has it. Targets: whole process <= 1.5 s at 100k observations, repeated find <=
+30 ms, object ask <= 1 ms, fold of 1,000 <= 1 s. Timings are wall clock on whatever machine runs
+it (say which: ``LINKKB_MACHINE``); the load average is recorded with each size.
 
     .venv/bin/python benchmarks/memory_cold_start.py --json docs/results/object-memory-cold-start.json
     .venv/bin/python benchmarks/memory_cold_start.py --sizes 10x100 --repeats 1      # a quick look
@@ -18,6 +21,8 @@ fold of 1,000 <= 1 s. Timings are wall clock on whatever machine runs it (say wh
 from __future__ import annotations
 
 import argparse
+import compileall
+import importlib.util
 import json
 import os
 import statistics
@@ -27,7 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from object_memory import world
+from object_memory import median_ms, world
 
 from linkkb.knowledge_base import KnowledgeBase
 
@@ -47,17 +52,22 @@ def whole(cmd: list[str], repeats: int) -> float:
     return statistics.median(out)
 
 
-def median_ms(fn, n: int) -> float:
-    times = []
-    for _ in range(n):
-        t = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - t) * 1000)
-    return statistics.median(times)
+def compile_package() -> None:
+    """Byte-compile linkkb's packages (pip does at install; an editable checkout run with
+    PYTHONDONTWRITEBYTECODE would otherwise compile every module in every process)."""
+    for name in ("linkkb", "linkkb.reasoners", "linkkb.ontology", "linkkb.adapters"):
+        spec = importlib.util.find_spec(name)
+        for where in (spec.submodule_search_locations or []) if spec else []:
+            compileall.compile_dir(where, quiet=1)
+
+
+def load() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
 
 
 def one_size(spec: str, root: Path, repeats: int) -> dict:
     from linkkb.facts import observed as state
+    from linkkb.memory import kept, summary
     from linkkb.memory.objects import memory_of
 
     objects, sightings = (int(x) for x in spec.split("x"))
@@ -74,11 +84,15 @@ def one_size(spec: str, root: Path, repeats: int) -> dict:
     train = time.perf_counter() - t
     kb_args = ["--kb", str(folder)]
     row = {"size": spec, "objects": objects, "observations": len(obs) - fold_n, "folded_n": fold_n,
-           "build_s": build, "train_s": train,
+           "build_s": build, "train_s": train, "load_before": load(),
            "floor_s": whole(["--version"], repeats),
            "find_s": whole(["find", "class=cup", *kb_args], repeats),
            "ask_s": whole(["ask", "", "--target", "location", "--object", "0", *kb_args], repeats)}
-    (folder / state.STATE_DIR / state.ARRAYS_FILE).unlink()
+    kept_state = folder / state.STATE_DIR
+    for path in [kept_state / summary.FILE, *kept_state.glob("answers-*.safetensors")]:
+        path.unlink()
+    row["find_rebuild_s"] = whole(["find", "class=cup", *kb_args], 1)    # summary and answers from the arrays
+    (kept_state / state.ARRAYS_FILE).unlink()
     row["find_scan_s"] = whole(["find", "class=cup", *kb_args], 1)       # reads the store, stores the arrays
     with KnowledgeBase(path=folder) as kb:
         memory = memory_of(kb)
@@ -100,6 +114,10 @@ def one_size(spec: str, root: Path, repeats: int) -> dict:
         row["observe_s"] = time.perf_counter() - t
         row["fold_s"] = spent[0] if spent else None
         row["folded"] = memory.version == kb.data_version and len(memory.observed) == len(obs)
+        kept_now = kept.load(folder, next(iter(memory.answers)), kb.schema) if memory.answers else None
+        row["kept_current"] = (summary.load(folder, kb.data_version, kb.schema, len(memory.ids)) is not None
+                               and kept_now is not None and bool((kept_now.digests == memory.digests).all()))
+    row["load_after"] = load()
     return row
 
 
@@ -110,13 +128,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    compile_package()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for spec in args.sizes:
             rows.append(one_size(spec, Path(tmp), args.repeats))
             r = rows[-1]
             print(f"{r['size']:>9} {r['observations']:>7} obs: process find {r['find_s']:.2f} s, ask {r['ask_s']:.2f} s "
-                  f"(python -m linkkb --version {r['floor_s']:.2f} s; find reading the store {r['find_scan_s']:.2f} s); "
+                  f"(python -m linkkb --version {r['floor_s']:.2f} s; find rebuilding the kept state {r['find_rebuild_s']:.2f} s, "
+                  f"reading the store {r['find_scan_s']:.2f} s; load {r['load_before']} -> {r['load_after']}); "
                   f"in process find {r['find_ms']:.1f} ms, ask {r['ask_ms']:.2f} ms; fold {r['folded_n']} "
                   f"{r['fold_s']:.3f} s", flush=True)
             if args.json:                              # after each size: a long run keeps what it measured

@@ -25,7 +25,6 @@ error, so the caller can report it and go on with the other reasoners::
 from __future__ import annotations
 
 import importlib
-import importlib.metadata as md
 from dataclasses import dataclass
 from typing import Any
 
@@ -82,11 +81,18 @@ class ReasonerInfo:
     declared but not imported yet (see :class:`LazyReasoner`)."""
 
     name: str
-    version: str
+    declared: str               # the reasoner's own version; "" = its distribution's (read when asked)
     package: str
     description: str
     cls: type | None
     kind: str = "static"        # "static" (a Reasoner) or "temporal" (linkkb.reasoners.temporal)
+    fallback: str = "?"         # when the distribution has no version
+
+    @property
+    def version(self) -> str:
+        """The declared version, else the distribution's (reading it costs a metadata look-up,
+        so answering never pays for it)."""
+        return self.declared or _dist_version(self.package, self.fallback)
 
 
 @dataclass(frozen=True)
@@ -110,6 +116,7 @@ class Registry:
         self._failed_names: set[str] = set()            # declared, but their import failed
         self._broken: list[BrokenPlugin] = []
         self._loaded = False
+        self._builtins = False
 
     def _add_plugin(self, plugin: object, name: str, package: str) -> None:
         try:
@@ -144,8 +151,8 @@ class Registry:
             self._lazy[cls.name] = cls
             if cls.answerer:
                 self._answerers[cls.name] = cls.answerer
-            self._reasoners[cls.name] = ReasonerInfo(cls.name, cls.version or _dist_version(package, "?"),
-                                                     package, cls.description, None, kind)
+            self._reasoners[cls.name] = ReasonerInfo(cls.name, cls.version or "", package, cls.description,
+                                                     None, kind)
             return
         _check_kind(cls, kind, repr(cls))
         self._check_free(cls.name, cls)
@@ -158,8 +165,9 @@ class Registry:
 
     @staticmethod
     def _info(cls: type, package: str) -> ReasonerInfo:
-        return ReasonerInfo(cls.name, _version(cls, package), package,
-                            (cls.description or cls.__doc__ or "").strip().split("\n")[0], cls, cls.kind)
+        return ReasonerInfo(cls.name, _version(cls), package,
+                            (cls.description or cls.__doc__ or "").strip().split("\n")[0], cls, cls.kind,
+                            str(cls.version))
 
     def _resolve(self, name: str) -> bool:
         """Import a declared reasoner's class; on failure record it as broken and forget the name."""
@@ -178,14 +186,21 @@ class Registry:
         self._reasoners[name] = self._info(cls, package)
         return True
 
+    def _load_builtins(self) -> None:
+        """linkkb's own reasoners (once): first, under their entry point's name, so a plugin cannot
+        take a built-in name by coming earlier on sys.path. A built-in name is then known without
+        reading every installed distribution's entry points (what a plugin may add comes later)."""
+        if not self._builtins:
+            self._builtins = True
+            self._add_plugin(importlib.import_module(BUILTIN), BUILTIN_ENTRY_POINT, "linkkb")
+
     def load(self) -> None:
         """Find and load every plugin (once)."""
+        self._load_builtins()
         if self._loaded:
             return
         self._loaded = True
-        # linkkb's own reasoners first (under their entry point's name), so a plugin cannot take a
-        # built-in name by coming earlier on sys.path; then every other entry point, loaded by pluggy
-        self._add_plugin(importlib.import_module(BUILTIN), BUILTIN_ENTRY_POINT, "linkkb")
+        # every other entry point, loaded by pluggy
         for ep_name, eps in _entry_points().items():
             seen = len(self.pm.list_plugin_distinfo())
             try:            # one name at a time, so a plugin that fails to import removes only itself
@@ -216,7 +231,9 @@ class Registry:
         if not isinstance(name, str):
             raise ReasonerError(f"a reasoner name must be a string, not {name!r} "
                                 f"(available: {', '.join(sorted(self.names()))})")
-        self.load()
+        self._load_builtins()
+        if name not in self._reasoners:
+            self.load()
         if not self._resolve(name):
             failed = [b for b in self._broken if b.name.endswith(f":{name}") and b.package]
             if failed and name in self._failed_names:
@@ -246,7 +263,9 @@ class Registry:
 
         A lazy declaration names it (``LazyReasoner.answerer``), so answering never imports the
         reasoner's own module (torch); an eagerly registered class may set ``numpy_answerer``."""
-        self.load()
+        self._load_builtins()
+        if name not in self._reasoners:
+            self.load()
         target = self._answerers.get(name)
         if target:
             try:
@@ -277,6 +296,8 @@ class Registry:
 
 def _entry_points() -> dict[str, list[str]]:
     """Entry-point name -> the distributions declaring it, in the order importlib.metadata finds them."""
+    import importlib.metadata as md
+
     out: dict[str, list[str]] = {}
     for ep in md.entry_points(group=hookspec.ENTRY_POINT_GROUP):
         package = ep.dist.name if ep.dist is not None else "?"
@@ -301,14 +322,17 @@ def _check_kind(cls: Any, kind: str, what: str) -> None:
         raise ReasonerError(f"{what} is not a Reasoner subclass with a name")
 
 
-def _version(cls: type, package: str) -> str:
-    """The class's own ``version`` if it sets one, else its distribution's version."""
+def _version(cls: type) -> str:
+    """The class's own ``version`` if it sets one, else "" (its distribution's version)."""
     if any("version" in vars(k) for k in cls.__mro__ if k not in (Model, Reasoner) and issubclass(k, Model)):
         return str(cls.version)
-    return _dist_version(package, str(cls.version))
+    return ""
 
 
 def _dist_version(package: str, default: str) -> str:
+    """A distribution's version (read from its metadata files)."""
+    import importlib.metadata as md
+
     try:
         return md.version(package)
     except (md.PackageNotFoundError, ValueError):

@@ -19,14 +19,18 @@ from linkkb.ontology import LinkKBError
 from linkkb.app.commands import COMMANDS
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; when ``argv`` starts with a command's name, with that command alone (a command
+    line never needs the others, and importing every command module costs a fifth of a second)."""
     parser = argparse.ArgumentParser(prog="linkkb", description="A probabilistic knowledge base of "
                                      "instance-level n-ary knowledge for robots.")
     from linkkb import __version__
 
     parser.add_argument("--version", action="version", version=f"linkkb {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
+    first = next(iter(argv), None) if argv else None
+    named = [m for m in COMMANDS if m.rstrip("_") == first]
+    for name in named or COMMANDS:
         mod = importlib.import_module(f"linkkb.app.commands.{name}")
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
@@ -69,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    parser = build_parser()
+    parser = build_parser(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
     if not getattr(args, "command_run", None):
         parser.print_help()

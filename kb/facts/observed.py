@@ -20,9 +20,11 @@ from __future__ import annotations
 import json
 import os
 import uuid
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-from typing import Any, Sequence, TYPE_CHECKING
+from typing import Any, Iterator, Sequence, TYPE_CHECKING
 
 import numpy as np
 
@@ -88,6 +90,67 @@ class Observed:
         """One :class:`History` per object (in first-seen order)."""
         return encode_many(schema, self.object_ids, self.obj, self.times, self.indptr, self.ids)
 
+    @cached_property
+    def by_object(self) -> tuple[np.ndarray, np.ndarray]:
+        """(observation indices sorted by object, stable; bounds): object ``k``'s observations are
+        ``order[bounds[k]:bounds[k + 1]]`` in the order they were recorded."""
+        small = self.obj.astype(np.uint16) if len(self.object_ids) <= 1 << 16 else self.obj   # a radix sort
+        order = np.argsort(small, kind="stable")
+        return order, np.searchsorted(self.obj[order], np.arange(len(self.object_ids) + 1))
+
+    def history(self, schema: Any, k: int) -> History:
+        """The history of object ``object_ids[k]`` alone (what :meth:`histories` gives it)."""
+        order, bounds = self.by_object
+        rows = order[bounds[k]:bounds[k + 1]]
+        lengths = np.diff(self.indptr)[rows]
+        take = np.concatenate([np.arange(self.indptr[i], self.indptr[i + 1]) for i in rows])
+        oid = self.object_ids[k]
+        return encode_many(schema, [oid], np.zeros(len(rows), np.int64), self.times[rows],
+                           np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64), self.ids[take])[oid]
+
+    def tail(self, start: int) -> "Observed":
+        """Observations ``start:`` alone (the same object ids and index)."""
+        base = self.indptr[start]
+        return Observed(self.object_ids, self.obj[start:], self.times[start:], self.indptr[start:] - base,
+                        self.ids[base:], self.index)
+
+
+class HistoryMap(Mapping):
+    """The histories of every object in ``observed`` by id, each encoded when first asked for; all
+    of them at once on whole arrays (:func:`encode_many`) when all are asked for."""
+
+    def __init__(self, schema: Any, observed: Observed) -> None:
+        self.schema, self.observed = schema, observed
+        self.done: dict[str, History] = {}
+        self.complete = False
+
+    def __len__(self) -> int:
+        return len(self.observed.object_ids)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.observed.object_ids)
+
+    def __contains__(self, oid: object) -> bool:
+        return oid in self.observed.index
+
+    def __getitem__(self, oid: str) -> History:
+        h = self.done.get(oid)
+        if h is None:
+            h = self.done[oid] = self.observed.history(self.schema, self.observed.index[oid])
+        return h
+
+    def all(self) -> dict[str, History]:
+        """Every history (encoded together the first time)."""
+        if not self.complete:
+            self.done, self.complete = {**self.observed.histories(self.schema), **self.done}, True
+        return self.done
+
+    def values(self):  # type: ignore[override]
+        return self.all().values()
+
+    def items(self):  # type: ignore[override]
+        return self.all().items()
+
 
 def empty() -> Observed:
     return Observed([], np.zeros(0, np.int64), np.zeros(0), np.zeros(1, np.int64), np.zeros(0, np.int64))
@@ -151,36 +214,53 @@ def fold_into_folder(facts: "Facts", before: str, rows: Sequence[tuple[str, "str
 
 
 # ---- kept in the KB folder ---------------------------------------------------------------------------
-def load(folder: Path, data_version: str) -> Observed | None:
-    """The stored arrays if they match ``data_version``; None when absent, stale or unreadable."""
-    from safetensors import safe_open
+def read_arrays(path: Path, want: dict[str, str]) -> tuple[dict[str, np.ndarray], dict[str, str]] | None:
+    """(arrays, metadata) of a safetensors file whose metadata holds every ``want`` item; None when
+    it is absent, holds other items, or cannot be read. Object memory keeps its state this way."""
+    from safetensors import SafetensorError, safe_open
 
-    path = Path(folder) / STATE_DIR / ARRAYS_FILE
-    if not data_version or not path.exists():
+    if not path.exists():
         return None
     try:
         with safe_open(str(path), framework="numpy") as f:
             meta = f.metadata() or {}
-            if meta.get("format") != str(FORMAT) or meta.get("data_version") != data_version:
+            if any(meta.get(k) != v for k, v in want.items()):
                 return None
-            t = {k: f.get_tensor(k) for k in ("obj", "times", "indptr", "ids")}
+            return {k: f.get_tensor(k) for k in f.keys()}, meta
+    except (OSError, ValueError, SafetensorError):
+        return None
+
+
+def write_arrays(path: Path, arrays: dict[str, np.ndarray], meta: dict[str, str]) -> None:
+    """Write ``arrays`` with ``meta`` in one file (to a temp name, then renamed: a reader sees the
+    old file or the new one)."""
+    from safetensors.numpy import save_file
+
+    path.parent.mkdir(exist_ok=True)
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}"
+    try:
+        save_file({k: np.ascontiguousarray(v) for k, v in arrays.items()}, str(tmp), metadata=meta)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def load(folder: Path, data_version: str) -> Observed | None:
+    """The stored arrays if they match ``data_version``; None when absent, stale or unreadable."""
+    if not data_version:
+        return None
+    got = read_arrays(Path(folder) / STATE_DIR / ARRAYS_FILE, {"format": str(FORMAT), "data_version": data_version})
+    if got is None:
+        return None
+    t, meta = got
+    try:
         return Observed(list(json.loads(meta["object_ids"])), t["obj"], t["times"], t["indptr"], t["ids"])
-    except (OSError, ValueError, KeyError, TypeError, json.JSONDecodeError):
+    except (KeyError, TypeError, json.JSONDecodeError):
         return None
 
 
 def save(folder: Path, data_version: str, observed: Observed) -> None:
-    """Write the arrays with their data version and object ids in one file (to a temp name, then
-    renamed: a reader sees the old file or the new one)."""
-    from safetensors.numpy import save_file
-
-    base = Path(folder) / STATE_DIR
-    base.mkdir(exist_ok=True)
-    tmp = base / f".{ARRAYS_FILE}.{uuid.uuid4().hex}"
+    """Write the arrays with their data version and object ids in one file (atomically)."""
     meta = {"format": str(FORMAT), "data_version": data_version, "object_ids": json.dumps(observed.object_ids)}
-    try:
-        save_file({"obj": observed.obj, "times": observed.times, "indptr": observed.indptr, "ids": observed.ids},
-                  str(tmp), metadata=meta)
-        os.replace(tmp, base / ARRAYS_FILE)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_arrays(Path(folder) / STATE_DIR / ARRAYS_FILE,
+                 {"obj": observed.obj, "times": observed.times, "indptr": observed.indptr, "ids": observed.ids}, meta)

@@ -16,17 +16,20 @@ imports an adapter.
 
 from __future__ import annotations
 
+import warnings
+import weakref
 from typing import Any
 
 from linkkb.ontology import Query, QueryError
 
-from linkkb.models.cache import ModelCache
+from linkkb.models.cache import ModelCache, StaleModelWarning
 from linkkb.store import folder as kbfolder
 
 DEFAULT_STATIC = "cooccur"
 CHEAP = ("cooccur", "prior", "random")       # train in well under a second per 100k observations
 PREFERRED = ("link-ar", "link-ae", "logreg", "lca", "cooccur")
 ENTRY_POINT_GROUP = "linkkb.descriptions"
+_HANDLES: "weakref.WeakKeyDictionary[ModelCache, dict[str, StaticModel]]" = weakref.WeakKeyDictionary()
 
 
 def untimed_note(object_id: str, n: int) -> str:
@@ -42,21 +45,80 @@ def memory_reasoner_name(models: ModelCache, name: str | None = None) -> str:
     held = set(models.models)
     path = models.facts.path
     stored = kbfolder.stored_models(path) if path is not None else []
+    for n in PREFERRED:                          # static reasoners all: no registry look-up needed
+        if n in held or n in stored:
+            return n
     from linkkb.reasoners.registry import get_reasoner
 
     static = [n for n in stored if getattr(get_reasoner(n), "kind", "static") != "temporal"]
-    for n in PREFERRED:
-        if n in held or n in static:
-            return n
     return static[0] if static else DEFAULT_STATIC
+
+
+class StaticModel:
+    """The static reasoner object memory rests on, loaded only when something must be asked of it.
+
+    ``key`` names the model: ``name:weights-hash`` for a model stored in the KB folder (answers
+    about it can be kept there, :mod:`linkkb.memory.kept`), ``name@id`` for one this process made.
+    A question answered from kept answers never loads the model (nor torch, for a network)."""
+
+    def __init__(self, models: ModelCache, name: str, key: str, model: Any = None) -> None:
+        self.models, self.name, self.key, self.loaded = models, name, key, model    # loaded: None until asked
+        self.schema_seen = models.facts.schema
+
+    @property
+    def model(self) -> Any:
+        if self.loaded is None:
+            with warnings.catch_warnings():           # it was current when it was chosen
+                warnings.simplefilter("ignore", StaleModelWarning)
+                self.loaded = self.models.resolve(self.name)
+        return self.loaded
+
+    def predict(self, batch: Any) -> Any:
+        return self.model.predict(batch)
+
+    def __getattr__(self, attr: str) -> Any:
+        if attr.startswith("_"):
+            raise AttributeError(attr)
+        return getattr(self.model, attr)
+
+
+def static_key(static: Any) -> str:
+    """What names a static model for object memory's caches (:class:`StaticModel`)."""
+    return getattr(static, "key", None) or f"{getattr(static, 'name', '')}@{id(static)}"
 
 
 def memory_reasoner(models: ModelCache, reasoner: "str | Any | None" = None) -> Any:
     """The static model object memory rests on: ``reasoner`` (a name or a model), else the one the
-    module docstring names."""
+    module docstring names; a stored model not yet loaded is a :class:`StaticModel` that loads it
+    when asked."""
     if reasoner is not None and not isinstance(reasoner, str):
         return models.resolve(reasoner)
-    return models.resolve(memory_reasoner_name(models, reasoner))
+    name = memory_reasoner_name(models, reasoner)
+    held = _HANDLES.setdefault(models, {})
+    handle = held.get(name)
+    if handle is None or handle.schema_seen is not models.facts.schema or \
+            (name in models.models and models.models[name] is not handle.loaded):
+        handle = held[name] = _handle(models, name)
+    return handle
+
+
+def _handle(models: ModelCache, name: str) -> StaticModel:
+    """The handle of ``name``: keyed by the folder's weights when the model answering is the one
+    stored there (loaded from it, or trained and stored by this process). A stale stored model is
+    loaded at once, for its warning."""
+    from linkkb.models.cache import weights_hash
+
+    status = models.status(name)
+    current = status is not None and not status["stale"]
+    if name in models.models:
+        model = models.models[name]
+        stored = status is not None and models.trained_on.get(name, {}).get("trained_at") == status["trained_at"]
+        key = f"{name}:{weights_hash(status['path'])}" if stored else f"{name}@{id(model)}"  # type: ignore[index]
+        return StaticModel(models, name, key, model)
+    if not current:
+        models.resolve(name)                         # trained now (cached), or stale (and warned about)
+        return _handle(models, name)
+    return StaticModel(models, name, f"{name}:{weights_hash(status['path'])}")  # type: ignore[index]
 
 
 def untrained(models: ModelCache, name: str) -> str | None:

@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 
 from linkkb.ontology import Query
-from linkkb.ontology.histories import format_time
+from linkkb.ontology.histories import format_time, tracked_roles
 
-from . import places
-from .defaults import description_query, untimed_note
+from . import kept, places
+from .defaults import description_query, static_key, untimed_note
 
 TIE = 1e-9          # probabilities closer than this (relative) are a tie
 
@@ -70,25 +70,40 @@ class Finder:
         if not self.ids:
             return []
         model = self.model(static)
-        roles = self.histories[self.ids[0]].roles
+        roles = tuple(tracked_roles(s))
         wanted = [(s.role_id(r), v) for r, v in query.known]
         cols = sorted({roles.index(r) for r, _ in wanted if r in roles}
                       | {roles.index(p) for p in places.place_roles(s) if p in roles})
         known = np.flatnonzero(self.first <= t) if not math.isnan(t) else np.arange(len(self.ids))
         if not len(known):
             return []
-        probs = self.predict_block(known, cols, t, static, model)
         score = np.ones(len(known))
+        fixed = self.fixed[known]
+        for rid, v in wanted:                              # the immutable pairs first: who can match at all
+            if rid not in roles:
+                score *= self.match(None, roles, cols, rid, v, fixed)
+        known, score = known[score > 0], score[score > 0]
+        if not len(known):
+            return []
+        probs = self.predict_block(known, cols, t, static, model)
         for rid, v in wanted:
-            score *= self.match(probs, roles, cols, rid, v, self.fixed[known])
+            if rid in roles:
+                score *= self.match(probs, roles, cols, rid, v, None)
         recent = self.latest_at(known, t)
         with np.errstate(divide="ignore"):
             rank = np.round(np.log(score) / TIE) * TIE            # equal up to a relative TIE: a tie
-        ids = [self.ids[i] for i in known]
-        order = sorted(range(len(known)), key=lambda i: (-rank[i], -recent[i], id_key(ids[i])))
-        order = [i for i in order if score[i] > 0][:top_k or None]
-        out = [self.found(ids[i], probs[i], cols, float(score[i]), recent[i]) for i in order]
+        order = np.lexsort((self.id_order()[known], -recent, -rank))
+        order = [int(i) for i in order if score[i] > 0][:top_k or None]
+        out = [self.found(self.ids[known[i]], probs[i], cols, float(score[i]), recent[i]) for i in order]
         return explain_ties(out)
+
+    def id_order(self) -> np.ndarray:
+        """(objects,) each object's place in natural id order (``2`` before ``10``)."""
+        if getattr(self, "_id_order", None) is None or len(self._id_order) != len(self.ids):
+            ranks = np.empty(len(self.ids), np.int64)
+            ranks[sorted(range(len(self.ids)), key=lambda i: id_key(self.ids[i]))] = np.arange(len(self.ids))
+            self._id_order = ranks
+        return self._id_order
 
     def latest_at(self, known: np.ndarray, t: float) -> np.ndarray:
         """(n,) each object's latest sighting at or before ``t`` (-inf: none)."""
@@ -104,20 +119,19 @@ class Finder:
     def predict_block(self, known: np.ndarray, cols: list[int], t: float, static: Any, model: Any) -> np.ndarray:
         """(len(known), len(cols), V): every known object's predictive of each column at ``t``.
 
-        The static answers of each object's full history are encoded once per (columns, static
-        reasoner) and kept as one block of arrays; asking at another time only changes the gaps.
-        Objects seen again after ``t`` (a question about the past) take the per-object path."""
+        The static answers about each object's latest sighting are kept (:mod:`linkkb.memory.kept`)
+        and, per (columns, static reasoner), held as one block with the object's habits applied;
+        asking at another time only changes the gaps. Objects seen again after ``t`` (a question
+        about the past) take the per-object path."""
         from linkkb.reasoners.temporal import Cursor, Transitions
 
-        key = (tuple(cols), id(static))
+        key = (tuple(cols), static_key(static))
         if key not in self.blocks:
-            hs = [self.histories[o] for o in self.ids]
-            cursors = [Cursor(h, float(h.times[-1]) if len(h) else 0.0, j) for h in hs for j in cols]
-            data = self.transitions(cursors, static)
+            answers = self.kept_answers(static)
+            data = kept.transitions_of(self.schema, answers, np.arange(len(self.ids)), cols, 0.0)
             if hasattr(model, "habits"):
                 data = replace(model.habits(data), own=None)
-            at = np.array([c.at for c in cursors])
-            self.blocks[key] = (data, at - data.gap_role, at - data.gap_seen)
+            self.blocks[key] = (data, -data.gap_role, -data.gap_seen)
         data, t_role, t_seen = self.blocks[key]
         at = 0.0 if math.isnan(t) else t
         rows = (known[:, None] * len(cols) + np.arange(len(cols))[None]).ravel()
@@ -130,12 +144,13 @@ class Finder:
             probs[i] = model.predict_transitions(self.transitions([Cursor(h, t, j) for j in cols], static))
         return probs
 
-    def match(self, probs: np.ndarray, roles: tuple[int, ...], cols: list[int], rid: int, value: Any,
-              fixed: np.ndarray) -> np.ndarray:
-        """(n,) ``P(role rid matches value)`` for each object; a soft value sums its weights."""
+    def match(self, probs: "np.ndarray | None", roles: tuple[int, ...], cols: list[int], rid: int, value: Any,
+              fixed: "np.ndarray | None") -> np.ndarray:
+        """(n,) ``P(role rid matches value)`` for each object (a tracked role from ``probs``, an
+        immutable one from ``fixed``); a soft value sums its weights."""
         s = self.schema
         options = [(value, 1.0)] if isinstance(value, str) else list(value)
-        out = np.zeros(len(probs))
+        out = np.zeros(len(probs if probs is not None else fixed))  # type: ignore[arg-type]
         for name, w in options:
             vid = s.value_id(rid, name)
             if rid in roles:

@@ -37,8 +37,8 @@ from linkkb.ontology.histories import History, format_time, parse_time
 
 from linkkb.facts import observed as state
 
-from . import places, temporal_store
-from .defaults import memory_reasoner, untimed_note
+from . import kept, places, summary, temporal_store
+from .defaults import memory_reasoner, static_key, untimed_note
 from .finding import Finder
 
 __all__ = ["ObjectDistribution", "ObjectMemory", "memory_of", "memory_reasoner", "observed_more"]
@@ -73,10 +73,11 @@ class ObjectMemory(Finder):
         self.schema = facts.schema
         self.version: object = None
         self.observed = state.empty()
-        self.models: dict[int, Any] = {}
+        self.models: dict[str, Any] = {}
         self.long_cache: dict = {}
         self.rows: dict = {}
         self.blocks: dict = {}
+        self.answers: dict[str, tuple[Any, kept.Answers]] = {}
 
     # ---- histories ----------------------------------------------------------------------------
     def refresh(self) -> None:
@@ -96,23 +97,32 @@ class ObjectMemory(Finder):
                     pass                          # a read-only folder: read again next time
         self.use(observed, version)
 
-    def use(self, observed: state.Observed, version: object, objects: Sequence[str] | None = None) -> None:
-        """Answer from ``observed`` (of data ``version``); ``objects``: only these histories changed."""
+    def use(self, observed: state.Observed, version: object, objects: Sequence[str] | None = None,
+            summed: "summary.Summary | None" = None) -> None:
+        """Answer from ``observed`` (of data ``version``; ``summed``: its summary, else the folder's
+        or computed); ``objects``: only these histories changed. Histories are encoded when first
+        needed; what ``find`` needs of all objects is whole arrays (:mod:`linkkb.memory.summary`)."""
         self.observed = observed
+        self.histories = state.HistoryMap(self.schema, observed)
         if objects is None:
-            self.histories: dict[str, History] = observed.histories(self.schema)
             self.models = {}
-        else:
-            self.histories.update(observed.select(objects).histories(self.schema))
-        self.version, self.long_cache, self.rows, self.blocks = version, {}, {}, {}
-        timed = [float(h.times[-1]) for h in self.histories.values() if len(h)]
-        self.clock = max(timed) if timed else math.nan
-        self.ids = list(self.histories)
-        self.first = np.array([float(h.times[0]) if len(h) and not h.n_untimed else -np.inf
-                               for h in self.histories.values()])
-        self.last = np.array([float(h.times[-1]) if len(h) else -np.inf for h in self.histories.values()])
-        self.fixed = immutable_matrix(self.schema, observed)[[observed.index[o] for o in self.ids]]
-        self.joint = places.place_counts(self.schema, observed)
+        self.version, self.long_cache, self.rows, self.blocks, self._id_order = version, {}, {}, {}, None
+        self.summary = summed or summary.summary_of(self.schema, observed, self.facts.path, version)
+        self.ids = list(observed.object_ids)
+        self.first, self.last = summary.sightings(self.summary)
+        timed = self.last[np.isfinite(self.last)]
+        self.clock = float(timed.max()) if len(timed) else math.nan
+        self.digests = self.summary.digests()
+        self.fixed = immutable_shares(self.schema, self.summary.counts)
+        self.joint = self.summary.places
+
+    def kept_answers(self, static: Any) -> kept.Answers:
+        """The static answers about every object (:mod:`linkkb.memory.kept`), up to date."""
+        key = static_key(static)
+        held = self.answers.get(key)
+        if held is None or len(held[1].digests) != len(self.ids) or not np.array_equal(held[1].digests, self.digests):
+            self.answers[key] = (static, kept.brought_up_to_date(self, static, key, held[1] if held else None))
+        return self.answers[key][1]
 
     def observed_more(self, before: str, observations: Sequence[Any], nodes: Sequence[str]) -> None:
         """``kb.observe`` wrote ``observations`` (node IRIs ``nodes``) on data version ``before``:
@@ -121,12 +131,17 @@ class ObjectMemory(Finder):
             return
         rows = state.rows_of(self.facts, observations, nodes)
         observed = self.observed.appended(rows)
-        if self.facts.path is not None:
+        summed = summary.extended(self.schema, self.summary, observed, len(self.observed))
+        version, folder = self.facts.data_version, self.facts.path
+        if folder is not None:
             try:
-                state.save(self.facts.path, self.facts.data_version, observed)
+                state.save(folder, version, observed)
+                summary.save(folder, version, summed)
             except OSError:
                 pass
-        self.use(observed, self.facts.data_version, sorted({o for o, _, _ in rows}))
+        self.use(observed, version, sorted({o for o, _, _ in rows}), summed)
+        for static, _ in list(self.answers.values()):
+            self.kept_answers(static)               # the kept answers of the objects seen, stored
 
     def history(self, object_id: object) -> History:
         """The history of one object; an unknown id raises with the nearest known ids."""
@@ -154,7 +169,7 @@ class ObjectMemory(Finder):
     def model(self, static: Any) -> Any:
         """The temporal reasoner fitted over ``static``: cached, else the one stored in the KB folder
         for that static reasoner (:mod:`linkkb.memory.temporal_store`), else fitted now (and stored)."""
-        key = id(static)
+        key = static_key(static)
         if key not in self.models:
             self.refresh()
             fitted = temporal_store.fitted(self, static)
@@ -220,7 +235,7 @@ class ObjectMemory(Finder):
         seen = h.upto(t) if not math.isnan(t) else h.before(-math.inf)
         base = Distribution.from_scores(roles, values, probs, "")
         name = getattr(static, "name", "")
-        temporal = next((m.name for st, m in self.models.values() if st is static), "")
+        temporal = self.models[static_key(static)][1].name if static_key(static) in self.models else ""
         untimed = len(seen) == 0
         return ObjectDistribution(base.roles, base.values, base.probs, f"{temporal}+{name}" if temporal else "observed",
                                   h.object_id, self.at_text(t),
@@ -276,8 +291,15 @@ class ObjectMemory(Finder):
         gaps depend on the time asked, so a repeated question costs no static predict call."""
         from linkkb.reasoners.temporal import Transitions, transitions
 
-        keys = [(c.history.object_id, len(c.history), c.column, id(static)) for c in cursors]
+        key = static_key(static)
+        keys = [(c.history.object_id, len(c.history), c.column, key) for c in cursors]
         miss = [i for i, k in enumerate(keys) if k not in self.rows]
+        full = [i for i in miss if len(cursors[i].history) == len(self.histories[keys[i][0]])]
+        if full:                                      # the latest sighting: a kept answer
+            answers = self.kept_answers(static)
+            for i in full:
+                self.rows[keys[i]] = kept.row_of(self.schema, answers, self.observed.index[keys[i][0]], keys[i][2])
+            miss = [i for i in miss if keys[i] not in self.rows]
         if miss:
             new = transitions(self.schema, [cursors[i] for i in miss], static, self.long_cache)
             for j, i in enumerate(miss):
@@ -294,19 +316,23 @@ class ObjectMemory(Finder):
 
 
 def immutable_matrix(schema: Any, observed: state.Observed) -> np.ndarray:
-    """(objects, V) what :meth:`ObjectMemory.immutable_all` gives each object, for all at once: a
-    single-valued immutable role by the shares of the observations reporting each value, a
-    multi-valued one 1 for each value ever reported, a role never reported uniform."""
-    n_obj, V = len(observed.object_ids), schema.n_values
-    counts = np.zeros((n_obj, V))
+    """(objects, V) what :meth:`ObjectMemory.immutable_all` gives each object, for all at once."""
+    V = schema.n_values
     row = np.repeat(observed.obj, np.diff(observed.indptr))
-    np.add.at(counts, (row, observed.ids), 1.0)
-    out = np.zeros((n_obj, V))
+    n_obj = len(observed.object_ids)
+    return immutable_shares(schema, np.bincount(row * V + observed.ids, minlength=n_obj * V).reshape(n_obj, V))
+
+
+def immutable_shares(schema: Any, counts: np.ndarray) -> np.ndarray:
+    """(objects, V) from ``counts[k, v]`` (observations of object k that reported v): a single-valued
+    immutable role by the shares of the observations reporting each value, a multi-valued one 1 for
+    each value ever reported, a role never reported uniform."""
+    out = np.zeros(counts.shape)
     for rid, role in enumerate(schema.roles):
         if role.mutable:
             continue
         sl = schema.role_slice(rid)
-        c = counts[:, sl] if not role.multi_valued else (counts[:, sl] > 0).astype(np.float64)
+        c = counts[:, sl].astype(np.float64) if not role.multi_valued else (counts[:, sl] > 0).astype(np.float64)
         total = c.sum(1, keepdims=True)
         share = c / np.maximum(total, 1.0) if not role.multi_valued else c
         out[:, sl] = np.where(total > 0, share, 1.0 / (sl.stop - sl.start))

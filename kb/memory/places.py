@@ -45,9 +45,9 @@ def place_counts(schema: Any, observed: Any) -> dict[tuple[int, int], np.ndarray
         c[row_of[role_of == coarse]] = observed.ids[role_of == coarse] - cs.start
         f[row_of[role_of == fine]] = observed.ids[role_of == fine] - fs.start
         both = (c >= 0) & (f >= 0)
-        table = np.zeros((cs.stop - cs.start, fs.stop - fs.start))
-        np.add.at(table, (c[both], f[both]), 1.0)
-        out[(coarse, fine)] = table
+        shape = (cs.stop - cs.start, fs.stop - fs.start)
+        table = np.bincount(c[both] * shape[1] + f[both], minlength=shape[0] * shape[1])
+        out[(coarse, fine)] = table.reshape(shape).astype(np.float64)
     return out
 
 

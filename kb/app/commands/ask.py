@@ -84,7 +84,10 @@ def run(args: argparse.Namespace) -> int:
         else:
             name = (args.reasoner or stored_default(kb)) if args.object is None \
                 else memory_reasoner_name(kb.models, args.reasoner)            # object memory's own default
-            if stored and kb.model_status(name) is not None:
+            status = kb.model_status(name) if stored else None
+            if status is not None and args.object is not None and not status["stale"]:
+                pass                                   # object memory loads it only if it must ask it
+            elif status is not None:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always", StaleModelWarning)
                     kb.reasoner(name)                  # the stored model (warns when it is stale)
