@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import signal
 import statistics
 import subprocess
@@ -29,6 +27,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from run_record import run_fields, write_record
 
 LINKKB = [sys.executable, "-m", "linkkb"]
 
@@ -117,13 +117,8 @@ def main() -> int:
                   sum(x["left_output"] for x in r["runs"]), sum(x["finished_before"] for x in r["runs"])] for r in sig],
                 ["command", "signal", f"s to exit (median of {args.repeats})", "exit codes", "left output",
                  "done before the signal"]))
-    out = {"benchmark": "operations", "command": " ".join([Path(sys.argv[0]).as_posix(), *sys.argv[1:]]),
-           "load_average": " ".join(f"{x:.2f}" for x in os.getloadavg()), "cpus": os.cpu_count(),
-           "python": platform.python_version(), "after_s": args.after, "repeats": args.repeats,
-           "stats": st, "signals": sig}
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {args.json}")
+    write_record(args.json, {"benchmark": "operations", **run_fields(), "after_s": args.after,
+                             "repeats": args.repeats, "stats": st, "signals": sig})
     return 0
 
 

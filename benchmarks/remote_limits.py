@@ -14,14 +14,14 @@ ru_maxrss) and the first words of its error line. The store's timeout is ``--tim
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from run_record import run_fields, write_record
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
@@ -71,12 +71,7 @@ def main() -> int:
                 ["endpoint", "command", "s", "exit", "peak RSS MB", "traceback", "error line"]))
     worst = max(r["rss_mb"] for r in rows)
     print(f"\npeak RSS at most {worst:.0f} MB (target < 500); store timeout {args.timeout:g} s")
-    out = {"benchmark": "remote_limits", "timeout_s": args.timeout, "command": " ".join([Path(sys.argv[0]).as_posix(),
-           *sys.argv[1:]]), "load_average": " ".join(f"{x:.2f}" for x in os.getloadavg()), "cpus": os.cpu_count(),
-           "python": platform.python_version(), "rows": rows}
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {args.json}")
+    write_record(args.json, {"benchmark": "remote_limits", "timeout_s": args.timeout, **run_fields(), "rows": rows})
     return 0
 
 

@@ -8,13 +8,13 @@ on which server and writes ``docs/results/sparql-clients.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
+from run_record import write_record  # noqa: E402
 from sparql_clients import served_pair, run_matrix  # noqa: E402
 
 
@@ -37,9 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     versions = {pkg: md.version(pkg) for pkg in ("SPARQLWrapper", "rdflib", "pyoxigraph", "oxigraph", "linkkb")}
     report = {"command": "python benchmarks/sparql_clients.py", "versions": versions, "matrix": servers,
               "passed": {s: sum(v == "ok" for v in m.values()) for s, m in servers.items()}, "total": len(names)}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_record(args.out, report)
     return 0
 
 

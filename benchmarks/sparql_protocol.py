@@ -12,13 +12,13 @@ each failure, and writes ``docs/results/sparql-protocol.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
+from run_record import write_record  # noqa: E402
 from w3c_protocol import linkkb_endpoint, load_suite, oxigraph_endpoint, run_suite, summary  # noqa: E402
 
 
@@ -59,9 +59,7 @@ def main(argv: list[str] | None = None) -> int:
               "controls": "a dataset test passes only if its control (one graph out of the protocol dataset, "
                           "or no update dataset: its ASK must be false) passes too",
               "servers": servers}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_record(args.out, report)
     return 0
 
 

@@ -12,10 +12,7 @@ seconds include the search.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
-from dev_common import run, table
+from dev_common import dev_main
 
 VARIANTS = [
     ("link-ae", "link-ae", {}),
@@ -27,17 +24,4 @@ VARIANTS = [
 ]
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--worlds", default="0,3,6,8")
-    ap.add_argument("--seeds", default="0")
-    ap.add_argument("--no-household", action="store_true")
-    ap.add_argument("--variants", default=None, help="comma-separated subset of the variants")
-    ap.add_argument("--out", default="experiments/capacity-dev")
-    a = ap.parse_args()
-    chosen = [v for v in VARIANTS if a.variants is None or v[0] in a.variants.split(",")]
-    res = run(chosen, [int(s) for s in a.worlds.split(",")], [int(s) for s in a.seeds.split(",")],
-              not a.no_household, Path(a.out + ".json"))
-    text = (f"last command: experiments/capacity_dev.py --worlds {a.worlds} --seeds {a.seeds} --variants {a.variants}\n"
-            + table(res))
-    print(text)
-    Path(a.out + ".txt").write_text(text + "\n")
+    dev_main("capacity_dev.py", VARIANTS, "0,3,6,8", "experiments/capacity-dev")

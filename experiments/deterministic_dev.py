@@ -8,25 +8,15 @@ missing-one, realistic rank), ratios to bayes.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from dev_common import run, table  # noqa: E402
+from dev_common import dev_main  # noqa: E402
 
 VARIANTS = [("link-ae", "link-ae", {}), ("ae-noexpert", "link-ae", {"expert": False}),
             ("ae-nosmooth", "link-ae", {"label_smoothing": 0.0}), ("ae-nodrop", "link-ae", {"pair_drop": 0.0}),
             ("link-ae-paper", "link-ae-paper", {})]
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--worlds", default="4,8")
-    ap.add_argument("--seeds", default="0,1,2")
-    ap.add_argument("--out", default="experiments/deterministic-dev")
-    a = ap.parse_args()
-    res = run(VARIANTS, [int(s) for s in a.worlds.split(",")], [int(s) for s in a.seeds.split(",")], False,
-              Path(a.out + ".json"))
-    text = f"last command: experiments/deterministic_dev.py --worlds {a.worlds} --seeds {a.seeds}\n" + table(res)
-    print(text)
-    Path(a.out + ".txt").write_text(text + "\n")
+    dev_main("deterministic_dev.py", VARIANTS, "4,8", "experiments/deterministic-dev", seeds="0,1,2", household=False)

@@ -99,3 +99,29 @@ def table(results: dict) -> str:
                      f"{statistics.mean(secs):.0f}" if secs else "-"])
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
     return "\n".join("  ".join(c.ljust(wd) for c, wd in zip(r, widths)) for r in rows)
+
+
+def dev_main(script: str, variants: list[Variant], worlds: str, out: str, seeds: str = "0",
+             household: bool = True, shape: dict[str, Any] | None = None) -> None:
+    """The command line of one DEV question over ``variants``: ``--worlds``, ``--seeds``, ``--variants``
+    (a subset), ``--out`` (the JSON and the printed table beside it), and ``--no-household`` where the
+    household world joins (``household``); ``shape`` redraws the worlds with those shape parameters."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=f"experiments/{script}")
+    ap.add_argument("--worlds", default=worlds)
+    ap.add_argument("--seeds", default=seeds)
+    if household:
+        ap.add_argument("--no-household", action="store_true")
+    ap.add_argument("--variants", default=None, help="comma-separated subset of the variants")
+    ap.add_argument("--out", default=out)
+    a = ap.parse_args()
+    chosen = [v for v in variants if a.variants is None or v[0] in a.variants.split(",")]
+    with_household = household and not a.no_household
+    res = run(chosen, [int(s) for s in a.worlds.split(",")], [int(s) for s in a.seeds.split(",")], with_household,
+              Path(a.out + ".json"), shape=shape)
+    command = (f"experiments/{script} --worlds {a.worlds} --seeds {a.seeds}"
+               + (f" --variants {a.variants}" if a.variants else "") + (" --no-household" if household and not with_household else ""))
+    text = f"last command: {command}" + (f"  (worlds redrawn with {shape})" if shape else "") + "\n" + table(res)
+    print(text)
+    Path(a.out + ".txt").write_text(text + "\n")

@@ -8,26 +8,15 @@ object split per world and seed (filtered missing-one, realistic rank), ratios t
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from dev_common import run, table  # noqa: E402
+from dev_common import dev_main  # noqa: E402
 
 SHAPE = {"n_object_roles": 3, "n_situation_roles": 2}
 VARIANTS = [("link-ae", "link-ae", {}), ("ae-nodrop", "link-ae", {"pair_drop": 0.0}),
             ("ae-drop-0.1", "link-ae", {"pair_drop": 0.1}), ("link-ae-paper", "link-ae-paper", {})]
 
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--worlds", default="0,1,2,3,4,5")
-    ap.add_argument("--seeds", default="0")
-    ap.add_argument("--out", default="experiments/few-roles-dev")
-    a = ap.parse_args()
-    res = run(VARIANTS, [int(s) for s in a.worlds.split(",")], [int(s) for s in a.seeds.split(",")], False,
-              Path(a.out + ".json"), shape=SHAPE)
-    text = (f"last command: experiments/few_roles_dev.py --worlds {a.worlds} --seeds {a.seeds}  (worlds redrawn "
-            f"with {SHAPE})\n" + table(res))
-    print(text)
-    Path(a.out + ".txt").write_text(text + "\n")
+    dev_main("few_roles_dev.py", VARIANTS, "0,1,2,3,4,5", "experiments/few-roles-dev", household=False, shape=SHAPE)

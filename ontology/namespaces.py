@@ -36,6 +36,24 @@ PROV_GENERATED_BY = PROV + "wasGeneratedBy"
 PROV_GENERATED_AT = PROV + "generatedAtTime"
 PROV_ACTIVITY = PROV + "Activity"
 PROV_USED = PROV + "used"
+LABEL = RDFS + "label"
+
+# properties of a run node (a prov:Activity)
+REASONER = LK + "reasoner"
+REASONER_VERSION = LK + "reasonerVersion"
+MODEL_HASH = LK + "modelHash"
+
+# sensor readings behind an observation (PROV-O)
+SENSOR_READING = LK + "SensorReading"
+REPORTED_VALUE = LK + "reportedValue"
+CONFIDENCE = LK + "confidence"
+PROV_ATTRIBUTED_TO = PROV + "wasAttributedTo"
+PROV_AGENT = PROV + "Agent"
+
+# literal datatypes
+XSD_DATETIME = XSD + "dateTime"
+XSD_DOUBLE = XSD + "double"
+XSD_INTEGER = XSD + "integer"
 
 # named graphs
 OBSERVED_GRAPH = "urn:linkkb:observed"
@@ -46,6 +64,8 @@ OBS_PREFIX = "urn:linkkb:obs:"
 PRED_PREFIX = "urn:linkkb:pred:"
 OBJECT_PREFIX = "urn:linkkb:object:"
 RUN_PREFIX = "urn:linkkb:run:"
+SENSOR_PREFIX = "urn:linkkb:sensor:"
+READING_PREFIX = "urn:linkkb:reading:"
 
 
 def role_iri(role: str) -> str:

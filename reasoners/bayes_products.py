@@ -15,23 +15,19 @@ pushed through the child's table. The target's own report is what is asked, so i
 left out and its reporting probability ``applies_t(c)`` enters the class weight. Vectorised over a
 chunk of queries and the classes; the target role is handled one role at a time.
 
-Answers are in the caller's schema: world value ids are mapped by (role, value) names, as in
-:mod:`linkkb.reasoners.bayes_worlds`.
+Answers are in the caller's schema: world value ids are mapped by (role, value) names
+(:mod:`linkkb.reasoners.bayes_exact`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from linkkb.ontology import PAD, QueryBatch, ReasonerError, Schema
+from linkkb.ontology import QueryBatch, Schema
 from linkkb.ontology.generators.products import ProductWorld
 
-LOG_FLOOR = 1e-300
-CHUNK = 512
-
-
-def _log(p: np.ndarray) -> np.ndarray:
-    return np.log(np.maximum(p, LOG_FLOOR))
+from .bayes_exact import ExactPosterior
+from .bayes_exact import safe_log as _log
 
 
 def _push(logb: np.ndarray, table: np.ndarray, up: bool) -> np.ndarray:
@@ -42,60 +38,24 @@ def _push(logb: np.ndarray, table: np.ndarray, up: bool) -> np.ndarray:
     return _log(out) + m
 
 
-class ProductPosterior:
+class ProductPosterior(ExactPosterior):
     """Exact ``P(target value | knowns)`` of one product world, in the ids of ``schema``."""
 
     def __init__(self, world: ProductWorld, schema: Schema) -> None:
-        self.world = w = world
-        ws = world.schema
-        self.schema = schema
-        self.offsets = np.array([ws.role_slice(i).start for i in range(ws.n_roles)])
-        to_world = np.zeros(schema.n_values, dtype=np.int64)
-        for gid, (role, value) in enumerate(schema.value_names):
-            try:
-                to_world[gid] = ws.value_id(role, value)
-            except Exception:
-                raise ReasonerError(f"bayes: the schema's {role}={value!r} is not in {world.name}; "
-                                    f"the data is not from this world") from None
-        self.to_world = to_world
-        self.role_map = np.array([ws.role_id(r.name) for r in schema.roles], dtype=np.int64)
+        w = world
+        self.multi = [i for i, r in enumerate(w.roles) if r.kind == "multi"]
+        super().__init__(world, schema, self.multi)
         self.children: dict[int, list[int]] = {i: [] for i in range(-1, len(w.roles))}
         for i, r in enumerate(w.roles[1:], start=1):
             self.children[r.parent].append(i)
-        self.multi = [i for i, r in enumerate(w.roles) if r.kind == "multi"]
         self.log_nonempty = {i: _log(1.0 - np.prod(1.0 - w.table[i], axis=2)) for i in self.multi}    # [c, p]
         self.log_presence = {i: _log(w.table[i]) for i in self.multi}
         self.log_applies = np.stack([_log(w.applies[i]) for i in range(len(w.roles))])            # [r, c]
         self.noise = [w.noise_matrix(i) for i in range(len(w.roles))]
 
     # ---- answering ------------------------------------------------------------------------------
-    def predict(self, batch: QueryBatch) -> np.ndarray:
-        """(n, schema.n_values) unnormalised posterior mass over each query's target role."""
-        out = np.zeros((len(batch), self.schema.n_values))
-        for start in range(0, len(batch), CHUNK):
-            out[start:start + CHUNK] = self._chunk(batch.slice(start, start + CHUNK))
-        return out
-
-    def _evidence(self, batch: QueryBatch) -> tuple[np.ndarray, dict[int, np.ndarray]]:
-        """Reported value index per single-valued world role (-1: not known) and a known-value mask
-        per multi-valued role."""
-        w = self.world
-        n = len(batch)
-        obs = np.full((n, len(w.roles)), -1, dtype=np.int64)
-        multi = {r: np.zeros((n, w.roles[r].n_values), dtype=bool) for r in self.multi}
-        rows, cols = np.nonzero(batch.known != PAD)
-        wid = self.to_world[batch.known[rows, cols]]
-        wrole = w.schema.value_role[wid]
-        widx = wid - self.offsets[wrole]
-        for q, r, v in zip(rows.tolist(), wrole.tolist(), widx.tolist()):
-            if r in multi:
-                multi[r][q, v] = True
-            else:
-                obs[q, r] = v
-        return obs, multi
-
-    def _chunk(self, batch: QueryBatch) -> np.ndarray:
-        obs, multi = self._evidence(batch)
+    def answer_chunk(self, batch: QueryBatch) -> np.ndarray:
+        obs, multi = self.evidence(batch)
         out = np.zeros((len(batch), self.schema.n_values))
         targets = self.role_map[batch.target]
         for tr in np.unique(targets).tolist():
@@ -103,9 +63,7 @@ class ProductPosterior:
             o = obs[q].copy()
             o[:, tr] = -1                          # the target's own report is what is asked
             scores = self._target_scores(tr, o, {r: m[q] for r, m in multi.items()})
-            sl = self.schema.role_slice(int(batch.target[q[0]]))
-            ids = self.to_world[sl] - self.offsets[tr]
-            out[np.ix_(q, np.arange(sl.start, sl.stop))] = scores[:, ids]
+            self.write_scores(out, q, batch, tr, scores)
         return out
 
     def _upward(self, obs: np.ndarray, multi: dict[int, np.ndarray]) -> tuple[dict, dict]:

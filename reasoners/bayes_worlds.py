@@ -11,23 +11,18 @@ target's values instead. Everything is vectorised over a chunk of queries; the t
 handled one role at a time (queries of one target share the group structure).
 
 The answer is computed in the world's own value ids and mapped to the caller's schema by (role,
-value) names, so a schema inferred from the world's files (other value order, unseen values left
-out) works too.
+value) names (:mod:`linkkb.reasoners.bayes_exact`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from linkkb.ontology import PAD, QueryBatch, ReasonerError, Schema
+from linkkb.ontology import QueryBatch, Schema
 from linkkb.ontology.generators.family import World
 
-LOG_FLOOR = 1e-300
-CHUNK = 512
-
-
-def _log(p: np.ndarray) -> np.ndarray:
-    return np.log(np.maximum(p, LOG_FLOOR))
+from .bayes_exact import ExactPosterior
+from .bayes_exact import safe_log as _log
 
 
 def _lse(x: np.ndarray, axis: int) -> np.ndarray:
@@ -35,26 +30,13 @@ def _lse(x: np.ndarray, axis: int) -> np.ndarray:
     return np.squeeze(m, axis) + np.log(np.exp(x - m).sum(axis))
 
 
-class WorldPosterior:
+class WorldPosterior(ExactPosterior):
     """Exact ``P(target value | knowns)`` of one generated world, in the ids of ``schema``."""
 
     def __init__(self, world: World, schema: Schema) -> None:
-        self.world = world
-        ws = world.schema
+        super().__init__(world, schema, [g.roles[0] for g in world.groups if g.kind == "multi"])
         s = world.shape
         self.nc, self.nz, self.ns = s.n_classes, s.n_subtypes, s.n_states
-        self.offsets = [ws.role_slice(i).start for i in range(ws.n_roles)]
-        # caller schema id -> (world role, value index); and the world's value id of each caller id
-        self.schema = schema
-        to_world = np.zeros(schema.n_values, dtype=np.int64)
-        for gid, (role, value) in enumerate(schema.value_names):
-            try:
-                to_world[gid] = ws.value_id(role, value)
-            except Exception:
-                raise ReasonerError(f"bayes: the schema's {role}={value!r} is not in {world.name}; "
-                                    f"the data is not from this world") from None
-        self.to_world = to_world
-        self.role_map = np.array([ws.role_id(r.name) for r in schema.roles], dtype=np.int64)
         self._prepare()
 
     # ---- tables ---------------------------------------------------------------------------------
@@ -96,31 +78,6 @@ class WorldPosterior:
             self.inter[gi] = {"parents": parents, "child": child, "A": A, "N": N, "M": M}
 
     # ---- answering ------------------------------------------------------------------------------
-    def predict(self, batch: QueryBatch) -> np.ndarray:
-        """(n, schema.n_values) unnormalised posterior mass over each query's target role."""
-        out = np.zeros((len(batch), self.schema.n_values))
-        for start in range(0, len(batch), CHUNK):
-            out[start:start + CHUNK] = self._chunk(batch.slice(start, start + CHUNK))
-        return out
-
-    def _evidence(self, batch: QueryBatch) -> tuple[np.ndarray, dict[int, np.ndarray]]:
-        """Reported value index per single-valued world role (-1: not known) and a known-value mask
-        per multi-valued role."""
-        w = self.world
-        n = len(batch)
-        obs = np.full((n, len(w.roles)), -1, dtype=np.int64)
-        multi = {r: np.zeros((n, w.roles[r].n_values), dtype=bool) for r in self.presence}
-        rows, cols = np.nonzero(batch.known != PAD)
-        wid = self.to_world[batch.known[rows, cols]]
-        wrole = w.schema.value_role[wid]
-        widx = wid - np.asarray(self.offsets)[wrole]
-        for q, r, v in zip(rows.tolist(), wrole.tolist(), widx.tolist()):
-            if r in multi:
-                multi[r][q, v] = True
-            else:
-                obs[q, r] = v
-        return obs, multi
-
     def _group_loglik(self, gi: int, obs: np.ndarray, multi: dict[int, np.ndarray]) -> np.ndarray:
         """(n, H) log-likelihood of the group's reported values given the hub."""
         w = self.world
@@ -157,11 +114,11 @@ class WorldPosterior:
         Mc = np.where((o >= 0)[:, None, None, None], M.transpose(3, 0, 1, 2)[np.maximum(o, 0)], 1.0)
         return a[0], a[1], Mc
 
-    def _chunk(self, batch: QueryBatch) -> np.ndarray:
+    def answer_chunk(self, batch: QueryBatch) -> np.ndarray:
         w = self.world
         nc, nz, ns = self.nc, self.nz, self.ns
         n = len(batch)
-        obs, multi = self._evidence(batch)
+        obs, multi = self.evidence(batch)
         loglik = {gi: self._group_loglik(gi, obs, multi) for gi in range(len(w.groups))}
         out = np.zeros((n, self.schema.n_values))
         targets = self.role_map[batch.target]
@@ -183,10 +140,7 @@ class WorldPosterior:
             logw = logw.reshape(len(q), -1)
             W = np.exp(logw - logw.max(1, keepdims=True))
             scores = self._target_scores(gt, int(tr), W, obs[q], {r: m[q] for r, m in multi.items()}, loglik, q)
-            # world value index of the target -> caller ids
-            sl = self.schema.role_slice(int(batch.target[q[0]]))
-            ids = self.to_world[sl] - self.offsets[int(tr)]
-            out[np.ix_(q, np.arange(sl.start, sl.stop))] = scores[:, ids]
+            self.write_scores(out, q, batch, int(tr), scores)
         return out
 
     def _target_scores(self, gi: int, r: int, W: np.ndarray, obs: np.ndarray, multi: dict[int, np.ndarray],

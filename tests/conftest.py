@@ -1,10 +1,15 @@
-"""Shared fixtures: a small LINK-schema KB, and a tiny counting reasoner registered as a plugin."""
+"""Shared fixtures: a small LINK-schema KB, a real ``linkkb serve`` of it, and a tiny counting reasoner
+registered as a plugin."""
 
 from __future__ import annotations
 
+import contextlib
 import os
+import subprocess
 import sys
 import tempfile
+from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 import pytest
@@ -73,8 +78,17 @@ def count_reasoner(monkeypatch) -> type[CountReasoner]:
 
 
 @pytest.fixture(scope="session")
-def link_schema():
+def schema():
+    """The LINK schema (the household world's); a module about another schema defines its own."""
     return load_schema("link")
+
+
+@pytest.fixture(scope="session")
+def bayes(schema):
+    """The exact reasoner of the household world."""
+    from linkkb.reasoners.bayes import Bayes
+
+    return Bayes(schema)
 
 
 def make_observations() -> list[Observation]:
@@ -98,6 +112,25 @@ def make_observations() -> list[Observation]:
 @pytest.fixture
 def observations() -> list[Observation]:
     return make_observations()
+
+
+@contextlib.contextmanager
+def serve_kb(folder: Path, *options: str) -> Iterator[tuple[str, subprocess.Popen]]:
+    """``linkkb serve --kb folder *options`` on a free loopback port, the folder first filled with
+    ``make_observations()``; yields (base URL, process) once healthy and stops the server after."""
+    from linkkb import KnowledgeBase
+    from servers import free_port, start_server, stop, wait_healthy
+
+    with KnowledgeBase("link", path=folder) as kb:
+        kb.observe(make_observations())
+    port = free_port()
+    proc = start_server(["--kb", str(folder), *options], port)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        wait_healthy(base, proc)
+        yield base, proc
+    finally:
+        stop(proc)
 
 
 @pytest.fixture(scope="session")

@@ -191,6 +191,7 @@ def run(items: list[dict], env: dict, timeout: float = 900.0) -> list[dict]:
                 _stop(servers)
                 section = b.section
             where = f"{b.file}:{b.line}"
+            t0 = time.monotonic()
             if b.note == "checkout":
                 for name in ("ontology", "examples"):
                     if not Path(name).exists():
@@ -202,7 +203,8 @@ def run(items: list[dict], env: dict, timeout: float = 900.0) -> list[dict]:
                 ok, out = _python(ports.rewrite(b.code), where, namespace)
             elif ok and b.action == "sh":
                 ok, out = _sh(ports.rewrite(b.code), env, timeout)
-            results.append({"where": where, "action": b.action, "ok": ok, "output": out})
+            results.append({"where": where, "action": b.action, "ok": ok, "output": out,
+                            "seconds": round(time.monotonic() - t0, 1)})
             if not ok:
                 break
     finally:

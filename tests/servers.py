@@ -1,8 +1,9 @@
-"""Real servers for tests: ``oxigraph serve`` on loopback in a temporary folder, started and stopped here."""
+"""Real servers for tests: ``oxigraph serve`` and ``linkkb serve`` on loopback, started and stopped here."""
 
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import socket
 import subprocess
@@ -11,7 +12,11 @@ import time
 from pathlib import Path
 from typing import Iterator
 
+import httpx
 import pytest
+
+TOKEN = "test-token-1"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
 
 
 def oxigraph_binary() -> str:
@@ -74,3 +79,27 @@ def oxigraph_serve(location: Path, union_default_graph: bool = True) -> Iterator
         yield f"http://127.0.0.1:{port}"
     finally:
         stop(proc)
+
+
+def start_server(args: list[str], port: int) -> subprocess.Popen:
+    """A ``linkkb serve`` subprocess on loopback (one thread, no token from the environment)."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    env.pop("LINKKB_SERVE_TOKEN", None)
+    return subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--quiet", "--port", str(port), *args],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+
+
+def wait_healthy(base: str, proc: subprocess.Popen, timeout: float = 60.0) -> None:
+    """Wait until the server at base answers /health; fail with its stderr if it exits."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            pytest.fail(f"linkkb serve exited with {proc.returncode}: {proc.stderr.read().decode()}")
+        try:
+            if httpx.get(base + "/health", timeout=1).status_code == 200:
+                return
+        except httpx.TransportError:
+            pass
+        time.sleep(0.1)
+    stop(proc)
+    pytest.fail("linkkb serve did not become healthy")

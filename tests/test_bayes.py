@@ -7,21 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from linkkb.ontology import Dataset, QueryBatch, ReasonerError, Schema, encode_query, load_schema
+from linkkb.ontology import Dataset, QueryBatch, ReasonerError, Schema, encode_query
 from linkkb.ontology.generators import household as W
 from linkkb.reasoners.bayes import Bayes
 from linkkb.reasoners.simple import CoOccur
 from linkkb.reasoners.metrics import candidate_mask, missing_one, realistic_rank, summarise
-
-
-@pytest.fixture(scope="module")
-def schema():
-    return load_schema("link")
-
-
-@pytest.fixture(scope="module")
-def bayes(schema):
-    return Bayes(schema)
 
 
 @pytest.fixture(scope="module")
@@ -206,6 +196,23 @@ def test_chunking_does_not_change_answers(bayes, data, monkeypatch):
     whole = bayes.predict(batch)
     monkeypatch.setattr(module, "CHUNK", 7)
     assert np.allclose(bayes.predict(batch), whole, atol=1e-12)
+
+
+@pytest.mark.parametrize("family", ["world", "products"])
+def test_a_generated_worlds_posterior_is_the_same_in_any_chunks(family, monkeypatch):
+    """The exact posteriors of both world families answer in chunks (``bayes_exact``): the chunk
+    size changes no answer, in the caller's ids."""
+    import linkkb.reasoners.bayes_exact as exact
+    from linkkb.ontology.generators.family import generate_world
+    from linkkb.ontology.generators.products import generate_products
+
+    w = generate_world(3) if family == "world" else generate_products(3)
+    batch, _, _ = missing_one(w.dataset().subset(range(30)))
+    model = Bayes(w.schema)
+    whole = model.predict(batch)
+    monkeypatch.setattr(exact, "CHUNK", 7)
+    assert len(batch) > 7 and np.allclose(model.predict(batch), whole, rtol=0, atol=1e-12)
+    assert np.allclose(whole.sum(1), 1.0)
 
 
 def test_registered():

@@ -17,8 +17,7 @@ from selenium.webdriver.common.keys import Keys
 from selenium.webdriver.support.ui import Select
 
 from browser import axe_violations, browser, wait_for, wait_text
-from servers import free_port, stop
-from test_service import AUTH, TOKEN, start_server, wait_healthy
+from servers import AUTH, TOKEN, free_port, start_server, stop, wait_healthy
 
 HOUSEHOLD = Path(__file__).resolve().parents[1] / "ontology" / "data" / "household.jsonl"
 MOVES = [("2027-01-05T08:00:00Z", "kitchen", "in_sink"), ("2027-01-05T09:00:00Z", "kitchen", "on_counter"),

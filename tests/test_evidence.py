@@ -11,23 +11,12 @@ import numpy as np
 import pytest
 
 from linkkb import KnowledgeBase
-from linkkb.ontology import Dataset, Query, QueryBatch, QueryError, load_schema
+from linkkb.ontology import Dataset, Query, QueryBatch, QueryError
 from linkkb.ontology.generators import household as W
 from linkkb.ontology.evidence import BELIEF, LIKELIHOOD, belief, likelihood
-from linkkb.reasoners.bayes import Bayes
 from linkkb.reasoners.chain import chain_joint, checked_predict
 
 from test_bayes import _factor  # the independent per-role factors of the household network
-
-
-@pytest.fixture(scope="module")
-def schema():
-    return load_schema("link")
-
-
-@pytest.fixture(scope="module")
-def bayes(schema):
-    return Bayes(schema)
 
 
 @pytest.fixture(scope="module")

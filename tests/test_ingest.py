@@ -136,8 +136,7 @@ def test_cli_import_is_idempotent_and_all_or_nothing(tmp_path):
 
 
 def test_http_post_observations_is_validated_and_all_or_nothing(tmp_path):
-    from servers import free_port, stop
-    from test_service import AUTH, TOKEN, start_server, wait_healthy
+    from servers import AUTH, TOKEN, free_port, start_server, stop, wait_healthy
 
     folder = tmp_path / "kb"
     with KnowledgeBase("link", path=folder) as kb:

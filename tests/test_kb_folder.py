@@ -15,26 +15,15 @@ from linkkb.app.cli import main
 from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
 from linkkb.ontology import DataFormatError, ModelError, Observation, QueryError, write_jsonl
 from linkkb.io.sources import builtin_observations
-
-
-def tools(n_objects: int = 30, prefix: str = "") -> list[Observation]:
-    """A tiny tool world: the place follows the tool; two observations of each object."""
-    out = []
-    for i in range(2 * n_objects):
-        tool = ["drill", "hammer", "saw", "wrench"][(i // 2) % 4]
-        place = {"drill": "dock", "hammer": "pegboard", "saw": "pegboard", "wrench": "toolbox"}[tool]
-        out.append(Observation.make({"tool": tool, "state": "ok" if i % 3 else "worn", "place": place},
-                                    object_id=f"{prefix}{i // 2}", instance_id=f"{prefix}{i}"))
-    return out
+from tool_world import import_tools, tools
 
 
 @pytest.fixture
 def kbdir(tmp_path, capsys) -> Path:
-    """A KB folder holding the tool world (imported with the CLI, schema inferred)."""
-    write_jsonl(tmp_path / "tools.jsonl", tools())
-    assert main(["import", str(tmp_path / "tools.jsonl"), "--kb", str(tmp_path / "kb"), "--schema", "infer"]) == 0
+    """A KB folder holding the tool world."""
+    folder = import_tools(tmp_path, tools())
     capsys.readouterr()
-    return tmp_path / "kb"
+    return folder
 
 
 def _ask_json(capsys, *argv: str) -> tuple[dict, str]:

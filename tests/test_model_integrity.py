@@ -16,26 +16,18 @@ import pytest
 from linkkb.store import folder as kbfolder
 from linkkb.app.cli import main
 from linkkb.knowledge_base import KnowledgeBase
-from linkkb.ontology import Dataset, ModelError, Observation, Query, ReasonerError, Role, Schema, write_jsonl
+from linkkb.ontology import Dataset, ModelError, Observation, Query, ReasonerError, Role, Schema
+from tool_world import import_tools, tools
 
 LINKKB = [sys.executable, "-m", "linkkb.app.cli"]
 
 
-def tools(n_objects: int = 20) -> list[Observation]:
-    out = []
-    for i in range(2 * n_objects):
-        tool = ["drill", "hammer", "saw", "wrench"][(i // 2) % 4]
-        place = {"drill": "dock", "hammer": "pegboard", "saw": "pegboard", "wrench": "toolbox"}[tool]
-        out.append(Observation.make({"tool": tool, "place": place}, object_id=f"o{i // 2}", instance_id=f"i{i}"))
-    return out
-
-
 @pytest.fixture
 def kbdir(tmp_path, capsys) -> Path:
-    write_jsonl(tmp_path / "tools.jsonl", tools())
-    assert main(["import", str(tmp_path / "tools.jsonl"), "--kb", str(tmp_path / "kb"), "--schema", "infer"]) == 0
+    """A KB folder holding the tool world without its state role."""
+    folder = import_tools(tmp_path, tools(20, prefix="o", instance_prefix="i", states=False))
     capsys.readouterr()
-    return tmp_path / "kb"
+    return folder
 
 
 def _complete(folder: Path, reasoner: str) -> None:

@@ -17,25 +17,16 @@ import pytest
 from linkkb import KnowledgeBase
 from linkkb.app.cli import main
 from linkkb.store.served import OWNER_FILE, ServedElsewhere, live_owner
-from conftest import make_observations
-from servers import free_port, stop
-from test_service import AUTH, TOKEN, start_server, wait_healthy
+from conftest import serve_kb
+from servers import AUTH, TOKEN
 
 
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
     """A KB folder served by ``linkkb serve`` with a token; yields (folder, base URL, process)."""
     folder = tmp_path_factory.mktemp("served") / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(make_observations())
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--token", TOKEN, "--reasoner", "cooccur"], port)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_healthy(base, proc)
+    with serve_kb(folder, "--token", TOKEN, "--reasoner", "cooccur") as (base, proc):
         yield folder, base, proc
-    finally:
-        stop(proc)
 
 
 def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
@@ -112,16 +103,9 @@ def test_the_library_refuses_a_writer_too(served):
 
 def test_a_killed_servers_record_is_ignored(tmp_path, capsys):
     folder = tmp_path / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(make_observations())
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--reasoner", "cooccur"], port)
-    try:
-        wait_healthy(f"http://127.0.0.1:{port}", proc)
+    with serve_kb(folder, "--reasoner", "cooccur") as (_, proc):
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
-    finally:
-        stop(proc)
     assert (folder / OWNER_FILE).exists() and live_owner(folder) is None
     code, _, err = run_cli(capsys, "import", str(_one_row(tmp_path)), "--kb", str(folder))
     assert code == 0, err
@@ -129,17 +113,10 @@ def test_a_killed_servers_record_is_ignored(tmp_path, capsys):
 
 def test_a_stopped_server_removes_its_record(tmp_path):
     folder = tmp_path / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(make_observations())
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--reasoner", "cooccur"], port)
-    try:
-        wait_healthy(f"http://127.0.0.1:{port}", proc)
+    with serve_kb(folder, "--reasoner", "cooccur") as (_, proc):
         assert (folder / OWNER_FILE).exists()
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=30)
-    finally:
-        stop(proc)
     assert not (folder / OWNER_FILE).exists()
 
 

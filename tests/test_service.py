@@ -7,58 +7,24 @@ import os
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import httpx
 import pytest
 
 from linkkb import KnowledgeBase
-from servers import free_port, stop
-from conftest import make_observations
+from conftest import make_observations, serve_kb
+from servers import AUTH, TOKEN
 
-TOKEN = "test-token-1"
-AUTH = {"Authorization": f"Bearer {TOKEN}"}
 MAX_BODY = 200_000
-
-
-def start_server(args: list[str], port: int) -> subprocess.Popen:
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    env.pop("LINKKB_SERVE_TOKEN", None)
-    return subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--quiet", "--port", str(port), *args],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
-
-
-def wait_healthy(base: str, proc: subprocess.Popen, timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            pytest.fail(f"linkkb serve exited with {proc.returncode}: {proc.stderr.read().decode()}")
-        try:
-            if httpx.get(base + "/health", timeout=1).status_code == 200:
-                return
-        except httpx.TransportError:
-            pass
-        time.sleep(0.1)
-    stop(proc)
-    pytest.fail("linkkb serve did not become healthy")
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     folder = tmp_path_factory.mktemp("served") / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(make_observations())
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--token", TOKEN, "--reasoner", "cooccur",
-                         "--max-body", str(MAX_BODY)], port)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_healthy(base, proc)
-        with httpx.Client(base_url=base, headers=AUTH, timeout=30) as client:
-            yield client, folder
-    finally:
-        stop(proc)
+    with serve_kb(folder, "--token", TOKEN, "--reasoner", "cooccur", "--max-body", str(MAX_BODY)) as (base, _), \
+            httpx.Client(base_url=base, headers=AUTH, timeout=30) as client:
+        yield client, folder
 
 
 def test_health_openapi_reasoners_metrics(server):

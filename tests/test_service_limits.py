@@ -12,10 +12,8 @@ import httpx
 import psutil
 import pytest
 
-from linkkb import KnowledgeBase
-from conftest import make_observations
-from servers import free_port, stop
-from test_service import AUTH, TOKEN, start_server, wait_healthy
+from conftest import serve_kb
+from servers import AUTH, TOKEN
 
 TIMEOUT = 3
 CARTESIAN = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i . ?j ?k ?l . ?m ?n2 ?o }"
@@ -26,19 +24,10 @@ SLOW_JOINT = {"known": {}, "target": ["room", "location", "color", "class", "mat
 @pytest.fixture(scope="module")
 def limited(tmp_path_factory):
     folder = tmp_path_factory.mktemp("limited") / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(make_observations())
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--token", TOKEN, "--reasoner", "cooccur",
-                         "--query-timeout", str(TIMEOUT), "--max-joint", "10000000"], port)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_healthy(base, proc)
-        with httpx.Client(base_url=base, headers=AUTH, timeout=60) as client:
-            client.post("/train", json={"reasoner": "cooccur"}).raise_for_status()
-            yield client, proc, folder, port
-    finally:
-        stop(proc)
+    options = ("--token", TOKEN, "--reasoner", "cooccur", "--query-timeout", str(TIMEOUT), "--max-joint", "10000000")
+    with serve_kb(folder, *options) as (base, proc), httpx.Client(base_url=base, headers=AUTH, timeout=60) as client:
+        client.post("/train", json={"reasoner": "cooccur"}).raise_for_status()
+        yield client, proc, folder, int(base.rsplit(":", 1)[1])
 
 
 def cpu_seconds(proc: psutil.Process) -> float:

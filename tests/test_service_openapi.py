@@ -16,10 +16,8 @@ from pathlib import Path
 import httpx
 import pytest
 
-from linkkb import KnowledgeBase
-from conftest import make_observations
-from servers import free_port, stop
-from test_service import AUTH, TOKEN, start_server, wait_healthy
+from conftest import serve_kb
+from servers import AUTH, TOKEN
 
 SEED, EXAMPLES = 1, 15
 
@@ -27,17 +25,8 @@ SEED, EXAMPLES = 1, 15
 @pytest.fixture(scope="module")
 def base(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fuzzed") / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(make_observations())
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--token", TOKEN, "--reasoner", "cooccur", "--query-timeout", "5"],
-                        port)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        wait_healthy(url, proc)
+    with serve_kb(folder, "--token", TOKEN, "--reasoner", "cooccur", "--query-timeout", "5") as (url, _):
         yield url
-    finally:
-        stop(proc)
 
 
 def test_every_operation_documents_its_bodies_statuses_and_error_schema(base):

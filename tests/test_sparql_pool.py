@@ -12,10 +12,7 @@ import httpx
 import psutil
 import pytest
 
-from linkkb import KnowledgeBase
-from conftest import make_observations
-from servers import free_port, stop
-from test_service import start_server, wait_healthy
+from conftest import serve_kb
 
 CARTESIAN = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i . ?j ?k ?l . ?m ?n2 ?o }"
 STREAMING_CARTESIAN = "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }"
@@ -25,17 +22,8 @@ STREAMING_CARTESIAN = "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }"
 def pool(tmp_path_factory):
     """A server with one SPARQL worker and room for one waiting query."""
     folder = tmp_path_factory.mktemp("pool") / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(make_observations())
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--reasoner", "cooccur", "--workers", "1", "--queue", "1",
-                         "--query-timeout", "30"], port)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_healthy(base, proc)
-        yield base, proc
-    finally:
-        stop(proc)
+    with serve_kb(folder, "--reasoner", "cooccur", "--workers", "1", "--queue", "1", "--query-timeout", "30") as running:
+        yield running
 
 
 def test_a_requests_own_timeout_stops_its_query(pool):

@@ -25,8 +25,7 @@ from linkkb.ontology.generators.warehouse import (DATA_FILE, META_FILE, SLOTS, l
                                                   warehouse_world)
 from linkkb.reasoners.bayes import Bayes
 from linkkb.reasoners.evaluation import evaluate
-from servers import free_port, stop
-from test_service import start_server, wait_healthy
+from servers import free_port, start_server, stop, wait_healthy
 from test_worlds import ask, brute_force, random_known
 
 SITE = json.loads((Path(__file__).parent / "data" / "warehouse_site.json").read_text())

@@ -8,15 +8,10 @@ from collections import defaultdict
 import numpy as np
 import pytest
 
-from linkkb.ontology import Dataset, load_schema
+from linkkb.ontology import Dataset
 from linkkb.ontology.generators import household as W
 
 MULTI = W.MULTI_ROLES
-
-
-@pytest.fixture(scope="module")
-def schema():
-    return load_schema("link")
 
 
 @pytest.fixture(scope="module")

@@ -18,17 +18,10 @@ from urllib.parse import quote, unquote
 
 from linkkb.ontology import DataFormatError, Observation, Schema, write_jsonl
 from linkkb.ontology import namespaces as ns
+from linkkb.ontology.namespaces import (LABEL, MODEL_HASH, REASONER, REASONER_VERSION, XSD_DATETIME, XSD_DOUBLE,
+                                        XSD_INTEGER)
 
 from linkkb.store.base import nt_iri, nt_literal
-
-# Properties of a run node (a prov:Activity) that the namespaces module does not list.
-LABEL = ns.RDFS + "label"
-REASONER = ns.LK + "reasoner"
-REASONER_VERSION = ns.LK + "reasonerVersion"
-MODEL_HASH = ns.LK + "modelHash"
-XSD_DATETIME = ns.XSD + "dateTime"
-XSD_DOUBLE = ns.XSD + "double"
-XSD_INTEGER = ns.XSD + "integer"
 
 #: Characters kept as they are in IRI segments minted from names (others are percent-encoded).
 _SAFE = "'()*!$&+,;=:@~"

@@ -19,19 +19,13 @@ from typing import TYPE_CHECKING, Sequence
 from linkkb.ontology import DataFormatError, Observation
 from linkkb.ontology import namespaces as ns
 
-from linkkb.facts.rdf import LABEL, XSD_DATETIME, XSD_DOUBLE, new_iri, normalise_time, now, segment
+from linkkb.facts.rdf import new_iri, normalise_time, now, segment
+from linkkb.ontology.namespaces import (CONFIDENCE, LABEL, PROV_AGENT, PROV_ATTRIBUTED_TO, READING_PREFIX,
+                                        REPORTED_VALUE, SENSOR_PREFIX, SENSOR_READING, XSD_DATETIME, XSD_DOUBLE)
 from linkkb.store.base import nt_iri, nt_literal
 
 if TYPE_CHECKING:
     from linkkb.facts.core import Facts
-
-READING = ns.LK + "SensorReading"
-REPORTED = ns.LK + "reportedValue"
-CONFIDENCE = ns.LK + "confidence"
-ATTRIBUTED = ns.PROV + "wasAttributedTo"
-AGENT = ns.PROV + "Agent"
-SENSOR_PREFIX = "urn:linkkb:sensor:"
-READING_PREFIX = "urn:linkkb:reading:"
 
 
 def observe_readings(facts: "Facts", observation: Observation, readings: Sequence, run: str | None = None) -> str:
@@ -48,16 +42,16 @@ def observe_readings(facts: "Facts", observation: Observation, readings: Sequenc
         sensor = nt_iri(SENSOR_PREFIX + segment(str(r.sensor)))
         role = facts.schema.role(r.role).name
         lines.append(f"{nt_iri(run_iri)} {nt_iri(ns.PROV_USED)} {node} {g} .\n")
-        lines.append(f"{node} {nt_iri(ns.RDF_TYPE)} {nt_iri(READING)} {g} .\n")
+        lines.append(f"{node} {nt_iri(ns.RDF_TYPE)} {nt_iri(SENSOR_READING)} {g} .\n")
         lines.append(f"{node} {nt_iri(ns.PRED_ROLE)} {nt_iri(ns.role_iri(role))} {g} .\n")
         for v in getattr(r, "values", ()) or ():
             gid = facts.schema.value_id(role, v)
-            lines.append(f"{node} {nt_iri(REPORTED)} {nt_iri(facts.encoder.value_iris[gid])} {g} .\n")
+            lines.append(f"{node} {nt_iri(REPORTED_VALUE)} {nt_iri(facts.encoder.value_iris[gid])} {g} .\n")
         lines.append(f"{node} {nt_iri(CONFIDENCE)} {nt_literal(repr(float(r.confidence)), XSD_DOUBLE)} {g} .\n")
-        lines.append(f"{node} {nt_iri(ATTRIBUTED)} {sensor} {g} .\n")
+        lines.append(f"{node} {nt_iri(PROV_ATTRIBUTED_TO)} {sensor} {g} .\n")
         lines.append(f"{node} {nt_iri(ns.PROV_GENERATED_AT)} "
                      f"{nt_literal(normalise_time(r.time) or stamp, XSD_DATETIME)} {g} .\n")
-        lines.append(f"{sensor} {nt_iri(ns.RDF_TYPE)} {nt_iri(AGENT)} {g} .\n")
+        lines.append(f"{sensor} {nt_iri(ns.RDF_TYPE)} {nt_iri(PROV_AGENT)} {g} .\n")
         lines.append(f"{sensor} {nt_iri(LABEL)} {nt_literal(str(r.sensor))} {g} .\n")
     obs = Observation(observation.pairs, observation.object_id, observation.instance_id,
                       observation.time or stamp, run_name, observation.iri)

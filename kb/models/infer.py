@@ -34,7 +34,8 @@ from linkkb.ontology.numbers import int_arg
 
 from linkkb.arguments import iterable_arg
 from linkkb.facts.core import Facts
-from linkkb.facts.rdf import XSD_DATETIME, Run, new_iri, now, object_iri
+from linkkb.facts.rdf import Run, new_iri, now, object_iri
+from linkkb.ontology.namespaces import XSD_DATETIME
 from linkkb.facts.reading import observations
 from linkkb.models.cache import ModelCache
 from linkkb.store.base import nt_iri, nt_literal

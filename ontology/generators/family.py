@@ -71,24 +71,22 @@ Files: :meth:`World.observations` are plain :class:`Observation` objects; ``link
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any, Sequence
 
 import numpy as np
 
-from ..dataset import Dataset
 from ..domain import Domain
 from ..schema import Role, Schema
 from ..types import Observation
 from .family_shape import Shape, draw_shape
-from .sampling import nonempty_bernoulli, sigmoid, softmax, sparse_logits
+from .sampling import (DEV_SEEDS, TEST_SEEDS, GeneratedWorld, check_shape, nonempty_bernoulli, parse_world_name,
+                       sigmoid, softmax, sparse_logits)
+from .sampling import world_seeds as family_seeds
 
 GENERATOR_VERSION = "1.0"
-DEV_SEEDS = tuple(range(0, 10))
-TEST_SEEDS = tuple(range(100, 120))
 
 # Role names: LINK's first (they have raw names in the LINK pickle), then others.
 OBJECT_ROLE_NAMES = ("material", "color", "transparency", "dimension", "physical_property", "shape",
@@ -131,7 +129,7 @@ class Group:
 
 
 @dataclass
-class World:
+class World(GeneratedWorld):
     """A generated world: its network (tables), its schema and its observations, all from ``seed``.
 
     Tables (true values, before label noise), hub axes first:
@@ -158,16 +156,9 @@ class World:
         """``world-<seed>``: the data set name (``bayes`` applies to ``world-*``)."""
         return f"world-{self.seed}"
 
-    @property
-    def spec(self) -> dict[str, Any]:
-        """What regenerates this world: ``generate_world(**spec)``."""
-        return {"seed": self.seed, **self.overrides}
-
     @cached_property
     def schema(self) -> Schema:
-        """The world's schema; its name carries the spec (``world-7`` or ``world-7 {"n_classes": 5}``),
-        so that ``bayes`` can rebuild the network from a schema file alone."""
-        name = self.name + (" " + json.dumps(self.overrides, sort_keys=True) if self.overrides else "")
+        """The world's schema, named by :attr:`spec_name`."""
         roles = []
         for r in self.roles:
             aliases = (RAW_NAMES[r.name],) if r.name in RAW_NAMES else ()
@@ -175,7 +166,7 @@ class World:
                               mutable=r.level == "situation",
                               level="object" if r.level == "object" else "instance", aliases=aliases))
         pair = tuple(n for n in ("room", "location") if any(r.name == n and r.kind != "multi" for r in self.roles))
-        return Schema(roles, name=name, domain=Domain(search_targets=pair) if len(pair) == 2 else None)
+        return Schema(roles, name=self.spec_name, domain=Domain(search_targets=pair) if len(pair) == 2 else None)
 
     def describe(self) -> str:
         """One paragraph: shape and the network's groups."""
@@ -314,11 +305,6 @@ class World:
             z = z + np.broadcast_to(joint, (n_h, k1, k2, kc))
         self.table[child] = softmax(z)
 
-    def noise_matrix(self, r: int) -> np.ndarray:
-        """``[true, reported]``: the label-noise channel of role ``r`` (identity for multi-valued)."""
-        k, eps = self.roles[r].n_values, self.roles[r].noise
-        return (1.0 - eps) * np.eye(k) + eps / k
-
     # ---- sampling ---------------------------------------------------------------------------------
     @cached_property
     def observations(self) -> list[Observation]:
@@ -333,19 +319,18 @@ class World:
         opc = n_objects_per_class or s.objects_per_class
         classes = rng.permutation(np.repeat(np.arange(s.n_classes), opc))
         counts = np.clip(rng.poisson(s.instances_per_object - 3, len(classes)) + 3, 3, 30)
-        out: list[Observation] = []
-        for i, (c, n) in enumerate(zip(classes, counts)):
-            oid = object_offset + i
-            true_obj = self._draw_object(rng, int(c))
-            for j in range(int(n)):
-                true = {**true_obj, **self._draw_situation(rng, int(c), true_obj["_z"])}
-                out.append(Observation(tuple(self.report_pairs(rng, true)), str(oid), f"{oid}-{j}"))
-        return out
+        return self.draw_instances(rng, classes, counts, object_offset)
+
+    def value_names_of(self, r: int) -> list[str]:
+        return value_names(self.roles[r])
 
     def draw_object(self, rng: np.random.Generator, c: int) -> dict:
         """The true values of one new object of class ``c``: role index -> value index (a set of
         indices for a multi-valued role), and ``"_z"`` its subtype (the temporal worlds use it)."""
         return self._draw_object(rng, c)
+
+    def draw_situation(self, rng: np.random.Generator, c: int, obj: dict) -> dict:
+        return {**obj, **self._draw_situation(rng, c, obj["_z"])}
 
     def _draw_object(self, rng: np.random.Generator, c: int) -> dict:
         z = int(rng.choice(self.shape.n_subtypes, p=self.p_z[c]))
@@ -375,47 +360,12 @@ class World:
                 p = self.table[child][h, out[parents[0]], x2]
                 out[child] = int(rng.choice(len(p), p=p))
 
-    def report_pairs(self, rng: np.random.Generator, true: dict) -> list[tuple[str, str]]:
-        """The observed pairs of the true values ``true`` (role index -> value id, or ids for a
-        multi-valued role): label noise on single-valued roles, roles missing at random."""
-        pairs: list[tuple[str, str]] = []
-        for r, spec in enumerate(self.roles):
-            if rng.random() < spec.missing:
-                continue
-            names = value_names(spec)
-            if spec.kind == "multi":
-                pairs.extend((spec.name, names[v]) for v in true[r])
-                continue
-            v = true[r]
-            if rng.random() < spec.noise:
-                v = int(rng.integers(spec.n_values))
-            pairs.append((spec.name, names[v]))
-        return pairs
-
-    # ---- data sets ------------------------------------------------------------------------------
-    def dataset(self) -> Dataset:
-        """All observations encoded against :attr:`schema` (name ``world-<seed>``)."""
-        return Dataset.from_observations(self.schema, self.observations, name=self.name)
-
-    def split(self, seed: int = 0, fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
-              ) -> tuple[Dataset, Dataset, Dataset]:
-        """Object-level train / valid / test split made with ``seed`` (no object in two splits)."""
-        return self.dataset().split(seed, fractions)
-
 
 # ==== public API ======================================================================================
 
 def generate_world(seed: int, **shape: Any) -> World:
     """The world of ``seed``; shape parameters not given are drawn from the seed (``draw_shape``)."""
-    valid = {f.name for f in fields(Shape)}
-    unknown = set(shape) - valid
-    if unknown:
-        from ..errors import suggest
-
-        bad = sorted(unknown)[0]
-        near = suggest(bad, sorted(valid))
-        raise ValueError(f"unknown world shape parameter {bad!r}"
-                         + (f" (did you mean {near[0]!r}?)" if near else "") + f"; valid: {', '.join(sorted(valid))}")
+    check_shape("world", shape, Shape)
     drawn = draw_shape(seed)
     return World(int(seed), replace(drawn, **shape), dict(sorted(shape.items())))
 
@@ -426,25 +376,10 @@ def family(name: str) -> list[World]:
     return [generate_world(s) for s in family_seeds(name)]
 
 
-def family_seeds(name: str) -> tuple[int, ...]:
-    """The seeds of a family (``dev`` or ``test``)."""
-    seeds = {"dev": DEV_SEEDS, "test": TEST_SEEDS}
-    if name not in seeds:
-        raise ValueError(f"unknown world family {name!r}; use 'dev' (seeds 0-9) or 'test' (seeds 100-119)")
-    return seeds[name]
-
-
 def world_from_schema_name(name: str) -> World | None:
     """The world a schema name like ``world-7`` or ``world-7 {"n_classes": 5}`` names, else None."""
-    if not name.startswith("world-"):
-        return None
-    head, _, rest = name.partition(" ")
-    try:
-        seed = int(head[len("world-"):])
-        overrides = json.loads(rest) if rest else {}
-    except (ValueError, json.JSONDecodeError):
-        return None
-    return generate_world(seed, **overrides)
+    parsed = parse_world_name(name, "world-")
+    return None if parsed is None else generate_world(parsed[0], **parsed[1])
 
 
 def value_names(spec: RoleSpec) -> list[str]:

@@ -36,23 +36,21 @@ about fullness says the product is a container.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Iterator, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
-from ..dataset import Dataset
 from ..schema import Role, Schema
 from ..types import Observation
 from .products_vocab import TEMPLATE, RoleTemplate, value_names
-from .sampling import nonempty_bernoulli, sigmoid, softmax, sparse_logits
+from .sampling import (DEV_SEEDS, TEST_SEEDS, GeneratedWorld, check_shape, nonempty_bernoulli, parse_world_name,
+                       sigmoid, softmax, sparse_logits)
+from .sampling import world_seeds as product_seeds
 
 GENERATOR_VERSION = "1.0"
-DEV_SEEDS = tuple(range(0, 10))
-TEST_SEEDS = tuple(range(100, 120))
 PREFIX = "products-"
 APPLIES, NOT_APPLIES = 0.97, 0.03     # P(reported | container class), P(reported | other class)
 
@@ -113,7 +111,7 @@ class ProductRole:
 
 
 @dataclass
-class ProductWorld:
+class ProductWorld(GeneratedWorld):
     """A product world: its tree-shaped network, its schema and its observations, all from ``seed``.
 
     Tables: ``p_c[c]``; per role ``table[r]`` ``[c, parent value, value]`` (parent axis of size 1
@@ -138,21 +136,16 @@ class ProductWorld:
         """``products-<seed>`` (``bayes`` recognises it)."""
         return f"{PREFIX}{self.seed}"
 
-    @property
-    def spec(self) -> dict[str, Any]:
-        return {"seed": self.seed, **self.overrides}
-
     @cached_property
     def schema(self) -> Schema:
-        """The world's schema; its name carries the spec, so ``bayes`` rebuilds the network from it."""
+        """The world's schema, named by :attr:`spec_name`."""
         from .family import RAW_NAMES
 
-        name = self.name + (" " + json.dumps(self.overrides, sort_keys=True) if self.overrides else "")
         roles = [Role(r.name, tuple(value_names(r.name, r.n_values)), multi_valued=r.kind == "multi",
                       mutable=r.level == "situation", level="object" if r.level == "object" else "instance",
                       aliases=(RAW_NAMES[r.name],) if r.name in RAW_NAMES else ())
                  for r in self.roles]
-        return Schema(roles, name=name)
+        return Schema(roles, name=self.spec_name)
 
     def describe(self) -> str:
         """One paragraph: shape and the tree."""
@@ -230,11 +223,6 @@ class ProductWorld:
             z = z + sparse_logits(rng, (kp,), k, (1, 2), (2.0, 4.0), 0.3)[None]
         return sigmoid(np.broadcast_to(z, (nc, kp, k)).copy())
 
-    def noise_matrix(self, r: int) -> np.ndarray:
-        """``[true, reported]``: the label-noise channel of role ``r`` (identity for multi-valued)."""
-        k, eps = self.roles[r].n_values, self.roles[r].noise
-        return (1.0 - eps) * np.eye(k) + eps / k
-
     # ---- sampling ---------------------------------------------------------------------------------
     @cached_property
     def observations(self) -> list[Observation]:
@@ -248,14 +236,21 @@ class ProductWorld:
         n = n_products or s.n_products
         classes = rng.choice(s.n_classes, n, p=self.p_c)
         counts = np.clip(rng.poisson(max(s.instances_per_product - 2, 0.5), n) + 2, 2, 40)
-        out: list[Observation] = []
-        for i, (c, m) in enumerate(zip(classes.tolist(), counts.tolist())):
-            oid = object_offset + i
-            fixed = self._draw(rng, int(c), "object", {0: int(c)})
-            for j in range(int(m)):
-                true = self._draw(rng, int(c), "situation", dict(fixed))
-                out.append(Observation(tuple(self.report_pairs(rng, true)), str(oid), f"{oid}-{j}"))
-        return out
+        return self.draw_instances(rng, classes.tolist(), counts.tolist(), object_offset)
+
+    def value_names_of(self, r: int) -> list[str]:
+        return value_names(self.roles[r].name, self.roles[r].n_values)
+
+    def draw_object(self, rng: np.random.Generator, c: int) -> dict:
+        return self._draw(rng, c, "object", {0: c})
+
+    def draw_situation(self, rng: np.random.Generator, c: int, obj: dict) -> dict:
+        return self._draw(rng, c, "situation", dict(obj))
+
+    def is_reported(self, rng: np.random.Generator, r: int, true: dict) -> bool:
+        """Whether role ``r`` is reported: a role not reported for the class is left out (the
+        class's reporting probability), then roles are missing at random."""
+        return rng.random() < self.applies[r][true[0]] and rng.random() >= self.roles[r].missing
 
     def _draw(self, rng: np.random.Generator, c: int, level: str, out: dict) -> dict:
         for i, r in enumerate(self.roles):
@@ -266,58 +261,15 @@ class ProductWorld:
             out[i] = nonempty_bernoulli(rng, p) if r.kind == "multi" else int(rng.choice(len(p), p=p))
         return out
 
-    def report_pairs(self, rng: np.random.Generator, true: dict) -> list[tuple[str, str]]:
-        """The observed pairs of the true values: roles not reported for the class, roles missing at
-        random, label noise on single-valued roles."""
-        c = true[0]
-        pairs: list[tuple[str, str]] = []
-        for i, r in enumerate(self.roles):
-            if rng.random() >= self.applies[i][c] or rng.random() < r.missing:
-                continue
-            names = value_names(r.name, r.n_values)
-            if r.kind == "multi":
-                pairs.extend((r.name, names[v]) for v in true[i])
-                continue
-            v = true[i]
-            if rng.random() < r.noise:
-                v = int(rng.integers(r.n_values))
-            pairs.append((r.name, names[v]))
-        return pairs
-
-    # ---- data sets --------------------------------------------------------------------------------
-    def dataset(self) -> Dataset:
-        """All observations encoded against :attr:`schema`."""
-        return Dataset.from_observations(self.schema, self.observations, name=self.name)
-
-    def split(self, seed: int = 0, fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
-              ) -> tuple[Dataset, Dataset, Dataset]:
-        """Object-level train / valid / test split (no product in two splits)."""
-        return self.dataset().split(seed, fractions)
-
 
 # ==== public API ======================================================================================
 
 def generate_products(seed: int, **shape: Any) -> ProductWorld:
     """The product world of ``seed``; shape parameters not given are drawn from the seed."""
-    from dataclasses import fields, replace
+    from dataclasses import replace
 
-    valid = {f.name for f in fields(ProductShape)}
-    unknown = sorted(set(shape) - valid)
-    if unknown:
-        from ..errors import suggest
-
-        near = suggest(unknown[0], sorted(valid))
-        raise ValueError(f"unknown product world shape parameter {unknown[0]!r}"
-                         + (f" (did you mean {near[0]!r}?)" if near else "") + f"; valid: {', '.join(sorted(valid))}")
+    check_shape("product world", shape, ProductShape)
     return ProductWorld(int(seed), replace(draw_product_shape(seed), **shape), dict(sorted(shape.items())))
-
-
-def product_seeds(name: str) -> tuple[int, ...]:
-    """The seeds of a product family (``dev`` or ``test``)."""
-    seeds = {"dev": DEV_SEEDS, "test": TEST_SEEDS}
-    if name not in seeds:
-        raise ValueError(f"unknown world family {name!r}; use 'dev' (seeds 0-9) or 'test' (seeds 100-119)")
-    return seeds[name]
 
 
 def products(name: str) -> list[ProductWorld]:
@@ -325,22 +277,10 @@ def products(name: str) -> list[ProductWorld]:
     return [generate_products(s) for s in product_seeds(name)]
 
 
-def iter_products(name: str) -> Iterator[ProductWorld]:
-    for s in product_seeds(name):
-        yield generate_products(s)
-
-
 def products_from_schema_name(name: str) -> ProductWorld | None:
     """The world a schema name like ``products-7`` or ``products-7 {"n_products": 80}`` names, else None."""
-    if not name.startswith(PREFIX):
-        return None
-    head, _, rest = name.partition(" ")
-    try:
-        seed = int(head[len(PREFIX):])
-        overrides = json.loads(rest) if rest else {}
-    except (ValueError, json.JSONDecodeError):
-        return None
-    return generate_products(seed, **overrides)
+    parsed = parse_world_name(name, PREFIX)
+    return None if parsed is None else generate_products(parsed[0], **parsed[1])
 
 
 def main(argv: Sequence[str] | None = None) -> int:

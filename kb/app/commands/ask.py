@@ -11,7 +11,7 @@ import argparse
 import json
 import warnings
 
-from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, known_reasoner, note, open_kb,
+from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, answering_kb, known_reasoner, note,
                                         positive_int, seed, uses_kb)
 
 NAME = "ask"
@@ -47,9 +47,9 @@ def stored_default(kb) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
+    from linkkb.knowledge_base import StaleModelWarning
     from linkkb.memory.defaults import memory_reasoner_name
-    from linkkb.ontology import DataFormatError, ModelError, Query, QueryError
+    from linkkb.ontology import ModelError, Query, QueryError
 
     from linkkb.app.commands.ask_command import answer_command, check_command, is_command
 
@@ -63,13 +63,7 @@ def run(args: argparse.Namespace) -> int:
         targets = [t.strip() for t in args.target.split(",") if t.strip()]
         query = Query.make(args.known, targets[0] if len(targets) == 1 else targets)
     stored = uses_kb(args)
-    if stored:
-        if args.data:
-            raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files "
-                                  "(--data), not both")
-        kb = open_kb(args, read_only=True)
-    else:
-        kb = KnowledgeBase.from_sources(args.data, args.schema, report=note)
+    kb = answering_kb(args)
     try:
         if command:                                    # unknown words stop it before anything is trained
             check_command(kb.schema, args.known, args.partial)

@@ -103,6 +103,26 @@ def open_kb(args: argparse.Namespace, read_only: bool = True, keep_models: bool 
     return KnowledgeBase.open(folder, store, data, schema, report=note, read_only=read_only, lock_timeout=timeout)
 
 
+def refuse_data_beside_kb(args: argparse.Namespace) -> None:
+    """One error for a command given both a stored KB and ``--data`` files."""
+    from linkkb.ontology import DataFormatError
+
+    if args.data:
+        raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files "
+                              "(--data), not both")
+
+
+def answering_kb(args: argparse.Namespace) -> "KnowledgeBase":
+    """The KB a read-only command answers from: the stored KB (``--kb DIR`` or a remote store) opened
+    read-only, else an in-memory KB of the ``--data`` files (the built-in world without any)."""
+    from linkkb.knowledge_base import KnowledgeBase
+
+    if uses_kb(args):
+        refuse_data_beside_kb(args)
+        return open_kb(args, read_only=True)
+    return KnowledgeBase.from_sources(args.data, args.schema, report=note)
+
+
 def add_kb_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument("--kb", default=None, metavar="DIR", help="on-disk KB folder (Oxigraph); default: in memory")
     p.add_argument("--lock-timeout", type=seconds, default=30.0, metavar="SECONDS",

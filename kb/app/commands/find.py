@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import add_data_arguments, add_store_arguments, note, open_kb, positive_int, uses_kb
+from .common import add_data_arguments, add_store_arguments, answering_kb, note, positive_int
 
 NAME = "find"
 HELP = 'rank the known objects that match a description now, e.g. linkkb find "class=cup cleanliness=clean"'
@@ -30,17 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.knowledge_base import KnowledgeBase
     from linkkb.memory.defaults import description_query, memory_reasoner_name, untrained
-    from linkkb.ontology import DataFormatError
 
-    if uses_kb(args):
-        if args.data:
-            raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files "
-                                  "(--data), not both")
-        kb = open_kb(args, read_only=True)
-    else:
-        kb = KnowledgeBase.from_sources(args.data, args.schema, report=note)
+    kb = answering_kb(args)
     try:
         query = description_query(kb.schema, args.description)     # unknown words stop it before training
         name = memory_reasoner_name(kb.models, args.reasoner)

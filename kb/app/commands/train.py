@@ -16,7 +16,8 @@ import json
 import time
 
 from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, dataset_from_args, fraction,
-                                        known_reasoner, note, open_kb, seed, show_progress, table, uses_kb)
+                                        known_reasoner, note, open_kb, refuse_data_beside_kb, seed, show_progress,
+                                        table, uses_kb)
 
 NAME = "train"
 HELP = "train a reasoner on all the data (a validation split for early stopping) and keep the model"
@@ -104,9 +105,7 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
     say = note if main else (lambda msg: None)
     t0 = time.perf_counter()
     if uses_kb(args):
-        if args.data:
-            raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files "
-                                  "(--data), not both")
+        refuse_data_beside_kb(args)
         with open_kb(args, read_only=True, keep_models=True) as kb:
             where_from = args.kb or repr(kb.store)
             say(f"training {args.reasoner} on the {len(kb)} observations of {where_from} (seed {args.seed}"
