@@ -107,20 +107,3 @@ def test_a_retrained_static_model_is_never_answered_for_by_the_old_rows(world_kb
         same_found(found(kb), written)
         assert "cooccur" not in kb.models.models
 
-
-def test_histories_are_encoded_one_at_a_time_as_all_together():
-    from linkkb.facts.observed import HistoryMap, empty
-
-    w = TemporalHousehold(1, n_objects=6)
-    obs, _, _ = w.sample()
-    s = w.schema
-    rows = [(o.object_id, float("nan") if i % 5 == 0 else float(i % 40), sorted({s.value_id(r, v) for r, v in o.pairs}))
-            for i, o in enumerate(obs)]
-    observed = empty().appended(rows)
-    lazy, every = HistoryMap(s, observed), observed.histories(s)
-    assert list(lazy) == list(every) and "nobody" not in lazy
-    for oid, h in every.items():
-        one = lazy[oid]
-        assert np.array_equal(one.times, h.times) and np.array_equal(one.values, h.values)
-        assert (one.fixed, one.conflicts, one.counts, one.evidence, one.n_untimed) == \
-            (h.fixed, h.conflicts, h.counts, h.evidence, h.n_untimed)

@@ -160,7 +160,7 @@ def test_a_temporal_world_kb_answers_in_a_new_process_from_the_folder(tmp_path):
 def test_histories_of_the_whole_kb_equal_those_of_each_object():
     import numpy as np
 
-    from linkkb.facts.observed import empty
+    from linkkb.facts.observed import HistoryMap, empty
     from linkkb.ontology.histories import encode_ids
 
     w = TemporalHousehold(1, n_objects=8)
@@ -170,13 +170,15 @@ def test_histories_of_the_whole_kb_equal_those_of_each_object():
             for i, o in enumerate(obs)]
     observed = empty().appended(rows)
     many = observed.histories(s)
+    lazy = HistoryMap(s, observed)                   # each one encoded when first asked for
+    assert list(lazy) == list(many) and "nobody" not in lazy
     for k, oid in enumerate(observed.object_ids):
         mine = [i for i, r in enumerate(rows) if r[0] == oid]
         one = encode_ids(s, oid, np.array([rows[i][1] for i in mine]), [rows[i][2] for i in mine])
-        h = many[oid]
-        assert np.array_equal(one.times, h.times) and np.array_equal(one.values, h.values)
-        assert (one.fixed, one.conflicts, one.counts, one.evidence) == (h.fixed, h.conflicts, h.counts, h.evidence)
-        assert np.array_equal(one.untimed, h.untimed)
+        for h in (many[oid], lazy[oid]):
+            assert np.array_equal(one.times, h.times) and np.array_equal(one.values, h.values)
+            assert (one.fixed, one.conflicts, one.counts, one.evidence) == (h.fixed, h.conflicts, h.counts, h.evidence)
+            assert np.array_equal(one.untimed, h.untimed)
 
 
 def test_an_import_extends_the_stored_arrays_as_a_scan_would_read_them(tmp_path):
