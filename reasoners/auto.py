@@ -39,7 +39,7 @@ import numpy as np
 
 from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
-from . import blend
+from . import blend, cards
 from .base import Reasoner, normalise_rows, split_off_valid
 
 #: candidates in the order they are fitted (cheapest first); networks are trained without experts
@@ -56,9 +56,7 @@ COST = {"link-ar": 1.0, "link-ae": 0.8, "link-ae-paper": 2.5}
 class Auto(Reasoner):
     """Picks among reasoner configurations (and their blend) on the KB's own validation objects."""
 
-    name = "auto"
-    description = ("chooses among link-ar, link-ae, the paper recipe, logreg, lca and their per-role blend "
-                   "on the data's own validation objects, within a time budget")
+    card = cards.AUTO
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:

@@ -11,6 +11,7 @@ training info) and ``weights.safetensors``. Never pickle.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any, ClassVar
@@ -18,6 +19,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema, atomic_write, write_text
+from linkkb.ontology.errors import did_you_mean
+
+from .loop_config import check_types
 
 CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "weights.safetensors"
@@ -36,20 +40,49 @@ class Model:
     #: "static": a :class:`Reasoner` answering ``QueryBatch`` es (checked against the contract at every
     #: boundary); "temporal": answers about an object from its time-stamped history
     kind: ClassVar[str] = "static"
+    #: the reasoner's card (:mod:`linkkb.reasoners.cards`): a class that names one takes its name,
+    #: description, numpy answerer and config dataclass from it, so each is written once
+    card: ClassVar[Any] = None
+    #: the settings as a dataclass with their defaults (``default_config`` is its ``asdict``; every
+    #: config given is checked against it); None: the class's own ``default_config``, unchecked types
+    Config: ClassVar[type | None] = None
+    #: "package.module:Class" of a class that answers this reasoner's stored models without its heavy
+    #: imports (see ``linkkb.reasoners.loading``); "" when the reasoner answers itself
+    numpy_answerer: ClassVar[str] = ""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        card = cls.__dict__.get("card")
+        if card is not None:
+            cls.name, cls.description, cls.numpy_answerer = card.name, card.description, card.answerer
+            if card.config is not None:
+                cls.Config = card.config
 
     def __init__(self, schema: Schema, **config: Any) -> None:
-        unknown = set(config) - set(self.default_config())
-        if unknown:
-            raise ModelError(f"{self.name}: unknown config keys {sorted(unknown)}; "
-                             f"valid keys: {sorted(self.default_config())}")
         self.schema = schema
-        self.config: dict[str, Any] = {**self.default_config(), **config}
+        self.config: dict[str, Any] = self.checked_config(config)
         self.fit_info: dict[str, Any] = {}
 
     @classmethod
+    def checked_config(cls, config: dict[str, Any]) -> dict[str, Any]:
+        """``config`` over the defaults, checked: the path every config takes, given by a user or read
+        from a stored model's JSON. An unknown key is refused naming the nearest valid one, a value
+        of the wrong type (against ``Config``) in one line (``ModelError``)."""
+        defaults = cls.default_config()
+        unknown = sorted(set(config) - set(defaults))
+        if unknown:
+            raise ModelError(f"{cls.name}: unknown config key{'s' if len(unknown) > 1 else ''} "
+                             f"{', '.join(map(repr, unknown))}{did_you_mean(unknown[0], defaults)} "
+                             f"(valid keys: {', '.join(sorted(defaults))})")
+        merged = {**defaults, **config}
+        if cls.Config is not None:
+            check_types(cls.Config, merged, cls.name)
+        return merged
+
+    @classmethod
     def default_config(cls) -> dict[str, Any]:
-        """Hyperparameters and their defaults (JSON-serialisable)."""
-        return {}
+        """Hyperparameters and their defaults (JSON-serialisable): ``asdict`` of ``Config``."""
+        return dataclasses.asdict(cls.Config()) if cls.Config is not None else {}
 
     # ---- persistence ------------------------------------------------------------------------------
     def state(self) -> dict[str, np.ndarray]:
@@ -84,9 +117,6 @@ class Reasoner(Model):
     exact_joint: ClassVar[bool] = False
     #: Names (or fnmatch patterns, ``world-*``) of the datasets the reasoner applies to; None: any data.
     applies_to: ClassVar[tuple[str, ...] | None] = None
-    #: a class that answers this reasoner's stored models without its heavy imports (see
-    #: ``linkkb.reasoners.loading``); lazy declarations name it in ``LazyReasoner.answerer`` instead
-    numpy_answerer: ClassVar["type[Reasoner] | None"] = None
 
     # ---- learning and answering -----------------------------------------------------------------
     def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "Reasoner":

@@ -42,6 +42,7 @@ import numpy as np
 from linkkb.ontology import Dataset, QueryBatch, ReasonerError, Schema, load_schema
 from linkkb.ontology.generators.household import HouseholdWorld
 
+from . import cards
 from .base import Reasoner, normalise_rows
 
 LOG_FLOOR = 1e-300          # log(0) is represented by log(1e-300) so matrix products stay finite
@@ -55,8 +56,7 @@ def _log(p: np.ndarray) -> np.ndarray:
 class Bayes(Reasoner):
     """Exact posterior of the household world's Bayesian network (needs the LINK schema)."""
 
-    name = "bayes"
-    description = "Exact Bayes posterior of the built-in household world (the ceiling)"
+    card = cards.BAYES
     exact_joint = True
     applies_to = ("household", "world-*", "warehouse*", "products-*")
 

@@ -35,6 +35,7 @@ import numpy as np
 
 from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
+from . import cards
 from .base import Reasoner, normalise_rows, split_off_valid
 from .metrics import missing_one
 from .numpy_ops import known_mask
@@ -43,16 +44,7 @@ from .numpy_ops import known_mask
 class LatentClass(Reasoner):
     """A finite mixture of independent role distributions (latent-class analysis), EM-fitted."""
 
-    name = "lca"
-    description = "latent-class model: a mixture of independent role distributions fitted by EM (size chosen on valid)"
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {"components": 16, "alpha": 0.5,
-                "search": {"components": [8, 16, 32, 64, 128], "alpha": [0.1, 0.5]},   # chosen on valid NLL
-                "restarts": 3, "max_iter": 200, "tol": 1e-6,
-                "combine": "average"}       # of the restarts: "best" likelihood, or "average" (one mixture of
-                                            # all; better on DEV: experiments/lca-variants-dev.txt)
+    card = cards.LCA                  # name, description, settings (configs.LatentClassConfig)
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)

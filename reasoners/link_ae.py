@@ -49,7 +49,7 @@ from torch.nn import functional as F
 
 from linkkb.ontology import Dataset, ModelError, Schema
 
-from .loop_config import LOOP_DEFAULTS
+from . import cards
 from .torch_base import TorchReasoner
 from .simple import class_role_id
 from .torch_util import (Block, candidate_softmax_loss, class_level_examples, index_batches, known_mask,
@@ -91,28 +91,9 @@ class LinkAENet(nn.Module):
 class LinkAE(TorchReasoner):
     """LINK-AE: autoencoding transformer over role:value sets, 1-N scoring with label smoothing."""
 
-    name = "link-ae"
-    description = "LINK-AE: autoencoding transformer over role:value sets (Liu et al.), tied output, 1-N scoring"
+    card = cards.LINK_AE              # name, description, numpy answerer, settings (configs.LinkAEConfig)
     exact_joint = False
     ensembles = True
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        # Reasons in one line each; the measurements are in docs/results/.
-        return {**LOOP_DEFAULTS,
-                "n_heads": 8, "d_model": 128, "d_ff": 256,  # smaller than the paper's: memorises objects less
-                "dropout": 0.3, "lr": 1e-3, "weight_decay": 4e-6, "batch_size": 256,
-                "ema": 0.98,                # validate and keep averaged weights: 15 valid objects are noisy
-                # length in steps, not epochs: ~25 epochs of the household world (~1000 instances,
-                # ~80 steps an epoch, ~30 s); a smaller world gets more, shorter epochs
-                "max_steps": 2000, "eval_steps": 80, "patience": 4,
-                "label_smoothing": 0.1,
-                "pair_drop": 0.3,           # drop other knowns in training: breaks the object fingerprint
-                "loss": "softmax",          # CE over the target role's candidates: the ranking asked for
-                "linear": False,            # add a log-linear path (b + x A) to the logits
-                "class_level": 0.0,         # weight of each class-level example (LINK's augment_class_level; 0: none)
-                "object_weight": 0.0,       # rows weigh (1 / rows of their object) ** this (1: every object alike)
-                "expert": "lca+logreg"}     # experts mixed in, weights on valid NLL (experts.py; chosen on DEV)
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)

@@ -41,7 +41,7 @@ from torch import Tensor, nn
 from linkkb.ontology import Dataset, Schema
 
 from .simple import class_role_id
-from .loop_config import LOOP_DEFAULTS
+from . import cards
 from .torch_base import TorchReasoner
 from .torch_util import Block, known_mask, minibatches, pad_rows
 
@@ -108,30 +108,9 @@ def class_level_rows(data: Dataset, class_role: int) -> list[np.ndarray]:
 class LinkAR(TorchReasoner):
     """LINK-AR: two-stream autoregressive transformer; expected log-likelihood over sampled orders."""
 
-    name = "link-ar"
-    description = "LINK-AR: autoregressive two-stream transformer over role:value sets (Liu et al.)"
+    card = cards.LINK_AR              # name, description, numpy answerer, settings (configs.LinkARConfig)
     exact_joint = True
     ensembles = True
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        # Reasons in one line each; the measurements are in docs/results/.
-        return {**LOOP_DEFAULTS,
-                "n_heads": 8, "d_model": 128, "d_ff": 256,  # smaller than the paper's: memorises objects less
-                "dropout": 0.3, "weight_decay": 1e-4,        # measured better than 0.1 / 4e-6
-                "lr": 2e-3, "batch_size": 128,
-                "ema": 0.95,                # validate and keep averaged weights: 15 valid objects are noisy
-                # length in steps (household: ~16 steps an epoch); 320 steps (the old 20 epochs)
-                # undertrained a DEV world that 1000 steps with patience learn (experiments/README.md)
-                "max_steps": 1000, "eval_steps": 16, "patience": 8,
-                "orders_per_epoch": 2,      # each observation is seen under that many random orders an epoch
-                "linear": False,            # add a log-linear path (b + x A) to the logits
-                "class_level": 0.0,         # > 0: add one {class, value} row per pair seen in training (LINK's
-                                            # augment_class_level, in the autoregressive form)
-                "expert": "lca+logreg",     # experts mixed in, weights on valid NLL (experts.py; chosen on DEV)
-                "predict_tail": 1.0}        # train the factors of the last this fraction of each order;
-                # 0.5 (XLNet's partial prediction) learns faster, but then one known value of an xor
-                # decides the answer near-certainly: small contexts stay untrained
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)

@@ -25,7 +25,7 @@ from torch import Tensor, nn
 
 from linkkb.ontology import Dataset
 
-from .loop_config import LOOP_DEFAULTS
+from . import cards
 from .torch_base import TorchReasoner
 from .torch_util import candidate_softmax_loss, index_batches, masked_tensors
 
@@ -45,15 +45,7 @@ class LogRegNet(nn.Module):
 class LogReg(TorchReasoner):
     """Per-role multinomial logistic regression on the multi-hot knowns, L2 chosen on validation."""
 
-    name = "logreg"
-    description = "per-role multinomial logistic regression on the multi-hot known pairs (L2 chosen on valid)"
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {**LOOP_DEFAULTS, "lr": 0.01, "batch_size": 512, "label_smoothing": 0.0,
-                "l2": 1e-4,
-                "search": {"l2": [1e-7, 1e-6, 1e-5, 1e-4]},   # L2 on ||A||^2, chosen on validation
-                "first_rung": 200}
+    card = cards.LOGREG               # name, description, numpy answerer, settings (configs.LogRegConfig)
 
     def build(self, cfg: dict[str, Any]) -> LogRegNet:
         return LogRegNet(self.schema.n_values)

@@ -31,6 +31,7 @@ import numpy as np
 
 from linkkb.ontology import ModelError, QueryBatch, Schema
 
+from . import cards
 from .base import Reasoner
 from .experts import load_experts, mix
 from .metrics import candidate_mask
@@ -117,9 +118,15 @@ class AnswerOnly(Reasoner):
     the network's forward pass replaced by the numpy one. ``name``, ``version`` and ``exact_joint``
     are the torch reasoner's (a test keeps them equal)."""
 
-    torch_class: ClassVar[str] = ""          # "module:Class" of the torch twin
+    torch_class: ClassVar[str] = ""          # "module:Class" of the torch twin: its card's target
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "card" in cls.__dict__:
+            cls.torch_class = cls.card.target
 
     def __init__(self, schema: Schema, config: dict[str, Any], tensors: Weights) -> None:
+        self.checked_config(config)          # the stored keys and types, as the torch reasoner checks them
         self.schema, self.config, self.fit_info = schema, dict(config), {}
         self.tensors = dict(tensors)          # as read from weights.safetensors: state() gives them back
         self.W = {k[4:]: v for k, v in tensors.items() if k.startswith("net.")}
@@ -190,9 +197,7 @@ class AnswerOnly(Reasoner):
 
 
 class LinkAEAnswers(AnswerOnly):
-    name, version, exact_joint = "link-ae", "0.1.0", False
-    description = "LINK-AE, answering in numpy"
-    torch_class = "linkkb.reasoners.link_ae:LinkAE"
+    card, version, exact_joint = cards.LINK_AE, "0.1.0", False
     start_slot = False                  # the extra key: the query pair itself (AE) or a start slot (AR)
 
     def logits(self, known: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -210,35 +215,27 @@ class LinkAEAnswers(AnswerOnly):
 
 
 class LinkARAnswers(LinkAEAnswers):
-    name, version, exact_joint = "link-ar", "0.1.0", True
-    description = "LINK-AR, answering in numpy"
-    torch_class = "linkkb.reasoners.link_ar:LinkAR"
+    card, version, exact_joint = cards.LINK_AR, "0.1.0", True
     start_slot = True
 
 
 class LinkAEPaperAnswers(LinkAEAnswers):
-    name, description, torch_class = "link-ae-paper", "LINK-AE (paper recipe), answering in numpy", \
-        "linkkb.reasoners.recipes:LinkAEPaper"
+    card = cards.LINK_AE_PAPER
 
 
 class LinkARPaperAnswers(LinkARAnswers):
-    name, description, torch_class = "link-ar-paper", "LINK-AR (paper recipe), answering in numpy", \
-        "linkkb.reasoners.recipes:LinkARPaper"
+    card = cards.LINK_AR_PAPER
 
 
 class LogRegAnswers(AnswerOnly):
-    name, version, exact_joint = "logreg", "0.1.0", False
-    description = "logreg, answering in numpy"
-    torch_class = "linkkb.reasoners.logreg:LogReg"
+    card, version, exact_joint = cards.LOGREG, "0.1.0", False
 
     def logits(self, known: np.ndarray, target: np.ndarray) -> np.ndarray:
         return self.W["b"] + known.astype(np.float32) @ self.W["A"]
 
 
 class TuckERAnswers(AnswerOnly):
-    name, version, exact_joint = "tucker", "0.1.0", False
-    description = "TuckER, answering in numpy"
-    torch_class = "linkkb.reasoners.tucker:TuckER"
+    card, version, exact_joint = cards.TUCKER, "0.1.0", False
     combine = staticmethod(tucker_logits)       # table of binary answers -> a query's logits
     _table: np.ndarray | None = None            # log P(tail | head, relation): computed once
 
@@ -254,9 +251,7 @@ class TuckERAnswers(AnswerOnly):
 
 
 class TuckERPlusAnswers(TuckERAnswers):
-    name, version, exact_joint = "tucker-plus", "0.1.0", False
-    description = "TuckER+, answering in numpy"
-    torch_class = "linkkb.reasoners.tucker:TuckERPlus"
+    card, version, exact_joint = cards.TUCKER_PLUS, "0.1.0", False
     combine = staticmethod(tucker_plus_logits)
 
     def table_keys(self) -> tuple[np.ndarray, np.ndarray]:

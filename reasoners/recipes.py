@@ -25,6 +25,7 @@ from typing import Any
 
 from linkkb.ontology import ModelError
 
+from . import cards
 from .link_ae import LinkAE
 from .link_ar import LinkAR
 
@@ -66,12 +67,10 @@ class PaperRecipe:
 class LinkAEPaper(PaperRecipe, LinkAE):
     """LINK-AE trained with the public LINK code's tuned configuration."""
 
-    name, base = "link-ae-paper", LinkAE
-    description = "LINK-AE with the LINK paper's tuned recipe (d 240, bce, class-level examples, 110 epochs)"
+    card, base = cards.LINK_AE_PAPER, LinkAE
 
 
 class LinkARPaper(PaperRecipe, LinkAR):
     """LINK-AR trained with the LINK-AE paper recipe's width, regularisation and optimiser."""
 
-    name, base = "link-ar-paper", LinkAR
-    description = "LINK-AR with the LINK paper's tuned LINK-AE recipe (d 240, class-level rows, 110 epochs)"
+    card, base = cards.LINK_AR_PAPER, LinkAR

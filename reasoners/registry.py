@@ -244,18 +244,23 @@ class Registry:
     def answerer(self, name: str) -> "type[Reasoner] | None":
         """The numpy answerer of reasoner ``name``'s stored models, or None when it has none.
 
-        A lazy declaration names it (``LazyReasoner.answerer``), so answering never imports the
-        reasoner's own module (torch); an eagerly registered class may set ``numpy_answerer``."""
+        A lazy declaration names it (``LazyReasoner.answerer``, from the reasoner's card), so answering
+        never imports the reasoner's own module (torch); an eagerly registered class names it in its
+        ``numpy_answerer`` (``"module:Class"``, or the class itself)."""
         self.load()
         target = self._answerers.get(name)
+        info = self._reasoners.get(name)
+        if not target and info is not None and info.cls is not None:
+            target = getattr(info.cls, "numpy_answerer", "") or ""
+            if isinstance(target, type):
+                return target
         if target:
             try:
                 return import_target(target)
             except Exception as e:
                 raise ReasonerError(f"the numpy answerer {target} of reasoner {name!r} cannot be loaded: "
                                     f"{type(e).__name__}: {e}") from None
-        info = self._reasoners.get(name)
-        return getattr(info.cls, "numpy_answerer", None) if info is not None and info.cls is not None else None
+        return None
 
     def names(self) -> list[str]:
         """Every registered name, without importing any declared reasoner."""

@@ -14,6 +14,7 @@ import numpy as np
 
 from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
 
+from . import cards
 from .base import Reasoner, normalise_rows
 
 
@@ -36,12 +37,7 @@ class Prior(Reasoner):
     frequencies (values never seen get zero; a row whose candidates were all unseen is uniform).
     """
 
-    name = "prior"
-    description = "marginal frequency of each value in training (ignores the knowns)"
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {"alpha": 1.0}
+    card = cards.PRIOR
 
     def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "Prior":
         t0 = time.perf_counter()
@@ -80,12 +76,7 @@ class CoOccur(Prior):
     counts are summed.
     """
 
-    name = "cooccur"
-    description = "Co-Occur: P(value | class) counted in training, smoothed; marginal without class"
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {"alpha": 1.0, "class_role": "class"}
+    card = cards.COOCCUR
 
     def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "CoOccur":
         t0 = time.perf_counter()
@@ -130,8 +121,7 @@ class Random(Reasoner):
     irrelevant (the answer is uniform); the realistic rank turns the all-way tie into the expected
     rank of a random order."""
 
-    name = "random"
-    description = "uniform over the candidates (the chance floor)"
+    card = cards.RANDOM
 
     def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "Random":
         self.fit_info = {"n_train": len(train), "train_seconds": 0.0}

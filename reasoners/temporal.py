@@ -43,6 +43,7 @@ import numpy as np
 from linkkb.ontology import ModelError, QueryBatch, Schema
 from linkkb.ontology.histories import History
 
+from . import cards
 from .base import Model, Reasoner
 
 RATE_GRID = np.geomspace(1.0 / (30 * 86400.0), 1.0 / 60.0, 28)      # 1 / 30 days .. 1 / minute
@@ -91,8 +92,7 @@ class TemporalReasoner(Model):
 class Persistence(TemporalReasoner):
     """The three-way mixture of the module docstring, with rates fitted by maximum likelihood."""
 
-    name = "persistence"
-    description = "temporal: per-class situation change and per-role refresh rates, mixed with a static reasoner"
+    card = cards.PERSISTENCE
     version = "0.1.0"
 
     @classmethod

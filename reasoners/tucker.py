@@ -28,6 +28,7 @@ validation missing-one MRR for early stopping) and the same per-role temperature
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Any, Iterator
 
 import numpy as np
@@ -38,19 +39,14 @@ from linkkb.ontology import Dataset, ModelError, Schema
 
 from .metrics import realistic_rank
 from .simple import class_role_id, marginal_counts
-from .loop_config import LOOP_DEFAULTS
+from . import cards
+from .configs import TuckERCoreConfig
 from .torch_base import TorchReasoner
 from .torch_util import minibatches
 from . import training
 
-#: The TuckER core's settings; the measurements behind them are in docs/results/.
-CORE_DEFAULTS: dict[str, Any] = {
-    "d_e": 32, "d_r": 16,                          # LINK-sized graphs: d 32/16 as good as 64/32, 3x cheaper
-    "input_dropout": 0.0, "hidden_dropout1": 0.0, "hidden_dropout2": 0.0,
-    "label_smoothing": 0.1,
-    "lr": 0.03,                                    # few batches an epoch: the paper's 5e-4 undertrains
-    "batch_size": 128,
-}
+#: The TuckER core's settings (``train_triples``' defaults; typed in ``configs.TuckERCoreConfig``).
+CORE_DEFAULTS: dict[str, Any] = asdict(TuckERCoreConfig())
 
 
 class TuckERNet(nn.Module):
@@ -194,15 +190,6 @@ class _TuckERBase(TorchReasoner):
     """Shared by ``tucker`` and ``tucker-plus``: subclasses say which (head, relation) groups exist and
     how a query's logits are read from the table of binary probabilities of those groups."""
 
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {**LOOP_DEFAULTS, **CORE_DEFAULTS,
-                # validate every 100 steps (the old loop's 10 epochs of TuckER+ on the household
-                # world); every 10 steps made patience 5 stop TuckER+ after ~50 steps, undertrained
-                "max_steps": 20000, "eval_steps": 100, "patience": 5,
-                "targets": "frequency",     # soft 1-N targets P(tail | head, rel): counts matter with noise
-                "alpha": 1.0}               # add-alpha smoothing of the prior fallback
-
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
         if self.config["targets"] not in ("set", "frequency"):
@@ -280,12 +267,7 @@ class TuckER(_TuckERBase):
     known class it ranks the target role's values by TuckER's probabilities; without one (or when
     class is the target) it answers with the prior, like Co-Occur."""
 
-    name = "tucker"
-    description = "TuckER on class -> property triples (prior when the class is unknown)"
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {**super().default_config(), "class_role": "class"}
+    card = cards.TUCKER               # name, description, numpy answerer, settings (configs.TuckERConfig)
 
     def _class(self) -> tuple[int, slice]:
         r = class_role_id(self.schema, self.config["class_role"])
@@ -333,15 +315,7 @@ class TuckERPlus(_TuckERBase):
     ``combine`` "product" (default: weighted product of experts, weights fitted on validation) or
     "average" (the paper's mean of probabilities); with no knowns, the prior."""
 
-    name = "tucker-plus"
-    description = "TuckER+: TuckER on all role-pair relations, combined over the known pairs"
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {**super().default_config(),
-                "combine": "product",       # weighted product of experts; "average": the paper's rule
-                "combine_l2": 1e-3,         # pull of the combination weights towards 0 (no evidence)
-                "combine_steps": 300}       # full-batch Adam steps fitting the weights
+    card = cards.TUCKER_PLUS          # name, description, numpy answerer, settings (configs.TuckERPlusConfig)
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)

@@ -12,6 +12,7 @@ import hashlib
 import json
 import subprocess
 import sys
+import zlib
 
 import numpy as np
 import pytest
@@ -185,3 +186,68 @@ def test_ask_with_a_stored_link_ar_model_does_not_import_torch(tmp_path):
     assert got["reasoner"] == "link-ar" and len(got["values"]) == 3
     assert got["values"] == want["values"]
     np.testing.assert_allclose(got["probs"], want["probs"], rtol=1e-5)
+
+
+# ---- every declared answerer against its torch forward, on random weights and random queries ----------
+#: config switches that change a forward pass, over the small LINK / TuckER sizes above
+VARIANTS = {"link-ae": [{"loss": "bce", "linear": True}, {"ensemble": 2}], "link-ar": [{"linear": True}, {"ensemble": 3}],
+            "tucker-plus": [{"combine": "average"}]}
+SMALL = {"link-ae": LINK, "link-ar": LINK, "link-ae-paper": LINK, "link-ar-paper": LINK, "tucker": TUCK,
+         "tucker-plus": TUCK}
+
+
+def declared_answerers() -> list[tuple[str, dict]]:
+    """(reasoner, config) for every reasoner the registry knows a numpy answerer of (from its card)."""
+    names = [n for n in registry().names() if get_answerer(n) is not None]
+    return [(n, {**SMALL.get(n, LOOP), **v}) for n in names for v in [{}, *VARIANTS.get(n, [])]]
+
+
+def random_weights(model, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Weights of the shape ``model``'s networks have, drawn at random (variances and counts positive),
+    with a random temperature per role."""
+    from linkkb.reasoners.torch_util import module_state
+
+    out = {"temperature": rng.uniform(0.5, 2.0, SCHEMA.n_roles)}
+    for i in range(int(model.config["ensemble"])):
+        for k, v in module_state(model.build(model.config)).items():
+            if v.dtype.kind != "f":
+                draw = v
+            elif k.endswith(("running_var", "counts")):
+                draw = rng.uniform(0.5, 2.0, v.shape)
+            else:
+                draw = rng.normal(0.0, 0.5, v.shape)
+            out[f"{'net' if i == 0 else f'member{i}'}.{k}"] = np.asarray(draw, dtype=v.dtype)
+    return out
+
+
+def random_queries(rng: np.random.Generator, n: int = 64) -> QueryBatch:
+    """Queries with 0-4 random knowns (at most one value of a single-valued role) and a random target."""
+    known, target = [], []
+    for _ in range(n):
+        pairs = []
+        for r, role in enumerate(SCHEMA.roles):
+            if rng.random() < 0.4:
+                vals = rng.choice(len(role.values), size=int(rng.integers(1, 3)) if role.multi_valued else 1,
+                                  replace=False)
+                pairs += [SCHEMA.value_id(role.name, role.values[int(v)]) for v in vals]
+        known.append(sorted(pairs))
+        target.append(int(rng.integers(SCHEMA.n_roles)))
+    return QueryBatch.from_lists(known, target)
+
+
+@pytest.mark.parametrize("name,config", declared_answerers(),
+                         ids=[f"{n}-{i}" for i, (n, _) in enumerate(declared_answerers())])
+def test_every_declared_answerer_is_its_torch_forward(name, config):
+    """The numpy answerer the reasoner's card declares gives the torch reasoner's answers (to float32
+    rounding) for the same random weights, on random queries: the two forward passes agree."""
+    rng = np.random.default_rng(zlib.crc32(repr((name, sorted(config.items()))).encode()))
+    torch_model = create(name, SCHEMA, **config)
+    tensors = random_weights(torch_model, rng)
+    torch_model.load_state(tensors)
+    answers = get_answerer(name)(SCHEMA, torch_model.config, tensors)
+    assert answers.torch_class == get_reasoner(name).card.target
+    q = random_queries(rng)
+    p_np, p_torch = answers.predict(q), torch_model.predict(q)
+    assert p_torch.shape == (len(q), SCHEMA.n_values) and np.isfinite(p_torch).all()
+    np.testing.assert_allclose(p_np, p_torch, rtol=1e-4, atol=1e-6)
+    assert np.ptp(p_torch[p_torch > 0]) > 1e-3                      # random weights: the answers are not flat

@@ -118,9 +118,9 @@ def test_the_torch_base_depends_on_no_concrete_reasoner(module):
     import ast
     from pathlib import Path
 
-    from linkkb.reasoners.builtin import REASONERS, TEMPORAL
+    from linkkb.reasoners.cards import STATIC, TEMPORAL
 
-    concrete = {t.partition(":")[0].rsplit(".", 1)[-1] for t, _ in [*REASONERS.values(), *TEMPORAL.values()]}
+    concrete = {c.target.partition(":")[0].rsplit(".", 1)[-1] for c in [*STATIC, *TEMPORAL]}
     source = (Path(__file__).resolve().parents[1] / "reasoners" / f"{module}.py").read_text()
     ours = ("linkkb.reasoners.",)                 # modules of this package, not e.g. tqdm.auto
 
