@@ -46,7 +46,7 @@ import numpy as np
 from linkkb.ontology import ModelError, QueryBatch, Schema
 from linkkb.ontology.histories import History
 
-from . import temporal_habits
+from . import cards, temporal_habits
 from .base import Model, Reasoner
 from .temporal_habits import HOME_GRID, KAPPA_GRID
 
@@ -97,8 +97,7 @@ class TemporalReasoner(Model):
 class Persistence(TemporalReasoner):
     """The three-way mixture of the module docstring, with rates fitted by maximum likelihood."""
 
-    name = "persistence"
-    description = "temporal: per-class situation change and per-role refresh rates, mixed with a static reasoner"
+    card = cards.PERSISTENCE
     version = "0.1.0"
 
     @classmethod
