@@ -29,6 +29,7 @@ from pathlib import Path
 
 import report_worlds  # noqa: F401  (registers the sections on the generated worlds)
 import report_memory  # noqa: F401  (registers the section on object memory in a new process)
+import report_tracking_habits  # noqa: F401  (registers the section on object tracking with personal habits)
 import report_warehouse  # noqa: F401  (registers the section on the warehouse domain)
 import report_auto  # noqa: F401  (registers the sections on auto and the product worlds)
 import report_sparql_speed  # noqa: F401  (registers the section on SPARQL beside oxigraph serve)
