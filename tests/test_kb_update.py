@@ -76,6 +76,31 @@ def test_a_valid_update_is_made_and_changes_the_data_version(local_kb):
     assert local_kb.sparql("ASK { GRAPH <urn:test:other> { <urn:a> <urn:b> 'c' } }")
 
 
+@pytest.mark.parametrize("graph", [None, "urn:test:elsewhere"])
+def test_observation_facts_outside_the_observed_graph_are_refused(local_kb, graph):
+    """Queries read the union of the graphs: a second class written into the default graph (an update
+    without GRAPH) or another graph would reach SPARQL unchecked, so the update is refused whole."""
+    def data(triples: str) -> str:
+        return f"INSERT DATA {{ {triples} }}" if graph is None else f"INSERT DATA {{ GRAPH <{graph}> {{ {triples} }} }}"
+
+    if graph is None and type(local_kb.store).__name__ == "MemoryStore":
+        pytest.skip("rdflib's Dataset cannot INSERT DATA into its default graph (ValueError inside rdflib)")
+    cup = _wet_cup(local_kb)
+    before, version = _snapshot(local_kb), local_kb.data_version
+    bowl = f"<{cup.iri}> lk:class <{ns.VAL}class/bowl>"
+    fine = "<urn:test:fine> <urn:test:p> 1"
+    for update in (data(bowl), data(f"<urn:test:new> a lk:Observation ; lk:class <{ns.VAL}class/cup>"),
+                   data(fine) + " ; " + data(bowl)):
+        with pytest.raises(QueryError, match="outside the observed graph") as e:
+            local_kb.update(update)
+        assert f"GRAPH <{ns.OBSERVED_GRAPH}>" in str(e.value) and "nothing changed" in str(e.value)
+        assert _snapshot(local_kb) == before and local_kb.data_version == version
+        assert local_kb.sparql(f"ASK {{ {fine} }}") is False                  # not in the default graph either
+    assert len(local_kb.sparql(f"SELECT ?c WHERE {{ <{cup.iri}> lk:class ?c }}").tuples()) == 1
+    assert local_kb.update(data(fine)) == 0
+    assert local_kb.sparql(f"ASK {{ {fine} }}") is True                       # other triples may go there
+
+
 def test_network_access_needs_allow_network(local_kb):
     for update in ("LOAD <http://127.0.0.1:9/data.ttl>",
                    "INSERT { ?s ?p ?o } WHERE { SERVICE <http://127.0.0.1:9/sparql> { ?s ?p ?o } }"):

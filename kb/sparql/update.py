@@ -15,6 +15,13 @@ that role, a single-valued role holds at most one, role facts never outlive the 
 ``prov:generatedAtTime`` (so the histories of object memory and a re-import can always read it).
 ``KnowledgeBase.update`` runs the update on a staged copy of the store first and
 makes it only when this finds nothing, so a refused update changes nothing.
+
+**Observation facts stay in the observed graph.** Queries read the union of all graphs as their
+default graph, so a role fact written into the store's own default graph (``INSERT DATA`` without
+``GRAPH``) or into another named graph would give an observation a second class as SPARQL sees it,
+unchecked. :func:`stray_observation_facts` finds role facts and ``a lk:Observation`` seen through the
+union but not held in the observed graph; an update that adds any is refused, naming the graph to
+write them into. Other triples (no role property) may go into the default graph or any graph.
 """
 
 from __future__ import annotations
@@ -136,14 +143,43 @@ def staged_changes(store: "Store", update: str, base_iri: str | None, roles: Map
         except Exception as e:  # noqa: BLE001 - on the staged copy: a store's own error (LOAD, rdflib) is the user's
             raise QueryError(f"the update failed: {e}") from None
         before, after = set(store.triples(ns.OBSERVED_GRAPH)), set(staged.triples(ns.OBSERVED_GRAPH))
+        strays = stray_observation_facts(staged, roles) - stray_observation_facts(store, roles)
     finally:
         staged.close()
+    if strays:
+        raise QueryError(stray_message(strays))
     problems = schema_problems(before, after, roles, value_roles)
     if problems:
         more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
         raise QueryError("the update was refused, nothing changed: it would leave observations invalid "
                          "under the schema: " + "; ".join(problems[:3]) + more)
     return len(before ^ after)
+
+
+def stray_observation_facts(store: "Store", roles: Mapping[str, bool]) -> set[tuple[str, str, object]]:
+    """Observation facts (a role property, or ``a lk:Observation``) that SPARQL sees through the
+    union default graph but that are not in the observed graph: written into the store's own
+    default graph (an update without ``GRAPH``) or into another named graph. Each is (subject,
+    predicate, object as a python value)."""
+    if not roles:
+        return set()
+    values = " ".join(f"<{p}>" for p in roles)
+    rows = store.query(f"""SELECT ?s ?p ?o WHERE {{
+        {{ VALUES ?p {{ {values} }} ?s ?p ?o }}
+        UNION {{ VALUES (?p ?o) {{ (<{ns.RDF_TYPE}> <{ns.OBSERVATION}>) }} ?s ?p ?o }}
+        FILTER NOT EXISTS {{ GRAPH <{ns.OBSERVED_GRAPH}> {{ ?s ?p ?o }} }} }}""")
+    return {(str(r["s"]), str(r["p"]), r["o"]) for r in rows}
+
+
+def stray_message(strays: set[tuple[str, str, object]]) -> str:
+    """The refusal of an update that writes observation facts outside the observed graph."""
+    shown = "; ".join(f"<{s}> <{p}> " + (f"<{o}>" if type(o).__name__ == "IRI" else repr(o))
+                      for s, p, o in sorted(strays, key=str)[:3])
+    more = f" (and {len(strays) - 3} more)" if len(strays) > 3 else ""
+    return ("the update was refused, nothing changed: it writes observation facts outside the observed graph "
+            f"<{ns.OBSERVED_GRAPH}> (the default graph SPARQL reads is the union of all graphs, so an observation "
+            f"would have facts there that its schema check never saw): {shown}{more}. Write them inside "
+            f"GRAPH <{ns.OBSERVED_GRAPH}> {{ ... }}")
 
 
 def apply_update(facts: Any, sparql: str, allow_network: bool = False, using_graphs: Sequence[str] = (),

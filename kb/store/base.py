@@ -30,6 +30,7 @@ from linkkb.ontology import namespaces as ns
 
 STORE_KINDS = ("oxigraph", "memory", "sparql")
 DEFAULT_STORE = "oxigraph"
+DEFAULT_GRAPH = ""      # in a query's default_graph list: the store's own default graph (never an IRI)
 
 #: Prefixes every SPARQL query may use without declaring them.
 PREFIXES = {"lk": ns.LK, "val": ns.VAL, "prov": ns.PROV, "rdf": ns.RDF, "rdfs": ns.RDFS,
@@ -179,8 +180,8 @@ class Store:
         """Like :meth:`query`, but every value is the RDF term the store holds (a pyoxigraph
         ``NamedNode``, ``Literal`` or ``BlankNode``); CONSTRUCT/DESCRIBE give pyoxigraph ``Triple`` objects.
         ``default_graph`` / ``named_graphs`` (graph IRIs; either given: both replace the query's own
-        dataset, an absent one meaning no graph) are the SPARQL protocol's dataset; ``base_iri``
-        resolves relative IRIs."""
+        dataset, an absent one meaning no graph; ``DEFAULT_GRAPH``: the store's own) are the SPARQL
+        protocol's dataset; ``base_iri`` resolves relative IRIs."""
         raise NotImplementedError
 
     def lazy_answer(self, sparql: str, default_graph: "Sequence[str] | None" = None,
@@ -388,7 +389,7 @@ class OxigraphStore(Store):
         if default_graph is None and named_graphs is None:
             kw["use_default_graph_as_union"] = True
         else:
-            kw["default_graph"] = [ox.NamedNode(g) for g in default_graph or ()]
+            kw["default_graph"] = [ox.NamedNode(g) if g else ox.DefaultGraph() for g in default_graph or ()]
             kw["named_graphs"] = [ox.NamedNode(g) for g in named_graphs or ()]
         try:
             return self._store.query(sparql, **kw)

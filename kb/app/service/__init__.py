@@ -11,6 +11,7 @@ Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``)
 ``POST /search``            object search: ranked places (the schema's search targets) for a description
 ``POST /find``              known objects that fit a description now, and where to look
 ``GET|POST /sparql``        SPARQL 1.1 protocol (``sparql_protocol``); updates need --allow-updates + token
+``/store``                  Graph Store HTTP Protocol (``graph_store``): GET/HEAD/PUT/POST/DELETE a graph
 ``GET  /reasoners``         registered reasoners
 ``POST /train``             train a reasoner on the KB (stored in the KB folder when there is one)
 ``POST /reload``            load a reasoner's model from the KB folder's ``models/``
@@ -18,7 +19,7 @@ Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``)
 ==========================  =========================================================================
 
 The routers, one module each: ``routes_meta`` (health, metrics, reasoners), ``routes_observations``,
-``routes_ask`` (ask, search), ``routes_find``, ``routes_sparql``, ``routes_models`` (train, reload).
+``routes_ask`` (ask, search), ``routes_find``, ``routes_sparql``, ``routes_store``, ``routes_models`` (train, reload).
 
 Concurrency: uvicorn runs one event loop; KB calls run in worker threads. Writes (observe, train's
 swap, reload, SPARQL update) take one lock, so each request is one store transaction and no two
@@ -153,7 +154,7 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
     from linkkb.app.service.http_options import OptionsAndCors
 
     from linkkb.app.service import (routes_ask, routes_console, routes_find, routes_meta, routes_models,
-                                    routes_observations, routes_sparql)
+                                    routes_observations, routes_sparql, routes_store)
 
     service = Service(kb, reasoner, token, query_timeout=query_timeout, max_joint=max_joint)
     service.allow_updates = bool(allow_updates)
@@ -176,7 +177,7 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
     app.add_middleware(OptionsAndCors, routes=lambda: app.routes, origins=cors)     # outside the token check
     _add_error_handlers(app)
     _declare_bearer(app)
-    for module in (routes_meta, routes_observations, routes_ask, routes_find, routes_sparql, routes_models):
+    for module in (routes_meta, routes_observations, routes_ask, routes_find, routes_sparql, routes_store, routes_models):
         app.include_router(module.router)
     routes_console.install(app)                 # the console page at / and its read-only endpoints
     return app

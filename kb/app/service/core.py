@@ -132,8 +132,9 @@ def refused(status: int, field: str, errors: tuple = (LinkKBError,), prefix: str
 
 _WHY = {400: "a malformed request: a bad parameter, a SPARQL syntax error, a Host this server does not serve",
         401: "the token is missing or wrong (a server started with --token)",
-        403: "not allowed: a SPARQL update on a server without a token, a model outside the KB's models/ folder",
-        404: "no such model",
+        403: "not allowed: a SPARQL update or a /store write on a server without --allow-updates and a token, a "
+             "KB graph only the KB writes, a model outside the KB's models/ folder",
+        404: "no such model, or no such graph (/store)",
         406: "none of the media types in Accept can be produced",
         409: "the reasoner asked for is not trained for this KB (the error gives the command that trains it)",
         413: "the request body is over the server's --max-body",
