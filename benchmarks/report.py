@@ -34,6 +34,7 @@ import report_auto  # noqa: F401  (registers the sections on auto and the produc
 import report_sparql_speed  # noqa: F401  (registers the section on SPARQL beside oxigraph serve)
 import report_operations  # noqa: F401  (registers the sections on remote limits, stats, signals, import time)
 import report_console  # noqa: F401  (registers the section on the console page)
+import report_graph_store  # noqa: F401  (registers the section on the W3C Graph Store Protocol tests)
 from report_common import (DOCS, IMG, MARKER, RESULTS, ROOT, SECTIONS, first_table, markdown, mean, row, secs,
                            section, table_starting, text_tables)
 

@@ -41,6 +41,8 @@ from pathlib import Path
 import httpx
 import numpy as np
 
+from client_threads import timed_clients
+
 ROOT = Path(__file__).resolve().parent.parent
 CARTESIAN = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i . ?j ?k ?l . ?m ?n2 ?o }"
 
@@ -88,14 +90,13 @@ def drive(base: str, reasoner: str, clients: int, seconds: float, qs: list[dict]
     """``clients`` threads asking for ``seconds``; asks/s, p50/p99 ms, mean batch, errors."""
     lat: list[list[float]] = [[] for _ in range(clients)]
     errors: list[str] = []
-    stop_at = [0.0]
-    start = threading.Barrier(clients + 1)
+    before: dict = {}
 
-    def client(i: int) -> None:
+    def client(i: int, ready) -> None:
         rng = random.Random(i)
         with httpx.Client(base_url=base, timeout=60) as c:
-            start.wait()
-            while time.perf_counter() < stop_at[0]:
+            stop_at = ready()
+            while time.perf_counter() < stop_at:
                 q = dict(rng.choice(qs), reasoner=reasoner)
                 t0 = time.perf_counter()
                 r = c.post("/ask", json=q)
@@ -103,16 +104,7 @@ def drive(base: str, reasoner: str, clients: int, seconds: float, qs: list[dict]
                 if r.status_code != 200:
                     errors.append(r.text)
 
-    threads = [threading.Thread(target=client, args=(i,)) for i in range(clients)]
-    for t in threads:
-        t.start()
-    before = metrics(base)
-    stop_at[0] = time.perf_counter() + seconds
-    t0 = time.perf_counter()
-    start.wait()
-    for t in threads:
-        t.join()
-    wall = time.perf_counter() - t0
+    wall = timed_clients(clients, seconds, client, at_start=lambda: before.update(metrics(base)))
     after = metrics(base)
     all_lat = np.array([x for xs in lat for x in xs]) * 1000
     asks = after["asks"] - before["asks"]

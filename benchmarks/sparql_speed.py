@@ -39,6 +39,7 @@ import httpx
 import numpy as np
 import psutil
 
+from client_threads import timed_clients
 from service import free_port, machine, queries
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,13 +52,11 @@ def load(clients: int, seconds: float, request) -> dict:
     """``clients`` threads calling ``request(client)`` for ``seconds``: rate, p50 / p99 ms, errors."""
     lat: list[list[float]] = [[] for _ in range(clients)]
     errors = [0]
-    stop_at = [0.0]
-    barrier = threading.Barrier(clients + 1)
 
-    def run(i: int) -> None:
+    def run(i: int, ready) -> None:
         with httpx.Client(timeout=60) as c:
-            barrier.wait()
-            while time.perf_counter() < stop_at[0]:
+            stop_at = ready()
+            while time.perf_counter() < stop_at:
                 t0 = time.perf_counter()
                 try:
                     ok = request(c, i)
@@ -66,15 +65,7 @@ def load(clients: int, seconds: float, request) -> dict:
                 lat[i].append(time.perf_counter() - t0)
                 errors[0] += not ok
 
-    threads = [threading.Thread(target=run, args=(i,)) for i in range(clients)]
-    for t in threads:
-        t.start()
-    stop_at[0] = time.perf_counter() + seconds
-    t0 = time.perf_counter()
-    barrier.wait()
-    for t in threads:
-        t.join()
-    wall = time.perf_counter() - t0
+    wall = timed_clients(clients, seconds, run)
     ms = np.array([x for xs in lat for x in xs] or [float("nan")]) * 1000
     return {"n": len(ms), "rate": len(ms) / wall, "p50": float(np.percentile(ms, 50)),
             "p99": float(np.percentile(ms, 99)), "errors": errors[0]}
