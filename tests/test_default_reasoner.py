@@ -11,8 +11,7 @@ import pytest
 
 from linkkb import KnowledgeBase
 from conftest import make_observations
-from servers import free_port, stop
-from test_service import AUTH, TOKEN, start_server, wait_healthy
+from servers import AUTH, TOKEN, free_port, start_server, stop, wait_healthy
 
 QUERY = {"class": "cup", "material": "glass"}
 

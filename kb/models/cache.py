@@ -64,12 +64,9 @@ def _when(stamp: str) -> datetime:
 
 
 def _static(name: str) -> bool:
-    from linkkb.reasoners.registry import get_reasoner
+    from linkkb.reasoners.registry import reasoner_kind
 
-    try:
-        return getattr(get_reasoner(name), "kind", "static") != "temporal"
-    except Exception:                     # a broken plugin: resolving it names the problem in one line
-        return True
+    return reasoner_kind(name) != "temporal"      # unknown or broken: resolving it names the problem
 
 
 class ModelCache:

@@ -11,7 +11,7 @@ import argparse
 import json
 import warnings
 
-from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, known_reasoner, note, open_kb,
+from linkkb.app.commands.common import (add_data_arguments, add_store_arguments, answering_kb, known_reasoner, note,
                                         positive_int, seed, uses_kb)
 
 NAME = "ask"
@@ -40,8 +40,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from linkkb.knowledge_base import KnowledgeBase, StaleModelWarning
-    from linkkb.ontology import DataFormatError, ModelError, Query, QueryError
+    from linkkb.knowledge_base import StaleModelWarning
+    from linkkb.ontology import ModelError, Query, QueryError
 
     from linkkb.app.commands.ask_command import answer_command, check_command, is_command
 
@@ -55,13 +55,7 @@ def run(args: argparse.Namespace) -> int:
         targets = [t.strip() for t in args.target.split(",") if t.strip()]
         query = Query.make(args.known, targets[0] if len(targets) == 1 else targets)
     stored = uses_kb(args)
-    if stored:
-        if args.data:
-            raise DataFormatError("give either a KB (--kb DIR or --store sparql --endpoint URL) or data files "
-                                  "(--data), not both")
-        kb = open_kb(args, read_only=True)
-    else:
-        kb = KnowledgeBase.from_sources(args.data, args.schema, report=note)
+    kb = answering_kb(args)
     try:
         if command:                                    # unknown words stop it before anything is trained
             check_command(kb.schema, args.known, args.partial)
@@ -75,7 +69,10 @@ def run(args: argparse.Namespace) -> int:
             name = model.name
         else:
             name = args.reasoner or kb.default_reasoner()      # one rule for every surface (linkkb.models.cache)
-            if stored and kb.model_status(name) is not None:
+            status = kb.model_status(name) if stored else None
+            if status is not None and args.object is not None and not status["stale"]:
+                pass                                   # object memory loads it only if it must ask it
+            elif status is not None:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always", StaleModelWarning)
                     kb.reasoner(name)                  # the stored model (warns when it is stale)
