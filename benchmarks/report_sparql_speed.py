@@ -31,6 +31,9 @@ def sparql_speed(results: Path) -> str:
              f"the last after {s['slowest_s']:.1f} s); at most {s['peak_worker_processes']} worker processes meanwhile; "
              f"one client's `/ask` meanwhile p50 {s['ask_p50_ms']:.1f} ms, p99 {s['ask_p99_ms']:.1f} ms; afterwards "
              f"{s['processes_left']} processes left and {s['cpu_percent_after']:.1f} % of a core in use.\n"
-             f"\n({run['machine']}, shared and busy: load average {run['load_before']:.1f} before the run; the clients "
-             f"run on the same 2 cores; `python benchmarks/sparql_speed.py --reasoner {run['reasoner']}`)\n")
+             f"\n({run['machine']}, shared and busy: load average {run['load_before']:.1f} before the run"
+             + (f", {run['load_after']:.1f} after" if "load_after" in run else "") +
+             f"; the clients run on the same 2 cores; the worker processes counted with the server's pool of "
+             f"{run.get('workers', 2)}; `python benchmarks/sparql_speed.py --reasoner {run['reasoner']}"
+             + (" --kb DIR`, the model trained into DIR before the run)\n" if run.get("trained_before") else "`)\n"))
     return text

@@ -2,7 +2,7 @@
 ``oxigraph serve`` on a copy of the same store, one client program, one run.
 
 Builds a KB folder of the built-in household world (1,457 observations, 35,733 quads), trains the
-asking reasoner into it, copies its store for ``oxigraph serve --union-default-graph``, starts both
+asking reasoner into it (or copies ``--kb DIR``, where it was trained before, outside the timed run), copies its store for ``oxigraph serve --union-default-graph``, starts both
 servers on loopback, and measures with the same httpx client threads (one keep-alive client each):
 
 - ``trivial``: ``SELECT ?o WHERE { ?s ?p ?o } LIMIT 5`` by GET, 1 and 8 clients, on both servers;
@@ -20,6 +20,7 @@ docs/results/sparql-speed.json and .txt.
 
     .venv/bin/python benchmarks/sparql_speed.py                    # link-ar, 8 s a row
     .venv/bin/python benchmarks/sparql_speed.py --reasoner cooccur --seconds 4
+    .venv/bin/python benchmarks/sparql_speed.py --kb DIR      # DIR: the world with link-ar trained into it
 """
 
 from __future__ import annotations
@@ -167,9 +168,13 @@ def main() -> None:
     ap.add_argument("--slow", type=int, default=50, help="concurrent slow queries")
     ap.add_argument("--query-timeout", type=float, default=3.0, help="the slow queries' own timeout parameter")
     ap.add_argument("--server-timeout", type=float, default=30.0, help="linkkb serve --query-timeout")
+    ap.add_argument("--kb", type=Path, help="a KB folder of the household world with the --reasoner model "
+                                            "stored (linkkb train --kb DIR): copied and used as it is, so no "
+                                            "training runs in this benchmark")
     ap.add_argument("--out", default=str(ROOT / "docs" / "results" / "sparql-speed"))
     args = ap.parse_args()
     from linkkb import KnowledgeBase
+    from linkkb.app.service import default_workers
     from linkkb.ontology.text import table
     sys.path.insert(0, str(ROOT / "tests"))
     from servers import oxigraph_binary
@@ -178,9 +183,15 @@ def main() -> None:
     env.pop("LINKKB_SERVE_TOKEN", None)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "kb"
-        KnowledgeBase.from_sources(path=folder).close()          # the built-in household world
-        subprocess.run([sys.executable, "-m", "linkkb.app.cli", "train", "--kb", str(folder), "--reasoner",
-                        args.reasoner, "--no-progress"], env=env, check=True, capture_output=True)
+        if args.kb is not None:                                   # trained before, outside this run
+            shutil.copytree(args.kb, folder, ignore=shutil.ignore_patterns("serve.json", "kb.lock"))
+            if not (folder / "models" / args.reasoner).is_dir():
+                raise SystemExit(f"error: {args.kb} holds no stored {args.reasoner} model; train it first: "
+                                 f"linkkb train --kb {args.kb} --reasoner {args.reasoner}")
+        else:
+            KnowledgeBase.from_sources(path=folder).close()      # the built-in household world
+            subprocess.run([sys.executable, "-m", "linkkb.app.cli", "train", "--kb", str(folder), "--reasoner",
+                            args.reasoner, "--no-progress"], env=env, check=True, capture_output=True)
         shutil.copytree(folder / "oxigraph", Path(tmp) / "ox")
         lk_port, ox_port = free_port(), free_port()
         lk = subprocess.Popen([sys.executable, "-m", "linkkb.app.cli", "serve", "--quiet", "--kb", str(folder),
@@ -196,11 +207,13 @@ def main() -> None:
             wait_up(ox_base + "/", ox, "oxigraph serve")
             load_avg = os.getloadavg()[0]
             result = measure(args, lk_base, ox_base, lk.pid)
+            load_after = os.getloadavg()[0]
         finally:
             for p in (lk, ox):
                 p.terminate()
                 p.wait(timeout=30)
-    result.update(machine=machine(), load_before=load_avg, reasoner=args.reasoner, seconds=args.seconds,
+    result.update(machine=machine(), load_before=load_avg, load_after=load_after, reasoner=args.reasoner,
+                  seconds=args.seconds, trained_before=args.kb is not None, workers=default_workers(),
                   query_timeout=args.query_timeout)
     text = render(result, table)
     print(text)
@@ -231,7 +244,8 @@ def measure(args: argparse.Namespace, lk_base: str, ox_base: str, lk_pid: int) -
 
 def render(r: dict, table) -> str:
     head = (f"linkkb serve /sparql and /ask beside oxigraph serve (same store copy, same httpx client); "
-            f"{r['machine']}; load average before {r['load_before']:.1f}; {r['seconds']:g} s a row; clients share "
+            f"{r['machine']}; load average {r['load_before']:.1f} before, {r['load_after']:.1f} after; "
+            f"{r['seconds']:g} s a row; clients share "
             "the machine")
     body = []
     for row in r["rows"]:

@@ -24,9 +24,20 @@ from .errors import SchemaError, UnknownRoleError, UnknownValueError
 BUILTIN = {"link": Path(__file__).with_name("link.ttl"), "warehouse": Path(__file__).with_name("warehouse.ttl")}
 
 
+_SEPARATORS = re.compile(r"[\s\-]+")
+_NORMALISED: dict[str, str] = {}        # name -> key: every ask looks its roles and values up by name
+
+
 def normalise(name: str) -> str:
     """The lookup key of a role or value name: lower case, runs of spaces/hyphens -> ``_``."""
-    return re.sub(r"[\s\-]+", "_", str(name).strip().lower())
+    if type(name) is not str:
+        return _SEPARATORS.sub("_", str(name).strip().lower())
+    key = _NORMALISED.get(name)
+    if key is None:
+        if len(_NORMALISED) >= 1 << 16:
+            _NORMALISED.clear()
+        key = _NORMALISED[name] = _SEPARATORS.sub("_", name.strip().lower())
+    return key
 
 
 READING_DIGITS = 12

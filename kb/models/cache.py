@@ -129,6 +129,10 @@ class ModelCache:
         self.hashes[name] = weights_hash(status["path"])
         return model
 
+    def ready(self, name: str) -> bool:
+        """Whether ``name`` answers now from memory: no load from the folder and no training first."""
+        return self.schema is self.facts.schema and name in self.models
+
     def get(self, name: str):
         """Cached, else stored in the KB folder, else trained now (not stored)."""
         self._current()

@@ -13,6 +13,8 @@ stops between rows cannot stop those, so the service runs them where they can be
 
 from __future__ import annotations
 
+import re
+from functools import lru_cache
 from typing import TYPE_CHECKING, IO, Any, Sequence
 
 from linkkb.ontology import QueryError
@@ -27,9 +29,31 @@ BLOCKING = frozenset({"COUNT", "SUM", "AVG", "MIN", "MAX", "SAMPLE", "GROUP_CONC
                       "HAVING", "MINUS", "EXISTS", "ASK"})
 
 
+#: The most rows a query answered where it arrives may ask for (see :func:`bounded_scan`).
+SCAN_LIMIT = 1000
+_PLACEHOLDERS = re.compile(r'"""(?:[^"\\]|\\.|"(?!""))*"""|\'\'\'(?:[^\'\\]|\\.|\'(?!\'\'))*\'\'\''
+                           r'|"(?:[^"\\\n]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\'|<[^<>"{}|^`\\\s]*>|#[^\n]*')
+_NAME = r"[A-Za-z][\w\-.]*"
+_TERM = (rf"(?:[?$]\w+|<>|(?:{_NAME})?:[\w\-.]*|\"\"(?:@[A-Za-z][\w\-]*|\^\^(?:<>|(?:{_NAME})?:[\w\-.]*))?"
+         r"|[+-]?\d+(?:\.\d+)?|a)")
+_SCAN = re.compile(rf"\s*(?:(?:PREFIX\s+(?:{_NAME})?:\s*<>|BASE\s*<>)\s*)*SELECT\s+(?:\*|(?:[?$]\w+\s*)+)\s*"
+                   rf"(?:WHERE\s*)?{{\s*{_TERM}\s+{_TERM}\s+{_TERM}\s*\.?\s*}}\s*LIMIT\s+(\d+)\s*", re.IGNORECASE)
+
+
 def finishes_before_first_row(query: str) -> bool:
     """Whether ``query`` (probably) does all its work before its first row (see the module doc)."""
     return any(w in BLOCKING for w in keywords(query))
+
+
+@lru_cache(maxsize=1024)
+def bounded_scan(query: str) -> bool:
+    """Whether ``query`` is a SELECT of one triple pattern with ``LIMIT`` at most :data:`SCAN_LIMIT`
+    (no FILTER, DISTINCT, ORDER BY, OFFSET, path or second pattern): the engine answers it with one
+    index scan that stops at the limit, each match a row, so its work is bounded by the limit and it
+    can be answered where it arrives, without a hand-over to a worker thread."""
+    text = _PLACEHOLDERS.sub(lambda m: '""' if m.group(0)[0] in "\"'" else "<>" if m.group(0)[0] == "<" else " ", query)
+    match = _SCAN.fullmatch(text)
+    return match is not None and int(match.group(1)) <= SCAN_LIMIT
 
 
 def lazy_query(facts: "Facts", query: str, default_graph: Sequence[str] | None = None,

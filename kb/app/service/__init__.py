@@ -27,6 +27,11 @@ interleave; reads run beside them (Oxigraph reads see a consistent snapshot; the
 thread-safe, so there reads take the lock too). Concurrent asks are **micro-batched**: while one batch
 is being answered, new asks queue, and the next batch answers them all with one ``ask_many`` (one
 ``predict`` per chain step), so a single client waits for nobody and many clients share the work.
+Two short paths skip the hand-over to a thread where it would cost more than the work: a small ask
+batch whose model is in memory is answered on the event loop (``batching``), and so is a SPARQL
+query of one triple pattern with a small LIMIT (``linkkb.sparql.streaming.bounded_scan``), whose
+work the limit bounds. ``/sparql`` itself is served by a pure ASGI handler inside the token and
+payload checks, past FastAPI's routing (``routes_sparql.SparqlFastPath``).
 
 No request stalls the others (:mod:`.workers`): a SPARQL query, and an ask with several targets or
 soft evidence, runs in a forked worker process (at most two joint asks at a time), which is killed
@@ -173,6 +178,7 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
                   description="A probabilistic knowledge base of instance-level n-ary knowledge for robots: "
                               "observations in, ranked answers out.", lifespan=lifespan)
     app.state.service = service
+    app.add_middleware(routes_sparql.SparqlFastPath, service=service)   # innermost: inside the token check
     app.add_middleware(Guard, limit=max_body, token=token, metrics=service.metrics, hosts=hosts, access=AccessLog())
     app.add_middleware(OptionsAndCors, routes=lambda: app.routes, origins=cors)     # outside the token check
     _add_error_handlers(app)

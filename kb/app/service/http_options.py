@@ -63,10 +63,12 @@ class OptionsAndCors:
     async def __call__(self, scope: dict, receive: Callable, send: Callable) -> None:
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
-        headers = dict(scope["headers"])
+        headers = dict(scope["headers"]) if self.origins or scope["method"] == "OPTIONS" else {}
         origin = self._origin(headers)
-        allow = allowed_methods(self.routes(), scope["path"])
-        if scope["method"] == "OPTIONS":
+        method = scope["method"]
+        # what the routes allow at the path: only OPTIONS, HEAD and a 405 need it
+        allow = allowed_methods(self.routes(), scope["path"]) if method in ("OPTIONS", "HEAD") else None
+        if method == "OPTIONS":
             extra = [(b"allow", ", ".join(allow).encode())] if allow else []
             if origin is not None and allow:
                 asked = headers.get(b"access-control-request-headers", b"").decode("latin-1")
@@ -78,7 +80,7 @@ class OptionsAndCors:
                         "headers": extra + [(b"content-length", b"0")]})
             return await send({"type": "http.response.body", "body": b""})
 
-        head = scope["method"] == "HEAD" and "GET" in allow
+        head = method == "HEAD" and "GET" in (allow or ())
         if head:                            # HEAD: the GET answer's status and headers, no body
             scope = {**scope, "method": "GET"}
 
@@ -87,11 +89,12 @@ class OptionsAndCors:
                 if message.get("more_body", False):
                     return
                 message = {"type": "http.response.body", "body": b"", "more_body": False}
-            if message["type"] == "http.response.start":
+            if message["type"] == "http.response.start" and (message["status"] == 405 or origin is not None):
                 out = [(k, v) for k, v in message.get("headers", [])
                        if not (message["status"] == 405 and k.lower() == b"allow")]
-                if message["status"] == 405 and allow:
-                    out.append((b"allow", ", ".join(allow).encode()))
+                allowed = allowed_methods(self.routes(), scope["path"]) if message["status"] == 405 else []
+                if allowed:
+                    out.append((b"allow", ", ".join(allowed).encode()))
                 message = {**message, "headers": out + self._cors(origin)}
             await send(message)
 

@@ -105,10 +105,14 @@ class ChunkStream:
         self.check()
         self.buffer += data
         if len(self.buffer) >= CHUNK:
-            self.flush()
+            self._hand_over()
         return len(data)
 
     def flush(self) -> None:
+        """Nothing: pyoxigraph's writers flush their output at the end, and a chunk handed over then
+        would turn an answer of one chunk into a streamed one (three hand-overs instead of one)."""
+
+    def _hand_over(self) -> None:
         if not self.sent:
             self._put(("start", self.media_type))
         if self.buffer:
@@ -122,7 +126,7 @@ class ChunkStream:
         if not self.sent:               # all of it fits one chunk: one hand-over, answered whole
             self._put(("whole", (self.media_type, bytes(self.buffer))))
             return
-        self.flush()
+        self._hand_over()
         self._put(("end", None))
 
     def fail(self, error: BaseException) -> None:

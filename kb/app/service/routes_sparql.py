@@ -3,14 +3,15 @@ worker process stopped at ``--query-timeout``, updates only with ``--allow-updat
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Request
-from fastapi.responses import Response
+from fastapi.responses import JSONResponse, Response
 
 from linkkb.app.service.sparql_protocol import handle
+from linkkb.store.base import StoreError
 
-from linkkb.app.service.core import Service, errors, get_service
+from linkkb.app.service.core import Service, ServiceError, errors, get_service
 
 router = APIRouter(tags=["sparql"])
 ServiceDep = Annotated[Service, Depends(get_service)]
@@ -48,3 +49,25 @@ async def sparql_get(request: Request, service: ServiceDep) -> Response:
 async def sparql_post(request: Request, service: ServiceDep) -> Response:
     """A SPARQL query or update by POST, as the SPARQL 1.1 Protocol says."""
     return await handle(request, service)
+
+
+class SparqlFastPath:
+    """Pure ASGI middleware, innermost: ``GET`` and ``POST /sparql`` go straight to the protocol
+    handler, past FastAPI's routing and dependency stack (the routes above remain for the OpenAPI
+    document). It sits inside the token, payload and CORS middleware, so those still apply; an error
+    the handler does not answer itself becomes the same JSON body the app's handlers write."""
+
+    def __init__(self, app: Any, service: Service) -> None:
+        self.app, self.service = app, service
+
+    async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
+        if scope["type"] != "http" or scope["path"] != "/sparql" or scope["method"] not in ("GET", "POST"):
+            return await self.app(scope, receive, send)
+        try:
+            response = await handle(Request(scope, receive), self.service)
+        except StoreError as e:
+            response = JSONResponse(status_code=503, content={"error": str(e), "field": None})
+        except ServiceError as e:
+            response = JSONResponse(status_code=e.status, content={"error": e.message, "field": e.field},
+                                    headers=e.headers)
+        await response(scope, receive, send)

@@ -21,6 +21,7 @@ read strictly, answers negotiated, written by pyoxigraph.
 from __future__ import annotations
 
 import asyncio
+import io
 import time
 from typing import Any, NamedTuple
 from urllib.parse import parse_qsl
@@ -266,11 +267,17 @@ def too_long(limit: float) -> ProtocolError:
 
 
 async def answer_query(service: Any, query: Query) -> Response:
-    """The query answered by the service's pool (:mod:`.query_pool`), streamed from its first chunk."""
+    """The query answered by the service's pool (:mod:`.query_pool`), streamed from its first chunk;
+    a query whose work is bounded by its small LIMIT (:func:`linkkb.sparql.streaming.bounded_scan`)
+    is answered at once, on the event loop: the hand-over to a pool thread and back would cost
+    more than the query."""
     from starlette.responses import StreamingResponse
 
     from linkkb.app.service.query_pool import ChunkStream, Stopped
+    from linkkb.sparql.streaming import bounded_scan
 
+    if bounded_scan(query.text) and service.kb.store.capabilities.lazy_answers:
+        return _answered_here(service, query)
     stream = ChunkStream(asyncio.get_running_loop(), time.monotonic() + query.limit)
     service.queries.submit(lambda: produce(service, query, stream))
     try:
@@ -309,8 +316,7 @@ def produce(service: Any, query: Query, stream: Any) -> None:
     work before its first row, or a store without lazy answers, is answered whole by
     :func:`_stoppable_query` (a forked worker, killed at the deadline)."""
     from linkkb.app.service.query_pool import Stopped
-    from linkkb.sparql.streaming import (finishes_before_first_row, format_names as lazy_formats, is_graph,
-                                         lazy_query, write_answer)
+    from linkkb.sparql.streaming import finishes_before_first_row
 
     try:
         stream.check()                                   # the deadline passed while it waited
@@ -320,16 +326,7 @@ def produce(service: Any, query: Query, stream: Any) -> None:
             stream.write(response.body)
         else:
             with service.read_lock:
-                try:
-                    answer = lazy_query(service.kb.facts, query.text, base_iri=query.base, **query.dataset)
-                except StoreError as e:
-                    raise ProtocolError(503, str(e)) from None
-                except LinkKBError as e:
-                    raise ProtocolError(400, str(e), "query") from None
-                formats = lazy_formats(answer)
-                fmt = negotiate_formats(query.accept, formats, is_graph(answer))
-                stream.start(formats[fmt])
-                write_answer(answer, fmt, stream)
+                _write_lazy(service, query, stream)
         stream.end()
     except Stopped:
         pass                                             # nobody waits for it any more
@@ -338,6 +335,36 @@ def produce(service: Any, query: Query, stream: Any) -> None:
     except Exception as e:  # noqa: BLE001 - the client gets it as an error, the pool thread goes on
         if not stream.cancelled:
             stream.fail(ServiceError(500, f"the query failed: {e}"))
+
+
+def _write_lazy(service: Any, query: Query, output: Any) -> None:
+    """The engine's lazy answer written to ``output`` (its ``start`` told the media type first)."""
+    from linkkb.sparql.streaming import format_names as lazy_formats, is_graph, lazy_query, write_answer
+
+    try:
+        answer = lazy_query(service.kb.facts, query.text, base_iri=query.base, **query.dataset)
+    except StoreError as e:
+        raise ProtocolError(503, str(e)) from None
+    except LinkKBError as e:
+        raise ProtocolError(400, str(e), "query") from None
+    formats = lazy_formats(answer)
+    fmt = negotiate_formats(query.accept, formats, is_graph(answer))
+    output.start(formats[fmt])
+    write_answer(answer, fmt, output)
+
+
+class _Buffer(io.BytesIO):
+    media_type = "application/octet-stream"
+
+    def start(self, media_type: str) -> None:
+        self.media_type = media_type
+
+
+def _answered_here(service: Any, query: Query) -> Response:
+    with service.read_lock:
+        out = _Buffer()
+        _write_lazy(service, query, out)
+    return Response(out.getvalue(), media_type=out.media_type, headers={"Vary": "Accept"})
 
 
 def _stoppable_query(service: Any, query: Query, deadline: float) -> Response:

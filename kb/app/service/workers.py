@@ -171,18 +171,30 @@ def _threads_state(pid: int) -> tuple[int, bool] | None:
         return None
 
 
+#: Seconds to wait for a killed worker to be gone before the pool thread goes on (then reaped later).
+GONE_WITHIN = 10.0
+
+
 def _end(pid: int) -> None:
-    """Kill the worker if it still runs and reap it (in the background if it does not end at once)."""
+    """Kill the worker if it still runs and reap it. The pool thread waits (up to ``GONE_WITHIN``)
+    until it is gone, so that a next fork never runs beside a dying one: the worker processes stay
+    within the pool's size; one that takes longer is reaped in the background."""
     try:
         os.kill(pid, signal.SIGKILL)
     except ProcessLookupError:
         pass
-    try:
-        done, _ = os.waitpid(pid, os.WNOHANG)
-    except ChildProcessError:
-        return
-    if done == 0:
-        threading.Thread(target=_reap, args=(pid,), daemon=True).start()
+    until = time.monotonic() + GONE_WITHIN
+    while True:
+        try:
+            done, _ = os.waitpid(pid, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if done != 0:
+            return
+        if time.monotonic() >= until:
+            break
+        time.sleep(0.005)
+    threading.Thread(target=_reap, args=(pid,), daemon=True).start()
 
 
 def _reap(pid: int) -> None:
