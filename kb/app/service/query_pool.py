@@ -5,8 +5,8 @@
   more wait. A query past that is answered 503 at once with ``Retry-After``, so a burst of slow
   queries neither starts unbounded work nor delays the asks.
 - **Streamed.** A worker hands the engine's lazy answer to pyoxigraph's writer with a
-  :class:`ChunkStream` as its file: chunks of ``CHUNK`` bytes go to the event loop as they are
-  written, at most ``WINDOW`` chunks ahead of the client, so a slow client holds back the engine
+  :class:`ChunkStream` as its file: chunks of ``CHUNK`` bytes (the first ``FIRST_CHUNK``) go to the
+  event loop as they are written, at most ``WINDOW`` chunks ahead of the client, so a slow client holds back the engine
   rather than filling memory. An answer within one chunk is handed over once, whole (most answers:
   one wake-up of the event loop instead of three).
 - **Stopped.** Each query has a deadline (``--query-timeout``, or a smaller per-request ``timeout``).
@@ -27,6 +27,7 @@ from typing import Any, Callable
 from linkkb.app.service.core import ServiceError
 
 CHUNK = 64 << 10
+FIRST_CHUNK = 16 << 10          # the first goes sooner: a large answer's first byte waits for less
 WINDOW = 16
 
 
@@ -104,7 +105,7 @@ class ChunkStream:
     def write(self, data: bytes) -> int:
         self.check()
         self.buffer += data
-        if len(self.buffer) >= CHUNK:
+        if len(self.buffer) >= (CHUNK if self.sent else FIRST_CHUNK):
             self._hand_over()
         return len(data)
 
