@@ -40,8 +40,8 @@ SIZES = ("10x100", "100x100", "1000x100")
 FOLD = 1000
 
 
-def whole(cmd: list[str], repeats: int) -> float:
-    """Median seconds of a whole ``linkkb`` process."""
+def whole(cmd: list[str], repeats: int, runs: list[float] | None = None) -> float:
+    """Median seconds of a whole ``linkkb`` process (each run appended to ``runs``)."""
     out = []
     for _ in range(repeats):
         t = time.perf_counter()
@@ -49,6 +49,8 @@ def whole(cmd: list[str], repeats: int) -> float:
         out.append(time.perf_counter() - t)
         if r.returncode:
             raise SystemExit(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
+    if runs is not None:
+        runs.extend(out)
     return statistics.median(out)
 
 
@@ -85,9 +87,13 @@ def one_size(spec: str, root: Path, repeats: int) -> dict:
     kb_args = ["--kb", str(folder)]
     row = {"size": spec, "objects": objects, "observations": len(obs) - fold_n, "folded_n": fold_n,
            "build_s": build, "train_s": train, "load_before": load(),
-           "floor_s": whole(["--version"], repeats),
-           "find_s": whole(["find", "class=cup", *kb_args], repeats),
-           "ask_s": whole(["ask", "", "--target", "location", "--object", "0", *kb_args], repeats)}
+           "find_runs": [], "ask_runs": []}
+    for _ in range(repeats):                        # side by side: floor, find, ask in turn
+        row.setdefault("floor_runs", []).append(whole(["--version"], 1))
+        whole(["find", "class=cup", *kb_args], 1, row["find_runs"])
+        whole(["ask", "", "--target", "location", "--object", "0", *kb_args], 1, row["ask_runs"])
+    for k in ("floor", "find", "ask"):
+        row[f"{k}_s"] = statistics.median(row[f"{k}_runs"])
     kept_state = folder / state.STATE_DIR
     for path in [kept_state / summary.FILE, *kept_state.glob("answers-*.safetensors")]:
         path.unlink()

@@ -23,7 +23,7 @@ def is_temporal(name: str) -> bool:
 
 def train_temporal(args: argparse.Namespace) -> int:
     from linkkb.memory import temporal_store
-    from linkkb.memory.defaults import memory_reasoner_name
+    from linkkb.memory.defaults import memory_reasoner, memory_reasoner_name
     from linkkb.memory.objects import memory_of
     from linkkb.ontology import DataFormatError
 
@@ -43,6 +43,7 @@ def train_temporal(args: argparse.Namespace) -> int:
              f"({len(memory.observed)} observations) ...")
         model = temporal_store.fitted(memory, kb.reasoner(static), refit=True)
         path = temporal_store.model_path(kb.path, args.reasoner, static)
+        memory.kept_answers(memory_reasoner(kb.models, static))      # kept: a new process reads them
     info = getattr(model, "fit_info", {})
     print(f"fitted {args.reasoner} over {static} in {time.perf_counter() - t0:.1f} s -> {path}")
     print(f"transitions {info.get('transitions', 0)}, situation change {info.get('pooled_q_per_hour', 0):.3g} "
