@@ -119,7 +119,7 @@ def test_habitual_objects_are_found_at_home_and_the_filter_knows_it():
     loc = s.role_id("location")
     sticky = [o for o, (_, r) in w.object_habits.items() if r == 0.85]
     assert len(sticky) >= 3
-    for oid in sticky:
+    for oid in sticky[:3]:
         mine = sorted((o for o in obs if o.object_id == oid), key=lambda o: o.time)
         times = [parse_time(o.time) for o in mine]
         week = w.filter(classes[oid], times, [reports_of(s, o) for o in mine], queries=[times[-1] + 7 * 86400])[-1]

@@ -3,6 +3,8 @@ objects have habits and ignores them on worlds whose objects have none; the home
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -14,13 +16,20 @@ from linkkb.reasoners.temporal import Persistence, training_cursors, transitions
 from linkkb.reasoners.temporal_habits import HOME_LEVELS, home_shift
 
 
-def fitted(habits: bool, model: str) -> Persistence:
+@functools.lru_cache(maxsize=None)
+def training_data(habits: bool):
+    """The training transitions of a small household world (with or without habits), once."""
     w = TemporalHousehold(1, n_objects=70, habits=habits)
     s = w.schema
     obs = w.sample()[0]
     hist = [encode_history(s, o, k) for k, o in group_by_object(obs).items()]
     static = create("cooccur", s).fit(Dataset.from_observations(s, obs))
-    return Persistence(s, habits=model).fit_transitions(transitions(s, training_cursors(hist), static))
+    return s, transitions(s, training_cursors(hist), static)
+
+
+def fitted(habits: bool, model: str) -> Persistence:
+    s, data = training_data(habits)
+    return Persistence(s, habits=model).fit_transitions(data)
 
 
 @pytest.mark.parametrize("model", ["dirichlet", "home"])
