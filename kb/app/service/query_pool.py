@@ -5,8 +5,8 @@
   more wait. A query past that is answered 503 at once with ``Retry-After``, so a burst of slow
   queries neither starts unbounded work nor delays the asks.
 - **Streamed.** A worker hands the engine's lazy answer to pyoxigraph's writer with a
-  :class:`ChunkStream` as its file: chunks of ``CHUNK`` bytes go to the event loop as they are
-  written, at most ``WINDOW`` chunks ahead of the client, so a slow client holds back the engine
+  :class:`ChunkStream` as its file: chunks of ``CHUNK`` bytes (the first ``FIRST_CHUNK``) go to the
+  event loop as they are written, at most ``WINDOW`` chunks ahead of the client, so a slow client holds back the engine
   rather than filling memory. An answer within one chunk is handed over once, whole (most answers:
   one wake-up of the event loop instead of three).
 - **Stopped.** Each query has a deadline (``--query-timeout``, or a smaller per-request ``timeout``).
@@ -27,6 +27,7 @@ from typing import Any, Callable
 from linkkb.app.service.core import ServiceError
 
 CHUNK = 64 << 10
+FIRST_CHUNK = 16 << 10          # the first goes sooner: a large answer's first byte waits for less
 WINDOW = 16
 
 
@@ -104,11 +105,15 @@ class ChunkStream:
     def write(self, data: bytes) -> int:
         self.check()
         self.buffer += data
-        if len(self.buffer) >= CHUNK:
-            self.flush()
+        if len(self.buffer) >= (CHUNK if self.sent else FIRST_CHUNK):
+            self._hand_over()
         return len(data)
 
     def flush(self) -> None:
+        """Nothing: pyoxigraph's writers flush their output at the end, and a chunk handed over then
+        would turn an answer of one chunk into a streamed one (three hand-overs instead of one)."""
+
+    def _hand_over(self) -> None:
         if not self.sent:
             self._put(("start", self.media_type))
         if self.buffer:
@@ -122,7 +127,7 @@ class ChunkStream:
         if not self.sent:               # all of it fits one chunk: one hand-over, answered whole
             self._put(("whole", (self.media_type, bytes(self.buffer))))
             return
-        self.flush()
+        self._hand_over()
         self._put(("end", None))
 
     def fail(self, error: BaseException) -> None:
