@@ -369,7 +369,7 @@ def staged_write(facts) -> Iterator[None]:
 
 def _write_fresh(facts, text: Iterator[str]) -> None:
     """An empty in-memory store: bulk-load a fresh one, which replaces it at the end."""
-    from linkkb.store.base import OxigraphStore
+    from linkkb.store.oxigraph_store import OxigraphStore
 
     fresh = OxigraphStore()
     with deferred() as window:

@@ -9,7 +9,8 @@ from linkkb.ontology import suggest
 
 from linkkb.store.remote import SparqlStore
 from linkkb.store.rdflib_store import MemoryStore
-from linkkb.store.base import DEFAULT_STORE, STORE_KINDS, OxigraphStore, Store, StoreError
+from linkkb.store.base import DEFAULT_STORE, STORE_KINDS, Store, StoreError
+from linkkb.store.oxigraph_store import OxigraphStore
 
 
 def open_store(kind: str | None = None, path: str | Path | None = None, read_only: bool = False,

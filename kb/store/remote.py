@@ -305,7 +305,7 @@ class SparqlStore(Store):
     def _local_copy(self, graphs: Iterable[str]) -> Store:
         import pyoxigraph as ox
 
-        from linkkb.store.base import OxigraphStore
+        from linkkb.store.oxigraph_store import OxigraphStore
 
         local = OxigraphStore()
         for g in graphs:

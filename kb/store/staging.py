@@ -49,9 +49,9 @@ class Staging:
         self.path = self.folder / f"{STAGING_PREFIX}{self.id}"
 
     def open(self, live) -> Any:
-        """The staging store: a copy of ``live`` (an on-disk :class:`linkkb.store.base.OxigraphStore`),
+        """The staging store: a copy of ``live`` (an on-disk :class:`linkkb.store.oxigraph_store.OxigraphStore`),
         open for writing."""
-        from linkkb.store.base import OxigraphStore
+        from linkkb.store.oxigraph_store import OxigraphStore
 
         live.flush()
         live.backup(self.path)
