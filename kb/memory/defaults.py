@@ -16,13 +16,12 @@ imports an adapter.
 
 from __future__ import annotations
 
-import warnings
 import weakref
 from typing import Any
 
 from linkkb.ontology import Query, QueryError
 
-from linkkb.models.cache import ModelCache, StaleModelWarning
+from linkkb.models.cache import ModelCache
 from linkkb.store import folder as kbfolder
 
 DEFAULT_STATIC = "cooccur"
@@ -67,10 +66,17 @@ class StaticModel:
 
     @property
     def model(self) -> Any:
+        """The model, loaded now if it was not: the folder's (current when this handle was made, so
+        no staleness check), keyed again if another process stored a new one meanwhile."""
         if self.loaded is None:
-            with warnings.catch_warnings():           # it was current when it was chosen
-                warnings.simplefilter("ignore", StaleModelWarning)
+            status = self.models.status(self.name)
+            if status is None:
                 self.loaded = self.models.resolve(self.name)
+            else:
+                self.loaded = self.models.use(status["path"], self.name)
+                digest = self.models.hashes.get(self.name)
+                if digest and ":" in self.key:
+                    self.key = f"{self.name}:{digest}"
         return self.loaded
 
     def predict(self, batch: Any) -> Any:

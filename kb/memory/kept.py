@@ -92,7 +92,7 @@ def brought_up_to_date(memory: Any, static: Any, static_key: str, held: "Answers
     if len(todo):
         fill(memory, static, out, todo)
         out.digests[todo] = digests[todo]
-        if folder is not None and storable(static_key):
+        if folder is not None and storable(static_key) and getattr(static, "key", static_key) == static_key:
             try:
                 save(folder, out, memory.schema)
             except OSError:
