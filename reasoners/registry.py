@@ -281,6 +281,14 @@ class Registry:
                                     f"{type(e).__name__}: {e}") from None
         return None
 
+    def kind(self, name: str) -> str | None:
+        """``"static"`` or ``"temporal"`` as declared, without importing the reasoner; None if unknown."""
+        self._load_builtins()
+        if name not in self._reasoners:
+            self.load()
+        info = self._reasoners.get(name)
+        return info.kind if info is not None else None
+
     def names(self) -> list[str]:
         """Every registered name, without importing any declared reasoner."""
         self.load()
@@ -356,6 +364,11 @@ def get_reasoner(name: str, kind: str | None = None) -> type[Reasoner]:
     """The reasoner class registered under ``name`` (suggests the nearest names when unknown);
     ``kind="static"`` / ``"temporal"`` refuses one of the other kind (see :meth:`Registry.get`)."""
     return _REGISTRY.get(name, kind)
+
+
+def reasoner_kind(name: str) -> str | None:
+    """What kind reasoner ``name`` is (``Registry.kind``), without importing it."""
+    return registry().kind(name)
 
 
 def get_answerer(name: str) -> "type[Reasoner] | None":
