@@ -2,11 +2,11 @@
 it rests on and a description in words.
 
 **The static reasoner.** Object memory needs a static reasoner for the long-run habits. Unless one
-is named, every surface uses the same one: the KB folder's stored model of a static reasoner if it
-has one (the first of ``PREFERRED`` that is stored, else the first stored), else ``cooccur``,
-which trains in a moment. A named reasoner that is neither cached nor stored is trained where
-training is allowed (Python, the CLI, which says so); a request over HTTP refuses it instead
-(:func:`untrained`), since a long training inside a request outlives its timeout.
+is named, every surface uses the KB's default reasoner (:meth:`linkkb.models.cache.ModelCache.default_name`,
+the same rule as a plain ``kb.ask``): the most recently trained static model, here or stored in the
+KB folder, else ``cooccur``, which trains in a moment. A named reasoner that is neither cached nor
+stored is trained where training is allowed (Python, the CLI, which says so); a request over HTTP
+refuses it instead (:func:`untrained`), since a long training inside a request outlives its timeout.
 
 **Descriptions.** ``kb.find("a clean cup")`` reads words as the CLI and HTTP do: text with ``=``
 is role=value pairs; other text goes to a description reader registered in the ``linkkb.descriptions``
@@ -16,18 +16,14 @@ imports an adapter.
 
 from __future__ import annotations
 
-import warnings
 import weakref
 from typing import Any
 
 from linkkb.ontology import Query, QueryError
 
-from linkkb.models.cache import ModelCache, StaleModelWarning
-from linkkb.store import folder as kbfolder
+from linkkb.models.cache import ModelCache
 
-DEFAULT_STATIC = "cooccur"
 CHEAP = ("cooccur", "prior", "random")       # train in well under a second per 100k observations
-PREFERRED = ("link-ar", "link-ae", "logreg", "lca", "cooccur")
 ENTRY_POINT_GROUP = "linkkb.descriptions"
 _HANDLES: "weakref.WeakKeyDictionary[ModelCache, dict[str, StaticModel]]" = weakref.WeakKeyDictionary()
 
@@ -40,18 +36,7 @@ def untimed_note(object_id: str, n: int) -> str:
 
 def memory_reasoner_name(models: ModelCache, name: str | None = None) -> str:
     """The static reasoner object memory uses (the module docstring): ``name`` if given."""
-    if name:
-        return name
-    held = set(models.models)
-    path = models.facts.path
-    stored = kbfolder.stored_models(path) if path is not None else []
-    for n in PREFERRED:                          # static reasoners all: no registry look-up needed
-        if n in held or n in stored:
-            return n
-    from linkkb.reasoners.registry import get_reasoner
-
-    static = [n for n in stored if getattr(get_reasoner(n), "kind", "static") != "temporal"]
-    return static[0] if static else DEFAULT_STATIC
+    return name or models.default_name()
 
 
 class StaticModel:
@@ -67,10 +52,17 @@ class StaticModel:
 
     @property
     def model(self) -> Any:
+        """The model, loaded now if it was not: the folder's (current when this handle was made, so
+        no staleness check), keyed again if another process stored a new one meanwhile."""
         if self.loaded is None:
-            with warnings.catch_warnings():           # it was current when it was chosen
-                warnings.simplefilter("ignore", StaleModelWarning)
+            status = self.models.status(self.name)
+            if status is None:
                 self.loaded = self.models.resolve(self.name)
+            else:
+                self.loaded = self.models.use(status["path"], self.name)
+                digest = self.models.hashes.get(self.name)
+                if digest and ":" in self.key:
+                    self.key = f"{self.name}:{digest}"
         return self.loaded
 
     def predict(self, batch: Any) -> Any:
