@@ -347,10 +347,15 @@ def _write_lazy(service: Any, query: Query, output: Any) -> None:
         raise ProtocolError(503, str(e)) from None
     except LinkKBError as e:
         raise ProtocolError(400, str(e), "query") from None
-    formats = lazy_formats(answer)
-    fmt = negotiate_formats(query.accept, formats, is_graph(answer))
-    output.start(formats[fmt])
-    write_answer(answer, fmt, output)
+    try:
+        formats = lazy_formats(answer)
+        fmt = negotiate_formats(query.accept, formats, is_graph(answer))
+        output.start(formats[fmt])
+        write_answer(answer, fmt, output)
+    finally:
+        # pyoxigraph's answers belong to this thread: an error's traceback, handed to the event loop,
+        # must not keep the answer alive in its frame (it cannot be dropped on another thread)
+        del answer
 
 
 class _Buffer(io.BytesIO):
