@@ -321,8 +321,9 @@ class KnowledgeBase:
 
     def use(self, model_dir: str | Path, reasoner: str | None = None):
         """Answer with a saved model folder (refused if trained on another schema, or, with
-        ``reasoner``, if it holds another reasoner's model); returns it."""
-        return self.models.use(model_dir, reasoner)
+        ``reasoner``, if it holds another reasoner's model); returns it. It answers by default from
+        now on (:meth:`default_reasoner`)."""
+        return self.models.use(model_dir, reasoner, chosen=True)
 
     def default_reasoner(self) -> str:
         """The reasoner that answers when none is named, on every surface: the most recently trained

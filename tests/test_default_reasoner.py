@@ -61,6 +61,21 @@ def test_the_folders_most_recent_model_wins_across_processes(tmp_path):
         assert e.default_reasoner() == "prior"
 
 
+def test_use_chooses_the_default_and_a_named_object_ask_does_not(tmp_path):
+    folder = tmp_path / "kb"
+    with KnowledgeBase("link", path=folder) as kb:
+        kb.observe(make_observations())
+        kb.train("prior")
+        kb.train("cooccur")
+    with KnowledgeBase("link", path=folder) as kb:
+        assert kb.default_reasoner() == "cooccur"
+        kb.ask({}, "location", object="1", reasoner="prior")          # loads prior for object memory
+        assert kb.default_reasoner() == "cooccur"
+        kb.use(folder / "models" / "prior")                            # the user's choice
+        assert kb.default_reasoner() == "prior"
+        assert kb.ask(QUERY, target="location").reasoner == "prior"
+
+
 def test_a_plain_train_trains_auto():
     kb = KnowledgeBase("link")
     kb.observe(make_observations() * 3)

@@ -115,9 +115,11 @@ class ModelCache:
             kbfolder.save_model(facts.path, model, self.trained_on[name])
         return model
 
-    def use(self, model_dir: str | Path, reasoner: str | None = None):
+    def use(self, model_dir: str | Path, reasoner: str | None = None, chosen: bool = False):
         """Answer with a saved model folder (refused if trained on another schema, or, with
-        ``reasoner``, if it holds another reasoner's model); returns it."""
+        ``reasoner``, if it holds another reasoner's model); returns it. ``chosen``: the user chose
+        it (``kb.use``), so it answers by default from now on (:meth:`default_name`); a helper that
+        only loads a model leaves the default as it was."""
         from linkkb.reasoners.base import read_model_config
         from linkkb.reasoners.loading import load_model
 
@@ -127,7 +129,8 @@ class ModelCache:
                              f"give a {reasoner} model folder or ask with {held}")
         model = load_model(model_dir, schema=self.facts.schema, answer_only=True)   # no torch to answer
         self.models[model.name] = model
-        self.chosen[model.name] = now()
+        if chosen:
+            self.chosen[model.name] = now()
         self.hashes[model.name] = weights_hash(model_dir)
         return model
 
