@@ -55,8 +55,8 @@ class Model:
         card = cls.__dict__.get("card")
         if card is not None:
             cls.name, cls.description, cls.numpy_answerer = card.name, card.description, card.answerer
-            if card.config is not None:
-                cls.Config = card.config
+            if card.config:
+                cls.Config = card.config_class()
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         self.schema = schema

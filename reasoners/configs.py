@@ -20,16 +20,22 @@ from .loop_config import LoopConfig
 
 @dataclass
 class PriorConfig:
+    """prior's settings."""
+
     alpha: float = 1.0              # add-alpha smoothing of the counts
 
 
 @dataclass
 class CoOccurConfig(PriorConfig):
+    """cooccur's settings."""
+
     class_role: str = "class"       # the role whose value the counts are conditioned on
 
 
 @dataclass
 class LatentClassConfig:
+    """lca's settings."""
+
     components: int = 16
     alpha: float = 0.5              # symmetric Dirichlet on each role's table
     search: dict[str, list] = field(default_factory=lambda: {     # chosen on the validation NLL
@@ -42,6 +48,8 @@ class LatentClassConfig:
 
 @dataclass
 class LogRegConfig(LoopConfig):
+    """logreg's settings: the loop's, with its own learning rate, batch and L2 search."""
+
     lr: float = 0.01
     batch_size: int = 512
     search: dict[str, list] = field(default_factory=lambda: {"l2": [1e-7, 1e-6, 1e-5, 1e-4]})  # on valid MRR
@@ -65,6 +73,8 @@ class LinkNetConfig(LoopConfig):
 
 @dataclass
 class LinkAEConfig(LinkNetConfig):
+    """link-ae's settings (link-ae-paper: these with the paper recipe's values, ``recipes.RECIPES``)."""
+
     weight_decay: float = 4e-6
     ema: float = 0.98               # validate and keep averaged weights: 15 valid objects are noisy
     # length in steps, not epochs: ~25 epochs of the household world (~80 steps an epoch)
@@ -79,6 +89,8 @@ class LinkAEConfig(LinkNetConfig):
 
 @dataclass
 class LinkARConfig(LinkNetConfig):
+    """link-ar's settings (link-ar-paper: these with the paper recipe's values)."""
+
     lr: float = 2e-3
     weight_decay: float = 1e-4      # measured better than 0.1 / 4e-6
     batch_size: int = 128
@@ -121,11 +133,15 @@ class TuckERBaseConfig(TuckERCoreConfig, LoopConfig):
 
 @dataclass
 class TuckERConfig(TuckERBaseConfig):
+    """tucker's settings."""
+
     class_role: str = "class"
 
 
 @dataclass
 class TuckERPlusConfig(TuckERBaseConfig):
+    """tucker-plus's settings."""
+
     combine: str = "product"        # weighted product of experts; "average": the paper's rule
     combine_l2: float = 1e-3        # pull of the combination weights towards 0 (no evidence)
     combine_steps: int = 300        # full-batch Adam steps fitting the weights

@@ -55,7 +55,7 @@ from linkkb.ontology import Dataset, ReasonerError
 from . import training
 from .experts import experts_info, fit_experts
 from .metrics import missing_one
-from .torch_base import TorchReasoner
+from .wrappers import TorchReasoner
 from .torch_util import split_off_valid
 from .training import FitResult, Run, Schedule
 

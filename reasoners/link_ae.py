@@ -25,7 +25,8 @@ Both are off by default: on DEV worlds with 2-3 objects per class neither helped
 (``experiments/class-level-dev.txt``). Loss (``loss``): "softmax" (default) is cross-entropy over the target role's candidates (values of
 that role not known) against the normalised multi-hot target, label-smoothed over the candidates;
 "bce" is the paper's binary cross-entropy against ``(1 - ls) * y + 1/|V|`` over all values. Training,
-selection, calibration and saving are the shared ones of ``torch_base.TorchReasoner``.
+selection and saving are the shared ones of ``torch_base.TorchNetwork``; calibration, the experts
+and ensembles are the wrappers of ``wrappers.TorchReasoner`` around it.
 
 ``predict`` keeps the target role's candidates and normalises over them. With the softmax loss that
 is the softmax of the logits, the distribution the model was trained to give. With "bce" it is the
@@ -49,13 +50,14 @@ from torch.nn import functional as F
 
 from linkkb.ontology import Dataset, ModelError, Schema
 
-from . import cards
-from .torch_base import TorchReasoner
+from . import cards, configs
+from .torch_base import TorchNetwork
+from .wrappers import TorchReasoner
 from .simple import class_role_id
 from .torch_util import (Block, candidate_softmax_loss, class_level_examples, index_batches, known_mask,
                          masked_examples, masked_tensors, object_weights)
 
-__all__ = ["LinkAE", "LinkAENet", "masked_examples"]
+__all__ = ["LinkAE", "LinkAENet", "LinkAENetwork", "masked_examples"]
 
 
 class LinkAENet(nn.Module):
@@ -88,12 +90,10 @@ class LinkAENet(nn.Module):
         return logits, (att[:, 0] if att is not None else None)
 
 
-class LinkAE(TorchReasoner):
-    """LINK-AE: autoencoding transformer over role:value sets, 1-N scoring with label smoothing."""
+class LinkAENetwork(TorchNetwork):
+    """LINK-AE's network and its training: 1-N scoring with label smoothing."""
 
-    card = cards.LINK_AE              # name, description, numpy answerer, settings (configs.LinkAEConfig)
-    exact_joint = False
-    ensembles = True
+    Config = configs.LinkAEConfig
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -144,3 +144,12 @@ class LinkAE(TorchReasoner):
             known = known_mask(queries.known, self.schema.n_values)
             _, att = self.net(known, torch.from_numpy(queries.target), return_attention=True)
         return self.known_columns(att.double().numpy(), queries)
+
+
+class LinkAE(TorchReasoner):
+    """LINK-AE: the network, calibrated, mixed with its experts (and an ensemble with ``ensemble`` > 1)."""
+
+    card = cards.LINK_AE              # name, description, numpy answerer, settings (configs.LinkAEConfig)
+    network = LinkAENetwork
+    exact_joint = False
+    ensembles = True

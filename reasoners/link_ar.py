@@ -41,8 +41,9 @@ from torch import Tensor, nn
 from linkkb.ontology import Dataset, Schema
 
 from .simple import class_role_id
-from . import cards
-from .torch_base import TorchReasoner
+from . import cards, configs
+from .torch_base import TorchNetwork
+from .wrappers import TorchReasoner
 from .torch_util import Block, known_mask, minibatches, pad_rows
 
 
@@ -105,12 +106,10 @@ def class_level_rows(data: Dataset, class_role: int) -> list[np.ndarray]:
     return [np.array(sorted(p), dtype=np.int64) for p in sorted(pairs)]
 
 
-class LinkAR(TorchReasoner):
-    """LINK-AR: two-stream autoregressive transformer; expected log-likelihood over sampled orders."""
+class LinkARNetwork(TorchNetwork):
+    """LINK-AR's network and its training: expected log-likelihood over sampled orders."""
 
-    card = cards.LINK_AR              # name, description, numpy answerer, settings (configs.LinkARConfig)
-    exact_joint = True
-    ensembles = True
+    Config = configs.LinkARConfig
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -183,3 +182,12 @@ class LinkAR(TorchReasoner):
             known = known_mask(queries.known, self.schema.n_values)
             _, att = self.net(known[:, None], torch.from_numpy(queries.target)[:, None], return_attention=True)
         return self.known_columns(att[:, 0].double().numpy(), queries)
+
+
+class LinkAR(TorchReasoner):
+    """LINK-AR: the network, calibrated, mixed with its experts (and an ensemble with ``ensemble`` > 1)."""
+
+    card = cards.LINK_AR              # name, description, numpy answerer, settings (configs.LinkARConfig)
+    network = LinkARNetwork
+    exact_joint = True
+    ensembles = True

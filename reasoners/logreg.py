@@ -25,8 +25,9 @@ from torch import Tensor, nn
 
 from linkkb.ontology import Dataset
 
-from . import cards
-from .torch_base import TorchReasoner
+from . import cards, configs
+from .torch_base import TorchNetwork
+from .wrappers import TorchReasoner
 from .torch_util import candidate_softmax_loss, index_batches, masked_tensors
 
 
@@ -42,10 +43,10 @@ class LogRegNet(nn.Module):
         return self.b + known.float() @ self.A
 
 
-class LogReg(TorchReasoner):
-    """Per-role multinomial logistic regression on the multi-hot knowns, L2 chosen on validation."""
+class LogRegNetwork(TorchNetwork):
+    """Per-role multinomial logistic regression on the multi-hot knowns and its training."""
 
-    card = cards.LOGREG               # name, description, numpy answerer, settings (configs.LogRegConfig)
+    Config = configs.LogRegConfig
 
     def build(self, cfg: dict[str, Any]) -> LogRegNet:
         return LogRegNet(self.schema.n_values)
@@ -67,3 +68,11 @@ class LogReg(TorchReasoner):
 
     def query_logits(self, net: LogRegNet, known: Tensor, target: Tensor) -> Tensor:
         return net(known)
+
+
+class LogReg(TorchReasoner):
+    """Per-role multinomial logistic regression, L2 chosen on validation, calibrated (and with experts
+    where ``expert`` says)."""
+
+    card = cards.LOGREG               # name, description, numpy answerer, settings (configs.LogRegConfig)
+    network = LogRegNetwork

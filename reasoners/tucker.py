@@ -22,8 +22,9 @@ The reasoners turn n-ary observations into binary triples between values (entiti
   validation missing-one queries after the core is trained, with the core frozen) discount correlated
   or useless evidence. An average can only dilute the one informative known among many useless ones.
 
-Both are ``torch_base.TorchReasoner`` s: the same seeded fit, the same loop (1-N BCE on the triples;
-validation missing-one MRR for early stopping) and the same per-role temperatures.
+Both networks are ``torch_base.TorchNetwork`` s: the same seeded fit, the same loop (1-N BCE on the
+triples; validation missing-one MRR for early stopping); the registered reasoners wrap them in the
+same per-role temperatures (``wrappers.TorchReasoner``).
 """
 
 from __future__ import annotations
@@ -39,9 +40,10 @@ from linkkb.ontology import Dataset, ModelError, Schema
 
 from .metrics import realistic_rank
 from .simple import class_role_id, marginal_counts
-from . import cards
+from . import cards, configs
 from .configs import TuckERCoreConfig
-from .torch_base import TorchReasoner
+from .torch_base import TorchNetwork
+from .wrappers import TorchReasoner
 from .torch_util import minibatches
 from . import training
 
@@ -186,7 +188,7 @@ class TuckERReasonerNet(nn.Module):
         return self.core(h, r)
 
 
-class _TuckERBase(TorchReasoner):
+class _TuckERNetwork(TorchNetwork):
     """Shared by ``tucker`` and ``tucker-plus``: subclasses say which (head, relation) groups exist and
     how a query's logits are read from the table of binary probabilities of those groups."""
 
@@ -251,23 +253,24 @@ class _TuckERBase(TorchReasoner):
     def log_prior(self, net: TuckERReasonerNet) -> Tensor:
         return torch.log(net.counts + self.config["alpha"])
 
-    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False):
-        super().fit(train, valid, seed, progress)
+    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False,
+            reseed: tuple[int, list[int], str] | None = None):
+        super().fit(train, valid, seed, progress, reseed)
         self.fit_info["n_groups"] = int(len(self._groups[0]))
         return self
 
-    def load_state(self, tensors: dict[str, np.ndarray]) -> None:
+    def load_state(self, tensors: dict[str, np.ndarray], prefix: str = "net.") -> None:
         self._table_cache = None
-        super().load_state(tensors)
+        super().load_state(tensors, prefix)
 
 
-class TuckER(_TuckERBase):
+class TuckERNetwork(_TuckERNetwork):
     """TuckER on class -> property triples: (class value, target role, value) for every non-class
     value of every training observation, one relation per role. It can only use the class: with a
     known class it ranks the target role's values by TuckER's probabilities; without one (or when
     class is the target) it answers with the prior, like Co-Occur."""
 
-    card = cards.TUCKER               # name, description, numpy answerer, settings (configs.TuckERConfig)
+    Config = configs.TuckERConfig
 
     def _class(self) -> tuple[int, slice]:
         r = class_role_id(self.schema, self.config["class_role"])
@@ -308,14 +311,14 @@ class TuckER(_TuckERBase):
         return torch.where(use[:, None], by_class.clamp(min=1e-30).log(), self.log_prior(net)[None])
 
 
-class TuckERPlus(_TuckERBase):
+class TuckERPlusNetwork(_TuckERNetwork):
     """TuckER+ (LINK paper): TuckER on binary relations between all ordered pairs of roles, relation
     id ``role_a * n_roles + role_b``; every two values ``u != v`` of a training observation give the
     triple (u, (role(u), role(v)), v). An n-ary query combines the binary answers of its knowns:
     ``combine`` "product" (default: weighted product of experts, weights fitted on validation) or
     "average" (the paper's mean of probabilities); with no knowns, the prior."""
 
-    card = cards.TUCKER_PLUS          # name, description, numpy answerer, settings (configs.TuckERPlusConfig)
+    Config = configs.TuckERPlusConfig
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -392,3 +395,17 @@ class TuckERPlus(_TuckERBase):
             opt.zero_grad()
             loss.backward()
             opt.step()
+
+
+class TuckER(TorchReasoner):
+    """TuckER on class -> property triples (the network above), calibrated."""
+
+    card = cards.TUCKER               # name, description, numpy answerer, settings (configs.TuckERConfig)
+    network = TuckERNetwork
+
+
+class TuckERPlus(TorchReasoner):
+    """TuckER+ on all role-pair relations (the network above), calibrated."""
+
+    card = cards.TUCKER_PLUS          # name, description, numpy answerer, settings (configs.TuckERPlusConfig)
+    network = TuckERPlusNetwork

@@ -61,8 +61,13 @@ def _worker(rank: int, world_size: int, port: int, out: str) -> None:
     ctx = distributed.init_from_env()
     model = create("link-ar", SCHEMA, **CONFIG)
     seen: list[str] = []
-    prepare = model.prepare
-    model.prepare = lambda data: (seen.extend(data.instance_ids.tolist()), prepare(data))[1]  # what it trains on
+
+    class Seen(model.network):                  # the network, noting what it trains on
+        def prepare(self, data):
+            seen.extend(data.instance_ids.tolist())
+            super().prepare(data)
+
+    model.network = Seen
     distributed.fit(model, TRAIN, VALID, seed=0, ctx=ctx)
     save_file(model.state(), f"{out}/rank{rank}.safetensors")
     Path(f"{out}/rank{rank}.json").write_text(json.dumps({"seen": seen, "mrr": test_mrr(model),

@@ -38,9 +38,9 @@ def test_the_class_the_registry_and_the_answerer_read_one_card(card):
     assert (answerer is None) == (card.answerer == "")
     if answerer is not None:
         assert answerer.card is card and answerer.torch_class == card.target
-    if card.config is not None:
-        assert cls.Config is card.config
-        assert set(cls.default_config()) == {f.name for f in dataclasses.fields(card.config)}
+    if card.config:
+        assert cls.Config is card.config_class()
+        assert set(cls.default_config()) == {f.name for f in dataclasses.fields(card.config_class())}
         json.dumps(cls.default_config())                      # JSON-serialisable, as model folders need
 
 

@@ -111,7 +111,7 @@ def test_entry_points_load_through_pluggy_and_a_name_clash_is_reported(tmp_path,
             sys.modules.pop(m, None)
 
 
-@pytest.mark.parametrize("module", ["torch_base", "experts", "training", "torch_util"])
+@pytest.mark.parametrize("module", ["torch_base", "wrappers", "experts", "training", "torch_util"])
 def test_the_torch_base_depends_on_no_concrete_reasoner(module):
     """The shared machinery (training loop, experts mixed in) finds concrete reasoners by name
     through the registry; it imports none of their modules."""
