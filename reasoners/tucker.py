@@ -22,12 +22,14 @@ The reasoners turn n-ary observations into binary triples between values (entiti
   validation missing-one queries after the core is trained, with the core frozen) discount correlated
   or useless evidence. An average can only dilute the one informative known among many useless ones.
 
-Both are ``torch_base.TorchReasoner`` s: the same seeded fit, the same loop (1-N BCE on the triples;
-validation missing-one MRR for early stopping) and the same per-role temperatures.
+Both networks are ``torch_base.TorchNetwork`` s: the same seeded fit, the same loop (1-N BCE on the
+triples; validation missing-one MRR for early stopping); the registered reasoners wrap them in the
+same per-role temperatures (``wrappers.TorchReasoner``).
 """
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Any, Iterator
 
 import numpy as np
@@ -38,19 +40,15 @@ from linkkb.ontology import Dataset, ModelError, Schema
 
 from .metrics import realistic_rank
 from .simple import class_role_id, marginal_counts
-from .loop_config import LOOP_DEFAULTS
-from .torch_base import TorchReasoner
+from . import cards, configs
+from .configs import TuckERCoreConfig
+from .torch_base import TorchNetwork
+from .wrappers import TorchReasoner
 from .torch_util import minibatches
 from . import training
 
-#: The TuckER core's settings; the measurements behind them are in docs/results/.
-CORE_DEFAULTS: dict[str, Any] = {
-    "d_e": 32, "d_r": 16,                          # LINK-sized graphs: d 32/16 as good as 64/32, 3x cheaper
-    "input_dropout": 0.0, "hidden_dropout1": 0.0, "hidden_dropout2": 0.0,
-    "label_smoothing": 0.1,
-    "lr": 0.03,                                    # few batches an epoch: the paper's 5e-4 undertrains
-    "batch_size": 128,
-}
+#: The TuckER core's settings (``train_triples``' defaults; typed in ``configs.TuckERCoreConfig``).
+CORE_DEFAULTS: dict[str, Any] = asdict(TuckERCoreConfig())
 
 
 class TuckERNet(nn.Module):
@@ -190,18 +188,9 @@ class TuckERReasonerNet(nn.Module):
         return self.core(h, r)
 
 
-class _TuckERBase(TorchReasoner):
+class _TuckERNetwork(TorchNetwork):
     """Shared by ``tucker`` and ``tucker-plus``: subclasses say which (head, relation) groups exist and
     how a query's logits are read from the table of binary probabilities of those groups."""
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {**LOOP_DEFAULTS, **CORE_DEFAULTS,
-                # validate every 100 steps (the old loop's 10 epochs of TuckER+ on the household
-                # world); every 10 steps made patience 5 stop TuckER+ after ~50 steps, undertrained
-                "max_steps": 20000, "eval_steps": 100, "patience": 5,
-                "targets": "frequency",     # soft 1-N targets P(tail | head, rel): counts matter with noise
-                "alpha": 1.0}               # add-alpha smoothing of the prior fallback
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -264,28 +253,24 @@ class _TuckERBase(TorchReasoner):
     def log_prior(self, net: TuckERReasonerNet) -> Tensor:
         return torch.log(net.counts + self.config["alpha"])
 
-    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False):
-        super().fit(train, valid, seed, progress)
+    def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False,
+            reseed: tuple[int, list[int], str] | None = None):
+        super().fit(train, valid, seed, progress, reseed)
         self.fit_info["n_groups"] = int(len(self._groups[0]))
         return self
 
-    def load_state(self, tensors: dict[str, np.ndarray]) -> None:
+    def load_state(self, tensors: dict[str, np.ndarray], prefix: str = "net.") -> None:
         self._table_cache = None
-        super().load_state(tensors)
+        super().load_state(tensors, prefix)
 
 
-class TuckER(_TuckERBase):
+class TuckERNetwork(_TuckERNetwork):
     """TuckER on class -> property triples: (class value, target role, value) for every non-class
     value of every training observation, one relation per role. It can only use the class: with a
     known class it ranks the target role's values by TuckER's probabilities; without one (or when
     class is the target) it answers with the prior, like Co-Occur."""
 
-    name = "tucker"
-    description = "TuckER on class -> property triples (prior when the class is unknown)"
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {**super().default_config(), "class_role": "class"}
+    Config = configs.TuckERConfig
 
     def _class(self) -> tuple[int, slice]:
         r = class_role_id(self.schema, self.config["class_role"])
@@ -326,22 +311,14 @@ class TuckER(_TuckERBase):
         return torch.where(use[:, None], by_class.clamp(min=1e-30).log(), self.log_prior(net)[None])
 
 
-class TuckERPlus(_TuckERBase):
+class TuckERPlusNetwork(_TuckERNetwork):
     """TuckER+ (LINK paper): TuckER on binary relations between all ordered pairs of roles, relation
     id ``role_a * n_roles + role_b``; every two values ``u != v`` of a training observation give the
     triple (u, (role(u), role(v)), v). An n-ary query combines the binary answers of its knowns:
     ``combine`` "product" (default: weighted product of experts, weights fitted on validation) or
     "average" (the paper's mean of probabilities); with no knowns, the prior."""
 
-    name = "tucker-plus"
-    description = "TuckER+: TuckER on all role-pair relations, combined over the known pairs"
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {**super().default_config(),
-                "combine": "product",       # weighted product of experts; "average": the paper's rule
-                "combine_l2": 1e-3,         # pull of the combination weights towards 0 (no evidence)
-                "combine_steps": 300}       # full-batch Adam steps fitting the weights
+    Config = configs.TuckERPlusConfig
 
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
@@ -418,3 +395,17 @@ class TuckERPlus(_TuckERBase):
             opt.zero_grad()
             loss.backward()
             opt.step()
+
+
+class TuckER(TorchReasoner):
+    """TuckER on class -> property triples (the network above), calibrated."""
+
+    card = cards.TUCKER               # name, description, numpy answerer, settings (configs.TuckERConfig)
+    network = TuckERNetwork
+
+
+class TuckERPlus(TorchReasoner):
+    """TuckER+ on all role-pair relations (the network above), calibrated."""
+
+    card = cards.TUCKER_PLUS          # name, description, numpy answerer, settings (configs.TuckERPlusConfig)
+    network = TuckERPlusNetwork

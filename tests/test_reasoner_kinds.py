@@ -111,16 +111,16 @@ def test_entry_points_load_through_pluggy_and_a_name_clash_is_reported(tmp_path,
             sys.modules.pop(m, None)
 
 
-@pytest.mark.parametrize("module", ["torch_base", "experts", "training", "torch_util"])
+@pytest.mark.parametrize("module", ["torch_base", "wrappers", "experts", "training", "torch_util"])
 def test_the_torch_base_depends_on_no_concrete_reasoner(module):
     """The shared machinery (training loop, experts mixed in) finds concrete reasoners by name
     through the registry; it imports none of their modules."""
     import ast
     from pathlib import Path
 
-    from linkkb.reasoners.builtin import REASONERS, TEMPORAL
+    from linkkb.reasoners.cards import STATIC, TEMPORAL
 
-    concrete = {t.partition(":")[0].rsplit(".", 1)[-1] for t, _ in [*REASONERS.values(), *TEMPORAL.values()]}
+    concrete = {c.target.partition(":")[0].rsplit(".", 1)[-1] for c in [*STATIC, *TEMPORAL]}
     source = (Path(__file__).resolve().parents[1] / "reasoners" / f"{module}.py").read_text()
     ours = ("linkkb.reasoners.",)                 # modules of this package, not e.g. tqdm.auto
 

@@ -11,6 +11,7 @@ Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``)
 ``POST /search``            object search: ranked places (the schema's search targets) for a description
 ``POST /find``              known objects that fit a description now, and where to look
 ``GET|POST /sparql``        SPARQL 1.1 protocol (``sparql_protocol``); updates need --allow-updates + token
+``/store``                  Graph Store HTTP Protocol (``graph_store``): GET/HEAD/PUT/POST/DELETE a graph
 ``GET  /reasoners``         registered reasoners
 ``POST /train``             train a reasoner on the KB (stored in the KB folder when there is one)
 ``POST /reload``            load a reasoner's model from the KB folder's ``models/``
@@ -18,7 +19,7 @@ Endpoints (the OpenAPI document is at ``/openapi.json``, browsable at ``/docs``)
 ==========================  =========================================================================
 
 The routers, one module each: ``routes_meta`` (health, metrics, reasoners), ``routes_observations``,
-``routes_ask`` (ask, search), ``routes_find``, ``routes_sparql``, ``routes_models`` (train, reload).
+``routes_ask`` (ask, search), ``routes_find``, ``routes_sparql``, ``routes_store``, ``routes_models`` (train, reload).
 
 Concurrency: uvicorn runs one event loop; KB calls run in worker threads. Writes (observe, train's
 swap, reload, SPARQL update) take one lock, so each request is one store transaction and no two
@@ -26,6 +27,11 @@ interleave; reads run beside them (Oxigraph reads see a consistent snapshot; the
 thread-safe, so there reads take the lock too). Concurrent asks are **micro-batched**: while one batch
 is being answered, new asks queue, and the next batch answers them all with one ``ask_many`` (one
 ``predict`` per chain step), so a single client waits for nobody and many clients share the work.
+Two short paths skip the hand-over to a thread where it would cost more than the work: a small ask
+batch whose model is in memory is answered on the event loop (``batching``), and so is a SPARQL
+query of one triple pattern with a small LIMIT (``linkkb.sparql.streaming.bounded_scan``), whose
+work the limit bounds. ``/sparql`` itself is served by a pure ASGI handler inside the token and
+payload checks, past FastAPI's routing (``routes_sparql.SparqlFastPath``).
 
 No request stalls the others (:mod:`.workers`): a SPARQL query, and an ask with several targets or
 soft evidence, runs in a forked worker process (at most two joint asks at a time), which is killed
@@ -138,7 +144,7 @@ def _add_error_handlers(app: FastAPI) -> None:
         return JSONResponse(status_code=422, content={"error": str(exc), "field": None})
 
 
-def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max_body: int = DEFAULT_MAX_BODY,
+def create_app(kb: Any, reasoner: str | None = None, token: str | None = None, max_body: int = DEFAULT_MAX_BODY,
                hosts: frozenset[str] | None = None, query_timeout: float = DEFAULT_QUERY_TIMEOUT,
                max_joint: int = DEFAULT_MAX_JOINT, allow_updates: bool = False, cors: tuple[str, ...] = (),
                workers: int | None = None, queue: int | None = None, allow_drop_all: bool = False) -> FastAPI:
@@ -153,7 +159,7 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
     from linkkb.app.service.http_options import OptionsAndCors
 
     from linkkb.app.service import (routes_ask, routes_console, routes_find, routes_meta, routes_models,
-                                    routes_observations, routes_sparql)
+                                    routes_observations, routes_sparql, routes_store)
 
     service = Service(kb, reasoner, token, query_timeout=query_timeout, max_joint=max_joint)
     service.allow_updates = bool(allow_updates)
@@ -172,11 +178,12 @@ def create_app(kb: Any, reasoner: str = "link-ar", token: str | None = None, max
                   description="A probabilistic knowledge base of instance-level n-ary knowledge for robots: "
                               "observations in, ranked answers out.", lifespan=lifespan)
     app.state.service = service
+    app.add_middleware(routes_sparql.SparqlFastPath, service=service)   # innermost: inside the token check
     app.add_middleware(Guard, limit=max_body, token=token, metrics=service.metrics, hosts=hosts, access=AccessLog())
     app.add_middleware(OptionsAndCors, routes=lambda: app.routes, origins=cors)     # outside the token check
     _add_error_handlers(app)
     _declare_bearer(app)
-    for module in (routes_meta, routes_observations, routes_ask, routes_find, routes_sparql, routes_models):
+    for module in (routes_meta, routes_observations, routes_ask, routes_find, routes_sparql, routes_store, routes_models):
         app.include_router(module.router)
     routes_console.install(app)                 # the console page at / and its read-only endpoints
     return app
@@ -199,7 +206,7 @@ def _declare_bearer(app: FastAPI) -> None:
     app.openapi = openapi                   # type: ignore[method-assign]
 
 
-def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str = "link-ar", token: str | None = None,
+def serve(kb: Any, host: str = "127.0.0.1", port: int = 8000, reasoner: str | None = None, token: str | None = None,
           max_body: int = DEFAULT_MAX_BODY, log_level: str = "warning", allow_hosts: tuple[str, ...] = (),
           query_timeout: float = DEFAULT_QUERY_TIMEOUT, max_joint: int = DEFAULT_MAX_JOINT,
           allow_updates: bool = False, cors: tuple[str, ...] = (), announce: Any = None,
