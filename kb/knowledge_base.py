@@ -13,7 +13,7 @@ The KB talks to reasoners only through the registry and the :class:`Reasoner` in
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence, Union
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence, Union
 
 from linkkb.ontology import Dataset, DataFormatError, Distribution, Observation, Query, QueryError, Schema
 
@@ -32,6 +32,9 @@ from linkkb.models.cache import TRAIN_DEFAULT, ModelCache, StaleModelWarning
 from linkkb.facts.rdf import Run, now
 from linkkb.facts.reading import KBStats, RoleStats
 from linkkb.store.base import SelectResult, Store
+
+if TYPE_CHECKING:
+    from linkkb.models.answer import Plan
 
 __all__ = ["ImportResult", "KBStats", "KnowledgeBase", "ObservationLike", "QueryLike",
            "RoleStats", "StaleModelWarning"]
@@ -356,9 +359,9 @@ class KnowledgeBase:
         query = known if isinstance(known, Query) else Query.make(known, target if target is not None else ())
         if write and not about:
             raise QueryError("write=True needs about=IRI: the observation the predictions are about")
-        self.check_query(query)                 # before a reasoner is trained for it
+        plan = self.check_query(query)          # before a reasoner is trained for it
         model = self.models.resolve(reasoner)
-        dist = self.models.answer(model, [query], top_k)[0]
+        dist = self.models.answer(model, [query], top_k, [plan])[0]
         if write:
             kbpredictions.write_answer(self.facts, about, query, dist, model, self.models.hash(model))
         return dist
@@ -376,9 +379,8 @@ class KnowledgeBase:
         from linkkb.models.answer import as_query
 
         qs = [as_query(q) for q in iterable_arg(queries, "ask_many", "a list of queries", QueryError)]
-        for q in qs:
-            self.check_query(q)
-        return self.models.answer(self.models.resolve(reasoner), qs, top_k)
+        plans = [self.check_query(q) for q in qs]
+        return self.models.answer(self.models.resolve(reasoner), qs, top_k, plans)
 
     # ---- write-back, object search, active perception (kb/models/infer.py, kb/models/search.py, kb/models/active.py) ----
     def infer(self, objects: Sequence[object] | None = None, roles: "str | Sequence[str] | None" = None,
@@ -415,11 +417,12 @@ class KnowledgeBase:
 
         return current(self.facts, object_id, role, reasoner)
 
-    def check_query(self, query: Query) -> None:
+    def check_query(self, query: Query) -> "Plan":
         """Raise :class:`QueryError` (or an unknown-name error with suggestions) if the query cannot
-        be answered under this schema; nothing is trained or asked."""
+        be answered under this schema; nothing is trained or asked. Returns the query's plan in value
+        ids, which answering it reuses."""
         from linkkb.models.answer import plan_query
 
         if not isinstance(query, Query):
             raise QueryError(f"not a query: {query!r}")
-        plan_query(self.schema, query, self.facts.value_id)
+        return plan_query(self.schema, query, self.facts.value_id)

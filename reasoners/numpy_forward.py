@@ -41,20 +41,30 @@ from .simple import class_role_id
 
 # ---- the networks ------------------------------------------------------------------------------
 def link_forward(W: Weights, cfg: dict[str, Any], schema: Schema, known: np.ndarray, target: np.ndarray,
-                 start_slot: bool) -> tuple[np.ndarray, np.ndarray]:
+                 start_slot: bool, cache: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """LinkAENet (``start_slot=False``) and LinkARNet (``True``): logits (B, V) and attention (B, V+1).
 
         tokens = E_value[:V] + E_role[role(.)]         the content of every possible known pair
         x_q    = E_value[V] + E_role[target]           [MASK] (AE) / x_query (AR) + the target role
         h      = Block(x_q; tokens visible where known; extra key = x_q (AE) or the start slot (AR))
         logits = FCN(h) E_value[:V]^T  (+ b + known A with ``linear``)
+
+    ``cache`` (a dict the caller keeps for these weights) holds what depends on the weights alone:
+    the tokens and their key/value projections (and the start slot's), the same numbers every call.
     """
     V = schema.n_values
     E_v, E_r = W["value_emb.weight"], W["role_emb.weight"]
-    tokens = E_v[:V] + E_r[schema.value_role]
     x_q = E_v[V] + E_r[target]
+    kv = cache.get("tokens") if cache is not None else None
+    if kv is None:
+        tokens = E_v[:V] + E_r[schema.value_role]
+        kv = (tokens, linear(W, "block.kv", tokens), linear(W, "block.kv", W["start"][None]) if start_slot else None)
+        if cache is not None:
+            cache["tokens"] = kv
+    tokens, kv_t, kv_s = kv
     extra = W["start"][None] if start_slot else x_q
-    h, att = block(W, "block", int(cfg["n_heads"]), x_q, tokens, known, extra)
+    kv_e = kv_s if start_slot else linear(W, "block.kv", x_q)
+    h, att = block(W, "block", int(cfg["n_heads"]), x_q, tokens, known, extra, kv=(kv_t, kv_e))
     logits = linear(W, "fcn", h) @ E_v[:V].T
     if "A" in W:
         logits = logits + W["b"] + known.astype(np.float32) @ W["A"]
@@ -138,6 +148,7 @@ class AnswerOnly(Reasoner):
             raise ValueError(f"temperature has shape {t.shape}, the schema needs ({schema.n_roles},)")
         self.temperature = t
         self.experts = load_experts(schema, tensors, answer_only=True)
+        self.derived: dict[int, dict] = {}    # per network (id of its weights): what depends on them alone
         self.fitted = True
         self.check()
 
@@ -201,7 +212,8 @@ class LinkAEAnswers(AnswerOnly):
     start_slot = False                  # the extra key: the query pair itself (AE) or a start slot (AR)
 
     def logits(self, known: np.ndarray, target: np.ndarray) -> np.ndarray:
-        z, _ = link_forward(self.W, self.config, self.schema, known, target, self.start_slot)
+        z, _ = link_forward(self.W, self.config, self.schema, known, target, self.start_slot,
+                            self.derived.setdefault(id(self.W), {}))
         # LINK-AE with the bce loss: softmax(log sigmoid(z)) == the sigmoid scores renormalised
         return log_sigmoid(z) if self.config.get("loss") == "bce" else z
 
@@ -210,7 +222,8 @@ class LinkAEAnswers(AnswerOnly):
         pairs, averaged over heads (padding columns 0; the rest of a row is on the extra key)."""
         known = known_mask(queries.known, self.schema.n_values)
         with blas_threads(int(self.config.get("threads", 1))):
-            _, att = link_forward(self.W, self.config, self.schema, known, queries.target, self.start_slot)
+            _, att = link_forward(self.W, self.config, self.schema, known, queries.target, self.start_slot,
+                                  self.derived.setdefault(id(self.W), {}))
         return known_columns(att.astype(np.float64), queries)
 
 

@@ -79,15 +79,18 @@ def log_sigmoid(z: np.ndarray) -> np.ndarray:
 
 
 def block(W: Weights, name: str, n_heads: int, x_q: np.ndarray, tokens: np.ndarray, visible: np.ndarray,
-          extra: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+          extra: np.ndarray, kv: "tuple[np.ndarray, np.ndarray] | None" = None) -> tuple[np.ndarray, np.ndarray]:
     """``torch_util.Block`` for one query position per row: ``x_q`` (N, d) attends to the visible
     rows of ``tokens`` (V, d) (``visible`` (N, V) bool) and to one extra key ``extra`` (N or 1, d).
-    Returns the layer's output (N, d) and the attention averaged over heads (N, V + 1)."""
+    ``kv``: ``linear(W, name.kv, tokens)`` and ``linear(W, name.kv, extra)`` where the caller keeps
+    them (they depend only on the weights when ``tokens`` and ``extra`` do). Returns the layer's
+    output (N, d) and the attention averaged over heads (N, V + 1)."""
     N, d = x_q.shape
     H, dh, V = n_heads, d // n_heads, tokens.shape[0]
+    kv_t, kv_e = kv if kv is not None else (linear(W, f"{name}.kv", tokens), linear(W, f"{name}.kv", extra))
     q = linear(W, f"{name}.q", x_q).reshape(N, H, dh).transpose(1, 0, 2) / math.sqrt(dh)      # (H, N, dh)
-    k_t, v_t = linear(W, f"{name}.kv", tokens).reshape(V, 2, H, dh).transpose(1, 2, 0, 3)     # 2 x (H, V, dh)
-    kv_x = np.broadcast_to(linear(W, f"{name}.kv", extra), (N, 2 * d))
+    k_t, v_t = kv_t.reshape(V, 2, H, dh).transpose(1, 2, 0, 3)                                # 2 x (H, V, dh)
+    kv_x = np.broadcast_to(kv_e, (N, 2 * d))
     k_x, v_x = kv_x.reshape(N, 2, H, dh).transpose(1, 2, 0, 3)                                # 2 x (H, N, dh)
     s_t = np.where(visible[None], q @ k_t.transpose(0, 2, 1), -np.inf)                         # (H, N, V)
     s_x = (q * k_x).sum(-1, keepdims=True)                                                     # (H, N, 1)

@@ -131,14 +131,17 @@ def expand_virtual(predict, schema: Schema, plans: Sequence[Plan]) -> list[list[
 
 
 def answer_queries(model, schema: Schema, queries: Sequence[Query], top_k: int | None = None,
-                   value_id: Callable[[str, str], int] | None = None) -> list[Distribution]:
+                   value_id: Callable[[str, str], int] | None = None,
+                   plans: Sequence[Plan] | None = None) -> list[Distribution]:
     """Distributions for many queries with batched predict calls (one per chain step). Every answer
-    the reasoner gives is checked against the ``predict`` contract (``ReasonerFailure`` otherwise)."""
+    the reasoner gives is checked against the ``predict`` contract (``ReasonerFailure`` otherwise).
+    ``plans``: :func:`plan_query` of each query, where the caller made them already."""
     if top_k is not None:
         top_k = int_arg(top_k, "top_k", 1, error=QueryError)
     predict = checked_predict(model, schema)
     names = [v for _, v in schema.value_names]
-    plans = [plan_query(schema, q, value_id) for q in queries]
+    if plans is None or len(plans) != len(queries):
+        plans = [plan_query(schema, q, value_id) for q in queries]
     alts = expand_virtual(predict, schema, plans)
     single_idx = [i for i, p in enumerate(plans) if len(p.targets) == 1]
     joint_idx = [i for i, p in enumerate(plans) if len(p.targets) > 1]

@@ -26,7 +26,7 @@ import sys
 import warnings
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from linkkb.ontology import Distribution, LinkKBError, ModelError, Query, ReasonerError
 
@@ -36,6 +36,9 @@ from linkkb.facts.core import Facts
 from linkkb.facts.dataset import read_dataset
 from linkkb.facts.rdf import now
 from linkkb.facts.reading import count_observations
+
+if TYPE_CHECKING:
+    from linkkb.models.answer import Plan
 
 
 class StaleModelWarning(UserWarning):
@@ -225,12 +228,14 @@ class ModelCache:
             return reasoner
         raise ReasonerError(f"not a reasoner: {reasoner!r}")
 
-    def answer(self, model: Any, queries: Sequence[Query], top_k: int | None = None) -> list[Distribution]:
+    def answer(self, model: Any, queries: Sequence[Query], top_k: int | None = None,
+               plans: "Sequence[Plan] | None" = None) -> list[Distribution]:
         """Answer checked queries with a resolved model: soft evidence and the chain rule over the
-        targets (:mod:`linkkb.models.answer`), one batched predict call per chain step."""
+        targets (:mod:`linkkb.models.answer`), one batched predict call per chain step. ``plans``:
+        the queries' plans where checking them made them already."""
         from linkkb.models.answer import answer_queries
 
-        return answer_queries(model, self.facts.schema, queries, top_k, self.facts.value_id)
+        return answer_queries(model, self.facts.schema, queries, top_k, self.facts.value_id, plans)
 
     def hash(self, model) -> str:
         """The model hash (:func:`linkkb.reasoners.base.model_hash`), cached for the KB's own models."""

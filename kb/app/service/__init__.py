@@ -31,7 +31,8 @@ Two short paths skip the hand-over to a thread where it would cost more than the
 batch whose model is in memory is answered on the event loop (``batching``), and so is a SPARQL
 query of one triple pattern with a small LIMIT (``linkkb.sparql.streaming.bounded_scan``), whose
 work the limit bounds. ``/sparql`` itself is served by a pure ASGI handler inside the token and
-payload checks, past FastAPI's routing (``routes_sparql.SparqlFastPath``).
+payload checks, past FastAPI's routing (``routes_sparql.SparqlFastPath``); so is a simple ``/ask``
+(one target, hard knowns), validated by the route's own model (``ask_fast_path``).
 
 No request stalls the others (:mod:`.workers`): a SPARQL query, and an ask with several targets or
 soft evidence, runs in a forked worker process (at most two joint asks at a time), which is killed
@@ -156,6 +157,7 @@ def create_app(kb: Any, reasoner: str | None = None, token: str | None = None, m
     answered at once and waiting (:mod:`.query_pool`; default: fitted to the cores, and four per worker)."""
     from linkkb import __version__
 
+    from linkkb.app.service.ask_fast_path import AskFastPath
     from linkkb.app.service.http_options import OptionsAndCors
 
     from linkkb.app.service import (routes_ask, routes_console, routes_find, routes_meta, routes_models,
@@ -179,6 +181,7 @@ def create_app(kb: Any, reasoner: str | None = None, token: str | None = None, m
                               "observations in, ranked answers out.", lifespan=lifespan)
     app.state.service = service
     app.add_middleware(routes_sparql.SparqlFastPath, service=service)   # innermost: inside the token check
+    app.add_middleware(AskFastPath, service=service, handlers=app.exception_handlers)
     app.add_middleware(Guard, limit=max_body, token=token, metrics=service.metrics, hosts=hosts, access=AccessLog())
     app.add_middleware(OptionsAndCors, routes=lambda: app.routes, origins=cors)     # outside the token check
     _add_error_handlers(app)
