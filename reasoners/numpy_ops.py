@@ -25,7 +25,9 @@ def blas_threads(threads: int) -> contextlib.AbstractContextManager:
     if _BLAS is None:
         from threadpoolctl import ThreadpoolController
 
-        _BLAS = ThreadpoolController()
+        _BLAS = ThreadpoolController().select(user_api="blas")
+    if all(lib.num_threads == threads for lib in _BLAS.lib_controllers):
+        return contextlib.nullcontext()      # already so (OMP_NUM_THREADS=1): nothing to set and restore
     return _BLAS.limit(limits=threads, user_api="blas")
 
 
