@@ -1,7 +1,8 @@
 """The short paths of ``linkkb serve``: ``/sparql`` handled past FastAPI's routing (the token, payload,
 CORS, metrics and access log still apply), a one-pattern query with a small LIMIT answered where it
 arrives, a small answer from the pool handed over whole, and small ask batches answered on the event
-loop when their model is in memory: each answers exactly what the long path answers."""
+loop when their model is in memory, and a simple ``/ask`` handled past FastAPI's routing: each answers
+exactly what the long path answers, errors included."""
 
 from __future__ import annotations
 
@@ -94,3 +95,36 @@ def test_asks_answered_on_the_loop_match_ask_many(served):
     for (k, t), answer in zip(asks, got):
         d = kb.ask_many([Query.make(k, t)], reasoner="cooccur", top_k=5)[0]
         assert answer["values"] == list(d.values) and answer["probabilities"] == [float(p) for p in d.probs]
+
+
+ROUTE_ONLY = "application/x.linkkb-test+json"     # JSON to FastAPI, not a type the short /ask path takes
+
+
+@pytest.mark.parametrize("body", [
+    b'{"known": {"class": "cup"}, "target": "location", "top_k": 3}',
+    b'{"known": {"class": ["cup"], "material": "glass"}, "target": "room", "reasoner": "cooccur", "top_k": null}',
+    b'{"known": {"class": "cup"}, "target": ["room", "location"]}',          # joint: the route answers it
+    b'{"known": {"class": {"cup": 0.5, "bowl": 0.5}}, "target": "room"}',     # soft: the route answers it
+    b'{"known": {"class": "cupp"}, "target": "room"}',                       # unknown value: 422 naming it
+    b'{"known": {"class": "cup"}, "target": "room", "top_k": NaN}',
+    b'{"known": {"class": "cup"}, "target": "room", "colour": 1}',
+    b'{"known": {"class": "cup"}}',
+    b'{"known": {"class": "cup"}, "target": "room", "top_k": 0}',
+    b'[1, 2]', b'{"known": ', b'',
+])
+def test_the_short_ask_path_answers_what_the_route_answers(served, body):
+    kb, c = served
+    auth = {"Authorization": "Bearer t"}
+    short = c.post("/ask", content=body, headers={**auth, "Content-Type": "application/json"})
+    route = c.post("/ask", content=body, headers={**auth, "Content-Type": ROUTE_ONLY})
+    assert (short.status_code, short.json()) == (route.status_code, route.json())
+    assert short.status_code in (200, 422)
+
+
+def test_the_short_ask_path_keeps_the_guards(served):
+    kb, c = served
+    body = {"known": {"class": "cup"}, "target": "room"}
+    assert c.post("/ask", json=body).status_code == 401
+    assert c.post("/ask", json=body, headers={"Authorization": "Bearer t"}).status_code == 200
+    metrics = c.get("/metrics", headers={"Authorization": "Bearer t"}).text
+    assert 'path="/ask"' in metrics
