@@ -13,15 +13,14 @@ prints passed / total by the feature each test requires, with each failure, and 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
+from run_record import write_record  # noqa: E402
 from w3c_graph_store import load_suite, run_suite, summary  # noqa: E402
-from w3c_protocol import linkkb_endpoint, oxigraph_endpoint  # noqa: E402
+from w3c_run import print_results, run_on_both_servers  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,22 +31,14 @@ def main(argv: list[str] | None = None) -> int:
     import pyoxigraph
 
     cases = load_suite()
-    servers = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        with_drop_all = lambda folder: linkkb_endpoint(folder, drop_all=True)  # noqa: E731  (the resets)
-        for start, where in ((with_drop_all, "kb"), (oxigraph_endpoint, "oxigraph")):
-            with start(Path(tmp) / where) as endpoint:
-                store = endpoint.query_url.rsplit("/", 1)[0] + "/store"
-                results = run_suite(store, endpoint.headers, endpoint.update_url, cases)
-            servers[endpoint.name] = {"summary": summary(results), "tests": results}
+
+    def run(endpoint) -> list[dict]:
+        store = endpoint.query_url.rsplit("/", 1)[0] + "/store"
+        return run_suite(store, endpoint.headers, endpoint.update_url, cases)
+
+    servers = run_on_both_servers(run, summary)
     kinds = [k for k in next(iter(servers.values()))["summary"] if k != "all"] + ["all"]
-    print(f"{'server':<16} " + " ".join(f"{k.replace('GraphIdentification', ''):>18}" for k in kinds))
-    for name, s in servers.items():
-        cells = [f"{s['summary'][k]['passed']}/{s['summary'][k]['total']}" for k in kinds]
-        print(f"{name:<16} " + " ".join(f"{c:>18}" for c in cells))
-        for r in s["tests"]:
-            if not r["passed"]:
-                print(f"  {name} fails {r['name']}: {r['why'][:160]}")
+    print_results(servers, kinds, 18, lambda k: k.replace("GraphIdentification", ""))
     report = {"suite": "W3C SPARQL 1.1 Graph Store HTTP Protocol (w3c/rdf-tests "
                        "sparql/sparql11/graph-store-protocol/manifest-direct.ttl and manifest-indirect.ttl)",
               "command": "python benchmarks/graph_store.py", "linkkb": linkkb.__version__,
@@ -55,9 +46,7 @@ def main(argv: list[str] | None = None) -> int:
               "checks": "each test on an empty store; statuses as the manifest lists them; a GET's graph "
                         "isomorphic to the expected one, in the expected media type",
               "servers": servers}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_record(args.out, report)
     return 0
 
 

@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 from run_record import write_record  # noqa: E402
-from w3c_protocol import linkkb_endpoint, load_suite, oxigraph_endpoint, run_suite, summary  # noqa: E402
+from w3c_protocol import load_suite, run_suite, summary  # noqa: E402
+from w3c_run import print_results, run_on_both_servers  # noqa: E402
 
 
 def _oxigraph_version() -> str:
@@ -39,20 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     import pyoxigraph
 
     cases = load_suite()
-    servers = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        with_drop_all = lambda folder: linkkb_endpoint(folder, drop_all=True)  # noqa: E731  (the suite's resets)
-        for start, where in ((with_drop_all, "kb"), (oxigraph_endpoint, "oxigraph")):
-            with start(Path(tmp) / where) as endpoint:
-                results = run_suite(endpoint, cases)
-            servers[endpoint.name] = {"summary": summary(results), "tests": results}
-    print(f"{'server':<16} {'query':>8} {'update':>8} {'all':>8}")
-    for name, s in servers.items():
-        cells = [f"{s['summary'][k]['passed']}/{s['summary'][k]['total']}" for k in ("query", "update", "all")]
-        print(f"{name:<16} " + " ".join(f"{c:>8}" for c in cells))
-        for r in s["tests"]:
-            if not r["passed"]:
-                print(f"  {name} fails {r['name']}: {r['why'][:160]}")
+    servers = run_on_both_servers(lambda endpoint: run_suite(endpoint, cases), summary)
+    print_results(servers, ["query", "update", "all"], 8)
     report = {"suite": "W3C SPARQL 1.1 Protocol (w3c/rdf-tests sparql/sparql11/protocol/manifest.ttl)",
               "command": "python benchmarks/sparql_protocol.py", "linkkb": linkkb.__version__,
               "pyoxigraph": pyoxigraph.__version__, "oxigraph_server": _oxigraph_version(),

@@ -119,18 +119,12 @@ def serve_kb(folder: Path, *options: str) -> Iterator[tuple[str, subprocess.Pope
     """``linkkb serve --kb folder *options`` on a free loopback port, the folder first filled with
     ``make_observations()``; yields (base URL, process) once healthy and stops the server after."""
     from linkkb import KnowledgeBase
-    from servers import free_port, start_server, stop, wait_healthy
+    from servers import serve_folder
 
     with KnowledgeBase("link", path=folder) as kb:
         kb.observe(make_observations())
-    port = free_port()
-    proc = start_server(["--kb", str(folder), *options], port)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_healthy(base, proc)
-        yield base, proc
-    finally:
-        stop(proc)
+    with serve_folder(folder, *options) as running:
+        yield running
 
 
 @pytest.fixture(scope="session")

@@ -81,6 +81,20 @@ def oxigraph_serve(location: Path, union_default_graph: bool = True) -> Iterator
         stop(proc)
 
 
+@contextlib.contextmanager
+def serve_folder(folder: Path, *options: str) -> Iterator[tuple[str, subprocess.Popen]]:
+    """``linkkb serve --kb folder *options`` on a free loopback port; yields (base URL, process) once
+    healthy and stops the server after."""
+    port = free_port()
+    proc = start_server(["--kb", str(folder), *options], port)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        wait_healthy(base, proc)
+        yield base, proc
+    finally:
+        stop(proc)
+
+
 def start_server(args: list[str], port: int) -> subprocess.Popen:
     """A ``linkkb serve`` subprocess on loopback (one thread, no token from the environment)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1"}

@@ -10,8 +10,8 @@ import httpx
 import pytest
 
 from linkkb import KnowledgeBase
-from conftest import make_observations
-from servers import AUTH, TOKEN, free_port, start_server, stop, wait_healthy
+from conftest import make_observations, serve_kb
+from servers import AUTH, TOKEN, serve_folder
 
 QUERY = {"class": "cup", "material": "glass"}
 
@@ -91,18 +91,9 @@ def test_the_cli_asks_and_infers_with_the_most_recent_model(tmp_path, capsys):
 
 @pytest.fixture()
 def served(tmp_path):
-    folder = tmp_path / "kb"
-    with KnowledgeBase("link", path=folder) as kb:
-        kb.observe(make_observations())
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--token", TOKEN], port)          # no --reasoner
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_healthy(base, proc)
-        with httpx.Client(base_url=base, headers=AUTH, timeout=60) as client:
-            yield client
-    finally:
-        stop(proc)
+    with serve_kb(tmp_path / "kb", "--token", TOKEN) as (base, _), \
+            httpx.Client(base_url=base, headers=AUTH, timeout=60) as client:          # no --reasoner
+        yield client
 
 
 def test_the_server_answers_with_the_most_recent_model(served):
@@ -125,14 +116,8 @@ def test_a_servers_own_reasoner_stays_its_default(tmp_path):
     with KnowledgeBase("link", path=folder) as kb:
         kb.observe(make_observations())
         kb.train("prior")
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--token", TOKEN, "--reasoner", "cooccur"], port)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_healthy(base, proc)
-        with httpx.Client(base_url=base, headers=AUTH, timeout=60) as client:
-            assert client.get("/health").json()["reasoner"] == "cooccur"
-            got = client.post("/ask", json={"known": QUERY, "target": "location"}).json()
-            assert got["reasoner"] == "cooccur"
-    finally:
-        stop(proc)
+    with serve_folder(folder, "--token", TOKEN, "--reasoner", "cooccur") as (base, _), \
+            httpx.Client(base_url=base, headers=AUTH, timeout=60) as client:
+        assert client.get("/health").json()["reasoner"] == "cooccur"
+        got = client.post("/ask", json={"known": QUERY, "target": "location"}).json()
+        assert got["reasoner"] == "cooccur"

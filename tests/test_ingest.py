@@ -136,16 +136,12 @@ def test_cli_import_is_idempotent_and_all_or_nothing(tmp_path):
 
 
 def test_http_post_observations_is_validated_and_all_or_nothing(tmp_path):
-    from servers import AUTH, TOKEN, free_port, start_server, stop, wait_healthy
+    from servers import AUTH, TOKEN, serve_folder
 
     folder = tmp_path / "kb"
     with KnowledgeBase("link", path=folder) as kb:
         kb.observe({"class": "cup"}, object_id="first")
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--token", TOKEN, "--reasoner", "cooccur"], port)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_healthy(base, proc)
+    with serve_folder(folder, "--token", TOKEN, "--reasoner", "cooccur") as (base, _):
         with httpx.Client(base_url=base, headers=AUTH, timeout=60) as client:
             good = [{"properties": [["class", "bowl"]], "object_id": f"o{i}", "iri": f"urn:linkkb:obs:h{i}"}
                     for i in range(50)]
@@ -157,8 +153,6 @@ def test_http_post_observations_is_validated_and_all_or_nothing(tmp_path):
             r = client.post("/observations", json={"observations": good[:1]})
             assert r.status_code == 422 and "already in the KB" in r.text
             assert client.get("/observations").json()["total"] == 51
-    finally:
-        stop(proc)
     assert len(_iris(folder)) == 51
 
 

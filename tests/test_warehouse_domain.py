@@ -25,7 +25,7 @@ from linkkb.ontology.generators.warehouse import (DATA_FILE, META_FILE, SLOTS, l
                                                   warehouse_world)
 from linkkb.reasoners.bayes import Bayes
 from linkkb.reasoners.evaluation import evaluate
-from servers import free_port, start_server, stop, wait_healthy
+from servers import serve_folder
 from test_worlds import ask, brute_force, random_known
 
 SITE = json.loads((Path(__file__).parent / "data" / "warehouse_site.json").read_text())
@@ -185,17 +185,10 @@ def test_the_service_answers_for_the_warehouse(tmp_path):
     with KnowledgeBase("warehouse", path=folder) as k:
         k.import_file(DATA_FILE)
         k.train("cooccur")                      # /find answers with a stored model
-    port = free_port()
-    proc = start_server(["--kb", str(folder), "--reasoner", "cooccur"], port)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        wait_healthy(base, proc)
-        with httpx.Client(base_url=base, timeout=60) as c:
-            hits = c.post("/search", json={"known": {"class": "gas_cylinder"}}).json()["hits"]
-            assert set(hits[0]) == {"zone", "slot", "probability"} and hits[0]["zone"] == "hazmat_cage"
-            asked = c.post("/ask", json={"command": "where is the gas cylinder"}).json()
-            assert asked["roles"] == ["zone", "slot"]
-            found = c.post("/find", json={"description": "the gas cylinder"}).json()["objects"]
-            assert found and set(found[0]["place"]) == {"zone", "slot"}
-    finally:
-        stop(proc)
+    with serve_folder(folder, "--reasoner", "cooccur") as (base, _), httpx.Client(base_url=base, timeout=60) as c:
+        hits = c.post("/search", json={"known": {"class": "gas_cylinder"}}).json()["hits"]
+        assert set(hits[0]) == {"zone", "slot", "probability"} and hits[0]["zone"] == "hazmat_cage"
+        asked = c.post("/ask", json={"command": "where is the gas cylinder"}).json()
+        assert asked["roles"] == ["zone", "slot"]
+        found = c.post("/find", json={"description": "the gas cylinder"}).json()["objects"]
+        assert found and set(found[0]["place"]) == {"zone", "slot"}
