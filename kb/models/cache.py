@@ -26,7 +26,7 @@ import sys
 import warnings
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from linkkb.ontology import Distribution, LinkKBError, ModelError, Query, ReasonerError
 
@@ -36,6 +36,9 @@ from linkkb.facts.core import Facts
 from linkkb.facts.dataset import read_dataset
 from linkkb.facts.rdf import now
 from linkkb.facts.reading import count_observations
+
+if TYPE_CHECKING:
+    from linkkb.models.answer import Plan
 
 
 class StaleModelWarning(UserWarning):
@@ -115,9 +118,11 @@ class ModelCache:
             kbfolder.save_model(facts.path, model, self.trained_on[name])
         return model
 
-    def use(self, model_dir: str | Path, reasoner: str | None = None):
+    def use(self, model_dir: str | Path, reasoner: str | None = None, chosen: bool = False):
         """Answer with a saved model folder (refused if trained on another schema, or, with
-        ``reasoner``, if it holds another reasoner's model); returns it."""
+        ``reasoner``, if it holds another reasoner's model); returns it. ``chosen``: the user chose
+        it (``kb.use``), so it answers by default from now on (:meth:`default_name`); a helper that
+        only loads a model leaves the default as it was."""
         from linkkb.reasoners.base import read_model_config
         from linkkb.reasoners.loading import load_model
 
@@ -127,7 +132,8 @@ class ModelCache:
                              f"give a {reasoner} model folder or ask with {held}")
         model = load_model(model_dir, schema=self.facts.schema, answer_only=True)   # no torch to answer
         self.models[model.name] = model
-        self.chosen[model.name] = now()
+        if chosen:
+            self.chosen[model.name] = now()
         self.hashes[model.name] = weights_hash(model_dir)
         return model
 
@@ -225,12 +231,14 @@ class ModelCache:
             return reasoner
         raise ReasonerError(f"not a reasoner: {reasoner!r}")
 
-    def answer(self, model: Any, queries: Sequence[Query], top_k: int | None = None) -> list[Distribution]:
+    def answer(self, model: Any, queries: Sequence[Query], top_k: int | None = None,
+               plans: "Sequence[Plan] | None" = None) -> list[Distribution]:
         """Answer checked queries with a resolved model: soft evidence and the chain rule over the
-        targets (:mod:`linkkb.models.answer`), one batched predict call per chain step."""
+        targets (:mod:`linkkb.models.answer`), one batched predict call per chain step. ``plans``:
+        the queries' plans where checking them made them already."""
         from linkkb.models.answer import answer_queries
 
-        return answer_queries(model, self.facts.schema, queries, top_k, self.facts.value_id)
+        return answer_queries(model, self.facts.schema, queries, top_k, self.facts.value_id, plans)
 
     def hash(self, model) -> str:
         """The model hash (:func:`linkkb.reasoners.base.model_hash`), cached for the KB's own models."""
