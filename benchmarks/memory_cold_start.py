@@ -21,8 +21,6 @@ it (say which: ``LINKKB_MACHINE``); the load average is recorded with each size.
 from __future__ import annotations
 
 import argparse
-import compileall
-import importlib.util
 import json
 import os
 import statistics
@@ -33,6 +31,7 @@ import time
 from pathlib import Path
 
 from object_memory import median_ms, world
+from run_record import compile_package
 
 from linkkb.knowledge_base import KnowledgeBase
 
@@ -52,15 +51,6 @@ def whole(cmd: list[str], repeats: int, runs: list[float] | None = None) -> floa
     if runs is not None:
         runs.extend(out)
     return statistics.median(out)
-
-
-def compile_package() -> None:
-    """Byte-compile linkkb's packages (pip does at install; an editable checkout run with
-    PYTHONDONTWRITEBYTECODE would otherwise compile every module in every process)."""
-    for name in ("linkkb", "linkkb.reasoners", "linkkb.ontology", "linkkb.adapters"):
-        spec = importlib.util.find_spec(name)
-        for where in (spec.submodule_search_locations or []) if spec else []:
-            compileall.compile_dir(where, quiet=1)
 
 
 def load() -> list[float]:

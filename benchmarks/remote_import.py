@@ -8,7 +8,8 @@ Rows, for the built-in household world repeated ``--copies`` times (as new objec
 - ``kb.import_file (Python)``: ``kb.import_file(JSONL)`` on ``KnowledgeBase("link",
   store=SparqlStore(..., gsp=...))`` (made before the clock starts): read, validate, check for
   observations already held, write;
-- ``linkkb import (CLI)``: the command as a user runs it, a fresh process (interpreter start included).
+- ``linkkb import (CLI)``: the command as a user runs it, a fresh process (interpreter start included;
+  the package's bytecode compiled first, as an installed package has it).
 
 The ratios are to the POST of the same run; the target is at most 1.5. Medians of ``--repeats`` runs,
 the order of the rows rotating between runs.
@@ -32,6 +33,8 @@ import time
 from pathlib import Path
 
 import httpx
+
+from run_record import compile_package
 
 from linkkb.knowledge_base import KnowledgeBase
 from linkkb.ontology import Observation, write_jsonl
@@ -159,6 +162,7 @@ def main() -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--json", default="docs/results/remote-import.json")
     args = p.parse_args()
+    compile_package()
     with tempfile.TemporaryDirectory() as tmp:
         results = [measure(c, args.repeats, Path(tmp)) for c in args.copies]
     rows = [[r["observations"], r["triples"], row["path"], f"{row['median_s']:.2f}", f"{row['ratio_to_post']:.2f}"]
