@@ -39,7 +39,8 @@ CALLS = {
     "ask(reasoner=3)": lambda kb: kb.ask({"class": "cup"}, target="room", reasoner=3),
     "ask_many(None)": lambda kb: kb.ask_many(None, reasoner="prior"),
     "ask_many([None])": lambda kb: kb.ask_many([None], reasoner="prior"),
-    "train(None)": lambda kb: kb.train(None),
+    "train(seed=None)": lambda kb: kb.train("prior", seed=None),       # train(None) is the default: auto
+    "train(['prior'])": lambda kb: kb.train(["prior"]),
     "train(42)": lambda kb: kb.train(42),
     "import_file(None)": lambda kb: kb.import_file(None),
     "import_file([42])": lambda kb: kb.import_file([42]),
