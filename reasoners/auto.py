@@ -25,6 +25,13 @@ its own (``{"link-ar": {"d_model": 64}}``); a network that would not finish with
 (judged by the ``link-ar`` network's time times ``COST``) is skipped, and the budget left is passed
 to each network's own ``budget_s`` so it stops in time. Every skip is recorded.
 
+Folds: with ``folds`` K > 1 the training and validation objects are cut into K folds by object and
+every candidate is fitted K times, each fold validating once, so that the choice and the blend
+weights rest on every object instead of a held-out 15% (a small KB validates on a dozen objects),
+and no object is kept out of training. The validation table is over the pooled out-of-fold
+answers; each chosen member answers as the mean of its K fold models. The first fold's budget
+decides which candidates run; the budget holds per fold, so K folds take about K times as long.
+
 The stored model is the chosen members and their per-role weights: each member's arrays under
 ``m<i>.`` in one ``weights.safetensors``, their names and configs, the choice and the validation
 table in the JSON (``config.members``, ``fit_info.validation``).
@@ -37,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from linkkb.ontology import Dataset, ModelError, QueryBatch, Schema
+from linkkb.ontology import PAD, Dataset, ModelError, QueryBatch, Schema
 
 from . import blend, cards
 from .base import Reasoner, normalise_rows, split_off_valid
@@ -58,11 +65,6 @@ class Auto(Reasoner):
 
     card = cards.AUTO
 
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {"candidates": ",".join(CANDIDATES), "budget": 3.0, "budget_s": 0.0, "tolerance": 0.002,
-                "threads": 1, "overrides": {}, "members": None}
-
     def __init__(self, schema: Schema, **config: Any) -> None:
         super().__init__(schema, **config)
         names = [n for n in str(self.config["candidates"]).split(",") if n]
@@ -78,46 +80,66 @@ class Auto(Reasoner):
             v = self.config[key]
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not np.isfinite(v) or v < 0:
                 raise ModelError(f"auto: {key} must be a number >= 0, not {v!r}")
+        k = self.config["folds"]
+        if not isinstance(k, int) or isinstance(k, bool) or not 1 <= k <= 10:
+            raise ModelError(f"auto: folds must be a whole number from 1 to 10, not {k!r}")
         self.members: list[Reasoner] = []
         self.weights = np.zeros((schema.n_roles, 0))
         self.rows: dict[str, tuple[list[Reasoner], np.ndarray]] = {}
 
     # ---- fitting ----------------------------------------------------------------------------------
     def fit(self, train: Dataset, valid: Dataset | None = None, seed: int = 0, progress: bool = False) -> "Auto":
-        from .metrics import missing_one
-
         t0 = time.perf_counter()
         if valid is None or len(valid) == 0:
             train, valid = split_off_valid(train, seed)
-        batch, true, row = missing_one(valid)
-        if not len(true):
-            raise ModelError("auto: the validation split has no observations to choose on")
-        objects = np.asarray(valid.object_ids)[row]
-        fitted, answers, seconds, skipped = self._fit_candidates(train, valid, batch, seed, progress, t0)
-        table, mixes = self._score(fitted, answers, batch, true, objects, seed)
+        folds = object_folds(train, valid, int(self.config["folds"]), seed)
+        fitted: list[dict[str, Reasoner]] = []
+        parts: list[tuple[QueryBatch, np.ndarray, np.ndarray, dict[str, np.ndarray]]] = []
+        seconds: dict[str, float] = {}
+        skipped: dict[str, str] = {}
+        names: list[str] | None = None                   # the first fold's candidates, then every fold's
+        for k, (tr, va) in enumerate(folds):
+            batch, true, objects = validation_queries(va)
+            f, answers, secs, skip = self._fit_candidates(tr, va, batch, seed, progress, time.perf_counter(), names)
+            names = list(f)
+            fitted.append(f)
+            parts.append((batch, true, objects, answers))
+            skipped.update(skip)
+            for n, v in secs.items():
+                seconds[n] = round(seconds.get(n, 0.0) + v, 3)
+        batch, true, objects, answers = _concatenate(parts)
+        table, mixes = self._score(answers, batch, true, objects, seed)
         choice = self._choose(table)
-        #: every row of the validation table as (members, per-role weights), for benchmarks; not saved
-        self.rows = {n: ([fitted[k] for k in names], w) for n, (names, w) in mixes.items()}
-        names, weights = mixes[choice]
+        K = len(folds)
+        #: every row of the validation table as (members, per-role weights), for benchmarks; not saved;
+        #: with folds, a member is the mean of its fold models (each weighs 1 / folds of its weight)
+        self.rows = {n: ([f[m] for m in ms for f in fitted], np.repeat(w, K, axis=1) / K)
+                     for n, (ms, w) in mixes.items()}
+        members, weights = self.rows[choice]
         keep = weights.max(0) > 1e-3
-        self.members = [fitted[n] for n, k in zip(names, keep) if k]
+        self.members = [m for m, k in zip(members, keep) if k]
         w = weights[:, keep]
         self.weights = w / w.sum(1, keepdims=True)
         self.config["members"] = [{"name": m.name, "config": m.config} for m in self.members]
         self.fit_info = {"choice": choice, "validation": table, "members": [m.name for m in self.members],
                          "weights": np.round(self.weights, 4).tolist(), "fit_seconds": seconds,
-                         "skipped": skipped, "valid_queries": int(len(true)), "train_rows": len(train),
-                         "valid_rows": len(valid), "train_seconds": round(time.perf_counter() - t0, 3)}
+                         "skipped": skipped, "folds": K, "valid_queries": int(len(true)),
+                         "train_rows": len(train), "valid_rows": len(valid),
+                         "train_seconds": round(time.perf_counter() - t0, 3)}
         return self
 
     def _fit_candidates(self, train: Dataset, valid: Dataset, batch: QueryBatch, seed: int, progress: bool,
-                        t0: float) -> tuple[dict, dict, dict, dict]:
+                        t0: float, only: list[str] | None = None) -> tuple[dict, dict, dict, dict]:
+        """Fit the candidates the budget allows (``only``: exactly these, as a first fold chose) and
+        answer ``batch`` with each."""
         from .experts import EXPERT_CONFIG
         from .registry import create, safe_fit, safe_predict
 
         names = [n for n in CANDIDATES if n in str(self.config["candidates"]).split(",")]
         if any(n in WITH_EXPERTS for n in names):          # the networks' defaults need both experts
             names = list(dict.fromkeys(["lca", "logreg"] + names))
+        if only is not None:
+            names = [n for n in names if n in only]
         fitted: dict[str, Reasoner] = {}
         answers: dict[str, np.ndarray] = {}
         seconds: dict[str, float] = {}
@@ -130,7 +152,7 @@ class Auto(Reasoner):
                 limit = min(cap, float(self.config["budget"]) * (seconds["link-ar"] + seconds.get("lca", 0.0)
                                                                 + seconds.get("logreg", 0.0)))
             estimate = COST[n] * seconds.get("link-ar", 0.0) if n in NETWORKS else 0.0
-            if n != "link-ar" and elapsed + estimate > limit:
+            if only is None and n != "link-ar" and elapsed + estimate > limit:
                 skipped[n] = f"time budget: {elapsed:.0f} s spent, about {estimate:.0f} s more, limit {limit:.0f} s"
                 continue
             cfg: dict[str, Any] = {**EXPERT_CONFIG.get(n, {}), **dict(self.config["overrides"]).get(n, {})}
@@ -145,7 +167,7 @@ class Auto(Reasoner):
             seconds[n] = round(time.perf_counter() - start, 3)
         return fitted, answers, seconds, skipped
 
-    def _score(self, fitted: dict, answers: dict, batch: QueryBatch, true: np.ndarray, objects: np.ndarray,
+    def _score(self, answers: dict, batch: QueryBatch, true: np.ndarray, objects: np.ndarray,
                seed: int) -> tuple[dict[str, dict[str, float]], dict[str, tuple[list[str], np.ndarray]]]:
         """The validation table (MRR, NLL per row) and each row's members with per-role weights."""
         from .experts import weight_grid
@@ -222,6 +244,48 @@ class Auto(Reasoner):
             m.load_state({k[len(pre):]: v for k, v in tensors.items() if k.startswith(pre)})
             members.append(m)
         self.members, self.weights = members, w
+
+
+def object_folds(train: Dataset, valid: Dataset, folds: int, seed: int) -> list[tuple[Dataset, Dataset]]:
+    """(training, validation) pairs to choose on: ``train`` and ``valid`` themselves for one fold; for
+    ``folds`` > 1 the objects of both, shuffled with ``seed`` and cut into that many folds, each
+    fold validating once and the others training (every object is validated once)."""
+    if folds == 1:
+        return [(train, valid)]
+    pool = Dataset(train.schema, list(train.rows) + list(valid.rows),
+                   np.concatenate([train.object_ids, valid.object_ids]),
+                   np.concatenate([train.instance_ids, valid.instance_ids]), train.name, "train")
+    objects = np.array(sorted(set(pool.object_ids.astype(str).tolist())), dtype=object)
+    if len(objects) < 2 * folds:
+        raise ModelError(f"auto: {folds} folds need at least {2 * folds} objects; these data have {len(objects)}")
+    order = objects[np.random.default_rng([seed, 0xF01D]).permutation(len(objects))]
+    fold_of = {o: i % folds for i, o in enumerate(order)}
+    which = np.array([fold_of[o] for o in pool.object_ids.astype(str)])
+    return [(pool.subset(np.flatnonzero(which != k), "train"), pool.subset(np.flatnonzero(which == k), "valid"))
+            for k in range(folds)]
+
+
+def validation_queries(valid: Dataset) -> tuple[QueryBatch, np.ndarray, np.ndarray]:
+    """The missing-one queries of ``valid``, their true values and each query's object."""
+    from .metrics import missing_one
+
+    batch, true, row = missing_one(valid)
+    if not len(true):
+        raise ModelError("auto: the validation split has no observations to choose on")
+    return batch, true, np.asarray(valid.object_ids)[row]
+
+
+def _concatenate(parts: list[tuple[QueryBatch, np.ndarray, np.ndarray, dict[str, np.ndarray]]]
+                 ) -> tuple[QueryBatch, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """The folds' validation queries, truths, objects and every candidate's answers as one set."""
+    if len(parts) == 1:
+        return parts[0]
+    width = max(b.known.shape[1] for b, *_ in parts)
+    known = np.concatenate([np.pad(b.known, ((0, 0), (0, width - b.known.shape[1])), constant_values=PAD)
+                            for b, *_ in parts])
+    batch = QueryBatch(known, np.concatenate([b.target for b, *_ in parts]))
+    answers = {n: np.concatenate([a[n] for *_, a in parts]) for n in parts[0][3]}
+    return batch, np.concatenate([t for _, t, _, _ in parts]), np.concatenate([o for _, _, o, _ in parts]), answers
 
 
 def _nll(p: np.ndarray) -> float:

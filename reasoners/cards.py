@@ -69,7 +69,7 @@ LINK_AR_PAPER = Card("link-ar-paper", "linkkb.reasoners.recipes:LinkARPaper",
                      _NP + "LinkARPaperAnswers", "LinkARConfig")
 AUTO = Card("auto", "linkkb.reasoners.auto:Auto",
             "chooses among link-ar, link-ae, the paper recipe, logreg, lca and their per-role blend on the data's "
-            "own validation objects, within a time budget")
+            "own validation objects, within a time budget", config="AutoConfig")
 PERSISTENCE = Card("persistence", "linkkb.reasoners.temporal:Persistence",
                    "temporal: per-class situation change and per-role refresh rates, mixed with a static reasoner")
 

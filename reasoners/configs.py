@@ -146,3 +146,18 @@ class TuckERPlusConfig(TuckERBaseConfig):
     combine_l2: float = 1e-3        # pull of the combination weights towards 0 (no evidence)
     combine_steps: int = 300        # full-batch Adam steps fitting the weights
 
+
+
+@dataclass
+class AutoConfig:
+    """auto's settings (``linkkb.reasoners.auto``: what each means and how the budget is judged)."""
+
+    # the candidates, fitted cheapest first; the networks' defaults bring lca and logreg in
+    candidates: str = "lca,logreg,link-ar,link-ae,link-ae-paper"
+    budget: float = 3.0             # a multiple of link-ar's training time (per fold); 0: no limit
+    budget_s: float = 0.0           # an absolute cap in seconds (per fold); 0: none
+    tolerance: float = 0.002        # the blend wins within this validation MRR of the best, if its NLL is lower
+    folds: int = 1                  # > 1: every training and validation object validates once, K fits each
+    threads: int = 1
+    overrides: dict = field(default_factory=dict)   # candidate -> config keys of its own
+    members: list | None = None     # written by fit: the chosen members' names and configs

@@ -50,6 +50,22 @@ def test_auto_chooses_on_validation_and_round_trips(world, tmp_path):
     assert again.config["members"] == model.config["members"]
 
 
+def test_folds_validate_every_object_once_and_round_trip(world, tmp_path):
+    train, valid, test = world.split(0)
+    model = Auto(world.schema, candidates="lca,logreg", folds=3).fit(train, valid, seed=1)
+    info = model.fit_info
+    pooled, _, _ = missing_one(train)
+    held, _, _ = missing_one(valid)
+    assert info["folds"] == 3 and info["valid_queries"] == len(pooled) + len(held)   # every object once
+    assert len(model.members) % 3 == 0 and len(model.members) >= 3                   # 3 fold models each
+    assert len({id(m) for m in model.members}) == len(model.members)
+    batch, _, _ = missing_one(test)
+    p = model.predict(batch)
+    assert np.allclose(p.sum(1), 1.0) and p.min() >= 0
+    model.save(tmp_path / "m")
+    np.testing.assert_allclose(load_model(tmp_path / "m").predict(batch), p, rtol=1e-6, atol=1e-9)
+
+
 def test_budget_skips_the_expensive_candidates(world):
     train, valid, _ = world.split(0)
     model = Auto(world.schema, candidates="lca,logreg,link-ar,link-ae", budget=0.01,
@@ -71,7 +87,8 @@ def test_tampered_weights_are_refused(world, tmp_path):
 
 
 @pytest.mark.parametrize("config, message", [({"candidates": "link-ae,glass"}, "candidates"),
-                                              ({"budget": -1}, "budget"), ({"overrides": {"cup": {}}}, "overrides")])
+                                              ({"budget": -1}, "budget"), ({"overrides": {"cup": {}}}, "overrides"),
+                                              ({"folds": 0}, "folds"), ({"folds": 2.5}, "folds")])
 def test_bad_config_is_one_clear_error(world, config, message):
     with pytest.raises(ModelError, match=message):
         Auto(world.schema, **config)

@@ -51,6 +51,8 @@ def test_the_class_the_registry_and_the_answerer_read_one_card(card):
     ("link-ae", {"loss": 1}, "config 'loss' must be str, not int 1"),
     ("tucker-plus", {"combine_steps": "300"}, "config 'combine_steps' must be int"),
     ("cooccur", {"alpha": "1"}, "config 'alpha' must be float"),
+    ("auto", {"fold": 3}, "did you mean 'folds'?"),
+    ("auto", {"budget": "3"}, "config 'budget' must be float"),
 ])
 def test_a_bad_config_is_one_line_naming_the_nearest_key(name, config, message):
     with pytest.raises(ModelError, match=message.replace("?", r"\?")):
@@ -75,3 +77,9 @@ def test_stored_model_json_loads_and_a_bad_stored_key_is_named(tmp_path):
     for answer_only in (False, True):
         with pytest.raises(ModelError, match=r"logreg: unknown config key 'patiance'; did you mean 'patience'\?"):
             load_model(folder, SCHEMA, answer_only=answer_only)
+
+
+def test_auto_config_default_candidates_are_its_candidates():
+    from linkkb.reasoners import auto, configs
+
+    assert configs.AutoConfig().candidates == ",".join(auto.CANDIDATES)
