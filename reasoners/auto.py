@@ -126,6 +126,8 @@ class Auto(Reasoner):
                          "skipped": skipped, "folds": K, "valid_queries": int(len(true)),
                          "train_rows": len(train), "valid_rows": len(valid),
                          "train_seconds": round(time.perf_counter() - t0, 3)}
+        if K > 1:                              # what a caller can quote: every object validated once
+            self.fit_info["out_of_fold"] = {"folds": K, "queries": int(len(true)), "mrr": table[choice]["mrr"]}
         return self
 
     def _fit_candidates(self, train: Dataset, valid: Dataset, batch: QueryBatch, seed: int, progress: bool,

@@ -51,13 +51,17 @@ def test_auto_chooses_on_validation_and_round_trips(world, tmp_path):
 
 
 def test_folds_validate_every_object_once_and_round_trip(world, tmp_path):
+    from linkkb.models.fitting import fit
+
     train, valid, test = world.split(0)
-    model = Auto(world.schema, candidates="lca,logreg", folds=3).fit(train, valid, seed=1)
-    info = model.fit_info
-    pooled, _, _ = missing_one(train)
-    held, _, _ = missing_one(valid)
-    assert info["folds"] == 3 and info["valid_queries"] == len(pooled) + len(held)   # every object once
-    assert len(model.members) % 3 == 0 and len(model.members) >= 3                   # 3 fold models each
+    data = world.dataset().subset(np.flatnonzero(~np.isin(world.dataset().object_ids, test.object_ids)))
+    model, info = fit("auto", data, seed=1, candidates="lca,logreg", folds=3)
+    pooled, _, _ = missing_one(data)
+    assert model.fit_info["folds"] == 3 and model.fit_info["valid_queries"] == len(pooled)   # every object once
+    # the summary quotes the out-of-fold MRR over all of them, not the validation split the folds trained on
+    assert info["folds"] == 3 and info["valid"] == len(data) and info["valid_queries"] == len(pooled)
+    assert info["valid_mrr"] == model.fit_info["validation"][model.fit_info["choice"]]["mrr"]
+    assert len(model.members) % 3 == 0 and len(model.members) >= 3                          # 3 fold models each
     assert len({id(m) for m in model.members}) == len(model.members)
     batch, _, _ = missing_one(test)
     p = model.predict(batch)

@@ -81,4 +81,8 @@ def fit(name: str, data: Dataset, seed: int = 0, valid: float | None = None, hol
             batch, true, _ = missing_one(part)
             info[f"{split}_queries"] = len(true)
             info[f"{split}_mrr"] = float(quick_mrr(predict(batch), data.schema, batch, true))
+    oof = model.fit_info.get("out_of_fold")
+    if oof:                                 # validated by folds: its validation objects also trained it
+        info.update(folds=int(oof["folds"]), valid=len(train) + len(val), valid_queries=int(oof["queries"]),
+                    valid_mrr=float(oof["mrr"]))
     return model, info

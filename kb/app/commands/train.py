@@ -134,6 +134,8 @@ def _train(args: argparse.Namespace, config: dict, ctx) -> int:
     info = trained_on["info"]
     print(f"trained {args.reasoner} in {seconds:.1f} s -> {', '.join(str(p) for p in (where, args.out) if p)}")
     rows = [["train", info["train"], "-"], ["valid (early stopping)", info["valid"], _mrr(info, "valid")]]
+    if info.get("folds"):                   # every object validated once, by the fold models it did not train
+        rows = [[f"train + valid in {info['folds']} folds by object (out of fold)", info["valid"], _mrr(info, "valid")]]
     if info.get("holdout"):
         rows.append(["holdout (test)", info["holdout"], _mrr(info, "holdout")])
     print(table(rows, ["split", "observations", "missing-one MRR (unfiltered)"]))
