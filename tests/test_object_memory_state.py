@@ -107,3 +107,24 @@ def test_a_retrained_static_model_is_never_answered_for_by_the_old_rows(world_kb
         same_found(found(kb), written)
         assert "cooccur" not in kb.models.models
 
+
+
+def test_the_grouped_walk_and_the_sparql_scan_read_the_same_observations(world_kb):
+    from linkkb.facts import observed
+
+    path, _, _ = world_kb
+    with KnowledgeBase(path=path) as kb:
+        assert kb.store.capabilities.grouped_quads
+        walked = observed.scan(kb.facts)
+        selected = list(observed.selected_rows(kb.facts))     # the path of stores that cannot stream grouped quads
+
+    def rows(o: observed.Observed) -> list[tuple]:
+        return sorted((o.object_ids[o.obj[i]], float(o.times[i]), tuple(sorted(o.ids[o.indptr[i]:o.indptr[i + 1]])))
+                      for i in range(len(o)))
+
+    assert len(walked) == len(selected) > 0
+    iri_to_id = kb.facts.encoder.iri_to_id
+    from linkkb.ontology.histories import readable_time
+    want = sorted((obj, float(readable_time(t)), tuple(sorted(iri_to_id[v] for v in vs if v in iri_to_id)))
+                  for obj, t, vs in selected)
+    assert rows(walked) == want

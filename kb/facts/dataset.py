@@ -15,7 +15,8 @@ triples (measured in ``benchmarks/scale.py``).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
 
@@ -29,68 +30,86 @@ if TYPE_CHECKING:
     from linkkb.facts.core import Facts
 
 
-def read_dataset(facts: "Facts") -> Dataset:
-    """The KB's observed facts as a training Dataset, streamed from the store where it can be (see the
-    module doc); the same rows, ids, order and name as :func:`linkkb.facts.reading.records_dataset`."""
-    store = facts.store
-    if not store.capabilities.grouped_quads:
-        return records_dataset(facts)
-    quads = store.quads(ns.OBSERVED_GRAPH)
-    iri_to_id = facts.encoder.iri_to_id
+@dataclass
+class Run:
+    """One observation node as the grouped walk met it: its (role predicate, value IRI) pairs and what
+    it says of its object, instance, time and source (None where it says nothing)."""
+
+    node: str
+    values: list[tuple[str, str]]
+    obj: str | None
+    instance: str | None
+    when: str | None
+    source: str | None
+
+
+def observation_runs(facts: "Facts") -> Iterator[Run]:
+    """Every observation of the observed graph, one :class:`Run` each, from a store that streams a
+    graph's quads grouped by subject (``store.capabilities.grouped_quads``); a subject met twice is a
+    ``DataFormatError`` (the store broke the grouping this relies on)."""
     roles = set(facts.encoder.iri_to_role)
     of_object, instance, at, rdf_type = ns.OF_OBJECT, ns.INSTANCE_ID, ns.PROV_GENERATED_AT, ns.RDF_TYPE
     obj_prefix, run_prefix, generated_by = len(ns.OBJECT_PREFIX), len(ns.RUN_PREFIX), ns.PROV_GENERATED_BY
+    done: set[str] = set()
+    run: Run | None = None
+    typed = False
+    for q in facts.store.quads(ns.OBSERVED_GRAPH):
+        s = q.subject.value
+        if run is None or s != run.node:
+            if run is not None and typed:
+                if run.node in done:
+                    raise DataFormatError("the store did not return an observation's triples together; "
+                                          "use KnowledgeBase.dataset() for this store")
+                done.add(run.node)
+                yield run
+            run, typed = Run(s, [], None, None, None, None), False
+        p = q.predicate.value
+        if p in roles:
+            run.values.append((p, q.object.value))
+        elif p == of_object:
+            v = q.object.value
+            run.obj = v[obj_prefix:] if v.startswith(ns.OBJECT_PREFIX) else v
+        elif p == instance:
+            run.instance = q.object.value
+        elif p == at:
+            run.when = q.object.value
+        elif p == generated_by:
+            v = q.object.value
+            run.source = v[run_prefix:] if v.startswith(ns.RUN_PREFIX) else v
+        elif p == rdf_type and q.object.value == ns.OBSERVATION:
+            typed = True
+    if run is not None and typed:
+        if run.node in done:
+            raise DataFormatError("the store did not return an observation's triples together; "
+                                  "use KnowledgeBase.dataset() for this store")
+        yield run
+
+
+def read_dataset(facts: "Facts") -> Dataset:
+    """The KB's observed facts as a training Dataset, streamed from the store where it can be (see the
+    module doc); the same rows, ids, order and name as :func:`linkkb.facts.reading.records_dataset`."""
+    if not facts.store.capabilities.grouped_quads:
+        return records_dataset(facts)
+    iri_to_id = facts.encoder.iri_to_id
     nodes: list[str] = []
     rows: list[np.ndarray] = []
     objects: list[str] = []
     instances: list[str | None] = []
     times: list[str] = []
     sources: set[str | None] = set()
-    done: set[str] = set()
-
-    last = None
-    ids: list[int] = []
-    obj = iid = when = source = None
-    typed = False
-
-    def flush() -> None:
-        if last is None or not typed:
-            return
-        if last in done:
-            raise DataFormatError("the store did not return an observation's triples together; "
-                                  "use KnowledgeBase.dataset() for this store")
-        done.add(last)
-        nodes.append(last)
-        rows.append(np.unique(np.asarray(ids, dtype=np.int64)))
-        objects.append(obj if obj is not None else last)
-        instances.append(iid)
-        times.append(when or "")
-        sources.add(source)
-
-    for q in quads:
-        s = q.subject.value
-        if s != last:
-            flush()
-            last, ids, obj, iid, when, source, typed = s, [], None, None, None, None, False
-        p = q.predicate.value
-        if p in roles:
-            gid = iri_to_id.get(q.object.value)
+    for run in observation_runs(facts):
+        ids = []
+        for p, v in run.values:
+            gid = iri_to_id.get(v)
             if gid is None:
-                raise DataFormatError(f"observation <{s}> has {q.object} for {p}: not a value of the KB's schema")
+                raise DataFormatError(f"observation <{run.node}> has <{v}> for {p}: not a value of the KB's schema")
             ids.append(gid)
-        elif p == of_object:
-            v = q.object.value
-            obj = v[obj_prefix:] if v.startswith(ns.OBJECT_PREFIX) else v
-        elif p == instance:
-            iid = q.object.value
-        elif p == at:
-            when = q.object.value
-        elif p == generated_by:
-            v = q.object.value
-            source = v[run_prefix:] if v.startswith(ns.RUN_PREFIX) else v
-        elif p == rdf_type and q.object.value == ns.OBSERVATION:
-            typed = True
-    flush()
+        nodes.append(run.node)
+        rows.append(np.unique(np.asarray(ids, dtype=np.int64)))
+        objects.append(run.obj if run.obj is not None else run.node)
+        instances.append(run.instance)
+        times.append(run.when or "")
+        sources.add(run.source)
     order = sorted(range(len(nodes)), key=lambda i: (time_key(times[i]), natural_key(instances[i]), nodes[i]))
     return Dataset(facts.schema, [rows[i] for i in order], np.array([objects[i] for i in order], dtype=object),
                    np.array([instances[i] if instances[i] is not None else nodes[i] for i in order], dtype=object),

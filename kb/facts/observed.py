@@ -1,10 +1,11 @@
-"""The observations object memory works from, as arrays: read from the store in one SPARQL scan,
-kept in the KB folder with the data version, and extended in place by new observations.
+"""The observations object memory works from, as arrays: read from the store in one pass, kept in
+the KB folder with the data version, and extended in place by new observations.
 
 Why: object memory needs every observation's object, time and value ids, and nothing else. Reading
-them as Python observation objects costs about a millisecond each, in every new process; one
-grouped SPARQL ``SELECT`` (one row per observation, its value IRIs joined in one string) lets the
-store's engine do the walk. The arrays are then written to ``DIR/memory/observations.safetensors``
+them as Python observation objects costs about a millisecond each, in every new process. The pass
+is the grouped walk that reads training data (:func:`linkkb.facts.dataset.observation_runs`) where
+the store streams quads grouped by subject, else one grouped SPARQL ``SELECT`` (one row per
+observation, its value IRIs joined in one string) that lets the store's engine do the walk. The arrays are then written to ``DIR/memory/observations.safetensors``
 with the ``data_version`` they match (in the file's metadata), so the next process reads them in
 milliseconds; ``kb.observe`` and ``kb.import_file`` append what they wrote instead of having them
 read again. (Object memory, :mod:`linkkb.memory`, is the reader; the arrays are facts, so imports,
@@ -166,32 +167,49 @@ def rows_of(facts: Any, observations: Sequence[Observation], nodes: Sequence[str
 
 
 def scan(facts: Any) -> Observed:
-    """Every observation of the KB's store, in one grouped SPARQL scan (see the module docstring)."""
-    g, val = ns.OBSERVED_GRAPH, ns.VAL
-    rows = facts.store.query(
-        f"SELECT ?obj ?t (GROUP_CONCAT(STR(?v); separator=' ') AS ?vs) WHERE {{ GRAPH <{g}> {{ "
-        f"?s a <{ns.OBSERVATION}> ; <{ns.OF_OBJECT}> ?obj ; ?p ?v FILTER(STRSTARTS(STR(?v), '{val}')) "
-        f"OPTIONAL {{ ?s <{ns.PROV_GENERATED_AT}> ?t }} }} }} GROUP BY ?s ?obj ?t")
+    """Every observation of the KB's store: walked in the store's own subject order where it streams
+    grouped quads (the walk that reads training data, about twice as fast), else in one grouped
+    SPARQL scan (see the module docstring)."""
     iri_to_id = facts.encoder.iri_to_id
-    prefix = len(ns.OBJECT_PREFIX)
     index: dict[str, int] = {}
     names: list[str] = []
     obj, times, lengths, flat = [], [], [], []
-    for r in rows:
-        o = str(r["obj"])
-        o = _unquote(o[prefix:]) if o.startswith(ns.OBJECT_PREFIX) else o
+    for o, when, values in (walked_rows if facts.store.capabilities.grouped_quads else selected_rows)(facts):
         k = index.get(o)
         if k is None:
             k = index[o] = len(names)
             names.append(o)
-        vals = [iri_to_id[v] for v in str(r["vs"]).split(" ") if v in iri_to_id]
+        vals = [iri_to_id[v] for v in values if v in iri_to_id]
         obj.append(k)
-        times.append(readable_time(None if r.get("t") is None else str(r["t"])))
+        times.append(readable_time(when))
         lengths.append(len(vals))
         flat.extend(vals)
     indptr = np.concatenate([[0], np.cumsum(np.array(lengths, dtype=np.int64))]).astype(np.int64)
     return Observed(names, np.array(obj, dtype=np.int64), np.array(times, dtype=np.float64), indptr,
                     np.array(flat, dtype=np.int64), index)
+
+
+def walked_rows(facts: Any) -> Iterator[tuple[str, "str | None", list[str]]]:
+    """(object id, stored time, value IRIs) per observation, from the grouped walk."""
+    from linkkb.facts.dataset import observation_runs
+
+    for run in observation_runs(facts):
+        if run.obj is not None:                # as the SPARQL scan: an observation needs its object
+            yield _unquote(run.obj), run.when, [v for _, v in run.values]
+
+
+def selected_rows(facts: Any) -> Iterator[tuple[str, "str | None", list[str]]]:
+    """(object id, stored time, value IRIs) per observation, from one grouped SPARQL SELECT."""
+    g, val = ns.OBSERVED_GRAPH, ns.VAL
+    rows = facts.store.query(
+        f"SELECT ?obj ?t (GROUP_CONCAT(STR(?v); separator=' ') AS ?vs) WHERE {{ GRAPH <{g}> {{ "
+        f"?s a <{ns.OBSERVATION}> ; <{ns.OF_OBJECT}> ?obj ; ?p ?v FILTER(STRSTARTS(STR(?v), '{val}')) "
+        f"OPTIONAL {{ ?s <{ns.PROV_GENERATED_AT}> ?t }} }} }} GROUP BY ?s ?obj ?t")
+    prefix = len(ns.OBJECT_PREFIX)
+    for r in rows:
+        o = str(r["obj"])
+        yield (_unquote(o[prefix:]) if o.startswith(ns.OBJECT_PREFIX) else o,
+               None if r.get("t") is None else str(r["t"]), str(r["vs"]).split(" "))
 
 
 def _unquote(text: str) -> str:
