@@ -31,6 +31,8 @@ weights rest on every object instead of a held-out 15% (a small KB validates on 
 and no object is kept out of training. The validation table is over the pooled out-of-fold
 answers; each chosen member answers as the mean of its K fold models. The first fold's budget
 decides which candidates run; the budget holds per fold, so K folds take about K times as long.
+The default, ``folds=0``, takes 3 folds on a small KB (fewer than ``SMALL_KB`` training and
+validation objects), where training is cheap and one split's choice is noisiest, and one split above.
 
 The stored model is the chosen members and their per-role weights: each member's arrays under
 ``m<i>.`` in one ``weights.safetensors``, their names and configs, the choice and the validation
@@ -58,6 +60,12 @@ WITH_EXPERTS = ("link-ar", "link-ae")         # whose defaults mix lca + logreg 
 #: budget before it starts (a network overruns its own ``budget_s`` by up to one validation period);
 #: from the side-by-side training times that benchmarks/auto_select.py records (docs/worlds.md)
 COST = {"link-ar": 1.0, "link-ae": 0.8, "link-ae-paper": 2.5}
+#: ``folds=0``: a KB whose training and validation data hold fewer objects than this is small, and is
+#: cross-validated in this many folds by object (on DEV worlds of both constructions 3 folds raised
+#: the test MRR and lowered the NLL most where validation had a dozen objects; they cost 3-4x the
+#: time, which on a KB this small is minutes: ``experiments/auto-folds-dev.txt``)
+SMALL_KB = 80
+SMALL_FOLDS = 3
 
 
 class Auto(Reasoner):
@@ -81,8 +89,9 @@ class Auto(Reasoner):
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not np.isfinite(v) or v < 0:
                 raise ModelError(f"auto: {key} must be a number >= 0, not {v!r}")
         k = self.config["folds"]
-        if not isinstance(k, int) or isinstance(k, bool) or not 1 <= k <= 10:
-            raise ModelError(f"auto: folds must be a whole number from 1 to 10, not {k!r}")
+        if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k <= 10:
+            raise ModelError(f"auto: folds must be a whole number from 0 (3 on a small KB, else 1) to 10, "
+                             f"not {k!r}")
         self.members: list[Reasoner] = []
         self.weights = np.zeros((schema.n_roles, 0))
         self.rows: dict[str, tuple[list[Reasoner], np.ndarray]] = {}
@@ -92,7 +101,7 @@ class Auto(Reasoner):
         t0 = time.perf_counter()
         if valid is None or len(valid) == 0:
             train, valid = split_off_valid(train, seed)
-        folds = object_folds(train, valid, int(self.config["folds"]), seed)
+        folds = object_folds(train, valid, fold_count(int(self.config["folds"]), train, valid), seed)
         fitted: list[dict[str, Reasoner]] = []
         parts: list[tuple[QueryBatch, np.ndarray, np.ndarray, dict[str, np.ndarray]]] = []
         seconds: dict[str, float] = {}
@@ -246,6 +255,15 @@ class Auto(Reasoner):
             m.load_state({k[len(pre):]: v for k, v in tensors.items() if k.startswith(pre)})
             members.append(m)
         self.members, self.weights = members, w
+
+
+def fold_count(folds: int, train: Dataset, valid: Dataset) -> int:
+    """``folds`` as given, or for 0: ``SMALL_FOLDS`` where the training and validation data hold fewer
+    than ``SMALL_KB`` objects (a validation split of a dozen objects), else one split."""
+    if folds:
+        return folds
+    n = len(set(train.object_ids.tolist()) | set(valid.object_ids.tolist()))
+    return SMALL_FOLDS if 2 * SMALL_FOLDS <= n < SMALL_KB else 1
 
 
 def object_folds(train: Dataset, valid: Dataset, folds: int, seed: int) -> list[tuple[Dataset, Dataset]]:

@@ -157,7 +157,8 @@ class AutoConfig:
     budget: float = 3.0             # a multiple of link-ar's training time (per fold); 0: no limit
     budget_s: float = 0.0           # an absolute cap in seconds (per fold); 0: none
     tolerance: float = 0.002        # the blend wins within this validation MRR of the best, if its NLL is lower
-    folds: int = 1                  # > 1: every training and validation object validates once, K fits each
+    # K > 1: every training and validation object validates once, K fits each; 0: 3 on a small KB
+    folds: int = 0
     threads: int = 1
     overrides: dict = field(default_factory=dict)   # candidate -> config keys of its own
     members: list | None = None     # written by fit: the chosen members' names and configs

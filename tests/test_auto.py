@@ -92,7 +92,7 @@ def test_tampered_weights_are_refused(world, tmp_path):
 
 @pytest.mark.parametrize("config, message", [({"candidates": "link-ae,glass"}, "candidates"),
                                               ({"budget": -1}, "budget"), ({"overrides": {"cup": {}}}, "overrides"),
-                                              ({"folds": 0}, "folds"), ({"folds": 2.5}, "folds")])
+                                              ({"folds": -1}, "folds"), ({"folds": 2.5}, "folds")])
 def test_bad_config_is_one_clear_error(world, config, message):
     with pytest.raises(ModelError, match=message):
         Auto(world.schema, **config)
@@ -111,3 +111,14 @@ def test_plain_train_keeps_auto_and_plain_ask_uses_it(world, tmp_path, capsys):
     assert main(["ask", "class=cup", "--target", "room", "--kb", kb, "--json"]) == 0
     out = capsys.readouterr()
     assert "auto" in out.out + out.err and "training" not in out.err
+
+
+def test_the_default_folds_cross_validate_a_small_kb_only():
+    from linkkb.reasoners.auto import SMALL_FOLDS, SMALL_KB, fold_count
+
+    small = generate_products(3, n_products=SMALL_KB // 2, instances_per_product=2).dataset()
+    big = generate_products(3, n_products=SMALL_KB + 10, instances_per_product=2).dataset()
+    for data, want in ((small, SMALL_FOLDS), (big, 1)):
+        train, valid, _ = data.split(0, (0.8, 0.2, 0.0))
+        assert fold_count(0, train, valid) == want
+        assert fold_count(2, train, valid) == 2            # a number given is kept
