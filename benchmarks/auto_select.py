@@ -40,7 +40,7 @@ def score(probs: np.ndarray, batch: Any, true: np.ndarray, schema: Any, filt: np
     return {"mrr": float(np.mean(1.0 / ranks)), "nll": float(-np.log(np.maximum(p, 1e-12)).mean())}
 
 
-def run_world(world: Any, seed: int, threads: int, budget: float) -> dict[str, Any]:
+def run_world(world: Any, seed: int, threads: int, budget: float, folds: int | None = None) -> dict[str, Any]:
     """Every row's test metrics (and bayes) for one world and split seed."""
     import torch
 
@@ -54,9 +54,10 @@ def run_world(world: Any, seed: int, threads: int, budget: float) -> dict[str, A
     batch, true, _ = missing_one(te)
     filt = filtered_mask_fast(batch, true, candidate_mask(world.schema, batch), [tr, va, te])
     t0 = time.perf_counter()
-    auto = Auto(world.schema, threads=threads, budget=budget).fit(tr, va, seed=seed)
+    auto = Auto(world.schema, threads=threads, budget=budget, **({} if folds is None else {"folds": folds})
+                ).fit(tr, va, seed=seed)
     out: dict[str, Any] = {"auto_s": time.perf_counter() - t0, "choice": auto.fit_info["choice"],
-                           "validation": auto.fit_info["validation"], "fit_seconds": auto.fit_info["fit_seconds"],
+                           "folds": auto.fit_info["folds"], "validation": auto.fit_info["validation"], "fit_seconds": auto.fit_info["fit_seconds"],
                            "skipped": auto.fit_info["skipped"], "observations": len(world.observations),
                            "objects": world.shape.n_objects}
     answers: dict[str, np.ndarray] = {}
@@ -161,6 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="split and training seed")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--budget", type=float, default=3.0, help="auto's budget, a multiple of link-ar's time")
+    ap.add_argument("--folds", type=int, default=None, help="auto's folds by object (default: auto's own rule)")
     ap.add_argument("--household", action="store_true", help="only the training times on the household world")
     ap.add_argument("--merge", nargs="+", default=None, metavar="JSON", help="print the tables of earlier runs")
     ap.add_argument("--json", default=None)
@@ -176,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
 
     load = os.getloadavg()[0]
     head = {"generator": args.generator, "family": args.family, "seed": args.seed, "threads": args.threads,
-            "budget": args.budget, "load_at_start": load, "cpus": os.cpu_count(),
+            "budget": args.budget, "folds": args.folds, "load_at_start": load, "cpus": os.cpu_count(),
             "command": " ".join(["auto_select.py"] + (argv if argv is not None else sys.argv[1:]))}
     if args.household:
         res = {**head, "household": household_times(args.seed, args.threads)}
@@ -188,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         res = {**head, "worlds": {}}
         for s in seeds:
             world = make_world(args.generator, s, False)
-            r = run_world(world, args.seed, args.threads, args.budget)
+            r = run_world(world, args.seed, args.threads, args.budget, args.folds)
             res["worlds"][world.name] = r
             print(f"{world.name}: choice {r['choice']}, auto {r['auto_s']:.0f} s; MRR/bayes "
                   + ", ".join(f"{k} {r[k]['mrr'] / r['bayes']['mrr']:.3f}" for k in ROWS if k in r), flush=True)
