@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import statistics
 from pathlib import Path
 
 from report_common import markdown, section
@@ -61,3 +62,40 @@ def auto_household_time(results: Path) -> str:
     return markdown(["link-ar train s", "auto train s", "auto / link-ar", "auto chose", "load at start"],
                     [[f"{h['link-ar']:.0f}", f"{h['auto']:.0f}", f"{h['ratio']:.2f}", h["auto_choice"],
                       f"{d['load_at_start']:.1f}"]])
+
+
+def _recipe_alone(results: Path, generator: str) -> tuple[dict[str, float], list[int]]:
+    """(world -> the paper recipe trained alone, MRR / bayes; its split seeds): the first family's from
+    the few-objects runs (seeds 0-2 averaged), the products' from ``recipe-products-test-s0.json``."""
+    name = "few-objects-test-seeds.json" if generator == "family" else "recipe-products-test-s0.json"
+    f = results / name
+    if not f.exists():
+        return {}, []
+    run = json.loads(f.read_text())
+    seeds = run["seed"] if isinstance(run["seed"], list) else [run["seed"]]
+    return ({w: r["link-ae-paper"]["mrr"] / r["bayes"]["mrr"] for w, r in run["worlds"].items()
+             if w != "household" and r.get("link-ae-paper", {}).get("status") == "ok"}, seeds)
+
+
+@section("auto-vs-recipe")
+def auto_vs_recipe(results: Path) -> str:
+    """Per construction: on how many TEST worlds auto is at or above the paper recipe trained alone
+    (both the mean over the recipe's split seeds), the median difference and where the recipe leads."""
+    rows = []
+    for gen in ("family", "products"):
+        recipe, seeds = _recipe_alone(results, gen)
+        runs = [json.loads(f.read_text()) for f in sorted(results.glob(f"auto-{gen}-test-s*.json"))]
+        auto: dict[str, list[float]] = {}
+        for run in runs:
+            if run["seed"] in seeds:
+                for w, r in run["worlds"].items():
+                    auto.setdefault(w, []).append(r["auto"]["mrr"] / r["bayes"]["mrr"])
+        both = sorted(set(auto) & set(recipe), key=lambda w: int(w.split("-")[1]))
+        if not both:
+            continue
+        diff = {w: statistics.fmean(auto[w]) - recipe[w] for w in both}
+        behind = [f"{w} ({d:+.3f})" for w, d in diff.items() if d < 0]
+        rows.append([gen, f"{len(both)}", ",".join(map(str, seeds)), f"{sum(d >= 0 for d in diff.values())} of {len(both)}",
+                     f"{statistics.median(diff.values()):+.3f}", ", ".join(behind) or "none"])
+    return markdown(["family", "TEST worlds", "split seeds (both)", "auto >= recipe", "median auto - recipe",
+                     "worlds where the recipe leads"], rows)
