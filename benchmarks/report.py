@@ -151,7 +151,11 @@ def reasoners_table(results: Path) -> str:
     ar2 = speed_row(results / "reasoners-speed-2threads.txt", "link-ar")
     trained = {n: secs(household(results, n, "missing-one: MRR")["train s"])
                for n in ("lca", "tucker", "tucker-plus", "cooccur")}
-    rows = [["`link-ae`", "LINK-AE: a transformer over the known role:value set, 1-N scoring; mixes in the "
+    auto = json.loads((results / "auto-household-time.json").read_text())["household"]
+    rows = [["`auto`", "the default of a plain `train`: picks among link-ar, link-ae, the paper recipe "
+             "`link-ae-paper`, logreg, lca and their per-role blend on the KB's own objects (3 folds by object "
+             "on a small KB)", f"{auto['ratio']:.1f}x link-ar's time, side by side (`auto-household-time.json`)"],
+            ["`link-ae`", "LINK-AE: a transformer over the known role:value set, 1-N scoring; mixes in the "
              "`lca` and `logreg` experts where validation says they help", f"{ae['train s']} s (1 thread)"],
             ["`link-ar`", "LINK-AR: autoregressive two-stream transformer (chain-rule joints); the same experts",
              f"{ar['train s']} s (1 thread), {ar2['train s']} s (2)"],

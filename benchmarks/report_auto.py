@@ -81,6 +81,11 @@ def _recipe_alone(results: Path, generator: str) -> tuple[dict[str, float], list
 def auto_vs_recipe(results: Path) -> str:
     """Per construction: on how many TEST worlds auto is at or above the paper recipe trained alone
     (both the mean over the recipe's split seeds), the median difference and where the recipe leads."""
+    return markdown(["family", "TEST worlds", "split seeds (both)", "auto >= recipe", "median auto - recipe",
+                     "worlds where the recipe leads"], _recipe_rows(results))
+
+
+def _recipe_rows(results: Path) -> list[list[str]]:
     rows = []
     for gen in ("family", "products"):
         recipe, seeds = _recipe_alone(results, gen)
@@ -97,5 +102,22 @@ def auto_vs_recipe(results: Path) -> str:
         behind = [f"{w} ({d:+.3f})" for w, d in diff.items() if d < 0]
         rows.append([gen, f"{len(both)}", ",".join(map(str, seeds)), f"{sum(d >= 0 for d in diff.values())} of {len(both)}",
                      f"{statistics.median(diff.values()):+.3f}", ", ".join(behind) or "none"])
-    return markdown(["family", "TEST worlds", "split seeds (both)", "auto >= recipe", "median auto - recipe",
-                     "worlds where the recipe leads"], rows)
+    return rows
+
+
+@section("auto-readme")
+def auto_readme(results: Path) -> str:
+    """The README's view of ``auto`` on TEST: per construction the medians of the rows a user would
+    compare it with, and how often it is at or above the paper recipe trained alone."""
+    from auto_select import medians
+
+    files = [str(f) for gen in ("family", "products") for f in sorted(results.glob(f"auto-{gen}-test-s*.json"))]
+    recipe = {row[0]: row for row in _recipe_rows(results)}
+    rows = []
+    for gen, m in medians(files).items():
+        r = m["rows"]
+        rows.append([gen, f"{len(m['worlds'])} x {len(m['seeds'])}"]
+                    + [f"{r[n]['mrr']:.3f} ({r[n]['nll']:.2f})" for n in ("logreg", "link-ar", "link-ae", "blend", "auto")]
+                    + [recipe[gen][3] if gen in recipe else "-"])
+    return markdown(["worlds", "TEST worlds x split seeds"] + [f"{n} MRR/bayes (NLL/bayes)" for n in
+                     ("logreg", "link-ar", "link-ae", "blend", "auto")] + ["auto >= paper recipe alone"], rows)
