@@ -24,11 +24,11 @@ def auto_test(results: Path) -> str:
                       key=lambda x: (int(x[0].split("-")[1]), x[1]["seed"]))
         for w, run, r in done:
             b = r["bayes"]
-            rows.append([w, f"{run['seed']}", r["choice"]]
+            rows.append([w, f"{run['seed']}", f"{r.get('folds', 1)}", r["choice"]]
                         + [f"{r[n]['mrr'] / b['mrr']:.3f}" if n in r else "skipped" for n in ROWS]
                         + [f"{r[n]['nll'] / b['nll']:.2f}" if n in r else "-" for n in ("link-ar", "blend", "auto")]
                         + [f"{r['auto_s']:.0f}"])
-    return markdown(["world", "seed", "auto chose"] + [f"{n} MRR/bayes" for n in ROWS]
+    return markdown(["world", "seed", "folds", "auto chose"] + [f"{n} MRR/bayes" for n in ROWS]
                     + ["link-ar NLL/bayes", "blend NLL/bayes", "auto NLL/bayes", "auto train s"], rows)
 
 
@@ -121,3 +121,42 @@ def auto_readme(results: Path) -> str:
                     + [recipe[gen][3] if gen in recipe else "-"])
     return markdown(["worlds", "TEST worlds x split seeds"] + [f"{n} MRR/bayes (NLL/bayes)" for n in
                      ("logreg", "link-ar", "link-ae", "blend", "auto")] + ["auto >= paper recipe alone"], rows)
+
+
+@section("auto-folds-test")
+def auto_folds_test(results: Path) -> str:
+    """On the TEST worlds small enough for the default to cross-validate: auto with 3 folds (the records
+    in ``docs/results``) against one split (the earlier records, kept in ``docs/results/auto-one-split``),
+    matched by world and split seed; each world the mean over its seeds."""
+    rows = []
+    for gen in ("family", "products"):
+        old, new = {}, {}
+        for store, folder in ((old, results / "auto-one-split"), (new, results)):
+            for f in sorted(folder.glob(f"auto-{gen}-test-s*.json")):
+                run = json.loads(f.read_text())
+                for w, r in run["worlds"].items():
+                    store[(w, run["seed"])] = r
+        pairs = [k for k in new if k in old and new[k].get("folds", 1) > 1]
+        if not pairs:
+            continue
+        worlds = sorted({w for w, _ in pairs}, key=lambda w: int(w.split("-")[1]))
+
+        def mean(store: dict, w: str, key: str) -> float:
+            return statistics.fmean(store[k]["auto"][key] / store[k]["bayes"][key] for k in pairs if k[0] == w)
+
+        d_mrr = [mean(new, w, "mrr") - mean(old, w, "mrr") for w in worlds]
+        d_nll = [mean(new, w, "nll") / mean(old, w, "nll") - 1 for w in worlds]
+        secs = statistics.median(new[k]["auto_s"] / old[k]["auto_s"] for k in pairs)
+        rows.append([gen, f"{len(worlds)}", ",".join(map(str, sorted({s for _, s in pairs}))),
+                     f"{statistics.median(mean(old, w, 'mrr') for w in worlds):.3f}",
+                     f"{statistics.median(mean(new, w, 'mrr') for w in worlds):.3f}",
+                     f"{statistics.median(d_mrr):+.3f} ({min(d_mrr):+.3f} to {max(d_mrr):+.3f})",
+                     f"{sum(d >= 0 for d in d_mrr)} of {len(worlds)}",
+                     f"{statistics.median(mean(old, w, 'nll') for w in worlds):.3f}",
+                     f"{statistics.median(mean(new, w, 'nll') for w in worlds):.3f}",
+                     f"{sum(d < 0 for d in d_nll)} of {len(worlds)}", f"{secs:.1f}x"])
+    if not rows:
+        return "(not measured)\n"
+    return markdown(["family", "worlds", "split seeds", "one split MRR/bayes", "3 folds MRR/bayes",
+                     "folds - one split, median (range)", "folds >= one split", "one split NLL/bayes",
+                     "3 folds NLL/bayes", "NLL lower with folds", "training time, folds / one split (median)"], rows)
