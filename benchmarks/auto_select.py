@@ -92,18 +92,42 @@ def household_times(seed: int, threads: int) -> dict[str, float]:
     return out
 
 
-def medians(files: list[str]) -> dict[str, dict[str, Any]]:
+CANDIDATE_ROWS = ROWS[:5]
+
+
+def alone_rows(files: list[str]) -> dict[tuple[str, str, int], dict[str, Any]]:
+    """(generator, world, seed) -> the candidate rows of a one-split record. Where auto took folds, its
+    candidate rows are fold-averaged candidates; a candidate trained alone, as a user trains it, is
+    the one-split run's row, so the tables take those rows from these records."""
+    out = {}
+    for f in files:
+        run = json.loads(Path(f).read_text())
+        for w, res in run["worlds"].items():
+            out[(run["generator"], w, run["seed"])] = {k: res[k] for k in CANDIDATE_ROWS if k in res}
+    return out
+
+
+def with_alone(gen: str, w: str, seed: int, res: dict[str, Any], alone: dict) -> dict[str, Any]:
+    """``res`` with its candidate rows from the one-split record of the same world and seed, if any."""
+    if res.get("folds", 1) > 1 and (gen, w, seed) in alone:
+        return {**{k: v for k, v in res.items() if k not in CANDIDATE_ROWS}, **alone[(gen, w, seed)]}
+    return res
+
+
+def medians(files: list[str], alone_files: list[str] = ()) -> dict[str, dict[str, Any]]:
     """Per construction: the worlds and seeds run, and per row the median over worlds (each world the
     mean over its seeds) of MRR/bayes and NLL/bayes, the lowest MRR/bayes and how many worlds it ran
-    on; auto against the best single row, logreg and the paper recipe; auto's choices."""
+    on; auto against the best single row, logreg and the paper recipe; auto's choices. A run where
+    auto took folds takes its candidate rows from ``alone_files`` (:func:`alone_rows`)."""
     runs = [json.loads(Path(f).read_text()) for f in files]
+    alone = alone_rows(list(alone_files))
     out: dict[str, dict[str, Any]] = {}
     for gen in sorted({r["generator"] for r in runs}):
         per_world: dict[str, list[dict]] = {}
         for r in runs:
             if r["generator"] == gen:
                 for w, res in r["worlds"].items():
-                    per_world.setdefault(w, []).append(res)
+                    per_world.setdefault(w, []).append(with_alone(gen, w, r["seed"], res, alone))
 
         def mean(w: str, row: str, key: str) -> float:
             vals = [res[row][key] / res["bayes"][key] for res in per_world[w] if row in res]
@@ -120,7 +144,7 @@ def medians(files: list[str]) -> dict[str, dict[str, Any]]:
             nll = [mean(w, row, "nll") for w in worlds]
             rows[row] = {"mrr": med(mrr), "min": min((x for x in mrr if x == x), default=float("nan")),
                          "nll": med(nll), "worlds": sum(x == x for x in mrr)}
-        single = {row: rows[row]["mrr"] for row in ROWS[:5]}
+        single = {row: rows[row]["mrr"] for row in CANDIDATE_ROWS}
         best = max(single, key=lambda k: single[k] if single[k] == single[k] else -1.0)
         auto = [mean(w, "auto", "mrr") for w in worlds]
         paper = [mean(w, "link-ae-paper", "mrr") for w in worlds]
@@ -137,12 +161,12 @@ def medians(files: list[str]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def summary(files: list[str]) -> str:
+def summary(files: list[str], alone_files: list[str] = ()) -> str:
     """:func:`medians` as text tables, one per construction."""
     from linkkb.ontology.text import table
 
     parts = []
-    for gen, m in medians(files).items():
+    for gen, m in medians(files, alone_files).items():
         rows = [[row, f"{r['mrr']:.3f}", f"{r['min']:.3f}", f"{r['nll']:.3f}", r["worlds"]] for row, r in m["rows"].items()]
         head = (f"{gen}: {len(m['worlds'])} TEST worlds ({', '.join(m['worlds'])}), split seeds {m['seeds']} "
                 f"({m['runs']} runs); missing-one, filtered, realistic rank; each world the mean over its seeds")
@@ -165,11 +189,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--folds", type=int, default=None, help="auto's folds by object (default: auto's own rule)")
     ap.add_argument("--household", action="store_true", help="only the training times on the household world")
     ap.add_argument("--merge", nargs="+", default=None, metavar="JSON", help="print the tables of earlier runs")
+    ap.add_argument("--alone", nargs="*", default=[], metavar="JSON",
+                    help="with --merge: one-split runs whose candidate rows replace those of runs that took folds")
     ap.add_argument("--json", default=None)
     ap.add_argument("--out", default=None, help="also write the printed tables to this file")
     args = ap.parse_args(argv)
     if args.merge:
-        text = summary(args.merge)
+        text = summary(args.merge, args.alone)
         print(text)
         if args.out:
             Path(args.out).write_text(text + "\n")

@@ -15,12 +15,21 @@ def _runs(results: Path, generator: str) -> list[dict]:
     return [json.loads(f.read_text()) for f in sorted(results.glob(f"auto-{generator}-test-s*.json"))]
 
 
+def _alone_files(results: Path) -> list[str]:
+    """The one-split records of the worlds auto now cross-validates (``auto_select.alone_rows``)."""
+    return [str(f) for f in sorted((results / "auto-one-split").glob("auto-*-test-s*.json"))]
+
+
 @section("auto-test")
 def auto_test(results: Path) -> str:
     """Per world of each construction: MRR / bayes and NLL / bayes of every row, and auto's choice."""
+    from auto_select import alone_rows, with_alone
+
+    alone = alone_rows(_alone_files(results))
     rows = []
     for gen in ("family", "products"):
-        done = sorted(((w, run, r) for run in _runs(results, gen) for w, r in run.get("worlds", {}).items()),
+        done = sorted(((w, run, with_alone(gen, w, run["seed"], r, alone)) for run in _runs(results, gen)
+                       for w, r in run.get("worlds", {}).items()),
                       key=lambda x: (int(x[0].split("-")[1]), x[1]["seed"]))
         for w, run, r in done:
             b = r["bayes"]
@@ -40,7 +49,7 @@ def auto_test_medians(results: Path) -> str:
 
     files = [str(f) for gen in ("family", "products") for f in sorted(results.glob(f"auto-{gen}-test-s*.json"))]
     rows = []
-    for gen, m in medians(files).items():
+    for gen, m in medians(files, _alone_files(results)).items():
         r = m["rows"]
         rows.append([gen, f"{len(m['worlds'])}", ",".join(map(str, m["seeds"]))]
                     + [f"{r[n]['mrr']:.3f}" for n in ROWS] + [f"{r['auto']['nll']:.2f}", f"{r['blend']['nll']:.2f}",
@@ -48,7 +57,7 @@ def auto_test_medians(results: Path) -> str:
                        f"{-m['auto_below_logreg_worst']:+.3f}", f"{m['auto_ge_paper']} of {m['paper_worlds']}"])
     return markdown(["family", "TEST worlds", "seeds"] + [f"{n} MRR/bayes" for n in ROWS]
                     + ["auto NLL/bayes", "blend NLL/bayes", "auto - best single", "auto - logreg",
-                       "auto - logreg, worst world", "auto >= paper recipe"], rows)
+                       "auto - logreg, worst world", "auto >= the recipe where auto trained it"], rows)
 
 
 @section("auto-household-time")
@@ -114,7 +123,7 @@ def auto_readme(results: Path) -> str:
     files = [str(f) for gen in ("family", "products") for f in sorted(results.glob(f"auto-{gen}-test-s*.json"))]
     recipe = {row[0]: row for row in _recipe_rows(results)}
     rows = []
-    for gen, m in medians(files).items():
+    for gen, m in medians(files, _alone_files(results)).items():
         r = m["rows"]
         rows.append([gen, f"{len(m['worlds'])} x {len(m['seeds'])}"]
                     + [f"{r[n]['mrr']:.3f} ({r[n]['nll']:.2f})" for n in ("logreg", "link-ar", "link-ae", "blend", "auto")]
@@ -146,7 +155,6 @@ def auto_folds_test(results: Path) -> str:
 
         d_mrr = [mean(new, w, "mrr") - mean(old, w, "mrr") for w in worlds]
         d_nll = [mean(new, w, "nll") / mean(old, w, "nll") - 1 for w in worlds]
-        secs = statistics.median(new[k]["auto_s"] / old[k]["auto_s"] for k in pairs)
         rows.append([gen, f"{len(worlds)}", ",".join(map(str, sorted({s for _, s in pairs}))),
                      f"{statistics.median(mean(old, w, 'mrr') for w in worlds):.3f}",
                      f"{statistics.median(mean(new, w, 'mrr') for w in worlds):.3f}",
@@ -154,9 +162,9 @@ def auto_folds_test(results: Path) -> str:
                      f"{sum(d >= 0 for d in d_mrr)} of {len(worlds)}",
                      f"{statistics.median(mean(old, w, 'nll') for w in worlds):.3f}",
                      f"{statistics.median(mean(new, w, 'nll') for w in worlds):.3f}",
-                     f"{sum(d < 0 for d in d_nll)} of {len(worlds)}", f"{secs:.1f}x"])
+                     f"{sum(d < 0 for d in d_nll)} of {len(worlds)}"])
     if not rows:
         return "(not measured)\n"
     return markdown(["family", "worlds", "split seeds", "one split MRR/bayes", "3 folds MRR/bayes",
                      "folds - one split, median (range)", "folds >= one split", "one split NLL/bayes",
-                     "3 folds NLL/bayes", "NLL lower with folds", "training time, folds / one split (median)"], rows)
+                     "3 folds NLL/bayes", "NLL lower with folds"], rows)
