@@ -107,7 +107,7 @@ class Auto(Reasoner):
         seconds: dict[str, float] = {}
         skipped: dict[str, str] = {}
         names: list[str] | None = None                   # the first fold's candidates, then every fold's
-        for k, (tr, va) in enumerate(folds):
+        for tr, va in folds:
             batch, true, objects = validation_queries(va)
             f, answers, secs, skip = self._fit_candidates(tr, va, batch, seed, progress, time.perf_counter(), names)
             names = list(f)
@@ -126,7 +126,7 @@ class Auto(Reasoner):
                      for n, (ms, w) in mixes.items()}
         members, weights = self.rows[choice]
         keep = weights.max(0) > 1e-3
-        self.members = [m for m, k in zip(members, keep) if k]
+        self.members = [m for m, kept in zip(members, keep) if kept]
         w = weights[:, keep]
         self.weights = w / w.sum(1, keepdims=True)
         self.config["members"] = [{"name": m.name, "config": m.config} for m in self.members]
