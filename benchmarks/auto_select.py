@@ -7,10 +7,13 @@ split: missing-one, filtered setting, realistic rank; MRR and NLL as ratios to t
 (``bayes``). ``auto`` itself is the row it chose. A candidate's row is that candidate as trained
 alone (the networks are trained without experts and mixed with the shared expert fits by the
 defaults' own rule), so the comparison costs one training per world instead of six.
+Where auto takes folds (a small world), its candidates are fold-averaged; ``--merge --alone``
+then takes each candidate's row from a one-split run of the same world and seed.
 
     .venv/bin/python benchmarks/auto_select.py --generator products --family test --worlds 100-104 \\
         --seed 0 --json docs/results/auto-products-test-s0.json
-    .venv/bin/python benchmarks/auto_select.py --merge docs/results/auto-*-test-s*.json   # the tables
+    .venv/bin/python benchmarks/auto_select.py --merge docs/results/auto-*-test-s*.json \\
+        --alone docs/results/auto-one-split/*.json   # the tables
     .venv/bin/python benchmarks/auto_select.py --household --seed 0   # training time: auto / link-ar
 
 DEV (seeds 0-9 of each construction) is for choosing; TEST (seeds 100-119) for quoting.
