@@ -61,9 +61,9 @@ WITH_EXPERTS = ("link-ar", "link-ae")         # whose defaults mix lca + logreg 
 #: from the side-by-side training times that benchmarks/auto_select.py records (docs/worlds.md)
 COST = {"link-ar": 1.0, "link-ae": 0.8, "link-ae-paper": 2.5}
 #: ``folds=0``: a KB whose training and validation data hold fewer objects than this is small, and is
-#: cross-validated in this many folds by object (on DEV worlds of both constructions 3 folds raised
-#: the test MRR and lowered the NLL most where validation had a dozen objects; they cost 3-4x the
-#: time, which on a KB this small is minutes: ``experiments/auto-folds-dev.txt``)
+#: cross-validated in this many folds by object (on DEV worlds of both constructions 3 folds lowered
+#: the test NLL on nearly every world and left the MRR about level; they cost about 3x the time,
+#: which on a KB this small is minutes: ``experiments/auto-folds-dev.txt``)
 SMALL_KB = 80
 SMALL_FOLDS = 3
 
