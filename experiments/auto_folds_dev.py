@@ -15,15 +15,14 @@ exact posterior ``bayes``): ``auto`` with folds 1 and 3, its choice and training
 
 from __future__ import annotations
 
-import argparse
-import json
 import statistics
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from dev_common import TestSplit, both_constructions_main  # noqa: E402
 
 FOLDS = (1, 3)
 
@@ -31,21 +30,16 @@ FOLDS = (1, 3)
 def run_world(world: Any, seed: int) -> dict[str, Any]:
     import torch
 
-    from auto_select import score
     from linkkb.reasoners.auto import Auto
-    from linkkb.reasoners.bayes import Bayes
-    from linkkb.reasoners.metrics import candidate_mask, filtered_mask_fast, missing_one
 
     torch.set_num_threads(1)
-    tr, va, te = world.split(seed)
-    batch, true, _ = missing_one(te)
-    filt = filtered_mask_fast(batch, true, candidate_mask(world.schema, batch), [tr, va, te])
-    out: dict[str, Any] = {"bayes": score(Bayes(world.schema).predict(batch), batch, true, world.schema, filt)}
+    split = TestSplit(world, seed)
+    out: dict[str, Any] = {"bayes": split.bayes}
     for k in FOLDS:
         t0 = time.perf_counter()
-        auto = Auto(world.schema, threads=1, folds=k).fit(tr, va, seed=seed)
-        out[f"folds-{k}"] = {**score(auto.predict(batch), batch, true, world.schema, filt),
-                             "choice": auto.fit_info["choice"], "train_s": round(time.perf_counter() - t0, 1)}
+        auto = Auto(world.schema, threads=1, folds=k).fit(split.train, split.valid, seed=seed)
+        out[f"folds-{k}"] = {**split.score(auto), "choice": auto.fit_info["choice"],
+                             "train_s": round(time.perf_counter() - t0, 1)}
     return out
 
 
@@ -68,32 +62,5 @@ def table(res: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    from linkkb.reasoners.evaluation import parse_seeds
-    from worlds import make_world
-
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--worlds", default="0-4")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--generators", default="family,products")
-    ap.add_argument("--out", default="experiments/auto-folds-dev")
-    a = ap.parse_args()
-    path = Path(a.out + ".json")
-    res = json.loads(path.read_text()) if path.exists() else {"seed": a.seed, "worlds": {}}
-    for gen in a.generators.split(","):
-        for s in parse_seeds(a.worlds):
-            world = make_world(gen, s, False)
-            if world.name in res["worlds"]:
-                continue
-            t0 = time.perf_counter()
-            res["worlds"][world.name] = {"generator": gen, **run_world(world, a.seed)}
-            path.write_text(json.dumps(res, indent=1))
-            print(f"{world.name}: {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
-    text = (f"last command: experiments/auto_folds_dev.py --generators {a.generators} --worlds {a.worlds} "
-            f"--seed {a.seed}\n" + table(res))
-    print(text)
-    Path(a.out + ".txt").write_text(text + "\n")
-
-
 if __name__ == "__main__":
-    main()
+    both_constructions_main("auto_folds_dev.py", run_world, table, "experiments/auto-folds-dev")

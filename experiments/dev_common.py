@@ -125,3 +125,59 @@ def dev_main(script: str, variants: list[Variant], worlds: str, out: str, seeds:
     text = f"last command: {command}" + (f"  (worlds redrawn with {shape})" if shape else "") + "\n" + table(res)
     print(text)
     Path(a.out + ".txt").write_text(text + "\n")
+
+
+class TestSplit:
+    """One world's split at ``seed`` with its filtered missing-one test queries, scored as
+    ``benchmarks/auto_select.py`` scores them (MRR, NLL); ``bayes`` is the exact posterior's score."""
+
+    def __init__(self, world: Any, seed: int) -> None:
+        sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+        from linkkb.reasoners.bayes import Bayes
+        from linkkb.reasoners.metrics import candidate_mask, filtered_mask_fast, missing_one
+
+        self.world = world
+        self.train, self.valid, test = world.split(seed)
+        self.batch, self.true, _ = missing_one(test)
+        self.filt = filtered_mask_fast(self.batch, self.true, candidate_mask(world.schema, self.batch),
+                                       [self.train, self.valid, test])
+        self.bayes = self.score(Bayes(world.schema))
+
+    def score(self, model: Any) -> dict[str, float]:
+        from auto_select import score
+
+        return score(model.predict(self.batch), self.batch, self.true, self.world.schema, self.filt)
+
+
+def both_constructions_main(script: str, run_world: Any, table: Any, out: str) -> None:
+    """The command line of a DEV question asked of both constructions of worlds: ``--worlds``,
+    ``--seed``, ``--generators``, ``--out``; ``run_world(world, seed)`` gives one world's results,
+    kept in ``out``.json after every world (a rerun adds only the worlds it lacks), and
+    ``table(results)`` is printed and written to ``out``.txt."""
+    import argparse
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    from linkkb.reasoners.evaluation import parse_seeds
+    from worlds import make_world
+
+    ap = argparse.ArgumentParser(description=f"experiments/{script}")
+    ap.add_argument("--worlds", default="0-4")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--generators", default="family,products")
+    ap.add_argument("--out", default=out)
+    a = ap.parse_args()
+    path = Path(a.out + ".json")
+    res = json.loads(path.read_text()) if path.exists() else {"seed": a.seed, "worlds": {}}
+    for gen in a.generators.split(","):
+        for s in parse_seeds(a.worlds):
+            world = make_world(gen, s, False)
+            if world.name in res["worlds"]:
+                continue
+            t0 = time.perf_counter()
+            res["worlds"][world.name] = {"generator": gen, **run_world(world, a.seed)}
+            path.write_text(json.dumps(res, indent=1))
+            print(f"{world.name}: {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+    text = (f"last command: experiments/{script} --generators {a.generators} --worlds {a.worlds} --seed {a.seed}\n"
+            + table(res))
+    print(text)
+    Path(a.out + ".txt").write_text(text + "\n")
