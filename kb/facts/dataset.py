@@ -51,17 +51,21 @@ def observation_runs(facts: "Facts") -> Iterator[Run]:
     of_object, instance, at, rdf_type = ns.OF_OBJECT, ns.INSTANCE_ID, ns.PROV_GENERATED_AT, ns.RDF_TYPE
     obj_prefix, run_prefix, generated_by = len(ns.OBJECT_PREFIX), len(ns.RUN_PREFIX), ns.PROV_GENERATED_BY
     done: set[str] = set()
+
+    def finished(run: Run) -> Run:
+        if run.node in done:
+            raise DataFormatError("the store did not return an observation's triples together; "
+                                  "use KnowledgeBase.dataset() for this store")
+        done.add(run.node)
+        return run
+
     run: Run | None = None
     typed = False
     for q in facts.store.quads(ns.OBSERVED_GRAPH):
         s = q.subject.value
         if run is None or s != run.node:
             if run is not None and typed:
-                if run.node in done:
-                    raise DataFormatError("the store did not return an observation's triples together; "
-                                          "use KnowledgeBase.dataset() for this store")
-                done.add(run.node)
-                yield run
+                yield finished(run)
             run, typed = Run(s, [], None, None, None, None), False
         p = q.predicate.value
         if p in roles:
@@ -79,10 +83,7 @@ def observation_runs(facts: "Facts") -> Iterator[Run]:
         elif p == rdf_type and q.object.value == ns.OBSERVATION:
             typed = True
     if run is not None and typed:
-        if run.node in done:
-            raise DataFormatError("the store did not return an observation's triples together; "
-                                  "use KnowledgeBase.dataset() for this store")
-        yield run
+        yield finished(run)
 
 
 def read_dataset(facts: "Facts") -> Dataset:
